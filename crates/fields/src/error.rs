@@ -1,0 +1,145 @@
+//! Typed errors of the shared vocabulary.
+
+use crate::trajectory::Trajectory;
+
+/// Why evaluating a field, a map or a modulation at a state did not give a usable value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FieldError {
+    /// The state handed in contains NaN or an infinity.
+    #[error("the state contains a non-finite value")]
+    NonFiniteInput,
+    /// The computation produced NaN or an infinity (named by `what`).
+    #[error("{what} is not finite")]
+    NonFiniteOutput {
+        /// Which quantity was not finite.
+        what: &'static str,
+    },
+    /// A linear system that had to be solved is singular or numerically close to it.
+    #[error("{what} is singular")]
+    Singular {
+        /// Which matrix was singular.
+        what: &'static str,
+    },
+    /// The state lies inside an obstacle (or inside its safety margin), where the method is
+    /// not defined.
+    #[error("the state is inside the obstacle margin (distance {distance})")]
+    InsideObstacle {
+        /// The signed distance at the state.
+        distance: f64,
+    },
+    /// A flow reached its barrier before the end of its horizon.
+    #[error("the flow reached the barrier at flow time {time} (distance {distance})")]
+    BarrierReached {
+        /// Signed distance where the flow stopped.
+        distance: f64,
+        /// Flow time at which it stopped.
+        time: f64,
+    },
+    /// Two inputs that must have the same length do not.
+    #[error("length mismatch: expected {expected}, found {found}")]
+    LengthMismatch {
+        /// The required length.
+        expected: usize,
+        /// The length handed in.
+        found: usize,
+    },
+}
+
+/// A primitive shape was given parameters that do not describe a shape.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GeometryError {
+    /// A parameter is out of its allowed range (or not finite).
+    #[error("invalid {shape} parameter `{name}` = {value}: {requirement}")]
+    InvalidParameter {
+        /// The shape being built.
+        shape: &'static str,
+        /// The parameter's name.
+        name: &'static str,
+        /// The value handed in.
+        value: f64,
+        /// What the value must satisfy.
+        requirement: &'static str,
+    },
+}
+
+/// A trajectory could not be built from the data handed in.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrajectoryError {
+    /// Vectors of dimension zero are not states.
+    #[error("dimension must be at least 1")]
+    ZeroDimension,
+    /// Flat data whose length is not a multiple of the dimension, or a vector of the wrong size.
+    #[error("dimension mismatch: expected {expected}, found {found}")]
+    DimensionMismatch {
+        /// The required dimension (or length).
+        expected: usize,
+        /// What was handed in.
+        found: usize,
+    },
+    /// Times, states and velocities do not have the same number of samples.
+    #[error("length mismatch: {times} times but {samples} {what}")]
+    LengthMismatch {
+        /// Number of time stamps.
+        times: usize,
+        /// Number of samples of the other series.
+        samples: usize,
+        /// Which series.
+        what: &'static str,
+    },
+    /// A value is NaN or infinite.
+    #[error("non-finite {what} at sample {index}")]
+    NonFinite {
+        /// Which series.
+        what: &'static str,
+        /// The sample index.
+        index: usize,
+    },
+    /// Time stamps must increase strictly.
+    #[error("time does not increase at sample {index} ({previous} then {current})")]
+    TimeNotIncreasing {
+        /// The sample index of the offending time.
+        index: usize,
+        /// The time before it.
+        previous: f64,
+        /// The offending time.
+        current: f64,
+    },
+    /// An operation needs more samples than the trajectory has.
+    #[error("{what} needs at least {needed} samples, the trajectory has {found}")]
+    TooShort {
+        /// The operation.
+        what: &'static str,
+        /// Samples needed.
+        needed: usize,
+        /// Samples present.
+        found: usize,
+    },
+}
+
+/// Integrating an ODE failed; where the failure happened inside a rollout, the part integrated
+/// so far is kept.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum IntegrationError {
+    /// The integration settings are unusable (named by the message).
+    #[error("invalid integration config: {0}")]
+    InvalidConfig(&'static str),
+    /// The start state contains a non-finite value.
+    #[error("the start state is not finite")]
+    NonFiniteStart,
+    /// The field failed at some step.
+    #[error("the field failed at step {step} (t = {time}): {source}")]
+    Field {
+        /// Index of the step that failed.
+        step: usize,
+        /// Time at the start of that step.
+        time: f64,
+        /// What the field reported.
+        source: FieldError,
+        /// The trajectory up to the last good state.
+        partial: Box<Trajectory>,
+    },
+}

@@ -1,0 +1,227 @@
+//! The core traits: distance fields, vector fields, contractive systems, diffeomorphisms and
+//! modulations, plus the two adapters that turn a map or a modulation into a vector field.
+
+use nalgebra::{Const, DimMin, SMatrix, SVector};
+
+use crate::error::FieldError;
+use crate::fd;
+
+/// A state or point of dimension `D`.
+pub type Vector<const D: usize> = SVector<f64, D>;
+/// A `D × D` matrix (Jacobians, Hessians, metrics).
+pub type Matrix<const D: usize> = SMatrix<f64, D, D>;
+
+/// A signed distance field: negative inside the shape, positive outside.
+///
+/// The one required method returns value and gradient together, in the field's own frame.
+/// Gradients are not assumed to be unit vectors (learned fields rarely are). Evaluation is total:
+/// every finite point has a finite value and gradient; where the gradient is not defined (a point
+/// equidistant from several nearest features, such as a circle's centre) implementations say in
+/// their docs which one-sided choice they return.
+pub trait DistanceField<const D: usize> {
+    /// Signed distance and its gradient at `p`.
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>);
+
+    /// Signed distance at `p`.
+    fn distance(&self, p: &Vector<D>) -> f64 {
+        self.distance_and_gradient(p).0
+    }
+
+    /// Signed distances at many points, written into `out` (same length as `points`).
+    fn distances_into(&self, points: &[Vector<D>], out: &mut [f64]) -> Result<(), FieldError> {
+        if out.len() != points.len() {
+            return Err(FieldError::LengthMismatch {
+                expected: points.len(),
+                found: out.len(),
+            });
+        }
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = self.distance(p);
+        }
+        Ok(())
+    }
+
+    /// Signed distances and gradients at many points, written into caller-owned slices.
+    fn distances_and_gradients_into(
+        &self,
+        points: &[Vector<D>],
+        values: &mut [f64],
+        gradients: &mut [Vector<D>],
+    ) -> Result<(), FieldError> {
+        for len in [values.len(), gradients.len()] {
+            if len != points.len() {
+                return Err(FieldError::LengthMismatch {
+                    expected: points.len(),
+                    found: len,
+                });
+            }
+        }
+        for ((p, v), g) in points.iter().zip(values).zip(gradients) {
+            (*v, *g) = self.distance_and_gradient(p);
+        }
+        Ok(())
+    }
+}
+
+/// A distance field with second derivatives (needed by flow Jacobians).
+pub trait DistanceFieldHessian<const D: usize>: DistanceField<D> {
+    /// Value, gradient and Hessian at `p`.
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>);
+
+    /// The Hessian at `p`.
+    fn hessian(&self, p: &Vector<D>) -> Matrix<D> {
+        self.distance_gradient_hessian(p).2
+    }
+}
+
+impl<const D: usize, T: DistanceField<D> + ?Sized> DistanceField<D> for &T {
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        (**self).distance_and_gradient(p)
+    }
+}
+
+impl<const D: usize, T: DistanceFieldHessian<D> + ?Sized> DistanceFieldHessian<D> for &T {
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        (**self).distance_gradient_hessian(p)
+    }
+}
+
+impl<const D: usize, T: DistanceField<D> + ?Sized> DistanceField<D> for Box<T> {
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        (**self).distance_and_gradient(p)
+    }
+}
+
+/// An autonomous vector field `ẋ = f(x)`.
+///
+/// Evaluation returns a `Result` because composed fields (a base field pulled back through a
+/// flow that can reach its barrier, say) can fail at some states; plain fields always succeed.
+pub trait VectorField<const D: usize> {
+    /// The velocity at `x`.
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError>;
+
+    /// The Jacobian `∂f/∂x` at `x`. The provided method uses central finite differences
+    /// ([`fd::jacobian_of_field`]); fields with an analytic Jacobian override it.
+    fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
+        fd::jacobian_of_field(self, x, fd::default_step(x))
+    }
+}
+
+impl<const D: usize, T: VectorField<D> + ?Sized> VectorField<D> for &T {
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        (**self).velocity(x)
+    }
+    fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
+        (**self).jacobian(x)
+    }
+}
+
+/// A vector field that claims to be contractive: it has a single attractor and, in the metric
+/// it names, the symmetric part of its Jacobian is negative definite.
+///
+/// The claim is a hypothesis: the contraction audit measures whether the implemented field
+/// really satisfies it.
+pub trait ContractiveSystem<const D: usize>: VectorField<D> {
+    /// The equilibrium all trajectories converge to.
+    fn attractor(&self) -> Vector<D>;
+
+    /// The contraction rate `c > 0` claimed by construction (`‖δx(t)‖ ≤ e^{−ct}‖δx(0)‖` in the
+    /// metric), if the construction gives one.
+    fn claimed_rate(&self) -> Option<f64>;
+
+    /// The contraction metric `M(x)` (identity unless the system says otherwise).
+    fn metric(&self, _x: &Vector<D>) -> Matrix<D> {
+        Matrix::<D>::identity()
+    }
+}
+
+/// A diffeomorphism `ψ` with its inverse and Jacobian. Flows can fail (reach a barrier), so
+/// every method returns a `Result`.
+pub trait Diffeomorphism<const D: usize> {
+    /// `ψ(y)`.
+    fn forward(&self, y: &Vector<D>) -> Result<Vector<D>, FieldError>;
+
+    /// `ψ⁻¹(x)`.
+    fn inverse(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError>;
+
+    /// The Jacobian `J_ψ(y) = ∂ψ/∂y`.
+    fn jacobian(&self, y: &Vector<D>) -> Result<Matrix<D>, FieldError>;
+
+    /// `ψ(y)` and `J_ψ(y)` together (maps that compute both at once override this).
+    fn forward_with_jacobian(&self, y: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        Ok((self.forward(y)?, self.jacobian(y)?))
+    }
+}
+
+/// The pullback of a base field through a diffeomorphism: `ẏ = J_ψ(y)⁻¹ f(ψ(y))`.
+///
+/// If `x(t)` solves `ẋ = f(x)` then `y(t) = ψ⁻¹(x(t))` solves the pullback, so the pullback of
+/// a contractive field is contractive in the metric `J_ψᵀ J_ψ`.
+#[derive(Debug, Clone)]
+pub struct Pullback<F, P> {
+    /// The base field `f`.
+    pub base: F,
+    /// The map `ψ`.
+    pub map: P,
+}
+
+impl<const D: usize, F: VectorField<D>, P: Diffeomorphism<D>> VectorField<D> for Pullback<F, P>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    fn velocity(&self, y: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(FieldError::NonFiniteInput);
+        }
+        let (x, j) = self.map.forward_with_jacobian(y)?;
+        let f = self.base.velocity(&x)?;
+        let v = j.lu().solve(&f).ok_or(FieldError::Singular {
+            what: "the diffeomorphism's Jacobian",
+        })?;
+        if v.iter().all(|c| c.is_finite()) {
+            Ok(v)
+        } else {
+            Err(FieldError::NonFiniteOutput {
+                what: "the pulled-back velocity",
+            })
+        }
+    }
+}
+
+/// A modulation maps a state and the base velocity there to a modulated velocity
+/// (modulation matrices, potential fields, friction, differential coordinate changes).
+pub trait Modulation<const D: usize> {
+    /// The modulated velocity at `x`, given the base velocity `base_velocity = f_c(x)`.
+    fn modulate(&self, x: &Vector<D>, base_velocity: &Vector<D>) -> Result<Vector<D>, FieldError>;
+}
+
+/// A base field followed by a modulation, as one vector field: `f_m(x) = M(x, f_c(x))`.
+#[derive(Debug, Clone)]
+pub struct Modulated<F, M> {
+    /// The base field `f_c`.
+    pub base: F,
+    /// The modulation.
+    pub modulation: M,
+}
+
+impl<F, M> Modulated<F, M> {
+    /// Base and modulated velocity at `x`, as `(f_c, f_m)` (what the VM metric compares).
+    pub fn velocities<const D: usize>(
+        &self,
+        x: &Vector<D>,
+    ) -> Result<(Vector<D>, Vector<D>), FieldError>
+    where
+        F: VectorField<D>,
+        M: Modulation<D>,
+    {
+        let fc = self.base.velocity(x)?;
+        let fm = self.modulation.modulate(x, &fc)?;
+        Ok((fc, fm))
+    }
+}
+
+impl<const D: usize, F: VectorField<D>, M: Modulation<D>> VectorField<D> for Modulated<F, M> {
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        Ok(self.velocities(x)?.1)
+    }
+}

@@ -1,0 +1,43 @@
+//! The shared vocabulary of `sdt`: the traits every field, system, map and solver implements,
+//! the exact primitive distance fields used as ground truth, fixed-step ODE solvers and the
+//! trajectory type that ties rollouts, demonstrations and metrics together.
+//!
+//! Everything here is pure computation in `f64` with the state dimension as the one generic
+//! parameter; nothing opens files, reads the environment or the clock. The other crates of the
+//! workspace depend on this one and, as a rule, not on each other.
+//!
+//! ```
+//! use fields::{Circle, DistanceField, LinearSystem, OdeSolver, Rk4ThreeEighths, IntegrateConfig};
+//! use nalgebra::{Matrix2, Vector2};
+//!
+//! // An exact circle obstacle: negative inside, unit gradient outside.
+//! let circle = Circle::new(Vector2::new(1.0, 0.0), 0.5).unwrap();
+//! let (d, g) = circle.distance_and_gradient(&Vector2::new(2.0, 0.0));
+//! assert!((d - 0.5).abs() < 1e-12 && (g - Vector2::new(1.0, 0.0)).norm() < 1e-12);
+//!
+//! // A contractive linear system, rolled out with the RK4 3/8 rule until it converges.
+//! let system = LinearSystem::new(-Matrix2::identity(), Vector2::zeros()).unwrap();
+//! let config = IntegrateConfig { dt: 0.01, max_steps: 10_000, stop_speed: Some(1e-6) };
+//! let rollout = Rk4ThreeEighths.integrate(&system, &Vector2::new(1.0, 1.0), &config).unwrap();
+//! assert!(rollout.stats.converged);
+//! ```
+
+mod error;
+pub mod fd;
+mod field;
+mod linear;
+mod ode;
+mod primitives2d;
+mod trajectory;
+
+pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
+pub use field::{
+    ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian, Matrix, Modulated,
+    Modulation, Pullback, Vector, VectorField,
+};
+pub use linear::LinearSystem;
+pub use ode::{
+    Euler, FixedStep, IntegrateConfig, OdeSolver, Rk4, Rk4ThreeEighths, Rollout, RolloutStats,
+};
+pub use primitives2d::{Arc, Circle, Placed2, Rectangle, Shape2, Triangle};
+pub use trajectory::{Samples, Trajectory};
