@@ -28,7 +28,7 @@ impl Samples {
         if dim == 0 {
             return Err(TrajectoryError::ZeroDimension);
         }
-        if data.len() % dim != 0 {
+        if !data.len().is_multiple_of(dim) {
             return Err(TrajectoryError::DimensionMismatch {
                 expected: dim,
                 found: data.len() % dim,

@@ -67,14 +67,14 @@ pub fn derivatives(trajectory: &Trajectory) -> Result<(Samples, Samples), Metric
 /// excluded; a trajectory that does not move at all has no defined curvature.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvatureConfig {
-    /// Relative speed floor in `[0, 1)`; the default is `1e-3` (see `docs/decisions/`).
+    /// Relative speed floor in `[0, 1)`; the default is `0.1` (see `docs/decisions/0002-curvature-speed-floor.md`).
     pub min_speed_fraction: f64,
 }
 
 impl Default for CurvatureConfig {
     fn default() -> Self {
         Self {
-            min_speed_fraction: 1e-3,
+            min_speed_fraction: 0.1,
         }
     }
 }
