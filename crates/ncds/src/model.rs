@@ -1,0 +1,387 @@
+//! The NCDS model: plain weights, and the hand-written inference path with its exact Jacobian.
+
+use std::num::NonZeroUsize;
+
+use fields::{ContractiveSystem, FieldError, Matrix, Vector, VectorField};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::NcdsError;
+use crate::quadrature::gauss_legendre_unit;
+
+/// Widest layer the allocation-free inference path supports.
+pub const MAX_WIDTH: usize = 256;
+/// Most quadrature nodes the allocation-free inference path supports.
+pub const MAX_NODES: usize = 16;
+
+/// How states and time are normalised for the network: `q = (x − goal) / scale` and
+/// `s = t / time_scale`, so the goal is the origin, the data lie in `[−1, 1]^D` and one unit of
+/// normalised time is one (mean) demonstration step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Normalisation {
+    /// The goal (equilibrium) in physical units.
+    pub goal: Vec<f64>,
+    /// Length scale (physical units per normalised unit).
+    pub scale: f64,
+    /// Time scale (seconds per normalised time unit).
+    pub time_scale: f64,
+}
+
+/// A dense layer `y = W x + b`, `W` row-major with `rows × cols` entries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// Output size.
+    pub rows: usize,
+    /// Input size.
+    pub cols: usize,
+    /// Row-major weights.
+    pub weight: Vec<f64>,
+    /// Biases (`rows`).
+    pub bias: Vec<f64>,
+}
+
+/// Everything that defines a trained NCDS: the Jacobian network `G_θ` (hidden layers with
+/// `tanh`, a linear output of size `D²` read row-major as `G`), the raw `ε` parameters, the
+/// quadrature and the normalisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NcdsWeights {
+    /// State dimension `D`.
+    pub dim: usize,
+    /// The layers, input to output.
+    pub layers: Vec<Layer>,
+    /// Raw `ε` parameters: `ε_i = eps_floor + softplus(eps_raw_i)`, so `ε_i > 0` always.
+    pub eps_raw: Vec<f64>,
+    /// Lower bound of every `ε_i` (in normalised units).
+    pub eps_floor: f64,
+    /// Gauss–Legendre nodes of the line integral.
+    pub quadrature_nodes: usize,
+    /// State and time normalisation.
+    pub normalisation: Normalisation,
+}
+
+/// `ln(1 + eˣ)`, stable for any `x`.
+pub(crate) fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+impl NcdsWeights {
+    /// A freshly initialised network: Glorot-uniform weights (the output layer scaled by 0.1,
+    /// so that `G` starts small), zero biases, `ε_i = eps_floor + softplus(−4)`. Seeded.
+    pub fn initial(
+        dim: usize,
+        hidden: &[usize],
+        quadrature_nodes: usize,
+        eps_floor: f64,
+        normalisation: Normalisation,
+        seed: u64,
+    ) -> Result<Self, NcdsError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut sizes = vec![dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(dim * dim);
+        let n_layers = sizes.len() - 1;
+        let layers = (0..n_layers)
+            .map(|l| {
+                let (cols, rows) = (sizes[l], sizes[l + 1]);
+                let bound = (6.0 / (rows + cols) as f64).sqrt() * if l + 1 == n_layers { 0.1 } else { 1.0 };
+                Layer {
+                    rows,
+                    cols,
+                    weight: (0..rows * cols).map(|_| rng.random_range(-bound..=bound)).collect(),
+                    bias: vec![0.0; rows],
+                }
+            })
+            .collect();
+        let w = Self {
+            dim,
+            layers,
+            eps_raw: vec![-4.0; dim],
+            eps_floor,
+            quadrature_nodes,
+            normalisation,
+        };
+        w.validate()?;
+        Ok(w)
+    }
+
+    /// Checks shapes, sizes and finiteness.
+    pub fn validate(&self) -> Result<(), NcdsError> {
+        let bad = |m: String| Err(NcdsError::InvalidModel(m));
+        if self.dim == 0 {
+            return bad("dimension 0".into());
+        }
+        if self.layers.len() < 2 {
+            return bad("the network needs at least one hidden layer".into());
+        }
+        let mut width = self.dim;
+        for (i, l) in self.layers.iter().enumerate() {
+            if l.cols != width {
+                return bad(format!("layer {i} takes {} inputs, the previous layer gives {width}", l.cols));
+            }
+            if l.weight.len() != l.rows * l.cols || l.bias.len() != l.rows {
+                return bad(format!("layer {i}: weight or bias has the wrong number of entries"));
+            }
+            if l.rows == 0 || l.rows > MAX_WIDTH {
+                return bad(format!("layer {i} has width {}, allowed 1..={MAX_WIDTH}", l.rows));
+            }
+            if l.weight.iter().chain(&l.bias).any(|v| !v.is_finite()) {
+                return bad(format!("layer {i} has non-finite parameters"));
+            }
+            width = l.rows;
+        }
+        if width != self.dim * self.dim {
+            return bad(format!("the output layer has {width} outputs, expected D² = {}", self.dim * self.dim));
+        }
+        if self.eps_raw.len() != self.dim || self.eps_raw.iter().any(|v| !v.is_finite()) {
+            return bad("eps_raw must have D finite entries".into());
+        }
+        if !(self.eps_floor.is_finite() && self.eps_floor > 0.0) {
+            return bad(format!("eps_floor must be positive, got {}", self.eps_floor));
+        }
+        if self.quadrature_nodes == 0 || self.quadrature_nodes > MAX_NODES {
+            return bad(format!("quadrature_nodes must be in 1..={MAX_NODES}"));
+        }
+        let n = &self.normalisation;
+        if n.goal.len() != self.dim || n.goal.iter().any(|v| !v.is_finite()) {
+            return bad("the goal must have D finite entries".into());
+        }
+        if !(n.scale.is_finite() && n.scale > 0.0 && n.time_scale.is_finite() && n.time_scale > 0.0) {
+            return bad("scale and time_scale must be positive".into());
+        }
+        Ok(())
+    }
+
+    /// `ε_i = eps_floor + softplus(eps_raw_i)`.
+    pub fn eps(&self) -> Vec<f64> {
+        self.eps_raw.iter().map(|&r| self.eps_floor + softplus(r)).collect()
+    }
+
+    /// Hidden layer widths.
+    pub fn hidden(&self) -> Vec<usize> {
+        self.layers[..self.layers.len() - 1].iter().map(|l| l.rows).collect()
+    }
+}
+
+/// A trained NCDS ready for control: `f(x)` in physical units (state units per second).
+#[derive(Debug, Clone)]
+pub struct Ncds<const D: usize> {
+    weights: NcdsWeights,
+    eps: Vector<D>,
+    nodes: Vec<f64>,
+    node_weights: Vec<f64>,
+    goal: Vector<D>,
+}
+
+/// Dot product with four accumulators (vectorises).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+impl<const D: usize> Ncds<D> {
+    /// Builds the inference model; `weights.dim` must be `D`.
+    pub fn new(weights: &NcdsWeights) -> Result<Self, NcdsError> {
+        weights.validate()?;
+        if weights.dim != D {
+            return Err(NcdsError::InvalidModel(format!(
+                "the weights are for D = {}, the model is D = {D}",
+                weights.dim
+            )));
+        }
+        let n = NonZeroUsize::new(weights.quadrature_nodes)
+            .ok_or_else(|| NcdsError::InvalidModel("no quadrature nodes".into()))?;
+        let (nodes, node_weights) = gauss_legendre_unit(n);
+        Ok(Self {
+            eps: Vector::<D>::from_vec(weights.eps()),
+            goal: Vector::<D>::from_column_slice(&weights.normalisation.goal),
+            weights: weights.clone(),
+            nodes,
+            node_weights,
+        })
+    }
+
+    /// The weights the model was built from.
+    pub fn weights(&self) -> &NcdsWeights {
+        &self.weights
+    }
+
+    /// `ε` (normalised units).
+    pub fn eps(&self) -> &Vector<D> {
+        &self.eps
+    }
+
+    /// Physical state to normalised state.
+    pub fn normalise(&self, x: &Vector<D>) -> Vector<D> {
+        (x - self.goal) / self.weights.normalisation.scale
+    }
+
+    /// Normalised state to physical state.
+    pub fn denormalise(&self, q: &Vector<D>) -> Vector<D> {
+        self.goal + q * self.weights.normalisation.scale
+    }
+
+    /// The network output `G(c)` (row-major `D × D`) at one normalised point.
+    pub fn jacobian_network(&self, c: &Vector<D>) -> Matrix<D> {
+        let layers = &self.weights.layers;
+        let mut act: Vec<f64> = c.as_slice().to_vec();
+        for (l, layer) in layers.iter().enumerate() {
+            act = (0..layer.rows)
+                .map(|i| {
+                    let v = dot(&layer.weight[i * layer.cols..(i + 1) * layer.cols], &act) + layer.bias[i];
+                    if l + 1 == layers.len() { v } else { v.tanh() }
+                })
+                .collect();
+        }
+        Matrix::<D>::from_row_slice(&act)
+    }
+
+    /// The velocity in normalised units, `f(q) = Σ_k w_k Ĵ(t_k q) q` with
+    /// `Ĵ = −(GᵀG + diag ε)`. Allocation-free: all nodes go through each layer together.
+    pub fn velocity_normalised(&self, q: &Vector<D>) -> Vector<D> {
+        let k = self.nodes.len();
+        let mut buf_a = [0.0; MAX_WIDTH * MAX_NODES];
+        let mut buf_b = [0.0; MAX_WIDTH * MAX_NODES];
+        let layers = &self.weights.layers;
+        // First layer: W₀(t q) = t (W₀ q), so one product serves every node.
+        let first = &layers[0];
+        for i in 0..first.rows {
+            let wq = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
+            for (n, &t) in self.nodes.iter().enumerate() {
+                buf_a[n * first.rows + i] = (t * wq + first.bias[i]).tanh();
+            }
+        }
+        let (mut input, mut output) = (&mut buf_a, &mut buf_b);
+        let last = layers.len() - 1;
+        for (l, layer) in layers.iter().enumerate().skip(1) {
+            let (rows, cols) = (layer.rows, layer.cols);
+            for i in 0..rows {
+                let row = &layer.weight[i * cols..(i + 1) * cols];
+                for n in 0..k {
+                    let v = dot(row, &input[n * cols..(n + 1) * cols]) + layer.bias[i];
+                    output[n * rows + i] = if l == last { v } else { v.tanh() };
+                }
+            }
+            std::mem::swap(&mut input, &mut output);
+        }
+        let mut s = Vector::<D>::zeros();
+        for n in 0..k {
+            let g = &input[n * D * D..(n + 1) * D * D];
+            let mut u = [0.0; D];
+            for (i, ui) in u.iter_mut().enumerate() {
+                *ui = dot(&g[i * D..(i + 1) * D], q.as_slice());
+            }
+            let w = self.node_weights[n];
+            for j in 0..D {
+                let mut acc = 0.0;
+                for (i, ui) in u.iter().enumerate() {
+                    acc += g[i * D + j] * ui;
+                }
+                s[j] += w * acc;
+            }
+        }
+        -(s + self.eps.component_mul(q))
+    }
+
+    /// The exact Jacobian `∂f/∂q` of the implemented (quadrature) field in normalised units,
+    /// by forward-mode differentiation through the network written out by hand:
+    /// `∂f/∂q_j = −Σ_k w_k [GᵀG e_j + t_k((∂G/∂c_j)ᵀ G q + Gᵀ (∂G/∂c_j) q)] − ε_j e_j` with
+    /// `G = G(t_k q)`.
+    pub fn jacobian_normalised(&self, q: &Vector<D>) -> Matrix<D> {
+        let layers = &self.weights.layers;
+        let last = layers.len() - 1;
+        let mut jac = Matrix::<D>::zeros();
+        let mut act = vec![0.0; MAX_WIDTH];
+        let mut next = vec![0.0; MAX_WIDTH];
+        let mut tan = vec![0.0; MAX_WIDTH * D];
+        let mut tan_next = vec![0.0; MAX_WIDTH * D];
+        for (&t, &w) in self.nodes.iter().zip(&self.node_weights) {
+            let c = q * t;
+            act[..D].copy_from_slice(c.as_slice());
+            // Tangent of the input along q_j is t·e_j (tangents have stride MAX_WIDTH).
+            tan.fill(0.0);
+            for j in 0..D {
+                tan[j * MAX_WIDTH + j] = t;
+            }
+            let mut width = D;
+            for (l, layer) in layers.iter().enumerate() {
+                for i in 0..layer.rows {
+                    let row = &layer.weight[i * layer.cols..(i + 1) * layer.cols];
+                    let v = dot(row, &act[..width]) + layer.bias[i];
+                    let (y, dy) = if l == last { (v, 1.0) } else {
+                        let y = v.tanh();
+                        (y, 1.0 - y * y)
+                    };
+                    next[i] = y;
+                    for j in 0..D {
+                        let tj = &tan[j * MAX_WIDTH..j * MAX_WIDTH + width];
+                        tan_next[j * MAX_WIDTH + i] = dy * dot(row, tj);
+                    }
+                }
+                width = layer.rows;
+                std::mem::swap(&mut act, &mut next);
+                std::mem::swap(&mut tan, &mut tan_next);
+            }
+            let g = Matrix::<D>::from_row_slice(&act[..D * D]);
+            let gq = g * q;
+            let gtg = g.transpose() * g;
+            for j in 0..D {
+                let dg = Matrix::<D>::from_row_slice(&tan[j * MAX_WIDTH..j * MAX_WIDTH + D * D]);
+                // `dg` is ∂G/∂q_j: the seed t·e_j already carries the factor t of c = t q.
+                let col = gtg.column(j) + dg.transpose() * gq + g.transpose() * (dg * q);
+                let mut c = jac.column_mut(j);
+                c += col * w;
+            }
+        }
+        -(jac + Matrix::<D>::from_diagonal(&self.eps))
+    }
+}
+
+impl<const D: usize> VectorField<D> for Ncds<D> {
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(FieldError::NonFiniteInput);
+        }
+        let n = &self.weights.normalisation;
+        let v = self.velocity_normalised(&self.normalise(x)) * (n.scale / n.time_scale);
+        if v.iter().all(|c| c.is_finite()) {
+            Ok(v)
+        } else {
+            Err(FieldError::NonFiniteOutput { what: "the NCDS velocity" })
+        }
+    }
+
+    fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(FieldError::NonFiniteInput);
+        }
+        Ok(self.jacobian_normalised(&self.normalise(x)) / self.weights.normalisation.time_scale)
+    }
+}
+
+impl<const D: usize> ContractiveSystem<D> for Ncds<D> {
+    fn attractor(&self) -> Vector<D> {
+        self.goal
+    }
+
+    /// The model Jacobian's symmetric part is at most `−min ε` (normalised), i.e. a claimed
+    /// rate of `min ε / time_scale` per second. Whether the implemented field reaches it is
+    /// what the contraction audit measures.
+    fn claimed_rate(&self) -> Option<f64> {
+        Some(self.eps.min() / self.weights.normalisation.time_scale)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,156 @@
+//! The inference path against candle's forward pass and autodiff, its Jacobian against finite
+//! differences, and the model invariants.
+
+use super::*;
+
+use crate::train::reference_forward;
+use proptest::prelude::{ProptestConfig, prop_assert, proptest};
+
+fn norm2() -> Normalisation {
+    Normalisation { goal: vec![1.0, -2.0], scale: 40.0, time_scale: 0.005 }
+}
+
+/// A network with weights large enough that `G` matters (the initial output layer is scaled
+/// down): the output layer is multiplied by 10 and the biases are randomised.
+fn weights(dim: usize, hidden: &[usize], nodes: usize, seed: u64) -> NcdsWeights {
+    let norm = Normalisation { goal: vec![0.5; dim], scale: 3.0, time_scale: 0.01 };
+    let mut w = NcdsWeights::initial(dim, hidden, nodes, 1e-3, norm, seed).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
+    let last = w.layers.len() - 1;
+    for (l, layer) in w.layers.iter_mut().enumerate() {
+        if l == last {
+            layer.weight.iter_mut().for_each(|v| *v *= 10.0);
+        }
+        layer.bias.iter_mut().for_each(|b| *b = rng.random_range(-0.5..0.5));
+    }
+    w.eps_raw = (0..dim).map(|i| -1.0 + 0.3 * i as f64).collect();
+    w
+}
+
+fn random_points(dim: usize, n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..dim * n).map(|_| rng.random_range(-1.5..1.5)).collect()
+}
+
+#[test]
+fn inference_matches_candle_forward_pass_in_f64() {
+    for (dim, hidden, nodes) in [(2, vec![100, 100], 8), (3, vec![20, 30, 10], 5), (7, vec![64, 64], 4)] {
+        let w = weights(dim, &hidden, nodes, 11);
+        let pts = random_points(dim, 50, 3);
+        let (f_ref, _) = reference_forward(&w, &pts, &vec![0.0; pts.len()]).unwrap();
+        let max_diff = match dim {
+            2 => max_diff_for::<2>(&w, &pts, &f_ref),
+            3 => max_diff_for::<3>(&w, &pts, &f_ref),
+            7 => max_diff_for::<7>(&w, &pts, &f_ref),
+            _ => unreachable!(),
+        };
+        assert!(max_diff <= 1e-10, "D = {dim}: max |Δf| = {max_diff}");
+    }
+}
+
+fn max_diff_for<const D: usize>(w: &NcdsWeights, pts: &[f64], f_ref: &[f64]) -> f64 {
+    let m = Ncds::<D>::new(w).unwrap();
+    pts.chunks(D)
+        .zip(f_ref.chunks(D))
+        .map(|(p, r)| (m.velocity_normalised(&Vector::<D>::from_column_slice(p)) - Vector::<D>::from_column_slice(r)).amax())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn jacobian_matches_candle_autodiff_and_finite_differences() {
+    let w = weights(3, &[40, 40], 6, 5);
+    let m = Ncds::<3>::new(&w).unwrap();
+    let pts = random_points(3, 20, 8);
+    for p in pts.chunks(3) {
+        let q = Vector::<3>::from_column_slice(p);
+        let j = m.jacobian_normalised(&q);
+        for i in 0..3 {
+            // Row i of the Jacobian is the input gradient of f_i.
+            let mut ct = vec![0.0; 3];
+            ct[i] = 1.0;
+            let (_, grad) = reference_forward(&w, p, &ct).unwrap();
+            for c in 0..3 {
+                assert!((j[(i, c)] - grad[c]).abs() < 1e-10, "row {i} col {c}: {} vs {}", j[(i, c)], grad[c]);
+            }
+        }
+        let fd = fields::fd::jacobian(|x| m.velocity_normalised(x), &q, 1e-6);
+        assert!((fd - j).amax() < 1e-6 * (1.0 + j.amax()));
+    }
+}
+
+#[test]
+fn physical_units_and_goal() {
+    let mut w = weights(2, &[16, 16], 8, 2);
+    w.normalisation = norm2();
+    let m = Ncds::<2>::new(&w).unwrap();
+    let goal = Vector::<2>::new(1.0, -2.0);
+    assert_eq!(m.attractor(), goal);
+    assert_eq!(m.velocity(&goal).unwrap(), Vector::<2>::zeros());
+    let x = Vector::<2>::new(11.0, 3.0);
+    let q = (x - goal) / 40.0;
+    let expected = m.velocity_normalised(&q) * (40.0 / 0.005);
+    assert!((m.velocity(&x).unwrap() - expected).norm() < 1e-9 * expected.norm());
+    let j = VectorField::jacobian(&m, &x).unwrap();
+    let fd = fields::fd::jacobian_of_field(&m, &x, 1e-4).unwrap();
+    assert!((j - fd).amax() < 1e-5 * j.amax());
+    assert!((m.claimed_rate().unwrap() - m.eps().min() / 0.005).abs() < 1e-12);
+    assert_eq!(m.velocity(&Vector::<2>::new(f64::NAN, 0.0)), Err(FieldError::NonFiniteInput));
+}
+
+#[test]
+fn more_quadrature_nodes_converge_to_the_line_integral() {
+    let base = weights(2, &[32, 32], 4, 9);
+    let q = Vector::<2>::new(0.8, -0.6);
+    let f = |n: usize| {
+        let mut w = base.clone();
+        w.quadrature_nodes = n;
+        Ncds::<2>::new(&w).unwrap().velocity_normalised(&q)
+    };
+    let (f2, f4, f16) = (f(2), f(4), f(16));
+    assert!((f4 - f16).norm() < (f2 - f16).norm());
+    assert!((f(12) - f16).norm() < 1e-9 * f16.norm());
+}
+
+#[test]
+fn invalid_weights_are_rejected_with_a_reason() {
+    let good = weights(2, &[8, 8], 4, 1);
+    let check = |f: &dyn Fn(&mut NcdsWeights), needle: &str| {
+        let mut w = good.clone();
+        f(&mut w);
+        let e = Ncds::<2>::new(&w).unwrap_err().to_string();
+        assert!(e.contains(needle), "{e} does not mention {needle}");
+    };
+    check(&|w| w.layers[1].weight.pop().map(|_| ()).unwrap_or(()), "wrong number");
+    check(&|w| w.layers[0].weight[0] = f64::NAN, "non-finite");
+    check(&|w| w.layers.truncate(1), "hidden layer");
+    check(&|w| w.eps_floor = 0.0, "eps_floor");
+    check(&|w| w.quadrature_nodes = 0, "quadrature");
+    check(&|w| w.quadrature_nodes = MAX_NODES + 1, "quadrature");
+    check(&|w| w.normalisation.scale = -1.0, "scale");
+    check(&|w| w.eps_raw.push(0.0), "eps_raw");
+    assert!(Ncds::<3>::new(&good).unwrap_err().to_string().contains("D = 2"));
+    let wide = NcdsWeights::initial(2, &[MAX_WIDTH + 1], 4, 1e-3, norm2(), 0);
+    assert!(wide.is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// The model Jacobian is negative definite with margin min ε, at any point.
+    #[test]
+    fn model_jacobian_is_negative_definite(x in -3.0..3.0f64, y in -3.0..3.0f64) {
+        let w = weights(2, &[32, 32], 8, 4);
+        let m = Ncds::<2>::new(&w).unwrap();
+        let g = m.jacobian_network(&Vector::<2>::new(x, y));
+        let jhat = -(g.transpose() * g + Matrix::<2>::from_diagonal(m.eps()));
+        let sym = (jhat + jhat.transpose()) * 0.5;
+        prop_assert!(sym.symmetric_eigenvalues().max() <= -m.eps().min() + 1e-12);
+    }
+
+    #[test]
+    fn softplus_is_positive_and_accurate(x in -50.0..50.0f64) {
+        let s = softplus(x);
+        prop_assert!(s > 0.0 || x < -40.0);
+        prop_assert!((s - (1.0 + x.exp()).ln()).abs() < 1e-12 * (1.0 + s));
+    }
+}
