@@ -6,7 +6,8 @@
 //! ([`fields::Samples`]) of any dimension, and every degenerate input (different dimensions, too
 //! few samples, zero speed, non-finite values) is a typed [`MetricError`], never a panic or NaN.
 //! The time derivatives behind RFC and MJ are second-order finite differences on the (possibly
-//! uneven) time stamps, exposed as [`derivatives`].
+//! uneven) time stamps, exposed as [`derivatives`]. The [`contraction`] module audits whether a
+//! field that claims to contract actually does.
 //!
 //! ```
 //! use fields::{Samples, Trajectory};
@@ -20,6 +21,7 @@
 //! assert_eq!(metrics::dtwd(arc.states(), arc.states()).unwrap(), 0.0);
 //! ```
 
+pub mod contraction;
 mod derivatives;
 mod distance;
 

@@ -83,11 +83,14 @@ impl NcdsWeights {
         let layers = (0..n_layers)
             .map(|l| {
                 let (cols, rows) = (sizes[l], sizes[l + 1]);
-                let bound = (6.0 / (rows + cols) as f64).sqrt() * if l + 1 == n_layers { 0.1 } else { 1.0 };
+                let bound =
+                    (6.0 / (rows + cols) as f64).sqrt() * if l + 1 == n_layers { 0.1 } else { 1.0 };
                 Layer {
                     rows,
                     cols,
-                    weight: (0..rows * cols).map(|_| rng.random_range(-bound..=bound)).collect(),
+                    weight: (0..rows * cols)
+                        .map(|_| rng.random_range(-bound..=bound))
+                        .collect(),
                     bias: vec![0.0; rows],
                 }
             })
@@ -116,13 +119,21 @@ impl NcdsWeights {
         let mut width = self.dim;
         for (i, l) in self.layers.iter().enumerate() {
             if l.cols != width {
-                return bad(format!("layer {i} takes {} inputs, the previous layer gives {width}", l.cols));
+                return bad(format!(
+                    "layer {i} takes {} inputs, the previous layer gives {width}",
+                    l.cols
+                ));
             }
             if l.weight.len() != l.rows * l.cols || l.bias.len() != l.rows {
-                return bad(format!("layer {i}: weight or bias has the wrong number of entries"));
+                return bad(format!(
+                    "layer {i}: weight or bias has the wrong number of entries"
+                ));
             }
             if l.rows == 0 || l.rows > MAX_WIDTH {
-                return bad(format!("layer {i} has width {}, allowed 1..={MAX_WIDTH}", l.rows));
+                return bad(format!(
+                    "layer {i} has width {}, allowed 1..={MAX_WIDTH}",
+                    l.rows
+                ));
             }
             if l.weight.iter().chain(&l.bias).any(|v| !v.is_finite()) {
                 return bad(format!("layer {i} has non-finite parameters"));
@@ -130,13 +141,19 @@ impl NcdsWeights {
             width = l.rows;
         }
         if width != self.dim * self.dim {
-            return bad(format!("the output layer has {width} outputs, expected D² = {}", self.dim * self.dim));
+            return bad(format!(
+                "the output layer has {width} outputs, expected D² = {}",
+                self.dim * self.dim
+            ));
         }
         if self.eps_raw.len() != self.dim || self.eps_raw.iter().any(|v| !v.is_finite()) {
             return bad("eps_raw must have D finite entries".into());
         }
         if !(self.eps_floor.is_finite() && self.eps_floor > 0.0) {
-            return bad(format!("eps_floor must be positive, got {}", self.eps_floor));
+            return bad(format!(
+                "eps_floor must be positive, got {}",
+                self.eps_floor
+            ));
         }
         if self.quadrature_nodes == 0 || self.quadrature_nodes > MAX_NODES {
             return bad(format!("quadrature_nodes must be in 1..={MAX_NODES}"));
@@ -145,7 +162,8 @@ impl NcdsWeights {
         if n.goal.len() != self.dim || n.goal.iter().any(|v| !v.is_finite()) {
             return bad("the goal must have D finite entries".into());
         }
-        if !(n.scale.is_finite() && n.scale > 0.0 && n.time_scale.is_finite() && n.time_scale > 0.0) {
+        if !(n.scale.is_finite() && n.scale > 0.0 && n.time_scale.is_finite() && n.time_scale > 0.0)
+        {
             return bad("scale and time_scale must be positive".into());
         }
         Ok(())
@@ -153,12 +171,18 @@ impl NcdsWeights {
 
     /// `ε_i = eps_floor + softplus(eps_raw_i)`.
     pub fn eps(&self) -> Vec<f64> {
-        self.eps_raw.iter().map(|&r| self.eps_floor + softplus(r)).collect()
+        self.eps_raw
+            .iter()
+            .map(|&r| self.eps_floor + softplus(r))
+            .collect()
     }
 
     /// Hidden layer widths.
     pub fn hidden(&self) -> Vec<usize> {
-        self.layers[..self.layers.len() - 1].iter().map(|l| l.rows).collect()
+        self.layers[..self.layers.len() - 1]
+            .iter()
+            .map(|l| l.rows)
+            .collect()
     }
 }
 
@@ -239,7 +263,8 @@ impl<const D: usize> Ncds<D> {
         for (l, layer) in layers.iter().enumerate() {
             act = (0..layer.rows)
                 .map(|i| {
-                    let v = dot(&layer.weight[i * layer.cols..(i + 1) * layer.cols], &act) + layer.bias[i];
+                    let v = dot(&layer.weight[i * layer.cols..(i + 1) * layer.cols], &act)
+                        + layer.bias[i];
                     if l + 1 == layers.len() { v } else { v.tanh() }
                 })
                 .collect();
@@ -319,7 +344,9 @@ impl<const D: usize> Ncds<D> {
                 for i in 0..layer.rows {
                     let row = &layer.weight[i * layer.cols..(i + 1) * layer.cols];
                     let v = dot(row, &act[..width]) + layer.bias[i];
-                    let (y, dy) = if l == last { (v, 1.0) } else {
+                    let (y, dy) = if l == last {
+                        (v, 1.0)
+                    } else {
                         let y = v.tanh();
                         (y, 1.0 - y * y)
                     };
@@ -358,7 +385,9 @@ impl<const D: usize> VectorField<D> for Ncds<D> {
         if v.iter().all(|c| c.is_finite()) {
             Ok(v)
         } else {
-            Err(FieldError::NonFiniteOutput { what: "the NCDS velocity" })
+            Err(FieldError::NonFiniteOutput {
+                what: "the NCDS velocity",
+            })
         }
     }
 

@@ -26,7 +26,11 @@ mod tests {
             assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-14);
             assert!(t.windows(2).all(|p| p[0] < p[1]) && t[0] > 0.0 && t[n - 1] < 1.0);
             for degree in 0..2 * n {
-                let quad: f64 = t.iter().zip(&w).map(|(t, w)| w * t.powi(degree as i32)).sum();
+                let quad: f64 = t
+                    .iter()
+                    .zip(&w)
+                    .map(|(t, w)| w * t.powi(degree as i32))
+                    .sum();
                 let exact = 1.0 / (degree as f64 + 1.0);
                 assert!((quad - exact).abs() < 1e-13, "n={n} degree={degree}");
             }

@@ -104,15 +104,22 @@ impl TrainingSet {
     /// Builds the pairs from demonstrations (all of one dimension, at least two samples each).
     pub fn new(demos: &[Trajectory], config: &TrainConfig) -> Result<Self, NcdsError> {
         let bad = |m: String| NcdsError::InvalidData(m);
-        let first = demos.first().ok_or_else(|| bad("no demonstrations".into()))?;
+        let first = demos
+            .first()
+            .ok_or_else(|| bad("no demonstrations".into()))?;
         let dim = first.dim();
         let mut resampled = Vec::with_capacity(demos.len());
         for (i, d) in demos.iter().enumerate() {
             if d.dim() != dim {
-                return Err(bad(format!("demonstration {i} has dimension {}, not {dim}", d.dim())));
+                return Err(bad(format!(
+                    "demonstration {i} has dimension {}, not {dim}",
+                    d.dim()
+                )));
             }
             let d = match config.resample {
-                Some(n) => d.resample(n).map_err(|e| bad(format!("demonstration {i}: {e}")))?,
+                Some(n) => d
+                    .resample(n)
+                    .map_err(|e| bad(format!("demonstration {i}: {e}")))?,
                 None if d.len() >= 2 => d.clone(),
                 None => return Err(bad(format!("demonstration {i} has fewer than 2 samples"))),
             };
@@ -141,7 +148,11 @@ impl TrainingSet {
         let time_scale = total_time / total_steps as f64;
         let mut set = Self {
             dim,
-            normalisation: Normalisation { goal: goal.clone(), scale, time_scale },
+            normalisation: Normalisation {
+                goal: goal.clone(),
+                scale,
+                time_scale,
+            },
             states: Vec::new(),
             velocities: Vec::new(),
             directions: Vec::new(),
@@ -150,18 +161,28 @@ impl TrainingSet {
         for d in &resampled {
             let n = d.len();
             let norm = |i: usize| -> Vec<f64> {
-                d.states().get(i).iter().zip(&goal).map(|(v, g)| (v - g) / scale).collect()
+                d.states()
+                    .get(i)
+                    .iter()
+                    .zip(&goal)
+                    .map(|(v, g)| (v - g) / scale)
+                    .collect()
             };
             let mut push = |a: &[f64], b: &[f64], ds: f64| {
                 let diff: Vec<f64> = b.iter().zip(a).map(|(b, a)| b - a).collect();
                 let len = diff.iter().map(|v| v * v).sum::<f64>().sqrt();
                 set.states.extend_from_slice(a);
                 set.velocities.extend(diff.iter().map(|v| v / ds));
-                set.directions.extend(diff.iter().map(|v| if len > 1e-12 { v / len } else { 0.0 }));
+                set.directions
+                    .extend(diff.iter().map(|v| if len > 1e-12 { v / len } else { 0.0 }));
                 set.steps.push(ds);
             };
             for i in 0..n - 1 {
-                push(&norm(i), &norm(i + 1), (d.times()[i + 1] - d.times()[i]) / time_scale);
+                push(
+                    &norm(i),
+                    &norm(i + 1),
+                    (d.times()[i + 1] - d.times()[i]) / time_scale,
+                );
             }
             let end = norm(n - 1);
             for _ in 0..config.repeat_final {
@@ -208,11 +229,16 @@ impl Graph {
     /// `f(x)` for a batch `x` of shape `(B, D)`.
     fn forward(&self, p: &Params, x: &Tensor) -> candle_core::Result<Tensor> {
         let (b, d) = x.dims2()?;
-        let c = x.unsqueeze(1)?.broadcast_mul(&self.nodes)?.reshape((b * self.k, d))?;
+        let c = x
+            .unsqueeze(1)?
+            .broadcast_mul(&self.nodes)?
+            .reshape((b * self.k, d))?;
         let mut h = c;
         let last = p.weights.len() - 1;
         for (l, (w, bias)) in p.weights.iter().zip(&p.biases).enumerate() {
-            h = h.matmul(&w.as_tensor().t()?)?.broadcast_add(bias.as_tensor())?;
+            h = h
+                .matmul(&w.as_tensor().t()?)?
+                .broadcast_add(bias.as_tensor())?;
             if l < last {
                 h = h.tanh()?;
             }
@@ -231,7 +257,10 @@ impl Graph {
             return eps.zeros_like()?.sum_all();
         }
         let first = eps.narrow(0, 0, 1)?;
-        eps.narrow(0, 1, self.dim - 1)?.broadcast_sub(&first)?.sqr()?.sum_all()
+        eps.narrow(0, 1, self.dim - 1)?
+            .broadcast_sub(&first)?
+            .sqr()?
+            .sum_all()
     }
 }
 
@@ -250,7 +279,11 @@ pub fn train(
     if config.epochs == 0 || config.batch_size == 0 || config.decay_every == 0 {
         return bad("epochs, batch_size and decay_every must be positive");
     }
-    if !(config.learning_rate > 0.0 && config.noise_std >= 0.0 && config.beta_eps >= 0.0 && config.beta_noise >= 0.0) {
+    if !(config.learning_rate > 0.0
+        && config.noise_std >= 0.0
+        && config.beta_eps >= 0.0
+        && config.beta_noise >= 0.0)
+    {
         return bad("learning_rate must be positive; noise_std and the betas non-negative");
     }
     let data = TrainingSet::new(demos, config)?;
@@ -264,7 +297,11 @@ pub fn train(
         config.seed,
     )?;
     let dev = Device::Cpu;
-    let dtype = if config.double_precision { DType::F64 } else { DType::F32 };
+    let dtype = if config.double_precision {
+        DType::F64
+    } else {
+        DType::F32
+    };
     let tensor = |v: &[f64], shape: &[usize]| -> candle_core::Result<Tensor> {
         Tensor::from_slice(v, shape, &dev)?.to_dtype(dtype)
     };
@@ -283,7 +320,8 @@ pub fn train(
     };
     let k = config.quadrature_nodes;
     let (t, w) = gauss_legendre_unit(
-        std::num::NonZeroUsize::new(k).ok_or_else(|| NcdsError::InvalidConfig("no quadrature nodes".into()))?,
+        std::num::NonZeroUsize::new(k)
+            .ok_or_else(|| NcdsError::InvalidConfig("no quadrature nodes".into()))?,
     );
     let graph = Graph {
         nodes: tensor(&t, &[1, k, 1])?,
@@ -297,12 +335,20 @@ pub fn train(
     vars.push(params.eps_raw.clone());
     let mut opt = AdamW::new(
         vars,
-        ParamsAdamW { lr: config.learning_rate, weight_decay: 0.0, ..ParamsAdamW::default() },
+        ParamsAdamW {
+            lr: config.learning_rate,
+            weight_decay: 0.0,
+            ..ParamsAdamW::default()
+        },
     )?;
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed.wrapping_add(0x5eed));
     let n = data.len();
     let mut order: Vec<usize> = (0..n).collect();
-    let mut report = TrainReport { loss_history: Vec::with_capacity(config.epochs), final_components: [0.0; 3], samples: n };
+    let mut report = TrainReport {
+        loss_history: Vec::with_capacity(config.epochs),
+        final_components: [0.0; 3],
+        samples: n,
+    };
     let (mut xb, mut vb, mut xnb, mut vnb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for epoch in 0..config.epochs {
         let decays = (epoch / config.decay_every) as i32;
@@ -342,7 +388,8 @@ pub fn train(
                 l_jac.zeros_like()?
             };
             let l_eps = graph.eps_loss(&params)?;
-            let total = ((&l_jac + l_noise.affine(config.beta_noise, 0.0)?)? + l_eps.affine(config.beta_eps, 0.0)?)?;
+            let total = ((&l_jac + l_noise.affine(config.beta_noise, 0.0)?)?
+                + l_eps.affine(config.beta_eps, 0.0)?)?;
             let value = total.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             if !value.is_finite() {
                 return Err(NcdsError::NonFiniteLoss { epoch, batch });
@@ -358,15 +405,29 @@ pub fn train(
         progress(epoch, sums[0]);
     }
     let export = |v: &Var| -> candle_core::Result<Vec<f64>> {
-        v.as_tensor().to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()
+        v.as_tensor()
+            .to_dtype(DType::F64)?
+            .flatten_all()?
+            .to_vec1::<f64>()
     };
     let layers = init
         .layers
         .iter()
         .zip(params.weights.iter().zip(&params.biases))
-        .map(|(l, (w, b))| Ok(Layer { rows: l.rows, cols: l.cols, weight: export(w)?, bias: export(b)? }))
+        .map(|(l, (w, b))| {
+            Ok(Layer {
+                rows: l.rows,
+                cols: l.cols,
+                weight: export(w)?,
+                bias: export(b)?,
+            })
+        })
         .collect::<candle_core::Result<Vec<_>>>()?;
-    let weights = NcdsWeights { layers, eps_raw: export(&params.eps_raw)?, ..init };
+    let weights = NcdsWeights {
+        layers,
+        eps_raw: export(&params.eps_raw)?,
+        ..init
+    };
     weights.validate()?;
     Ok((weights, report))
 }
@@ -384,13 +445,22 @@ pub fn reference_forward(
     let m = points.len() / dim;
     let var = |v: &[f64], shape: &[usize]| Var::from_tensor(&Tensor::from_slice(v, shape, &dev)?);
     let params = Params {
-        weights: weights.layers.iter().map(|l| var(&l.weight, &[l.rows, l.cols])).collect::<candle_core::Result<_>>()?,
-        biases: weights.layers.iter().map(|l| var(&l.bias, &[l.rows])).collect::<candle_core::Result<_>>()?,
+        weights: weights
+            .layers
+            .iter()
+            .map(|l| var(&l.weight, &[l.rows, l.cols]))
+            .collect::<candle_core::Result<_>>()?,
+        biases: weights
+            .layers
+            .iter()
+            .map(|l| var(&l.bias, &[l.rows]))
+            .collect::<candle_core::Result<_>>()?,
         eps_raw: var(&weights.eps_raw, &[dim])?,
     };
     let k = weights.quadrature_nodes;
     let (t, w) = gauss_legendre_unit(
-        std::num::NonZeroUsize::new(k).ok_or_else(|| NcdsError::InvalidModel("no quadrature nodes".into()))?,
+        std::num::NonZeroUsize::new(k)
+            .ok_or_else(|| NcdsError::InvalidModel("no quadrature nodes".into()))?,
     );
     let graph = Graph {
         nodes: Tensor::from_slice(&t, (1, k, 1), &dev)?,

@@ -7,13 +7,21 @@ use crate::train::reference_forward;
 use proptest::prelude::{ProptestConfig, prop_assert, proptest};
 
 fn norm2() -> Normalisation {
-    Normalisation { goal: vec![1.0, -2.0], scale: 40.0, time_scale: 0.005 }
+    Normalisation {
+        goal: vec![1.0, -2.0],
+        scale: 40.0,
+        time_scale: 0.005,
+    }
 }
 
 /// A network with weights large enough that `G` matters (the initial output layer is scaled
 /// down): the output layer is multiplied by 10 and the biases are randomised.
 fn weights(dim: usize, hidden: &[usize], nodes: usize, seed: u64) -> NcdsWeights {
-    let norm = Normalisation { goal: vec![0.5; dim], scale: 3.0, time_scale: 0.01 };
+    let norm = Normalisation {
+        goal: vec![0.5; dim],
+        scale: 3.0,
+        time_scale: 0.01,
+    };
     let mut w = NcdsWeights::initial(dim, hidden, nodes, 1e-3, norm, seed).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 1);
     let last = w.layers.len() - 1;
@@ -21,7 +29,10 @@ fn weights(dim: usize, hidden: &[usize], nodes: usize, seed: u64) -> NcdsWeights
         if l == last {
             layer.weight.iter_mut().for_each(|v| *v *= 10.0);
         }
-        layer.bias.iter_mut().for_each(|b| *b = rng.random_range(-0.5..0.5));
+        layer
+            .bias
+            .iter_mut()
+            .for_each(|b| *b = rng.random_range(-0.5..0.5));
     }
     w.eps_raw = (0..dim).map(|i| -1.0 + 0.3 * i as f64).collect();
     w
@@ -34,7 +45,11 @@ fn random_points(dim: usize, n: usize, seed: u64) -> Vec<f64> {
 
 #[test]
 fn inference_matches_candle_forward_pass_in_f64() {
-    for (dim, hidden, nodes) in [(2, vec![100, 100], 8), (3, vec![20, 30, 10], 5), (7, vec![64, 64], 4)] {
+    for (dim, hidden, nodes) in [
+        (2, vec![100, 100], 8),
+        (3, vec![20, 30, 10], 5),
+        (7, vec![64, 64], 4),
+    ] {
         let w = weights(dim, &hidden, nodes, 11);
         let pts = random_points(dim, 50, 3);
         let (f_ref, _) = reference_forward(&w, &pts, &vec![0.0; pts.len()]).unwrap();
@@ -52,7 +67,11 @@ fn max_diff_for<const D: usize>(w: &NcdsWeights, pts: &[f64], f_ref: &[f64]) -> 
     let m = Ncds::<D>::new(w).unwrap();
     pts.chunks(D)
         .zip(f_ref.chunks(D))
-        .map(|(p, r)| (m.velocity_normalised(&Vector::<D>::from_column_slice(p)) - Vector::<D>::from_column_slice(r)).amax())
+        .map(|(p, r)| {
+            (m.velocity_normalised(&Vector::<D>::from_column_slice(p))
+                - Vector::<D>::from_column_slice(r))
+            .amax()
+        })
         .fold(0.0, f64::max)
 }
 
@@ -70,7 +89,12 @@ fn jacobian_matches_candle_autodiff_and_finite_differences() {
             ct[i] = 1.0;
             let (_, grad) = reference_forward(&w, p, &ct).unwrap();
             for c in 0..3 {
-                assert!((j[(i, c)] - grad[c]).abs() < 1e-10, "row {i} col {c}: {} vs {}", j[(i, c)], grad[c]);
+                assert!(
+                    (j[(i, c)] - grad[c]).abs() < 1e-10,
+                    "row {i} col {c}: {} vs {}",
+                    j[(i, c)],
+                    grad[c]
+                );
             }
         }
         let fd = fields::fd::jacobian(|x| m.velocity_normalised(x), &q, 1e-6);
@@ -94,7 +118,10 @@ fn physical_units_and_goal() {
     let fd = fields::fd::jacobian_of_field(&m, &x, 1e-4).unwrap();
     assert!((j - fd).amax() < 1e-5 * j.amax());
     assert!((m.claimed_rate().unwrap() - m.eps().min() / 0.005).abs() < 1e-12);
-    assert_eq!(m.velocity(&Vector::<2>::new(f64::NAN, 0.0)), Err(FieldError::NonFiniteInput));
+    assert_eq!(
+        m.velocity(&Vector::<2>::new(f64::NAN, 0.0)),
+        Err(FieldError::NonFiniteInput)
+    );
 }
 
 #[test]
@@ -120,7 +147,10 @@ fn invalid_weights_are_rejected_with_a_reason() {
         let e = Ncds::<2>::new(&w).unwrap_err().to_string();
         assert!(e.contains(needle), "{e} does not mention {needle}");
     };
-    check(&|w| w.layers[1].weight.pop().map(|_| ()).unwrap_or(()), "wrong number");
+    check(
+        &|w| w.layers[1].weight.pop().map(|_| ()).unwrap_or(()),
+        "wrong number",
+    );
     check(&|w| w.layers[0].weight[0] = f64::NAN, "non-finite");
     check(&|w| w.layers.truncate(1), "hidden layer");
     check(&|w| w.eps_floor = 0.0, "eps_floor");
@@ -128,7 +158,12 @@ fn invalid_weights_are_rejected_with_a_reason() {
     check(&|w| w.quadrature_nodes = MAX_NODES + 1, "quadrature");
     check(&|w| w.normalisation.scale = -1.0, "scale");
     check(&|w| w.eps_raw.push(0.0), "eps_raw");
-    assert!(Ncds::<3>::new(&good).unwrap_err().to_string().contains("D = 2"));
+    assert!(
+        Ncds::<3>::new(&good)
+            .unwrap_err()
+            .to_string()
+            .contains("D = 2")
+    );
     let wide = NcdsWeights::initial(2, &[MAX_WIDTH + 1], 4, 1e-3, norm2(), 0);
     assert!(wide.is_err());
 }
