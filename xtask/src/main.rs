@@ -17,6 +17,12 @@ use eval::lasa::{LasaDataset, SHAPES};
 use eval::trajectory_csv::{self, TrajectoryFile};
 use indicatif::{ProgressBar, ProgressStyle};
 
+/// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
+/// large ones to the kernel each time (page faults and TLB shootdowns took a third of training
+/// time). mimalloc keeps them.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "cargo xtask",
@@ -66,6 +72,29 @@ enum Cmd {
         #[arg(long)]
         demo: usize,
         /// Output CSV file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Learn LASA skills as NCDS: train (cached), reproduce, audit contraction, plot.
+    TrainNcds {
+        #[command(flatten)]
+        source: LasaSource,
+        /// Shape name (case-insensitive), or `all` for the 30 shapes.
+        #[arg(long)]
+        shape: String,
+        /// Training epochs (paper: 1000).
+        #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
+        epochs: usize,
+        /// Seed of initialisation, shuffling and noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Mini-batch size.
+        #[arg(long, default_value_t = ncds::TrainConfig::default().batch_size)]
+        batch_size: usize,
+        /// Standard deviation of the orthogonal noise of L_noise (normalised units).
+        #[arg(long, default_value_t = ncds::TrainConfig::default().noise_std)]
+        noise_std: f64,
+        /// Output directory: DIR/<shape>/{model.json, model.safetensors, report.json, reproductions.csv, field.svg}.
         #[arg(long)]
         out: PathBuf,
     },
@@ -189,6 +218,92 @@ fn main() -> Result<()> {
             };
             write(&out, &trajectory_csv::render(&file))?;
             println!("wrote {} demo {demo} to {}", shape.name, out.display());
+        }
+        Cmd::TrainNcds {
+            source,
+            shape,
+            epochs,
+            seed,
+            batch_size,
+            noise_std,
+            out,
+        } => {
+            let data = lasa(&source)?;
+            let names: Vec<&str> = if shape.eq_ignore_ascii_case("all") {
+                SHAPES.to_vec()
+            } else {
+                vec![eval::lasa::resolve_name(&shape)?]
+            };
+            let config = eval::skill::SkillConfig {
+                train: ncds::TrainConfig {
+                    epochs,
+                    seed,
+                    batch_size,
+                    noise_std,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let mut reports = Vec::new();
+            for (k, name) in names.iter().enumerate() {
+                let shape = data.load(name)?;
+                let dir = out.join(shape.name);
+                let bar = ProgressBar::new(epochs as u64).with_style(
+                    ProgressStyle::with_template(
+                        "{prefix:>18} {bar:30} {pos}/{len} epochs {msg} [{elapsed}<{eta}]",
+                    )
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                );
+                bar.set_prefix(format!("{} ({}/{})", shape.name, k + 1, names.len()));
+                let run = eval::skill::run(&shape, &config, &dir, &mut |epoch, loss| {
+                    bar.set_position(epoch as u64 + 1);
+                    bar.set_message(format!("loss {loss:.3e}"));
+                })?;
+                bar.finish_and_clear();
+                let r = &run.report;
+                write(&dir.join("report.json"), &serde_json::to_string_pretty(r)?)?;
+                write(
+                    &dir.join("reproductions.csv"),
+                    &eval::skill::reproductions_csv(&run.rollouts),
+                )?;
+                let demos: Vec<&fields::Trajectory> =
+                    shape.demos.iter().map(|d| &d.trajectory).collect();
+                eval::plot::field_svg(
+                    &dir.join("field.svg"),
+                    &format!(
+                        "NCDS {}: field (gray), demos (black), reproductions (blue)",
+                        shape.name
+                    ),
+                    &run.model,
+                    &r.extent,
+                    &demos,
+                    &run.rollouts,
+                )?;
+                println!(
+                    "{:<16} {} loss {:.3e} | repro {:.2} % (spread {:.2} %) end {:.3} % | audit: grid λmax {:.3} 1/s, {:.1} % ≥ 0; pairs rate min {:.2} 1/s, growth {:.2} | {:.1} s",
+                    shape.name,
+                    if r.cache_hit { "cached " } else { "trained" },
+                    r.final_loss,
+                    100.0 * r.mean_dtw_rel,
+                    100.0 * r.demo_spread,
+                    100.0 * r.max_end_rel,
+                    r.audit.grid_max,
+                    100.0 * r.audit.grid_fraction_non_negative,
+                    r.audit.pair_rate_min,
+                    r.audit.pair_max_growth,
+                    r.train_seconds,
+                );
+                reports.push(run.report);
+            }
+            if reports.len() > 1 {
+                let md = eval::skill::summary_markdown(&reports);
+                write(&out.join("summary.md"), &md)?;
+                write(
+                    &out.join("summary.json"),
+                    &serde_json::to_string_pretty(&reports)?,
+                )?;
+                print!("{md}");
+            }
         }
         Cmd::Metrics {
             base,

@@ -17,6 +17,9 @@
 
 pub mod files;
 pub mod lasa;
+pub mod model_file;
+pub mod plot;
 pub mod report;
+pub mod skill;
 pub mod summary;
 pub mod trajectory_csv;
