@@ -22,11 +22,13 @@
 //! ```
 
 mod error;
+mod fast;
 mod model;
 mod quadrature;
+mod tanh_op;
 mod train;
 
 pub use error::NcdsError;
-pub use model::{Layer, MAX_NODES, MAX_WIDTH, Ncds, NcdsWeights, Normalisation};
+pub use model::{LANES, Layer, MAX_NODES, MAX_WIDTH, Ncds, NcdsWeights, Normalisation};
 pub use quadrature::gauss_legendre_unit;
 pub use train::{TrainConfig, TrainReport, TrainingSet, reference_forward, train};

@@ -7,12 +7,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::NcdsError;
+use crate::fast;
 use crate::quadrature::gauss_legendre_unit;
 
 /// Widest layer the allocation-free inference path supports.
 pub const MAX_WIDTH: usize = 256;
 /// Most quadrature nodes the allocation-free inference path supports.
 pub const MAX_NODES: usize = 16;
+/// Quadrature nodes evaluated together by the inference path.
+pub const LANES: usize = 8;
 
 /// How states and time are normalised for the network: `q = (x − goal) / scale` and
 /// `s = t / time_scale`, so the goal is the origin, the data lie in `[−1, 1]^D` and one unit of
@@ -193,6 +196,9 @@ pub struct Ncds<const D: usize> {
     eps: Vector<D>,
     nodes: Vec<f64>,
     node_weights: Vec<f64>,
+    /// Nodes and weights in blocks of [`LANES`], padded with weight 0.
+    lane_nodes: Vec<[f64; LANES]>,
+    lane_weights: Vec<[f64; LANES]>,
     goal: Vector<D>,
 }
 
@@ -227,7 +233,16 @@ impl<const D: usize> Ncds<D> {
         let n = NonZeroUsize::new(weights.quadrature_nodes)
             .ok_or_else(|| NcdsError::InvalidModel("no quadrature nodes".into()))?;
         let (nodes, node_weights) = gauss_legendre_unit(n);
+        let blocks = nodes.len().div_ceil(LANES);
+        let mut lane_nodes = vec![[0.0; LANES]; blocks];
+        let mut lane_weights = vec![[0.0; LANES]; blocks];
+        for (k, (&t, &w)) in nodes.iter().zip(&node_weights).enumerate() {
+            lane_nodes[k / LANES][k % LANES] = t;
+            lane_weights[k / LANES][k % LANES] = w;
+        }
         Ok(Self {
+            lane_nodes,
+            lane_weights,
             eps: Vector::<D>::from_vec(weights.eps()),
             goal: Vector::<D>::from_column_slice(&weights.normalisation.goal),
             weights: weights.clone(),
@@ -273,47 +288,62 @@ impl<const D: usize> Ncds<D> {
     }
 
     /// The velocity in normalised units, `f(q) = Σ_k w_k Ĵ(t_k q) q` with
-    /// `Ĵ = −(GᵀG + diag ε)`. Allocation-free: all nodes go through each layer together.
+    /// `Ĵ = −(GᵀG + diag ε)`. Allocation-free. The nodes go through the network in blocks of
+    /// [`LANES`], stored feature-major (`act[feature · LANES + lane]`), so every weight is
+    /// loaded once per block and the inner loops vectorise.
     pub fn velocity_normalised(&self, q: &Vector<D>) -> Vector<D> {
-        let k = self.nodes.len();
-        let mut buf_a = [0.0; MAX_WIDTH * MAX_NODES];
-        let mut buf_b = [0.0; MAX_WIDTH * MAX_NODES];
         let layers = &self.weights.layers;
-        // First layer: W₀(t q) = t (W₀ q), so one product serves every node.
-        let first = &layers[0];
-        for i in 0..first.rows {
-            let wq = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
-            for (n, &t) in self.nodes.iter().enumerate() {
-                buf_a[n * first.rows + i] = (t * wq + first.bias[i]).tanh();
-            }
-        }
-        let (mut input, mut output) = (&mut buf_a, &mut buf_b);
         let last = layers.len() - 1;
-        for (l, layer) in layers.iter().enumerate().skip(1) {
-            let (rows, cols) = (layer.rows, layer.cols);
-            for i in 0..rows {
-                let row = &layer.weight[i * cols..(i + 1) * cols];
-                for n in 0..k {
-                    let v = dot(row, &input[n * cols..(n + 1) * cols]) + layer.bias[i];
-                    output[n * rows + i] = if l == last { v } else { v.tanh() };
-                }
-            }
-            std::mem::swap(&mut input, &mut output);
-        }
         let mut s = Vector::<D>::zeros();
-        for n in 0..k {
-            let g = &input[n * D * D..(n + 1) * D * D];
-            let mut u = [0.0; D];
-            for (i, ui) in u.iter_mut().enumerate() {
-                *ui = dot(&g[i * D..(i + 1) * D], q.as_slice());
-            }
-            let w = self.node_weights[n];
-            for j in 0..D {
-                let mut acc = 0.0;
-                for (i, ui) in u.iter().enumerate() {
-                    acc += g[i * D + j] * ui;
+        let mut buf_a = [0.0; MAX_WIDTH * LANES];
+        let mut buf_b = [0.0; MAX_WIDTH * LANES];
+        for (t_block, w_block) in self.lane_nodes.iter().zip(&self.lane_weights) {
+            // First layer: W₀(t q) = t (W₀ q), so one product serves every node.
+            let first = &layers[0];
+            for i in 0..first.rows {
+                let wq = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
+                let out = &mut buf_a[i * LANES..(i + 1) * LANES];
+                for lane in 0..LANES {
+                    out[lane] = fast::tanh(t_block[lane] * wq + first.bias[i]);
                 }
-                s[j] += w * acc;
+            }
+            let (mut input, mut output) = (&mut buf_a, &mut buf_b);
+            for (l, layer) in layers.iter().enumerate().skip(1) {
+                let cols = layer.cols;
+                for i in 0..layer.rows {
+                    let row = &layer.weight[i * cols..(i + 1) * cols];
+                    let mut acc = [layer.bias[i]; LANES];
+                    for (c, &w) in row.iter().enumerate() {
+                        let x = &input[c * LANES..(c + 1) * LANES];
+                        for lane in 0..LANES {
+                            acc[lane] += w * x[lane];
+                        }
+                    }
+                    let out = &mut output[i * LANES..(i + 1) * LANES];
+                    if l == last {
+                        out.copy_from_slice(&acc);
+                    } else {
+                        for lane in 0..LANES {
+                            out[lane] = fast::tanh(acc[lane]);
+                        }
+                    }
+                }
+                std::mem::swap(&mut input, &mut output);
+            }
+            // input[(r·D + c)·LANES + lane] = G_lane[r][c]; accumulate w·Gᵀ(G q).
+            for lane in 0..LANES {
+                let w = w_block[lane];
+                if w == 0.0 {
+                    continue;
+                }
+                let g = |r: usize, c: usize| input[(r * D + c) * LANES + lane];
+                let mut u = [0.0; D];
+                for (r, ur) in u.iter_mut().enumerate() {
+                    *ur = (0..D).map(|c| g(r, c) * q[c]).sum();
+                }
+                for c in 0..D {
+                    s[c] += w * (0..D).map(|r| g(r, c) * u[r]).sum::<f64>();
+                }
             }
         }
         -(s + self.eps.component_mul(q))
@@ -347,7 +377,7 @@ impl<const D: usize> Ncds<D> {
                     let (y, dy) = if l == last {
                         (v, 1.0)
                     } else {
-                        let y = v.tanh();
+                        let y = fast::tanh(v);
                         (y, 1.0 - y * y)
                     };
                     next[i] = y;

@@ -240,7 +240,7 @@ impl Graph {
                 .matmul(&w.as_tensor().t()?)?
                 .broadcast_add(bias.as_tensor())?;
             if l < last {
-                h = h.tanh()?;
+                h = h.apply_op1(crate::tanh_op::Tanh)?;
             }
         }
         let g = h.reshape((b, self.k, d, d))?;
