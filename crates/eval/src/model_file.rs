@@ -203,6 +203,7 @@ pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
             bias: read(&format!("layer{i}.bias"), &[rows])?,
         });
     }
+    let eps_raw = read("eps_raw", &[meta.dim])?;
     let expected = 2 * layers.len() + 1;
     if st.names().len() != expected {
         return Err(invalid(
@@ -217,7 +218,7 @@ pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
     let weights = NcdsWeights {
         dim: meta.dim,
         layers,
-        eps_raw: read("eps_raw", &[meta.dim])?,
+        eps_raw,
         eps_floor: meta.eps_floor,
         quadrature_nodes: meta.quadrature_nodes,
         normalisation: Normalisation {
