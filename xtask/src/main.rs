@@ -94,6 +94,9 @@ enum Cmd {
         /// Standard deviation of the orthogonal noise of L_noise (normalised units).
         #[arg(long, default_value_t = ncds::TrainConfig::default().noise_std)]
         noise_std: f64,
+        /// Lower bound of every ε_i (normalised units per demonstration step).
+        #[arg(long, default_value_t = ncds::TrainConfig::default().eps_floor)]
+        eps_floor: f64,
         /// Output directory: DIR/<shape>/{model.json, model.safetensors, report.json, reproductions.csv, field.svg}.
         #[arg(long)]
         out: PathBuf,
@@ -226,6 +229,7 @@ fn main() -> Result<()> {
             seed,
             batch_size,
             noise_std,
+            eps_floor,
             out,
         } => {
             let data = lasa(&source)?;
@@ -240,6 +244,7 @@ fn main() -> Result<()> {
                     seed,
                     batch_size,
                     noise_std,
+                    eps_floor,
                     ..Default::default()
                 },
                 ..Default::default()

@@ -82,27 +82,15 @@ fn dtw_rel(a: &Samples, demo: &Samples, size: f64) -> Result<f64> {
 /// For each demonstration, the per-point DTW distance (relative to the extent) to its nearest
 /// other demonstration: the demonstrations' own spread.
 pub fn demo_spread(shape: &Shape, ext: &Extent) -> Result<Vec<f64>> {
-    let n = shape.demos.len();
-    let mut d = vec![vec![0.0; n]; n];
-    for i in 0..n {
-        for j in i + 1..n {
-            let v = dtw_rel(
-                shape.demos[i].trajectory.states(),
-                shape.demos[j].trajectory.states(),
-                ext.size,
-            )?;
-            d[i][j] = v;
-            d[j][i] = v;
+    let mut nearest = vec![f64::INFINITY; shape.demos.len()];
+    for (i, a) in shape.demos.iter().enumerate() {
+        for (j, b) in shape.demos.iter().enumerate().skip(i + 1) {
+            let v = dtw_rel(a.trajectory.states(), b.trajectory.states(), ext.size)?;
+            nearest[i] = nearest[i].min(v);
+            nearest[j] = nearest[j].min(v);
         }
     }
-    Ok((0..n)
-        .map(|i| {
-            (0..n)
-                .filter(|&j| j != i)
-                .map(|j| d[i][j])
-                .fold(f64::INFINITY, f64::min)
-        })
-        .collect())
+    Ok(nearest)
 }
 
 /// Identifies a training run: model format, config and the exact data.

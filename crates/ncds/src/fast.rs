@@ -2,8 +2,8 @@
 //! the quadrature nodes, accurate to a few units in the last place (tested against `f64::tanh`).
 
 const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵², for round-to-nearest by addition
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = 0.693_147_180_369_123_8; // ln 2 rounded to 32 significant bits
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 − LN2_HI
 
 /// `e^y` for `y ∈ [−60, 0]`: `y = n ln 2 + r` with `|r| ≤ ln 2 / 2`, `e^r` by its Taylor
 /// polynomial of degree 12 (truncation below 2e-16), `2ⁿ` assembled from the exponent bits.

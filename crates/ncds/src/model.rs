@@ -101,7 +101,7 @@ impl NcdsWeights {
         let w = Self {
             dim,
             layers,
-            eps_raw: vec![-4.0; dim],
+            eps_raw: vec![-8.0; dim],
             eps_floor,
             quadrature_nodes,
             normalisation,

@@ -54,7 +54,7 @@ impl Default for TrainConfig {
         Self {
             hidden: vec![100, 100],
             quadrature_nodes: 8,
-            eps_floor: 1e-3,
+            eps_floor: 1e-5,
             epochs: 1000,
             learning_rate: 1e-3,
             decay_every: 250,
@@ -62,7 +62,7 @@ impl Default for TrainConfig {
             batch_size: 1000,
             beta_eps: 1e-3,
             beta_noise: 1.0,
-            noise_std: 0.01,
+            noise_std: 0.001,
             resample: Some(1000),
             repeat_final: 0,
             seed: 0,
