@@ -220,6 +220,54 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+/// Rows of a layer computed together: 4 rows × [`LANES`] nodes give eight independent
+/// accumulator chains, enough to hide the latency of the multiply-adds.
+const ROWS: usize = 4;
+
+/// `output[i·LANES + lane] = act(Σ_c W[i][c] · input[c·LANES + lane] + b[i])` for one block.
+#[inline]
+fn dense_block(layer: &Layer, input: &[f64], output: &mut [f64], tanh: bool) {
+    let cols = layer.cols;
+    let mut i = 0;
+    while i < layer.rows {
+        let n = ROWS.min(layer.rows - i);
+        let mut acc = [[0.0; LANES]; ROWS];
+        for (r, a) in acc.iter_mut().enumerate().take(n) {
+            *a = [layer.bias[i + r]; LANES];
+        }
+        if n == ROWS {
+            let rows: [&[f64]; ROWS] =
+                std::array::from_fn(|r| &layer.weight[(i + r) * cols..(i + r + 1) * cols]);
+            for c in 0..cols {
+                let x = &input[c * LANES..(c + 1) * LANES];
+                for r in 0..ROWS {
+                    let w = rows[r][c];
+                    for lane in 0..LANES {
+                        acc[r][lane] += w * x[lane];
+                    }
+                }
+            }
+        } else {
+            for (r, a) in acc.iter_mut().enumerate().take(n) {
+                let row = &layer.weight[(i + r) * cols..(i + r + 1) * cols];
+                for (c, &w) in row.iter().enumerate() {
+                    let x = &input[c * LANES..(c + 1) * LANES];
+                    for lane in 0..LANES {
+                        a[lane] += w * x[lane];
+                    }
+                }
+            }
+        }
+        for (r, a) in acc.iter().enumerate().take(n) {
+            let out = &mut output[(i + r) * LANES..(i + r + 1) * LANES];
+            for lane in 0..LANES {
+                out[lane] = if tanh { fast::tanh(a[lane]) } else { a[lane] };
+            }
+        }
+        i += n;
+    }
+}
+
 impl<const D: usize> Ncds<D> {
     /// Builds the inference model; `weights.dim` must be `D`.
     pub fn new(weights: &NcdsWeights) -> Result<Self, NcdsError> {
@@ -309,25 +357,12 @@ impl<const D: usize> Ncds<D> {
             }
             let (mut input, mut output) = (&mut buf_a, &mut buf_b);
             for (l, layer) in layers.iter().enumerate().skip(1) {
-                let cols = layer.cols;
-                for i in 0..layer.rows {
-                    let row = &layer.weight[i * cols..(i + 1) * cols];
-                    let mut acc = [layer.bias[i]; LANES];
-                    for (c, &w) in row.iter().enumerate() {
-                        let x = &input[c * LANES..(c + 1) * LANES];
-                        for lane in 0..LANES {
-                            acc[lane] += w * x[lane];
-                        }
-                    }
-                    let out = &mut output[i * LANES..(i + 1) * LANES];
-                    if l == last {
-                        out.copy_from_slice(&acc);
-                    } else {
-                        for lane in 0..LANES {
-                            out[lane] = fast::tanh(acc[lane]);
-                        }
-                    }
-                }
+                dense_block(
+                    layer,
+                    &input[..layer.cols * LANES],
+                    &mut output[..layer.rows * LANES],
+                    l != last,
+                );
                 std::mem::swap(&mut input, &mut output);
             }
             // input[(r·D + c)·LANES + lane] = G_lane[r][c]; accumulate w·Gᵀ(G q).
