@@ -101,6 +101,12 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Collect the report.json files of earlier train-ncds runs under DIR into DIR/summary.{md,json}.
+    NcdsSummary {
+        /// The --out directory of train-ncds.
+        #[arg(long)]
+        dir: PathBuf,
+    },
     /// Score a modulated trajectory against a base trajectory (CSV files, see docs/metrics.md).
     Metrics {
         /// Base (obstacle-free) trajectory: columns t,x0,x1,...
@@ -309,6 +315,30 @@ fn main() -> Result<()> {
                 )?;
                 print!("{md}");
             }
+        }
+        Cmd::NcdsSummary { dir } => {
+            let mut reports: Vec<eval::skill::SkillReport> = Vec::new();
+            for name in SHAPES {
+                let path = dir.join(name).join("report.json");
+                if path.is_file() {
+                    let text = std::fs::read_to_string(&path)
+                        .with_context(|| format!("reading {}", path.display()))?;
+                    reports.push(
+                        serde_json::from_str(&text)
+                            .with_context(|| format!("parsing {}", path.display()))?,
+                    );
+                }
+            }
+            if reports.is_empty() {
+                bail!("no <shape>/report.json under {}", dir.display());
+            }
+            let md = eval::skill::summary_markdown(&reports);
+            write(&dir.join("summary.md"), &md)?;
+            write(
+                &dir.join("summary.json"),
+                &serde_json::to_string_pretty(&reports)?,
+            )?;
+            print!("{md}");
         }
         Cmd::Metrics {
             base,
