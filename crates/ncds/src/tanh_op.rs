@@ -111,6 +111,14 @@ mod tests {
     use super::*;
     use candle_core::{Device, Var};
 
+    fn max_abs_diff(a: &Tensor, b: &Tensor) -> f64 {
+        (a - b)
+            .and_then(|d| d.abs())
+            .and_then(|d| d.max_all())
+            .and_then(|d| d.to_scalar::<f64>())
+            .unwrap()
+    }
+
     #[test]
     fn forward_and_gradient_match_candle_tanh() {
         let dev = Device::Cpu;
@@ -118,14 +126,7 @@ mod tests {
         let x = Var::from_tensor(&Tensor::from_slice(&data, (50, 100), &dev).unwrap()).unwrap();
         let ours = x.as_tensor().apply_op1(Tanh).unwrap();
         let theirs = x.as_tensor().tanh().unwrap();
-        let diff = (&ours - &theirs)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f64>()
-            .unwrap();
+        let diff = max_abs_diff(&ours, &theirs);
         assert!(diff < 1e-15);
         let w = Tensor::from_slice(
             &data.iter().map(|v| v.sin()).collect::<Vec<_>>(),
@@ -144,14 +145,7 @@ mod tests {
             g1.get(x.as_tensor()).unwrap(),
             g2.get(x.as_tensor()).unwrap(),
         );
-        let diff = (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f64>()
-            .unwrap();
+        let diff = max_abs_diff(&a, &b);
         assert!(diff < 1e-14, "{diff}");
         // f32 goes through the fast path: within f32 rounding of the exact value.
         let x32 = x.as_tensor().to_dtype(candle_core::DType::F32).unwrap();
@@ -160,14 +154,7 @@ mod tests {
             .unwrap()
             .to_dtype(candle_core::DType::F64)
             .unwrap();
-        let diff = (&y32 - &theirs)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .max_all()
-            .unwrap()
-            .to_scalar::<f64>()
-            .unwrap();
+        let diff = max_abs_diff(&y32, &theirs);
         assert!(diff < 1e-7, "{diff}");
     }
 }
