@@ -145,7 +145,7 @@ mod tests {
             g1.get(x.as_tensor()).unwrap(),
             g2.get(x.as_tensor()).unwrap(),
         );
-        let diff = max_abs_diff(&a, &b);
+        let diff = max_abs_diff(a, b);
         assert!(diff < 1e-14, "{diff}");
         // f32 goes through the fast path: within f32 rounding of the exact value.
         let x32 = x.as_tensor().to_dtype(candle_core::DType::F32).unwrap();
