@@ -294,8 +294,8 @@ pub fn run(
         max_steps,
         stop_speed: Some(config.stop_speed_fraction * demo_speed),
     };
-    let mut rollouts = Vec::new();
-    let mut scores = Vec::new();
+    // Time the rollouts alone (the scoring below is not part of a control step).
+    let mut runs = Vec::with_capacity(shape.demos.len());
     let mut evals = 0usize;
     let start = Instant::now();
     for (i, d) in shape.demos.iter().enumerate() {
@@ -304,11 +304,18 @@ pub fn run(
             .integrate(&model, &x0, &roll_cfg)
             .with_context(|| format!("reproducing demo {}", i + 1))?;
         evals += r.stats.evaluations;
+        runs.push(r);
+    }
+    let velocity_eval_us = start.elapsed().as_secs_f64() * 1e6 / evals.max(1) as f64;
+    let mut scores = Vec::with_capacity(runs.len());
+    let mut rollouts = Vec::with_capacity(runs.len());
+    for (i, (r, d)) in runs.into_iter().zip(&shape.demos).enumerate() {
+        let n = r.trajectory.len();
         let last = r
             .trajectory
             .states()
-            .vector::<2>(r.trajectory.len() - 1)
-            .unwrap_or(x0);
+            .vector::<2>(n - 1)
+            .unwrap_or_else(Vector::<2>::zeros);
         scores.push(ReproductionScore {
             demo: i + 1,
             dtw_rel: dtw_rel(r.trajectory.states(), d.trajectory.states(), ext.size)?,
@@ -318,7 +325,6 @@ pub fn run(
         });
         rollouts.push(r.trajectory);
     }
-    let velocity_eval_us = start.elapsed().as_secs_f64() * 1e6 / evals.max(1) as f64;
     // Audit: grid over the padded box, the rollouts, and pairs of nearby fixed-horizon rollouts.
     let pad = [
         0.25 * (ext.hi[0] - ext.lo[0]),

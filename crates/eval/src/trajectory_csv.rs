@@ -169,7 +169,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<TrajectoryFile, CsvError> 
     let has_gamma = roles.contains(&Role::Gamma);
 
     let mut times = Vec::new();
-    let mut states = vec![0.0; 0];
+    let mut states = Vec::new();
     let mut fc = Vec::new();
     let mut fm = Vec::new();
     let mut gamma = Vec::new();
