@@ -1,0 +1,264 @@
+//! The tensor-product Bernstein field, its derivatives and the Euclidean extension.
+
+use fields::{DistanceField, DistanceFieldHessian, Matrix, Vector};
+
+use crate::basis::{AxisBasis, MAX_BASIS};
+use crate::error::BpError;
+
+/// A signed distance field `Γ(x) = Σ_I c_I Π_k B_{i_k}(u_k)` on a box mapped to `[0, 1]^D`,
+/// extended outside the box by the Euclidean distance to it.
+///
+/// `n` Bernstein polynomials of degree `n − 1` per axis; the weights `c_I` are stored with the
+/// last axis fastest (`I = i_0 n^{D−1} + … + i_{D−1}`). Outside the box the value is
+/// `Γ(clamp(x)) + ‖x − clamp(x)‖`: continuous everywhere, with a gradient that jumps across the
+/// box faces (decision 0006).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BernsteinSdf<const D: usize> {
+    n: usize,
+    lower: Vector<D>,
+    upper: Vector<D>,
+    inv_size: Vector<D>,
+    weights: Vec<f64>,
+}
+
+/// Value, gradient and Hessian in unit-box coordinates, accumulated axis by axis.
+#[derive(Clone, Copy)]
+struct Jet<const D: usize> {
+    value: f64,
+    gradient: [f64; D],
+    hessian: [[f64; D]; D],
+}
+
+impl<const D: usize> Jet<D> {
+    const ZERO: Self = Self {
+        value: 0.0,
+        gradient: [0.0; D],
+        hessian: [[0.0; D]; D],
+    };
+}
+
+/// Validates a box and returns `1 / (upper − lower)`.
+pub(crate) fn check_box<const D: usize>(
+    lower: &Vector<D>,
+    upper: &Vector<D>,
+) -> Result<Vector<D>, BpError> {
+    for axis in 0..D {
+        let (lo, hi) = (lower[axis], upper[axis]);
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(BpError::InvalidBox { axis });
+        }
+    }
+    Ok((upper - lower).map(|s| 1.0 / s))
+}
+
+/// Validates a basis size.
+pub(crate) fn check_n(n: usize) -> Result<(), BpError> {
+    if (2..=MAX_BASIS).contains(&n) {
+        Ok(())
+    } else {
+        Err(BpError::BasisSize { n, max: MAX_BASIS })
+    }
+}
+
+impl<const D: usize> BernsteinSdf<D> {
+    /// A field from its basis size, box and `n^D` weights.
+    pub fn new(
+        n: usize,
+        lower: Vector<D>,
+        upper: Vector<D>,
+        weights: Vec<f64>,
+    ) -> Result<Self, BpError> {
+        check_n(n)?;
+        let inv_size = check_box(&lower, &upper)?;
+        let expected = n.pow(D as u32);
+        if weights.len() != expected || weights.iter().any(|w| !w.is_finite()) {
+            return Err(BpError::Weights {
+                expected,
+                found: weights.len(),
+            });
+        }
+        Ok(Self {
+            n,
+            lower,
+            upper,
+            inv_size,
+            weights,
+        })
+    }
+
+    /// Basis functions per axis.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Lower corner of the box.
+    pub fn lower(&self) -> Vector<D> {
+        self.lower
+    }
+
+    /// Upper corner of the box.
+    pub fn upper(&self) -> Vector<D> {
+        self.upper
+    }
+
+    /// The weights, last axis fastest.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Whether `x` lies in the closed box (where the polynomial itself is evaluated).
+    pub fn contains(&self, x: &Vector<D>) -> bool {
+        (0..D).all(|k| x[k] >= self.lower[k] && x[k] <= self.upper[k])
+    }
+
+    fn bases(&self, c: &Vector<D>) -> [AxisBasis; D] {
+        std::array::from_fn(|k| AxisBasis::new(self.n, (c[k] - self.lower[k]) * self.inv_size[k]))
+    }
+
+    /// Depth-first contraction of the weight block at `offset` (axes `axis..D`).
+    fn contract<const H: bool>(
+        &self,
+        bases: &[AxisBasis; D],
+        axis: usize,
+        offset: usize,
+    ) -> Jet<D> {
+        let n = self.n;
+        let b = &bases[axis];
+        let mut jet = Jet::ZERO;
+        if axis + 1 == D {
+            let row = &self.weights[offset..offset + n];
+            let (mut v, mut g, mut h) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                v += row[i] * b.value[i];
+                g += row[i] * b.first[i];
+                if H {
+                    h += row[i] * b.second[i];
+                }
+            }
+            jet.value = v;
+            jet.gradient[axis] = g;
+            jet.hessian[axis][axis] = h;
+            return jet;
+        }
+        let stride = n.pow((D - 1 - axis) as u32);
+        for i in 0..n {
+            let inner = self.contract::<H>(bases, axis + 1, offset + i * stride);
+            let (bv, bd) = (b.value[i], b.first[i]);
+            jet.value += bv * inner.value;
+            jet.gradient[axis] += bd * inner.value;
+            for k in axis + 1..D {
+                jet.gradient[k] += bv * inner.gradient[k];
+            }
+            if H {
+                jet.hessian[axis][axis] += b.second[i] * inner.value;
+                for k in axis + 1..D {
+                    jet.hessian[axis][k] += bd * inner.gradient[k];
+                    for l in k..D {
+                        jet.hessian[k][l] += bv * inner.hessian[k][l];
+                    }
+                }
+            }
+        }
+        jet
+    }
+
+    /// Value, gradient and (if `H`) Hessian in physical coordinates, with the extension.
+    #[inline]
+    fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        let mut clamped = *x;
+        let mut outside = Vector::<D>::zeros();
+        for k in 0..D {
+            clamped[k] = x[k].clamp(self.lower[k], self.upper[k]);
+            outside[k] = x[k] - clamped[k];
+        }
+        let jet = self.contract::<H>(&self.bases(&clamped), 0, 0);
+        let mut gradient = Vector::<D>::zeros();
+        let mut hessian = Matrix::<D>::zeros();
+        for k in 0..D {
+            gradient[k] = jet.gradient[k] * self.inv_size[k];
+            if H {
+                for l in k..D {
+                    let h = jet.hessian[k][l] * self.inv_size[k] * self.inv_size[l];
+                    hessian[(k, l)] = h;
+                    hessian[(l, k)] = h;
+                }
+            }
+        }
+        let r = outside.norm();
+        if r == 0.0 {
+            return (jet.value, gradient, hessian);
+        }
+        // Outside: Γ(x) = P(c(x)) + ‖x − c(x)‖ with c the projection onto the box; P's
+        // derivatives survive along the axes that are not clamped.
+        let normal = outside / r;
+        for k in 0..D {
+            if outside[k] != 0.0 {
+                gradient[k] = normal[k];
+            }
+        }
+        if H {
+            for k in 0..D {
+                for l in 0..D {
+                    let (ck, cl) = (outside[k] != 0.0, outside[l] != 0.0);
+                    hessian[(k, l)] = match (ck, cl) {
+                        (false, false) => hessian[(k, l)],
+                        (true, true) => {
+                            (if k == l { 1.0 } else { 0.0 } - normal[k] * normal[l]) / r
+                        }
+                        _ => 0.0,
+                    };
+                }
+            }
+        }
+        (jet.value + r, gradient, hessian)
+    }
+}
+
+impl<const D: usize> DistanceField<D> for BernsteinSdf<D> {
+    #[inline]
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        let (v, g, _) = self.evaluate::<false>(p);
+        (v, g)
+    }
+}
+
+impl<const D: usize> DistanceFieldHessian<D> for BernsteinSdf<D> {
+    #[inline]
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.evaluate::<true>(p)
+    }
+}
+
+/// The design-matrix row of `x` (which must lie in the box): the `n^D` basis products, and for
+/// each axis `k` with `derivative == Some(k)` their derivative with respect to `x_k`.
+pub(crate) fn basis_row<const D: usize>(
+    n: usize,
+    lower: &Vector<D>,
+    inv_size: &Vector<D>,
+    x: &Vector<D>,
+    derivative: Option<usize>,
+    out: &mut [f64],
+) {
+    let bases: [AxisBasis; D] =
+        std::array::from_fn(|k| AxisBasis::new(n, (x[k] - lower[k]) * inv_size[k]));
+    let mut index = [0usize; D];
+    for o in out.iter_mut() {
+        let mut p = 1.0;
+        for k in 0..D {
+            p *= if derivative == Some(k) {
+                bases[k].first[index[k]] * inv_size[k]
+            } else {
+                bases[k].value[index[k]]
+            };
+        }
+        *o = p;
+        // Advance the multi-index, last axis fastest.
+        for k in (0..D).rev() {
+            index[k] += 1;
+            if index[k] < n {
+                break;
+            }
+            index[k] = 0;
+        }
+    }
+}

@@ -1,0 +1,242 @@
+use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
+use nalgebra::{Vector2, Vector3};
+use proptest::prelude::*;
+
+use crate::{BernsteinSdf, BpError, FitConfig, MAX_BASIS, fit};
+
+fn grid2(lo: f64, hi: f64, k: usize) -> Vec<Vector2<f64>> {
+    let t = |i: usize| lo + (hi - lo) * i as f64 / (k - 1) as f64;
+    (0..k * k)
+        .map(|i| Vector2::new(t(i % k), t(i / k)))
+        .collect()
+}
+
+/// A field with pseudo-random weights (deterministic), for derivative checks.
+fn wiggly<const D: usize>(n: usize, lower: Vector<D>, upper: Vector<D>) -> BernsteinSdf<D> {
+    let m = n.pow(D as u32);
+    let weights = (0..m)
+        .map(|i| ((i as f64 * 12.9898).sin() * 43_758.545).fract())
+        .collect();
+    BernsteinSdf::new(n, lower, upper, weights).unwrap()
+}
+
+#[test]
+fn a_polynomial_of_the_basis_degree_is_reproduced_exactly_in_2d() {
+    // Degree 7 in x, 5 in y: inside the span of n = 8 on any box.
+    let p = |x: &Vector2<f64>| {
+        0.3 + x[0] - 2.0 * x[0] * x[1] + 0.5 * x[1].powi(3) - 0.1 * x[0].powi(7) * x[1].powi(5)
+    };
+    let (lo, hi) = (Vector2::new(-1.5, -0.5), Vector2::new(0.5, 1.2));
+    let points: Vec<_> = grid2(0.0, 1.0, 30)
+        .into_iter()
+        .map(|u| lo + (hi - lo).component_mul(&u))
+        .collect();
+    let values: Vec<f64> = points.iter().map(p).collect();
+    let mut config = FitConfig::new(8, lo, hi);
+    config.ridge = 0.0;
+    let (field, stats) = fit(&config, &points, &values, None).unwrap();
+    assert!(stats.max_value_residual < 1e-9, "{stats:?}");
+    for i in 0..200 {
+        let u = Vector2::new(((i as f64) * 0.618).fract(), ((i as f64) * 0.377).fract());
+        let x = lo + (hi - lo).component_mul(&u);
+        assert!((field.distance(&x) - p(&x)).abs() < 1e-9, "at {x:?}");
+    }
+}
+
+#[test]
+fn a_polynomial_of_the_basis_degree_is_reproduced_exactly_in_3d_with_its_gradient() {
+    let p = |x: &Vector3<f64>| x[0] * x[1] * x[2] - x[0].powi(3) + 2.0 * x[2].powi(2) - 0.25;
+    let dp = |x: &Vector3<f64>| {
+        Vector3::new(
+            x[1] * x[2] - 3.0 * x[0].powi(2),
+            x[0] * x[2],
+            x[0] * x[1] + 4.0 * x[2],
+        )
+    };
+    let (lo, hi) = (Vector3::new(-1.0, 0.0, -0.5), Vector3::new(1.0, 2.0, 0.5));
+    let k = 9;
+    let points: Vec<Vector3<f64>> = (0..k * k * k)
+        .map(|i| {
+            let u = Vector3::new(
+                (i % k) as f64 / (k - 1) as f64,
+                (i / k % k) as f64 / (k - 1) as f64,
+                (i / (k * k)) as f64 / (k - 1) as f64,
+            );
+            lo + (hi - lo).component_mul(&u)
+        })
+        .collect();
+    let values: Vec<f64> = points.iter().map(p).collect();
+    let gradients: Vec<Vector3<f64>> = points.iter().map(dp).collect();
+    let mut config = FitConfig::new(4, lo, hi);
+    config.ridge = 0.0;
+    let (field, _) = fit(&config, &points, &values, Some(&gradients)).unwrap();
+    for i in 0..100 {
+        let f = i as f64;
+        let u = Vector3::new(
+            (f * 0.618).fract(),
+            (f * 0.377).fract(),
+            (f * 0.1234).fract(),
+        );
+        let x = lo + (hi - lo).component_mul(&u);
+        let (v, g) = field.distance_and_gradient(&x);
+        assert!((v - p(&x)).abs() < 1e-9);
+        assert!((g - dp(&x)).norm() < 1e-8);
+    }
+}
+
+fn fd_check<const D: usize>(field: &BernsteinSdf<D>, x: &Vector<D>) {
+    let (v, g, h) = field.distance_gradient_hessian(x);
+    assert_eq!(field.distance_and_gradient(x), (v, g));
+    let step = 1e-6;
+    let g_fd = fd::gradient(|y| field.distance(y), x, step);
+    assert!(
+        (g - g_fd).norm() < 1e-6 * (1.0 + g.norm()),
+        "gradient at {x:?}: {g:?} vs {g_fd:?}"
+    );
+    let h_fd = fd::jacobian(|y| field.distance_and_gradient(y).1, x, step);
+    assert!(
+        (h - h_fd).norm() < 1e-5 * (1.0 + h.norm()),
+        "Hessian at {x:?}: {h:?} vs {h_fd:?}"
+    );
+}
+
+/// Points away from the box faces (`|x| ≠ 1 ± 1e-3`), where the extension's gradient jumps.
+fn off_faces(v: f64) -> bool {
+    ((v.abs()) - 1.0).abs() > 1e-3
+}
+
+proptest! {
+    #[test]
+    fn derivatives_match_finite_differences_2d(x in -2.0..2.0f64, y in -2.0..2.0f64) {
+        prop_assume!(off_faces(x) && off_faces(y));
+        let field = wiggly::<2>(8, Vector2::new(-1.0, -1.0), Vector2::new(1.0, 1.0));
+        fd_check(&field, &Vector2::new(x, y));
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_3d(
+        x in -2.0..2.0f64, y in -2.0..2.0f64, z in -2.0..2.0f64,
+    ) {
+        prop_assume!(off_faces(x) && off_faces(y) && off_faces(z));
+        let field = wiggly::<3>(6, Vector3::new(-1.0, -1.0, -1.0), Vector3::new(1.0, 1.0, 1.0));
+        fd_check(&field, &Vector3::new(x, y, z));
+    }
+
+    #[test]
+    fn the_extension_is_continuous_and_grows_like_the_distance_to_the_box(
+        t in 0.0..1.0f64, r in 0.0..3.0f64, side in 0usize..4,
+    ) {
+        let field = wiggly::<2>(8, Vector2::new(-1.0, -1.0), Vector2::new(1.0, 1.0));
+        let s = 2.0 * t - 1.0;
+        let (face, normal) = match side {
+            0 => (Vector2::new(1.0, s), Vector2::new(1.0, 0.0)),
+            1 => (Vector2::new(-1.0, s), Vector2::new(-1.0, 0.0)),
+            2 => (Vector2::new(s, 1.0), Vector2::new(0.0, 1.0)),
+            _ => (Vector2::new(s, -1.0), Vector2::new(0.0, -1.0)),
+        };
+        let on = field.distance(&face);
+        let out = field.distance(&(face + r * normal));
+        prop_assert!((out - on - r).abs() < 1e-12);
+        let just_inside = field.distance(&(face - 1e-9 * normal));
+        prop_assert!((just_inside - on).abs() < 1e-7);
+    }
+}
+
+#[test]
+fn a_fitted_circle_has_the_right_sign_and_a_small_surface_error() {
+    let circle = Circle::new(Vector2::new(0.1, -0.2), 0.5).unwrap();
+    let points = grid2(-1.0, 1.0, 100);
+    let values: Vec<f64> = points.iter().map(|p| circle.distance(p)).collect();
+    let gradients: Vec<_> = points
+        .iter()
+        .map(|p| circle.distance_and_gradient(p).1)
+        .collect();
+    let config = FitConfig::new(8, Vector2::new(-1.0, -1.0), Vector2::new(1.0, 1.0));
+    let (field, stats) = fit(&config, &points, &values, Some(&gradients)).unwrap();
+    // The cone at the centre (|∇²Γ| = ∞) dominates the residual; the surface is what matters.
+    assert!(stats.rms_value_residual < 0.02, "{stats:?}");
+    for (p, sign) in [
+        (Vector2::new(0.1, -0.2), -1.0),
+        (Vector2::new(0.3, 0.0), -1.0),
+        (Vector2::new(0.9, 0.7), 1.0),
+        (Vector2::new(-0.9, -0.9), 1.0),
+        (Vector2::new(5.0, 0.0), 1.0),
+    ] {
+        assert_eq!(field.distance(&p).signum(), sign, "at {p:?}");
+    }
+    for k in 0..64 {
+        let a = k as f64 / 64.0 * std::f64::consts::TAU;
+        let on = circle.center() + 0.5 * Vector2::new(a.cos(), a.sin());
+        assert!(
+            field.distance(&on).abs() < 0.01,
+            "surface error at angle {a}"
+        );
+    }
+}
+
+#[test]
+fn bad_construction_and_fit_inputs_are_typed_errors() {
+    let (lo, hi) = (Vector2::new(-1.0, -1.0), Vector2::new(1.0, 1.0));
+    assert!(matches!(
+        BernsteinSdf::new(1, lo, hi, vec![0.0]),
+        Err(BpError::BasisSize { n: 1, .. })
+    ));
+    assert!(matches!(
+        BernsteinSdf::new(MAX_BASIS + 1, lo, hi, vec![]),
+        Err(BpError::BasisSize { .. })
+    ));
+    assert!(matches!(
+        BernsteinSdf::new(2, hi, lo, vec![0.0; 4]),
+        Err(BpError::InvalidBox { axis: 0 })
+    ));
+    assert!(matches!(
+        BernsteinSdf::new(2, lo, Vector2::new(1.0, f64::NAN), vec![0.0; 4]),
+        Err(BpError::InvalidBox { axis: 1 })
+    ));
+    assert!(matches!(
+        BernsteinSdf::new(2, lo, hi, vec![0.0; 3]),
+        Err(BpError::Weights {
+            expected: 4,
+            found: 3
+        })
+    ));
+    assert!(matches!(
+        BernsteinSdf::new(2, lo, hi, vec![0.0, 1.0, f64::INFINITY, 0.0]),
+        Err(BpError::Weights { .. })
+    ));
+    let points = grid2(-1.0, 1.0, 10);
+    let values = vec![0.0; points.len()];
+    let config = FitConfig::new(3, lo, hi);
+    assert!(matches!(
+        fit(&config, &points, &values[1..], None),
+        Err(BpError::Samples(_))
+    ));
+    assert!(matches!(
+        fit(&config, &points[..5], &values[..5], None),
+        Err(BpError::Samples(_))
+    ));
+    let mut outside = points.clone();
+    outside[7] = Vector2::new(1.5, 0.0);
+    assert!(matches!(
+        fit(&config, &outside, &values, None),
+        Err(BpError::SampleOutsideBox { index: 7 })
+    ));
+    let mut nan = values.clone();
+    nan[3] = f64::NAN;
+    assert!(matches!(
+        fit(&config, &points, &nan, None),
+        Err(BpError::SampleOutsideBox { index: 3 })
+    ));
+    let mut bad = config;
+    bad.surface_band = 0.0;
+    assert!(matches!(
+        fit(&bad, &points, &values, None),
+        Err(BpError::Config(_))
+    ));
+    bad = config;
+    bad.ridge = -1.0;
+    assert!(matches!(
+        fit(&bad, &points, &values, None),
+        Err(BpError::Config(_))
+    ));
+}
