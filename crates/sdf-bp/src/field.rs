@@ -128,11 +128,11 @@ impl<const D: usize> BernsteinSdf<D> {
         if axis + 1 == D {
             let row = &self.weights[offset..offset + n];
             let (mut v, mut g, mut h) = (0.0, 0.0, 0.0);
-            for i in 0..n {
-                v += row[i] * b.value[i];
-                g += row[i] * b.first[i];
+            for (i, w) in row.iter().enumerate() {
+                v += w * b.value[i];
+                g += w * b.first[i];
                 if H {
-                    h += row[i] * b.second[i];
+                    h += w * b.second[i];
                 }
             }
             jet.value = v;
