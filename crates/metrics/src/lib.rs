@@ -7,7 +7,8 @@
 //! few samples, zero speed, non-finite values) is a typed [`MetricError`], never a panic or NaN.
 //! The time derivatives behind RFC and MJ are second-order finite differences on the (possibly
 //! uneven) time stamps, exposed as [`derivatives`]. The [`contraction`] module audits whether a
-//! field that claims to contract actually does.
+//! field that claims to contract actually does, and [`sdf`] scores a learned distance field
+//! against an exact one.
 //!
 //! ```
 //! use fields::{Samples, Trajectory};
@@ -24,6 +25,7 @@
 pub mod contraction;
 mod derivatives;
 mod distance;
+pub mod sdf;
 
 pub use derivatives::{
     CurvatureConfig, curvature, derivatives, max_acceleration, max_curvature, mj, rfc,
