@@ -68,8 +68,128 @@ fn invalid(path: &Path, message: impl Into<String>) -> ModelFileError {
     }
 }
 
-fn to_bytes(v: &[f64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+/// Writes named f64 tensors as one safetensors file (atomically).
+pub(crate) fn write_tensors(
+    path: &Path,
+    tensors: &[(String, Vec<usize>, Vec<f64>)],
+) -> Result<(), ModelFileError> {
+    let bytes: Vec<Vec<u8>> = tensors
+        .iter()
+        .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        .collect();
+    let views = tensors
+        .iter()
+        .zip(&bytes)
+        .map(|((name, shape, _), data)| {
+            TensorView::new(Dtype::F64, shape.clone(), data).map(|v| (name.clone(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| invalid(path, format!("cannot build tensors: {e}")))?;
+    let out = safetensors::serialize(views, None)
+        .map_err(|e| invalid(path, format!("cannot serialise: {e}")))?;
+    crate::files::write_atomic(path, &out).map_err(|source| ModelFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes a JSON description (atomically).
+pub(crate) fn write_json<T: Serialize>(path: &Path, meta: &T) -> Result<(), ModelFileError> {
+    let text = serde_json::to_string_pretty(meta).map_err(|e| invalid(path, e.to_string()))?;
+    crate::files::write_atomic(path, text.as_bytes()).map_err(|source| ModelFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Reads a JSON description and checks its format name and version.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    format: &str,
+    version: u32,
+) -> Result<T, ModelFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelFileError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let head: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| invalid(path, format!("not a model description (invalid JSON): {e}")))?;
+    let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    if found != format {
+        return Err(invalid(path, format!("format is `{found}`, expected `{format}`")));
+    }
+    let v = head.get("version").and_then(|v| v.as_u64());
+    if v != Some(u64::from(version)) {
+        return Err(invalid(
+            path,
+            format!(
+                "format version {} is not supported (this build reads version {version})",
+                v.map_or("(missing)".to_string(), |v| v.to_string())
+            ),
+        ));
+    }
+    serde_json::from_value(head).map_err(|e| invalid(path, format!("not a model description: {e}")))
+}
+
+/// The tensors of a safetensors file, read with name, dtype and shape checks.
+pub(crate) struct TensorFile {
+    path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+impl TensorFile {
+    /// Reads the file (its structure is checked by [`Self::read`] and [`Self::count`]).
+    pub(crate) fn open(path: &Path) -> Result<Self, ModelFileError> {
+        let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let file = Self {
+            path: path.to_path_buf(),
+            bytes,
+        };
+        file.parse()?;
+        Ok(file)
+    }
+
+    fn parse(&self) -> Result<SafeTensors<'_>, ModelFileError> {
+        SafeTensors::deserialize(&self.bytes)
+            .map_err(|e| invalid(&self.path, format!("not a safetensors file: {e}")))
+    }
+
+    /// Number of tensors in the file.
+    pub(crate) fn count(&self) -> Result<usize, ModelFileError> {
+        Ok(self.parse()?.names().len())
+    }
+
+    /// The f64 tensor `name`, which must have exactly `shape`.
+    pub(crate) fn read(&self, name: &str, shape: &[usize]) -> Result<Vec<f64>, ModelFileError> {
+        let st = self.parse()?;
+        let t = st
+            .tensor(name)
+            .map_err(|_| invalid(&self.path, format!("missing tensor `{name}`")))?;
+        if t.dtype() != Dtype::F64 {
+            return Err(invalid(
+                &self.path,
+                format!("tensor `{name}` is {:?}, expected F64", t.dtype()),
+            ));
+        }
+        if t.shape() != shape {
+            return Err(invalid(
+                &self.path,
+                format!("tensor `{name}` has shape {:?}, expected {shape:?}", t.shape()),
+            ));
+        }
+        Ok(t.data()
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+            .collect())
+    }
+
+    /// The file's path.
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
 }
 
 /// Writes `dir/model.safetensors` and `dir/model.json` (each atomically).
@@ -78,34 +198,22 @@ pub fn save(
     weights: &NcdsWeights,
     provenance: BTreeMap<String, String>,
 ) -> Result<(), ModelFileError> {
-    let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let mut tensors: Vec<(String, Vec<usize>, Vec<f64>)> = Vec::new();
     for (i, l) in weights.layers.iter().enumerate() {
         tensors.push((
             format!("layer{i}.weight"),
             vec![l.rows, l.cols],
-            to_bytes(&l.weight),
+            l.weight.clone(),
         ));
-        tensors.push((format!("layer{i}.bias"), vec![l.rows], to_bytes(&l.bias)));
+        tensors.push((format!("layer{i}.bias"), vec![l.rows], l.bias.clone()));
     }
     tensors.push((
         "eps_raw".into(),
         vec![weights.dim],
-        to_bytes(&weights.eps_raw),
+        weights.eps_raw.clone(),
     ));
     let st_path = dir.join("model.safetensors");
-    let views = tensors
-        .iter()
-        .map(|(name, shape, data)| {
-            TensorView::new(Dtype::F64, shape.clone(), data).map(|v| (name.clone(), v))
-        })
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| invalid(&st_path, format!("cannot build tensors: {e}")))?;
-    let bytes = safetensors::serialize(views, None)
-        .map_err(|e| invalid(&st_path, format!("cannot serialise: {e}")))?;
-    crate::files::write_atomic(&st_path, &bytes).map_err(|source| ModelFileError::Io {
-        path: st_path.clone(),
-        source,
-    })?;
+    write_tensors(&st_path, &tensors)?;
     let n = &weights.normalisation;
     let meta = ModelMeta {
         format: FORMAT.into(),
@@ -119,77 +227,20 @@ pub fn save(
         time_scale: n.time_scale,
         provenance,
     };
-    let json_path = dir.join("model.json");
-    let text =
-        serde_json::to_string_pretty(&meta).map_err(|e| invalid(&json_path, e.to_string()))?;
-    crate::files::write_atomic(&json_path, text.as_bytes()).map_err(|source| ModelFileError::Io {
-        path: json_path,
-        source,
-    })
+    write_json(&dir.join("model.json"), &meta)
 }
 
 /// Reads the metadata only (for cache checks).
 pub fn load_meta(dir: &Path) -> Result<ModelMeta, ModelFileError> {
-    let path = dir.join("model.json");
-    let text = std::fs::read_to_string(&path).map_err(|source| ModelFileError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let meta: ModelMeta = serde_json::from_str(&text)
-        .map_err(|e| invalid(&path, format!("not a model description: {e}")))?;
-    if meta.format != FORMAT {
-        return Err(invalid(
-            &path,
-            format!("format is `{}`, expected `{FORMAT}`", meta.format),
-        ));
-    }
-    if meta.version != VERSION {
-        return Err(invalid(
-            &path,
-            format!(
-                "format version {} is not supported (this build reads version {VERSION})",
-                meta.version
-            ),
-        ));
-    }
-    Ok(meta)
+    read_json(&dir.join("model.json"), FORMAT, VERSION)
 }
 
 /// Reads a model from `dir`, checking format, version, every tensor's presence, dtype and
 /// shape; the result is validated as a network.
 pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
     let meta = load_meta(dir)?;
-    let path = dir.join("model.safetensors");
-    let bytes = std::fs::read(&path).map_err(|source| ModelFileError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let st = SafeTensors::deserialize(&bytes)
-        .map_err(|e| invalid(&path, format!("not a safetensors file: {e}")))?;
-    let read = |name: &str, shape: &[usize]| -> Result<Vec<f64>, ModelFileError> {
-        let t = st
-            .tensor(name)
-            .map_err(|_| invalid(&path, format!("missing tensor `{name}`")))?;
-        if t.dtype() != Dtype::F64 {
-            return Err(invalid(
-                &path,
-                format!("tensor `{name}` is {:?}, expected F64", t.dtype()),
-            ));
-        }
-        if t.shape() != shape {
-            return Err(invalid(
-                &path,
-                format!(
-                    "tensor `{name}` has shape {:?}, expected {shape:?}",
-                    t.shape()
-                ),
-            ));
-        }
-        Ok(t.data()
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
-            .collect())
-    };
+    let file = TensorFile::open(&dir.join("model.safetensors"))?;
+    let read = |name: &str, shape: &[usize]| file.read(name, shape);
     let mut sizes = vec![meta.dim];
     sizes.extend(&meta.hidden);
     sizes.push(meta.dim * meta.dim);
@@ -205,12 +256,12 @@ pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
     }
     let eps_raw = read("eps_raw", &[meta.dim])?;
     let expected = 2 * layers.len() + 1;
-    if st.names().len() != expected {
+    if file.count()? != expected {
         return Err(invalid(
-            &path,
+            file.path(),
             format!(
                 "{} tensors, expected {expected} for hidden layers {:?}",
-                st.names().len(),
+                file.count()?,
                 meta.hidden
             ),
         ));
@@ -229,6 +280,6 @@ pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
     };
     weights
         .validate()
-        .map_err(|e| invalid(&path, e.to_string()))?;
+        .map_err(|e| invalid(file.path(), e.to_string()))?;
     Ok((weights, meta))
 }
