@@ -7,6 +7,8 @@
 //! cargo xtask data                      # download and verify LASA into data/cache
 //! cargo xtask lasa-summary              # the LASA summary table (results/lasa_summary.md)
 //! cargo xtask metrics --base B.csv --modulated M.csv --out R.json
+//! cargo xtask fit-sdf --shape all --kind all --out results/sdf
+//! cargo xtask sdf-query --model results/sdf/circle-bp --points P.csv --out V.csv
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -16,6 +18,8 @@ use clap::{Parser, Subcommand};
 use eval::lasa::{LasaDataset, SHAPES};
 use eval::trajectory_csv::{self, TrajectoryFile};
 use indicatif::{ProgressBar, ProgressStyle};
+
+mod sdf;
 
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
 /// large ones to the kernel each time (page faults and TLB shootdowns took a third of training
@@ -107,6 +111,35 @@ enum Cmd {
         #[arg(long)]
         dir: PathBuf,
     },
+    /// Fit learned distance fields to the benchmark obstacles (cached), validate against the exact
+    /// primitives, draw contours; `--shape all --kind all` also writes docs/benchmarks/sdf-2d.md.
+    FitSdf {
+        /// circle, box, triangle, arc or all.
+        #[arg(long)]
+        shape: String,
+        /// Which learned field.
+        #[arg(long, value_enum, default_value = "all")]
+        kind: sdf::KindArg,
+        /// Bernstein basis functions per axis.
+        #[arg(long, default_value_t = eval::sdf_fit::BpSettings::default().n)]
+        n: usize,
+        /// Output directory: DIR/<shape>-<kind>/{model.json, model.safetensors, report.json, contours.svg}.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Evaluate a fitted field (model directory or its model.json) at the points of a CSV
+    /// (header x0,x1[,x2]); writes x..,value,g0,g1[,g2].
+    SdfQuery {
+        /// The model: a directory written by fit-sdf, or its model.json.
+        #[arg(long)]
+        model: PathBuf,
+        /// Input CSV of points.
+        #[arg(long)]
+        points: PathBuf,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Score a modulated trajectory against a base trajectory (CSV files, see docs/metrics.md).
     Metrics {
         /// Base (obstacle-free) trajectory: columns t,x0,x1,...
@@ -124,7 +157,7 @@ enum Cmd {
     },
 }
 
-fn workspace_root() -> PathBuf {
+pub(crate) fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .map(Path::to_path_buf)
@@ -143,13 +176,20 @@ fn lasa(source: &LasaSource) -> Result<LasaDataset> {
     LasaDataset::open(&dir).with_context(|| format!("opening LASA at {}", dir.display()))
 }
 
-fn write(path: &Path, text: &str) -> Result<()> {
+pub(crate) fn write(path: &Path, text: &str) -> Result<()> {
     eval::files::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
+        Cmd::FitSdf {
+            shape,
+            kind,
+            n,
+            out,
+        } => sdf::fit_sdf(&shape, kind, n, &out, &workspace_root().join("data/cache"))?,
+        Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {
             let data = lasa(&source)?;
             let shapes = data.load_all().context("verifying every LASA shape")?;

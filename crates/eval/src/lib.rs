@@ -18,8 +18,12 @@
 pub mod files;
 pub mod lasa;
 pub mod model_file;
+pub mod obstacles;
 pub mod plot;
+pub mod points_csv;
 pub mod report;
+pub mod sdf_file;
+pub mod sdf_fit;
 pub mod skill;
 pub mod summary;
 pub mod trajectory_csv;

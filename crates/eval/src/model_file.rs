@@ -116,7 +116,10 @@ pub(crate) fn read_json<T: serde::de::DeserializeOwned>(
         .map_err(|e| invalid(path, format!("not a model description (invalid JSON): {e}")))?;
     let found = head.get("format").and_then(|f| f.as_str()).unwrap_or("");
     if found != format {
-        return Err(invalid(path, format!("format is `{found}`, expected `{format}`")));
+        return Err(invalid(
+            path,
+            format!("format is `{found}`, expected `{format}`"),
+        ));
     }
     let v = head.get("version").and_then(|v| v.as_u64());
     if v != Some(u64::from(version)) {
@@ -177,7 +180,10 @@ impl TensorFile {
         if t.shape() != shape {
             return Err(invalid(
                 &self.path,
-                format!("tensor `{name}` has shape {:?}, expected {shape:?}", t.shape()),
+                format!(
+                    "tensor `{name}` has shape {:?}, expected {shape:?}",
+                    t.shape()
+                ),
             ));
         }
         Ok(t.data()
@@ -207,11 +213,7 @@ pub fn save(
         ));
         tensors.push((format!("layer{i}.bias"), vec![l.rows], l.bias.clone()));
     }
-    tensors.push((
-        "eps_raw".into(),
-        vec![weights.dim],
-        weights.eps_raw.clone(),
-    ));
+    tensors.push(("eps_raw".into(), vec![weights.dim], weights.eps_raw.clone()));
     let st_path = dir.join("model.safetensors");
     write_tensors(&st_path, &tensors)?;
     let n = &weights.normalisation;

@@ -1,0 +1,341 @@
+//! Fitting learned distance fields to the benchmark obstacles, validating them against the
+//! exact primitives, and drawing learned against true contours (Fig. 7).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow};
+use fields::{DistanceField, Shape2};
+use metrics::sdf::{Grid2, level_set, sdf_errors, zero_set_hausdorff};
+use nalgebra::Vector2;
+use plotters::prelude::*;
+use sdf_bp::{BernsteinSdf, FitConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::obstacles::{
+    BAND_FRACTION, DOMAIN_LOWER, DOMAIN_UPPER, ObstacleDescription, ObstacleKind, SIZE, SdfSamples,
+    validation_set,
+};
+
+/// Seed of the validation set (independent of every training seed).
+pub const VALIDATION_SEED: u64 = 0x5d7_7a11d;
+/// Uniform validation points.
+pub const VALIDATION_UNIFORM: usize = 20_000;
+/// Near-surface validation points.
+pub const VALIDATION_NEAR: usize = 20_000;
+/// Grid resolution for zero sets and contours.
+pub const CONTOUR_RESOLUTION: usize = 401;
+
+/// Validation figures of a learned field (lengths in the obstacle's unit, size 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Validation {
+    /// Validation points (uniform + near-surface).
+    pub points: usize,
+    /// Of which in the band `|Γ| < band`.
+    pub band_points: usize,
+    /// The band half-width.
+    pub band: f64,
+    /// Mean absolute error over all points.
+    pub mae: f64,
+    /// Largest absolute error.
+    pub max_error: f64,
+    /// Mean absolute error in the band.
+    pub band_mae: f64,
+    /// Largest absolute error in the band.
+    pub band_max_error: f64,
+    /// Mean `|‖∇Γ‖ − 1|`.
+    pub eikonal_mean: f64,
+    /// Largest `|‖∇Γ‖ − 1|`.
+    pub eikonal_max: f64,
+    /// Mean gradient angle error, degrees.
+    pub angle_mean_deg: f64,
+    /// 95th percentile of the gradient angle error, degrees.
+    pub angle_p95_deg: f64,
+    /// Hausdorff distance between learned and true zero level sets.
+    pub hausdorff: f64,
+}
+
+/// The report of one fit, written as `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SdfFitReport {
+    /// The obstacle, with its exact parameters.
+    pub obstacle: ObstacleDescription,
+    /// `bp` or `mlp`.
+    pub kind: String,
+    /// Wall-clock seconds of the fit (or training), this machine, release build.
+    pub fit_seconds: f64,
+    /// Whether the model came from the cache (then `fit_seconds` is the original fit's).
+    pub cached: bool,
+    /// Training samples used (the grid points inside the model's box).
+    pub training_points: usize,
+    /// Validation against the exact primitive.
+    pub validation: Validation,
+    /// The settings of the fit, by name.
+    pub settings: BTreeMap<String, String>,
+    /// Training loss per epoch (learned-by-gradient kinds only).
+    pub loss_curve: Vec<f64>,
+}
+
+/// Validates `learned` against the exact obstacle on the seeded validation set and the grid.
+pub fn validate(learned: &impl DistanceField<2>, truth: &Shape2) -> Result<Validation> {
+    let v = validation_set(truth, VALIDATION_UNIFORM, VALIDATION_NEAR, VALIDATION_SEED);
+    let band = BAND_FRACTION * SIZE;
+    let e = sdf_errors(learned, truth, &v.points, band)?;
+    let hausdorff = zero_set_hausdorff(learned, truth, &contour_grid())?;
+    Ok(Validation {
+        points: e.points,
+        band_points: e.band_points,
+        band,
+        mae: e.mae,
+        max_error: e.max_error,
+        band_mae: e.band_mae,
+        band_max_error: e.band_max_error,
+        eikonal_mean: e.eikonal_mean,
+        eikonal_max: e.eikonal_max,
+        angle_mean_deg: e.angle_mean_deg,
+        angle_p95_deg: e.angle_p95_deg,
+        hausdorff,
+    })
+}
+
+fn contour_grid() -> Grid2 {
+    Grid2 {
+        lower: Vector2::from(DOMAIN_LOWER),
+        upper: Vector2::from(DOMAIN_UPPER),
+        resolution: CONTOUR_RESOLUTION,
+    }
+}
+
+/// Settings of the Bernstein fits of the benchmark obstacles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BpSettings {
+    /// Basis functions per axis.
+    pub n: usize,
+    /// Half-width of the polynomial's box `[−h, h]²` (the Euclidean extension covers the rest
+    /// of the domain).
+    pub half_width: f64,
+    /// Extra weight of samples at the surface (`α` of [`FitConfig`]).
+    pub surface_weight: f64,
+    /// Whether gradient samples enter the fit.
+    pub use_gradients: bool,
+}
+
+impl Default for BpSettings {
+    /// n = 8, box `[−0.7, 0.7]²`, `α = 100` over the band, gradients on: the setting that keeps
+    /// the near-band error under 1 % of the size on all four obstacles (decision 0006).
+    fn default() -> Self {
+        Self {
+            n: 8,
+            half_width: 0.7,
+            surface_weight: 100.0,
+            use_gradients: true,
+        }
+    }
+}
+
+impl BpSettings {
+    /// The fit config.
+    pub fn config(&self) -> FitConfig<2> {
+        let h = self.half_width;
+        let mut c = FitConfig::new(self.n, Vector2::new(-h, -h), Vector2::new(h, h));
+        c.surface_band = BAND_FRACTION * SIZE;
+        c.surface_weight = self.surface_weight;
+        c
+    }
+
+    /// The settings by name, for reports and cache keys.
+    pub fn describe(&self) -> BTreeMap<String, String> {
+        let c = self.config();
+        [
+            ("n", self.n.to_string()),
+            ("half_width", self.half_width.to_string()),
+            ("use_gradients", self.use_gradients.to_string()),
+            ("ridge", c.ridge.to_string()),
+            ("surface_weight", c.surface_weight.to_string()),
+            ("surface_band", c.surface_band.to_string()),
+            ("gradient_weight", c.gradient_weight.to_string()),
+            ("solver", "householder QR (faer)".to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
+/// Fits a Bernstein field to the samples inside its box; returns the field, the number of
+/// samples used and the fit's wall-clock seconds.
+pub fn fit_bp(
+    settings: &BpSettings,
+    samples: &SdfSamples,
+) -> Result<(BernsteinSdf<2>, usize, f64)> {
+    let start = Instant::now();
+    let config = settings.config();
+    let inside: Vec<usize> = (0..samples.len())
+        .filter(|&i| {
+            let p = &samples.points[i];
+            (0..2).all(|k| p[k] >= config.lower[k] && p[k] <= config.upper[k])
+        })
+        .collect();
+    let pick = |v: &[Vector2<f64>]| -> Vec<Vector2<f64>> { inside.iter().map(|&i| v[i]).collect() };
+    let points = pick(&samples.points);
+    let gradients = pick(&samples.gradients);
+    let values: Vec<f64> = inside.iter().map(|&i| samples.values[i]).collect();
+    let gradients = settings.use_gradients.then_some(gradients.as_slice());
+    let (field, _) = sdf_bp::fit(&config, &points, &values, gradients).context("Bernstein fit")?;
+    Ok((field, points.len(), start.elapsed().as_secs_f64()))
+}
+
+/// Learned (red) against true (black) contours at `Γ ∈ {−0.2, −0.1, 0, 0.1, 0.2, 0.3}` (the zero
+/// level thicker), as SVG.
+pub fn contours_svg(
+    path: &Path,
+    title: &str,
+    learned: &dyn DistanceField<2>,
+    truth: &Shape2,
+) -> Result<()> {
+    let grid = Grid2 {
+        resolution: 201,
+        ..contour_grid()
+    };
+    let levels = [-0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(
+                DOMAIN_LOWER[0]..DOMAIN_UPPER[0],
+                DOMAIN_LOWER[1]..DOMAIN_UPPER[1],
+            )
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for level in levels {
+            let width = if level == 0.0 { 3 } else { 1 };
+            let fields: [(&dyn DistanceField<2>, RGBColor); 2] = [(truth, BLACK), (learned, RED)];
+            for (field, colour) in fields {
+                for line in level_set(&field, &grid, level)? {
+                    chart
+                        .draw_series(LineSeries::new(
+                            line.iter().map(|p| (p.x, p.y)),
+                            colour.stroke_width(width),
+                        ))
+                        .map_err(|e| anyhow!("{e}"))?;
+                }
+            }
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    crate::files::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
+
+/// One Markdown row per report: obstacle, kind, fit time, errors in % of the obstacle size.
+pub fn summary_markdown(reports: &[SdfFitReport]) -> String {
+    let mut s = String::from(
+        "| obstacle | kind | fit (s) | MAE (%) | band MAE (%) | band max (%) | Eikonal mean | \
+         angle mean (°) | angle p95 (°) | Hausdorff (%) |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for r in reports {
+        let v = &r.validation;
+        let pct = |x: f64| format!("{:.3}", 100.0 * x / r.obstacle.size);
+        s.push_str(&format!(
+            "| {} | {} | {:.2} | {} | {} | {} | {:.4} | {:.2} | {:.2} | {} |\n",
+            r.obstacle.kind.name(),
+            r.kind,
+            r.fit_seconds,
+            pct(v.mae),
+            pct(v.band_mae),
+            pct(v.band_max_error),
+            v.eikonal_mean,
+            v.angle_mean_deg,
+            v.angle_p95_deg,
+            pct(v.hausdorff),
+        ));
+    }
+    s
+}
+
+/// The canonical obstacle named `kind`, for error messages that list the choices.
+pub fn obstacle(name: &str) -> Result<ObstacleKind> {
+    ObstacleKind::parse(name)
+        .ok_or_else(|| anyhow!("unknown obstacle `{name}` (circle, box, triangle, arc or all)"))
+}
+
+/// Training grid points per axis (400 × 400 = 160 000, as in the paper).
+pub const GRID_PER_AXIS: usize = 400;
+
+/// A key naming the fitted model: hash of the format, kind, settings and obstacle.
+pub fn cache_key(
+    kind: &str,
+    settings: &BTreeMap<String, String>,
+    obstacle: ObstacleKind,
+) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(format!(
+        "{} v{} {kind} ",
+        crate::sdf_file::FORMAT,
+        crate::sdf_file::VERSION
+    ));
+    h.update(format!("{settings:?} {:?}", obstacle.description()));
+    h.finalize()
+        .iter()
+        .take(8)
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Fits (or loads from `cache_root/sdf/<obstacle>-bp-<key>/`) the Bernstein field of a benchmark
+/// obstacle and validates it. The cached directory holds the model files and `report.json`.
+pub fn fit_or_load_bp(
+    obstacle: ObstacleKind,
+    settings: &BpSettings,
+    cache_root: &Path,
+) -> Result<(BernsteinSdf<2>, SdfFitReport)> {
+    let described = settings.describe();
+    let key = cache_key("bp", &described, obstacle);
+    let dir = cache_root
+        .join("sdf")
+        .join(format!("{}-bp-{key}", obstacle.name()));
+    let report_path = dir.join("report.json");
+    if let (Ok((crate::sdf_file::LoadedSdf::Bernstein2(field), meta)), Ok(text)) = (
+        crate::sdf_file::load(&dir),
+        std::fs::read_to_string(&report_path),
+    ) && meta.provenance.get("cache_key") == Some(&key)
+        && let Ok(mut report) = serde_json::from_str::<SdfFitReport>(&text)
+    {
+        report.cached = true;
+        return Ok((field, report));
+    }
+    let truth = obstacle.shape();
+    let samples = crate::obstacles::training_grid(&truth, GRID_PER_AXIS);
+    let (field, used, seconds) = fit_bp(settings, &samples)?;
+    let validation = validate(&field, &truth)?;
+    let report = SdfFitReport {
+        obstacle: obstacle.description(),
+        kind: "bp".into(),
+        fit_seconds: seconds,
+        cached: false,
+        training_points: used,
+        validation,
+        settings: described.clone(),
+        loss_curve: Vec::new(),
+    };
+    let mut provenance = described;
+    provenance.insert("cache_key".into(), key);
+    crate::sdf_file::save_bernstein(&dir, &field, Some(obstacle.description()), provenance)?;
+    let text = serde_json::to_string_pretty(&report)?;
+    crate::files::write_atomic(&report_path, text.as_bytes())
+        .with_context(|| format!("writing {}", report_path.display()))?;
+    Ok((field, report))
+}
