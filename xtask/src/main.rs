@@ -126,6 +126,9 @@ enum Cmd {
         /// Output directory: DIR/<shape>-<kind>/{model.json, model.safetensors, report.json, contours.svg}.
         #[arg(long)]
         out: PathBuf,
+        /// Cache of fitted models (reused when the settings match).
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
     },
     /// Evaluate a fitted field (model directory or its model.json) at the points of a CSV
     /// (header x0,x1[,x2]); writes x..,value,g0,g1[,g2].
@@ -188,7 +191,8 @@ fn main() -> Result<()> {
             kind,
             n,
             out,
-        } => sdf::fit_sdf(&shape, kind, n, &out, &workspace_root().join("data/cache"))?,
+            cache,
+        } => sdf::fit_sdf(&shape, kind, n, &out, &workspace_root().join(cache))?,
         Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {
             let data = lasa(&source)?;
