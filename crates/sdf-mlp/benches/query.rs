@@ -1,0 +1,30 @@
+//! One query of the hourglass network SDF (value + gradient, and with the Hessian), 2-D.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use fields::{DistanceField, DistanceFieldHessian};
+use nalgebra::Vector2;
+use sdf_mlp::{Activation, MlpSdf, MlpWeights};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let w = MlpWeights::initial(
+        2,
+        &[128, 64, 32, 32],
+        Activation::Softplus { beta: 20.0 },
+        vec![0.0, 0.0],
+        1.0,
+        0,
+    )
+    .expect("valid weights");
+    let f = MlpSdf::<2>::new(w).expect("2-D weights");
+    let p = Vector2::new(0.3, -0.4);
+    c.bench_function("mlp2d_value_gradient", |b| {
+        b.iter(|| f.distance_and_gradient(black_box(&p)))
+    });
+    c.bench_function("mlp2d_value_gradient_hessian", |b| {
+        b.iter(|| f.distance_gradient_hessian(black_box(&p)))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

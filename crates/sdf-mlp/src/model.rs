@@ -1,0 +1,286 @@
+//! The network's weights and the fast inference path: value, gradient and Hessian by
+//! forward-mode propagation on the stack (no allocation, no training graph).
+
+use fields::{DistanceField, DistanceFieldHessian, Matrix, Vector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::MlpError;
+
+/// The widest layer the inference path supports (work arrays live on the stack).
+pub const MAX_WIDTH: usize = 256;
+
+/// The hidden-layer activation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Activation {
+    /// `max(0, z)`, as in the paper. Its second derivative is zero almost everywhere, so the
+    /// tension loss vanishes and the field's Hessian is zero.
+    Relu,
+    /// `softplus_β(z) = ln(1 + e^{βz}) / β`: smooth, tends to ReLU as `β → ∞`.
+    Softplus {
+        /// Sharpness `β > 0`.
+        beta: f64,
+    },
+}
+
+impl Activation {
+    /// `σ(z)`, `σ'(z)`, `σ''(z)`.
+    #[inline]
+    pub fn eval(self, z: f64) -> (f64, f64, f64) {
+        match self {
+            Self::Relu => {
+                if z > 0.0 {
+                    (z, 1.0, 0.0)
+                } else {
+                    (0.0, 0.0, 0.0)
+                }
+            }
+            Self::Softplus { beta } => {
+                let y = beta * z;
+                let s = y.max(0.0) + (-y.abs()).exp().ln_1p();
+                let s1 = if y >= 0.0 {
+                    1.0 / (1.0 + (-y).exp())
+                } else {
+                    let e = y.exp();
+                    e / (1.0 + e)
+                };
+                (s / beta, s1, beta * s1 * (1.0 - s1))
+            }
+        }
+    }
+}
+
+/// One dense layer `y = W x + b`, `W` row-major (`rows × cols`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense {
+    /// Output width.
+    pub rows: usize,
+    /// Input width.
+    pub cols: usize,
+    /// `rows × cols` weights, row-major.
+    pub weight: Vec<f64>,
+    /// `rows` biases.
+    pub bias: Vec<f64>,
+}
+
+/// Everything that defines a network SDF: `Γ(x) = s · N((x − c) / s)` with `N` the MLP
+/// (activation after every hidden layer, linear output of width 1), `c` the input offset and
+/// `s` the length scale (the normalisation keeps distances distances).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlpWeights {
+    /// Input dimension.
+    pub dim: usize,
+    /// The layers, input first.
+    pub layers: Vec<Dense>,
+    /// Hidden activation.
+    pub activation: Activation,
+    /// Input offset `c` (length `dim`).
+    pub offset: Vec<f64>,
+    /// Length scale `s > 0`.
+    pub scale: f64,
+}
+
+impl MlpWeights {
+    /// Hidden widths.
+    pub fn hidden(&self) -> Vec<usize> {
+        self.layers
+            .iter()
+            .take(self.layers.len().saturating_sub(1))
+            .map(|l| l.rows)
+            .collect()
+    }
+
+    /// Checks shapes, widths, finiteness and the activation.
+    pub fn validate(&self) -> Result<(), MlpError> {
+        let bad = |m: String| Err(MlpError::InvalidModel(m));
+        if self.layers.len() < 2 {
+            return bad("at least one hidden layer is needed".into());
+        }
+        let mut width = self.dim;
+        for (i, l) in self.layers.iter().enumerate() {
+            if l.cols != width || l.weight.len() != l.rows * l.cols || l.bias.len() != l.rows {
+                return bad(format!("layer {i} has inconsistent shapes"));
+            }
+            if l.rows == 0 || l.rows > MAX_WIDTH {
+                return bad(format!("layer {i} has width {} (1..={MAX_WIDTH})", l.rows));
+            }
+            if l.weight.iter().chain(&l.bias).any(|v| !v.is_finite()) {
+                return bad(format!("layer {i} has a non-finite parameter"));
+            }
+            width = l.rows;
+        }
+        if width != 1 {
+            return bad(format!("the output layer must have width 1, has {width}"));
+        }
+        if self.offset.len() != self.dim || self.offset.iter().any(|v| !v.is_finite()) {
+            return bad(format!("the offset must have {} finite entries", self.dim));
+        }
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return bad(format!(
+                "scale must be finite and positive, got {}",
+                self.scale
+            ));
+        }
+        if let Activation::Softplus { beta } = self.activation
+            && !(beta.is_finite() && beta > 0.0)
+        {
+            return bad(format!(
+                "softplus beta must be finite and positive, got {beta}"
+            ));
+        }
+        Ok(())
+    }
+
+    /// Seeded initial weights: uniform in `±1/√fan_in` (the usual default), zero biases except
+    /// the output bias.
+    pub fn initial(
+        dim: usize,
+        hidden: &[usize],
+        activation: Activation,
+        offset: Vec<f64>,
+        scale: f64,
+        seed: u64,
+    ) -> Result<Self, MlpError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut sizes = vec![dim];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let layers = sizes
+            .windows(2)
+            .map(|w| {
+                let (cols, rows) = (w[0], w[1]);
+                let bound = 1.0 / (cols as f64).sqrt();
+                Dense {
+                    rows,
+                    cols,
+                    weight: (0..rows * cols)
+                        .map(|_| rng.random_range(-bound..bound))
+                        .collect(),
+                    bias: (0..rows).map(|_| rng.random_range(-bound..bound)).collect(),
+                }
+            })
+            .collect();
+        let w = Self {
+            dim,
+            layers,
+            activation,
+            offset,
+            scale,
+        };
+        w.validate()?;
+        Ok(w)
+    }
+}
+
+/// A network SDF of dimension `D`, evaluated on the fast path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlpSdf<const D: usize> {
+    weights: MlpWeights,
+}
+
+impl<const D: usize> MlpSdf<D> {
+    /// Wraps validated weights of input dimension `D`.
+    pub fn new(weights: MlpWeights) -> Result<Self, MlpError> {
+        weights.validate()?;
+        if weights.dim != D {
+            return Err(MlpError::InvalidModel(format!(
+                "weights have input dimension {}, expected {D}",
+                weights.dim
+            )));
+        }
+        Ok(Self { weights })
+    }
+
+    /// The weights.
+    pub fn weights(&self) -> &MlpWeights {
+        &self.weights
+    }
+
+    /// Value, gradient and (if `H`) Hessian by forward-mode propagation.
+    fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        let w = &self.weights;
+        let s = w.scale;
+        // Streams: value `a`, tangents `t[k]` = ∂a/∂u_k, second derivatives `h[k][l]` (k ≤ l).
+        let mut a = [0.0; MAX_WIDTH];
+        let mut t = [[0.0; MAX_WIDTH]; D];
+        let mut h = [[[0.0; MAX_WIDTH]; D]; D];
+        for k in 0..D {
+            a[k] = (x[k] - w.offset[k]) / s;
+            t[k][k] = 1.0;
+        }
+        let mut na = [0.0; MAX_WIDTH];
+        let mut nt = [[0.0; MAX_WIDTH]; D];
+        let mut nh = [[[0.0; MAX_WIDTH]; D]; D];
+        let last = w.layers.len() - 1;
+        for (li, layer) in w.layers.iter().enumerate() {
+            let cols = layer.cols;
+            for j in 0..layer.rows {
+                let row = &layer.weight[j * cols..(j + 1) * cols];
+                let mut z = layer.bias[j];
+                let mut tz = [0.0; D];
+                let mut hz = [[0.0; D]; D];
+                for (i, &wji) in row.iter().enumerate() {
+                    z += wji * a[i];
+                    for k in 0..D {
+                        tz[k] += wji * t[k][i];
+                        if H {
+                            for l in k..D {
+                                hz[k][l] += wji * h[k][l][i];
+                            }
+                        }
+                    }
+                }
+                if li == last {
+                    na[j] = z;
+                    for k in 0..D {
+                        nt[k][j] = tz[k];
+                        for l in k..D {
+                            nh[k][l][j] = hz[k][l];
+                        }
+                    }
+                } else {
+                    let (v, d1, d2) = w.activation.eval(z);
+                    na[j] = v;
+                    for k in 0..D {
+                        nt[k][j] = d1 * tz[k];
+                        if H {
+                            for l in k..D {
+                                nh[k][l][j] = d2 * tz[k] * tz[l] + d1 * hz[k][l];
+                            }
+                        }
+                    }
+                }
+            }
+            std::mem::swap(&mut a, &mut na);
+            std::mem::swap(&mut t, &mut nt);
+            if H {
+                std::mem::swap(&mut h, &mut nh);
+            }
+        }
+        let value = s * a[0];
+        let gradient = Vector::<D>::from_fn(|k, _| t[k][0]);
+        let mut hessian = Matrix::<D>::zeros();
+        if H {
+            for k in 0..D {
+                for l in k..D {
+                    hessian[(k, l)] = h[k][l][0] / s;
+                    hessian[(l, k)] = h[k][l][0] / s;
+                }
+            }
+        }
+        (value, gradient, hessian)
+    }
+}
+
+impl<const D: usize> DistanceField<D> for MlpSdf<D> {
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        let (v, g, _) = self.evaluate::<false>(p);
+        (v, g)
+    }
+}
+
+impl<const D: usize> DistanceFieldHessian<D> for MlpSdf<D> {
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.evaluate::<true>(p)
+    }
+}

@@ -1,0 +1,206 @@
+use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
+use nalgebra::{Vector2, Vector3};
+use proptest::prelude::*;
+
+use crate::{Activation, MlpError, MlpSdf, MlpWeights, TrainConfig, reference_jets, train};
+
+const SMOOTH: Activation = Activation::Softplus { beta: 3.0 };
+
+fn net<const D: usize>(activation: Activation, seed: u64) -> MlpSdf<D> {
+    let offset = (0..D).map(|k| 0.1 * k as f64).collect();
+    MlpSdf::new(MlpWeights::initial(D, &[24, 16, 8], activation, offset, 0.8, seed).unwrap())
+        .unwrap()
+}
+
+fn agree<const D: usize>(activation: Activation) {
+    let field = net::<D>(activation, 5);
+    let points: Vec<Vector<D>> = (0..50)
+        .map(|i| Vector::<D>::from_fn(|k, _| ((i * (k + 3)) as f64 * 0.7311).sin() * 1.5))
+        .collect();
+    let reference = reference_jets(field.weights(), &points).unwrap();
+    for (p, (v, g, h)) in points.iter().zip(&reference) {
+        let (fv, fg, fh) = field.distance_gradient_hessian(p);
+        assert!((fv - v).abs() <= 1e-10, "value at {p:?}");
+        for k in 0..D {
+            assert!((fg[k] - g[k]).abs() <= 1e-10, "gradient at {p:?}");
+        }
+        if matches!(activation, Activation::Softplus { .. }) {
+            let mut idx = 0;
+            for k in 0..D {
+                for l in k..D {
+                    assert!((fh[(k, l)] - h[idx]).abs() <= 1e-10, "Hessian at {p:?}");
+                    idx += 1;
+                }
+            }
+        } else {
+            assert!(h.iter().all(|x| x.abs() <= 1e-10) && fh.norm() == 0.0);
+        }
+    }
+}
+
+#[test]
+fn fast_path_agrees_with_the_training_graph() {
+    agree::<2>(SMOOTH);
+    agree::<3>(SMOOTH);
+    agree::<2>(Activation::Relu);
+    agree::<3>(Activation::Relu);
+}
+
+proptest! {
+    #[test]
+    fn derivatives_match_finite_differences_2d(x in -2.0..2.0f64, y in -2.0..2.0f64) {
+        let field = net::<2>(SMOOTH, 1);
+        let p = Vector2::new(x, y);
+        let (_, g, h) = field.distance_gradient_hessian(&p);
+        let g_fd = fd::gradient(|q| field.distance(q), &p, 1e-6);
+        prop_assert!((g - g_fd).norm() < 1e-7 * (1.0 + g.norm()));
+        let h_fd = fd::jacobian(|q| field.distance_and_gradient(q).1, &p, 1e-6);
+        prop_assert!((h - h_fd).norm() < 1e-6 * (1.0 + h.norm()));
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_3d(
+        x in -2.0..2.0f64, y in -2.0..2.0f64, z in -2.0..2.0f64,
+    ) {
+        let field = net::<3>(SMOOTH, 2);
+        let p = Vector3::new(x, y, z);
+        let (_, g, h) = field.distance_gradient_hessian(&p);
+        let g_fd = fd::gradient(|q| field.distance(q), &p, 1e-6);
+        prop_assert!((g - g_fd).norm() < 1e-7 * (1.0 + g.norm()));
+        let h_fd = fd::jacobian(|q| field.distance_and_gradient(q).1, &p, 1e-6);
+        prop_assert!((h - h_fd).norm() < 1e-6 * (1.0 + h.norm()));
+    }
+
+    #[test]
+    fn relu_gradients_match_finite_differences(x in -2.0..2.0f64, y in -2.0..2.0f64) {
+        let field = net::<2>(Activation::Relu, 3);
+        let p = Vector2::new(x, y);
+        let g = field.distance_and_gradient(&p).1;
+        let g_fd = fd::gradient(|q| field.distance(q), &p, 1e-7);
+        // Piecewise linear: FD is exact unless a kink lies within the stencil.
+        prop_assume!((g - g_fd).norm() < 1e-3);
+        prop_assert!((g - g_fd).norm() < 1e-6);
+    }
+}
+
+fn circle_data() -> (Vec<Vector2<f64>>, Vec<f64>, Vec<Vector2<f64>>) {
+    let circle = Circle::new(Vector2::new(0.1, 0.0), 0.5).unwrap();
+    let points: Vec<Vector2<f64>> = (0..2500)
+        .map(|i| Vector2::new((i % 50) as f64 / 24.5 - 1.0, (i / 50) as f64 / 24.5 - 1.0))
+        .collect();
+    let values = points.iter().map(|p| circle.distance(p)).collect();
+    let grads = points
+        .iter()
+        .map(|p| circle.distance_and_gradient(p).1)
+        .collect();
+    (points, values, grads)
+}
+
+#[test]
+fn training_lowers_the_loss_is_seeded_and_learns_the_sign() {
+    let (p, v, g) = circle_data();
+    let config = TrainConfig {
+        hidden: vec![32, 16],
+        epochs: 40,
+        batch_size: 500,
+        learning_rate: 1e-2,
+        ..TrainConfig::default()
+    };
+    let run = || train(&p, &v, &g, Vector2::zeros(), 1.0, &config, |_, _| {}).unwrap();
+    let (weights, report) = run();
+    assert_eq!(report.steps, 40 * 5);
+    let (first, last) = (report.loss_history[0], *report.loss_history.last().unwrap());
+    assert!(last < 0.3 * first, "loss {first} -> {last}");
+    assert!(
+        report.final_components[3] > 0.0,
+        "softplus has a tension term"
+    );
+    let field = MlpSdf::<2>::new(weights.clone()).unwrap();
+    for (q, sign) in [
+        ((0.1, 0.0), -1.0),
+        ((0.3, 0.2), -1.0),
+        ((0.9, 0.9), 1.0),
+        ((-0.9, 0.0), 1.0),
+    ] {
+        assert_eq!(
+            field.distance(&Vector2::new(q.0, q.1)).signum(),
+            sign,
+            "at {q:?}"
+        );
+    }
+    assert_eq!(run().0, weights, "same seed, same weights");
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let (p, v, g) = circle_data();
+    let cfg = TrainConfig {
+        epochs: 1,
+        ..TrainConfig::default()
+    };
+    let t = |p: &[Vector2<f64>], v: &[f64], c: &TrainConfig| {
+        train(p, v, &g[..p.len()], Vector2::zeros(), 1.0, c, |_, _| {})
+    };
+    assert!(matches!(
+        t(&p[..10], &v[..9], &cfg),
+        Err(MlpError::InvalidData(_))
+    ));
+    let mut nan = v.clone();
+    nan[4] = f64::NAN;
+    assert!(matches!(t(&p, &nan, &cfg), Err(MlpError::InvalidData(_))));
+    for bad in [
+        TrainConfig {
+            epochs: 0,
+            ..cfg.clone()
+        },
+        TrainConfig {
+            learning_rate: -1.0,
+            ..cfg.clone()
+        },
+        TrainConfig {
+            near_fraction: 2.0,
+            ..cfg.clone()
+        },
+        TrainConfig {
+            hidden: vec![],
+            ..cfg.clone()
+        },
+        TrainConfig {
+            loss_weights: [1.0, f64::NAN, 0.0, 0.0],
+            ..cfg.clone()
+        },
+    ] {
+        assert!(matches!(t(&p, &v, &bad), Err(MlpError::InvalidConfig(_))));
+    }
+    // A learning rate that blows up names the epoch.
+    let wild = TrainConfig {
+        learning_rate: 1e30,
+        final_learning_rate: 1e30,
+        epochs: 5,
+        ..cfg
+    };
+    assert!(matches!(
+        t(&p, &v, &wild),
+        Err(MlpError::NonFiniteLoss { .. })
+    ));
+
+    let mut w = MlpWeights::initial(2, &[4], SMOOTH, vec![0.0, 0.0], 1.0, 0).unwrap();
+    assert!(MlpSdf::<3>::new(w.clone()).is_err());
+    w.scale = 0.0;
+    assert!(matches!(w.validate(), Err(MlpError::InvalidModel(_))));
+    w.scale = 1.0;
+    w.layers[0].bias.pop();
+    assert!(w.validate().is_err());
+    assert!(
+        MlpWeights::initial(
+            2,
+            &[4],
+            Activation::Softplus { beta: -1.0 },
+            vec![0.0; 2],
+            1.0,
+            0
+        )
+        .is_err()
+    );
+    assert!(MlpWeights::initial(2, &[crate::MAX_WIDTH + 1], SMOOTH, vec![0.0; 2], 1.0, 0).is_err());
+}
