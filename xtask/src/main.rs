@@ -126,6 +126,16 @@ enum Cmd {
         /// Output directory: DIR/<shape>-<kind>/{model.json, model.safetensors, report.json, contours.svg}.
         #[arg(long)]
         out: PathBuf,
+        /// Network training epochs (one epoch = 160 000 samples).
+        #[arg(long, default_value_t = eval::sdf_fit::MlpSettings::default().train.epochs)]
+        epochs: usize,
+        /// Weight of the tension loss ‖∇²Γ‖² (paper: 0.01, where it vanishes with ReLU; 0 here,
+        /// decision 0007).
+        #[arg(long, default_value_t = eval::sdf_fit::MlpSettings::default().train.loss_weights[3])]
+        tension_weight: f64,
+        /// Softplus sharpness β of the network (0 selects ReLU, as in the paper).
+        #[arg(long, default_value_t = 100.0)]
+        beta: f64,
         /// Cache of fitted models (reused when the settings match).
         #[arg(long, default_value = "data/cache")]
         cache: PathBuf,
@@ -190,9 +200,22 @@ fn main() -> Result<()> {
             shape,
             kind,
             n,
+            epochs,
+            tension_weight,
+            beta,
             out,
             cache,
-        } => sdf::fit_sdf(&shape, kind, n, &out, &workspace_root().join(cache))?,
+        } => {
+            let mut mlp = eval::sdf_fit::MlpSettings::default();
+            mlp.train.epochs = epochs;
+            mlp.train.loss_weights[3] = tension_weight;
+            mlp.train.activation = if beta == 0.0 {
+                sdf_mlp::Activation::Relu
+            } else {
+                sdf_mlp::Activation::Softplus { beta }
+            };
+            sdf::fit_sdf(&shape, kind, n, mlp, &out, &workspace_root().join(cache))?
+        }
         Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {
             let data = lasa(&source)?;

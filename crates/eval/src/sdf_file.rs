@@ -7,6 +7,7 @@ use std::path::Path;
 
 use fields::Vector;
 use sdf_bp::BernsteinSdf;
+use sdf_mlp::{Activation, Dense, MlpSdf, MlpWeights};
 use serde::{Deserialize, Serialize};
 
 use crate::model_file::{ModelFileError, TensorFile, read_json, write_json, write_tensors};
@@ -34,6 +35,23 @@ pub struct BernsteinMeta {
 pub enum SdfModelKind {
     /// A Bernstein-polynomial field; tensor `weights` of shape `[n; dim]`.
     Bernstein(BernsteinMeta),
+    /// A network field; tensors `layer{i}.weight` `[rows, cols]` and `layer{i}.bias` `[rows]`.
+    Mlp(MlpMeta),
+}
+
+/// Settings of a network field: `Γ(x) = scale · N((x − offset) / scale)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MlpMeta {
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// `relu` or `softplus`.
+    pub activation: String,
+    /// Softplus sharpness (absent for ReLU).
+    pub beta: Option<f64>,
+    /// Input offset.
+    pub offset: Vec<f64>,
+    /// Length scale.
+    pub scale: f64,
 }
 
 /// The JSON half of a distance-field file.
@@ -60,14 +78,18 @@ pub enum LoadedSdf {
     Bernstein2(BernsteinSdf<2>),
     /// A 3-D Bernstein field.
     Bernstein3(BernsteinSdf<3>),
+    /// A 2-D network field.
+    Mlp2(MlpSdf<2>),
+    /// A 3-D network field.
+    Mlp3(MlpSdf<3>),
 }
 
 impl LoadedSdf {
     /// Input dimension.
     pub fn dim(&self) -> usize {
         match self {
-            Self::Bernstein2(_) => 2,
-            Self::Bernstein3(_) => 3,
+            Self::Bernstein2(_) | Self::Mlp2(_) => 2,
+            Self::Bernstein3(_) | Self::Mlp3(_) => 3,
         }
     }
 }
@@ -79,10 +101,12 @@ fn invalid(path: &Path, message: impl Into<String>) -> ModelFileError {
     }
 }
 
-/// Writes a Bernstein field to `dir` (created if needed).
-pub fn save_bernstein<const D: usize>(
+/// Creates `dir` and writes the tensors and the description of a field.
+fn write_model(
     dir: &Path,
-    field: &BernsteinSdf<D>,
+    tensors: &[(String, Vec<usize>, Vec<f64>)],
+    dim: usize,
+    model: SdfModelKind,
     obstacle: Option<ObstacleDescription>,
     provenance: BTreeMap<String, String>,
 ) -> Result<(), ModelFileError> {
@@ -90,27 +114,118 @@ pub fn save_bernstein<const D: usize>(
         path: dir.to_path_buf(),
         source,
     })?;
-    write_tensors(
-        &dir.join("model.safetensors"),
-        &[(
-            "weights".into(),
-            vec![field.n(); D],
-            field.weights().to_vec(),
-        )],
-    )?;
+    write_tensors(&dir.join("model.safetensors"), tensors)?;
     let meta = SdfMeta {
         format: FORMAT.into(),
         version: VERSION,
-        dim: D,
-        model: SdfModelKind::Bernstein(BernsteinMeta {
-            n: field.n(),
-            lower: field.lower().iter().copied().collect(),
-            upper: field.upper().iter().copied().collect(),
-        }),
+        dim,
+        model,
         obstacle,
         provenance,
     };
     write_json(&dir.join("model.json"), &meta)
+}
+
+/// Writes a Bernstein field to `dir` (created if needed).
+pub fn save_bernstein<const D: usize>(
+    dir: &Path,
+    field: &BernsteinSdf<D>,
+    obstacle: Option<ObstacleDescription>,
+    provenance: BTreeMap<String, String>,
+) -> Result<(), ModelFileError> {
+    let tensors = [(
+        "weights".to_string(),
+        vec![field.n(); D],
+        field.weights().to_vec(),
+    )];
+    let model = SdfModelKind::Bernstein(BernsteinMeta {
+        n: field.n(),
+        lower: field.lower().iter().copied().collect(),
+        upper: field.upper().iter().copied().collect(),
+    });
+    write_model(dir, &tensors, D, model, obstacle, provenance)
+}
+
+/// Writes a network field to `dir` (created if needed).
+pub fn save_mlp(
+    dir: &Path,
+    weights: &MlpWeights,
+    obstacle: Option<ObstacleDescription>,
+    provenance: BTreeMap<String, String>,
+) -> Result<(), ModelFileError> {
+    let mut tensors = Vec::new();
+    for (i, l) in weights.layers.iter().enumerate() {
+        tensors.push((
+            format!("layer{i}.weight"),
+            vec![l.rows, l.cols],
+            l.weight.clone(),
+        ));
+        tensors.push((format!("layer{i}.bias"), vec![l.rows], l.bias.clone()));
+    }
+    let (activation, beta) = match weights.activation {
+        Activation::Relu => ("relu", None),
+        Activation::Softplus { beta } => ("softplus", Some(beta)),
+    };
+    let model = SdfModelKind::Mlp(MlpMeta {
+        hidden: weights.hidden(),
+        activation: activation.into(),
+        beta,
+        offset: weights.offset.clone(),
+        scale: weights.scale,
+    });
+    write_model(dir, &tensors, weights.dim, model, obstacle, provenance)
+}
+
+fn mlp_weights(
+    file: &TensorFile,
+    meta: &MlpMeta,
+    dim: usize,
+    json: &Path,
+) -> Result<MlpWeights, ModelFileError> {
+    let activation = match (meta.activation.as_str(), meta.beta) {
+        ("relu", None) => Activation::Relu,
+        ("softplus", Some(beta)) => Activation::Softplus { beta },
+        (a, b) => {
+            return Err(invalid(
+                json,
+                format!("activation `{a}` with beta {b:?} (expected relu, or softplus with beta)"),
+            ));
+        }
+    };
+    let mut sizes = vec![dim];
+    sizes.extend(&meta.hidden);
+    sizes.push(1);
+    let mut layers = Vec::new();
+    for (i, w) in sizes.windows(2).enumerate() {
+        let (cols, rows) = (w[0], w[1]);
+        layers.push(Dense {
+            rows,
+            cols,
+            weight: file.read(&format!("layer{i}.weight"), &[rows, cols])?,
+            bias: file.read(&format!("layer{i}.bias"), &[rows])?,
+        });
+    }
+    if file.count()? != 2 * layers.len() {
+        return Err(invalid(
+            file.path(),
+            format!(
+                "expected exactly {} tensors for hidden layers {:?}",
+                2 * layers.len(),
+                meta.hidden
+            ),
+        ));
+    }
+    let weights = MlpWeights {
+        dim,
+        layers,
+        activation,
+        offset: meta.offset.clone(),
+        scale: meta.scale,
+    };
+    weights
+        .validate()
+        .map_err(|e| invalid(json, e.to_string()))?;
+    Ok(weights)
 }
 
 /// Reads the description only.
@@ -153,6 +268,15 @@ pub fn load(dir: &Path) -> Result<(LoadedSdf, SdfMeta), ModelFileError> {
     let field = match (&meta.model, meta.dim) {
         (SdfModelKind::Bernstein(b), 2) => LoadedSdf::Bernstein2(bernstein::<2>(&file, b, &json)?),
         (SdfModelKind::Bernstein(b), 3) => LoadedSdf::Bernstein3(bernstein::<3>(&file, b, &json)?),
+        (SdfModelKind::Mlp(m), d @ (2 | 3)) => {
+            let w = mlp_weights(&file, m, d, &json)?;
+            let bad = |e: sdf_mlp::MlpError| invalid(&json, e.to_string());
+            if d == 2 {
+                LoadedSdf::Mlp2(MlpSdf::new(w).map_err(bad)?)
+            } else {
+                LoadedSdf::Mlp3(MlpSdf::new(w).map_err(bad)?)
+            }
+        }
         (_, d) => {
             return Err(invalid(
                 &json,

@@ -295,45 +295,188 @@ pub fn cache_key(
         .collect()
 }
 
-/// Fits (or loads from `cache_root/sdf/<obstacle>-bp-<key>/`) the Bernstein field of a benchmark
-/// obstacle and validates it. The cached directory holds the model files and `report.json`.
-pub fn fit_or_load_bp(
+/// Settings of the network fits of the benchmark obstacles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlpSettings {
+    /// The training config: hourglass, softplus β = 100, the paper's loss weights except the
+    /// tension term (0, decision 0007), 30 epochs (about 2.3 min on the 2-core machine).
+    pub train: sdf_mlp::TrainConfig,
+}
+
+impl Default for MlpSettings {
+    fn default() -> Self {
+        Self {
+            train: sdf_mlp::TrainConfig {
+                band: BAND_FRACTION * SIZE,
+                epochs: 30,
+                loss_weights: [10.0, 0.1, 0.01, 0.0],
+                ..sdf_mlp::TrainConfig::default()
+            },
+        }
+    }
+}
+
+impl MlpSettings {
+    /// The settings by name, for reports and cache keys.
+    pub fn describe(&self) -> BTreeMap<String, String> {
+        let t = &self.train;
+        [
+            ("hidden", format!("{:?}", t.hidden)),
+            ("activation", format!("{:?}", t.activation)),
+            ("epochs", t.epochs.to_string()),
+            ("batch_size", t.batch_size.to_string()),
+            (
+                "learning_rate",
+                format!("{} -> {} (cosine)", t.learning_rate, t.final_learning_rate),
+            ),
+            ("clamp", t.clamp.to_string()),
+            ("loss_weights", format!("{:?}", t.loss_weights)),
+            ("near_fraction", t.near_fraction.to_string()),
+            ("band", t.band.to_string()),
+            ("seed", t.seed.to_string()),
+            ("dtype", format!("{:?}", t.dtype)),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
+/// Which learned field to fit, with its settings.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SdfSpec {
+    /// Bernstein polynomial.
+    Bp(BpSettings),
+    /// Hourglass network.
+    Mlp(MlpSettings),
+}
+
+impl SdfSpec {
+    /// `bp` or `mlp`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Bp(_) => "bp",
+            Self::Mlp(_) => "mlp",
+        }
+    }
+
+    /// The settings by name.
+    pub fn describe(&self) -> BTreeMap<String, String> {
+        match self {
+            Self::Bp(b) => b.describe(),
+            Self::Mlp(m) => m.describe(),
+        }
+    }
+}
+
+/// A fitted 2-D field of either kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FittedSdf {
+    /// Bernstein polynomial.
+    Bp(BernsteinSdf<2>),
+    /// Network.
+    Mlp(sdf_mlp::MlpSdf<2>),
+}
+
+impl DistanceField<2> for FittedSdf {
+    fn distance_and_gradient(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
+        match self {
+            Self::Bp(f) => f.distance_and_gradient(p),
+            Self::Mlp(f) => f.distance_and_gradient(p),
+        }
+    }
+}
+
+/// Writes a fitted field's model files to `dir`.
+pub fn save_fitted(
+    dir: &Path,
+    field: &FittedSdf,
     obstacle: ObstacleKind,
-    settings: &BpSettings,
+    provenance: BTreeMap<String, String>,
+) -> Result<()> {
+    let d = Some(obstacle.description());
+    match field {
+        FittedSdf::Bp(f) => crate::sdf_file::save_bernstein(dir, f, d, provenance)?,
+        FittedSdf::Mlp(f) => crate::sdf_file::save_mlp(dir, f.weights(), d, provenance)?,
+    }
+    Ok(())
+}
+
+/// Fits (or loads from `cache_root/sdf/<obstacle>-<kind>-<key>/`) a learned field of a benchmark
+/// obstacle and validates it; `progress(epoch, loss)` reports network training. The cached
+/// directory holds the model files and `report.json`.
+pub fn fit_or_load(
+    obstacle: ObstacleKind,
+    spec: &SdfSpec,
     cache_root: &Path,
-) -> Result<(BernsteinSdf<2>, SdfFitReport)> {
-    let described = settings.describe();
-    let key = cache_key("bp", &described, obstacle);
+    progress: impl FnMut(usize, f64),
+) -> Result<(FittedSdf, SdfFitReport)> {
+    let described = spec.describe();
+    let kind = spec.kind();
+    let key = cache_key(kind, &described, obstacle);
     let dir = cache_root
         .join("sdf")
-        .join(format!("{}-bp-{key}", obstacle.name()));
+        .join(format!("{}-{kind}-{key}", obstacle.name()));
     let report_path = dir.join("report.json");
-    if let (Ok((crate::sdf_file::LoadedSdf::Bernstein2(field), meta)), Ok(text)) = (
+    if let (Ok((loaded, meta)), Ok(text)) = (
         crate::sdf_file::load(&dir),
         std::fs::read_to_string(&report_path),
     ) && meta.provenance.get("cache_key") == Some(&key)
         && let Ok(mut report) = serde_json::from_str::<SdfFitReport>(&text)
     {
-        report.cached = true;
-        return Ok((field, report));
+        let field = match loaded {
+            crate::sdf_file::LoadedSdf::Bernstein2(f) => Some(FittedSdf::Bp(f)),
+            crate::sdf_file::LoadedSdf::Mlp2(f) => Some(FittedSdf::Mlp(f)),
+            _ => None,
+        };
+        if let Some(field) = field {
+            report.cached = true;
+            return Ok((field, report));
+        }
     }
     let truth = obstacle.shape();
     let samples = crate::obstacles::training_grid(&truth, GRID_PER_AXIS);
-    let (field, used, seconds) = fit_bp(settings, &samples)?;
+    let (field, used, seconds, loss_curve) = match spec {
+        SdfSpec::Bp(settings) => {
+            let (f, used, seconds) = fit_bp(settings, &samples)?;
+            (FittedSdf::Bp(f), used, seconds, Vec::new())
+        }
+        SdfSpec::Mlp(settings) => {
+            let start = Instant::now();
+            let (weights, report) = sdf_mlp::train(
+                &samples.points,
+                &samples.values,
+                &samples.gradients,
+                Vector2::zeros(),
+                SIZE,
+                &settings.train,
+                progress,
+            )
+            .context("training the network SDF")?;
+            let seconds = start.elapsed().as_secs_f64();
+            let f = sdf_mlp::MlpSdf::new(weights).context("trained weights")?;
+            (
+                FittedSdf::Mlp(f),
+                samples.len(),
+                seconds,
+                report.loss_history,
+            )
+        }
+    };
     let validation = validate(&field, &truth)?;
     let report = SdfFitReport {
         obstacle: obstacle.description(),
-        kind: "bp".into(),
+        kind: kind.into(),
         fit_seconds: seconds,
         cached: false,
         training_points: used,
         validation,
         settings: described.clone(),
-        loss_curve: Vec::new(),
+        loss_curve,
     };
     let mut provenance = described;
     provenance.insert("cache_key".into(), key);
-    crate::sdf_file::save_bernstein(&dir, &field, Some(obstacle.description()), provenance)?;
+    save_fitted(&dir, &field, obstacle, provenance)?;
     let text = serde_json::to_string_pretty(&report)?;
     crate::files::write_atomic(&report_path, text.as_bytes())
         .with_context(|| format!("writing {}", report_path.display()))?;

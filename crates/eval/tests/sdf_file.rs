@@ -59,6 +59,41 @@ fn round_trips_are_exact() {
 }
 
 #[test]
+fn network_files_round_trip_and_refuse_bad_shapes() {
+    use sdf_mlp::{Activation, MlpSdf, MlpWeights};
+    for activation in [Activation::Relu, Activation::Softplus { beta: 20.0 }] {
+        let w = MlpWeights::initial(2, &[16, 8], activation, vec![0.1, -0.2], 0.5, 4).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        eval::sdf_file::save_mlp(dir.path(), &w, None, BTreeMap::new()).unwrap();
+        assert_eq!(
+            load(dir.path()).unwrap().0,
+            LoadedSdf::Mlp2(MlpSdf::new(w).unwrap())
+        );
+    }
+    let w = MlpWeights::initial(3, &[8], Activation::Relu, vec![0.0; 3], 1.0, 1).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    eval::sdf_file::save_mlp(dir.path(), &w, None, BTreeMap::new()).unwrap();
+    assert_eq!(
+        load(dir.path()).unwrap().0,
+        LoadedSdf::Mlp3(MlpSdf::new(w).unwrap())
+    );
+    edit_json(dir.path(), |v| {
+        v["model"]["hidden"] = serde_json::json!([9])
+    });
+    assert!(message(dir.path()).contains("layer0.weight"));
+    edit_json(dir.path(), |v| {
+        v["model"]["hidden"] = serde_json::json!([8]);
+        v["model"]["activation"] = "softplus".into();
+    });
+    assert!(message(dir.path()).contains("activation"));
+    edit_json(dir.path(), |v| {
+        v["model"]["activation"] = "relu".into();
+        v["model"]["scale"] = (-1.0).into();
+    });
+    assert!(message(dir.path()).contains("scale"));
+}
+
+#[test]
 fn bad_files_give_clear_errors() {
     let dir = saved();
     edit_json(dir.path(), |v| v["version"] = 7.into());
@@ -103,7 +138,7 @@ fn bad_files_give_clear_errors() {
 
     let dir = saved();
     let empty: Vec<(String, safetensors::tensor::TensorView)> = Vec::new();
-    std::fs::write(&st_path(&dir), safetensors::serialize(empty, None).unwrap()).unwrap();
+    std::fs::write(st_path(&dir), safetensors::serialize(empty, None).unwrap()).unwrap();
     assert!(message(dir.path()).contains("missing tensor `weights`"));
 
     let dir = saved();

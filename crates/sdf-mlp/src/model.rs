@@ -173,9 +173,14 @@ impl MlpWeights {
 }
 
 /// A network SDF of dimension `D`, evaluated on the fast path.
+///
+/// Each layer's weights are also kept transposed (input-major), so the products run as
+/// `z += W[:, i] · a_i` over contiguous columns: loops over the outputs without a reduction,
+/// which the compiler vectorises.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MlpSdf<const D: usize> {
     weights: MlpWeights,
+    columns: Vec<Vec<f64>>,
 }
 
 impl<const D: usize> MlpSdf<D> {
@@ -188,7 +193,20 @@ impl<const D: usize> MlpSdf<D> {
                 weights.dim
             )));
         }
-        Ok(Self { weights })
+        let columns = weights
+            .layers
+            .iter()
+            .map(|l| {
+                let mut t = vec![0.0; l.rows * l.cols];
+                for j in 0..l.rows {
+                    for i in 0..l.cols {
+                        t[i * l.rows + j] = l.weight[j * l.cols + i];
+                    }
+                }
+                t
+            })
+            .collect();
+        Ok(Self { weights, columns })
     }
 
     /// The weights.
@@ -208,53 +226,70 @@ impl<const D: usize> MlpSdf<D> {
             a[k] = (x[k] - w.offset[k]) / s;
             t[k][k] = 1.0;
         }
-        let mut na = [0.0; MAX_WIDTH];
-        let mut nt = [[0.0; MAX_WIDTH]; D];
-        let mut nh = [[[0.0; MAX_WIDTH]; D]; D];
+        let mut z = [0.0; MAX_WIDTH];
+        let mut tz = [[0.0; MAX_WIDTH]; D];
+        let mut hz = [[[0.0; MAX_WIDTH]; D]; D];
         let last = w.layers.len() - 1;
         for (li, layer) in w.layers.iter().enumerate() {
-            let cols = layer.cols;
-            for j in 0..layer.rows {
-                let row = &layer.weight[j * cols..(j + 1) * cols];
-                let mut z = layer.bias[j];
-                let mut tz = [0.0; D];
-                let mut hz = [[0.0; D]; D];
-                for (i, &wji) in row.iter().enumerate() {
-                    z += wji * a[i];
-                    for k in 0..D {
-                        tz[k] += wji * t[k][i];
-                        if H {
-                            for l in k..D {
-                                hz[k][l] += wji * h[k][l][i];
-                            }
-                        }
+            let rows = layer.rows;
+            let columns = &self.columns[li];
+            z[..rows].copy_from_slice(&layer.bias);
+            for (k, (tk, hk)) in tz.iter_mut().zip(hz.iter_mut()).enumerate() {
+                tk[..rows].fill(0.0);
+                if H {
+                    for hkl in &mut hk[k..] {
+                        hkl[..rows].fill(0.0);
                     }
                 }
-                if li == last {
-                    na[j] = z;
-                    for k in 0..D {
-                        nt[k][j] = tz[k];
-                        for l in k..D {
-                            nh[k][l][j] = hz[k][l];
+            }
+            for i in 0..layer.cols {
+                let col = &columns[i * rows..(i + 1) * rows];
+                let ai = a[i];
+                for (zj, wj) in z[..rows].iter_mut().zip(col) {
+                    *zj += wj * ai;
+                }
+                for k in 0..D {
+                    let tki = t[k][i];
+                    if tki != 0.0 {
+                        for (zj, wj) in tz[k][..rows].iter_mut().zip(col) {
+                            *zj += wj * tki;
                         }
                     }
-                } else {
-                    let (v, d1, d2) = w.activation.eval(z);
-                    na[j] = v;
-                    for k in 0..D {
-                        nt[k][j] = d1 * tz[k];
-                        if H {
-                            for l in k..D {
-                                nh[k][l][j] = d2 * tz[k] * tz[l] + d1 * hz[k][l];
+                    if H {
+                        for l in k..D {
+                            let hkli = h[k][l][i];
+                            if hkli != 0.0 {
+                                for (zj, wj) in hz[k][l][..rows].iter_mut().zip(col) {
+                                    *zj += wj * hkli;
+                                }
                             }
                         }
                     }
                 }
             }
-            std::mem::swap(&mut a, &mut na);
-            std::mem::swap(&mut t, &mut nt);
-            if H {
-                std::mem::swap(&mut h, &mut nh);
+            if li == last {
+                a[..rows].copy_from_slice(&z[..rows]);
+                for k in 0..D {
+                    t[k][..rows].copy_from_slice(&tz[k][..rows]);
+                    if H {
+                        for l in k..D {
+                            h[k][l][..rows].copy_from_slice(&hz[k][l][..rows]);
+                        }
+                    }
+                }
+                continue;
+            }
+            for j in 0..rows {
+                let (v, d1, d2) = w.activation.eval(z[j]);
+                a[j] = v;
+                for k in 0..D {
+                    if H {
+                        for l in k..D {
+                            h[k][l][j] = d2 * tz[k][j] * tz[l][j] + d1 * hz[k][l][j];
+                        }
+                    }
+                    t[k][j] = d1 * tz[k][j];
+                }
             }
         }
         let value = s * a[0];

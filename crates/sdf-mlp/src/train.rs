@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::MlpError;
 use crate::model::{Activation, Dense, MlpWeights};
 
-/// Training settings. Defaults: hourglass 128-64-32-32, softplus β = 20, the paper's loss
-/// weights (10, 0.1, 0.01, 0.01), Adam at 1e-3 with a cosine decay to 1e-5, batches of 4096
+/// Training settings. Defaults: hourglass 128-64-32-32, softplus β = 100, the paper's loss
+/// weights (10, 0.1, 0.01, 0.01; see decision 0007 for why the benchmarks set tension to 0), Adam at 1e-3 with a cosine decay to 1e-5, batches of 4096
 /// of which half come from the near-surface band.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {
@@ -46,7 +46,7 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             hidden: vec![128, 64, 32, 32],
-            activation: Activation::Softplus { beta: 20.0 },
+            activation: Activation::Softplus { beta: 100.0 },
             epochs: 30,
             batch_size: 4096,
             learning_rate: 1e-3,
