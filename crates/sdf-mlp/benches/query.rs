@@ -1,6 +1,6 @@
 //! One query of the hourglass network SDF (value + gradient, and with the Hessian), 2-D.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fields::{DistanceField, DistanceFieldHessian};
 use nalgebra::Vector2;
 use sdf_mlp::{Activation, MlpSdf, MlpWeights};
@@ -24,6 +24,26 @@ fn bench(c: &mut Criterion) {
     c.bench_function("mlp2d_value_gradient_hessian", |b| {
         b.iter(|| f.distance_gradient_hessian(black_box(&p)))
     });
+    let points: Vec<Vector2<f64>> = (0..10_000)
+        .map(|i| {
+            let t = i as f64;
+            Vector2::new(
+                (t * 0.618).fract() * 2.0 - 1.0,
+                (t * 0.377).fract() * 2.0 - 1.0,
+            )
+        })
+        .collect();
+    let mut values = vec![0.0; points.len()];
+    let mut gradients = vec![Vector2::zeros(); points.len()];
+    let mut group = c.benchmark_group("mlp2d_batch");
+    group.throughput(Throughput::Elements(points.len() as u64));
+    group.bench_function("value_gradient_10k", |b| {
+        b.iter(|| {
+            f.distances_and_gradients_into(black_box(&points), &mut values, &mut gradients)
+                .expect("equal lengths")
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(benches, bench);

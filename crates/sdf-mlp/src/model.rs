@@ -7,8 +7,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::MlpError;
 
-/// The widest layer the inference path supports (work arrays live on the stack).
-pub const MAX_WIDTH: usize = 256;
+/// The widest layer the inference path supports (work arrays live on the stack; the paper's
+/// hourglass is at most 128 wide).
+pub const MAX_WIDTH: usize = 128;
 
 /// The hidden-layer activation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,14 +37,12 @@ impl Activation {
                 }
             }
             Self::Softplus { beta } => {
+                // One exponential serves all three: e = exp(−|βz|).
                 let y = beta * z;
-                let s = y.max(0.0) + (-y.abs()).exp().ln_1p();
-                let s1 = if y >= 0.0 {
-                    1.0 / (1.0 + (-y).exp())
-                } else {
-                    let e = y.exp();
-                    e / (1.0 + e)
-                };
+                let e = (-y.abs()).exp();
+                let s = y.max(0.0) + e.ln_1p();
+                let r = 1.0 / (1.0 + e);
+                let s1 = if y >= 0.0 { r } else { e * r };
                 (s / beta, s1, beta * s1 * (1.0 - s1))
             }
         }
@@ -242,28 +241,13 @@ impl<const D: usize> MlpSdf<D> {
                     }
                 }
             }
-            for i in 0..layer.cols {
-                let col = &columns[i * rows..(i + 1) * rows];
-                let ai = a[i];
-                for (zj, wj) in z[..rows].iter_mut().zip(col) {
-                    *zj += wj * ai;
-                }
-                for k in 0..D {
-                    let tki = t[k][i];
-                    if tki != 0.0 {
-                        for (zj, wj) in tz[k][..rows].iter_mut().zip(col) {
-                            *zj += wj * tki;
-                        }
-                    }
-                    if H {
-                        for l in k..D {
-                            let hkli = h[k][l][i];
-                            if hkli != 0.0 {
-                                for (zj, wj) in hz[k][l][..rows].iter_mut().zip(col) {
-                                    *zj += wj * hkli;
-                                }
-                            }
-                        }
+            let cols = layer.cols;
+            accumulate(columns, rows, &a[..cols], &mut z[..rows]);
+            for k in 0..D {
+                accumulate(columns, rows, &t[k][..cols], &mut tz[k][..rows]);
+                if H {
+                    for l in k..D {
+                        accumulate(columns, rows, &h[k][l][..cols], &mut hz[k][l][..rows]);
                     }
                 }
             }
@@ -305,6 +289,42 @@ impl<const D: usize> MlpSdf<D> {
         }
         (value, gradient, hessian)
     }
+}
+
+/// `out += W x` for input-major `columns` (`W[:, i]` contiguous, `rows` long).
+///
+/// Outputs are taken in blocks that stay in registers while the inputs stream past: 32 at a time
+/// (eight independent vector accumulators, enough to hide the FMA latency), then 8, then one.
+#[inline]
+fn accumulate(columns: &[f64], rows: usize, x: &[f64], out: &mut [f64]) {
+    let mut j = 0;
+    while j + 32 <= rows {
+        block::<32>(columns, rows, x, j, out);
+        j += 32;
+    }
+    while j + 8 <= rows {
+        block::<8>(columns, rows, x, j, out);
+        j += 8;
+    }
+    while j < rows {
+        block::<1>(columns, rows, x, j, out);
+        j += 1;
+    }
+}
+
+#[inline(always)]
+fn block<const B: usize>(columns: &[f64], rows: usize, x: &[f64], j: usize, out: &mut [f64]) {
+    let mut acc = [0.0; B];
+    acc.copy_from_slice(&out[j..j + B]);
+    for (i, &xi) in x.iter().enumerate() {
+        let col: &[f64; B] = columns[i * rows + j..i * rows + j + B]
+            .try_into()
+            .expect("block inside the column");
+        for m in 0..B {
+            acc[m] = col[m].mul_add(xi, acc[m]);
+        }
+    }
+    out[j..j + B].copy_from_slice(&acc);
 }
 
 impl<const D: usize> DistanceField<D> for MlpSdf<D> {
