@@ -36,6 +36,14 @@ pub enum FieldError {
         /// Flow time at which it stopped.
         time: f64,
     },
+    /// An iterative solve (such as inverting a map by Newton's method) did not converge.
+    #[error("{what} did not converge (residual {residual})")]
+    NotConverged {
+        /// Which solve.
+        what: &'static str,
+        /// The last residual norm.
+        residual: f64,
+    },
     /// Two inputs that must have the same length do not.
     #[error("length mismatch: expected {expected}, found {found}")]
     LengthMismatch {

@@ -92,6 +92,47 @@ impl<const D: usize, T: DistanceField<D> + ?Sized> DistanceField<D> for Box<T> {
     }
 }
 
+/// The distance between a robot at configuration `q` and its surroundings, with derivatives
+/// with respect to `q` (method.md §3: the flow of the SDF diffeomorphic transform runs in
+/// configuration space).
+///
+/// The 2-D point robot is the scene's field evaluated at the point ([`PointRobot`]); an
+/// articulated robot gives its distance field against the nearest scene point.
+pub trait ConfigDistanceField<const N: usize> {
+    /// `Γ(q)`, `∇_q Γ(q)` and `∇²_q Γ(q)`.
+    fn distance_gradient_hessian(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>);
+
+    /// `Γ(q)` and `∇_q Γ(q)` (override when the Hessian is expensive).
+    fn distance_and_gradient(&self, q: &Vector<N>) -> (f64, Vector<N>) {
+        let (d, g, _) = self.distance_gradient_hessian(q);
+        (d, g)
+    }
+}
+
+/// A point robot: its configuration is a point of the scene, its distance the scene field's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointRobot<F>(pub F);
+
+impl<const D: usize, F: DistanceFieldHessian<D>> ConfigDistanceField<D> for PointRobot<F> {
+    fn distance_gradient_hessian(&self, q: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.0.distance_gradient_hessian(q)
+    }
+
+    fn distance_and_gradient(&self, q: &Vector<D>) -> (f64, Vector<D>) {
+        self.0.distance_and_gradient(q)
+    }
+}
+
+impl<const N: usize, T: ConfigDistanceField<N> + ?Sized> ConfigDistanceField<N> for &T {
+    fn distance_gradient_hessian(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>) {
+        (**self).distance_gradient_hessian(q)
+    }
+
+    fn distance_and_gradient(&self, q: &Vector<N>) -> (f64, Vector<N>) {
+        (**self).distance_and_gradient(q)
+    }
+}
+
 /// An autonomous vector field `ẋ = f(x)`.
 ///
 /// Evaluation returns a `Result` because composed fields (a base field pulled back through a

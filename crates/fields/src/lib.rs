@@ -32,8 +32,8 @@ mod trajectory;
 
 pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
 pub use field::{
-    ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian, Matrix, Modulated,
-    Modulation, Pullback, Vector, VectorField,
+    ConfigDistanceField, ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian,
+    Matrix, Modulated, Modulation, PointRobot, Pullback, Vector, VectorField,
 };
 pub use linear::LinearSystem;
 pub use ode::{

@@ -1,0 +1,142 @@
+//! SDDC (26) and SDC (27) as vector fields over any base system, with optional friction
+//! (28)-(29).
+
+use fields::{ConfigDistanceField, FieldError, Matrix, Vector, VectorField};
+use nalgebra::{Const, DimMin};
+
+use crate::barrier::Barrier;
+use crate::flow::SdfFlow;
+
+/// The friction of (28)-(29): `ẏ_f = η_f ‖f_c(y)‖ / ‖f_m(y)‖ · f_m(y)`,
+/// `η_f = 1 − 1/(1 + β_f Γ)²`, so speed is kept at the base system's far from obstacles and
+/// falls to zero at the surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Friction {
+    /// `β_f > 0`.
+    pub beta: f64,
+}
+
+impl Friction {
+    /// `η_f(Γ)` (0 for `Γ ≤ 0`).
+    pub fn factor(&self, gamma: f64) -> f64 {
+        if gamma <= 0.0 {
+            return 0.0;
+        }
+        1.0 - 1.0 / (1.0 + self.beta * gamma).powi(2)
+    }
+
+    /// The friction-scaled velocity; a zero modulated velocity stays zero.
+    pub fn apply<const N: usize>(
+        &self,
+        gamma: f64,
+        base: &Vector<N>,
+        modulated: &Vector<N>,
+    ) -> Vector<N> {
+        let m = modulated.norm();
+        if m == 0.0 {
+            return *modulated;
+        }
+        (self.factor(gamma) * base.norm() / m) * modulated
+    }
+}
+
+fn solve<const N: usize>(j: &Matrix<N>, f: &Vector<N>) -> Result<Vector<N>, FieldError>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let v = j.lu().solve(f).ok_or(FieldError::Singular {
+        what: "flow Jacobian",
+    })?;
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(v)
+    } else {
+        Err(FieldError::NonFiniteOutput {
+            what: "modulated velocity",
+        })
+    }
+}
+
+/// Which modulation (26) or (27).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// SDDC: `ẏ = J_ψ(y)⁻¹ f_c(y)` (keeps the goal).
+    Sddc,
+    /// SDC: `ẏ = J_ψ(y)⁻¹ f_c(ψ(y))` (a pullback: contracting in the metric `J_ψᵀ J_ψ`).
+    Sdc,
+}
+
+/// The SDF diffeomorphic transform of a base field: SDDC or SDC, optionally with friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transformed<const N: usize, F, G, B> {
+    /// The base system `f_c`.
+    pub base: F,
+    /// The flow `ψ`.
+    pub flow: SdfFlow<N, G, B>,
+    /// SDDC or SDC.
+    pub variant: Variant,
+    /// Friction, if any.
+    pub friction: Option<Friction>,
+}
+
+/// One evaluation with its intermediate values (for diagnostics and logs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation<const N: usize> {
+    /// `f_c` at the point it is evaluated (`y` for SDDC, `ψ(y)` for SDC).
+    pub base_velocity: Vector<N>,
+    /// `f_c(y)`.
+    pub base_at_state: Vector<N>,
+    /// The executed velocity.
+    pub velocity: Vector<N>,
+    /// `ψ(y)`.
+    pub image: Vector<N>,
+    /// `J_ψ(y)`.
+    pub jacobian: Matrix<N>,
+    /// `Γ(y)`.
+    pub gamma: f64,
+    /// Generator evaluations of the flow.
+    pub flow_evaluations: usize,
+}
+
+impl<const N: usize, F, G, B> Transformed<N, F, G, B>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    F: VectorField<N>,
+    G: ConfigDistanceField<N>,
+    B: Barrier<N>,
+{
+    /// Evaluates the modulated field at `y` with its intermediates.
+    pub fn evaluate(&self, y: &Vector<N>) -> Result<Evaluation<N>, FieldError> {
+        let r = self.flow.flow(y)?;
+        let base_at_state = self.base.velocity(y)?;
+        let base_velocity = match self.variant {
+            Variant::Sddc => base_at_state,
+            Variant::Sdc => self.base.velocity(&r.point)?,
+        };
+        let mut velocity = solve(&r.jacobian, &base_velocity)?;
+        let gamma = self.flow.distance.distance_and_gradient(y).0;
+        if let Some(friction) = &self.friction {
+            velocity = friction.apply(gamma, &base_at_state, &velocity);
+        }
+        Ok(Evaluation {
+            base_velocity,
+            base_at_state,
+            velocity,
+            image: r.point,
+            jacobian: r.jacobian,
+            gamma,
+            flow_evaluations: r.evaluations,
+        })
+    }
+}
+
+impl<const N: usize, F, G, B> VectorField<N> for Transformed<N, F, G, B>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    F: VectorField<N>,
+    G: ConfigDistanceField<N>,
+    B: Barrier<N>,
+{
+    fn velocity(&self, y: &Vector<N>) -> Result<Vector<N>, FieldError> {
+        Ok(self.evaluate(y)?.velocity)
+    }
+}

@@ -1,0 +1,363 @@
+use fields::{
+    Circle, ConfigDistanceField, FieldError, IntegrateConfig, LinearSystem, Matrix, OdeSolver,
+    PointRobot, Rk4ThreeEighths, VectorField, fd,
+};
+use nalgebra::{Matrix2, Vector2};
+use proptest::prelude::*;
+
+use crate::{
+    Barrier, CompactSupport, DistanceJet, FlowSolver, Friction, InverseBarrier, SdfFlow,
+    Transformed, Variant,
+};
+
+const SOLVERS: [FlowSolver; 3] = [
+    FlowSolver::Convex,
+    FlowSolver::Euler { steps: 10 },
+    FlowSolver::Rk4 { steps: 10 },
+];
+
+fn circle() -> PointRobot<Circle> {
+    PointRobot(Circle::new(Vector2::zeros(), 0.5).unwrap())
+}
+
+fn flow(solver: FlowSolver) -> SdfFlow<2, PointRobot<Circle>, InverseBarrier> {
+    SdfFlow::new(circle(), InverseBarrier::default(), solver)
+}
+
+fn skill() -> LinearSystem<2> {
+    LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.3)).unwrap()
+}
+
+fn jet(q: &Vector2<f64>) -> DistanceJet<2> {
+    let (value, gradient, hessian) = circle().distance_gradient_hessian(q);
+    DistanceJet {
+        value,
+        gradient,
+        hessian,
+    }
+}
+
+/// Points at least `min` beyond the barrier (distance ≥ t_save + min, radius up to 2.5).
+fn outside(min: f64) -> impl Strategy<Value = Vector2<f64>> {
+    (0.6 + min..2.5f64, 0.0..std::f64::consts::TAU)
+        .prop_map(|(r, a)| r * Vector2::new(a.cos(), a.sin()))
+}
+
+proptest! {
+    #[test]
+    fn barrier_gradients_match_finite_differences(q in outside(0.05)) {
+        let inv = InverseBarrier::default();
+        let cs = CompactSupport { inner: inv, start: 0.3, end: 0.8 };
+        let bars: [&dyn Barrier<2>; 2] = [&inv, &cs];
+        for b in bars {
+            let (_, g) = b.eval(&q, &jet(&q)).unwrap();
+            let g_fd = fd::gradient(|p| b.eval(p, &jet(p)).unwrap().0, &q, 1e-6);
+            prop_assert!((g - g_fd).norm() < 1e-6 * (1.0 + g.norm()), "{g} vs {g_fd}");
+        }
+    }
+
+    #[test]
+    fn generator_jacobian_matches_finite_differences(q in outside(0.05)) {
+        let f = flow(FlowSolver::Convex);
+        let g = f.generator(&q, 0.0).unwrap();
+        let j_fd = fd::jacobian(|p| f.generator(p, 0.0).unwrap().velocity, &q, 1e-6);
+        prop_assert!((g.jacobian - j_fd).norm() < 1e-5 * (1.0 + g.jacobian.norm()));
+    }
+
+    #[test]
+    fn flow_jacobians_match_finite_differences_for_every_solver(q in outside(0.5)) {
+        for solver in SOLVERS {
+            let f = flow(solver);
+            let r = f.flow(&q).unwrap();
+            let j_fd = fd::jacobian(|p| f.flow(p).unwrap().point, &q, 1e-6);
+            prop_assert!((r.jacobian - j_fd).norm() < 1e-5 * (1.0 + r.jacobian.norm()), "{solver:?}");
+        }
+    }
+
+    #[test]
+    fn the_inverse_undoes_the_map_for_every_solver(q in outside(0.5)) {
+        for solver in SOLVERS {
+            let f = flow(solver);
+            let x = f.flow(&q).unwrap().point;
+            let back = f.invert(&x).unwrap();
+            prop_assert!((back - q).norm() < 1e-9, "{solver:?}: {q} -> {x} -> {back}");
+        }
+    }
+}
+
+#[test]
+fn rk4_reaches_the_barrier_near_the_obstacle_while_the_convex_map_is_defined() {
+    // Fact 1: with u = Γ − t_save, u u̇ = −s_grad; from u < √(2 s t) = 0.447 the exact flow hits
+    // the barrier within the horizon.
+    let q = Vector2::new(0.5 + 0.1 + 0.3, 0.0);
+    let err = flow(FlowSolver::Rk4 { steps: 20 }).flow(&q).unwrap_err();
+    assert!(matches!(err, FieldError::BarrierReached { .. }), "{err:?}");
+    assert!(flow(FlowSolver::Convex).flow(&q).is_ok());
+    // Far enough out it is defined: u = 0.6 > 0.447.
+    assert!(
+        flow(FlowSolver::Rk4 { steps: 20 })
+            .flow(&Vector2::new(1.2, 0.0))
+            .is_ok()
+    );
+}
+
+#[test]
+fn the_convex_map_is_radially_monotone_and_covers_the_plane_but_the_centre() {
+    // Fact 2: r' = r − s/u is increasing in r, from −∞ at the barrier to ∞.
+    let f = flow(FlowSolver::Convex);
+    let mut last = f64::NEG_INFINITY;
+    for k in 1..400 {
+        let r = 0.6 + 1e-4 * (1.05f64).powi(k);
+        let x = f.flow(&Vector2::new(r, 0.0)).unwrap().point;
+        assert!(x.x > last && x.y.abs() < 1e-12);
+        last = x.x;
+        let expected = r - 0.1 / (r - 0.6);
+        assert!((x.x - expected).abs() < 1e-9 * (1.0 + expected.abs()));
+    }
+}
+
+#[test]
+fn bad_states_are_typed_errors() {
+    let f = flow(FlowSolver::Rk4 { steps: 5 });
+    assert_eq!(
+        f.flow(&Vector2::new(f64::NAN, 0.0)).unwrap_err(),
+        FieldError::NonFiniteInput
+    );
+    assert!(matches!(
+        f.flow(&Vector2::new(0.55, 0.0)).unwrap_err(),
+        FieldError::InsideObstacle { .. }
+    ));
+    assert!(matches!(
+        f.flow(&Vector2::new(0.2, 0.0)).unwrap_err(),
+        FieldError::InsideObstacle { .. }
+    ));
+    assert_eq!(
+        f.invert(&Vector2::new(f64::INFINITY, 0.0)).unwrap_err(),
+        FieldError::NonFiniteInput
+    );
+    let sdc = Transformed {
+        base: skill(),
+        flow: f,
+        variant: Variant::Sdc,
+        friction: None,
+    };
+    assert!(sdc.velocity(&Vector2::new(0.3, 0.1)).is_err());
+}
+
+#[test]
+fn sdc_trajectories_are_the_inverse_images_of_base_trajectories() {
+    // The pullback identity: if y(t) solves SDC then x(t) = ψ(y(t)) solves the base system.
+    for solver in SOLVERS {
+        let f = flow(solver);
+        let sdc = Transformed {
+            base: skill(),
+            flow: f,
+            variant: Variant::Sdc,
+            friction: None,
+        };
+        // The base path passes the obstacle at a distance (not through ψ's missing point).
+        let y0 = Vector2::new(-1.5, 1.0);
+        let cfg = IntegrateConfig {
+            dt: 0.01,
+            max_steps: 300,
+            stop_speed: None,
+        };
+        let ys = Rk4ThreeEighths.integrate(&sdc, &y0, &cfg).unwrap();
+        let x0 = f.flow(&y0).unwrap().point;
+        let xs = Rk4ThreeEighths.integrate(&skill(), &x0, &cfg).unwrap();
+        for (y, x) in ys
+            .trajectory
+            .states()
+            .iter()
+            .zip(xs.trajectory.states().iter())
+        {
+            let y = Vector2::new(y[0], y[1]);
+            let image = f.flow(&y).unwrap().point;
+            let e = (image - Vector2::new(x[0], x[1])).norm();
+            // Both sides carry the RK4 integration error of dt = 0.01 (≈ 1e-7 here).
+            assert!(e < 1e-6, "{solver:?}: {e} at {y}");
+        }
+    }
+}
+
+#[test]
+fn sdc_contracts_at_the_base_rate_in_the_pulled_back_metric() {
+    // Base rate 1 (f = −(x − g)): ‖ψ(y₁) − ψ(y₂)‖ shrinks like e^{−t} along SDC rollouts.
+    let f = flow(FlowSolver::Convex);
+    let sdc = Transformed {
+        base: skill(),
+        flow: f,
+        variant: Variant::Sdc,
+        friction: None,
+    };
+    let cfg = IntegrateConfig {
+        dt: 0.01,
+        max_steps: 400,
+        stop_speed: None,
+    };
+    let a = Rk4ThreeEighths
+        .integrate(&sdc, &Vector2::new(-1.5, 0.2), &cfg)
+        .unwrap();
+    let b = Rk4ThreeEighths
+        .integrate(&sdc, &Vector2::new(-1.45, 0.26), &cfg)
+        .unwrap();
+    let image = |s: &[f64]| f.flow(&Vector2::new(s[0], s[1])).unwrap().point;
+    let d0 = (image(a.trajectory.states().get(0)) - image(b.trajectory.states().get(0))).norm();
+    for k in (0..=400).step_by(50) {
+        let t = k as f64 * 0.01;
+        let d = (image(a.trajectory.states().get(k)) - image(b.trajectory.states().get(k))).norm();
+        assert!(
+            d <= d0 * (-t).exp() * (1.0 + 1e-4) + 1e-12,
+            "t {t}: {d} vs {}",
+            d0 * (-t).exp()
+        );
+    }
+}
+
+#[test]
+fn the_plain_reactive_field_is_not_contractive_near_the_barrier() {
+    // (23): q̇ = f_c(q) + V(q). Its Jacobian is −I + DV, whose radial eigenvalue at the circle is
+    // −1 + s/u²: positive for u < √s ≈ 0.316.
+    let f = flow(FlowSolver::Convex);
+    let q = Vector2::new(0.5 + 0.1 + 0.2, 0.0);
+    let g = f.generator(&q, 0.0).unwrap();
+    let j: Matrix<2> = -Matrix2::identity() + g.jacobian;
+    let sym = 0.5 * (j + j.transpose());
+    let top = sym.symmetric_eigenvalues().max();
+    assert!((top - (-1.0 + 0.1 / 0.04)).abs() < 1e-9, "{top}");
+    assert!(top > 0.0);
+}
+
+#[test]
+fn sddc_keeps_the_goal_sdc_moves_it_and_compact_support_restores_it() {
+    let goal = Vector2::new(2.0, 0.3);
+    let inv = InverseBarrier::default();
+    let sddc = Transformed {
+        base: skill(),
+        flow: flow(FlowSolver::Convex),
+        variant: Variant::Sddc,
+        friction: None,
+    };
+    assert!(sddc.velocity(&goal).unwrap().norm() < 1e-15);
+    let sdc = Transformed {
+        variant: Variant::Sdc,
+        ..sddc
+    };
+    let offset = sdc.velocity(&goal).unwrap().norm();
+    assert!(
+        offset > 1e-3,
+        "SDC moves the equilibrium: |f| at the goal {offset}"
+    );
+    let fixed = sdc.flow.invert(&goal).unwrap();
+    assert!(
+        sdc.velocity(&fixed).unwrap().norm() < 1e-9,
+        "the fixed point is ψ⁻¹(goal)"
+    );
+    let cs = SdfFlow::new(
+        circle(),
+        CompactSupport {
+            inner: inv,
+            start: 0.5,
+            end: 1.2,
+        },
+        FlowSolver::Convex,
+    );
+    let sdc_cs = Transformed {
+        base: skill(),
+        flow: cs,
+        variant: Variant::Sdc,
+        friction: None,
+    };
+    assert_eq!(sdc_cs.velocity(&goal).unwrap(), Vector2::zeros());
+}
+
+#[test]
+fn friction_keeps_base_speed_far_away_and_stops_at_the_surface() {
+    let fr = Friction { beta: 10.0 };
+    assert_eq!(fr.factor(0.0), 0.0);
+    assert!((fr.factor(0.1) - 0.75).abs() < 1e-12);
+    assert!(fr.factor(100.0) > 0.9999);
+    let base = Vector2::new(3.0, 4.0);
+    let m = Vector2::new(0.0, 2.0);
+    assert!((fr.apply(100.0, &base, &m).norm() - 5.0).abs() < 1e-3);
+    assert_eq!(fr.apply(1.0, &base, &Vector2::zeros()), Vector2::zeros());
+    let f = flow(FlowSolver::Convex);
+    let with = Transformed {
+        base: skill(),
+        flow: f,
+        variant: Variant::Sddc,
+        friction: Some(fr),
+    };
+    let q = Vector2::new(-0.75, 0.0);
+    let v = with.velocity(&q).unwrap();
+    assert!((v.norm() - fr.factor(0.25) * skill().velocity(&q).unwrap().norm()).abs() < 1e-12);
+}
+
+#[test]
+fn modulated_rollouts_go_around_the_circle_and_converge() {
+    // Fact 2's numbers: SDC and SDDC with the Convex map pass the R = 0.5 circle and converge.
+    let skill = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).unwrap();
+    for variant in [Variant::Sdc, Variant::Sddc] {
+        let m = Transformed {
+            base: skill.clone(),
+            flow: flow(FlowSolver::Convex),
+            variant,
+            friction: None,
+        };
+        let cfg = IntegrateConfig {
+            dt: 0.005,
+            max_steps: 6000,
+            stop_speed: Some(1e-6),
+        };
+        let r = Rk4ThreeEighths
+            .integrate(&m, &Vector2::new(-2.0, 0.2), &cfg)
+            .unwrap();
+        let min = r
+            .trajectory
+            .states()
+            .iter()
+            .map(|s| Vector2::new(s[0], s[1]).norm() - 0.5)
+            .fold(f64::INFINITY, f64::min);
+        let end = r.trajectory.states().get(r.trajectory.len() - 1).to_vec();
+        println!("{variant:?}: min distance {min}, {:?}", r.stats);
+        assert!(min > 0.1, "{variant:?}: min distance {min}");
+        assert!(r.stats.converged, "{variant:?}: {:?} end {end:?}", r.stats);
+    }
+}
+
+#[test]
+fn the_convex_map_folds_in_a_shell_beyond_the_barrier() {
+    // r' = r − s/(r − R − t) reaches 0 at r* = (0.6 + √(0.36 + 0.4)) / 2 ≈ 0.736: the tangential
+    // stretch r'/r of J_ψ changes sign there, so the Convex map is a diffeomorphism only on
+    // r > r* (method.md §3, fact 2's "thin shell"); SDDC started on the symmetry axis drifts into
+    // that shell and stalls at the barrier (measured: (−0.601, 0.0004) after 6000 steps).
+    let f = flow(FlowSolver::Convex);
+    let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;
+    let det = |r: f64| {
+        f.flow(&Vector2::new(0.0, r))
+            .unwrap()
+            .jacobian
+            .determinant()
+    };
+    assert!(det(r_star).abs() < 1e-9, "{}", det(r_star));
+    assert!(det(r_star + 0.01) > 0.0 && det(r_star - 0.01) < 0.0);
+    let sddc = Transformed {
+        base: skill(),
+        flow: f,
+        variant: Variant::Sddc,
+        friction: None,
+    };
+    let cfg = IntegrateConfig {
+        dt: 0.005,
+        max_steps: 6000,
+        stop_speed: Some(1e-6),
+    };
+    let axis = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).unwrap();
+    let sddc = Transformed { base: axis, ..sddc };
+    let r = Rk4ThreeEighths
+        .integrate(&sddc, &Vector2::new(-2.0, 0.01), &cfg)
+        .unwrap();
+    let end = r.trajectory.states().get(r.trajectory.len() - 1);
+    let gamma = Vector2::new(end[0], end[1]).norm() - 0.5;
+    assert!(!r.stats.converged && gamma < 0.11, "stalled at Γ = {gamma}");
+}
