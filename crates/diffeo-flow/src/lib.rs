@@ -25,10 +25,12 @@
 //! ```
 
 mod barrier;
+mod controller;
 mod flow;
 mod modulation;
 
 pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier};
+pub use controller::{Controller, ControllerConfig, Flags, Step};
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
 pub use modulation::{Evaluation, Friction, Transformed, Variant};
 

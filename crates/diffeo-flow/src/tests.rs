@@ -361,3 +361,150 @@ fn the_convex_map_folds_in_a_shell_beyond_the_barrier() {
     let gamma = Vector2::new(end[0], end[1]).norm() - 0.5;
     assert!(!r.stats.converged && gamma < 0.11, "stalled at Γ = {gamma}");
 }
+
+mod controller {
+    use super::*;
+    use crate::{Controller, ControllerConfig, Flags};
+    use fields::{DistanceField, DistanceFieldHessian, Matrix};
+
+    fn controller(
+        solver: FlowSolver,
+        variant: Variant,
+    ) -> Controller<2, LinearSystem<2>, PointRobot<Circle>, InverseBarrier> {
+        let field = Transformed {
+            base: skill(),
+            flow: flow(solver),
+            variant,
+            friction: None,
+        };
+        Controller {
+            field,
+            config: ControllerConfig::default(),
+        }
+    }
+
+    fn finite(s: &crate::Step<2>) -> bool {
+        s.next
+            .iter()
+            .chain(s.velocity.iter())
+            .all(|v| v.is_finite())
+            && s.gamma.is_finite()
+    }
+
+    #[test]
+    fn inside_the_barrier_the_step_pushes_out_along_the_gradient() {
+        let c = controller(FlowSolver::Convex, Variant::Sdc);
+        for q in [
+            Vector2::new(0.55, 0.1),
+            Vector2::new(0.2, -0.1),
+            Vector2::new(0.0, 0.6),
+        ] {
+            let s = c.step(&q).unwrap();
+            assert!(s.flags.contains(Flags::INSIDE_BARRIER) && finite(&s), "{q}");
+            assert!(s.next.norm() > q.norm(), "moves outward from {q}");
+            assert!((s.velocity.norm() - s.base_velocity.norm()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_multi_step_flow_that_reaches_the_barrier_falls_back_to_the_convex_map() {
+        let c = controller(FlowSolver::Rk4 { steps: 10 }, Variant::Sddc);
+        let q = Vector2::new(-0.85, 0.05);
+        let s = c.step(&q).unwrap();
+        assert!(s.flags.contains(Flags::FLOW_REACHED_BARRIER) && finite(&s));
+        let convex = controller(FlowSolver::Convex, Variant::Sddc)
+            .step(&q)
+            .unwrap();
+        assert_eq!(s.velocity, convex.velocity);
+        let far = c.step(&Vector2::new(-1.8, 0.05)).unwrap();
+        assert!(
+            far.flags.is_empty() && far.flow_evaluations == 40,
+            "{:?}",
+            far.flags
+        );
+    }
+
+    #[test]
+    fn at_the_goal_the_state_is_held() {
+        let c = controller(FlowSolver::Convex, Variant::Sddc);
+        let s = c.step(&Vector2::new(2.0, 0.3)).unwrap();
+        assert!(s.flags.contains(Flags::AT_GOAL));
+        assert_eq!(s.next, Vector2::new(2.0, 0.3));
+        assert_eq!(s.flags.names().collect::<Vec<_>>(), ["at_goal"]);
+    }
+
+    /// Γ = 1 everywhere: a field whose gradient vanishes.
+    #[derive(Clone, Copy)]
+    struct Flat;
+    impl DistanceField<2> for Flat {
+        fn distance_and_gradient(&self, _: &Vector2<f64>) -> (f64, Vector2<f64>) {
+            (1.0, Vector2::zeros())
+        }
+    }
+    impl DistanceFieldHessian<2> for Flat {
+        fn distance_gradient_hessian(&self, _: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix<2>) {
+            (1.0, Vector2::zeros(), Matrix::<2>::zeros())
+        }
+    }
+
+    #[test]
+    fn a_vanishing_gradient_is_flagged_and_leaves_the_skill_unchanged() {
+        let flow = SdfFlow::new(
+            PointRobot(Flat),
+            InverseBarrier::default(),
+            FlowSolver::Convex,
+        );
+        let field = Transformed {
+            base: skill(),
+            flow,
+            variant: Variant::Sdc,
+            friction: None,
+        };
+        let c = Controller {
+            field,
+            config: ControllerConfig::default(),
+        };
+        let q = Vector2::new(0.3, 0.4);
+        let s = c.step(&q).unwrap();
+        assert!(s.flags.contains(Flags::ZERO_GRADIENT));
+        assert_eq!(s.velocity, skill().velocity(&q).unwrap());
+        assert!((s.condition - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn at_the_fold_the_step_is_flagged_and_finite() {
+        let c = controller(FlowSolver::Convex, Variant::Sdc);
+        let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;
+        let s = c.step(&Vector2::new(-r_star, 0.0)).unwrap();
+        assert!(
+            s.flags.contains(Flags::ILL_CONDITIONED) && finite(&s),
+            "{s:?}"
+        );
+        assert!(c.step(&Vector2::new(f64::NAN, 0.0)).is_err());
+    }
+
+    #[test]
+    fn controlled_rollouts_stay_finite_and_outside_the_obstacle() {
+        for solver in SOLVERS {
+            for variant in [Variant::Sdc, Variant::Sddc] {
+                let c = controller(solver, variant);
+                for start in [
+                    Vector2::new(-2.0, 0.2),
+                    Vector2::new(-2.0, 0.0),
+                    Vector2::new(-1.0, -1.0),
+                ] {
+                    let mut q = start;
+                    for _ in 0..1500 {
+                        let s = c.step(&q).unwrap();
+                        assert!(finite(&s));
+                        q = s.next;
+                        assert!(
+                            q.norm() > 0.5,
+                            "{solver:?} {variant:?} from {start}: entered at {q}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

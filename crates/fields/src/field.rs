@@ -92,6 +92,30 @@ impl<const D: usize, T: DistanceField<D> + ?Sized> DistanceField<D> for Box<T> {
     }
 }
 
+/// A field scaled uniformly about its frame origin: `Γ_s(p) = s Γ(p / s)`, again a distance
+/// (fit a shape once at unit size, then place it at any size with [`crate::Placed2`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scaled<F> {
+    /// The field at unit size.
+    pub field: F,
+    /// The scale `s > 0`.
+    pub scale: f64,
+}
+
+impl<const D: usize, F: DistanceField<D>> DistanceField<D> for Scaled<F> {
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        let (d, g) = self.field.distance_and_gradient(&(p / self.scale));
+        (self.scale * d, g)
+    }
+}
+
+impl<const D: usize, F: DistanceFieldHessian<D>> DistanceFieldHessian<D> for Scaled<F> {
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        let (d, g, h) = self.field.distance_gradient_hessian(&(p / self.scale));
+        (self.scale * d, g, h / self.scale)
+    }
+}
+
 /// The distance between a robot at configuration `q` and its surroundings, with derivatives
 /// with respect to `q` (method.md §3: the flow of the SDF diffeomorphic transform runs in
 /// configuration space).

@@ -136,6 +136,18 @@ proptest! {
     }
 
     #[test]
+    fn scaled_fields_are_distances_with_matching_derivatives(p in point(), s in 0.2..5.0f64) {
+        let base = Circle::new(Vector2::new(0.3, -0.2), 0.7).unwrap();
+        let scaled = crate::Scaled { field: base, scale: s };
+        // A scaled circle is the circle with scaled centre and radius.
+        let exact = Circle::new(s * Vector2::new(0.3, -0.2), s * 0.7).unwrap();
+        prop_assume!((p - exact.center()).norm() > 1e-3);
+        let (a, b) = (scaled.distance_gradient_hessian(&p), exact.distance_gradient_hessian(&p));
+        prop_assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).norm() < 1e-12);
+        prop_assert!((a.2 - b.2).norm() < 1e-9 * (1.0 + b.2.norm()));
+    }
+
+    #[test]
     fn gradients_are_unit_vectors_off_the_singular_points(p in point()) {
         let shapes = [
             Shape2::Circle(circle()),
