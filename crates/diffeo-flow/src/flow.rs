@@ -57,6 +57,8 @@ pub struct FlowResult<const N: usize> {
     pub jacobian: Matrix<N>,
     /// Generator evaluations used.
     pub evaluations: usize,
+    /// `Γ(y)` at the start point.
+    pub start_distance: f64,
 }
 
 /// The SDF diffeomorphic transform `ψ`: the time-`horizon` map of `V = −b ∇Γ`, integrated by
@@ -93,6 +95,7 @@ where
     }
 
     /// The distance jet at `q`, checked for finiteness.
+    #[inline]
     pub fn distance_jet(&self, q: &Vector<N>) -> Result<DistanceJet<N>, FieldError> {
         let (value, gradient, hessian) = self.distance.distance_gradient_hessian(q);
         let finite = value.is_finite()
@@ -109,8 +112,19 @@ where
     }
 
     /// `V`, `DV` at `q`; fails where the barrier is undefined (reporting flow time `time`).
+    #[inline]
     pub fn generator(&self, q: &Vector<N>, time: f64) -> Result<Generator<N>, FieldError> {
-        let distance = self.distance_jet(q)?;
+        self.generator_at(q, self.distance_jet(q)?, time)
+    }
+
+    /// `V`, `DV` at `q` from an already evaluated distance jet.
+    #[inline]
+    fn generator_at(
+        &self,
+        q: &Vector<N>,
+        distance: DistanceJet<N>,
+        time: f64,
+    ) -> Result<Generator<N>, FieldError> {
         let (b, db) = self
             .barrier
             .eval(q, &distance)
@@ -145,11 +159,12 @@ where
         let eye = Matrix::<N>::identity();
         match self.solver {
             FlowSolver::Convex => {
-                let g = self.generator(y, 0.0)?;
+                let g = self.generator_at(y, start, 0.0)?;
                 Ok(FlowResult {
                     point: y + t * g.velocity,
                     jacobian: eye + t * g.jacobian,
                     evaluations: 1,
+                    start_distance: start.value,
                 })
             }
             FlowSolver::Euler { steps } => {
@@ -165,6 +180,7 @@ where
                     point: q,
                     jacobian: j,
                     evaluations: n,
+                    start_distance: start.value,
                 })
             }
             FlowSolver::Rk4 { steps } => {
@@ -189,6 +205,7 @@ where
                     point: q,
                     jacobian: j,
                     evaluations: 4 * n,
+                    start_distance: start.value,
                 })
             }
         }

@@ -113,7 +113,7 @@ where
             Variant::Sdc => self.base.velocity(&r.point)?,
         };
         let mut velocity = solve(&r.jacobian, &base_velocity)?;
-        let gamma = self.flow.distance.distance_and_gradient(y).0;
+        let gamma = r.start_distance;
         if let Some(friction) = &self.friction {
             velocity = friction.apply(gamma, &base_at_state, &velocity);
         }
