@@ -93,6 +93,45 @@ pub(crate) fn write_tensors(
     })
 }
 
+/// One dense layer as stored: `(rows, cols, row-major weight, bias)`.
+pub(crate) type StoredLayer = (usize, usize, Vec<f64>, Vec<f64>);
+
+/// The tensors `layer{i}.weight` `[rows, cols]` and `layer{i}.bias` `[rows]` of dense layers.
+pub(crate) fn layer_tensors<'a>(
+    layers: impl Iterator<Item = (usize, usize, &'a [f64], &'a [f64])>,
+) -> Vec<(String, Vec<usize>, Vec<f64>)> {
+    let mut tensors = Vec::new();
+    for (i, (rows, cols, weight, bias)) in layers.enumerate() {
+        tensors.push((
+            format!("layer{i}.weight"),
+            vec![rows, cols],
+            weight.to_vec(),
+        ));
+        tensors.push((format!("layer{i}.bias"), vec![rows], bias.to_vec()));
+    }
+    tensors
+}
+
+/// Reads the dense layers of widths `sizes` (input first), checking every tensor's shape.
+pub(crate) fn read_layers(
+    file: &TensorFile,
+    sizes: &[usize],
+) -> Result<Vec<StoredLayer>, ModelFileError> {
+    sizes
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| {
+            let (cols, rows) = (w[0], w[1]);
+            Ok((
+                rows,
+                cols,
+                file.read(&format!("layer{i}.weight"), &[rows, cols])?,
+                file.read(&format!("layer{i}.bias"), &[rows])?,
+            ))
+        })
+        .collect()
+}
+
 /// Writes a JSON description (atomically).
 pub(crate) fn write_json<T: Serialize>(path: &Path, meta: &T) -> Result<(), ModelFileError> {
     let text = serde_json::to_string_pretty(meta).map_err(|e| invalid(path, e.to_string()))?;
@@ -204,15 +243,12 @@ pub fn save(
     weights: &NcdsWeights,
     provenance: BTreeMap<String, String>,
 ) -> Result<(), ModelFileError> {
-    let mut tensors: Vec<(String, Vec<usize>, Vec<f64>)> = Vec::new();
-    for (i, l) in weights.layers.iter().enumerate() {
-        tensors.push((
-            format!("layer{i}.weight"),
-            vec![l.rows, l.cols],
-            l.weight.clone(),
-        ));
-        tensors.push((format!("layer{i}.bias"), vec![l.rows], l.bias.clone()));
-    }
+    let mut tensors = layer_tensors(
+        weights
+            .layers
+            .iter()
+            .map(|l| (l.rows, l.cols, l.weight.as_slice(), l.bias.as_slice())),
+    );
     tensors.push(("eps_raw".into(), vec![weights.dim], weights.eps_raw.clone()));
     let st_path = dir.join("model.safetensors");
     write_tensors(&st_path, &tensors)?;
@@ -242,21 +278,19 @@ pub fn load_meta(dir: &Path) -> Result<ModelMeta, ModelFileError> {
 pub fn load(dir: &Path) -> Result<(NcdsWeights, ModelMeta), ModelFileError> {
     let meta = load_meta(dir)?;
     let file = TensorFile::open(&dir.join("model.safetensors"))?;
-    let read = |name: &str, shape: &[usize]| file.read(name, shape);
     let mut sizes = vec![meta.dim];
     sizes.extend(&meta.hidden);
     sizes.push(meta.dim * meta.dim);
-    let mut layers = Vec::with_capacity(sizes.len() - 1);
-    for i in 0..sizes.len() - 1 {
-        let (rows, cols) = (sizes[i + 1], sizes[i]);
-        layers.push(Layer {
+    let layers: Vec<Layer> = read_layers(&file, &sizes)?
+        .into_iter()
+        .map(|(rows, cols, weight, bias)| Layer {
             rows,
             cols,
-            weight: read(&format!("layer{i}.weight"), &[rows, cols])?,
-            bias: read(&format!("layer{i}.bias"), &[rows])?,
-        });
-    }
-    let eps_raw = read("eps_raw", &[meta.dim])?;
+            weight,
+            bias,
+        })
+        .collect();
+    let eps_raw = file.read("eps_raw", &[meta.dim])?;
     let expected = 2 * layers.len() + 1;
     if file.count()? != expected {
         return Err(invalid(

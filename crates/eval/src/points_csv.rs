@@ -5,17 +5,10 @@ use crate::trajectory_csv::CsvError;
 
 /// Reads points of dimension 2 or 3 (named by the header `x0,x1` or `x0,x1,x2`).
 pub fn parse(text: &str, source_name: &str) -> Result<(usize, Vec<f64>), CsvError> {
-    let err = |line: u64, column: &str, message: String| CsvError {
-        source_name: source_name.to_string(),
-        line,
-        column: column.to_string(),
-        message,
+    let err = |line: u64, column: &str, message: String| {
+        CsvError::new(source_name, line, column, message)
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
+    let mut reader = crate::trajectory_csv::reader(text);
     let headers = reader
         .headers()
         .map_err(|e| err(1, "-", format!("cannot read the header: {e}")))?

@@ -10,7 +10,9 @@ use sdf_bp::BernsteinSdf;
 use sdf_mlp::{Activation, Dense, MlpSdf, MlpWeights};
 use serde::{Deserialize, Serialize};
 
-use crate::model_file::{ModelFileError, TensorFile, read_json, write_json, write_tensors};
+use crate::model_file::{
+    ModelFileError, TensorFile, layer_tensors, read_json, read_layers, write_json, write_tensors,
+};
 use crate::obstacles::ObstacleDescription;
 
 /// The format name of distance-field files.
@@ -153,15 +155,12 @@ pub fn save_mlp(
     obstacle: Option<ObstacleDescription>,
     provenance: BTreeMap<String, String>,
 ) -> Result<(), ModelFileError> {
-    let mut tensors = Vec::new();
-    for (i, l) in weights.layers.iter().enumerate() {
-        tensors.push((
-            format!("layer{i}.weight"),
-            vec![l.rows, l.cols],
-            l.weight.clone(),
-        ));
-        tensors.push((format!("layer{i}.bias"), vec![l.rows], l.bias.clone()));
-    }
+    let tensors = layer_tensors(
+        weights
+            .layers
+            .iter()
+            .map(|l| (l.rows, l.cols, l.weight.as_slice(), l.bias.as_slice())),
+    );
     let (activation, beta) = match weights.activation {
         Activation::Relu => ("relu", None),
         Activation::Softplus { beta } => ("softplus", Some(beta)),
@@ -195,16 +194,15 @@ fn mlp_weights(
     let mut sizes = vec![dim];
     sizes.extend(&meta.hidden);
     sizes.push(1);
-    let mut layers = Vec::new();
-    for (i, w) in sizes.windows(2).enumerate() {
-        let (cols, rows) = (w[0], w[1]);
-        layers.push(Dense {
+    let layers: Vec<Dense> = read_layers(file, &sizes)?
+        .into_iter()
+        .map(|(rows, cols, weight, bias)| Dense {
             rows,
             cols,
-            weight: file.read(&format!("layer{i}.weight"), &[rows, cols])?,
-            bias: file.read(&format!("layer{i}.bias"), &[rows])?,
-        });
-    }
+            weight,
+            bias,
+        })
+        .collect();
     if file.count()? != 2 * layers.len() {
         return Err(invalid(
             file.path(),

@@ -36,6 +36,27 @@ pub struct CsvError {
     pub message: String,
 }
 
+impl CsvError {
+    /// An error at `line` (1 = header), `column` (or `-`).
+    pub fn new(source_name: &str, line: u64, column: &str, message: String) -> Self {
+        Self {
+            source_name: source_name.to_string(),
+            line,
+            column: column.to_string(),
+            message,
+        }
+    }
+}
+
+/// The CSV dialect of every exchange file: a header row, fields trimmed, `#` comments.
+pub(crate) fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes())
+}
+
 #[derive(Clone, Copy, PartialEq)]
 enum Role {
     Time,
@@ -78,17 +99,10 @@ pub fn read(path: &Path) -> Result<TrajectoryFile, CsvError> {
 
 /// Parses trajectory CSV text; `source_name` names it in errors.
 pub fn parse(text: &str, source_name: &str) -> Result<TrajectoryFile, CsvError> {
-    let err = |line: u64, column: &str, message: String| CsvError {
-        source_name: source_name.to_string(),
-        line,
-        column: column.to_string(),
-        message,
+    let err = |line: u64, column: &str, message: String| {
+        CsvError::new(source_name, line, column, message)
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
+    let mut reader = reader(text);
     let headers = reader
         .headers()
         .map_err(|e| err(1, "-", format!("cannot read the header: {e}")))?
