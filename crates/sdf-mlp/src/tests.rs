@@ -1,6 +1,7 @@
 use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 use crate::{Activation, MlpError, MlpSdf, MlpWeights, TrainConfig, reference_jets, train};
 
@@ -46,29 +47,27 @@ fn fast_path_agrees_with_the_training_graph() {
     agree::<3>(Activation::Relu);
 }
 
+/// Gradient and Hessian of the fast path against central differences at `p`.
+fn fd_agrees<const D: usize>(field: &MlpSdf<D>, p: &Vector<D>) -> Result<(), TestCaseError> {
+    let (_, g, h) = field.distance_gradient_hessian(p);
+    let g_fd = fd::gradient(|q| field.distance(q), p, 1e-6);
+    prop_assert!((g - g_fd).norm() < 1e-7 * (1.0 + g.norm()));
+    let h_fd = fd::jacobian(|q| field.distance_and_gradient(q).1, p, 1e-6);
+    prop_assert!((h - h_fd).norm() < 1e-6 * (1.0 + h.norm()));
+    Ok(())
+}
+
 proptest! {
     #[test]
     fn derivatives_match_finite_differences_2d(x in -2.0..2.0f64, y in -2.0..2.0f64) {
-        let field = net::<2>(SMOOTH, 1);
-        let p = Vector2::new(x, y);
-        let (_, g, h) = field.distance_gradient_hessian(&p);
-        let g_fd = fd::gradient(|q| field.distance(q), &p, 1e-6);
-        prop_assert!((g - g_fd).norm() < 1e-7 * (1.0 + g.norm()));
-        let h_fd = fd::jacobian(|q| field.distance_and_gradient(q).1, &p, 1e-6);
-        prop_assert!((h - h_fd).norm() < 1e-6 * (1.0 + h.norm()));
+        fd_agrees(&net::<2>(SMOOTH, 1), &Vector2::new(x, y))?;
     }
 
     #[test]
     fn derivatives_match_finite_differences_3d(
         x in -2.0..2.0f64, y in -2.0..2.0f64, z in -2.0..2.0f64,
     ) {
-        let field = net::<3>(SMOOTH, 2);
-        let p = Vector3::new(x, y, z);
-        let (_, g, h) = field.distance_gradient_hessian(&p);
-        let g_fd = fd::gradient(|q| field.distance(q), &p, 1e-6);
-        prop_assert!((g - g_fd).norm() < 1e-7 * (1.0 + g.norm()));
-        let h_fd = fd::jacobian(|q| field.distance_and_gradient(q).1, &p, 1e-6);
-        prop_assert!((h - h_fd).norm() < 1e-6 * (1.0 + h.norm()));
+        fd_agrees(&net::<3>(SMOOTH, 2), &Vector3::new(x, y, z))?;
     }
 
     #[test]

@@ -90,6 +90,26 @@ fn softplus(y: &Tensor) -> candle_core::Result<Tensor> {
 }
 
 impl Net {
+    /// Trainable copies of `w`'s parameters in `dtype`.
+    fn from_weights(w: &MlpWeights, dtype: DType, dev: &Device) -> candle_core::Result<Self> {
+        let var = |v: &[f64], shape: &[usize]| {
+            Var::from_tensor(&Tensor::from_slice(v, shape, dev)?.to_dtype(dtype)?)
+        };
+        Ok(Self {
+            weights: w
+                .layers
+                .iter()
+                .map(|l| var(&l.weight, &[l.rows, l.cols]))
+                .collect::<candle_core::Result<_>>()?,
+            biases: w
+                .layers
+                .iter()
+                .map(|l| var(&l.bias, &[l.rows]))
+                .collect::<candle_core::Result<_>>()?,
+            activation: w.activation,
+        })
+    }
+
     /// Forward pass with tangents: every stream goes through each layer's weights in one
     /// matrix product (streams stacked along the batch axis).
     fn forward(&self, u: &Tensor, with_hessian: bool) -> candle_core::Result<Jet> {
@@ -286,19 +306,7 @@ pub fn train<const D: usize>(
     let tensor = |v: &[f64], shape: &[usize]| -> candle_core::Result<Tensor> {
         Tensor::from_slice(v, shape, &dev)?.to_dtype(dtype)
     };
-    let net = Net {
-        weights: init
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&tensor(&l.weight, &[l.rows, l.cols])?))
-            .collect::<candle_core::Result<_>>()?,
-        biases: init
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&tensor(&l.bias, &[l.rows])?))
-            .collect::<candle_core::Result<_>>()?,
-        activation: config.activation,
-    };
+    let net = Net::from_weights(&init, dtype, &dev)?;
     let mut vars = net.weights.clone();
     vars.extend(net.biases.iter().cloned());
     let mut opt = AdamW::new(
@@ -409,19 +417,7 @@ pub fn reference_jets<const D: usize>(
 ) -> Result<Vec<PointJet>, MlpError> {
     weights.validate()?;
     let dev = Device::Cpu;
-    let net = Net {
-        weights: weights
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&Tensor::from_slice(&l.weight, (l.rows, l.cols), &dev)?))
-            .collect::<candle_core::Result<_>>()?,
-        biases: weights
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&Tensor::from_slice(&l.bias, l.rows, &dev)?))
-            .collect::<candle_core::Result<_>>()?,
-        activation: weights.activation,
-    };
+    let net = Net::from_weights(weights, DType::F64, &dev)?;
     let s = weights.scale;
     let flat: Vec<f64> = points
         .iter()
