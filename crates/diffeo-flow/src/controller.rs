@@ -136,39 +136,7 @@ where
         if q.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteInput);
         }
-        let flow = &self.field.flow;
-        let jet = flow.distance_jet(q)?;
-        let base = self.field.base.velocity(q)?;
         let mut flags = Flags::default();
-        let gn = jet.gradient.norm();
-        if gn < 1e-12 {
-            flags.insert(Flags::ZERO_GRADIENT);
-        }
-        let speed = base.norm();
-        let finish = |velocity: Vector<N>, barrier, evaluations, condition, flags| Step {
-            next: q + self.config.dt * velocity,
-            velocity,
-            base_velocity: base,
-            gamma: jet.value,
-            barrier,
-            flow_evaluations: evaluations,
-            condition,
-            flags,
-        };
-        if jet.value <= flow.barrier.safety_distance() {
-            // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
-            flags.insert(Flags::INSIDE_BARRIER);
-            let v = if gn >= 1e-12 {
-                (speed / gn) * jet.gradient
-            } else {
-                base
-            };
-            return Ok(finish(v, 0.0, 0, f64::INFINITY, flags));
-        }
-        if speed < self.config.goal_speed {
-            flags.insert(Flags::AT_GOAL);
-            return Ok(finish(Vector::<N>::zeros(), 0.0, 0, f64::INFINITY, flags));
-        }
         let evaluation = match self.field.evaluate(q) {
             Err(FieldError::BarrierReached { .. }) => {
                 flags.insert(Flags::FLOW_REACHED_BARRIER);
@@ -178,27 +146,77 @@ where
             }
             other => other,
         };
-        match evaluation {
-            Ok(e) => {
-                let condition = condition_1(&e.jacobian);
-                if condition > self.config.condition_limit {
-                    flags.insert(Flags::ILL_CONDITIONED);
-                }
-                let b = flow.generator(q, 0.0).map(|g| g.barrier).unwrap_or(0.0);
-                Ok(finish(e.velocity, b, e.flow_evaluations, condition, flags))
+        let e = match evaluation {
+            Ok(e) => e,
+            Err(FieldError::InsideObstacle { .. }) => {
+                // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
+                flags.insert(Flags::INSIDE_BARRIER);
+                return self.fallback(q, flags, |base, n| {
+                    if n == Vector::<N>::zeros() {
+                        base
+                    } else {
+                        base.norm() * n
+                    }
+                });
             }
             Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
                 // No usable J_ψ⁻¹: keep the skill's velocity minus any approach to the obstacle.
                 flags.insert(Flags::ILL_CONDITIONED);
-                let n = if gn >= 1e-12 {
-                    jet.gradient / gn
-                } else {
-                    Vector::<N>::zeros()
-                };
-                let v = base - base.dot(&n).min(0.0) * n;
-                Ok(finish(v, 0.0, 0, f64::INFINITY, flags))
+                return self.fallback(q, flags, |base, n| base - base.dot(&n).min(0.0) * n);
             }
-            Err(e) => Err(e),
+            Err(e) => return Err(e),
+        };
+        if e.distance.gradient.norm() < 1e-12 {
+            flags.insert(Flags::ZERO_GRADIENT);
         }
+        let (velocity, condition) = if e.base_at_state.norm() < self.config.goal_speed {
+            flags.insert(Flags::AT_GOAL);
+            (Vector::<N>::zeros(), f64::INFINITY)
+        } else {
+            let condition = condition_1(&e.jacobian);
+            if condition > self.config.condition_limit {
+                flags.insert(Flags::ILL_CONDITIONED);
+            }
+            (e.velocity, condition)
+        };
+        Ok(Step {
+            next: q + self.config.dt * velocity,
+            velocity,
+            base_velocity: e.base_at_state,
+            gamma: e.distance.value,
+            barrier: e.barrier,
+            flow_evaluations: e.flow_evaluations,
+            condition,
+            flags,
+        })
+    }
+
+    /// A step without the flow: `velocity(base, unit normal)` (the normal is 0 where ∇Γ is).
+    fn fallback(
+        &self,
+        q: &Vector<N>,
+        mut flags: Flags,
+        velocity: impl Fn(Vector<N>, Vector<N>) -> Vector<N>,
+    ) -> Result<Step<N>, FieldError> {
+        let jet = self.field.flow.distance_jet(q)?;
+        let base = self.field.base.velocity(q)?;
+        let gn = jet.gradient.norm();
+        let normal = if gn < 1e-12 {
+            flags.insert(Flags::ZERO_GRADIENT);
+            Vector::<N>::zeros()
+        } else {
+            jet.gradient / gn
+        };
+        let v = velocity(base, normal);
+        Ok(Step {
+            next: q + self.config.dt * v,
+            velocity: v,
+            base_velocity: base,
+            gamma: jet.value,
+            barrier: 0.0,
+            flow_evaluations: 0,
+            condition: f64::INFINITY,
+            flags,
+        })
     }
 }

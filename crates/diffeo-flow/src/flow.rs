@@ -57,8 +57,10 @@ pub struct FlowResult<const N: usize> {
     pub jacobian: Matrix<N>,
     /// Generator evaluations used.
     pub evaluations: usize,
-    /// `Γ(y)` at the start point.
-    pub start_distance: f64,
+    /// `Γ`, `∇Γ`, `∇²Γ` at the start point `y`.
+    pub start: DistanceJet<N>,
+    /// `b(y)`.
+    pub start_barrier: f64,
 }
 
 /// The SDF diffeomorphic transform `ψ`: the time-`horizon` map of `V = −b ∇Γ`, integrated by
@@ -157,40 +159,30 @@ where
         }
         let t = self.horizon;
         let eye = Matrix::<N>::identity();
-        match self.solver {
-            FlowSolver::Convex => {
-                let g = self.generator_at(y, start, 0.0)?;
-                Ok(FlowResult {
-                    point: y + t * g.velocity,
-                    jacobian: eye + t * g.jacobian,
-                    evaluations: 1,
-                    start_distance: start.value,
-                })
-            }
+        // The first generator evaluation reuses the start point's distance jet.
+        let first = self.generator_at(y, start, 0.0)?;
+        let (point, jacobian, evaluations) = match self.solver {
+            FlowSolver::Convex => (y + t * first.velocity, eye + t * first.jacobian, 1),
             FlowSolver::Euler { steps } => {
                 let n = steps.max(1);
                 let h = t / n as f64;
-                let (mut q, mut j) = (*y, eye);
+                let (mut q, mut j, mut g) = (*y, eye, first);
                 for k in 0..n {
-                    let g = self.generator(&q, k as f64 * h)?;
                     j = (eye + h * g.jacobian) * j;
                     q += h * g.velocity;
+                    if k + 1 < n {
+                        g = self.generator(&q, (k + 1) as f64 * h)?;
+                    }
                 }
-                Ok(FlowResult {
-                    point: q,
-                    jacobian: j,
-                    evaluations: n,
-                    start_distance: start.value,
-                })
+                (q, j, n)
             }
             FlowSolver::Rk4 { steps } => {
                 let n = steps.max(1);
                 let h = t / n as f64;
-                let (mut q, mut j) = (*y, eye);
+                let (mut q, mut j, mut g1) = (*y, eye, first);
                 for k in 0..n {
                     let t0 = k as f64 * h;
                     // RK4 on the pair (q, J) with J̇ = DV(q) J: the exact Jacobian of the step.
-                    let g1 = self.generator(&q, t0)?;
                     let (k1, m1) = (g1.velocity, g1.jacobian * j);
                     let g2 = self.generator(&(q + 0.5 * h * k1), t0 + 0.5 * h)?;
                     let (k2, m2) = (g2.velocity, g2.jacobian * (j + 0.5 * h * m1));
@@ -200,15 +192,20 @@ where
                     let (k4, m4) = (g4.velocity, g4.jacobian * (j + h * m3));
                     q += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
                     j += (h / 6.0) * (m1 + 2.0 * m2 + 2.0 * m3 + m4);
+                    if k + 1 < n {
+                        g1 = self.generator(&q, t0 + h)?;
+                    }
                 }
-                Ok(FlowResult {
-                    point: q,
-                    jacobian: j,
-                    evaluations: 4 * n,
-                    start_distance: start.value,
-                })
+                (q, j, 4 * n)
             }
-        }
+        };
+        Ok(FlowResult {
+            point,
+            jacobian,
+            evaluations,
+            start,
+            start_barrier: first.barrier,
+        })
     }
 
     /// `ψ⁻¹(x)`: Newton's method on the numerical map `ψ(y) = x` (so `ψ(ψ⁻¹(x)) = x` to

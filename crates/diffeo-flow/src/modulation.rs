@@ -91,8 +91,10 @@ pub struct Evaluation<const N: usize> {
     pub image: Vector<N>,
     /// `J_ψ(y)`.
     pub jacobian: Matrix<N>,
-    /// `Γ(y)`.
-    pub gamma: f64,
+    /// `Γ`, `∇Γ`, `∇²Γ` at `y`.
+    pub distance: crate::barrier::DistanceJet<N>,
+    /// `b(y)`.
+    pub barrier: f64,
     /// Generator evaluations of the flow.
     pub flow_evaluations: usize,
 }
@@ -113,7 +115,7 @@ where
             Variant::Sdc => self.base.velocity(&r.point)?,
         };
         let mut velocity = solve(&r.jacobian, &base_velocity)?;
-        let gamma = r.start_distance;
+        let gamma = r.start.value;
         if let Some(friction) = &self.friction {
             velocity = friction.apply(gamma, &base_at_state, &velocity);
         }
@@ -123,7 +125,8 @@ where
             velocity,
             image: r.point,
             jacobian: r.jacobian,
-            gamma,
+            distance: r.start,
+            barrier: r.start_barrier,
             flow_evaluations: r.evaluations,
         })
     }
