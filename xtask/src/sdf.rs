@@ -62,12 +62,7 @@ pub fn fit_sdf(
                 ));
             })
             .with_context(|| format!("fitting {} ({k})", obstacle.name()))?;
-            let mut provenance = spec.describe();
-            provenance.insert(
-                "cache_key".into(),
-                sdf_fit::cache_key(k, &spec.describe(), obstacle),
-            );
-            sdf_fit::save_fitted(&dir, &field, obstacle, provenance)?;
+            sdf_fit::save_fitted(&dir, &field, obstacle, spec)?;
             let title = format!("{} — {k} (red) vs exact (black)", obstacle.name());
             sdf_fit::contours_svg(&dir.join("contours.svg"), &title, &field, &obstacle.shape())?;
             let text = serde_json::to_string_pretty(&report)?;

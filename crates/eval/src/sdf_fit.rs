@@ -387,13 +387,17 @@ impl DistanceField<2> for FittedSdf {
     }
 }
 
-/// Writes a fitted field's model files to `dir`.
+/// Writes a fitted field's model files to `dir`, with the settings of `spec` and their cache
+/// key as provenance.
 pub fn save_fitted(
     dir: &Path,
     field: &FittedSdf,
     obstacle: ObstacleKind,
-    provenance: BTreeMap<String, String>,
+    spec: &SdfSpec,
 ) -> Result<()> {
+    let mut provenance = spec.describe();
+    let key = cache_key(spec.kind(), &provenance, obstacle);
+    provenance.insert("cache_key".into(), key);
     let d = Some(obstacle.description());
     match field {
         FittedSdf::Bp(f) => crate::sdf_file::save_bernstein(dir, f, d, provenance)?,
@@ -471,12 +475,10 @@ pub fn fit_or_load(
         cached: false,
         training_points: used,
         validation,
-        settings: described.clone(),
+        settings: described,
         loss_curve,
     };
-    let mut provenance = described;
-    provenance.insert("cache_key".into(), key);
-    save_fitted(&dir, &field, obstacle, provenance)?;
+    save_fitted(&dir, &field, obstacle, spec)?;
     let text = serde_json::to_string_pretty(&report)?;
     crate::files::write_atomic(&report_path, text.as_bytes())
         .with_context(|| format!("writing {}", report_path.display()))?;

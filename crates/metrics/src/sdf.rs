@@ -328,6 +328,19 @@ mod tests {
             zero_set_hausdorff(&far, &circle, &grid()),
             Err(MetricError::NoDefinedSamples { .. })
         ));
+        // A field whose gradient vanishes everywhere has no defined gradient angle.
+        let flat = Warped {
+            circle,
+            k: 0.0,
+            c: 0.3,
+        };
+        assert!(matches!(
+            sdf_errors(&flat, &circle, &[Vector2::new(0.7, 0.0)], 0.1),
+            Err(MetricError::NoDefinedSamples {
+                what: "gradient angle",
+                ..
+            })
+        ));
         let mut bad = grid();
         bad.resolution = 1;
         assert!(level_set(&circle, &bad, 0.0).is_err());
