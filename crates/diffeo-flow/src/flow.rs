@@ -129,7 +129,7 @@ where
     ) -> Result<Generator<N>, FieldError> {
         let (b, db) = self
             .barrier
-            .eval(q, &distance)
+            .eval(q, &distance)?
             .ok_or(FieldError::BarrierReached {
                 distance: distance.value,
                 time,

@@ -29,7 +29,7 @@ mod controller;
 mod flow;
 mod modulation;
 
-pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier};
+pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier, Product, Swept};
 pub use controller::{Controller, ControllerConfig, Flags, Step};
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
 pub use modulation::{Evaluation, Friction, Transformed, Variant};

@@ -6,8 +6,8 @@ use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
 use crate::{
-    Barrier, CompactSupport, DistanceJet, FlowSolver, Friction, InverseBarrier, SdfFlow,
-    Transformed, Variant,
+    Barrier, CompactSupport, DistanceJet, FlowSolver, Friction, InverseBarrier, Product, SdfFlow,
+    Swept, Transformed, Variant,
 };
 
 const SOLVERS: [FlowSolver; 3] = [
@@ -50,8 +50,8 @@ proptest! {
         let cs = CompactSupport { inner: inv, start: 0.3, end: 0.8 };
         let bars: [&dyn Barrier<2>; 2] = [&inv, &cs];
         for b in bars {
-            let (_, g) = b.eval(&q, &jet(&q)).unwrap();
-            let g_fd = fd::gradient(|p| b.eval(p, &jet(p)).unwrap().0, &q, 1e-6);
+            let (_, g) = b.eval(&q, &jet(&q)).unwrap().unwrap();
+            let g_fd = fd::gradient(|p| b.eval(p, &jet(p)).unwrap().unwrap().0, &q, 1e-6);
             prop_assert!((g - g_fd).norm() < 1e-6 * (1.0 + g.norm()), "{g} vs {g_fd}");
         }
     }
@@ -507,4 +507,136 @@ mod controller {
             }
         }
     }
+}
+
+/// `b_inv · b_swept` with the test skill (speed ‖q − goal‖, floor 0.5).
+fn swept_barrier() -> Product<InverseBarrier, Swept<LinearSystem<2>>> {
+    Product(
+        InverseBarrier::default(),
+        Swept {
+            skill: skill(),
+            speed_floor: 0.5,
+        },
+    )
+}
+
+proptest! {
+    #[test]
+    fn swept_barrier_gradients_match_finite_differences(q in outside(0.05)) {
+        let goal = Vector2::new(2.0, 0.3);
+        // Skip the goal's immediate neighbourhood, where the blend weight's FD stencil is stiff.
+        prop_assume!((q - goal).norm() > 0.02);
+        let sw = Swept { skill: skill(), speed_floor: 0.5 };
+        let prod = swept_barrier();
+        let bars: [&dyn Barrier<2>; 2] = [&sw, &prod];
+        for b in bars {
+            let (v, g) = b.eval(&q, &jet(&q)).unwrap().unwrap();
+            prop_assert!(v.is_finite() && v >= 0.0);
+            let g_fd = fd::gradient(|p| b.eval(p, &jet(p)).unwrap().unwrap().0, &q, 1e-7);
+            prop_assert!((g - g_fd).norm() < 1e-5 * (1.0 + g.norm()), "{q}: {g} vs {g_fd}");
+        }
+    }
+
+    #[test]
+    fn flow_jacobians_with_the_swept_barrier_match_finite_differences(q in outside(0.5)) {
+        prop_assume!((q - Vector2::new(2.0, 0.3)).norm() > 0.02);
+        for solver in SOLVERS {
+            let f = SdfFlow::new(circle(), swept_barrier(), solver);
+            let r = f.flow(&q).unwrap();
+            let j_fd = fd::jacobian(|p| f.flow(p).unwrap().point, &q, 1e-7);
+            prop_assert!((r.jacobian - j_fd).norm() < 1e-5 * (1.0 + r.jacobian.norm()), "{solver:?}");
+            let back = f.invert(&r.point).unwrap();
+            prop_assert!((back - q).norm() < 1e-8, "{solver:?}: {q} -> {back}");
+        }
+    }
+}
+
+#[test]
+fn the_swept_factor_is_one_heading_at_the_obstacle_zero_heading_away_and_one_at_rest() {
+    let sw = Swept {
+        skill: skill(),
+        speed_floor: 0.5,
+    };
+    let factor = |q: Vector2<f64>| sw.eval(&q, &jet(&q)).unwrap().unwrap().0;
+    // On the x axis left of the circle the skill (goal (2, 0.3)) heads almost straight at it.
+    let at = Vector2::new(-1.5, 0.0);
+    let c = skill()
+        .velocity(&at)
+        .unwrap()
+        .normalize()
+        .dot(&jet(&at).gradient);
+    assert!((factor(at) - 0.5 * (1.0 - c)).abs() < 1e-12 && factor(at) > 0.99);
+    // Right of the circle on the line to the goal it heads straight away: (2,0.3)-(1,0.15) ∥ q.
+    let away = Vector2::new(1.0, 0.15);
+    assert!(factor(away) < 1e-12, "{}", factor(away));
+    // Tangential motion: half the barrier.
+    // (goal − q)·q = 0 on the circle over the diameter 0–goal: x = 1, y² − 0.3 y − 1 = 0.
+    let side = Vector2::new(1.0, 0.5 * (0.3 + (0.09f64 + 4.0).sqrt()));
+    assert!((factor(side) - 0.5).abs() < 1e-12, "{}", factor(side));
+    // At the goal the direction is undefined: the full barrier, finite, zero gradient.
+    let goal = Vector2::new(2.0, 0.3);
+    let (b, db) = sw.eval(&goal, &jet(&goal)).unwrap().unwrap();
+    assert_eq!((b, db), (1.0, Vector2::zeros()));
+    // Inside the blend zone it is between the raw factor and 1.
+    // Near the goal (speed 0.1 = 0.2 floor): 1 − w + w·raw with the smoothstep w = 0.104.
+    let near = goal + Vector2::new(0.0, 0.1);
+    let raw = 0.5 * (1.0 - Vector2::new(0.0, -1.0).dot(&jet(&near).gradient));
+    let w = 0.2 * 0.2 * (3.0 - 0.4);
+    assert!((factor(near) - (1.0 - w + w * raw)).abs() < 1e-12);
+    assert!(factor(near) > raw + 0.03 && factor(near) < 1.0);
+    // The product is undefined exactly where the inverse barrier is.
+    let inside = Vector2::new(0.55, 0.0);
+    assert!(
+        swept_barrier()
+            .eval(&inside, &jet(&inside))
+            .unwrap()
+            .is_none()
+    );
+    assert_eq!(Barrier::<2>::safety_distance(&swept_barrier()), 0.1);
+}
+
+#[test]
+fn motion_leaving_the_obstacle_is_left_alone_by_the_swept_barrier_only() {
+    // At (1, 0.15) the skill heads straight away from the circle toward its goal.
+    let y = Vector2::new(1.0, 0.15);
+    let fc = skill().velocity(&y).unwrap();
+    let sdc = |swept: bool| {
+        if swept {
+            Transformed {
+                base: skill(),
+                flow: SdfFlow::new(circle(), swept_barrier(), FlowSolver::Convex),
+                variant: Variant::Sdc,
+                friction: None,
+            }
+            .velocity(&y)
+            .unwrap()
+        } else {
+            Transformed {
+                base: skill(),
+                flow: flow(FlowSolver::Convex),
+                variant: Variant::Sdc,
+                friction: None,
+            }
+            .velocity(&y)
+            .unwrap()
+        }
+    };
+    let plain = (sdc(false) - fc).norm() / fc.norm();
+    let swept = (sdc(true) - fc).norm() / fc.norm();
+    assert!(
+        plain > 0.05,
+        "inverse barrier alone changes the field: {plain}"
+    );
+    assert!(swept < 1e-3 * plain.max(1e-3), "swept: {swept} vs {plain}");
+}
+
+#[test]
+fn a_failing_skill_surfaces_through_the_swept_barrier_as_an_error() {
+    let sw = Swept {
+        skill: skill(),
+        speed_floor: 0.5,
+    };
+    let q = Vector2::new(f64::NAN, 0.0);
+    let r = Barrier::<2>::eval(&sw, &q, &jet(&Vector2::new(1.0, 0.0)));
+    assert!(matches!(r, Err(FieldError::NonFiniteInput)), "{r:?}");
 }
