@@ -17,6 +17,7 @@
 
 pub mod files;
 pub mod lasa;
+pub mod mcap_log;
 pub mod model_file;
 pub mod obstacles;
 pub mod plot;
