@@ -28,6 +28,20 @@ pub trait Barrier<const N: usize> {
     fn safety_distance(&self) -> f64;
 }
 
+impl<const N: usize, T: Barrier<N> + ?Sized> Barrier<N> for &T {
+    fn eval(
+        &self,
+        q: &Vector<N>,
+        d: &DistanceJet<N>,
+    ) -> Result<Option<(f64, Vector<N>)>, FieldError> {
+        (**self).eval(q, d)
+    }
+
+    fn safety_distance(&self) -> f64 {
+        (**self).safety_distance()
+    }
+}
+
 /// The inverse barrier (19): `b = s_grad / (Γ − t_save)` for `Γ > t_save`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InverseBarrier {

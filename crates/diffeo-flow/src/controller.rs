@@ -126,9 +126,9 @@ pub struct Controller<const N: usize, F, G, B> {
 impl<const N: usize, F, G, B> Controller<N, F, G, B>
 where
     Const<N>: DimMin<Const<N>, Output = Const<N>>,
-    F: VectorField<N> + Clone,
-    G: ConfigDistanceField<N> + Clone,
-    B: Barrier<N> + Clone,
+    F: VectorField<N>,
+    G: ConfigDistanceField<N>,
+    B: Barrier<N>,
 {
     /// One control step from `q`. Fails only for a non-finite state or a failing base field;
     /// every other case is a finite, flagged step.
@@ -140,9 +140,7 @@ where
         let evaluation = match self.field.evaluate(q) {
             Err(FieldError::BarrierReached { .. }) => {
                 flags.insert(Flags::FLOW_REACHED_BARRIER);
-                let mut convex = self.field.clone();
-                convex.flow.solver = FlowSolver::Convex;
-                convex.evaluate(q)
+                self.field.evaluate_with(q, FlowSolver::Convex)
             }
             other => other,
         };

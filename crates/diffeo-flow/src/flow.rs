@@ -148,6 +148,15 @@ where
     /// Fails with `NonFiniteInput` for a non-finite `y`, `InsideObstacle` if `y` is at or inside
     /// the barrier, and `BarrierReached` if a solver stage lands there (method.md §3, fact 1).
     pub fn flow(&self, y: &Vector<N>) -> Result<FlowResult<N>, FieldError> {
+        self.flow_with(y, self.solver)
+    }
+
+    /// [`Self::flow`] with another solver (the controller's fallback to Convex).
+    pub fn flow_with(
+        &self,
+        y: &Vector<N>,
+        solver: FlowSolver,
+    ) -> Result<FlowResult<N>, FieldError> {
         if y.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteInput);
         }
@@ -161,7 +170,7 @@ where
         let eye = Matrix::<N>::identity();
         // The first generator evaluation reuses the start point's distance jet.
         let first = self.generator_at(y, start, 0.0)?;
-        let (point, jacobian, evaluations) = match self.solver {
+        let (point, jacobian, evaluations) = match solver {
             FlowSolver::Convex => (y + t * first.velocity, eye + t * first.jacobian, 1),
             FlowSolver::Euler { steps } => {
                 let n = steps.max(1);

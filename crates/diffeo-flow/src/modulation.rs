@@ -5,7 +5,7 @@ use fields::{ConfigDistanceField, FieldError, Matrix, Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
 use crate::barrier::Barrier;
-use crate::flow::SdfFlow;
+use crate::flow::{FlowSolver, SdfFlow};
 
 /// The friction of (28)-(29): `ẏ_f = η_f ‖f_c(y)‖ / ‖f_m(y)‖ · f_m(y)`,
 /// `η_f = 1 − 1/(1 + β_f Γ)²`, so speed is kept at the base system's far from obstacles and
@@ -108,7 +108,16 @@ where
 {
     /// Evaluates the modulated field at `y` with its intermediates.
     pub fn evaluate(&self, y: &Vector<N>) -> Result<Evaluation<N>, FieldError> {
-        let r = self.flow.flow(y)?;
+        self.evaluate_with(y, self.flow.solver)
+    }
+
+    /// [`Self::evaluate`] with another flow solver.
+    pub fn evaluate_with(
+        &self,
+        y: &Vector<N>,
+        solver: FlowSolver,
+    ) -> Result<Evaluation<N>, FieldError> {
+        let r = self.flow.flow_with(y, solver)?;
         let base_at_state = self.base.velocity(y)?;
         let base_velocity = match self.variant {
             Variant::Sddc => base_at_state,

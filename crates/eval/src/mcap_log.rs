@@ -100,7 +100,10 @@ fn check_step(s: &LogStep, rollout: usize, topic: &str) -> Result<()> {
         && s.gamma.is_none_or(f64::is_finite)
         && s.gamma_true.is_none_or(f64::is_finite);
     if !ok {
-        bail!("rollout {rollout} on {topic}: a step at t = {} has a wrong rollout index, mismatched lengths or a non-finite value", s.t);
+        bail!(
+            "rollout {rollout} on {topic}: a step at t = {} has a wrong rollout index, mismatched lengths or a non-finite value",
+            s.t
+        );
     }
     Ok(())
 }
@@ -118,10 +121,7 @@ pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
     let base = writer.add_channel(schema, BASE_TOPIC, "json", &none)?;
     let modulated = writer.add_channel(schema, MODULATED_TOPIC, "json", &none)?;
     let mut scenario = log.scenario.clone();
-    scenario.insert(
-        "log_format_version".into(),
-        LOG_FORMAT_VERSION.to_string(),
-    );
+    scenario.insert("log_format_version".into(), LOG_FORMAT_VERSION.to_string());
     writer.write_metadata(&Metadata {
         name: SCENARIO_METADATA.into(),
         metadata: scenario,
@@ -218,10 +218,7 @@ pub fn decode(bytes: &[u8]) -> Result<RolloutLog> {
         r.base.sort_by(|a, b| a.t.total_cmp(&b.t));
         r.modulated.sort_by(|a, b| a.t.total_cmp(&b.t));
     }
-    Ok(RolloutLog {
-        scenario,
-        rollouts,
-    })
+    Ok(RolloutLog { scenario, rollouts })
 }
 
 /// Reads a log from `path`.

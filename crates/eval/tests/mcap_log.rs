@@ -34,17 +34,17 @@ fn step(rollout: usize, k: usize, modulated: bool) -> LogStep {
 fn sample_log() -> RolloutLog {
     let mut scenario = BTreeMap::new();
     scenario.insert("shape".into(), "Sine".into());
-    scenario.insert("obstacle".into(), r#"{"kind":"circle","at":[-20.0,5.0]}"#.into());
+    scenario.insert(
+        "obstacle".into(),
+        r#"{"kind":"circle","at":[-20.0,5.0]}"#.into(),
+    );
     let rollouts = (0..3)
         .map(|r| LoggedRollout {
             base: (0..40 + r).map(|k| step(r, k, false)).collect(),
             modulated: (0..55 - r).map(|k| step(r, k, true)).collect(),
         })
         .collect();
-    RolloutLog {
-        scenario,
-        rollouts,
-    }
+    RolloutLog { scenario, rollouts }
 }
 
 #[test]
@@ -55,9 +55,15 @@ fn logs_round_trip_through_a_file() {
     mcap_log::write(&path, &log).unwrap();
     let back = mcap_log::read(&path).unwrap();
     // Bit-exact floats (serde_json's float_roundtrip parser).
-    assert!(back == log, "the log read back differs from the one written");
+    assert!(
+        back == log,
+        "the log read back differs from the one written"
+    );
     // Nothing but the file in the directory (atomic write).
-    assert_eq!(std::fs::read_dir(path.parent().unwrap()).unwrap().count(), 1);
+    assert_eq!(
+        std::fs::read_dir(path.parent().unwrap()).unwrap().count(),
+        1
+    );
 }
 
 #[test]
@@ -85,9 +91,21 @@ fn a_third_party_reader_sees_the_documented_contract() {
         let m = m.unwrap();
         assert_eq!(m.channel.message_encoding, "json");
         let schema = m.channel.schema.as_ref().unwrap();
-        assert_eq!((schema.name.as_str(), schema.encoding.as_str()), (SCHEMA_NAME, "jsonschema"));
+        assert_eq!(
+            (schema.name.as_str(), schema.encoding.as_str()),
+            (SCHEMA_NAME, "jsonschema")
+        );
         let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        for key in ["rollout", "t", "q", "fc", "fm", "gamma", "gamma_true", "flags"] {
+        for key in [
+            "rollout",
+            "t",
+            "q",
+            "fc",
+            "fm",
+            "gamma",
+            "gamma_true",
+            "flags",
+        ] {
             assert!(v.get(key).is_some(), "missing {key}");
         }
         assert_eq!(m.log_time, (v["t"].as_f64().unwrap() * 1e9).round() as u64);
