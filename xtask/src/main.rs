@@ -19,6 +19,7 @@ use eval::lasa::{LasaDataset, SHAPES};
 use eval::trajectory_csv::{self, TrajectoryFile};
 use indicatif::{ProgressBar, ProgressStyle};
 
+mod avoid;
 mod sdf;
 
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
@@ -110,6 +111,61 @@ enum Cmd {
         /// The --out directory of train-ncds.
         #[arg(long)]
         dir: PathBuf,
+    },
+    /// Avoid one obstacle with a learned skill (SDC/SDDC): rollouts from every demo start with and
+    /// without it; writes DIR/{rollouts.mcap, metrics.json, field.svg}.
+    Avoid {
+        #[command(flatten)]
+        source: LasaSource,
+        /// LASA shape (case-insensitive).
+        #[arg(long, default_value = "Sine")]
+        shape: String,
+        /// circle, box, triangle or arc.
+        #[arg(long, default_value = "circle")]
+        obstacle: String,
+        /// Obstacle centre X,Y in dataset units (default: half-way along demo 1).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+        at: Option<Vec<f64>>,
+        /// Obstacle size in dataset units (longer side of its bounding box, a circle's diameter;
+        /// default 0.2 × the shape's extent, i.e. a circle of radius 0.1 × extent).
+        #[arg(long)]
+        size: Option<f64>,
+        /// Modulation.
+        #[arg(long, value_enum, default_value = "sdc")]
+        method: avoid::MethodArg,
+        /// Multiply the barrier by the swept factor (20)/(21).
+        #[arg(long)]
+        swept: bool,
+        /// Friction (28)-(29) with this β (scene units).
+        #[arg(long)]
+        friction: Option<f64>,
+        /// Distance field used by the method.
+        #[arg(long, value_enum, default_value = "gp")]
+        sdf: avoid::SdfArg,
+        /// Flow solver.
+        #[arg(long, value_enum, default_value = "convex")]
+        solver: avoid::SolverArg,
+        /// Steps of the Euler and RK4 flow solvers.
+        #[arg(long, default_value_t = 10)]
+        flow_steps: usize,
+        /// Barrier gain (scene units; default 0.1 for SDC, 0.05 for SDDC).
+        #[arg(long)]
+        s_grad: Option<f64>,
+        /// Safety distance t_save (scene units, the shape spans 10).
+        #[arg(long, default_value_t = 0.1)]
+        t_save: f64,
+        /// Compact support START,END of the barrier (scene units): SDC then keeps the goal.
+        #[arg(long, value_delimiter = ',', num_args = 1)]
+        support: Option<Vec<f64>>,
+        /// Skill training epochs.
+        #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
+        epochs: usize,
+        /// Cache of trained skills and fitted fields.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Fit learned distance fields to the benchmark obstacles (cached), validate against the exact
     /// primitives, draw contours; `--shape all --kind all` also writes docs/benchmarks/sdf-2d.md.
@@ -216,6 +272,45 @@ fn main() -> Result<()> {
             };
             sdf::fit_sdf(&shape, kind, n, mlp, &out, &workspace_root().join(cache))?
         }
+        Cmd::Avoid {
+            source,
+            shape,
+            obstacle,
+            at,
+            size,
+            method,
+            swept,
+            friction,
+            sdf,
+            solver,
+            flow_steps,
+            s_grad,
+            t_save,
+            support,
+            epochs,
+            cache,
+            out,
+        } => avoid::run(
+            &lasa(&source)?,
+            avoid::AvoidArgs {
+                shape,
+                obstacle,
+                at,
+                size,
+                method,
+                swept,
+                friction,
+                sdf,
+                solver,
+                flow_steps,
+                s_grad,
+                t_save,
+                support,
+                epochs,
+                cache: workspace_root().join(cache),
+                out,
+            },
+        )?,
         Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {
             let data = lasa(&source)?;

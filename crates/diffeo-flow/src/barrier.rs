@@ -145,6 +145,11 @@ impl<const N: usize, A: Barrier<N>, B: Barrier<N>> Barrier<N> for Product<A, B> 
         let Some((a, da)) = self.0.eval(q, d)? else {
             return Ok(None);
         };
+        if a == 0.0 && da == Vector::<N>::zeros() {
+            // Cut off (compact support): the product vanishes with its gradient, whatever the
+            // second factor; skip evaluating it.
+            return Ok(Some((0.0, da)));
+        }
         let Some((b, db)) = self.1.eval(q, d)? else {
             return Ok(None);
         };

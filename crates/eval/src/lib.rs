@@ -15,6 +15,7 @@
 //! assert_eq!(sine.demos[0].trajectory.len(), 1000);
 //! ```
 
+pub mod avoid;
 pub mod files;
 pub mod lasa;
 pub mod mcap_log;

@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::{Result, anyhow};
 use fields::{Trajectory, Vector, VectorField};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::skill::{Extent, velocity_or_zero};
@@ -48,35 +49,7 @@ pub fn field_svg<F: VectorField<2>>(
             .disable_mesh()
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
-        // Streamlines: from a grid of seeds, follow the normalised direction for a fixed length.
-        let seeds = 24;
-        let h = ext.size / 150.0;
-        let gray = RGBColor(170, 170, 170);
-        for i in 0..seeds {
-            for j in 0..seeds {
-                let mut p = Vector::<2>::new(
-                    x0 + (x1 - x0) * (i as f64 + 0.5) / seeds as f64,
-                    y0 + (y1 - y0) * (j as f64 + 0.5) / seeds as f64,
-                );
-                let mut line = vec![(p.x, p.y)];
-                for _ in 0..25 {
-                    let v = velocity_or_zero(field, &p);
-                    let n = v.norm();
-                    if n < 1e-12 {
-                        break;
-                    }
-                    p += v / n * h;
-                    line.push((p.x, p.y));
-                }
-                chart
-                    .draw_series(LineSeries::new(line, gray.stroke_width(1)))
-                    .map_err(|e| anyhow!("{e}"))?;
-                // A dot marks where each streamline ends: the flow goes towards it.
-                chart
-                    .draw_series(std::iter::once(Circle::new((p.x, p.y), 2, gray.filled())))
-                    .map_err(|e| anyhow!("{e}"))?;
-            }
-        }
+        streamlines(&mut chart, field, (x0, x1, y0, y1), ext.size / 150.0)?;
         for d in demos {
             chart
                 .draw_series(LineSeries::new(
@@ -94,6 +67,184 @@ pub fn field_svg<F: VectorField<2>>(
                 .map_err(|e| anyhow!("{e}"))?;
         }
         root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    crate::files::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
+
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Streamlines of `field` (gray): from a 24 × 24 grid of seeds over `bounds`, follow the
+/// normalised direction for 25 steps of length `h`; a dot marks each end (the flow goes there).
+fn streamlines<F: VectorField<2>>(
+    chart: &mut Chart<'_, '_>,
+    field: &F,
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+    h: f64,
+) -> Result<()> {
+    let seeds = 24;
+    let gray = RGBColor(170, 170, 170);
+    for i in 0..seeds {
+        for j in 0..seeds {
+            let mut p = Vector::<2>::new(
+                x0 + (x1 - x0) * (i as f64 + 0.5) / seeds as f64,
+                y0 + (y1 - y0) * (j as f64 + 0.5) / seeds as f64,
+            );
+            let mut line = vec![(p.x, p.y)];
+            for _ in 0..25 {
+                let v = velocity_or_zero(field, &p);
+                let n = v.norm();
+                if n < 1e-12 {
+                    break;
+                }
+                p += v / n * h;
+                line.push((p.x, p.y));
+            }
+            chart
+                .draw_series(LineSeries::new(line, gray.stroke_width(1)))
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(std::iter::once(Circle::new((p.x, p.y), 2, gray.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+    }
+    Ok(())
+}
+
+/// What the avoidance figure shows besides the field.
+pub struct AvoidFigure<'a> {
+    /// Title.
+    pub title: &'a str,
+    /// Plot bounds (the padded extent).
+    pub extent: &'a Extent,
+    /// The obstacle's zero level set (filled red), dataset units.
+    pub obstacle: &'a [Vec<Vector<2>>],
+    /// The learned field's zero level set (dark red outline).
+    pub learned_outline: &'a [Vec<Vector<2>>],
+    /// Base rollouts (gray dashes in the field, gray speed curves).
+    pub base: &'a [Trajectory],
+    /// Modulated rollouts (blue).
+    pub modulated: &'a [Trajectory],
+    /// Speed profiles `(t, ‖f‖)` of the base rollouts.
+    pub base_speed: &'a [Vec<(f64, f64)>],
+    /// Speed profiles of the modulated rollouts.
+    pub modulated_speed: &'a [Vec<(f64, f64)>],
+}
+
+/// The modulated field as streamlines with the obstacle, base and modulated rollouts, and the
+/// rollouts' speed profiles below (the paper's Fig. 6/9), as SVG.
+pub fn avoid_svg<F: VectorField<2>>(path: &Path, field: &F, fig: &AvoidFigure<'_>) -> Result<()> {
+    let ext = fig.extent;
+    let pad = 0.25 * ext.size;
+    let (x0, x1, y0, y1) = (
+        ext.lo[0] - pad,
+        ext.hi[0] + pad,
+        ext.lo[1] - pad,
+        ext.hi[1] + pad,
+    );
+    let width = 800u32;
+    let field_height = (width as f64 * (y1 - y0) / (x1 - x0)).clamp(300.0, 1200.0) as u32;
+    let speed_height = 260u32;
+    let e = |e: &dyn std::fmt::Display| anyhow!("{e}");
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, field_height + speed_height))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(&x))?;
+        let (top, bottom) = root.split_vertically(field_height);
+        let mut chart = ChartBuilder::on(&top)
+            .caption(fig.title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .draw()
+            .map_err(|x| e(&x))?;
+        streamlines(&mut chart, field, (x0, x1, y0, y1), ext.size / 150.0)?;
+        let red = RGBColor(220, 40, 40);
+        for poly in fig.obstacle {
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    poly.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>(),
+                    red.mix(0.6).filled(),
+                )))
+                .map_err(|x| e(&x))?;
+        }
+        for line in fig.learned_outline {
+            chart
+                .draw_series(LineSeries::new(
+                    line.iter().map(|p| (p.x, p.y)),
+                    RGBColor(120, 0, 0).stroke_width(1),
+                ))
+                .map_err(|x| e(&x))?;
+        }
+        let dark = RGBColor(90, 90, 90);
+        for r in fig.base {
+            let pts: Vec<(f64, f64)> = r.states().iter().map(|p| (p[0], p[1])).collect();
+            // Dashes: every other short run of samples.
+            for (k, seg) in pts.chunks(12).enumerate() {
+                if k % 2 == 0 {
+                    chart
+                        .draw_series(LineSeries::new(seg.to_vec(), dark.stroke_width(2)))
+                        .map_err(|x| e(&x))?;
+                }
+            }
+        }
+        for r in fig.modulated {
+            chart
+                .draw_series(LineSeries::new(
+                    r.states().iter().map(|p| (p[0], p[1])),
+                    BLUE.stroke_width(2),
+                ))
+                .map_err(|x| e(&x))?;
+        }
+        let t_max = fig
+            .base_speed
+            .iter()
+            .chain(fig.modulated_speed)
+            .flat_map(|c| c.iter().map(|p| p.0))
+            .fold(1e-9, f64::max);
+        let v_max = fig
+            .base_speed
+            .iter()
+            .chain(fig.modulated_speed)
+            .flat_map(|c| c.iter().map(|p| p.1))
+            .fold(1e-9, f64::max);
+        let mut speed = ChartBuilder::on(&bottom)
+            .caption(
+                "speed (gray: skill alone, blue: with the obstacle)",
+                ("sans-serif", 14),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..t_max, 0.0..1.05 * v_max)
+            .map_err(|x| e(&x))?;
+        speed
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("t [s]")
+            .y_desc("|f|")
+            .draw()
+            .map_err(|x| e(&x))?;
+        for c in fig.base_speed {
+            speed
+                .draw_series(LineSeries::new(
+                    c.iter().copied(),
+                    RGBColor(150, 150, 150).stroke_width(1),
+                ))
+                .map_err(|x| e(&x))?;
+        }
+        for c in fig.modulated_speed {
+            speed
+                .draw_series(LineSeries::new(c.iter().copied(), BLUE.stroke_width(1)))
+                .map_err(|x| e(&x))?;
+        }
+        root.present().map_err(|x| e(&x))?;
     }
     crate::files::write_atomic(path, svg.as_bytes())?;
     Ok(())

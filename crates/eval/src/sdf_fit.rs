@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use fields::{DistanceField, Shape2};
+use fields::{DistanceField, DistanceFieldHessian, Matrix, Shape2};
 use metrics::sdf::{Grid2, level_set, sdf_errors, zero_set_hausdorff};
 use nalgebra::Vector2;
 use plotters::prelude::*;
@@ -383,6 +383,15 @@ impl DistanceField<2> for FittedSdf {
         match self {
             Self::Bp(f) => f.distance_and_gradient(p),
             Self::Mlp(f) => f.distance_and_gradient(p),
+        }
+    }
+}
+
+impl DistanceFieldHessian<2> for FittedSdf {
+    fn distance_gradient_hessian(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix<2>) {
+        match self {
+            Self::Bp(f) => f.distance_gradient_hessian(p),
+            Self::Mlp(f) => f.distance_gradient_hessian(p),
         }
     }
 }

@@ -224,31 +224,32 @@ pub struct SkillRun {
     pub rollouts: Vec<Trajectory>,
 }
 
-/// Trains (or loads from `dir` when the cache key matches) and evaluates a skill; writes the
-/// model into `dir`. `progress` gets `(epoch, loss)` during training.
-pub fn run(
+/// The trained weights of a skill: loaded from `dir` when its model's cache key matches `shape`
+/// and `train`, else trained and saved there. Returns the weights, their provenance and whether
+/// they came from the cache.
+pub fn train_or_load(
     shape: &Shape,
-    config: &SkillConfig,
+    train: &TrainConfig,
     dir: &Path,
     progress: &mut dyn FnMut(usize, f64),
-) -> Result<SkillRun> {
-    let key = cache_key(shape, &config.train);
+) -> Result<(ncds::NcdsWeights, BTreeMap<String, String>, bool)> {
+    let key = cache_key(shape, train);
     let cached = crate::model_file::load_meta(dir)
         .ok()
         .filter(|m| m.provenance.get("cache_key") == Some(&key))
         .and_then(|_| crate::model_file::load(dir).ok());
-    let (weights, meta_prov, cache_hit) = match cached {
+    Ok(match cached {
         Some((w, meta)) => (w, meta.provenance, true),
         None => {
             let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
             let start = Instant::now();
-            let (w, rep) = ncds::train(&demos, &config.train, progress)
+            let (w, rep) = ncds::train(&demos, train, progress)
                 .with_context(|| format!("training {}", shape.name))?;
             let secs = start.elapsed().as_secs_f64();
             let mut prov = BTreeMap::new();
             prov.insert("cache_key".into(), key.clone());
             prov.insert("shape".into(), shape.name.to_string());
-            prov.insert("train_config".into(), format!("{:?}", config.train));
+            prov.insert("train_config".into(), format!("{train:?}"));
             prov.insert("train_seconds".into(), format!("{secs}"));
             prov.insert(
                 "final_loss".into(),
@@ -271,7 +272,18 @@ pub fn run(
             crate::model_file::save(dir, &w, prov.clone())?;
             (w, prov, false)
         }
-    };
+    })
+}
+
+/// Trains (or loads from `dir` when the cache key matches) and evaluates a skill; writes the
+/// model into `dir`. `progress` gets `(epoch, loss)` during training.
+pub fn run(
+    shape: &Shape,
+    config: &SkillConfig,
+    dir: &Path,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<SkillRun> {
+    let (weights, meta_prov, cache_hit) = train_or_load(shape, &config.train, dir, progress)?;
     let model = Ncds::<2>::new(&weights)?;
     let ext = extent(shape);
     let spread = demo_spread(shape, &ext)?;

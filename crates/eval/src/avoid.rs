@@ -1,0 +1,863 @@
+//! One obstacle-avoidance scenario end to end: a learned LASA skill, one obstacle placed in its
+//! workspace, the SDF diffeomorphic transform (SDC or SDDC) driven by an exact or a learned
+//! distance field, rollouts from every demonstration start with and without the obstacle, the
+//! metrics of every pair, an MCAP log and a figure.
+//!
+//! The method runs in the *scene frame* (decision 0009): `z = (x − goal) · SCENE_EXTENT / extent`,
+//! so every shape spans [`SCENE_EXTENT`] units whatever its dataset units, and the paper's
+//! barrier parameters (`s_grad`, `t_save`) mean the same on every shape. Everything written to
+//! files is in the dataset's own units.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use diffeo_flow::{
+    Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, FlowSolver, Friction,
+    InverseBarrier, Product, SdfFlow, Swept, Transformed, Variant,
+};
+use fields::{
+    ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
+    PointRobot, Samples, Scaled, Shape2, Trajectory, Vector, VectorField,
+};
+use metrics::CurvatureConfig;
+use ncds::Ncds;
+use serde::{Deserialize, Serialize};
+
+use crate::lasa::Shape;
+use crate::mcap_log::{LogStep, LoggedRollout, RolloutLog};
+use crate::obstacles::{ObstacleKind, SIZE};
+use crate::sdf_fit::FittedSdf;
+use crate::skill::{Extent, extent};
+
+/// Size of every shape's bounding box (larger side) in scene units.
+pub const SCENE_EXTENT: f64 = 10.0;
+
+/// The modulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Coordinate change (27).
+    Sdc,
+    /// Differential coordinate change (26).
+    Sddc,
+}
+
+/// Where the method's distance comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SdfKind {
+    /// The exact primitive ("geometric primitive" in the paper).
+    Gp,
+    /// Bernstein polynomial fit.
+    Bp,
+    /// Neural network fit.
+    Mlp,
+}
+
+impl SdfKind {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gp => "gp",
+            Self::Bp => "bp",
+            Self::Mlp => "mlp",
+        }
+    }
+}
+
+/// The flow solver family (steps from [`AvoidConfig::flow_steps`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// One explicit step over the horizon.
+    Convex,
+    /// Explicit Euler.
+    Euler,
+    /// Classical Runge–Kutta.
+    Rk4,
+}
+
+impl SolverKind {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Convex => "convex",
+            Self::Euler => "euler",
+            Self::Rk4 => "rk4",
+        }
+    }
+
+    /// The solver with `steps` steps (ignored by Convex).
+    pub fn solver(self, steps: usize) -> FlowSolver {
+        match self {
+            Self::Convex => FlowSolver::Convex,
+            Self::Euler => FlowSolver::Euler { steps },
+            Self::Rk4 => FlowSolver::Rk4 { steps },
+        }
+    }
+}
+
+/// Everything that defines a scenario besides the skill and the learned field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AvoidConfig {
+    /// Obstacle kind.
+    pub obstacle: ObstacleKind,
+    /// Obstacle centre (the canonical shape's origin), dataset units.
+    pub center: [f64; 2],
+    /// Obstacle size (longer side of its bounding box; a circle's diameter), dataset units.
+    pub size: f64,
+    /// Modulation.
+    pub method: Method,
+    /// Multiply the barrier by the swept factor (20)/(21).
+    pub swept: bool,
+    /// Friction β (28)-(29), scene units; `None` for no friction.
+    pub friction: Option<f64>,
+    /// Distance field kind.
+    pub sdf: SdfKind,
+    /// Flow solver.
+    pub solver: SolverKind,
+    /// Steps of the Euler and RK4 solvers.
+    pub flow_steps: usize,
+    /// Barrier gain (scene units).
+    pub s_grad: f64,
+    /// Safety distance (scene units).
+    pub t_save: f64,
+    /// Compact support `[start, end]` of the barrier (scene units), or none.
+    pub support: Option<[f64; 2]>,
+    /// Swept factor's speed floor, as a fraction of the demonstrations' mean speed.
+    pub swept_speed_fraction: f64,
+    /// Rollouts run for at most this multiple of the longest demonstration's duration.
+    pub horizon_factor: f64,
+    /// A rollout has converged once its speed is below this fraction of the demos' mean speed.
+    pub stop_speed_fraction: f64,
+    /// A rollout reached the goal if it ends within this fraction of the extent from it.
+    pub goal_tolerance: f64,
+    /// Seed (recorded; the scenario itself has no random choice).
+    pub seed: u64,
+}
+
+impl AvoidConfig {
+    /// The paper's defaults for `method` (`s_grad` 0.1 for SDC, 0.05 for SDDC; `t_save` 0.1),
+    /// Convex solver, exact field, no swept factor, no friction, no compact support.
+    pub fn new(obstacle: ObstacleKind, center: [f64; 2], size: f64, method: Method) -> Self {
+        Self {
+            obstacle,
+            center,
+            size,
+            method,
+            swept: false,
+            friction: None,
+            sdf: SdfKind::Gp,
+            solver: SolverKind::Convex,
+            flow_steps: 10,
+            s_grad: match method {
+                Method::Sdc => 0.1,
+                Method::Sddc => 0.05,
+            },
+            t_save: 0.1,
+            support: None,
+            swept_speed_fraction: 0.05,
+            horizon_factor: 2.0,
+            stop_speed_fraction: 1e-3,
+            goal_tolerance: 0.01,
+            seed: 0,
+        }
+    }
+
+    /// The `scenario` record of the MCAP log (docs/mcap.md).
+    pub fn scenario_metadata(&self, shape: &str) -> BTreeMap<String, String> {
+        let json = |v: serde_json::Value| v.to_string();
+        let mut m = BTreeMap::new();
+        m.insert("shape".into(), shape.to_string());
+        m.insert(
+            "method".into(),
+            json(serde_json::json!(self.method)).replace('"', ""),
+        );
+        m.insert("swept".into(), self.swept.to_string());
+        m.insert("friction".into(), json(serde_json::json!(self.friction)));
+        m.insert("sdf".into(), self.sdf.name().into());
+        m.insert("solver".into(), self.solver.name().into());
+        m.insert("flow_steps".into(), self.flow_steps.to_string());
+        m.insert("obstacle".into(), self.obstacle.name().into());
+        m.insert(
+            "obstacle_center".into(),
+            json(serde_json::json!(self.center)),
+        );
+        m.insert("obstacle_size".into(), json(serde_json::json!(self.size)));
+        m.insert(
+            "barrier".into(),
+            json(serde_json::json!({
+                "s_grad": self.s_grad,
+                "t_save": self.t_save,
+                "support": self.support,
+                "units": "scene",
+                "scene_extent": SCENE_EXTENT,
+            })),
+        );
+        m.insert("seed".into(), self.seed.to_string());
+        m
+    }
+}
+
+/// The scene frame: `x = origin + scale · z`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SceneFrame {
+    /// The skill's goal, dataset units.
+    pub origin: [f64; 2],
+    /// Dataset units per scene unit (`extent / SCENE_EXTENT`).
+    pub scale: f64,
+}
+
+impl SceneFrame {
+    /// The frame of a skill with `goal` over a shape of extent `ext`.
+    pub fn new(goal: &Vector<2>, ext: &Extent) -> Self {
+        Self {
+            origin: [goal.x, goal.y],
+            scale: ext.size / SCENE_EXTENT,
+        }
+    }
+
+    /// Dataset → scene.
+    pub fn to_scene(&self, x: &Vector<2>) -> Vector<2> {
+        (x - Vector::<2>::from(self.origin)) / self.scale
+    }
+
+    /// Scene → dataset.
+    pub fn to_data(&self, z: &Vector<2>) -> Vector<2> {
+        Vector::<2>::from(self.origin) + z * self.scale
+    }
+}
+
+/// A skill seen in the scene frame: `f_z(z) = f(x(z)) / scale`, `D f_z = D f`.
+#[derive(Debug, Clone, Copy)]
+pub struct InScene<'a> {
+    /// The skill (dataset units).
+    pub skill: &'a Ncds<2>,
+    /// The frame.
+    pub frame: SceneFrame,
+}
+
+impl VectorField<2> for InScene<'_> {
+    fn velocity(&self, z: &Vector<2>) -> Result<Vector<2>, FieldError> {
+        Ok(self.skill.velocity(&self.frame.to_data(z))? / self.frame.scale)
+    }
+
+    fn jacobian(&self, z: &Vector<2>) -> Result<Matrix<2>, FieldError> {
+        self.skill.jacobian(&self.frame.to_data(z))
+    }
+}
+
+/// The field an obstacle's distance comes from, in the canonical frame (size 1).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CanonicalSdf {
+    /// The exact primitive.
+    Exact(Shape2),
+    /// A learned fit.
+    Fitted(FittedSdf),
+}
+
+impl DistanceField<2> for CanonicalSdf {
+    fn distance_and_gradient(&self, p: &Vector<2>) -> (f64, Vector<2>) {
+        match self {
+            Self::Exact(f) => f.distance_and_gradient(p),
+            Self::Fitted(f) => f.distance_and_gradient(p),
+        }
+    }
+}
+
+impl DistanceFieldHessian<2> for CanonicalSdf {
+    fn distance_gradient_hessian(&self, p: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
+        match self {
+            Self::Exact(f) => f.distance_gradient_hessian(p),
+            Self::Fitted(f) => f.distance_gradient_hessian(p),
+        }
+    }
+}
+
+/// A canonical field placed in the scene (uniform scale, then translation).
+pub type Placed<'a> = Placed2<Scaled<&'a CanonicalSdf>>;
+
+/// Places a canonical field at the scenario's obstacle, in scene units.
+pub fn place<'a>(field: &'a CanonicalSdf, config: &AvoidConfig, frame: &SceneFrame) -> Placed<'a> {
+    let center = frame.to_scene(&Vector::<2>::from(config.center));
+    Placed2::new(
+        Scaled {
+            field,
+            scale: config.size / frame.scale / SIZE,
+        },
+        center,
+        0.0,
+    )
+}
+
+/// The inverse barrier, optionally cut off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InverseOrCut {
+    /// `b_inv` (19).
+    Inverse(InverseBarrier),
+    /// `b_inv · χ(Γ)` (fact 3).
+    Cut(CompactSupport<InverseBarrier>),
+}
+
+impl Barrier<2> for InverseOrCut {
+    fn eval(
+        &self,
+        q: &Vector<2>,
+        d: &DistanceJet<2>,
+    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
+        match self {
+            Self::Inverse(b) => b.eval(q, d),
+            Self::Cut(b) => b.eval(q, d),
+        }
+    }
+
+    fn safety_distance(&self) -> f64 {
+        match self {
+            Self::Inverse(b) => Barrier::<2>::safety_distance(b),
+            Self::Cut(b) => Barrier::<2>::safety_distance(b),
+        }
+    }
+}
+
+/// The scenario's barrier: with or without the swept factor.
+#[derive(Debug, Clone, Copy)]
+pub enum ScenarioBarrier<'a> {
+    /// Distance-only barrier.
+    Plain(InverseOrCut),
+    /// Times the swept factor of the skill.
+    Swept(Product<InverseOrCut, Swept<InScene<'a>>>),
+}
+
+impl Barrier<2> for ScenarioBarrier<'_> {
+    fn eval(
+        &self,
+        q: &Vector<2>,
+        d: &DistanceJet<2>,
+    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
+        match self {
+            Self::Plain(b) => b.eval(q, d),
+            Self::Swept(b) => b.eval(q, d),
+        }
+    }
+
+    fn safety_distance(&self) -> f64 {
+        match self {
+            Self::Plain(b) => b.safety_distance(),
+            Self::Swept(b) => b.safety_distance(),
+        }
+    }
+}
+
+/// The modulated field of a scenario, in the scene frame.
+pub type ScenarioField<'a> =
+    Transformed<2, InScene<'a>, PointRobot<Placed<'a>>, ScenarioBarrier<'a>>;
+
+/// The mean speed of a shape's demonstrations (dataset units per second).
+pub fn mean_demo_speed(shape: &Shape) -> f64 {
+    shape
+        .demos
+        .iter()
+        .map(|d| {
+            metrics::path_length(d.trajectory.states()).unwrap_or(0.0) / d.trajectory.duration()
+        })
+        .sum::<f64>()
+        / shape.demos.len().max(1) as f64
+}
+
+/// Builds the modulated field of a scenario (scene frame).
+pub fn scenario_field<'a>(
+    skill: InScene<'a>,
+    learned: &'a CanonicalSdf,
+    config: &AvoidConfig,
+    demo_speed: f64,
+) -> Result<ScenarioField<'a>> {
+    if !(config.size > 0.0 && config.size.is_finite()) {
+        bail!("obstacle size {} must be positive", config.size);
+    }
+    if !(config.s_grad > 0.0 && config.t_save >= 0.0) {
+        bail!(
+            "need s_grad > 0 and t_save ≥ 0 (got {}, {})",
+            config.s_grad,
+            config.t_save
+        );
+    }
+    let inverse = InverseBarrier {
+        s_grad: config.s_grad,
+        t_save: config.t_save,
+    };
+    let first = match config.support {
+        None => InverseOrCut::Inverse(inverse),
+        Some([start, end]) => {
+            if !(start >= config.t_save && end > start) {
+                bail!("compact support needs t_save ≤ start < end (got [{start}, {end}])");
+            }
+            InverseOrCut::Cut(CompactSupport {
+                inner: inverse,
+                start,
+                end,
+            })
+        }
+    };
+    let barrier = if config.swept {
+        ScenarioBarrier::Swept(Product(
+            first,
+            Swept {
+                skill,
+                speed_floor: config.swept_speed_fraction * demo_speed / skill.frame.scale,
+            },
+        ))
+    } else {
+        ScenarioBarrier::Plain(first)
+    };
+    let distance = PointRobot(place(learned, config, &skill.frame));
+    Ok(Transformed {
+        base: skill,
+        flow: SdfFlow::new(distance, barrier, config.solver.solver(config.flow_steps)),
+        variant: match config.method {
+            Method::Sdc => Variant::Sdc,
+            Method::Sddc => Variant::Sddc,
+        },
+        friction: config.friction.map(|beta| Friction { beta }),
+    })
+}
+
+/// The metrics of one (base, modulated) rollout pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairMetrics {
+    /// Demonstration the pair starts from (1-based).
+    pub demo: usize,
+    /// DTWD (58) between base and modulated paths (dataset units).
+    pub dtwd: f64,
+    /// Classic DTW distance (dataset units).
+    pub dtw: f64,
+    /// RFC (31).
+    pub rfc: f64,
+    /// MJ (60).
+    pub mj: f64,
+    /// VM (32), radians.
+    pub vm: f64,
+    /// D_min (59) by the ground-truth distance, dataset units.
+    pub dmin: f64,
+    /// Smallest learned distance along the modulated rollout, dataset units.
+    pub dmin_learned: f64,
+    /// Smallest ground-truth distance along the base rollout (negative: it crosses the obstacle).
+    pub dmin_base: f64,
+    /// `dmin > 0`.
+    pub collision_free: bool,
+    /// The modulated rollout ends within the goal tolerance.
+    pub reached_goal: bool,
+    /// Distance of the modulated rollout's end from the goal, dataset units.
+    pub final_offset: f64,
+    /// The same, relative to the extent.
+    pub final_offset_rel: f64,
+    /// The modulated rollout's speed fell below the stop speed.
+    pub converged: bool,
+    /// Modulated steps.
+    pub steps: usize,
+    /// Base steps.
+    pub steps_base: usize,
+    /// Count of modulated steps per flag.
+    pub flags: BTreeMap<String, usize>,
+    /// Fraction of modulated steps with any flag.
+    pub flagged_fraction: f64,
+    /// Mean generator evaluations per step.
+    pub flow_evaluations: f64,
+}
+
+/// A whole scenario's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AvoidReport {
+    /// LASA shape.
+    pub shape: String,
+    /// Scenario settings.
+    pub config: AvoidConfig,
+    /// The scene frame.
+    pub frame: SceneFrame,
+    /// The shape's extent.
+    pub extent: Extent,
+    /// The skill's goal, dataset units.
+    pub goal: [f64; 2],
+    /// Control period (s): the demonstrations' mean sample interval.
+    pub dt: f64,
+    /// Every pair.
+    pub pairs: Vec<PairMetrics>,
+    /// All modulated rollouts collision-free by the ground truth.
+    pub all_collision_free: bool,
+    /// All modulated rollouts reached the goal.
+    pub all_reached_goal: bool,
+    /// Fraction of base rollouts that cross the obstacle (the scenario's difficulty).
+    pub base_collision_fraction: f64,
+    /// Largest final offset from the goal, relative to the extent.
+    pub max_final_offset_rel: f64,
+    /// Mean wall time of one modulated control step (µs), this run.
+    pub step_us: f64,
+}
+
+/// Runs a scenario: rollouts from each demonstration start without the obstacle (the skill,
+/// explicit Euler at the demos' sample interval) and with it (the controller, same step).
+pub fn run(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    learned: &CanonicalSdf,
+    config: &AvoidConfig,
+) -> Result<(AvoidReport, RolloutLog)> {
+    let ext = extent(shape);
+    let goal = skill.attractor();
+    let frame = SceneFrame::new(&goal, &ext);
+    let speed = mean_demo_speed(shape);
+    let in_scene = InScene { skill, frame };
+    let field = scenario_field(in_scene, learned, config, speed)?;
+    let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
+    let truth = place(&truth_canonical, config, &frame);
+    let controller = Controller {
+        field,
+        config: ControllerConfig {
+            dt: shape.dt,
+            ..ControllerConfig::default()
+        },
+    };
+    let longest = shape
+        .demos
+        .iter()
+        .map(|d| d.trajectory.duration())
+        .fold(0.0, f64::max);
+    let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
+    let stop = config.stop_speed_fraction * speed / frame.scale;
+    let mut log = RolloutLog {
+        scenario: config.scenario_metadata(shape.name),
+        rollouts: Vec::new(),
+    };
+    let mut pairs = Vec::new();
+    let (mut step_seconds, mut step_count) = (0.0, 0usize);
+    let learned_distance = &controller.field.flow.distance;
+    for (i, demo) in shape.demos.iter().enumerate() {
+        let x0 = demo
+            .trajectory
+            .states()
+            .vector::<2>(0)
+            .context("empty demonstration")?;
+        let z0 = frame.to_scene(&x0);
+        let r = i;
+        let record = |t: f64,
+                      z: &Vector<2>,
+                      fc: &Vector<2>,
+                      fm: &Vector<2>,
+                      gamma: f64,
+                      flags: Vec<String>| LogStep {
+            rollout: r,
+            t,
+            q: frame.to_data(z).as_slice().to_vec(),
+            fc: (fc * frame.scale).as_slice().to_vec(),
+            fm: (fm * frame.scale).as_slice().to_vec(),
+            gamma: Some(gamma * frame.scale),
+            gamma_true: Some(truth.distance(z) * frame.scale),
+            flags,
+        };
+        // Base rollout.
+        let mut base = Vec::new();
+        let mut z = z0;
+        for k in 0..=max_steps {
+            let fc = in_scene
+                .velocity(&z)
+                .with_context(|| format!("skill at base step {k} of demo {}", i + 1))?;
+            let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, &z).0;
+            base.push(record(k as f64 * shape.dt, &z, &fc, &fc, gamma, Vec::new()));
+            if fc.norm() < stop || k == max_steps {
+                break;
+            }
+            z += shape.dt * fc;
+        }
+        // Modulated rollout.
+        let mut modulated = Vec::new();
+        let mut z = z0;
+        let mut converged = false;
+        let mut evaluations = 0usize;
+        for k in 0..=max_steps {
+            let start = Instant::now();
+            let s = controller
+                .step(&z)
+                .with_context(|| format!("controller at step {k} of demo {}", i + 1))?;
+            step_seconds += start.elapsed().as_secs_f64();
+            step_count += 1;
+            evaluations += s.flow_evaluations;
+            let names = s.flags.names().map(str::to_string).collect();
+            modulated.push(record(
+                k as f64 * shape.dt,
+                &z,
+                &s.base_velocity,
+                &s.velocity,
+                s.gamma,
+                names,
+            ));
+            if s.velocity.norm() < stop {
+                converged = true;
+                break;
+            }
+            if k == max_steps {
+                break;
+            }
+            z = s.next;
+        }
+        pairs.push(pair_metrics(
+            i + 1,
+            &base,
+            &modulated,
+            converged,
+            evaluations,
+            &goal,
+            &ext,
+            config,
+        )?);
+        log.rollouts.push(LoggedRollout { base, modulated });
+    }
+    let n = pairs.len().max(1) as f64;
+    let report = AvoidReport {
+        shape: shape.name.to_string(),
+        config: config.clone(),
+        frame,
+        extent: ext,
+        goal: [goal.x, goal.y],
+        dt: shape.dt,
+        all_collision_free: pairs.iter().all(|p| p.collision_free),
+        all_reached_goal: pairs.iter().all(|p| p.reached_goal),
+        base_collision_fraction: pairs.iter().filter(|p| p.dmin_base <= 0.0).count() as f64 / n,
+        max_final_offset_rel: pairs.iter().map(|p| p.final_offset_rel).fold(0.0, f64::max),
+        step_us: step_seconds * 1e6 / step_count.max(1) as f64,
+        pairs,
+    };
+    Ok((report, log))
+}
+
+/// The `(t, q)` trajectory of logged steps.
+pub fn trajectory(steps: &[LogStep]) -> Result<Trajectory> {
+    let times = steps.iter().map(|s| s.t).collect();
+    let flat = steps.iter().flat_map(|s| s.q.iter().copied()).collect();
+    let dim = steps.first().map_or(2, |s| s.q.len());
+    Ok(Trajectory::new(times, Samples::from_flat(dim, flat)?)?)
+}
+
+fn velocities(steps: &[LogStep], modulated: bool) -> Result<Samples> {
+    let dim = steps.first().map_or(2, |s| s.q.len());
+    let flat = steps
+        .iter()
+        .flat_map(|s| if modulated { &s.fm } else { &s.fc }.iter().copied())
+        .collect();
+    Ok(Samples::from_flat(dim, flat)?)
+}
+
+/// The metrics of a logged pair (also what a reader of the MCAP log recomputes).
+#[allow(clippy::too_many_arguments)]
+pub fn pair_metrics(
+    demo: usize,
+    base: &[LogStep],
+    modulated: &[LogStep],
+    converged: bool,
+    evaluations: usize,
+    goal: &Vector<2>,
+    ext: &Extent,
+    config: &AvoidConfig,
+) -> Result<PairMetrics> {
+    let (b, m) = (trajectory(base)?, trajectory(modulated)?);
+    let curvature = CurvatureConfig::default();
+    let truth: Vec<f64> = modulated.iter().filter_map(|s| s.gamma_true).collect();
+    let truth_base: Vec<f64> = base.iter().filter_map(|s| s.gamma_true).collect();
+    let learned: Vec<f64> = modulated.iter().filter_map(|s| s.gamma).collect();
+    let dmin = metrics::d_min(&truth)?;
+    let last = modulated.last().context("empty rollout")?;
+    let final_offset = (Vector::<2>::from_column_slice(&last.q) - goal).norm();
+    let mut flags: BTreeMap<String, usize> = BTreeMap::new();
+    let mut flagged = 0usize;
+    for s in modulated {
+        flagged += usize::from(!s.flags.is_empty());
+        for f in &s.flags {
+            *flags.entry(f.clone()).or_default() += 1;
+        }
+    }
+    Ok(PairMetrics {
+        demo,
+        dtwd: metrics::dtwd(b.states(), m.states())?,
+        dtw: metrics::dtw(b.states(), m.states())?,
+        rfc: metrics::rfc(&b, &m, &curvature)?,
+        mj: metrics::mj(&b, &m)?,
+        vm: metrics::vm(
+            &velocities(modulated, false)?,
+            &velocities(modulated, true)?,
+        )?,
+        dmin,
+        dmin_learned: metrics::d_min(&learned)?,
+        dmin_base: metrics::d_min(&truth_base)?,
+        collision_free: dmin > 0.0,
+        reached_goal: final_offset <= config.goal_tolerance * ext.size,
+        final_offset,
+        final_offset_rel: final_offset / ext.size,
+        converged,
+        steps: modulated.len(),
+        steps_base: base.len(),
+        flags,
+        flagged_fraction: flagged as f64 / modulated.len().max(1) as f64,
+        flow_evaluations: evaluations as f64 / modulated.len().max(1) as f64,
+    })
+}
+
+/// A point at `fraction` of the arc length of a demonstration (default obstacle placement).
+pub fn point_along(trajectory: &Trajectory, fraction: f64) -> Result<[f64; 2]> {
+    let s = trajectory.states();
+    if s.len() < 2 || s.dim() != 2 {
+        bail!("need a 2-D trajectory with at least two samples");
+    }
+    let total = metrics::path_length(s)?;
+    let target = fraction.clamp(0.0, 1.0) * total;
+    let mut run = 0.0;
+    for k in 1..s.len() {
+        let (a, b) = (s.get(k - 1), s.get(k));
+        let seg = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if run + seg >= target && seg > 0.0 {
+            let u = (target - run) / seg;
+            return Ok([a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])]);
+        }
+        run += seg;
+    }
+    let l = s.get(s.len() - 1);
+    Ok([l[0], l[1]])
+}
+
+/// The canonical field of a scenario's SDF kind: the exact primitive for GP, else `fitted`.
+pub fn canonical(
+    kind: SdfKind,
+    obstacle: ObstacleKind,
+    fitted: Option<FittedSdf>,
+) -> Result<CanonicalSdf> {
+    match (kind, fitted) {
+        (SdfKind::Gp, _) => Ok(CanonicalSdf::Exact(obstacle.shape())),
+        (_, Some(f)) => Ok(CanonicalSdf::Fitted(f)),
+        (k, None) => bail!(
+            "the {} field of the {} needs a fitted model",
+            k.name(),
+            obstacle.name()
+        ),
+    }
+}
+
+/// The modulated field in dataset units (for plots): `f_x(x) = scale · f_z(z(x))`.
+pub struct DataView<'a, 'b> {
+    /// The field in the scene frame.
+    pub field: &'b ScenarioField<'a>,
+    /// The frame.
+    pub frame: SceneFrame,
+}
+
+impl VectorField<2> for DataView<'_, '_> {
+    fn velocity(&self, x: &Vector<2>) -> Result<Vector<2>, FieldError> {
+        Ok(self.field.velocity(&self.frame.to_scene(x))? * self.frame.scale)
+    }
+}
+
+/// A scene-frame distance in dataset units: `Γ_x(x) = scale · Γ_z(z(x))`.
+struct DataDistance<'a> {
+    field: Placed<'a>,
+    frame: SceneFrame,
+}
+
+impl DistanceField<2> for DataDistance<'_> {
+    fn distance_and_gradient(&self, x: &Vector<2>) -> (f64, Vector<2>) {
+        let (v, g) = self.field.distance_and_gradient(&self.frame.to_scene(x));
+        (v * self.frame.scale, g)
+    }
+}
+
+/// Writes the scenario's figure (streamlines of the modulated field, obstacle, rollouts, speed
+/// profiles) for a finished run.
+pub fn figure(
+    path: &std::path::Path,
+    shape: &Shape,
+    skill: &Ncds<2>,
+    learned: &CanonicalSdf,
+    report: &AvoidReport,
+    log: &RolloutLog,
+) -> Result<()> {
+    let config = &report.config;
+    let frame = report.frame;
+    let field = scenario_field(
+        InScene { skill, frame },
+        learned,
+        config,
+        mean_demo_speed(shape),
+    )?;
+    let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
+    let ext = &report.extent;
+    let pad = 0.25 * ext.size;
+    let grid = metrics::sdf::Grid2 {
+        lower: Vector::<2>::new(ext.lo[0] - pad, ext.lo[1] - pad),
+        upper: Vector::<2>::new(ext.hi[0] + pad, ext.hi[1] + pad),
+        resolution: 300,
+    };
+    let level = |f: &CanonicalSdf| {
+        metrics::sdf::level_set(
+            &DataDistance {
+                field: place(f, config, &frame),
+                frame,
+            },
+            &grid,
+            0.0,
+        )
+    };
+    let obstacle = level(&truth_canonical)?;
+    let learned_outline = level(learned)?;
+    let mut base = Vec::new();
+    let mut modulated = Vec::new();
+    let mut base_speed = Vec::new();
+    let mut modulated_speed = Vec::new();
+    let speed = |steps: &[LogStep], fm: bool| -> Vec<(f64, f64)> {
+        steps
+            .iter()
+            .map(|s| {
+                let v = if fm { &s.fm } else { &s.fc };
+                (s.t, v.iter().map(|c| c * c).sum::<f64>().sqrt())
+            })
+            .collect()
+    };
+    for r in &log.rollouts {
+        base.push(trajectory(&r.base)?);
+        modulated.push(trajectory(&r.modulated)?);
+        base_speed.push(speed(&r.base, false));
+        modulated_speed.push(speed(&r.modulated, true));
+    }
+    let title = format!(
+        "{}: {}{}{} with {} SDF, {} solver, {} at ({:.1}, {:.1}) size {:.2}",
+        report.shape,
+        match config.method {
+            Method::Sdc => "SDC",
+            Method::Sddc => "SDDC",
+        },
+        if config.swept { " swept" } else { "" },
+        if config.friction.is_some() {
+            " + friction"
+        } else {
+            ""
+        },
+        config.sdf.name().to_uppercase(),
+        config.solver.name(),
+        config.obstacle.name(),
+        config.center[0],
+        config.center[1],
+        config.size,
+    );
+    crate::plot::avoid_svg(
+        path,
+        &DataView {
+            field: &field,
+            frame,
+        },
+        &crate::plot::AvoidFigure {
+            title: &title,
+            extent: ext,
+            obstacle: &obstacle,
+            learned_outline: &learned_outline,
+            base: &base,
+            modulated: &modulated,
+            base_speed: &base_speed,
+            modulated_speed: &modulated_speed,
+        },
+    )
+}

@@ -1,0 +1,205 @@
+//! The avoidance scenario end to end on a synthetic shape (straight demonstrations into the
+//! origin, an untrained but contractive NCDS), so it runs without LASA: collision freedom by the
+//! ground truth, the goal kept or moved as the method says, and the metrics recomputed from the
+//! MCAP log.
+
+use eval::avoid::{self, AvoidConfig, CanonicalSdf, Method, SceneFrame, SdfKind, SolverKind};
+use eval::lasa::{Demonstration, Shape};
+use eval::obstacles::ObstacleKind;
+use fields::{Samples, Trajectory, Vector, VectorField, fd};
+use nalgebra::Vector2;
+use ncds::{Ncds, NcdsWeights, Normalisation};
+
+/// Three straight demonstrations from x = −10 into the origin, 200 samples over 2 s.
+fn shape() -> Shape {
+    let demos = [1.0, 0.0, -1.0]
+        .iter()
+        .map(|&y0| {
+            let states: Vec<Vector<2>> = (0..200)
+                .map(|k| {
+                    let u = 1.0 - k as f64 / 199.0;
+                    Vector2::new(-10.0 * u, y0 * u)
+                })
+                .collect();
+            Demonstration {
+                trajectory: Trajectory::uniform(0.0, 0.01, Samples::from_vectors(&states).unwrap())
+                    .unwrap(),
+                accelerations: Samples::from_vectors(&vec![Vector2::zeros(); 200]).unwrap(),
+            }
+        })
+        .collect();
+    Shape {
+        name: "Line",
+        dt: 0.01,
+        demos,
+    }
+}
+
+/// An untrained NCDS: `G` starts small, so the field is close to `−(ε / time_scale) x`, a
+/// contraction into the origin at about 3 /s.
+fn skill() -> Ncds<2> {
+    let norm = Normalisation {
+        goal: vec![0.0, 0.0],
+        scale: 10.0,
+        time_scale: 0.0004,
+    };
+    Ncds::new(&NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap()).unwrap()
+}
+
+fn config(method: Method, solver: SolverKind) -> AvoidConfig {
+    let mut c = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, method);
+    c.solver = solver;
+    c.flow_steps = 10;
+    c
+}
+
+fn exact() -> CanonicalSdf {
+    avoid::canonical(SdfKind::Gp, ObstacleKind::Circle, None).unwrap()
+}
+
+#[test]
+fn every_rollout_avoids_the_circle_for_both_methods_and_all_solvers() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    for method in [Method::Sdc, Method::Sddc] {
+        for solver in [SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4] {
+            let mut c = config(method, solver);
+            c.support = Some([1.0, 3.0]);
+            let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+            let tag = format!("{method:?} {solver:?}");
+            assert_eq!(r.frame.scale, 1.0, "extent 10 = scene extent");
+            assert!(r.all_collision_free, "{tag}: {:?}", r.pairs);
+            assert!(r.all_reached_goal, "{tag}: {:?}", r.pairs);
+            // The middle demonstration runs deep through the obstacle without the method.
+            assert!(r.pairs[1].dmin_base < -0.5, "{tag}: {}", r.pairs[1].dmin_base);
+            // Cut-off barrier: the goal is kept exactly (up to the convergence tolerance).
+            assert!(r.max_final_offset_rel < 1e-3, "{tag}: {}", r.max_final_offset_rel);
+            // The safety distance holds by the ground truth: at least t_save minus one step.
+            for p in &r.pairs {
+                assert!(p.dmin > 0.1 - 0.05, "{tag}: demo {} D_min {}", p.demo, p.dmin);
+            }
+            assert_eq!(log.rollouts.len(), 3);
+        }
+    }
+}
+
+#[test]
+fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let (r, log) = avoid::run(&shape, &skill, &sdf, &config(Method::Sdc, SolverKind::Convex)).unwrap();
+    // Fixed point ψ(y*) = goal: y* = s/(Γ(y*) − t) along +x, Γ(y*) = 4 + |y*|: |y*| = 0.02547.
+    let y = (0.1f64 / 3.9 + 0.1 / (3.9 + 0.0256)) / 2.0;
+    for rollout in &log.rollouts {
+        let q = &rollout.modulated.last().unwrap().q;
+        assert!((q[0] - y).abs() < 2e-3 && q[1].abs() < 2e-3, "end {q:?}, expected ({y}, 0)");
+    }
+    // SDDC keeps the goal with the same barrier.
+    let (r2, _) = avoid::run(&shape, &skill, &sdf, &config(Method::Sddc, SolverKind::Convex)).unwrap();
+    assert!(r2.max_final_offset_rel < 1e-3, "{}", r2.max_final_offset_rel);
+    assert!(r.max_final_offset_rel > 2e-3);
+}
+
+#[test]
+fn the_swept_barrier_avoids_the_obstacle_and_bends_less() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let mut c = config(Method::Sdc, SolverKind::Convex);
+    c.support = Some([1.0, 3.0]);
+    let (plain, _) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    c.swept = true;
+    let (swept, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    assert!(swept.all_collision_free && swept.all_reached_goal, "{:?}", swept.pairs);
+    assert_eq!(log.scenario["swept"], "true");
+    // Behind the obstacle the skill heads away from it: the swept factor leaves it alone, so
+    // the rollouts deviate less from the skill overall.
+    let dtwd = |r: &avoid::AvoidReport| r.pairs.iter().map(|p| p.dtwd).sum::<f64>();
+    assert!(dtwd(&swept) < dtwd(&plain), "{} vs {}", dtwd(&swept), dtwd(&plain));
+}
+
+#[test]
+fn the_metrics_can_be_recomputed_from_the_mcap_log() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let c = config(Method::Sddc, SolverKind::Rk4);
+    let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let back = eval::mcap_log::decode(&eval::mcap_log::encode(&log).unwrap()).unwrap();
+    assert_eq!(back.scenario["method"], "sddc");
+    assert_eq!(back.scenario["obstacle_center"], "[-5.0,0.0]");
+    for (p, rollout) in r.pairs.iter().zip(&back.rollouts) {
+        let again = avoid::pair_metrics(
+            p.demo,
+            &rollout.base,
+            &rollout.modulated,
+            p.converged,
+            0,
+            &Vector2::zeros(),
+            &r.extent,
+            &c,
+        )
+        .unwrap();
+        assert_eq!((again.dtwd, again.rfc, again.mj), (p.dtwd, p.rfc, p.mj));
+        // Independently: D_min as the smallest logged true distance, which is the distance of
+        // the logged state to the circle; VM as the mean atan2 angle between fc and fm.
+        let dmin = rollout
+            .modulated
+            .iter()
+            .map(|s| ((s.q[0] + 5.0).hypot(s.q[1]) - 1.0, s.gamma_true.unwrap()))
+            .inspect(|(a, b)| assert!((a - b).abs() < 1e-12))
+            .map(|(a, _)| a)
+            .fold(f64::INFINITY, f64::min);
+        assert!((dmin - p.dmin).abs() < 1e-12);
+        let vm = rollout
+            .modulated
+            .iter()
+            .map(|s| {
+                let cross = s.fc[0] * s.fm[1] - s.fc[1] * s.fm[0];
+                let dot = s.fc[0] * s.fm[0] + s.fc[1] * s.fm[1];
+                cross.atan2(dot).abs()
+            })
+            .sum::<f64>()
+            / rollout.modulated.len() as f64;
+        assert!((vm - p.vm).abs() < 1e-9, "{vm} vs {}", p.vm);
+        // The base topic is the skill alone: fm = fc, and fc is the skill at q.
+        for s in &rollout.base {
+            assert_eq!(s.fc, s.fm);
+            let v = skill.velocity(&Vector2::new(s.q[0], s.q[1])).unwrap();
+            assert!((v - Vector2::new(s.fc[0], s.fc[1])).norm() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn the_scene_frame_and_the_skill_in_it_are_consistent() {
+    let shape = shape();
+    let ext = eval::skill::extent(&shape);
+    let goal = Vector2::new(0.5, -0.25);
+    let frame = SceneFrame::new(&goal, &ext);
+    let x = Vector2::new(-3.0, 0.7);
+    assert!((frame.to_data(&frame.to_scene(&x)) - x).norm() < 1e-12);
+    assert!((frame.scale - ext.size / avoid::SCENE_EXTENT).abs() < 1e-15);
+    let skill = skill();
+    let s = avoid::InScene {
+        skill: &skill,
+        frame: SceneFrame {
+            origin: [0.5, -0.25],
+            scale: 2.5,
+        },
+    };
+    let z = Vector2::new(-1.0, 0.3);
+    let j = s.jacobian(&z).unwrap();
+    let j_fd = fd::jacobian(|p| s.velocity(p).unwrap(), &z, 1e-6);
+    assert!((j - j_fd).norm() < 1e-6 * (1.0 + j.norm()), "{j} vs {j_fd}");
+}
+
+#[test]
+fn bad_scenarios_are_errors() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let mut c = config(Method::Sdc, SolverKind::Convex);
+    c.size = 0.0;
+    assert!(avoid::run(&shape, &skill, &sdf, &c).is_err());
+    let mut c = config(Method::Sdc, SolverKind::Convex);
+    c.support = Some([0.05, 2.0]);
+    let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
+    assert!(format!("{err}").contains("support"), "{err}");
+    assert!(avoid::canonical(SdfKind::Bp, ObstacleKind::Arc, None).is_err());
+    let d = &shape.demos[1].trajectory;
+    let mid = avoid::point_along(d, 0.5).unwrap();
+    assert!((mid[0] + 5.0).abs() < 1e-9 && mid[1].abs() < 1e-12, "{mid:?}");
+}

@@ -1,0 +1,218 @@
+//! `cargo xtask avoid`: one obstacle-avoidance scenario on a LASA skill.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
+use eval::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
+use eval::lasa::LasaDataset;
+use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Modulation on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum MethodArg {
+    /// Coordinate change (27).
+    Sdc,
+    /// Differential coordinate change (26).
+    Sddc,
+}
+
+/// Distance field on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SdfArg {
+    /// The exact primitive.
+    Gp,
+    /// Bernstein polynomial fit (cached).
+    Bp,
+    /// Neural network fit (cached).
+    Mlp,
+}
+
+/// Flow solver on the command line.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SolverArg {
+    /// One explicit step.
+    Convex,
+    /// Explicit Euler, --flow-steps steps.
+    Euler,
+    /// Runge–Kutta 4, --flow-steps steps.
+    Rk4,
+}
+
+/// Parsed options of `avoid`.
+pub struct AvoidArgs {
+    pub shape: String,
+    pub obstacle: String,
+    pub at: Option<Vec<f64>>,
+    pub size: Option<f64>,
+    pub method: MethodArg,
+    pub swept: bool,
+    pub friction: Option<f64>,
+    pub sdf: SdfArg,
+    pub solver: SolverArg,
+    pub flow_steps: usize,
+    pub s_grad: Option<f64>,
+    pub t_save: f64,
+    pub support: Option<Vec<f64>>,
+    pub epochs: usize,
+    pub cache: std::path::PathBuf,
+    pub out: std::path::PathBuf,
+}
+
+fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
+    ProgressBar::new(len)
+        .with_style(
+            ProgressStyle::with_template(&format!(
+                "{{prefix:>24}} {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} [{{elapsed}}<{{eta}}]"
+            ))
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        )
+        .with_prefix(prefix)
+}
+
+/// Runs the command.
+pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
+    let shape = data.load(&a.shape)?;
+    let obstacle = eval::sdf_fit::obstacle(&a.obstacle)?;
+    // The skill, trained once per shape and settings.
+    let train = ncds::TrainConfig {
+        epochs: a.epochs,
+        ..Default::default()
+    };
+    let key = eval::skill::cache_key(&shape, &train);
+    let skill_dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
+    let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
+    let (weights, _, hit) = eval::skill::train_or_load(&shape, &train, &skill_dir, &mut |e, l| {
+        b.set_position(e as u64 + 1);
+        b.set_message(format!("loss {l:.3e}"));
+    })?;
+    b.finish_and_clear();
+    let skill = ncds::Ncds::<2>::new(&weights)?;
+    eprintln!(
+        "skill {}: {} ({})",
+        shape.name,
+        if hit { "cached" } else { "trained" },
+        skill_dir.display()
+    );
+    // The distance field.
+    let sdf = match a.sdf {
+        SdfArg::Gp => SdfKind::Gp,
+        SdfArg::Bp => SdfKind::Bp,
+        SdfArg::Mlp => SdfKind::Mlp,
+    };
+    let fitted = match sdf {
+        SdfKind::Gp => None,
+        SdfKind::Bp | SdfKind::Mlp => {
+            let spec = if sdf == SdfKind::Bp {
+                SdfSpec::Bp(BpSettings::default())
+            } else {
+                SdfSpec::Mlp(MlpSettings::default())
+            };
+            let epochs = MlpSettings::default().train.epochs as u64;
+            let b = bar(
+                epochs,
+                format!("{} {}", obstacle.name(), sdf.name()),
+                "epochs",
+            );
+            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, &a.cache, |e, l| {
+                b.set_position(e as u64 + 1);
+                b.set_message(format!("loss {l:.3e}"));
+            })?;
+            b.finish_and_clear();
+            eprintln!(
+                "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
+                sdf.name(),
+                obstacle.name(),
+                if report.cached { "cached" } else { "fitted" },
+                100.0 * report.validation.band_mae
+            );
+            Some(field)
+        }
+    };
+    let learned = avoid::canonical(sdf, obstacle, fitted)?;
+    // The scenario.
+    let ext = eval::skill::extent(&shape);
+    let center = match &a.at {
+        Some(v) if v.len() == 2 => [v[0], v[1]],
+        Some(v) => bail!("--at takes two numbers X,Y (got {})", v.len()),
+        None => avoid::point_along(&shape.demos[0].trajectory, 0.5)?,
+    };
+    let method = match a.method {
+        MethodArg::Sdc => Method::Sdc,
+        MethodArg::Sddc => Method::Sddc,
+    };
+    let mut config = AvoidConfig::new(obstacle, center, a.size.unwrap_or(0.2 * ext.size), method);
+    config.swept = a.swept;
+    config.friction = a.friction;
+    config.sdf = sdf;
+    config.solver = match a.solver {
+        SolverArg::Convex => SolverKind::Convex,
+        SolverArg::Euler => SolverKind::Euler,
+        SolverArg::Rk4 => SolverKind::Rk4,
+    };
+    config.flow_steps = a.flow_steps;
+    if let Some(s) = a.s_grad {
+        config.s_grad = s;
+    }
+    config.t_save = a.t_save;
+    config.support = match &a.support {
+        None => None,
+        Some(v) if v.len() == 2 => Some([v[0], v[1]]),
+        Some(v) => bail!("--support takes two numbers START,END (got {})", v.len()),
+    };
+    let (report, log) = avoid::run(&shape, &skill, &learned, &config)?;
+    write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
+    print_summary(&report);
+    Ok(())
+}
+
+fn write_outputs(
+    out: &Path,
+    shape: &eval::lasa::Shape,
+    skill: &ncds::Ncds<2>,
+    learned: &avoid::CanonicalSdf,
+    report: &avoid::AvoidReport,
+    log: &eval::mcap_log::RolloutLog,
+) -> Result<()> {
+    eval::mcap_log::write(&out.join("rollouts.mcap"), log)?;
+    crate::write(
+        &out.join("metrics.json"),
+        &serde_json::to_string_pretty(report)?,
+    )?;
+    avoid::figure(&out.join("field.svg"), shape, skill, learned, report, log)
+        .context("drawing field.svg")?;
+    eprintln!(
+        "wrote {}/{{rollouts.mcap, metrics.json, field.svg}}",
+        out.display()
+    );
+    Ok(())
+}
+
+fn print_summary(r: &avoid::AvoidReport) {
+    println!(
+        "| demo | D_min | collision-free | reached goal | final offset [% ext] | DTWD | VM [rad] | flagged [%] | steps |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for p in &r.pairs {
+        println!(
+            "| {} | {:.3} | {} | {} | {:.3} | {:.1} | {:.3} | {:.1} | {} |",
+            p.demo,
+            p.dmin,
+            p.collision_free,
+            p.reached_goal,
+            100.0 * p.final_offset_rel,
+            p.dtwd,
+            p.vm,
+            100.0 * p.flagged_fraction,
+            p.steps
+        );
+    }
+    println!(
+        "all collision-free: {}, all reached the goal: {}, base rollouts crossing the obstacle: {:.0} %, {:.1} µs per control step",
+        r.all_collision_free,
+        r.all_reached_goal,
+        100.0 * r.base_collision_fraction,
+        r.step_us
+    );
+}
