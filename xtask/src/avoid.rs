@@ -75,62 +75,11 @@ fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
 pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let shape = data.load(&a.shape)?;
     let obstacle = eval::sdf_fit::obstacle(&a.obstacle)?;
-    // The skill, trained once per shape and settings.
-    let train = ncds::TrainConfig {
-        epochs: a.epochs,
-        ..Default::default()
-    };
-    let key = eval::skill::cache_key(&shape, &train);
-    let skill_dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
-    let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, _, hit) = eval::skill::train_or_load(&shape, &train, &skill_dir, &mut |e, l| {
-        b.set_position(e as u64 + 1);
-        b.set_message(format!("loss {l:.3e}"));
-    })?;
-    b.finish_and_clear();
-    let skill = ncds::Ncds::<2>::new(&weights)?;
-    eprintln!(
-        "skill {}: {} ({})",
-        shape.name,
-        if hit { "cached" } else { "trained" },
-        skill_dir.display()
-    );
-    // The distance field.
     let sdf = match a.sdf {
         SdfArg::Gp => SdfKind::Gp,
         SdfArg::Bp => SdfKind::Bp,
         SdfArg::Mlp => SdfKind::Mlp,
     };
-    let fitted = match sdf {
-        SdfKind::Gp => None,
-        SdfKind::Bp | SdfKind::Mlp => {
-            let spec = if sdf == SdfKind::Bp {
-                SdfSpec::Bp(BpSettings::default())
-            } else {
-                SdfSpec::Mlp(MlpSettings::default())
-            };
-            let epochs = MlpSettings::default().train.epochs as u64;
-            let b = bar(
-                epochs,
-                format!("{} {}", obstacle.name(), sdf.name()),
-                "epochs",
-            );
-            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, &a.cache, |e, l| {
-                b.set_position(e as u64 + 1);
-                b.set_message(format!("loss {l:.3e}"));
-            })?;
-            b.finish_and_clear();
-            eprintln!(
-                "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
-                sdf.name(),
-                obstacle.name(),
-                if report.cached { "cached" } else { "fitted" },
-                100.0 * report.validation.band_mae
-            );
-            Some(field)
-        }
-    };
-    let learned = avoid::canonical(sdf, obstacle, fitted)?;
     // The scenario.
     let ext = eval::skill::extent(&shape);
     let center = match &a.at {
@@ -161,6 +110,58 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         Some(v) if v.len() == 2 => Some([v[0], v[1]]),
         Some(v) => bail!("--support takes two numbers START,END (got {})", v.len()),
     };
+    config.validate()?;
+    // The skill, trained once per shape and settings.
+    let train = ncds::TrainConfig {
+        epochs: a.epochs,
+        ..Default::default()
+    };
+    let key = eval::skill::cache_key(&shape, &train);
+    let skill_dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
+    let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
+    let (weights, _, hit) = eval::skill::train_or_load(&shape, &train, &skill_dir, &mut |e, l| {
+        b.set_position(e as u64 + 1);
+        b.set_message(format!("loss {l:.3e}"));
+    })?;
+    b.finish_and_clear();
+    let skill = ncds::Ncds::<2>::new(&weights)?;
+    eprintln!(
+        "skill {}: {} ({})",
+        shape.name,
+        if hit { "cached" } else { "trained" },
+        skill_dir.display()
+    );
+    // The distance field.
+    let fitted = match sdf {
+        SdfKind::Gp => None,
+        SdfKind::Bp | SdfKind::Mlp => {
+            let spec = if sdf == SdfKind::Bp {
+                SdfSpec::Bp(BpSettings::default())
+            } else {
+                SdfSpec::Mlp(MlpSettings::default())
+            };
+            let epochs = MlpSettings::default().train.epochs as u64;
+            let b = bar(
+                epochs,
+                format!("{} {}", obstacle.name(), sdf.name()),
+                "epochs",
+            );
+            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, &a.cache, |e, l| {
+                b.set_position(e as u64 + 1);
+                b.set_message(format!("loss {l:.3e}"));
+            })?;
+            b.finish_and_clear();
+            eprintln!(
+                "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
+                sdf.name(),
+                obstacle.name(),
+                if report.cached { "cached" } else { "fitted" },
+                100.0 * report.validation.band_mae
+            );
+            Some(field)
+        }
+    };
+    let learned = avoid::canonical(sdf, obstacle, fitted)?;
     let (report, log) = avoid::run(&shape, &skill, &learned, &config)?;
     write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
     print_summary(&report);

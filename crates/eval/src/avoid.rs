@@ -165,6 +165,49 @@ impl AvoidConfig {
         }
     }
 
+    /// Checks the settings: a finite centre, positive size, `s_grad > 0`, `t_save ≥ 0`,
+    /// `t_save ≤ start < end` for the compact support, positive friction β, at least one flow
+    /// step, positive tolerances.
+    pub fn validate(&self) -> Result<()> {
+        if !self.center.iter().all(|c| c.is_finite()) {
+            bail!("obstacle centre {:?} is not finite", self.center);
+        }
+        if !(self.size > 0.0 && self.size.is_finite()) {
+            bail!("obstacle size {} must be positive", self.size);
+        }
+        if !(self.s_grad > 0.0 && self.s_grad.is_finite() && self.t_save >= 0.0) {
+            bail!(
+                "need s_grad > 0 and t_save ≥ 0 (got {}, {})",
+                self.s_grad,
+                self.t_save
+            );
+        }
+        if let Some([start, end]) = self.support
+            && !(start >= self.t_save && end > start && end.is_finite())
+        {
+            bail!(
+                "compact support needs t_save ≤ start < end (got [{start}, {end}], t_save {})",
+                self.t_save
+            );
+        }
+        if let Some(beta) = self.friction
+            && !(beta > 0.0 && beta.is_finite())
+        {
+            bail!("friction β must be positive (got {beta})");
+        }
+        if self.flow_steps == 0 {
+            bail!("the flow needs at least one step");
+        }
+        if !(self.horizon_factor > 0.0
+            && self.stop_speed_fraction > 0.0
+            && self.goal_tolerance > 0.0
+            && self.swept_speed_fraction > 0.0)
+        {
+            bail!("horizon, stop speed, goal tolerance and swept speed floor must be positive");
+        }
+        Ok(())
+    }
+
     /// The `scenario` record of the MCAP log (docs/mcap.md).
     pub fn scenario_metadata(&self, shape: &str) -> BTreeMap<String, String> {
         let json = |v: serde_json::Value| v.to_string();
@@ -372,32 +415,18 @@ pub fn scenario_field<'a>(
     config: &AvoidConfig,
     demo_speed: f64,
 ) -> Result<ScenarioField<'a>> {
-    if !(config.size > 0.0 && config.size.is_finite()) {
-        bail!("obstacle size {} must be positive", config.size);
-    }
-    if !(config.s_grad > 0.0 && config.t_save >= 0.0) {
-        bail!(
-            "need s_grad > 0 and t_save ≥ 0 (got {}, {})",
-            config.s_grad,
-            config.t_save
-        );
-    }
+    config.validate()?;
     let inverse = InverseBarrier {
         s_grad: config.s_grad,
         t_save: config.t_save,
     };
     let first = match config.support {
         None => InverseOrCut::Inverse(inverse),
-        Some([start, end]) => {
-            if !(start >= config.t_save && end > start) {
-                bail!("compact support needs t_save ≤ start < end (got [{start}, {end}])");
-            }
-            InverseOrCut::Cut(CompactSupport {
-                inner: inverse,
-                start,
-                end,
-            })
-        }
+        Some([start, end]) => InverseOrCut::Cut(CompactSupport {
+            inner: inverse,
+            start,
+            end,
+        }),
     };
     let barrier = if config.swept {
         ScenarioBarrier::Swept(Product(

@@ -70,12 +70,25 @@ fn every_rollout_avoids_the_circle_for_both_methods_and_all_solvers() {
             assert!(r.all_collision_free, "{tag}: {:?}", r.pairs);
             assert!(r.all_reached_goal, "{tag}: {:?}", r.pairs);
             // The middle demonstration runs deep through the obstacle without the method.
-            assert!(r.pairs[1].dmin_base < -0.5, "{tag}: {}", r.pairs[1].dmin_base);
+            assert!(
+                r.pairs[1].dmin_base < -0.5,
+                "{tag}: {}",
+                r.pairs[1].dmin_base
+            );
             // Cut-off barrier: the goal is kept exactly (up to the convergence tolerance).
-            assert!(r.max_final_offset_rel < 1e-3, "{tag}: {}", r.max_final_offset_rel);
+            assert!(
+                r.max_final_offset_rel < 1e-3,
+                "{tag}: {}",
+                r.max_final_offset_rel
+            );
             // The safety distance holds by the ground truth: at least t_save minus one step.
             for p in &r.pairs {
-                assert!(p.dmin > 0.1 - 0.05, "{tag}: demo {} D_min {}", p.demo, p.dmin);
+                assert!(
+                    p.dmin > 0.1 - 0.05,
+                    "{tag}: demo {} D_min {}",
+                    p.demo,
+                    p.dmin
+                );
             }
             assert_eq!(log.rollouts.len(), 3);
         }
@@ -85,16 +98,35 @@ fn every_rollout_avoids_the_circle_for_both_methods_and_all_solvers() {
 #[test]
 fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
-    let (r, log) = avoid::run(&shape, &skill, &sdf, &config(Method::Sdc, SolverKind::Convex)).unwrap();
+    let (r, log) = avoid::run(
+        &shape,
+        &skill,
+        &sdf,
+        &config(Method::Sdc, SolverKind::Convex),
+    )
+    .unwrap();
     // Fixed point ψ(y*) = goal: y* = s/(Γ(y*) − t) along +x, Γ(y*) = 4 + |y*|: |y*| = 0.02547.
     let y = (0.1f64 / 3.9 + 0.1 / (3.9 + 0.0256)) / 2.0;
     for rollout in &log.rollouts {
         let q = &rollout.modulated.last().unwrap().q;
-        assert!((q[0] - y).abs() < 2e-3 && q[1].abs() < 2e-3, "end {q:?}, expected ({y}, 0)");
+        assert!(
+            (q[0] - y).abs() < 2e-3 && q[1].abs() < 2e-3,
+            "end {q:?}, expected ({y}, 0)"
+        );
     }
     // SDDC keeps the goal with the same barrier.
-    let (r2, _) = avoid::run(&shape, &skill, &sdf, &config(Method::Sddc, SolverKind::Convex)).unwrap();
-    assert!(r2.max_final_offset_rel < 1e-3, "{}", r2.max_final_offset_rel);
+    let (r2, _) = avoid::run(
+        &shape,
+        &skill,
+        &sdf,
+        &config(Method::Sddc, SolverKind::Convex),
+    )
+    .unwrap();
+    assert!(
+        r2.max_final_offset_rel < 1e-3,
+        "{}",
+        r2.max_final_offset_rel
+    );
     assert!(r.max_final_offset_rel > 2e-3);
 }
 
@@ -106,12 +138,21 @@ fn the_swept_barrier_avoids_the_obstacle_and_bends_less() {
     let (plain, _) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
     c.swept = true;
     let (swept, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
-    assert!(swept.all_collision_free && swept.all_reached_goal, "{:?}", swept.pairs);
+    assert!(
+        swept.all_collision_free && swept.all_reached_goal,
+        "{:?}",
+        swept.pairs
+    );
     assert_eq!(log.scenario["swept"], "true");
     // Behind the obstacle the skill heads away from it: the swept factor leaves it alone, so
     // the rollouts deviate less from the skill overall.
     let dtwd = |r: &avoid::AvoidReport| r.pairs.iter().map(|p| p.dtwd).sum::<f64>();
-    assert!(dtwd(&swept) < dtwd(&plain), "{} vs {}", dtwd(&swept), dtwd(&plain));
+    assert!(
+        dtwd(&swept) < dtwd(&plain),
+        "{} vs {}",
+        dtwd(&swept),
+        dtwd(&plain)
+    );
 }
 
 #[test]
@@ -201,5 +242,8 @@ fn bad_scenarios_are_errors() {
     assert!(avoid::canonical(SdfKind::Bp, ObstacleKind::Arc, None).is_err());
     let d = &shape.demos[1].trajectory;
     let mid = avoid::point_along(d, 0.5).unwrap();
-    assert!((mid[0] + 5.0).abs() < 1e-9 && mid[1].abs() < 1e-12, "{mid:?}");
+    assert!(
+        (mid[0] + 5.0).abs() < 1e-9 && mid[1].abs() < 1e-12,
+        "{mid:?}"
+    );
 }

@@ -1,0 +1,93 @@
+//! `cargo xtask avoid` end to end on Sine with a barely trained skill: the three outputs exist
+//! and agree with each other, the second run reuses the cached skill, and bad options fail with
+//! a message naming them.
+
+use std::process::Command;
+
+fn xtask(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let out = tmp.path().join("out");
+    let args = [
+        "avoid",
+        "--shape",
+        "sine",
+        "--obstacle",
+        "circle",
+        "--at",
+        "-27.2,-2.8",
+        "--method",
+        "sddc",
+        "--solver",
+        "rk4",
+        "--flow-steps",
+        "4",
+        "--epochs",
+        "2",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let first = xtask(&args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    assert!(String::from_utf8_lossy(&first.stderr).contains("trained"));
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let pairs = metrics["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 7);
+    assert_eq!(
+        metrics["config"]["center"],
+        serde_json::json!([-27.2, -2.8])
+    );
+    let log = eval::mcap_log::read(&out.join("rollouts.mcap")).unwrap();
+    assert_eq!(log.scenario["shape"], "Sine");
+    assert_eq!(log.scenario["solver"], "rk4");
+    assert_eq!(log.rollouts.len(), 7);
+    for (p, r) in pairs.iter().zip(&log.rollouts) {
+        let dmin = r
+            .modulated
+            .iter()
+            .filter_map(|s| s.gamma_true)
+            .fold(f64::INFINITY, f64::min);
+        assert!((dmin - p["dmin"].as_f64().unwrap()).abs() < 1e-9);
+        assert_eq!(r.modulated.len() as u64, p["steps"].as_u64().unwrap());
+    }
+    let svg = std::fs::read_to_string(out.join("field.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.len() > 10_000);
+    // The same skill settings again: from the cache.
+    let second = xtask(&args);
+    assert!(second.status.success());
+    assert!(String::from_utf8_lossy(&second.stderr).contains("cached"));
+}
+
+#[test]
+fn bad_options_are_named_in_the_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    for (bad, needle) in [
+        (vec!["--at", "1"], "--at"),
+        (vec!["--obstacle", "hexagon"], "hexagon"),
+        (vec!["--support", "0.05,2"], "support"),
+    ] {
+        let mut args = vec!["avoid", "--epochs", "1", "--out", out.to_str().unwrap()];
+        args.extend(bad);
+        args.extend(["--cache", tmp.path().to_str().unwrap()]);
+        let o = xtask(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
