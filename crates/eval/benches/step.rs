@@ -1,13 +1,18 @@
 //! One SDC step (Convex solver) over each distance-field kind: the exact circle, a Bernstein
 //! field fitted to the circle (n = 8) and the hourglass network (softplus), all placed and
-//! scaled as in a scene.
+//! scaled as in a scene — first with a linear skill (the transform alone), then the whole
+//! control step of a scenario with an NCDS skill of the default size (2 × 100, 8 nodes).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant};
+use diffeo_flow::{
+    Controller, ControllerConfig, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
+};
+use eval::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SceneFrame, SolverKind};
 use eval::obstacles::{ObstacleKind, training_grid};
-use eval::sdf_fit::{BpSettings, fit_bp};
+use eval::sdf_fit::{BpSettings, FittedSdf, fit_bp};
 use fields::{DistanceFieldHessian, LinearSystem, Placed2, PointRobot, Scaled, VectorField};
 use nalgebra::{Matrix2, Vector2};
+use ncds::{Ncds, NcdsWeights, Normalisation};
 use sdf_mlp::{Activation, MlpSdf, MlpWeights};
 use std::hint::black_box;
 
@@ -33,7 +38,7 @@ fn bench(c: &mut Criterion) {
     let circle = ObstacleKind::Circle.shape();
     step(c, "sdc_step_gp_circle", circle);
     let (bp, _, _) = fit_bp(&BpSettings::default(), &training_grid(&circle, 200)).expect("fit");
-    step(c, "sdc_step_bp_n8", bp);
+    step(c, "sdc_step_bp_n8", &bp);
     let w = MlpWeights::initial(
         2,
         &[128, 64, 32, 32],
@@ -43,7 +48,63 @@ fn bench(c: &mut Criterion) {
         0,
     )
     .expect("valid weights");
-    step(c, "sdc_step_mlp", MlpSdf::<2>::new(w).expect("2-D"));
+    let mlp = MlpSdf::<2>::new(w).expect("2-D");
+    step(c, "sdc_step_mlp", mlp.clone());
+    // Whole control steps with an NCDS skill (dataset units, scene frame of extent 10).
+    let norm = Normalisation {
+        goal: vec![0.0, 0.0],
+        scale: 10.0,
+        time_scale: 0.005,
+    };
+    let skill =
+        Ncds::<2>::new(&NcdsWeights::initial(2, &[100, 100], 8, 1e-5, norm, 0).expect("valid"))
+            .expect("2-D");
+    let frame = SceneFrame {
+        origin: [0.0, 0.0],
+        scale: 1.0,
+    };
+    let fields = [
+        ("gp", CanonicalSdf::Exact(circle)),
+        ("bp", CanonicalSdf::Fitted(FittedSdf::Bp(bp))),
+        ("mlp", CanonicalSdf::Fitted(FittedSdf::Mlp(mlp))),
+    ];
+    let y = Vector2::new(-6.5, 0.4);
+    for (name, sdf) in &fields {
+        let variants: &[(&str, SolverKind, bool)] = if *name == "gp" {
+            &[
+                ("convex", SolverKind::Convex, false),
+                ("convex_swept", SolverKind::Convex, true),
+                ("rk4_10", SolverKind::Rk4, false),
+            ]
+        } else {
+            &[("convex", SolverKind::Convex, false)]
+        };
+        for (label, solver, swept) in variants {
+            let mut config = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, Method::Sdc);
+            config.solver = *solver;
+            config.swept = *swept;
+            let field = avoid::scenario_field(
+                InScene {
+                    skill: &skill,
+                    frame,
+                },
+                sdf,
+                &config,
+                5.0,
+            )
+            .expect("valid scenario");
+            let controller = Controller {
+                field,
+                config: ControllerConfig::default(),
+            };
+            c.bench_function(&format!("control_step_ncds_{name}_{label}"), |b| {
+                b.iter(|| controller.step(black_box(&y)))
+            });
+        }
+    }
+    c.bench_function("ncds_velocity_2x100", |b| {
+        b.iter(|| skill.velocity(black_box(&y)))
+    });
 }
 
 criterion_group!(benches, bench);
