@@ -85,7 +85,8 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let center = match &a.at {
         Some(v) if v.len() == 2 => [v[0], v[1]],
         Some(v) => bail!("--at takes two numbers X,Y (got {})", v.len()),
-        None => avoid::point_along(&shape.demos[0].trajectory, 0.5)?,
+        // Replaced by the midpoint of the skill's path once the skill is known.
+        None => [0.0, 0.0],
     };
     let method = match a.method {
         MethodArg::Sdc => Method::Sdc,
@@ -162,6 +163,9 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         }
     };
     let learned = avoid::canonical(sdf, obstacle, fitted)?;
+    if a.at.is_none() {
+        config.center = avoid::default_center(&shape, &skill, &config)?;
+    }
     let (report, log) = avoid::run(&shape, &skill, &learned, &config)?;
     write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
     print_summary(&report);

@@ -123,7 +123,8 @@ enum Cmd {
         /// circle, box, triangle or arc.
         #[arg(long, default_value = "circle")]
         obstacle: String,
-        /// Obstacle centre X,Y in dataset units (default: half-way along demo 1).
+        /// Obstacle centre X,Y in dataset units (default: half-way along the skill's rollout from
+        /// demo 1's start).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
         at: Option<Vec<f64>>,
         /// Obstacle size in dataset units (longer side of its bounding box, a circle's diameter;

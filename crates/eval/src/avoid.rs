@@ -159,7 +159,7 @@ impl AvoidConfig {
             support: None,
             swept_speed_fraction: 0.05,
             horizon_factor: 2.0,
-            stop_speed_fraction: 1e-3,
+            stop_speed_fraction: 1e-2,
             goal_tolerance: 0.01,
             seed: 0,
         }
@@ -749,6 +749,49 @@ pub fn point_along(trajectory: &Trajectory, fraction: f64) -> Result<[f64; 2]> {
     }
     let l = s.get(s.len() - 1);
     Ok([l[0], l[1]])
+}
+
+/// The skill's own rollout from a demonstration's start (explicit Euler at the demos' sample
+/// interval, the base rollout of [`run`]), dataset units.
+pub fn skill_rollout(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    demo: usize,
+    config: &AvoidConfig,
+) -> Result<Trajectory> {
+    let d = shape.demos.get(demo).context("no such demonstration")?;
+    let mut x = d
+        .trajectory
+        .states()
+        .vector::<2>(0)
+        .context("empty demonstration")?;
+    let longest = shape
+        .demos
+        .iter()
+        .map(|d| d.trajectory.duration())
+        .fold(0.0, f64::max);
+    let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
+    let stop = config.stop_speed_fraction * mean_demo_speed(shape);
+    let mut states = vec![x];
+    for _ in 0..max_steps {
+        let f = skill.velocity(&x)?;
+        if f.norm() < stop {
+            break;
+        }
+        x += shape.dt * f;
+        states.push(x);
+    }
+    Ok(Trajectory::uniform(
+        0.0,
+        shape.dt,
+        Samples::from_vectors(&states)?,
+    )?)
+}
+
+/// The default obstacle centre: half-way (by arc length) along the skill's rollout from
+/// demonstration 1's start, so the obstacle blocks what the skill actually does (decision 0009).
+pub fn default_center(shape: &Shape, skill: &Ncds<2>, config: &AvoidConfig) -> Result<[f64; 2]> {
+    point_along(&skill_rollout(shape, skill, 0, config)?, 0.5)
 }
 
 /// The canonical field of a scenario's SDF kind: the exact primitive for GP, else `fitted`.
