@@ -50,6 +50,8 @@ fn config(method: Method, solver: SolverKind) -> AvoidConfig {
     let mut c = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, method);
     c.solver = solver;
     c.flow_steps = 10;
+    // Run close to the equilibrium: the tests check where it is.
+    c.stop_speed_fraction = 1e-4;
     c
 }
 
