@@ -22,15 +22,20 @@ impl Flags {
     pub const ZERO_GRADIENT: Self = Self(4);
     /// The base velocity is zero (at the goal): the step holds the state.
     pub const AT_GOAL: Self = Self(8);
-    /// `J_ψ` was singular or its condition number exceeded the limit.
+    /// `J_ψ` was singular or its condition number exceeded the limit: the step used the skill's
+    /// velocity minus its approach to the obstacle.
     pub const ILL_CONDITIONED: Self = Self(16);
+    /// `det J_ψ ≤ 0`: the numerical map folds here (not a local diffeomorphism, decision 0008);
+    /// handled like `ILL_CONDITIONED`.
+    pub const FOLDED: Self = Self(32);
 
-    const NAMES: [(Self, &'static str); 5] = [
+    const NAMES: [(Self, &'static str); 6] = [
         (Self::INSIDE_BARRIER, "inside_barrier"),
         (Self::FLOW_REACHED_BARRIER, "flow_reached_barrier"),
         (Self::ZERO_GRADIENT, "zero_gradient"),
         (Self::AT_GOAL, "at_goal"),
         (Self::ILL_CONDITIONED, "ill_conditioned"),
+        (Self::FOLDED, "folded"),
     ];
 
     /// Whether every flag of `other` is set.
@@ -61,7 +66,9 @@ impl Flags {
 pub struct ControllerConfig {
     /// Control period (s); the step is one explicit Euler step of the modulated field.
     pub dt: f64,
-    /// Condition number of `J_ψ` above which the step is flagged ill-conditioned.
+    /// Condition number (1-norm) of `J_ψ` above which the modulated velocity is not used (the
+    /// step falls back to the skill minus its approach, flagged ill-conditioned). About the
+    /// largest speed-up of the skill the step may execute.
     pub condition_limit: f64,
     /// Base speeds below this count as zero (at the goal).
     pub goal_speed: f64,
@@ -71,7 +78,7 @@ impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
             dt: 0.01,
-            condition_limit: 1e8,
+            condition_limit: 1e3,
             goal_speed: 1e-12,
         }
     }
@@ -112,6 +119,11 @@ where
         Some(inv) if inv.iter().all(|v| v.is_finite()) => norm1(j) * norm1(&inv),
         _ => f64::INFINITY,
     }
+}
+
+/// The skill's velocity without its component into the obstacle (`n` the unit normal `∇Γ/‖∇Γ‖`).
+fn away_from_obstacle<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector<N> {
+    base - base.dot(&n).min(0.0) * n
 }
 
 /// The execution step of a transformed skill.
@@ -160,7 +172,7 @@ where
             Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
                 // No usable J_ψ⁻¹: keep the skill's velocity minus any approach to the obstacle.
                 flags.insert(Flags::ILL_CONDITIONED);
-                return self.fallback(q, flags, |base, n| base - base.dot(&n).min(0.0) * n);
+                return self.fallback(q, flags, away_from_obstacle);
             }
             Err(e) => return Err(e),
         };
@@ -172,8 +184,17 @@ where
             (Vector::<N>::zeros(), f64::INFINITY)
         } else {
             let condition = condition_1(&e.jacobian);
-            if condition > self.config.condition_limit {
+            let folded = e.jacobian.determinant() <= 0.0;
+            if folded || condition > self.config.condition_limit {
                 flags.insert(Flags::ILL_CONDITIONED);
+                if folded {
+                    flags.insert(Flags::FOLDED);
+                }
+                let mut step = self.fallback(q, flags, away_from_obstacle)?;
+                step.condition = condition;
+                step.barrier = e.barrier;
+                step.flow_evaluations = e.flow_evaluations;
+                return Ok(step);
             }
             (e.velocity, condition)
         };

@@ -425,6 +425,36 @@ mod controller {
     }
 
     #[test]
+    fn where_the_convex_map_folds_or_nearly_does_the_step_keeps_the_skill_minus_its_approach() {
+        // Circle R = 0.5: the Convex map folds for 0.6 < r < r* ≈ 0.736 (det J_ψ < 0).
+        let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;
+        for variant in [Variant::Sdc, Variant::Sddc] {
+            let c = controller(FlowSolver::Convex, variant);
+            for (r, folded) in [(0.65, true), (0.7, true), (r_star + 1e-5, false)] {
+                for a in [0.3f64, 1.9, 3.5] {
+                    let q = r * Vector2::new(a.cos(), a.sin());
+                    let s = c.step(&q).unwrap();
+                    assert!(finite(&s) && s.flags.contains(Flags::ILL_CONDITIONED), "{q}");
+                    assert_eq!(s.flags.contains(Flags::FOLDED), folded, "{q}");
+                    if !folded {
+                        assert!(s.condition > 1e3, "{}", s.condition);
+                    }
+                    let base = skill().velocity(&q).unwrap();
+                    let n = q / r;
+                    let expected = base - base.dot(&n).min(0.0) * n;
+                    assert!((s.velocity - expected).norm() < 1e-12, "{q}");
+                    assert!(s.velocity.dot(&n) >= -1e-15 && s.velocity.norm() <= base.norm());
+                }
+            }
+            // Well outside the shell the modulated velocity is used, unflagged.
+            let q = Vector2::new(-1.0, 0.4);
+            let s = c.step(&q).unwrap();
+            assert!(s.flags.is_empty() && s.condition < 1e3);
+            assert_eq!(s.velocity, c.field.velocity(&q).unwrap());
+        }
+    }
+
+    #[test]
     fn at_the_goal_the_state_is_held() {
         let c = controller(FlowSolver::Convex, Variant::Sddc);
         let s = c.step(&Vector2::new(2.0, 0.3)).unwrap();
