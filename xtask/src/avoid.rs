@@ -196,16 +196,17 @@ fn write_outputs(
 
 fn print_summary(r: &avoid::AvoidReport) {
     println!(
-        "| demo | D_min | collision-free | reached goal | final offset [% ext] | DTWD | VM [rad] | flagged [%] | steps |"
+        "| demo | D_min | collision-free | reached goal | stalled | final offset [% ext] | DTWD | VM [rad] | flagged [%] | steps |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for p in &r.pairs {
         println!(
-            "| {} | {:.3} | {} | {} | {:.3} | {:.1} | {:.3} | {:.1} | {} |",
+            "| {} | {:.3} | {} | {} | {} | {:.3} | {:.1} | {:.3} | {:.1} | {} |",
             p.demo,
             p.dmin,
             p.collision_free,
             p.reached_goal,
+            p.stalled,
             100.0 * p.final_offset_rel,
             p.dtwd,
             p.vm,
@@ -214,9 +215,10 @@ fn print_summary(r: &avoid::AvoidReport) {
         );
     }
     println!(
-        "all collision-free: {}, all reached the goal: {}, base rollouts crossing the obstacle: {:.0} %, {:.1} µs per control step",
+        "all collision-free: {}, all reached the goal: {}, equilibrium offset {:.3} % of the extent, base rollouts crossing the obstacle: {:.0} %, {:.1} µs per control step",
         r.all_collision_free,
         r.all_reached_goal,
+        100.0 * r.equilibrium_offset_rel,
         100.0 * r.base_collision_fraction,
         r.step_us
     );

@@ -434,7 +434,10 @@ mod controller {
                 for a in [0.3f64, 1.9, 3.5] {
                     let q = r * Vector2::new(a.cos(), a.sin());
                     let s = c.step(&q).unwrap();
-                    assert!(finite(&s) && s.flags.contains(Flags::ILL_CONDITIONED), "{q}");
+                    assert!(
+                        finite(&s) && s.flags.contains(Flags::ILL_CONDITIONED),
+                        "{q}"
+                    );
                     assert_eq!(s.flags.contains(Flags::FOLDED), folded, "{q}");
                     if !folded {
                         assert!(s.condition > 1e3, "{}", s.condition);

@@ -480,8 +480,14 @@ pub struct PairMetrics {
     pub final_offset: f64,
     /// The same, relative to the extent.
     pub final_offset_rel: f64,
-    /// The modulated rollout's speed fell below the stop speed.
+    /// The modulated rollout came to rest at the modulated field's equilibrium (speed below the
+    /// stop speed within the goal tolerance of it).
     pub converged: bool,
+    /// The modulated rollout ended at rest away from the equilibrium (stuck in front of the
+    /// obstacle).
+    pub stalled: bool,
+    /// Largest finite condition number (1-norm) of `J_ψ` along the modulated rollout.
+    pub max_condition: f64,
     /// Modulated steps.
     pub steps: usize,
     /// Base steps.
@@ -519,6 +525,10 @@ pub struct AvoidReport {
     pub base_collision_fraction: f64,
     /// Largest final offset from the goal, relative to the extent.
     pub max_final_offset_rel: f64,
+    /// The modulated field's equilibrium, dataset units: `ψ⁻¹(goal)` for SDC, the goal for SDDC.
+    pub equilibrium: [f64; 2],
+    /// Its distance from the skill's goal, relative to the extent (fact 3).
+    pub equilibrium_offset_rel: f64,
     /// Mean wall time of one modulated control step (µs), this run.
     pub step_us: f64,
 }
@@ -553,6 +563,16 @@ pub fn run(
         .fold(0.0, f64::max);
     let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
     let stop = config.stop_speed_fraction * speed / frame.scale;
+    let near = config.goal_tolerance * SCENE_EXTENT;
+    // The equilibrium of the modulated field (scene frame; the goal is the origin).
+    let equilibrium = match config.method {
+        Method::Sddc => Vector::<2>::zeros(),
+        Method::Sdc => controller
+            .field
+            .flow
+            .invert(&Vector::<2>::zeros())
+            .context("inverting the flow at the goal (is the goal inside the obstacle?)")?,
+    };
     let mut log = RolloutLog {
         scenario: config.scenario_metadata(shape.name),
         rollouts: Vec::new(),
@@ -592,7 +612,7 @@ pub fn run(
                 .with_context(|| format!("skill at base step {k} of demo {}", i + 1))?;
             let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, &z).0;
             base.push(record(k as f64 * shape.dt, &z, &fc, &fc, gamma, Vec::new()));
-            if fc.norm() < stop || k == max_steps {
+            if (fc.norm() < stop && z.norm() <= near) || k == max_steps {
                 break;
             }
             z += shape.dt * fc;
@@ -600,8 +620,8 @@ pub fn run(
         // Modulated rollout.
         let mut modulated = Vec::new();
         let mut z = z0;
-        let mut converged = false;
-        let mut evaluations = 0usize;
+        let mut stats = RolloutStats::default();
+        let mut speed_at_end = f64::INFINITY;
         for k in 0..=max_steps {
             let start = Instant::now();
             let s = controller
@@ -609,7 +629,11 @@ pub fn run(
                 .with_context(|| format!("controller at step {k} of demo {}", i + 1))?;
             step_seconds += start.elapsed().as_secs_f64();
             step_count += 1;
-            evaluations += s.flow_evaluations;
+            stats.evaluations += s.flow_evaluations;
+            if s.condition.is_finite() {
+                stats.max_condition = stats.max_condition.max(s.condition);
+            }
+            speed_at_end = s.velocity.norm();
             let names = s.flags.names().map(str::to_string).collect();
             modulated.push(record(
                 k as f64 * shape.dt,
@@ -619,8 +643,8 @@ pub fn run(
                 s.gamma,
                 names,
             ));
-            if s.velocity.norm() < stop {
-                converged = true;
+            if speed_at_end < stop && (z - equilibrium).norm() <= near {
+                stats.converged = true;
                 break;
             }
             if k == max_steps {
@@ -628,12 +652,12 @@ pub fn run(
             }
             z = s.next;
         }
+        stats.stalled = !stats.converged && speed_at_end < stop;
         pairs.push(pair_metrics(
             i + 1,
             &base,
             &modulated,
-            converged,
-            evaluations,
+            &stats,
             &goal,
             &ext,
             config,
@@ -652,6 +676,11 @@ pub fn run(
         all_reached_goal: pairs.iter().all(|p| p.reached_goal),
         base_collision_fraction: pairs.iter().filter(|p| p.dmin_base <= 0.0).count() as f64 / n,
         max_final_offset_rel: pairs.iter().map(|p| p.final_offset_rel).fold(0.0, f64::max),
+        equilibrium: {
+            let e = frame.to_data(&equilibrium);
+            [e.x, e.y]
+        },
+        equilibrium_offset_rel: equilibrium.norm() * frame.scale / ext.size,
         step_us: step_seconds * 1e6 / step_count.max(1) as f64,
         pairs,
     };
@@ -675,14 +704,25 @@ fn velocities(steps: &[LogStep], modulated: bool) -> Result<Samples> {
     Ok(Samples::from_flat(dim, flat)?)
 }
 
+/// What a modulated rollout did beyond its logged steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RolloutStats {
+    /// Came to rest at the equilibrium.
+    pub converged: bool,
+    /// Came to rest elsewhere.
+    pub stalled: bool,
+    /// Generator evaluations, summed over the steps.
+    pub evaluations: usize,
+    /// Largest finite condition number of `J_ψ`.
+    pub max_condition: f64,
+}
+
 /// The metrics of a logged pair (also what a reader of the MCAP log recomputes).
-#[allow(clippy::too_many_arguments)]
 pub fn pair_metrics(
     demo: usize,
     base: &[LogStep],
     modulated: &[LogStep],
-    converged: bool,
-    evaluations: usize,
+    stats: &RolloutStats,
     goal: &Vector<2>,
     ext: &Extent,
     config: &AvoidConfig,
@@ -720,12 +760,14 @@ pub fn pair_metrics(
         reached_goal: final_offset <= config.goal_tolerance * ext.size,
         final_offset,
         final_offset_rel: final_offset / ext.size,
-        converged,
+        converged: stats.converged,
+        stalled: stats.stalled,
+        max_condition: stats.max_condition,
         steps: modulated.len(),
         steps_base: base.len(),
         flags,
         flagged_fraction: flagged as f64 / modulated.len().max(1) as f64,
-        flow_evaluations: evaluations as f64 / modulated.len().max(1) as f64,
+        flow_evaluations: stats.evaluations as f64 / modulated.len().max(1) as f64,
     })
 }
 

@@ -116,6 +116,14 @@ fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
             "end {q:?}, expected ({y}, 0)"
         );
     }
+    // The report's equilibrium is ψ⁻¹(goal), where every rollout converged.
+    assert!(
+        (r.equilibrium[0] - y).abs() < 1e-4 && r.equilibrium[1].abs() < 1e-6,
+        "{:?}",
+        r.equilibrium
+    );
+    assert!((r.equilibrium_offset_rel - y / 10.0).abs() < 1e-5);
+    assert!(r.pairs.iter().all(|p| p.converged && !p.stalled));
     // SDDC keeps the goal with the same barrier.
     let (r2, _) = avoid::run(
         &shape,
@@ -170,8 +178,12 @@ fn the_metrics_can_be_recomputed_from_the_mcap_log() {
             p.demo,
             &rollout.base,
             &rollout.modulated,
-            p.converged,
-            0,
+            &avoid::RolloutStats {
+                converged: p.converged,
+                stalled: p.stalled,
+                evaluations: 0,
+                max_condition: p.max_condition,
+            },
             &Vector2::zeros(),
             &r.extent,
             &c,
