@@ -486,6 +486,8 @@ pub struct PairMetrics {
     /// The modulated rollout ended at rest away from the equilibrium (stuck in front of the
     /// obstacle).
     pub stalled: bool,
+    /// Largest executed speed over the skill's largest speed on the base rollout.
+    pub max_speed_ratio: f64,
     /// Largest finite condition number (1-norm) of `J_ψ` along the modulated rollout.
     pub max_condition: f64,
     /// Modulated steps.
@@ -743,8 +745,21 @@ pub fn pair_metrics(
             *flags.entry(f.clone()).or_default() += 1;
         }
     }
+    let top = |steps: &[LogStep], fm: bool| {
+        steps
+            .iter()
+            .map(|s| {
+                if fm { &s.fm } else { &s.fc }
+                    .iter()
+                    .map(|c| c * c)
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max)
+    };
     Ok(PairMetrics {
         demo,
+        max_speed_ratio: top(modulated, true) / top(base, false).max(f64::MIN_POSITIVE),
         dtwd: metrics::dtwd(b.states(), m.states())?,
         dtw: metrics::dtw(b.states(), m.states())?,
         rfc: metrics::rfc(&b, &m, &curvature)?,
@@ -900,11 +915,11 @@ pub fn figure(
     )?;
     let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
     let ext = &report.extent;
-    let pad = 0.25 * ext.size;
+    // As far as the figure may reach (plot::avoid_svg widens to the rollouts, up to one extent).
     let grid = metrics::sdf::Grid2 {
-        lower: Vector::<2>::new(ext.lo[0] - pad, ext.lo[1] - pad),
-        upper: Vector::<2>::new(ext.hi[0] + pad, ext.hi[1] + pad),
-        resolution: 300,
+        lower: Vector::<2>::new(ext.lo[0] - ext.size, ext.lo[1] - ext.size),
+        upper: Vector::<2>::new(ext.hi[0] + ext.size, ext.hi[1] + ext.size),
+        resolution: 600,
     };
     let level = |f: &CanonicalSdf| {
         metrics::sdf::level_set(

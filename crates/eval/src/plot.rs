@@ -136,12 +136,22 @@ pub struct AvoidFigure<'a> {
 pub fn avoid_svg<F: VectorField<2>>(path: &Path, field: &F, fig: &AvoidFigure<'_>) -> Result<()> {
     let ext = fig.extent;
     let pad = 0.25 * ext.size;
-    let (x0, x1, y0, y1) = (
+    let (mut x0, mut x1, mut y0, mut y1) = (
         ext.lo[0] - pad,
         ext.hi[0] + pad,
         ext.lo[1] - pad,
         ext.hi[1] + pad,
     );
+    // Widen to every rollout (with a margin), but never beyond one extent on each side.
+    for r in fig.modulated.iter().chain(fig.base) {
+        for p in r.states().iter() {
+            let m = 0.02 * ext.size;
+            x0 = x0.min(p[0] - m).max(ext.lo[0] - ext.size);
+            x1 = x1.max(p[0] + m).min(ext.hi[0] + ext.size);
+            y0 = y0.min(p[1] - m).max(ext.lo[1] - ext.size);
+            y1 = y1.max(p[1] + m).min(ext.hi[1] + ext.size);
+        }
+    }
     let width = 800u32;
     let field_height = (width as f64 * (y1 - y0) / (x1 - x0)).clamp(300.0, 1200.0) as u32;
     let speed_height = 260u32;
