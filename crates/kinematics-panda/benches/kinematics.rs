@@ -1,8 +1,10 @@
-//! Forward kinematics (all 13 link poses) and one link Jacobian of the Panda.
+//! Forward kinematics (all 13 link poses), one link Jacobian, and the exact mesh distance of a
+//! point to the whole robot (ground truth, 11 meshes).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fields::Vector;
-use kinematics_panda::{ARM_JOINTS, Panda};
+use kinematics_panda::{ARM_JOINTS, Panda, RobotMeshes};
+use nalgebra::Point3;
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
@@ -18,6 +20,11 @@ fn bench(c: &mut Criterion) {
     p.forward_kinematics_into(&q, &mut poses);
     c.bench_function("panda_jacobian_tcp", |b| {
         b.iter(|| p.jacobian(black_box(&poses), tcp))
+    });
+    let meshes = RobotMeshes::new(&p).expect("vendored meshes");
+    let x = Point3::new(0.4, 0.1, 0.3);
+    c.bench_function("panda_mesh_distance_point", |b| {
+        b.iter(|| meshes.distance(black_box(&poses), black_box(&x)))
     });
 }
 

@@ -43,6 +43,9 @@ pub enum PandaError {
         /// Upper limit.
         upper: f64,
     },
+    /// A collision mesh is missing, does not parse or is not closed.
+    #[error("collision mesh: {0}")]
+    Mesh(String),
     /// No link of that name.
     #[error("no link named {0:?}")]
     UnknownLink(String),

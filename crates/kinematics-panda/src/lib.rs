@@ -21,9 +21,11 @@
 //! ```
 
 mod error;
+mod geometry;
 mod robot;
 
 pub use error::PandaError;
+pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
 pub use robot::{
     ARM_JOINTS, CollisionMesh, Jacobian, LinkId, MAX_LINKS, PANDA_URDF, Panda, Pose, Poses,
 };
