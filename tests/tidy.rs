@@ -25,8 +25,9 @@ fn layer(name: &str) -> Option<u8> {
     }
 }
 
-/// Edges between two compute crates that a documented need allows (none yet).
-const ALLOWED_SAME_LAYER: &[(&str, &str)] = &[];
+/// Edges between two compute crates that a documented need allows (ARCHITECTURE.md): the robot
+/// distance field is one Bernstein field per link.
+const ALLOWED_SAME_LAYER: &[(&str, &str)] = &[("kinematics-panda", "sdf-bp")];
 
 /// Crates only the I/O layer and above may use.
 const IO_ONLY: &[&str] = &[

@@ -46,6 +46,9 @@ pub enum PandaError {
     /// A collision mesh is missing, does not parse or is not closed.
     #[error("collision mesh: {0}")]
     Mesh(String),
+    /// Fitting a link's distance field failed.
+    #[error("fitting the robot distance field: {0}")]
+    Fit(String),
     /// No link of that name.
     #[error("no link named {0:?}")]
     UnknownLink(String),

@@ -22,10 +22,12 @@
 
 mod error;
 mod geometry;
+mod rdf;
 mod robot;
 
 pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
+pub use rdf::{LinkFit, LinkSdf, RdfConfig, RdfQuery, RobotSdf, fit_link, link_box};
 pub use robot::{
     ARM_JOINTS, CollisionMesh, Jacobian, LinkId, MAX_LINKS, PANDA_URDF, Panda, Pose, Poses,
 };

@@ -312,3 +312,116 @@ mod geometry {
         assert!(RobotMeshes::from_stl(&p, &files).is_err());
     }
 }
+
+mod rdf {
+    use super::*;
+    use crate::{RdfConfig, RobotMeshes, RobotSdf};
+    use std::sync::OnceLock;
+
+    /// A small fit (n = 6, 3 000 samples per link) shared by the tests.
+    fn fitted() -> &'static (Panda, RobotMeshes, RobotSdf) {
+        static FIT: OnceLock<(Panda, RobotMeshes, RobotSdf)> = OnceLock::new();
+        FIT.get_or_init(|| {
+            let p = Panda::new();
+            let meshes = RobotMeshes::new(&p).unwrap();
+            let config = RdfConfig {
+                n: 6,
+                near_samples: 2_000,
+                uniform_samples: 1_000,
+                ..RdfConfig::default()
+            };
+            let (rdf, fits) = RobotSdf::fit(&meshes, &config, |_, _| {}).unwrap();
+            assert_eq!(fits.len(), 11);
+            (p, meshes, rdf)
+        })
+    }
+
+    fn ready() -> Vector<ARM_JOINTS> {
+        Panda::new()
+            .config(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+            .unwrap()
+    }
+
+    #[test]
+    fn the_fitted_field_follows_the_meshes_near_the_surface() {
+        let (p, meshes, rdf) = fitted();
+        let poses = p.forward_kinematics(&ready());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        use rand::{Rng, SeedableRng};
+        let (mut sum, mut count) = (0.0, 0);
+        while count < 2000 {
+            let x = Point3::new(
+                rng.random_range(-0.3..0.8),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.05..1.1),
+            );
+            let (exact, _) = meshes.distance(&poses, &x);
+            if exact.abs() < 0.03 {
+                sum += (rdf.query(p, &poses, &x).distance - exact).abs();
+                count += 1;
+            }
+        }
+        let mae = sum / count as f64;
+        eprintln!("n = 6 near-surface MAE: {:.2} mm over {count} points", 1e3 * mae);
+        // n = 6 is coarse (the benchmark fit uses n = 14); it must still be within a few mm.
+        assert!(mae < 0.006, "near-surface MAE {mae} m");
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_of_the_learned_field() {
+        let (p, _, rdf) = fitted();
+        let q0 = ready();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        use rand::{Rng, SeedableRng};
+        let mut checked = 0;
+        while checked < 40 {
+            let q = q0 + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.3..0.3));
+            let x = Point3::new(
+                rng.random_range(0.0..0.7),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(0.1..0.9),
+            );
+            let poses = p.forward_kinematics(&q);
+            let r = rdf.query(p, &poses, &x);
+            if r.distance > 0.15 {
+                continue;
+            }
+            let h = 1e-6;
+            let value = |q: &Vector<ARM_JOINTS>, x: &Point3<f64>| {
+                let r2 = rdf.query(p, &p.forward_kinematics(q), x);
+                (r2.distance, r2.link)
+            };
+            // Skip points where the closest link changes within the stencil (min is a kink).
+            let mut stable = true;
+            let mut g_fd = Vector::<ARM_JOINTS>::zeros();
+            for i in 0..ARM_JOINTS {
+                let (mut qp, mut qm) = (q, q);
+                qp[i] += h;
+                qm[i] -= h;
+                let ((vp, lp), (vm, lm)) = (value(&qp, &x), value(&qm, &x));
+                stable &= lp == r.link && lm == r.link;
+                g_fd[i] = (vp - vm) / (2.0 * h);
+            }
+            let mut gx_fd = Vector3::zeros();
+            for i in 0..3 {
+                let (mut xp, mut xm) = (x, x);
+                xp[i] += h;
+                xm[i] -= h;
+                let ((vp, lp), (vm, lm)) = (value(&q, &xp), value(&q, &xm));
+                stable &= lp == r.link && lm == r.link;
+                gx_fd[i] = (vp - vm) / (2.0 * h);
+            }
+            if !stable {
+                continue;
+            }
+            assert!((r.grad_q - g_fd).norm() < 1e-6, "{} vs {}", r.grad_q, g_fd);
+            assert!(
+                (r.grad_x - gx_fd).norm() < 1e-6,
+                "{} vs {}",
+                r.grad_x,
+                gx_fd
+            );
+            checked += 1;
+        }
+    }
+}
