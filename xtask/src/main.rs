@@ -20,6 +20,7 @@ use eval::trajectory_csv::{self, TrajectoryFile};
 use indicatif::{ProgressBar, ProgressStyle};
 
 mod avoid;
+mod panda;
 mod sdf;
 
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
@@ -162,6 +163,25 @@ enum Cmd {
         #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
         epochs: usize,
         /// Cache of trained skills and fitted fields.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Fit the Panda's robot distance field (one Bernstein field per link, cached), evaluate it
+    /// against the exact meshes; writes DIR/{report.json, contours.svg, model/<link>/}.
+    FitPanda {
+        /// Bernstein basis functions per axis (paper: 14).
+        #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().n)]
+        n: usize,
+        /// Near-surface samples per link.
+        #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().near_samples)]
+        near_samples: usize,
+        /// Uniform samples per link.
+        #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().uniform_samples)]
+        uniform_samples: usize,
+        /// Cache of fitted fields.
         #[arg(long, default_value = "data/cache")]
         cache: PathBuf,
         /// Output directory.
@@ -311,6 +331,22 @@ fn main() -> Result<()> {
                 cache: workspace_root().join(cache),
                 out,
             },
+        )?,
+        Cmd::FitPanda {
+            n,
+            near_samples,
+            uniform_samples,
+            cache,
+            out,
+        } => panda::fit_panda(
+            &kinematics_panda::RdfConfig {
+                n,
+                near_samples,
+                uniform_samples,
+                ..Default::default()
+            },
+            &workspace_root().join(cache),
+            &out,
         )?,
         Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {

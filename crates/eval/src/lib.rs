@@ -21,6 +21,7 @@ pub mod lasa;
 pub mod mcap_log;
 pub mod model_file;
 pub mod obstacles;
+pub mod panda;
 pub mod plot;
 pub mod points_csv;
 pub mod report;

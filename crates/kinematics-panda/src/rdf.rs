@@ -90,8 +90,9 @@ pub struct RdfQuery {
     pub grad_q: Vector<ARM_JOINTS>,
 }
 
-/// Area-weighted random points on a mesh's surface with their outward unit normals.
-fn surface_samples(
+/// Area-weighted random points on a mesh's surface (link coordinates) with their outward unit
+/// normals.
+pub fn surface_samples(
     mesh: &LinkMesh,
     count: usize,
     rng: &mut ChaCha8Rng,
@@ -132,25 +133,35 @@ pub fn link_box(mesh: &LinkMesh, margin: f64) -> (Vector<3>, Vector<3>) {
     (lo.coords - m, hi.coords + m)
 }
 
-/// Fits one link's field to the exact mesh distance at seeded samples.
-pub fn fit_link(mesh: &LinkMesh, config: &RdfConfig) -> Result<(LinkSdf, LinkFit), PandaError> {
+/// Seeded sample points of a link's fitting box, link coordinates: `near_samples` surface
+/// points moved along their normal by `N(0, near_sigma)` and `uniform_samples` uniform points,
+/// all inside the box. `stream` separates independent sets (0 = the fit's own samples).
+pub fn link_samples(mesh: &LinkMesh, config: &RdfConfig, stream: u64) -> Vec<Vector<3>> {
     let (lower, upper) = link_box(mesh, config.margin);
-    let mut rng = ChaCha8Rng::seed_from_u64(
-        config.seed ^ (mesh.link.0 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-    );
+    let seed = config.seed
+        ^ (mesh.link.0 as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut points = Vec::with_capacity(config.near_samples + config.uniform_samples);
     for (p, n) in surface_samples(mesh, config.near_samples, &mut rng) {
         let x = p + n * (config.near_sigma * normal(&mut rng));
-        let x = x
-            .coords
-            .zip_zip_map(&lower, &upper, |v, l, u| v.clamp(l, u));
-        points.push(x);
+        points.push(
+            x.coords
+                .zip_zip_map(&lower, &upper, |v, l, u| v.clamp(l, u)),
+        );
     }
     for _ in 0..config.uniform_samples {
         points.push(Vector3::from_fn(|i, _| {
             rng.random_range(lower[i]..upper[i])
         }));
     }
+    points
+}
+
+/// Fits one link's field to the exact mesh distance at its seeded samples.
+pub fn fit_link(mesh: &LinkMesh, config: &RdfConfig) -> Result<(LinkSdf, LinkFit), PandaError> {
+    let (lower, upper) = link_box(mesh, config.margin);
+    let points = link_samples(mesh, config, 0);
     let distances: Vec<f64> = points
         .iter()
         .map(|x| mesh.signed_distance_local(&Point3::from(*x)))

@@ -362,7 +362,10 @@ mod rdf {
             }
         }
         let mae = sum / count as f64;
-        eprintln!("n = 6 near-surface MAE: {:.2} mm over {count} points", 1e3 * mae);
+        eprintln!(
+            "n = 6 near-surface MAE: {:.2} mm over {count} points",
+            1e3 * mae
+        );
         // n = 6 is coarse (the benchmark fit uses n = 14); it must still be within a few mm.
         assert!(mae < 0.006, "near-surface MAE {mae} m");
     }

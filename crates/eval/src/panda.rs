@@ -1,0 +1,373 @@
+//! The Panda's robot distance field on disk and under test: fit (or load from a settings-hash
+//! cache), evaluate against the exact meshes on held-back samples, save, load, draw.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use fields::{DistanceField, Vector};
+use kinematics_panda::{
+    ARM_JOINTS, COLLISION_STL, LinkSdf, PANDA_URDF, Panda, RdfConfig, RobotMeshes, RobotSdf,
+    fit_link, link_samples, surface_samples,
+};
+use nalgebra::{Point3, Vector2};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+/// Version of the cached RDF layout (a directory per link in the `sdt-sdf` format).
+pub const RDF_CACHE_VERSION: u32 = 1;
+/// Distances below this (m) count as "near the surface" in the reports (issue 8: 3 cm).
+pub const NEAR: f64 = 0.03;
+
+/// Error statistics of learned against exact distances.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct ErrStats {
+    /// Points.
+    pub count: usize,
+    /// Mean absolute error (m).
+    pub mae: f64,
+    /// Root-mean-square error (m).
+    pub rmse: f64,
+    /// Largest absolute error (m).
+    pub max: f64,
+}
+
+impl ErrStats {
+    fn of(errors: &[f64]) -> Self {
+        let n = errors.len().max(1) as f64;
+        Self {
+            count: errors.len(),
+            mae: errors.iter().map(|e| e.abs()).sum::<f64>() / n,
+            rmse: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+            max: errors.iter().map(|e| e.abs()).fold(0.0, f64::max),
+        }
+    }
+
+    /// Near (`|exact| < NEAR`) and far statistics of `(learned, exact)` pairs.
+    fn split(pairs: &[(f64, f64)]) -> (Self, Self) {
+        let (near, far): (Vec<_>, Vec<_>) = pairs.iter().partition(|(_, e)| e.abs() < NEAR);
+        let err = |v: Vec<&(f64, f64)>| v.iter().map(|(l, e)| l - e).collect::<Vec<_>>();
+        (Self::of(&err(near)), Self::of(&err(far)))
+    }
+}
+
+/// One link's fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkReport {
+    /// Link name.
+    pub link: String,
+    /// Fit samples.
+    pub samples: usize,
+    /// Unknowns (`n³`).
+    pub unknowns: usize,
+    /// Wall time of the fit (s).
+    pub fit_seconds: f64,
+    /// RMS residual on the fit samples (m).
+    pub rms_residual: f64,
+    /// Held-back samples with `|d| < 3 cm`.
+    pub near: ErrStats,
+    /// Held-back samples farther out (inside the link's box).
+    pub far: ErrStats,
+}
+
+/// The whole fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RdfReport {
+    /// Basis functions per axis.
+    pub n: usize,
+    /// The settings, by name.
+    pub config: BTreeMap<String, String>,
+    /// Cache key.
+    pub cache_key: String,
+    /// Loaded from the cache.
+    pub cached: bool,
+    /// Per link.
+    pub links: Vec<LinkReport>,
+    /// Whole robot (min over links) near the surface: seeded configurations, points on the
+    /// posed surface moved along the normal by `N(0, 1 cm)`.
+    pub robot_near: ErrStats,
+    /// Whole robot in the workspace box, `|d| ≥ 3 cm`.
+    pub robot_far: ErrStats,
+    /// Configurations of the whole-robot check.
+    pub robot_configs: usize,
+}
+
+fn describe(config: &RdfConfig) -> BTreeMap<String, String> {
+    [
+        ("n", config.n.to_string()),
+        ("margin_m", config.margin.to_string()),
+        ("near_samples", config.near_samples.to_string()),
+        ("near_sigma_m", config.near_sigma.to_string()),
+        ("uniform_samples", config.uniform_samples.to_string()),
+        ("surface_weight", config.surface_weight.to_string()),
+        ("surface_band_m", config.surface_band.to_string()),
+        ("seed", config.seed.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// sha256 over the cache layout version, the settings, the URDF and every mesh.
+pub fn cache_key(config: &RdfConfig) -> String {
+    let mut h = Sha256::new();
+    h.update(format!(
+        "sdt-rdf v{RDF_CACHE_VERSION} {:?}",
+        describe(config)
+    ));
+    h.update(PANDA_URDF.as_bytes());
+    for (name, bytes) in COLLISION_STL {
+        h.update(name.as_bytes());
+        h.update(bytes);
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Saves every link's field to `dir/<link name>/model.{json,safetensors}`.
+pub fn save(dir: &Path, panda: &Panda, rdf: &RobotSdf, key: &str) -> Result<()> {
+    for l in rdf.links() {
+        let name = &panda.link_names()[l.link.0];
+        let mut prov = BTreeMap::new();
+        prov.insert("link".to_string(), name.clone());
+        prov.insert("cache_key".to_string(), key.to_string());
+        prov.insert("frame".to_string(), "link".to_string());
+        crate::sdf_file::save_bernstein(&dir.join(name), &l.field, None, prov)
+            .with_context(|| format!("saving the field of {name}"))?;
+    }
+    Ok(())
+}
+
+/// Loads the fields saved by [`save`] for every link of `meshes`.
+pub fn load(dir: &Path, panda: &Panda, meshes: &RobotMeshes) -> Result<RobotSdf> {
+    let mut links = Vec::new();
+    for m in meshes.links() {
+        let name = &panda.link_names()[m.link.0];
+        let (field, _) = crate::sdf_file::load(&dir.join(name))
+            .with_context(|| format!("loading the field of {name} from {}", dir.display()))?;
+        let crate::sdf_file::LoadedSdf::Bernstein3(field) = field else {
+            bail!(
+                "{}: the model of {name} is not a 3-D Bernstein field",
+                dir.display()
+            );
+        };
+        links.push(LinkSdf {
+            link: m.link,
+            field,
+        });
+    }
+    Ok(RobotSdf::from_links(links)?)
+}
+
+/// Evaluates a robot field: per link on held-back samples of its box, and for the whole robot
+/// at seeded configurations.
+fn evaluate(
+    panda: &Panda,
+    meshes: &RobotMeshes,
+    rdf: &RobotSdf,
+    config: &RdfConfig,
+) -> (Vec<(ErrStats, ErrStats)>, ErrStats, ErrStats, usize) {
+    let per_link = meshes
+        .links()
+        .iter()
+        .zip(rdf.links())
+        .map(|(m, l)| {
+            let pairs: Vec<(f64, f64)> = link_samples(m, config, 1)
+                .iter()
+                .map(|y| {
+                    (
+                        l.field.distance(y),
+                        m.signed_distance_local(&Point3::from(*y)),
+                    )
+                })
+                .collect();
+            ErrStats::split(&pairs)
+        })
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5EED_0F0B_07);
+    let limits = *panda.limits();
+    let configs = 10;
+    let (mut near, mut far) = (Vec::new(), Vec::new());
+    for _ in 0..configs {
+        let q = Vector::<ARM_JOINTS>::from_fn(|i, _| rng.random_range(limits[i][0]..limits[i][1]));
+        let poses = panda.forward_kinematics(&q);
+        for m in meshes.links() {
+            let pose = poses.get(m.link);
+            for (p, n) in surface_samples(m, 60, &mut rng) {
+                let offset: f64 = rng.random_range(-NEAR..NEAR);
+                let x = pose * (p + n * offset);
+                let (exact, _) = meshes.distance(&poses, &x);
+                let learned = rdf.query(panda, &poses, &x).distance;
+                if exact.abs() < NEAR {
+                    near.push(learned - exact);
+                }
+            }
+        }
+        for _ in 0..300 {
+            let x = Point3::new(
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.1..1.2),
+            );
+            let (exact, _) = meshes.distance(&poses, &x);
+            if exact.abs() >= NEAR {
+                far.push(rdf.query(panda, &poses, &x).distance - exact);
+            }
+        }
+    }
+    (per_link, ErrStats::of(&near), ErrStats::of(&far), configs)
+}
+
+/// Fits (or loads from `cache_root/rdf/<key>/`) the robot distance field and evaluates it.
+/// `progress(done, total)` after each link.
+pub fn fit_or_load(
+    panda: &Panda,
+    meshes: &RobotMeshes,
+    config: &RdfConfig,
+    cache_root: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<(RobotSdf, RdfReport)> {
+    let key = cache_key(config);
+    let dir = cache_root.join("rdf").join(&key[..16]);
+    let report_path = dir.join("report.json");
+    if let Ok(text) = std::fs::read_to_string(&report_path)
+        && let Ok(mut report) = serde_json::from_str::<RdfReport>(&text)
+        && report.cache_key == key
+        && let Ok(rdf) = load(&dir, panda, meshes)
+    {
+        report.cached = true;
+        return Ok((rdf, report));
+    }
+    let total = meshes.links().len();
+    let mut links = Vec::with_capacity(total);
+    let mut timing = Vec::with_capacity(total);
+    for (k, m) in meshes.links().iter().enumerate() {
+        let start = Instant::now();
+        let (l, f) = fit_link(m, config)?;
+        timing.push((f, start.elapsed().as_secs_f64()));
+        links.push(l);
+        progress(k + 1, total);
+    }
+    let rdf = RobotSdf::from_links(links)?;
+    let (per_link, robot_near, robot_far, robot_configs) = evaluate(panda, meshes, &rdf, config);
+    let report = RdfReport {
+        n: config.n,
+        config: describe(config),
+        cache_key: key.clone(),
+        cached: false,
+        links: meshes
+            .links()
+            .iter()
+            .zip(timing)
+            .zip(per_link)
+            .map(|((m, (f, secs)), (near, far))| LinkReport {
+                link: panda.link_names()[m.link.0].clone(),
+                samples: f.samples,
+                unknowns: f.stats.unknowns,
+                fit_seconds: secs,
+                rms_residual: f.stats.rms_value_residual,
+                near,
+                far,
+            })
+            .collect(),
+        robot_near,
+        robot_far,
+        robot_configs,
+    };
+    save(&dir, panda, &rdf, &key)?;
+    crate::files::write_atomic(
+        &report_path,
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )
+    .with_context(|| format!("writing {}", report_path.display()))?;
+    Ok((rdf, report))
+}
+
+/// A vertical plane `y = y0` of a 3-D distance, as a 2-D field over `(x, z)`.
+struct Plane<F: Fn(&Point3<f64>) -> f64> {
+    y0: f64,
+    value: F,
+}
+
+impl<F: Fn(&Point3<f64>) -> f64> DistanceField<2> for Plane<F> {
+    fn distance_and_gradient(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
+        // Contours need values only.
+        (
+            (self.value)(&Point3::new(p.x, self.y0, p.y)),
+            Vector2::zeros(),
+        )
+    }
+}
+
+/// Contours of the learned (red) and exact (black) whole-robot distance in the plane `y = 0` at
+/// configuration `q` (the paper's Fig. 4), levels 0, 2, 5, 10 and 20 cm, as SVG.
+pub fn contours_svg(
+    path: &Path,
+    panda: &Panda,
+    meshes: &RobotMeshes,
+    rdf: &RobotSdf,
+    q: &Vector<ARM_JOINTS>,
+) -> Result<()> {
+    use anyhow::anyhow;
+    use plotters::prelude::*;
+    let poses = panda.forward_kinematics(q);
+    let learned = Plane {
+        y0: 0.0,
+        value: |x: &Point3<f64>| rdf.query(panda, &poses, x).distance,
+    };
+    let exact = Plane {
+        y0: 0.0,
+        value: |x: &Point3<f64>| meshes.distance(&poses, x).0,
+    };
+    let grid = metrics::sdf::Grid2 {
+        lower: Vector2::new(-0.4, -0.1),
+        upper: Vector2::new(1.0, 1.3),
+        resolution: 141,
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "Panda RDF in the plane y = 0 (red: learned, black: meshes)",
+                ("sans-serif", 16),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(grid.lower.x..grid.upper.x, grid.lower.y..grid.upper.y)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [m]")
+            .y_desc("z [m]")
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for level in [0.0, 0.02, 0.05, 0.1, 0.2] {
+            let width = if level == 0.0 { 2 } else { 1 };
+            let fields: [(&dyn DistanceField<2>, RGBColor); 2] = [(&exact, BLACK), (&learned, RED)];
+            for (field, colour) in fields {
+                for line in metrics::sdf::level_set(&field, &grid, level)? {
+                    chart
+                        .draw_series(LineSeries::new(
+                            line.iter().map(|p| (p.x, p.y)),
+                            colour.stroke_width(width),
+                        ))
+                        .map_err(|e| anyhow!("{e}"))?;
+                }
+            }
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    crate::files::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
+
+/// The Panda's "ready" configuration.
+pub fn ready() -> Vector<ARM_JOINTS> {
+    Vector::<ARM_JOINTS>::from_column_slice(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+}

@@ -1,0 +1,62 @@
+//! `cargo xtask fit-panda` (and later `panda-query`): the Panda's robot distance field.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use kinematics_panda::{Panda, RdfConfig, RobotMeshes};
+
+/// Fits (or loads) the RDF with `config`, writes `out/{report.json, contours.svg, model/}` and
+/// prints the per-link table.
+pub fn fit_panda(config: &RdfConfig, cache: &Path, out: &Path) -> Result<()> {
+    let panda = Panda::new();
+    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    let bar = ProgressBar::new(meshes.links().len() as u64).with_style(
+        ProgressStyle::with_template("fitting links {bar:30} {pos}/{len} [{elapsed}<{eta}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    crate::write(
+        &out.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
+    eval::panda::save(&out.join("model"), &panda, &rdf, &report.cache_key)?;
+    eval::panda::contours_svg(
+        &out.join("contours.svg"),
+        &panda,
+        &meshes,
+        &rdf,
+        &eval::panda::ready(),
+    )?;
+    println!(
+        "RDF n = {} ({}): whole robot near the surface (|d| < 3 cm) MAE {:.2} mm, RMSE {:.2} mm, max {:.1} mm over {} points; far MAE {:.2} mm",
+        report.n,
+        if report.cached { "cached" } else { "fitted" },
+        1e3 * report.robot_near.mae,
+        1e3 * report.robot_near.rmse,
+        1e3 * report.robot_near.max,
+        report.robot_near.count,
+        1e3 * report.robot_far.mae,
+    );
+    println!("| link | samples | fit [s] | near MAE [mm] | near max [mm] | far MAE [mm] |");
+    println!("|---|---|---|---|---|---|");
+    for l in &report.links {
+        println!(
+            "| {} | {} | {:.1} | {:.2} | {:.1} | {:.2} |",
+            l.link,
+            l.samples,
+            l.fit_seconds,
+            1e3 * l.near.mae,
+            1e3 * l.near.max,
+            1e3 * l.far.mae
+        );
+    }
+    eprintln!(
+        "wrote {}/{{report.json, contours.svg, model/}}",
+        out.display()
+    );
+    Ok(())
+}
