@@ -186,7 +186,7 @@ fn evaluate(
             ErrStats::split(&pairs)
         })
         .collect();
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5EED_0F0B_07);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x005E_ED0F_0B07);
     let limits = *panda.limits();
     let configs = 10;
     let (mut near, mut far) = (Vec::new(), Vec::new());
