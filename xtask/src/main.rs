@@ -188,6 +188,22 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Link poses, learned and exact robot distances with gradients for configurations and
+    /// points in IN.json ({"configs": [[q1..q7], ...], "points": [[x, y, z], ...]}).
+    PandaQuery {
+        /// Input JSON.
+        #[arg(long)]
+        input: PathBuf,
+        /// Output JSON.
+        #[arg(long)]
+        output: PathBuf,
+        /// Bernstein basis functions per axis of the RDF (fitted once into the cache).
+        #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().n)]
+        n: usize,
+        /// Cache of fitted fields.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
+    },
     /// Fit learned distance fields to the benchmark obstacles (cached), validate against the exact
     /// primitives, draw contours; `--shape all --kind all` also writes docs/benchmarks/sdf-2d.md.
     FitSdf {
@@ -347,6 +363,20 @@ fn main() -> Result<()> {
             },
             &workspace_root().join(cache),
             &out,
+        )?,
+        Cmd::PandaQuery {
+            input,
+            output,
+            n,
+            cache,
+        } => panda::panda_query(
+            &kinematics_panda::RdfConfig {
+                n,
+                ..Default::default()
+            },
+            &workspace_root().join(cache),
+            &input,
+            &output,
         )?,
         Cmd::SdfQuery { model, points, out } => sdf::sdf_query(&model, &points, &out)?,
         Cmd::Data { source } => {

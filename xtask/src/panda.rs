@@ -60,3 +60,26 @@ pub fn fit_panda(config: &RdfConfig, cache: &Path, out: &Path) -> Result<()> {
     );
     Ok(())
 }
+
+/// Answers `input` (configurations and points) with the RDF of `config` (fitted once, cached).
+pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path) -> Result<()> {
+    let panda = Panda::new();
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let query = eval::panda::parse_query(&panda, &text)
+        .with_context(|| format!("in {}", input.display()))?;
+    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |_, _| {})?;
+    if !report.cached {
+        eprintln!("fitted the RDF (n = {}) into the cache", report.n);
+    }
+    let answer = eval::panda::answer_query(&panda, &meshes, &rdf, &query);
+    crate::write(output, &serde_json::to_string_pretty(&answer)?)?;
+    eprintln!(
+        "wrote {} ({} configurations × {} points)",
+        output.display(),
+        query.configs.len(),
+        query.points.len()
+    );
+    Ok(())
+}

@@ -371,3 +371,107 @@ pub fn contours_svg(
 pub fn ready() -> Vector<ARM_JOINTS> {
     Vector::<ARM_JOINTS>::from_column_slice(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 }
+
+/// The input of `panda-query`: configurations and the points shared by all of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueryInput {
+    /// Joint configurations (rad), checked against the limits.
+    pub configs: Vec<Vector<ARM_JOINTS>>,
+    /// Base-frame points (m).
+    pub points: Vec<Point3<f64>>,
+}
+
+fn numbers(v: &serde_json::Value, what: &str, len: usize) -> Result<Vec<f64>> {
+    let a = v
+        .as_array()
+        .with_context(|| format!("{what} is not an array"))?;
+    if a.len() != len {
+        bail!("{what} has {} values, expected {len}", a.len());
+    }
+    a.iter()
+        .enumerate()
+        .map(|(i, x)| match x.as_f64() {
+            Some(f) if f.is_finite() => Ok(f),
+            _ => bail!("{what}[{i}] is not a finite number: {x}"),
+        })
+        .collect()
+}
+
+/// Parses and checks `{"configs": [[q1..q7], ...], "points": [[x, y, z], ...]}`; every error
+/// names the offending entry.
+pub fn parse_query(panda: &Panda, text: &str) -> Result<QueryInput> {
+    let v: serde_json::Value = serde_json::from_str(text).context("the input is not valid JSON")?;
+    let list = |key: &str| -> Result<&Vec<serde_json::Value>> {
+        v.get(key)
+            .with_context(|| format!("the input has no \"{key}\" array"))?
+            .as_array()
+            .with_context(|| format!("\"{key}\" is not an array"))
+    };
+    let configs = list("configs")?
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let q = numbers(c, &format!("configs[{i}]"), ARM_JOINTS)?;
+            panda
+                .config(&q)
+                .with_context(|| format!("configs[{i}] is not a valid configuration"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let points = list("points")?
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let x = numbers(p, &format!("points[{i}]"), 3)?;
+            Ok(Point3::new(x[0], x[1], x[2]))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(QueryInput { configs, points })
+}
+
+/// The answer of `panda-query` (format in the README): per configuration every link's pose
+/// (4 × 4 row-major, base frame) and per point the learned and exact distance, the closest
+/// link of the learned field, `∇_q` and `∇_x`.
+pub fn answer_query(
+    panda: &Panda,
+    meshes: &RobotMeshes,
+    rdf: &RobotSdf,
+    input: &QueryInput,
+) -> serde_json::Value {
+    let configs: Vec<serde_json::Value> = input
+        .configs
+        .iter()
+        .map(|q| {
+            let poses = panda.forward_kinematics(q);
+            let link_poses: serde_json::Map<String, serde_json::Value> = panda
+                .link_names()
+                .iter()
+                .zip(poses.all())
+                .map(|(name, pose)| {
+                    let h = pose.to_homogeneous();
+                    let rows: Vec<f64> = (0..4)
+                        .flat_map(|r| (0..4).map(move |c| (r, c)))
+                        .map(|(r, c)| h[(r, c)])
+                        .collect();
+                    (name.clone(), serde_json::json!(rows))
+                })
+                .collect();
+            let points: Vec<serde_json::Value> = input
+                .points
+                .iter()
+                .map(|x| {
+                    let r = rdf.query(panda, &poses, x);
+                    let (exact, _) = meshes.distance(&poses, x);
+                    serde_json::json!({
+                        "rdf": r.distance,
+                        "exact": exact,
+                        "link": panda.link_names()[r.link.0],
+                        "grad_q": r.grad_q.as_slice(),
+                        "grad_x": r.grad_x.as_slice(),
+                    })
+                })
+                .collect();
+            serde_json::json!({ "link_poses": link_poses, "points": points })
+        })
+        .collect();
+    serde_json::json!({ "configs": configs })
+}
