@@ -2,7 +2,7 @@
 //! link frame to the exact mesh distance, composed as `Γ_R(x, q) = min_k Γ_k(link_from_base(q) x)`
 //! with analytic gradients with respect to the point and the joints.
 
-use fields::{DistanceField, Vector};
+use fields::{ConfigDistanceField, DistanceField, DistanceFieldHessian, Matrix, Vector};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -75,6 +75,57 @@ pub struct LinkFit {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSdf {
     links: Vec<LinkSdf>,
+    bounds: Vec<Bound>,
+}
+
+/// A rigorous lower bound of one link's field: its box, the smallest weight on the box's faces
+/// and the smallest weight overall. Bernstein polynomials lie in the convex hull of their
+/// weights, a face's restriction uses only that face's weights, and outside the box the field
+/// is `Γ(c) + ‖y − c‖` with `c` the nearest box point, so `Γ(y) ≥ ‖y − c‖ + face_floor` outside
+/// and `Γ(y) ≥ floor` inside.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Bound {
+    lower: Vector3<f64>,
+    upper: Vector3<f64>,
+    face_floor: f64,
+    floor: f64,
+}
+
+impl Bound {
+    fn of(field: &BernsteinSdf<3>) -> Self {
+        let n = field.n();
+        let w = field.weights();
+        let (mut face_floor, mut floor) = (f64::INFINITY, f64::INFINITY);
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let v = w[(i * n + j) * n + k];
+                    floor = floor.min(v);
+                    if [i, j, k].iter().any(|&a| a == 0 || a == n - 1) {
+                        face_floor = face_floor.min(v);
+                    }
+                }
+            }
+        }
+        Self {
+            lower: field.lower(),
+            upper: field.upper(),
+            face_floor,
+            floor,
+        }
+    }
+
+    /// A lower bound of the field at `y` (link coordinates).
+    #[inline]
+    fn at(&self, y: &Vector3<f64>) -> f64 {
+        let c = y.zip_zip_map(&self.lower, &self.upper, |v, l, u| v.clamp(l, u));
+        let d = (y - c).norm();
+        if d > 0.0 {
+            d + self.face_floor
+        } else {
+            self.floor
+        }
+    }
 }
 
 /// The field at one point for one configuration.
@@ -200,7 +251,7 @@ impl RobotSdf {
             fits.push(f);
             progress(k + 1, total);
         }
-        Ok((Self { links }, fits))
+        Ok((Self::with_bounds(links), fits))
     }
 
     /// A field from already fitted links (e.g. loaded from a model file).
@@ -210,7 +261,12 @@ impl RobotSdf {
                 "a robot field needs at least one link".into(),
             ));
         }
-        Ok(Self { links })
+        Ok(Self::with_bounds(links))
+    }
+
+    fn with_bounds(links: Vec<LinkSdf>) -> Self {
+        let bounds = links.iter().map(|l| Bound::of(&l.field)).collect();
+        Self { links, bounds }
     }
 
     /// The per-link fields.
@@ -231,18 +287,45 @@ impl RobotSdf {
         (v, pose.rotation * g)
     }
 
+    /// The closest link to `x` if its distance is below `cutoff`: `(Γ, ∇_xΓ, link)`. Links are
+    /// visited in the order of their lower bounds and skipped once the bound reaches the best
+    /// value so far (exact: the bounds are rigorous).
+    fn closest_link(
+        &self,
+        poses: &Poses,
+        x: &Point3<f64>,
+        cutoff: f64,
+    ) -> Option<(f64, Vector3<f64>, LinkId)> {
+        let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
+        let n = self.links.len();
+        for (k, (l, b)) in self.links.iter().zip(&self.bounds).enumerate() {
+            let y = poses.get(l.link).inverse_transform_point(x);
+            order[k] = (b.at(&y.coords), k);
+        }
+        order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best: Option<(f64, Vector3<f64>, LinkId)> = None;
+        let mut bound = cutoff;
+        for &(lb, k) in &order[..n] {
+            if lb >= bound {
+                break;
+            }
+            let l = &self.links[k];
+            let (v, g) = self.link_distance(poses, l, x);
+            if v < bound {
+                bound = v;
+                best = Some((v, g, l.link));
+            }
+        }
+        best
+    }
+
     /// `Γ_R(x, q)` at the configuration whose `poses` are given, with `∇_x` and the analytic
     /// `∇_q`: for the closest link `k`, `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for every joint
     /// `i` that moves `k` (the point seen from the link moves opposite to the link).
     pub fn query(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfQuery {
-        let mut best = (f64::INFINITY, Vector3::zeros(), self.links[0].link);
-        for l in &self.links {
-            let (v, g) = self.link_distance(poses, l, x);
-            if v < best.0 {
-                best = (v, g, l.link);
-            }
-        }
-        let (distance, grad_x, link) = best;
+        let (distance, grad_x, link) = self
+            .closest_link(poses, x, f64::INFINITY)
+            .expect("an unbounded search always finds a link");
         let mut grad_q = Vector::<ARM_JOINTS>::zeros();
         for i in 0..ARM_JOINTS {
             if panda.moves(i, link) {
@@ -255,6 +338,149 @@ impl RobotSdf {
             link,
             grad_x,
             grad_q,
+        }
+    }
+}
+
+/// The field at one point with its Hessian with respect to the joints.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RdfJet {
+    /// Value, gradients and closest link.
+    pub query: RdfQuery,
+    /// `∇²_q Γ_R` (closest link's field; the min over links is not smooth where it switches).
+    pub hess_q: Matrix<ARM_JOINTS>,
+}
+
+impl RobotSdf {
+    /// [`Self::query`] plus `∇²_q Γ_R`, analytic. With `y(q) = link_from_base(q) x` and
+    /// `w_i = z_i × (x − o_i)`: `∂y/∂q_i = −Rᵀ w_i`, `∂²y/∂q_i∂q_j = Rᵀ (z_j × w_i − ∂w_i/∂q_j)`
+    /// where `∂w_i/∂q_j = (z_j × z_i) × (x − o_i) − z_i × (z_j × (o_i − o_j))` for `j < i` (joint
+    /// `j` moves joint `i`'s frame) and 0 otherwise; `∇²_q Γ = Aᵀ ∇²_y Γ A + Σ ∂_y Γ ∂²y`.
+    pub fn query_with_hessian(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfJet {
+        let query = self.query(panda, poses, x);
+        let link = self
+            .links
+            .iter()
+            .find(|l| l.link == query.link)
+            .expect("the closest link is one of ours");
+        let pose = poses.get(link.link);
+        let y = pose.inverse_transform_point(x);
+        let (_, g_y, h_y) = link.field.distance_gradient_hessian(&y.coords);
+        let rt = pose.rotation.inverse();
+        let moved: [bool; ARM_JOINTS] = std::array::from_fn(|i| panda.moves(i, link.link));
+        let z: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_axis(i));
+        let o: [Point3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_anchor(i));
+        let w: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| z[i].cross(&(x - o[i])));
+        // Columns of A = ∂y/∂q (link coordinates).
+        let a: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| {
+            if moved[i] {
+                -(rt * w[i])
+            } else {
+                Vector3::zeros()
+            }
+        });
+        let mut hess_q = Matrix::<ARM_JOINTS>::zeros();
+        for i in 0..ARM_JOINTS {
+            for j in 0..ARM_JOINTS {
+                if !(moved[i] && moved[j]) {
+                    continue;
+                }
+                let dw = if j < i {
+                    z[j].cross(&z[i]).cross(&(x - o[i])) - z[i].cross(&z[j].cross(&(o[i] - o[j])))
+                } else {
+                    Vector3::zeros()
+                };
+                let d2y = rt * (z[j].cross(&w[i]) - dw);
+                hess_q[(i, j)] = a[i].dot(&(h_y * a[j])) + g_y.dot(&d2y);
+            }
+        }
+        RdfJet {
+            query,
+            hess_q: (hess_q + hess_q.transpose()) * 0.5,
+        }
+    }
+
+    /// The smallest learned distance from the robot at the configuration of `poses` to any of
+    /// `points`, with its query and the index of the point.
+    pub fn cloud_query(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        points: &[Point3<f64>],
+    ) -> Option<(usize, RdfQuery)> {
+        // Points are pruned against the best distance so far by the same rigorous bounds; the
+        // point with the smallest bound goes first to make the best value small early.
+        let lower = |x: &Point3<f64>| {
+            self.links
+                .iter()
+                .zip(&self.bounds)
+                .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut first = None;
+        let mut first_bound = f64::INFINITY;
+        for (k, x) in points.iter().enumerate() {
+            let b = lower(x);
+            if first.is_none() || b < first_bound {
+                (first, first_bound) = (Some(k), b);
+            }
+        }
+        let first = first?;
+        let mut best = (
+            first,
+            self.closest_link(poses, &points[first], f64::INFINITY)?.0,
+        );
+        for (k, x) in points.iter().enumerate() {
+            if k != first
+                && let Some((v, _, _)) = self.closest_link(poses, x, best.1)
+            {
+                best = (k, v);
+            }
+        }
+        Some((best.0, self.query(panda, poses, &points[best.0])))
+    }
+}
+
+/// The robot against a fixed set of scene points as a configuration-space distance
+/// (`fields::ConfigDistanceField<7>`): `Γ(q) = min_points Γ_R(x, q)`, with the analytic gradient
+/// and Hessian of the closest point and link. Nonsmooth where the closest point or link
+/// switches, as in the paper.
+#[derive(Debug, Clone, Copy)]
+pub struct RobotCloudDistance<'a> {
+    /// The robot.
+    pub panda: &'a Panda,
+    /// Its distance field.
+    pub rdf: &'a RobotSdf,
+    /// Scene points (base frame), at least one.
+    pub points: &'a [Point3<f64>],
+}
+
+impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
+    fn distance_gradient_hessian(
+        &self,
+        q: &Vector<ARM_JOINTS>,
+    ) -> (f64, Vector<ARM_JOINTS>, Matrix<ARM_JOINTS>) {
+        let poses = self.panda.forward_kinematics(q);
+        match self.rdf.cloud_query(self.panda, &poses, self.points) {
+            Some((k, _)) => {
+                let jet = self
+                    .rdf
+                    .query_with_hessian(self.panda, &poses, &self.points[k]);
+                (jet.query.distance, jet.query.grad_q, jet.hess_q)
+            }
+            None => (
+                f64::INFINITY,
+                Vector::<ARM_JOINTS>::zeros(),
+                Matrix::<ARM_JOINTS>::zeros(),
+            ),
+        }
+    }
+
+    fn distance_and_gradient(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
+        let poses = self.panda.forward_kinematics(q);
+        match self.rdf.cloud_query(self.panda, &poses, self.points) {
+            Some((_, r)) => (r.distance, r.grad_q),
+            None => (f64::INFINITY, Vector::<ARM_JOINTS>::zeros()),
         }
     }
 }

@@ -2,7 +2,7 @@ use nalgebra::{Point3, Vector3};
 use proptest::prelude::*;
 
 use crate::{ARM_JOINTS, Panda, PandaError};
-use fields::Vector;
+use fields::{Matrix, Vector};
 
 fn within_limits() -> impl Strategy<Value = Vector<ARM_JOINTS>> {
     let panda = Panda::new();
@@ -426,5 +426,122 @@ mod rdf {
             );
             checked += 1;
         }
+    }
+
+    #[test]
+    fn the_joint_hessian_matches_finite_differences_of_the_gradient() {
+        let (p, _, rdf) = fitted();
+        let q0 = ready();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        use rand::{Rng, SeedableRng};
+        let mut checked = 0;
+        while checked < 30 {
+            let q = q0 + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.4..0.4));
+            let x = Point3::new(
+                rng.random_range(0.0..0.7),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(0.1..0.9),
+            );
+            let jet = rdf.query_with_hessian(p, &p.forward_kinematics(&q), &x);
+            if jet.query.distance > 0.15 {
+                continue;
+            }
+            let h = 1e-6;
+            let mut stable = true;
+            let mut h_fd = Matrix::<ARM_JOINTS>::zeros();
+            for j in 0..ARM_JOINTS {
+                let (mut qp, mut qm) = (q, q);
+                qp[j] += h;
+                qm[j] -= h;
+                let rp = rdf.query(p, &p.forward_kinematics(&qp), &x);
+                let rm = rdf.query(p, &p.forward_kinematics(&qm), &x);
+                stable &= rp.link == jet.query.link && rm.link == jet.query.link;
+                h_fd.set_column(j, &((rp.grad_q - rm.grad_q) / (2.0 * h)));
+            }
+            if !stable {
+                continue;
+            }
+            let scale = 1.0 + jet.hess_q.norm();
+            assert!(
+                (jet.hess_q - h_fd).norm() < 1e-5 * scale,
+                "{}\nvs\n{}",
+                jet.hess_q,
+                h_fd
+            );
+            checked += 1;
+        }
+    }
+
+    #[test]
+    fn the_cloud_distance_is_a_configuration_distance_field() {
+        use fields::ConfigDistanceField;
+        let (p, _, rdf) = fitted();
+        let points = [
+            Point3::new(0.45, 0.1, 0.35),
+            Point3::new(0.3, -0.25, 0.6),
+            Point3::new(0.1, 0.3, 0.8),
+        ];
+        let field = crate::RobotCloudDistance {
+            panda: p,
+            rdf,
+            points: &points,
+        };
+        let q = ready() + Vector::<ARM_JOINTS>::from_fn(|i, _| 0.05 * i as f64);
+        let (v, g, hm) = field.distance_gradient_hessian(&q);
+        let (v2, g2) = field.distance_and_gradient(&q);
+        assert_eq!((v, g), (v2, g2));
+        // The minimum over the points and links, and its gradient by FD.
+        let poses = p.forward_kinematics(&q);
+        let each: Vec<f64> = points
+            .iter()
+            .map(|x| rdf.query(p, &poses, x).distance)
+            .collect();
+        assert_eq!(v, each.iter().copied().fold(f64::INFINITY, f64::min));
+        let g_fd = fields::fd::gradient(|q| field.distance_and_gradient(q).0, &q, 1e-6);
+        assert!((g - g_fd).norm() < 1e-6, "{g} vs {g_fd}");
+        assert!((hm - hm.transpose()).norm() < 1e-12);
+        let empty = crate::RobotCloudDistance {
+            panda: p,
+            rdf,
+            points: &[],
+        };
+        assert_eq!(empty.distance_and_gradient(&q).0, f64::INFINITY);
+    }
+
+    #[test]
+    fn bounded_searches_equal_brute_force() {
+        let (p, _, rdf) = fitted();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        use rand::{Rng, SeedableRng};
+        for _ in 0..5 {
+            let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
+            let poses = p.forward_kinematics(&q);
+            let cloud: Vec<Point3<f64>> = (0..300)
+                .map(|_| {
+                    Point3::new(
+                        rng.random_range(-0.6..0.9),
+                        rng.random_range(-0.6..0.6),
+                        rng.random_range(-0.1..1.2),
+                    )
+                })
+                .collect();
+            let brute = |x: &Point3<f64>| {
+                rdf.links()
+                    .iter()
+                    .map(|l| rdf.link_distance(&poses, l, x).0)
+                    .fold(f64::INFINITY, f64::min)
+            };
+            for x in &cloud {
+                assert_eq!(rdf.query(p, &poses, x).distance, brute(x));
+            }
+            let (k, r) = rdf.cloud_query(p, &poses, &cloud).unwrap();
+            let best = cloud.iter().map(brute).fold(f64::INFINITY, f64::min);
+            assert_eq!(r.distance, best);
+            assert_eq!(brute(&cloud[k]), best);
+        }
+        assert!(
+            rdf.cloud_query(p, &p.forward_kinematics(&ready()), &[])
+                .is_none()
+        );
     }
 }

@@ -1,0 +1,58 @@
+//! The robot distance field at n = 14 (evaluation cost does not depend on the fitted values,
+//! so the per-link fields carry seeded random weights): one point (value + ∇x + ∇q), one point
+//! with the joint Hessian, and the closest of a 1000-point cloud.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use kinematics_panda::{LinkSdf, Panda, RobotMeshes, RobotSdf, link_box};
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sdf_bp::BernsteinSdf;
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let p = Panda::new();
+    let meshes = RobotMeshes::new(&p).expect("vendored meshes");
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let links = meshes
+        .links()
+        .iter()
+        .map(|m| {
+            let (lo, hi) = link_box(m, 0.03);
+            let w: Vec<f64> = (0..14 * 14 * 14)
+                .map(|_| rng.random_range(-0.1..0.2))
+                .collect();
+            LinkSdf {
+                link: m.link,
+                field: BernsteinSdf::new(14, lo, hi, w).expect("valid"),
+            }
+        })
+        .collect();
+    let rdf = RobotSdf::from_links(links).expect("links");
+    let q = p
+        .config(&[0.1, -0.785, 0.2, -2.356, 0.1, 1.571, 0.785])
+        .expect("ready");
+    let poses = p.forward_kinematics(&q);
+    let x = Point3::new(0.4, 0.1, 0.3);
+    c.bench_function("rdf_n14_point", |b| {
+        b.iter(|| rdf.query(&p, black_box(&poses), black_box(&x)))
+    });
+    c.bench_function("rdf_n14_point_with_hessian", |b| {
+        b.iter(|| rdf.query_with_hessian(&p, black_box(&poses), black_box(&x)))
+    });
+    let cloud: Vec<Point3<f64>> = (0..1000)
+        .map(|_| {
+            Point3::new(
+                rng.random_range(0.2..0.9),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(0.0..0.8),
+            )
+        })
+        .collect();
+    c.bench_function("rdf_n14_cloud_1000_closest", |b| {
+        b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&cloud)))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
