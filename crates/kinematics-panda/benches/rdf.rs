@@ -1,9 +1,11 @@
-//! The robot distance field at n = 14 (evaluation cost does not depend on the fitted values,
-//! so the per-link fields carry seeded random weights): one point (value + ∇x + ∇q), one point
-//! with the joint Hessian, and the closest of a 1000-point cloud.
+//! The robot distance field at n = 14: one point (value + ∇x + ∇q), one point with the joint
+//! Hessian, and the closest of a 1000-point cloud — with seeded random weights (the cost of a
+//! single evaluation does not depend on them) and with a quick real fit (3 500 samples per link;
+//! the cloud search prunes with bounds from the weights, so its cost depends on them: fitted
+//! n = 14 weights oscillate, down to −0.1…−0.9 on the box faces, and prune almost nothing).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use kinematics_panda::{LinkSdf, Panda, RobotMeshes, RobotSdf, link_box};
+use kinematics_panda::{LinkSdf, Panda, RdfConfig, RobotMeshes, RobotSdf, link_box};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -51,6 +53,18 @@ fn bench(c: &mut Criterion) {
         .collect();
     c.bench_function("rdf_n14_cloud_1000_closest", |b| {
         b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&cloud)))
+    });
+    let quick = RdfConfig {
+        near_samples: 2_500,
+        uniform_samples: 1_000,
+        ..RdfConfig::default()
+    };
+    let (fitted, _) = RobotSdf::fit(&meshes, &quick, |_, _| {}).expect("fit");
+    c.bench_function("rdf_n14_fitted_point", |b| {
+        b.iter(|| fitted.query(&p, black_box(&poses), black_box(&x)))
+    });
+    c.bench_function("rdf_n14_fitted_cloud_1000_closest", |b| {
+        b.iter(|| fitted.cloud_query(&p, black_box(&poses), black_box(&cloud)))
     });
 }
 
