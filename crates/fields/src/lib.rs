@@ -28,6 +28,7 @@ mod field;
 mod linear;
 mod ode;
 mod primitives2d;
+mod primitives3d;
 mod trajectory;
 
 pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
@@ -40,4 +41,5 @@ pub use ode::{
     Euler, FixedStep, IntegrateConfig, OdeSolver, Rk4, Rk4ThreeEighths, Rollout, RolloutStats,
 };
 pub use primitives2d::{Arc, Circle, Placed2, Rectangle, Shape2, Triangle};
+pub use primitives3d::Cylinder;
 pub use trajectory::{Samples, Trajectory};

@@ -2,6 +2,8 @@
 //! link frame to the exact mesh distance, composed as `Γ_R(x, q) = min_k Γ_k(link_from_base(q) x)`
 //! with analytic gradients with respect to the point and the joints.
 
+use std::sync::Arc;
+
 use fields::{ConfigDistanceField, DistanceField, DistanceFieldHessian, Matrix, Vector};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -10,7 +12,7 @@ use sdf_bp::{BernsteinSdf, FitConfig, FitStats};
 
 use crate::error::PandaError;
 use crate::geometry::{LinkMesh, RobotMeshes};
-use crate::robot::{ARM_JOINTS, LinkId, Panda, Poses};
+use crate::robot::{ARM_JOINTS, LinkId, Panda, Pose, Poses};
 
 /// How each link's field is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +78,41 @@ pub struct LinkFit {
 pub struct RobotSdf {
     links: Vec<LinkSdf>,
     bounds: Vec<Bound>,
+    attached: Vec<Attached>,
+}
+
+/// An object rigidly attached to a link (a grasped plate, a tool) with its own distance field
+/// in the object's frame; it counts as part of the robot in every query.
+#[derive(Clone)]
+pub struct Attached {
+    /// Name for reports.
+    pub name: String,
+    /// The carrying link (e.g. `panda_hand`).
+    pub link: LinkId,
+    /// `link_from_object`.
+    pub link_from_object: Pose,
+    /// The object's distance field (object frame).
+    pub field: Arc<dyn DistanceFieldHessian<3> + Send + Sync>,
+}
+
+impl std::fmt::Debug for Attached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Attached")
+            .field("name", &self.name)
+            .field("link", &self.link)
+            .field("link_from_object", &self.link_from_object)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PartialEq for Attached {
+    /// Same name, link and pose, and the very same field.
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name
+            && self.link == other.link
+            && self.link_from_object == other.link_from_object
+            && Arc::ptr_eq(&self.field, &other.field)
+    }
 }
 
 /// A rigorous lower bound of one link's field: its box, the smallest weight on the box's faces
@@ -133,8 +170,10 @@ impl Bound {
 pub struct RdfQuery {
     /// `Γ_R(x, q)` (m).
     pub distance: f64,
-    /// The link that attains the minimum.
+    /// The link that attains the minimum (the carrying link for an attached object).
     pub link: LinkId,
+    /// The attached object that attains it, if one does (index into [`RobotSdf::attached`]).
+    pub attached: Option<usize>,
     /// `∇_x Γ_R` (base frame).
     pub grad_x: Vector3<f64>,
     /// `∇_q Γ_R` (per rad).
@@ -266,7 +305,21 @@ impl RobotSdf {
 
     fn with_bounds(links: Vec<LinkSdf>) -> Self {
         let bounds = links.iter().map(|l| Bound::of(&l.field)).collect();
-        Self { links, bounds }
+        Self {
+            links,
+            bounds,
+            attached: Vec::new(),
+        }
+    }
+
+    /// Attaches an object (it moves with its link and is part of every query from now on).
+    pub fn attach(&mut self, object: Attached) {
+        self.attached.push(object);
+    }
+
+    /// The attached objects.
+    pub fn attached(&self) -> &[Attached] {
+        &self.attached
     }
 
     /// The per-link fields.
@@ -295,7 +348,7 @@ impl RobotSdf {
         poses: &Poses,
         x: &Point3<f64>,
         cutoff: f64,
-    ) -> Option<(f64, Vector3<f64>, LinkId)> {
+    ) -> Option<(f64, Vector3<f64>, LinkId, Option<usize>)> {
         let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
         let n = self.links.len();
         for (k, (l, b)) in self.links.iter().zip(&self.bounds).enumerate() {
@@ -303,8 +356,18 @@ impl RobotSdf {
             order[k] = (b.at(&y.coords), k);
         }
         order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        let mut best: Option<(f64, Vector3<f64>, LinkId)> = None;
+        let mut best: Option<(f64, Vector3<f64>, LinkId, Option<usize>)> = None;
         let mut bound = cutoff;
+        // Attached objects first (no bound is known for an arbitrary field).
+        for (k, a) in self.attached.iter().enumerate() {
+            let frame = poses.get(a.link) * a.link_from_object;
+            let y = frame.inverse_transform_point(x);
+            let (v, g) = a.field.distance_and_gradient(&y.coords);
+            if v < bound {
+                bound = v;
+                best = Some((v, frame.rotation * g, a.link, Some(k)));
+            }
+        }
         for &(lb, k) in &order[..n] {
             if lb >= bound {
                 break;
@@ -313,7 +376,7 @@ impl RobotSdf {
             let (v, g) = self.link_distance(poses, l, x);
             if v < bound {
                 bound = v;
-                best = Some((v, g, l.link));
+                best = Some((v, g, l.link, None));
             }
         }
         best
@@ -323,7 +386,7 @@ impl RobotSdf {
     /// `∇_q`: for the closest link `k`, `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for every joint
     /// `i` that moves `k` (the point seen from the link moves opposite to the link).
     pub fn query(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfQuery {
-        let (distance, grad_x, link) = self
+        let (distance, grad_x, link, attached) = self
             .closest_link(poses, x, f64::INFINITY)
             .expect("an unbounded search always finds a link");
         let mut grad_q = Vector::<ARM_JOINTS>::zeros();
@@ -336,6 +399,7 @@ impl RobotSdf {
         RdfQuery {
             distance,
             link,
+            attached,
             grad_x,
             grad_q,
         }
@@ -358,16 +422,27 @@ impl RobotSdf {
     /// `j` moves joint `i`'s frame) and 0 otherwise; `∇²_q Γ = Aᵀ ∇²_y Γ A + Σ ∂_y Γ ∂²y`.
     pub fn query_with_hessian(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfJet {
         let query = self.query(panda, poses, x);
-        let link = self
-            .links
-            .iter()
-            .find(|l| l.link == query.link)
-            .expect("the closest link is one of ours");
-        let pose = poses.get(link.link);
-        let y = pose.inverse_transform_point(x);
-        let (_, g_y, h_y) = link.field.distance_gradient_hessian(&y.coords);
-        let rt = pose.rotation.inverse();
-        let moved: [bool; ARM_JOINTS] = std::array::from_fn(|i| panda.moves(i, link.link));
+        let (frame, (_, g_y, h_y)) = match query.attached {
+            Some(k) => {
+                let a = &self.attached[k];
+                let frame = poses.get(a.link) * a.link_from_object;
+                let y = frame.inverse_transform_point(x);
+                (frame, a.field.distance_gradient_hessian(&y.coords))
+            }
+            None => {
+                let link = self
+                    .links
+                    .iter()
+                    .find(|l| l.link == query.link)
+                    .expect("the closest link is one of ours");
+                let frame = *poses.get(link.link);
+                let y = frame.inverse_transform_point(x);
+                (frame, link.field.distance_gradient_hessian(&y.coords))
+            }
+        };
+        let rt = frame.rotation.inverse();
+        let carrier = query.link;
+        let moved: [bool; ARM_JOINTS] = std::array::from_fn(|i| panda.moves(i, carrier));
         let z: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_axis(i));
         let o: [Point3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_anchor(i));
         let w: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| z[i].cross(&(x - o[i])));
@@ -432,7 +507,7 @@ impl RobotSdf {
         );
         for (k, x) in points.iter().enumerate() {
             if k != first
-                && let Some((v, _, _)) = self.closest_link(poses, x, best.1)
+                && let Some((v, _, _, _)) = self.closest_link(poses, x, best.1)
             {
                 best = (k, v);
             }

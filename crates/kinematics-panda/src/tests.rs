@@ -544,4 +544,64 @@ mod rdf {
                 .is_none()
         );
     }
+
+    #[test]
+    fn a_grasped_plate_is_part_of_the_robot_with_exact_derivatives() {
+        use fields::{Cylinder, DistanceField};
+        use std::sync::Arc;
+        let (p, _, rdf) = fitted();
+        let mut with_plate = rdf.clone();
+        let hand = p.link("panda_hand").unwrap();
+        // A plate of radius 12 cm, 1 cm thick, held 12 cm in front of the hand frame.
+        let plate = Cylinder::new(0.12, 0.005).unwrap();
+        let link_from_object = crate::Pose::translation(0.0, 0.0, 0.12);
+        with_plate.attach(crate::Attached {
+            name: "plate".into(),
+            link: hand,
+            link_from_object,
+            field: Arc::new(plate),
+        });
+        let q = ready();
+        let poses = p.forward_kinematics(&q);
+        // 2 cm beyond the plate's rim, in the plate's plane.
+        let frame = poses.get(hand) * link_from_object;
+        let x = frame * Point3::new(0.14, 0.0, 0.0);
+        let r = with_plate.query(p, &poses, &x);
+        assert_eq!((r.attached, r.link), (Some(0), hand));
+        let exact = plate.distance(&frame.inverse_transform_point(&x).coords);
+        assert!((r.distance - exact).abs() < 1e-12 && (exact - 0.02).abs() < 1e-12);
+        assert!(
+            rdf.query(p, &poses, &x).distance > 0.05,
+            "without the plate it is farther"
+        );
+        // Derivatives with the plate closest, against FD (points beyond its far face).
+        let h = 1e-6;
+        for local in [
+            Point3::new(0.05, 0.03, 0.01),
+            Point3::new(-0.06, -0.04, 0.012),
+        ] {
+            let q1 = q + Vector::<ARM_JOINTS>::from_fn(|i, _| 0.02 * i as f64);
+            let poses = p.forward_kinematics(&q1);
+            let x = (poses.get(hand) * link_from_object) * local;
+            let jet = with_plate.query_with_hessian(p, &poses, &x);
+            assert_eq!(jet.query.attached, Some(0), "{local}: {:?}", jet.query);
+            let mut g_fd = Vector::<ARM_JOINTS>::zeros();
+            let mut h_fd = Matrix::<ARM_JOINTS>::zeros();
+            for i in 0..ARM_JOINTS {
+                let (mut qp, mut qm) = (q1, q1);
+                qp[i] += h;
+                qm[i] -= h;
+                let rp = with_plate.query(p, &p.forward_kinematics(&qp), &x);
+                let rm = with_plate.query(p, &p.forward_kinematics(&qm), &x);
+                g_fd[i] = (rp.distance - rm.distance) / (2.0 * h);
+                h_fd.set_column(i, &((rp.grad_q - rm.grad_q) / (2.0 * h)));
+            }
+            assert!(
+                (jet.query.grad_q - g_fd).norm() < 1e-6,
+                "{} vs {g_fd}",
+                jet.query.grad_q
+            );
+            assert!((jet.hess_q - h_fd).norm() < 1e-5 * (1.0 + h_fd.norm()));
+        }
+    }
 }
