@@ -26,8 +26,9 @@ fn layer(name: &str) -> Option<u8> {
 }
 
 /// Edges between two compute crates that a documented need allows (ARCHITECTURE.md): the robot
-/// distance field is one Bernstein field per link.
-const ALLOWED_SAME_LAYER: &[(&str, &str)] = &[("kinematics-panda", "sdf-bp")];
+/// distance field is one Bernstein field per link; DT reuses the SDT flow.
+const ALLOWED_SAME_LAYER: &[(&str, &str)] =
+    &[("kinematics-panda", "sdf-bp"), ("baselines", "diffeo-flow")];
 
 /// Crates only the I/O layer and above may use.
 const IO_ONLY: &[&str] = &[

@@ -1,0 +1,34 @@
+//! The methods the SDF diffeomorphic transform is compared with (method.md §4), each driven by
+//! the same distance fields (`fields::ConfigDistanceField`) and base skills as SDC/SDDC and each
+//! a `fields::VectorField`, so runners and metrics treat every method alike.
+//!
+//! [`ModulationMatrix`] (Huber et al., (34)) scales the skill's velocity along and across the
+//! obstacle's normal; [`Arpf`] (37)-(38) subtracts the gradient of a repulsive potential;
+//! [`NaturalGradientDt`] (36) is the diffeomorphic transform with the natural-gradient pullback
+//! `ẏ = (J_ψᵀJ_ψ)⁻¹ f_c(ψ(y))` over `diffeo-flow`'s ψ.
+//!
+//! ```
+//! use baselines::{Arpf, ModulationMatrix};
+//! use fields::{Circle, LinearSystem, PointRobot, VectorField};
+//! use nalgebra::{Matrix2, Vector2};
+//!
+//! let scene = PointRobot(Circle::new(Vector2::zeros(), 0.5).unwrap());
+//! let skill = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).unwrap();
+//! let mm = ModulationMatrix::new(skill.clone(), scene);
+//! // Heading straight at the circle from the left: the normal component is damped.
+//! let y = Vector2::new(-0.7, 0.0);
+//! assert!(mm.velocity(&y).unwrap().x < skill.velocity(&y).unwrap().x);
+//! let arpf = Arpf::new(skill, scene);
+//! assert!(arpf.velocity(&y).unwrap().x.is_finite());
+//! ```
+
+mod arpf;
+mod dt;
+mod mm;
+
+pub use arpf::Arpf;
+pub use dt::NaturalGradientDt;
+pub use mm::ModulationMatrix;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,211 @@
+use diffeo_flow::{
+    Barrier, DistanceJet, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
+};
+use fields::{
+    Circle, ConfigDistanceField, DistanceField, DistanceFieldHessian, FieldError, IntegrateConfig,
+    LinearSystem, Matrix, OdeSolver, PointRobot, Rk4, Vector, VectorField, fd,
+};
+use nalgebra::{Matrix2, Vector2};
+use proptest::prelude::*;
+
+use crate::{Arpf, ModulationMatrix, NaturalGradientDt};
+
+fn circle() -> PointRobot<Circle> {
+    PointRobot(Circle::new(Vector2::zeros(), 0.5).unwrap())
+}
+
+fn skill() -> LinearSystem<2> {
+    LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.3)).unwrap()
+}
+
+#[test]
+fn the_modulation_matrix_has_the_analytic_eigenvalues() {
+    // p = ρ = 1: Γ_M = (Γ + 1)², λ = 1 ∓ 1/Γ_M. At Γ = 1: 0.75 and 1.25.
+    let mm = ModulationMatrix::new(skill(), circle());
+    let (ln, lt) = mm.eigenvalues(1.0);
+    assert!((ln - 0.75).abs() < 1e-15 && (lt - 1.25).abs() < 1e-15);
+    assert_eq!(mm.eigenvalues(0.0), (0.0, 2.0));
+    // At q = (−1.5, 0) (Γ = 1, normal (−1, 0)) the skill's velocity (3.5, 0.3) has normal part
+    // (3.5, 0) (towards the obstacle: × 0.75) and tangent part (0, 0.3) (× 1.25).
+    let v = mm.velocity(&Vector2::new(-1.5, 0.0)).unwrap();
+    assert!(
+        (v - Vector2::new(0.75 * 3.5, 1.25 * 0.3)).norm() < 1e-12,
+        "{v}"
+    );
+    // Moving away: the normal part is kept (no tail effect). At (1.5, 0): f = (0.5, 0.3).
+    let v = mm.velocity(&Vector2::new(1.5, 0.0)).unwrap();
+    assert!((v - Vector2::new(0.5, 1.25 * 0.3)).norm() < 1e-12, "{v}");
+    // A different power and reactivity: Γ_M = (Γ+1)^4, λ_n = 1 − Γ_M^{−1/2} = 1 − 1/(Γ+1)².
+    let mm2 = ModulationMatrix {
+        power: 2.0,
+        reactivity: 2.0,
+        ..mm.clone()
+    };
+    assert!((mm2.eigenvalues(1.0).0 - 0.75).abs() < 1e-15);
+    assert!(matches!(
+        mm.velocity(&Vector2::new(0.2, 0.0)),
+        Err(FieldError::InsideObstacle { .. })
+    ));
+}
+
+#[test]
+fn modulation_matrix_rollouts_never_enter_the_obstacle_from_100_starts() {
+    let mm = ModulationMatrix::new(skill(), circle());
+    let cfg = IntegrateConfig {
+        dt: 0.01,
+        max_steps: 1500,
+        stop_speed: Some(1e-6),
+    };
+    for k in 0..100 {
+        let a = std::f64::consts::TAU * k as f64 / 100.0;
+        let r = 0.8 + 1.7 * ((k * 37) % 100) as f64 / 100.0;
+        let start = r * Vector2::new(a.cos(), a.sin());
+        let run = Rk4.integrate(&mm, &start, &cfg).unwrap();
+        let dmin = run
+            .trajectory
+            .states()
+            .iter()
+            .map(|p| Vector2::new(p[0], p[1]).norm() - 0.5)
+            .fold(f64::INFINITY, f64::min);
+        assert!(dmin > 0.0, "start {start}: entered (D_min {dmin})");
+    }
+}
+
+#[test]
+fn a_vanishing_gradient_leaves_the_skill_unchanged() {
+    #[derive(Clone, Copy)]
+    struct Flat;
+    impl DistanceField<2> for Flat {
+        fn distance_and_gradient(&self, _: &Vector2<f64>) -> (f64, Vector2<f64>) {
+            (1.0, Vector2::zeros())
+        }
+    }
+    impl DistanceFieldHessian<2> for Flat {
+        fn distance_gradient_hessian(&self, _: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix<2>) {
+            (1.0, Vector2::zeros(), Matrix::<2>::zeros())
+        }
+    }
+    let q = Vector2::new(0.3, 0.4);
+    let mm = ModulationMatrix::new(skill(), PointRobot(Flat));
+    assert_eq!(mm.velocity(&q).unwrap(), skill().velocity(&q).unwrap());
+    let arpf = Arpf::new(skill(), PointRobot(Flat));
+    assert_eq!(arpf.velocity(&q).unwrap(), skill().velocity(&q).unwrap());
+}
+
+proptest! {
+    #[test]
+    fn the_arpf_repulsion_is_minus_the_potential_gradient(
+        r in 0.65..2.5f64, a in 0.0..std::f64::consts::TAU
+    ) {
+        let arpf = Arpf { eta: 0.05, ..Arpf::new(skill(), circle()) };
+        let q = r * Vector2::new(a.cos(), a.sin());
+        let v_of = |p: &Vector<2>| arpf.potential(circle().distance_and_gradient(p).0).0;
+        let grad = fd::gradient(v_of, &q, 1e-7);
+        let repulsion = arpf.velocity(&q).unwrap() - skill().velocity(&q).unwrap();
+        prop_assert!((repulsion + grad).norm() < 1e-6 * (1.0 + grad.norm()), "{repulsion} vs {grad}");
+    }
+}
+
+#[test]
+fn arpf_is_undefined_inside_its_safety_distance() {
+    let arpf = Arpf::new(skill(), circle());
+    assert!(matches!(
+        arpf.velocity(&Vector2::new(0.55, 0.0)),
+        Err(FieldError::InsideObstacle { .. })
+    ));
+    // Zero potential (and force) at Γ − t_safe = 1.
+    assert_eq!(arpf.potential(1.1), (0.0, 0.0));
+}
+
+/// A plane `Γ = x₁ + 2`; with the linear barrier `b = Γ` and horizon 2 the Convex map's
+/// Jacobian is the reflection `J = I − 2 e₁e₁ᵀ` (orthogonal).
+#[derive(Clone, Copy)]
+struct Plane;
+impl ConfigDistanceField<2> for Plane {
+    fn distance_gradient_hessian(&self, q: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
+        (q.x + 2.0, Vector2::new(1.0, 0.0), Matrix::<2>::zeros())
+    }
+}
+#[derive(Clone, Copy)]
+struct Linear;
+impl Barrier<2> for Linear {
+    fn eval(
+        &self,
+        _q: &Vector<2>,
+        d: &DistanceJet<2>,
+    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
+        Ok(Some((d.value, d.gradient)))
+    }
+    fn safety_distance(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
+}
+
+#[test]
+fn with_an_orthogonal_flow_jacobian_dt_as_printed_is_jacobian_times_sdc() {
+    // V = −Γ e₁, DV = −e₁e₁ᵀ; horizon 2: J = I − 2 e₁e₁ᵀ, a reflection (J = Jᵀ = J⁻¹).
+    let mut flow = SdfFlow::new(Plane, Linear, FlowSolver::Convex);
+    flow.horizon = 2.0;
+    let y = Vector2::new(0.4, -0.7);
+    let j = flow.flow(&y).unwrap().jacobian;
+    assert!((j.transpose() * j - Matrix2::identity()).norm() < 1e-15);
+    let dt = NaturalGradientDt {
+        base: skill(),
+        flow,
+    };
+    let sdc = Transformed {
+        base: skill(),
+        flow,
+        variant: Variant::Sdc,
+        friction: None,
+    };
+    let (v_dt, v_sdc) = (dt.velocity(&y).unwrap(), sdc.velocity(&y).unwrap());
+    assert!((v_dt - j * v_sdc).norm() < 1e-12, "{v_dt} vs J·{v_sdc}");
+    // ... so they differ wherever f_c(ψ(y)) has a normal component (here it does).
+    assert!((v_dt - v_sdc).norm() > 0.1);
+}
+
+#[test]
+fn dt_solves_the_natural_gradient_system_over_a_real_flow() {
+    let flow = SdfFlow::new(
+        circle(),
+        InverseBarrier::default(),
+        FlowSolver::Rk4 { steps: 10 },
+    );
+    let dt = NaturalGradientDt {
+        base: skill(),
+        flow,
+    };
+    let y = Vector2::new(-1.3, 0.4);
+    let r = flow.flow(&y).unwrap();
+    let v = dt.velocity(&y).unwrap();
+    let residual = r.jacobian.transpose() * r.jacobian * v - skill().velocity(&r.point).unwrap();
+    assert!(residual.norm() < 1e-12, "{residual}");
+    assert!(matches!(
+        dt.velocity(&Vector2::new(0.55, 0.0)),
+        Err(FieldError::InsideObstacle { .. })
+    ));
+}
+
+#[test]
+fn arpf_breaks_contraction_next_to_a_curved_obstacle() {
+    // J = J_c − V''nnᵀ − V'∇²Γ; for the circle ∇²Γ = (I − nnᵀ)/r and V' < 0 inside the
+    // potential's reach, so the tangential eigenvalue of the symmetric part is −1 + |V'|/r,
+    // positive once |V'| > r (method.md §4: ARPF can violate contraction). The skill itself
+    // contracts at rate 1 everywhere.
+    let arpf = Arpf::new(skill(), circle());
+    for (u, expect_positive) in [(0.01, true), (0.9, false)] {
+        let r = 0.5 + 0.1 + u;
+        let q = Vector2::new(0.0, r);
+        let j = fd::jacobian(|p| arpf.velocity(p).unwrap(), &q, 1e-7);
+        let sym = 0.5 * (j + j.transpose());
+        let lmax = sym.symmetric_eigen().eigenvalues.max();
+        let (_, dv) = arpf.potential(0.1 + u);
+        let predicted = -1.0 + dv.abs() / r;
+        assert!(
+            (lmax - predicted).abs() < 1e-3 * (1.0 + predicted.abs()),
+            "{lmax} vs {predicted}"
+        );
+        assert_eq!(lmax > 0.0, expect_positive, "u = {u}: λmax = {lmax}");
+    }
+}
