@@ -16,6 +16,12 @@ pub enum MethodArg {
     Sdc,
     /// Differential coordinate change (26).
     Sddc,
+    /// Baseline: modulation matrix (34).
+    Mm,
+    /// Baseline: repulsive potential field (37)-(38).
+    Arpf,
+    /// Baseline: diffeomorphic transform, natural-gradient pullback (36).
+    Dt,
 }
 
 /// Distance field on the command line.
@@ -91,6 +97,9 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let method = match a.method {
         MethodArg::Sdc => Method::Sdc,
         MethodArg::Sddc => Method::Sddc,
+        MethodArg::Mm => Method::Mm,
+        MethodArg::Arpf => Method::Arpf,
+        MethodArg::Dt => Method::Dt,
     };
     let mut config = AvoidConfig::new(obstacle, center, a.size.unwrap_or(0.2 * ext.size), method);
     config.swept = a.swept;

@@ -132,7 +132,7 @@ enum Cmd {
         /// default 0.2 × the shape's extent, i.e. a circle of radius 0.1 × extent).
         #[arg(long)]
         size: Option<f64>,
-        /// Modulation.
+        /// Method: the SDT (sdc, sddc) or a baseline (mm, arpf, dt).
         #[arg(long, value_enum, default_value = "sdc")]
         method: avoid::MethodArg,
         /// Multiply the barrier by the swept factor (20)/(21).

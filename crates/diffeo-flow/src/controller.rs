@@ -38,6 +38,13 @@ impl Flags {
         (Self::FOLDED, "folded"),
     ];
 
+    /// This set with the flags of `other` added.
+    #[must_use]
+    pub fn with(mut self, other: Self) -> Self {
+        self.insert(other);
+        self
+    }
+
     /// Whether every flag of `other` is set.
     pub fn contains(self, other: Self) -> bool {
         self.0 & other.0 == other.0

@@ -12,9 +12,10 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use baselines::{Arpf, ModulationMatrix, NaturalGradientDt};
 use diffeo_flow::{
-    Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, FlowSolver, Friction,
-    InverseBarrier, Product, SdfFlow, Swept, Transformed, Variant,
+    Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
+    Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, Variant,
 };
 use fields::{
     ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
@@ -41,6 +42,25 @@ pub enum Method {
     Sdc,
     /// Differential coordinate change (26).
     Sddc,
+    /// Baseline: modulation matrix (34), `ρ = p = 1`.
+    Mm,
+    /// Baseline: repulsive potential field (37)-(38), `η = 1e-4`, `t_safe = t_save`.
+    Arpf,
+    /// Baseline: diffeomorphic transform with the natural-gradient pullback (36), same ψ.
+    Dt,
+}
+
+impl Method {
+    /// The name in tables and figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Sdc => "SDC",
+            Self::Sddc => "SDDC",
+            Self::Mm => "MM",
+            Self::Arpf => "ARPF",
+            Self::Dt => "DT",
+        }
+    }
 }
 
 /// Where the method's distance comes from.
@@ -152,8 +172,8 @@ impl AvoidConfig {
             solver: SolverKind::Convex,
             flow_steps: 10,
             s_grad: match method {
-                Method::Sdc => 0.1,
                 Method::Sddc => 0.05,
+                _ => 0.1,
             },
             t_save: 0.1,
             support: None,
@@ -443,9 +463,10 @@ pub fn scenario_field<'a>(
     Ok(Transformed {
         base: skill,
         flow: SdfFlow::new(distance, barrier, config.solver.solver(config.flow_steps)),
+        // The baselines reuse the field's skill, distance and flow; their variant is unused.
         variant: match config.method {
-            Method::Sdc => Variant::Sdc,
             Method::Sddc => Variant::Sddc,
+            _ => Variant::Sdc,
         },
         friction: config.friction.map(|beta| Friction { beta }),
     })
@@ -568,8 +589,8 @@ pub fn run(
     let near = config.goal_tolerance * SCENE_EXTENT;
     // The equilibrium of the modulated field (scene frame; the goal is the origin).
     let equilibrium = match config.method {
-        Method::Sddc => Vector::<2>::zeros(),
-        Method::Sdc => controller
+        Method::Sddc | Method::Mm | Method::Arpf => Vector::<2>::zeros(),
+        Method::Sdc | Method::Dt => controller
             .field
             .flow
             .invert(&Vector::<2>::zeros())
@@ -626,8 +647,7 @@ pub fn run(
         let mut speed_at_end = f64::INFINITY;
         for k in 0..=max_steps {
             let start = Instant::now();
-            let s = controller
-                .step(&z)
+            let s = method_step(&controller, config, &z)
                 .with_context(|| format!("controller at step {k} of demo {}", i + 1))?;
             step_seconds += start.elapsed().as_secs_f64();
             step_count += 1;
@@ -687,6 +707,77 @@ pub fn run(
         pairs,
     };
     Ok((report, log))
+}
+
+/// One control step of the scenario's method: the SDT controller for SDC/SDDC; for the
+/// baselines one explicit Euler step of their field with the same defined fallbacks (inside the
+/// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
+/// usable solve: the skill minus its approach).
+fn method_step(
+    controller: &Controller<2, InScene<'_>, PointRobot<Placed<'_>>, ScenarioBarrier<'_>>,
+    config: &AvoidConfig,
+    z: &Vector<2>,
+) -> Result<Step<2>, FieldError> {
+    let field = &controller.field;
+    let dt = controller.config.dt;
+    let mut extra = Flags::default();
+    let result = match config.method {
+        Method::Sdc | Method::Sddc => return controller.step(z),
+        Method::Mm => ModulationMatrix::new(field.base, field.flow.distance).velocity(z),
+        Method::Arpf => Arpf {
+            t_safe: config.t_save,
+            ..Arpf::new(field.base, field.flow.distance)
+        }
+        .velocity(z),
+        Method::Dt => {
+            let dt_field = |flow| NaturalGradientDt {
+                base: field.base,
+                flow,
+            };
+            match dt_field(field.flow).velocity(z) {
+                Err(FieldError::BarrierReached { .. }) => {
+                    extra = Flags::FLOW_REACHED_BARRIER;
+                    let mut convex = field.flow;
+                    convex.solver = FlowSolver::Convex;
+                    dt_field(convex).velocity(z)
+                }
+                other => other,
+            }
+        }
+    };
+    let (gamma, g) = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, z);
+    let base = field.base.velocity(z)?;
+    let n = if g.norm() > 1e-12 {
+        g / g.norm()
+    } else {
+        Vector::<2>::zeros()
+    };
+    let (velocity, flags) = match result {
+        Ok(v) => (v, extra),
+        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => (
+            if n == Vector::<2>::zeros() {
+                base
+            } else {
+                base.norm() * n
+            },
+            extra.with(Flags::INSIDE_BARRIER),
+        ),
+        Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => (
+            base - base.dot(&n).min(0.0) * n,
+            extra.with(Flags::ILL_CONDITIONED),
+        ),
+        Err(e) => return Err(e),
+    };
+    Ok(Step {
+        next: z + dt * velocity,
+        velocity,
+        base_velocity: base,
+        gamma,
+        barrier: 0.0,
+        flow_evaluations: 0,
+        condition: f64::INFINITY,
+        flags,
+    })
 }
 
 /// The `(t, q)` trajectory of logged steps.
@@ -955,10 +1046,7 @@ pub fn figure(
     let title = format!(
         "{}: {}{}{} with {} SDF, {} solver, {} at ({:.1}, {:.1}) size {:.2}",
         report.shape,
-        match config.method {
-            Method::Sdc => "SDC",
-            Method::Sddc => "SDDC",
-        },
+        config.method.label(),
         if config.swept { " swept" } else { "" },
         if config.friction.is_some() {
             " + friction"

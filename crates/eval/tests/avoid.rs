@@ -261,3 +261,38 @@ fn bad_scenarios_are_errors() {
         "{mid:?}"
     );
 }
+
+#[test]
+fn the_baselines_run_through_the_same_scenario() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    for method in [Method::Mm, Method::Dt, Method::Arpf] {
+        let (r, log) =
+            avoid::run(&shape, &skill, &sdf, &config(method, SolverKind::Convex)).unwrap();
+        let name = serde_json::to_value(method).unwrap();
+        assert_eq!(log.scenario["method"], name.as_str().unwrap());
+        assert_eq!(r.pairs.len(), 3);
+        for p in &r.pairs {
+            assert!(
+                p.dmin.is_finite() && p.vm.is_finite() && p.steps > 10,
+                "{method:?}"
+            );
+        }
+        match method {
+            // MM's normal eigenvalue vanishes on the surface: it never enters.
+            Method::Mm => {
+                assert!(r.all_collision_free && r.all_reached_goal, "{:?}", r.pairs);
+                assert_eq!(r.equilibrium, [0.0, 0.0]);
+            }
+            // DT moves its equilibrium like SDC (ψ⁻¹(goal)).
+            Method::Dt => {
+                assert!(r.all_collision_free, "{:?}", r.pairs);
+                assert!(
+                    (r.equilibrium_offset_rel - 0.00255).abs() < 2e-4,
+                    "{}",
+                    r.equilibrium_offset_rel
+                );
+            }
+            _ => {}
+        }
+    }
+}
