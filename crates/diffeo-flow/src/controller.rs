@@ -128,9 +128,20 @@ where
     }
 }
 
-/// The skill's velocity without its component into the obstacle (`n` the unit normal `∇Γ/‖∇Γ‖`).
-fn away_from_obstacle<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector<N> {
+/// The fallback where no usable `J_ψ` exists: the skill's velocity without its component into
+/// the obstacle (`n` the unit normal `∇Γ/‖∇Γ‖`, or 0 where undefined).
+pub fn away_from_obstacle<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector<N> {
     base - base.dot(&n).min(0.0) * n
+}
+
+/// The fallback inside the margin: out along the unit normal at the skill's speed (the skill's
+/// velocity itself where the normal is undefined, `n = 0`).
+pub fn out_along_normal<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector<N> {
+    if n == Vector::<N>::zeros() {
+        base
+    } else {
+        base.norm() * n
+    }
 }
 
 /// The execution step of a transformed skill.
@@ -168,13 +179,7 @@ where
             Err(FieldError::InsideObstacle { .. }) => {
                 // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
                 flags.insert(Flags::INSIDE_BARRIER);
-                return self.fallback(q, flags, |base, n| {
-                    if n == Vector::<N>::zeros() {
-                        base
-                    } else {
-                        base.norm() * n
-                    }
-                });
+                return self.fallback(q, flags, out_along_normal);
             }
             Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
                 // No usable J_ψ⁻¹: keep the skill's velocity minus any approach to the obstacle.

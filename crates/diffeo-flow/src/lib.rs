@@ -30,7 +30,9 @@ mod flow;
 mod modulation;
 
 pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier, Product, Swept};
-pub use controller::{Controller, ControllerConfig, Flags, Step};
+pub use controller::{
+    Controller, ControllerConfig, Flags, Step, away_from_obstacle, out_along_normal,
+};
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
 pub use modulation::{Evaluation, Friction, Transformed, Variant};
 

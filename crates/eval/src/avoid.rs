@@ -16,6 +16,7 @@ use baselines::{Arpf, ModulationMatrix, NaturalGradientDt};
 use diffeo_flow::{
     Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
     Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, Variant,
+    away_from_obstacle, out_along_normal,
 };
 use fields::{
     ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
@@ -29,7 +30,7 @@ use crate::lasa::Shape;
 use crate::mcap_log::{LogStep, LoggedRollout, RolloutLog};
 use crate::obstacles::{ObstacleKind, SIZE};
 use crate::sdf_fit::FittedSdf;
-use crate::skill::{Extent, extent};
+use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
 
 /// Size of every shape's bounding box (larger side) in scene units.
 pub const SCENE_EXTENT: f64 = 10.0;
@@ -311,6 +312,17 @@ impl VectorField<2> for InScene<'_> {
     }
 }
 
+impl ContractiveSystem<2> for InScene<'_> {
+    fn attractor(&self) -> Vector<2> {
+        self.frame.to_scene(&self.skill.attractor())
+    }
+
+    /// Rates are per second and unchanged by a change of length unit.
+    fn claimed_rate(&self) -> Option<f64> {
+        self.skill.claimed_rate()
+    }
+}
+
 /// The field an obstacle's distance comes from, in the canonical frame (size 1).
 #[derive(Debug, Clone, PartialEq)]
 pub enum CanonicalSdf {
@@ -415,18 +427,6 @@ impl Barrier<2> for ScenarioBarrier<'_> {
 /// The modulated field of a scenario, in the scene frame.
 pub type ScenarioField<'a> =
     Transformed<2, InScene<'a>, PointRobot<Placed<'a>>, ScenarioBarrier<'a>>;
-
-/// The mean speed of a shape's demonstrations (dataset units per second).
-pub fn mean_demo_speed(shape: &Shape) -> f64 {
-    shape
-        .demos
-        .iter()
-        .map(|d| {
-            metrics::path_length(d.trajectory.states()).unwrap_or(0.0) / d.trajectory.duration()
-        })
-        .sum::<f64>()
-        / shape.demos.len().max(1) as f64
-}
 
 /// Builds the modulated field of a scenario (scene frame).
 pub fn scenario_field<'a>(
@@ -579,12 +579,7 @@ pub fn run(
             ..ControllerConfig::default()
         },
     };
-    let longest = shape
-        .demos
-        .iter()
-        .map(|d| d.trajectory.duration())
-        .fold(0.0, f64::max);
-    let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
+    let max_steps = rollout_steps(shape, config.horizon_factor);
     let stop = config.stop_speed_fraction * speed / frame.scale;
     let near = config.goal_tolerance * SCENE_EXTENT;
     // The equilibrium of the modulated field (scene frame; the goal is the origin).
@@ -628,17 +623,13 @@ pub fn run(
         };
         // Base rollout.
         let mut base = Vec::new();
-        let mut z = z0;
-        for k in 0..=max_steps {
-            let fc = in_scene
-                .velocity(&z)
-                .with_context(|| format!("skill at base step {k} of demo {}", i + 1))?;
-            let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, &z).0;
-            base.push(record(k as f64 * shape.dt, &z, &fc, &fc, gamma, Vec::new()));
-            if (fc.norm() < stop && z.norm() <= near) || k == max_steps {
-                break;
-            }
-            z += shape.dt * fc;
+        for (k, (z, fc)) in skill_alone(&in_scene, z0, shape.dt, max_steps, stop, near)
+            .with_context(|| format!("the skill alone from demo {}", i + 1))?
+            .iter()
+            .enumerate()
+        {
+            let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, z).0;
+            base.push(record(k as f64 * shape.dt, z, fc, fc, gamma, Vec::new()));
         }
         // Modulated rollout.
         let mut modulated = Vec::new();
@@ -754,16 +745,11 @@ fn method_step(
     };
     let (velocity, flags) = match result {
         Ok(v) => (v, extra),
-        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => (
-            if n == Vector::<2>::zeros() {
-                base
-            } else {
-                base.norm() * n
-            },
-            extra.with(Flags::INSIDE_BARRIER),
-        ),
+        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => {
+            (out_along_normal(base, n), extra.with(Flags::INSIDE_BARRIER))
+        }
         Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => (
-            base - base.dot(&n).min(0.0) * n,
+            away_from_obstacle(base, n),
             extra.with(Flags::ILL_CONDITIONED),
         ),
         Err(e) => return Err(e),
@@ -908,32 +894,51 @@ pub fn skill_rollout(
     config: &AvoidConfig,
 ) -> Result<Trajectory> {
     let d = shape.demos.get(demo).context("no such demonstration")?;
-    let mut x = d
+    let x0 = d
         .trajectory
         .states()
         .vector::<2>(0)
         .context("empty demonstration")?;
-    let longest = shape
-        .demos
-        .iter()
-        .map(|d| d.trajectory.duration())
-        .fold(0.0, f64::max);
-    let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
-    let stop = config.stop_speed_fraction * mean_demo_speed(shape);
-    let mut states = vec![x];
-    for _ in 0..max_steps {
-        let f = skill.velocity(&x)?;
-        if f.norm() < stop {
-            break;
-        }
-        x += shape.dt * f;
-        states.push(x);
-    }
+    let states: Vec<Vector<2>> = skill_alone(
+        skill,
+        x0,
+        shape.dt,
+        rollout_steps(shape, config.horizon_factor),
+        config.stop_speed_fraction * mean_demo_speed(shape),
+        config.goal_tolerance * extent(shape).size,
+    )?
+    .into_iter()
+    .map(|(x, _)| x)
+    .collect();
     Ok(Trajectory::uniform(
         0.0,
         shape.dt,
         Samples::from_vectors(&states)?,
     )?)
+}
+
+/// The skill alone from `x0`: explicit Euler at `dt`, stopped at rest within `near` of the
+/// skill's attractor or after `max_steps`; every state with the velocity there.
+fn skill_alone<F: ContractiveSystem<2>>(
+    f: &F,
+    x0: Vector<2>,
+    dt: f64,
+    max_steps: usize,
+    stop: f64,
+    near: f64,
+) -> Result<Vec<(Vector<2>, Vector<2>)>, FieldError> {
+    let goal = f.attractor();
+    let mut out = Vec::new();
+    let mut x = x0;
+    for k in 0..=max_steps {
+        let v = f.velocity(&x)?;
+        out.push((x, v));
+        if (v.norm() < stop && (x - goal).norm() <= near) || k == max_steps {
+            break;
+        }
+        x += dt * v;
+    }
+    Ok(out)
 }
 
 /// The default obstacle centre: half-way (by arc length) along the skill's rollout from

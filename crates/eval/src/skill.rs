@@ -74,6 +74,29 @@ pub fn extent(shape: &Shape) -> Extent {
     }
 }
 
+/// The mean speed of a shape's demonstrations (dataset units per second).
+pub fn mean_demo_speed(shape: &Shape) -> f64 {
+    shape
+        .demos
+        .iter()
+        .map(|d| {
+            metrics::path_length(d.trajectory.states()).unwrap_or(0.0) / d.trajectory.duration()
+        })
+        .sum::<f64>()
+        / shape.demos.len().max(1) as f64
+}
+
+/// Steps of a rollout that lasts `horizon_factor` × the longest demonstration, at the
+/// demonstrations' mean sample interval.
+pub fn rollout_steps(shape: &Shape, horizon_factor: f64) -> usize {
+    let longest = shape
+        .demos
+        .iter()
+        .map(|d| d.trajectory.duration())
+        .fold(0.0, f64::max);
+    (horizon_factor * longest / shape.dt).ceil() as usize
+}
+
 /// Mean DTW distance per demonstration point, relative to the extent.
 fn dtw_rel(a: &Samples, demo: &Samples, size: f64) -> Result<f64> {
     Ok(metrics::dtw(a, demo)? / demo.len() as f64 / size)
@@ -287,20 +310,8 @@ pub fn run(
     let model = Ncds::<2>::new(&weights)?;
     let ext = extent(shape);
     let spread = demo_spread(shape, &ext)?;
-    let demo_speed = shape
-        .demos
-        .iter()
-        .map(|d| {
-            metrics::path_length(d.trajectory.states()).unwrap_or(0.0) / d.trajectory.duration()
-        })
-        .sum::<f64>()
-        / shape.demos.len() as f64;
-    let longest = shape
-        .demos
-        .iter()
-        .map(|d| d.trajectory.duration())
-        .fold(0.0, f64::max);
-    let max_steps = (config.horizon_factor * longest / shape.dt).ceil() as usize;
+    let demo_speed = mean_demo_speed(shape);
+    let max_steps = rollout_steps(shape, config.horizon_factor);
     let roll_cfg = IntegrateConfig {
         dt: shape.dt,
         max_steps,
