@@ -310,8 +310,6 @@ pub fn contours_svg(
     rdf: &RobotSdf,
     q: &Vector<ARM_JOINTS>,
 ) -> Result<()> {
-    use anyhow::anyhow;
-    use plotters::prelude::*;
     let poses = panda.forward_kinematics(q);
     let learned = Plane {
         y0: 0.0,
@@ -326,45 +324,15 @@ pub fn contours_svg(
         upper: Vector2::new(1.0, 1.3),
         resolution: 141,
     };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (640, 640)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "Panda RDF in the plane y = 0 (red: learned, black: meshes)",
-                ("sans-serif", 16),
-            )
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(40)
-            .build_cartesian_2d(grid.lower.x..grid.upper.x, grid.lower.y..grid.upper.y)
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x [m]")
-            .y_desc("z [m]")
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        for level in [0.0, 0.02, 0.05, 0.1, 0.2] {
-            let width = if level == 0.0 { 2 } else { 1 };
-            let fields: [(&dyn DistanceField<2>, RGBColor); 2] = [(&exact, BLACK), (&learned, RED)];
-            for (field, colour) in fields {
-                for line in metrics::sdf::level_set(&field, &grid, level)? {
-                    chart
-                        .draw_series(LineSeries::new(
-                            line.iter().map(|p| (p.x, p.y)),
-                            colour.stroke_width(width),
-                        ))
-                        .map_err(|e| anyhow!("{e}"))?;
-                }
-            }
-        }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    crate::files::write_atomic(path, svg.as_bytes())?;
-    Ok(())
+    crate::plot::contours_svg(
+        path,
+        "Panda RDF in the plane y = 0 (red: learned, black: meshes)",
+        &learned,
+        &exact,
+        &grid,
+        &[0.0, 0.02, 0.05, 0.1, 0.2],
+        Some(("x [m]", "z [m]")),
+    )
 }
 
 /// The Panda's "ready" configuration.

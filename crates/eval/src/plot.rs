@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
-use fields::{Trajectory, Vector, VectorField};
+use fields::{DistanceField, Trajectory, Vector, VectorField};
+use metrics::sdf::{Grid2, level_set};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
@@ -255,6 +256,53 @@ pub fn avoid_svg<F: VectorField<2>>(path: &Path, field: &F, fig: &AvoidFigure<'_
                 .map_err(|x| e(&x))?;
         }
         root.present().map_err(|x| e(&x))?;
+    }
+    crate::files::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
+
+/// Learned (red) against true (black) level sets of two 2-D fields at `levels` over `grid`
+/// (the zero level thicker), as a 640 × 640 SVG with optional axis names.
+pub fn contours_svg(
+    path: &Path,
+    title: &str,
+    learned: &dyn DistanceField<2>,
+    truth: &dyn DistanceField<2>,
+    grid: &Grid2,
+    levels: &[f64],
+    axes: Option<(&str, &str)>,
+) -> Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(40)
+            .build_cartesian_2d(grid.lower.x..grid.upper.x, grid.lower.y..grid.upper.y)
+            .map_err(|e| anyhow!("{e}"))?;
+        let mut mesh = chart.configure_mesh();
+        mesh.disable_mesh();
+        if let Some((x, y)) = axes {
+            mesh.x_desc(x).y_desc(y);
+        }
+        mesh.draw().map_err(|e| anyhow!("{e}"))?;
+        for &level in levels {
+            let width = if level == 0.0 { 3 } else { 1 };
+            for (field, colour) in [(truth, BLACK), (learned, RED)] {
+                for line in level_set(&field, grid, level)? {
+                    chart
+                        .draw_series(LineSeries::new(
+                            line.iter().map(|p| (p.x, p.y)),
+                            colour.stroke_width(width),
+                        ))
+                        .map_err(|e| anyhow!("{e}"))?;
+                }
+            }
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
     }
     crate::files::write_atomic(path, svg.as_bytes())?;
     Ok(())

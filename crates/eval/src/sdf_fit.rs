@@ -7,9 +7,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
 use fields::{DistanceField, DistanceFieldHessian, Matrix, Shape2};
-use metrics::sdf::{Grid2, level_set, sdf_errors, zero_set_hausdorff};
+use metrics::sdf::{Grid2, sdf_errors, zero_set_hausdorff};
 use nalgebra::Vector2;
-use plotters::prelude::*;
 use sdf_bp::{BernsteinSdf, FitConfig};
 use serde::{Deserialize, Serialize};
 
@@ -198,44 +197,15 @@ pub fn contours_svg(
         resolution: 201,
         ..contour_grid()
     };
-    let levels = [-0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (640, 640)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(40)
-            .build_cartesian_2d(
-                DOMAIN_LOWER[0]..DOMAIN_UPPER[0],
-                DOMAIN_LOWER[1]..DOMAIN_UPPER[1],
-            )
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        for level in levels {
-            let width = if level == 0.0 { 3 } else { 1 };
-            let fields: [(&dyn DistanceField<2>, RGBColor); 2] = [(truth, BLACK), (learned, RED)];
-            for (field, colour) in fields {
-                for line in level_set(&field, &grid, level)? {
-                    chart
-                        .draw_series(LineSeries::new(
-                            line.iter().map(|p| (p.x, p.y)),
-                            colour.stroke_width(width),
-                        ))
-                        .map_err(|e| anyhow!("{e}"))?;
-                }
-            }
-        }
-        root.present().map_err(|e| anyhow!("{e}"))?;
-    }
-    crate::files::write_atomic(path, svg.as_bytes())?;
-    Ok(())
+    crate::plot::contours_svg(
+        path,
+        title,
+        learned,
+        truth,
+        &grid,
+        &[-0.2, -0.1, 0.0, 0.1, 0.2, 0.3],
+        None,
+    )
 }
 
 /// One Markdown row per report: obstacle, kind, fit time, errors in % of the obstacle size.
