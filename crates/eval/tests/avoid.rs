@@ -254,6 +254,39 @@ fn bad_scenarios_are_errors() {
     let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
     assert!(format!("{err}").contains("support"), "{err}");
     assert!(avoid::canonical(SdfKind::Bp, ObstacleKind::Arc, None).is_err());
+    for (bad, needle) in [
+        (
+            AvoidConfig {
+                friction: Some(0.0),
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "friction",
+        ),
+        (
+            AvoidConfig {
+                flow_steps: 0,
+                ..config(Method::Sdc, SolverKind::Euler)
+            },
+            "step",
+        ),
+        (
+            AvoidConfig {
+                center: [f64::NAN, 0.0],
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "centre",
+        ),
+        (
+            AvoidConfig {
+                goal_tolerance: 0.0,
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "tolerance",
+        ),
+    ] {
+        let err = bad.validate().unwrap_err();
+        assert!(format!("{err}").contains(needle), "{err}");
+    }
     let d = &shape.demos[1].trajectory;
     let mid = avoid::point_along(d, 0.5).unwrap();
     assert!(

@@ -45,3 +45,28 @@ fn link_poses_equal_pinocchio_to_1e_9() {
     eprintln!("largest difference from Pinocchio: {worst:e}");
     assert!(worst < 1e-9, "largest difference {worst}");
 }
+
+#[test]
+fn loading_a_robot_field_names_what_is_missing() {
+    let panda = Panda::new();
+    let meshes = kinematics_panda::RobotMeshes::new(&panda).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let err = eval::panda::load(tmp.path(), &panda, &meshes).unwrap_err();
+    assert!(format!("{err:#}").contains("panda_link0"), "{err:#}");
+    // A 2-D model where a link's 3-D field should be.
+    let field =
+        sdf_bp::BernsteinSdf::<2>::new(2, [0.0, 0.0].into(), [1.0, 1.0].into(), vec![0.0; 4])
+            .unwrap();
+    eval::sdf_file::save_bernstein(
+        &tmp.path().join("panda_link0"),
+        &field,
+        None,
+        Default::default(),
+    )
+    .unwrap();
+    let err = eval::panda::load(tmp.path(), &panda, &meshes).unwrap_err();
+    assert!(
+        format!("{err:#}").contains("not a 3-D Bernstein field"),
+        "{err:#}"
+    );
+}

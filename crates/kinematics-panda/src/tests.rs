@@ -543,6 +543,13 @@ mod rdf {
             rdf.cloud_query(p, &p.forward_kinematics(&ready()), &[])
                 .is_none()
         );
+        assert!(matches!(
+            RobotSdf::from_links(Vec::new()),
+            Err(PandaError::Fit(_))
+        ));
+        // Rebuilding from the fitted links gives the same field (and the same bounds).
+        let again = RobotSdf::from_links(rdf.links().to_vec()).unwrap();
+        assert_eq!(&again, rdf);
     }
 
     #[test]
