@@ -1,6 +1,6 @@
 //! The diffeomorphic transform with the natural-gradient pullback (Zhi et al., method.md (36)).
 
-use diffeo_flow::{Barrier, SdfFlow};
+use diffeo_flow::{Barrier, SdfFlow, solve_velocity};
 use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
@@ -30,15 +30,6 @@ where
         let r = self.flow.flow(y)?;
         let f = self.base.velocity(&r.point)?;
         let g = r.jacobian.transpose() * r.jacobian;
-        let v = g.lu().solve(&f).ok_or(FieldError::Singular {
-            what: "natural-gradient metric",
-        })?;
-        if v.iter().all(|x| x.is_finite()) {
-            Ok(v)
-        } else {
-            Err(FieldError::NonFiniteOutput {
-                what: "DT velocity",
-            })
-        }
+        solve_velocity(&g, &f, "natural-gradient metric", "DT velocity")
     }
 }

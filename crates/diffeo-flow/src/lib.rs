@@ -34,7 +34,7 @@ pub use controller::{
     Controller, ControllerConfig, Flags, Step, away_from_obstacle, out_along_normal,
 };
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
-pub use modulation::{Evaluation, Friction, Transformed, Variant};
+pub use modulation::{Evaluation, Friction, Transformed, Variant, solve_velocity};
 
 #[cfg(test)]
 mod tests;

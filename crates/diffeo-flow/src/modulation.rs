@@ -40,19 +40,25 @@ impl Friction {
     }
 }
 
-fn solve<const N: usize>(j: &Matrix<N>, f: &Vector<N>) -> Result<Vector<N>, FieldError>
+/// `A v = f` by LU (never an explicit inverse): `Singular { what: matrix }` if `A` is singular,
+/// `NonFiniteOutput { what: output }` if `v` is not finite.
+pub fn solve_velocity<const N: usize>(
+    a: &Matrix<N>,
+    f: &Vector<N>,
+    matrix: &'static str,
+    output: &'static str,
+) -> Result<Vector<N>, FieldError>
 where
     Const<N>: DimMin<Const<N>, Output = Const<N>>,
 {
-    let v = j.lu().solve(f).ok_or(FieldError::Singular {
-        what: "flow Jacobian",
-    })?;
+    let v = a
+        .lu()
+        .solve(f)
+        .ok_or(FieldError::Singular { what: matrix })?;
     if v.iter().all(|x| x.is_finite()) {
         Ok(v)
     } else {
-        Err(FieldError::NonFiniteOutput {
-            what: "modulated velocity",
-        })
+        Err(FieldError::NonFiniteOutput { what: output })
     }
 }
 
@@ -123,7 +129,12 @@ where
             Variant::Sddc => base_at_state,
             Variant::Sdc => self.base.velocity(&r.point)?,
         };
-        let mut velocity = solve(&r.jacobian, &base_velocity)?;
+        let mut velocity = solve_velocity(
+            &r.jacobian,
+            &base_velocity,
+            "flow Jacobian",
+            "modulated velocity",
+        )?;
         let gamma = r.start.value;
         if let Some(friction) = &self.friction {
             velocity = friction.apply(gamma, &base_at_state, &velocity);
