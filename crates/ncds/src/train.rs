@@ -236,12 +236,12 @@ impl Graph {
         let mut h = c;
         let last = p.weights.len() - 1;
         for (l, (w, bias)) in p.weights.iter().zip(&p.biases).enumerate() {
-            h = h
-                .matmul(&w.as_tensor().t()?)?
-                .broadcast_add(bias.as_tensor())?;
-            if l < last {
-                h = h.apply_op1(crate::tanh_op::Tanh)?;
-            }
+            let z = h.matmul(&w.as_tensor().t()?)?;
+            h = if l < last {
+                z.apply_op2(bias.as_tensor(), crate::tanh_op::BiasTanh)?
+            } else {
+                z.broadcast_add(bias.as_tensor())?
+            };
         }
         let g = h.reshape((b, self.k, d, d))?;
         let q = x.reshape((b, 1, 1, d))?;
