@@ -22,6 +22,9 @@ pub enum MethodArg {
     Arpf,
     /// Baseline: diffeomorphic transform, natural-gradient pullback (36).
     Dt,
+    /// Baseline: the diffeomorphic transform on a Hilbert map, as in the original (= dt with
+    /// --sdf hm).
+    DtHm,
 }
 
 /// Distance field on the command line.
@@ -33,6 +36,9 @@ pub enum SdfArg {
     Bp,
     /// Neural network fit (cached).
     Mlp,
+    /// Hilbert map: occupancy by logistic regression on RBF features, used as the margin
+    /// 1 − 2p (fitted on the fly).
+    Hm,
 }
 
 /// Flow solver on the command line.
@@ -81,10 +87,13 @@ fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
 pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let shape = data.load(&a.shape)?;
     let obstacle = eval::sdf_fit::obstacle(&a.obstacle)?;
-    let sdf = match a.sdf {
-        SdfArg::Gp => SdfKind::Gp,
-        SdfArg::Bp => SdfKind::Bp,
-        SdfArg::Mlp => SdfKind::Mlp,
+    let sdf = match (a.method, a.sdf) {
+        (MethodArg::DtHm, SdfArg::Gp | SdfArg::Hm) => SdfKind::Hm,
+        (MethodArg::DtHm, _) => bail!("--method dt-hm runs on the Hilbert map: drop --sdf"),
+        (_, SdfArg::Gp) => SdfKind::Gp,
+        (_, SdfArg::Bp) => SdfKind::Bp,
+        (_, SdfArg::Mlp) => SdfKind::Mlp,
+        (_, SdfArg::Hm) => SdfKind::Hm,
     };
     // The scenario.
     let ext = eval::skill::extent(&shape);
@@ -99,7 +108,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         MethodArg::Sddc => Method::Sddc,
         MethodArg::Mm => Method::Mm,
         MethodArg::Arpf => Method::Arpf,
-        MethodArg::Dt => Method::Dt,
+        MethodArg::Dt | MethodArg::DtHm => Method::Dt,
     };
     let mut config = AvoidConfig::new(obstacle, center, a.size.unwrap_or(0.2 * ext.size), method);
     config.swept = a.swept;
@@ -143,7 +152,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     );
     // The distance field.
     let fitted = match sdf {
-        SdfKind::Gp => None,
+        SdfKind::Gp | SdfKind::Hm => None,
         SdfKind::Bp | SdfKind::Mlp => {
             let spec = if sdf == SdfKind::Bp {
                 SdfSpec::Bp(BpSettings::default())
@@ -171,7 +180,23 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
             Some(field)
         }
     };
-    let learned = avoid::canonical(sdf, obstacle, fitted)?;
+    let learned = if sdf == SdfKind::Hm {
+        let (map, r) = eval::sdf_fit::fit_hilbert(obstacle)?;
+        eprintln!(
+            "Hilbert map of the {}: {} centres, {} Newton steps{}, {:.2} s; held-out grid {:.2} % right, near the surface {:.2} %, boundary Hausdorff {:.4}",
+            obstacle.name(),
+            r.centres,
+            r.iterations,
+            if r.converged { "" } else { " (not converged)" },
+            r.fit_seconds,
+            100.0 * r.grid_accuracy,
+            100.0 * r.band_accuracy,
+            r.hausdorff
+        );
+        avoid::CanonicalSdf::Occupancy(map)
+    } else {
+        avoid::canonical(sdf, obstacle, fitted)?
+    };
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;
     }

@@ -103,6 +103,18 @@ enum Cmd {
         /// Lower bound of every ε_i (normalised units per demonstration step).
         #[arg(long, default_value_t = ncds::TrainConfig::default().eps_floor)]
         eps_floor: f64,
+        /// Weight of L_noise (paper: 1).
+        #[arg(long, default_value_t = ncds::TrainConfig::default().beta_noise)]
+        beta_noise: f64,
+        /// Hidden layer widths of the Jacobian network (paper: 100,100).
+        #[arg(long, value_delimiter = ',', default_values_t = ncds::TrainConfig::default().hidden)]
+        hidden: Vec<usize>,
+        /// Gauss–Legendre nodes of the line integral.
+        #[arg(long, default_value_t = ncds::TrainConfig::default().quadrature_nodes)]
+        nodes: usize,
+        /// Multiply the learning rate by 0.1 every N epochs (paper: 250).
+        #[arg(long, default_value_t = ncds::TrainConfig::default().decay_every)]
+        decay_every: usize,
         /// Output directory: DIR/<shape>/{model.json, model.safetensors, report.json, reproductions.csv, field.svg}.
         #[arg(long)]
         out: PathBuf,
@@ -132,7 +144,7 @@ enum Cmd {
         /// default 0.2 × the shape's extent, i.e. a circle of radius 0.1 × extent).
         #[arg(long)]
         size: Option<f64>,
-        /// Method: the SDT (sdc, sddc) or a baseline (mm, arpf, dt).
+        /// Method: the SDT (sdc, sddc) or a baseline (mm, arpf, dt, dt-hm).
         #[arg(long, value_enum, default_value = "sdc")]
         method: avoid::MethodArg,
         /// Multiply the barrier by the swept factor (20)/(21).
@@ -465,6 +477,10 @@ fn main() -> Result<()> {
             batch_size,
             noise_std,
             eps_floor,
+            beta_noise,
+            hidden,
+            nodes,
+            decay_every,
             out,
         } => {
             let data = lasa(&source)?;
@@ -480,6 +496,10 @@ fn main() -> Result<()> {
                     batch_size,
                     noise_std,
                     eps_floor,
+                    beta_noise,
+                    hidden,
+                    quadrature_nodes: nodes,
+                    decay_every,
                     ..Default::default()
                 },
                 ..Default::default()

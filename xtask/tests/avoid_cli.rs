@@ -81,6 +81,7 @@ fn bad_options_are_named_in_the_error() {
         (vec!["--at", "1"], "--at"),
         (vec!["--obstacle", "hexagon"], "hexagon"),
         (vec!["--support", "0.05,2"], "support"),
+        (vec!["--method", "dt-hm", "--sdf", "bp"], "dt-hm"),
     ] {
         let mut args = vec!["avoid", "--epochs", "1", "--out", out.to_str().unwrap()];
         args.extend(bad);

@@ -5,7 +5,9 @@
 //! [`ModulationMatrix`] (Huber et al., (34)) scales the skill's velocity along and across the
 //! obstacle's normal; [`Arpf`] (37)-(38) subtracts the gradient of a repulsive potential;
 //! [`NaturalGradientDt`] (36) is the diffeomorphic transform with the natural-gradient pullback
-//! `ẏ = (J_ψᵀJ_ψ)⁻¹ f_c(ψ(y))` over `diffeo-flow`'s ψ.
+//! `ẏ = (J_ψᵀJ_ψ)⁻¹ f_c(ψ(y))` over `diffeo-flow`'s ψ. [`HilbertMap`] is the occupancy model
+//! of the original DT (logistic regression on RBF features); as a field it gives the
+//! free-space margin `1 − 2p`, so the same flow and DT run on it.
 //!
 //! ```
 //! use baselines::{Arpf, ModulationMatrix};
@@ -24,10 +26,12 @@
 
 mod arpf;
 mod dt;
+mod hilbert;
 mod mm;
 
 pub use arpf::Arpf;
 pub use dt::NaturalGradientDt;
+pub use hilbert::{FitSummary, HilbertConfig, HilbertError, HilbertMap};
 pub use mm::ModulationMatrix;
 
 #[cfg(test)]

@@ -74,6 +74,8 @@ pub enum SdfKind {
     Bp,
     /// Neural network fit.
     Mlp,
+    /// Hilbert map (occupancy, the original DT's model; fitted on the fly).
+    Hm,
 }
 
 impl SdfKind {
@@ -83,6 +85,7 @@ impl SdfKind {
             Self::Gp => "gp",
             Self::Bp => "bp",
             Self::Mlp => "mlp",
+            Self::Hm => "hm",
         }
     }
 }
@@ -330,6 +333,8 @@ pub enum CanonicalSdf {
     Exact(Shape2),
     /// A learned fit.
     Fitted(FittedSdf),
+    /// A Hilbert map's free-space margin `1 − 2p` (not a distance; the original DT's field).
+    Occupancy(baselines::HilbertMap<2>),
 }
 
 impl DistanceField<2> for CanonicalSdf {
@@ -337,6 +342,7 @@ impl DistanceField<2> for CanonicalSdf {
         match self {
             Self::Exact(f) => f.distance_and_gradient(p),
             Self::Fitted(f) => f.distance_and_gradient(p),
+            Self::Occupancy(f) => f.distance_and_gradient(p),
         }
     }
 }
@@ -346,6 +352,7 @@ impl DistanceFieldHessian<2> for CanonicalSdf {
         match self {
             Self::Exact(f) => f.distance_gradient_hessian(p),
             Self::Fitted(f) => f.distance_gradient_hessian(p),
+            Self::Occupancy(f) => f.distance_gradient_hessian(p),
         }
     }
 }
@@ -955,6 +962,9 @@ pub fn canonical(
 ) -> Result<CanonicalSdf> {
     match (kind, fitted) {
         (SdfKind::Gp, _) => Ok(CanonicalSdf::Exact(obstacle.shape())),
+        (SdfKind::Hm, _) => Ok(CanonicalSdf::Occupancy(
+            crate::sdf_fit::fit_hilbert(obstacle)?.0,
+        )),
         (_, Some(f)) => Ok(CanonicalSdf::Fitted(f)),
         (k, None) => bail!(
             "the {} field of the {} needs a fitted model",

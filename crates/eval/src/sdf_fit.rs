@@ -463,3 +463,79 @@ pub fn fit_or_load(
         .with_context(|| format!("writing {}", report_path.display()))?;
     Ok((field, report))
 }
+
+/// RBF centres per axis of the benchmark Hilbert maps (a grid over the fitting domain).
+pub const HM_CENTRES_PER_AXIS: usize = 20;
+/// Training grid points per axis of the benchmark Hilbert maps.
+pub const HM_GRID_PER_AXIS: usize = 100;
+/// Held-out grid points per axis for the accuracy of a Hilbert map (offset from the training
+/// grid, so no point is a training point).
+pub const HM_TEST_PER_AXIS: usize = 201;
+
+/// What the Hilbert map of one obstacle achieved (lengths in the obstacle's unit, size 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HilbertReport {
+    /// The obstacle.
+    pub obstacle: ObstacleKind,
+    /// RBF centres.
+    pub centres: usize,
+    /// Labelled training points (occupied where the exact distance is negative).
+    pub training_points: usize,
+    /// Newton iterations of the fit, and whether it converged.
+    pub iterations: usize,
+    /// See `iterations`.
+    pub converged: bool,
+    /// Wall-clock seconds of the fit.
+    pub fit_seconds: f64,
+    /// Fraction of a held-out grid over the domain classified right (`p > ½` ⇔ inside).
+    pub grid_accuracy: f64,
+    /// The same on the seeded near-surface validation points (`|Γ| < 0.1`), the hard part.
+    pub band_accuracy: f64,
+    /// Hausdorff distance between the decision boundary `p = ½` and the true surface.
+    pub hausdorff: f64,
+}
+
+/// Fits the Hilbert map of a benchmark obstacle in its canonical frame (labels from the exact
+/// primitive's sign on a [`HM_GRID_PER_AXIS`]² grid, [`HM_CENTRES_PER_AXIS`]² centres, the
+/// `baselines` defaults otherwise) and measures it. Deterministic, ≈ 1 s: not cached.
+pub fn fit_hilbert(obstacle: ObstacleKind) -> Result<(baselines::HilbertMap<2>, HilbertReport)> {
+    let truth = obstacle.shape();
+    let grid = crate::obstacles::training_grid(&truth, HM_GRID_PER_AXIS);
+    let occupied: Vec<bool> = grid.values.iter().map(|v| *v < 0.0).collect();
+    let config = baselines::HilbertConfig {
+        centres_per_axis: HM_CENTRES_PER_AXIS,
+        ..baselines::HilbertConfig::over(Vector2::from(DOMAIN_LOWER), Vector2::from(DOMAIN_UPPER))
+    };
+    let start = Instant::now();
+    let (map, fit) = baselines::HilbertMap::fit(&grid.points, &occupied, &config)
+        .with_context(|| format!("fitting the Hilbert map of the {}", obstacle.name()))?;
+    let fit_seconds = start.elapsed().as_secs_f64();
+    let right = |pts: &[Vector2<f64>]| {
+        let ok = pts
+            .iter()
+            .filter(|p| (map.occupancy(p) > 0.5) == (truth.distance(p) < 0.0))
+            .count();
+        ok as f64 / pts.len().max(1) as f64
+    };
+    let (lo, hi) = (Vector2::from(DOMAIN_LOWER), Vector2::from(DOMAIN_UPPER));
+    let k = HM_TEST_PER_AXIS;
+    let held_out: Vec<Vector2<f64>> = (0..k * k)
+        .map(|i| {
+            let t = Vector2::new((i % k) as f64 + 0.5, (i / k) as f64 + 0.5) / k as f64;
+            lo + (hi - lo).component_mul(&t)
+        })
+        .collect();
+    let near = validation_set(&truth, 0, VALIDATION_NEAR, VALIDATION_SEED);
+    let report = HilbertReport {
+        obstacle,
+        centres: map.centres(),
+        training_points: grid.len(),
+        iterations: fit.iterations,
+        converged: fit.converged,
+        fit_seconds,
+        grid_accuracy: right(&held_out),
+        band_accuracy: right(&near.points),
+        hausdorff: zero_set_hausdorff(&map, &truth, &contour_grid())?,
+    };
+    Ok((map, report))
+}

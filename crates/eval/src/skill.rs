@@ -121,8 +121,9 @@ pub fn cache_key(shape: &Shape, config: &TrainConfig) -> String {
     let mut h = Sha256::new();
     h.update(
         format!(
-            "sdt-ncds v{} {:?} {}",
+            "sdt-ncds v{} trainer {} {:?} {}",
             crate::model_file::VERSION,
+            ncds::TRAINER_REVISION,
             config,
             shape.name
         )

@@ -329,3 +329,24 @@ fn the_baselines_run_through_the_same_scenario() {
         }
     }
 }
+
+#[test]
+fn dt_on_the_hilbert_map_avoids_the_circle() {
+    // The original DT setting: the flow driven by the Hilbert map's margin 1 − 2p. The map is
+    // not a distance, so collisions are judged by the exact circle as always.
+    let (shape, skill) = (shape(), skill());
+    let hm = avoid::canonical(SdfKind::Hm, ObstacleKind::Circle, None).unwrap();
+    assert!(matches!(hm, CanonicalSdf::Occupancy(_)));
+    let mut cfg = config(Method::Dt, SolverKind::Convex);
+    cfg.sdf = SdfKind::Hm;
+    let (r, log) = avoid::run(&shape, &skill, &hm, &cfg).unwrap();
+    assert_eq!(log.scenario["sdf"], "hm");
+    assert!(r.all_collision_free, "{:?}", r.pairs);
+    assert!(r.all_reached_goal, "{:?}", r.pairs);
+    // The margin's gradient decays away from the obstacle: the equilibrium hardly moves.
+    assert!(
+        r.equilibrium_offset_rel < 1e-4,
+        "{}",
+        r.equilibrium_offset_rel
+    );
+}

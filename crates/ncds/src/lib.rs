@@ -31,4 +31,6 @@ mod train;
 pub use error::NcdsError;
 pub use model::{LANES, Layer, MAX_NODES, MAX_WIDTH, Ncds, NcdsWeights, Normalisation};
 pub use quadrature::gauss_legendre_unit;
-pub use train::{TrainConfig, TrainReport, TrainingSet, reference_forward, train};
+pub use train::{
+    TRAINER_REVISION, TrainConfig, TrainReport, TrainingSet, reference_forward, train,
+};

@@ -14,6 +14,11 @@ use crate::error::NcdsError;
 use crate::model::{Layer, NcdsWeights, Normalisation};
 use crate::quadrature::gauss_legendre_unit;
 
+/// Changes whenever the trainer's arithmetic changes (not its settings, which
+/// [`TrainConfig`] carries): caches of trained models include it in their key, so a model is
+/// never reused across trainers that would not reproduce it. 2: the fused f32 bias-tanh.
+pub const TRAINER_REVISION: u32 = 2;
+
 /// Training settings (defaults: the paper's, see `docs/decisions/` for the choices it leaves open).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {
