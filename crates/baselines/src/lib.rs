@@ -3,7 +3,7 @@
 //! a `fields::VectorField`, so runners and metrics treat every method alike.
 //!
 //! [`ModulationMatrix`] (Huber et al., (34)) scales the skill's velocity along and across the
-//! obstacle's normal; [`Arpf`] (37)-(38) subtracts the gradient of a repulsive potential;
+//! obstacle's normal, [`MultiModulation`] combines several obstacles by distance weights; [`Arpf`] (37)-(38) subtracts the gradient of a repulsive potential;
 //! [`NaturalGradientDt`] (36) is the diffeomorphic transform with the natural-gradient pullback
 //! `ẏ = (J_ψᵀJ_ψ)⁻¹ f_c(ψ(y))` over `diffeo-flow`'s ψ. [`HilbertMap`] is the occupancy model
 //! of the original DT (logistic regression on RBF features); as a field it gives the
@@ -32,7 +32,7 @@ mod mm;
 pub use arpf::Arpf;
 pub use dt::NaturalGradientDt;
 pub use hilbert::{FitSummary, HilbertConfig, HilbertError, HilbertMap};
-pub use mm::ModulationMatrix;
+pub use mm::{MAX_OBSTACLES, ModulationMatrix, MultiModulation};
 
 #[cfg(test)]
 mod tests;

@@ -67,3 +67,103 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
         Ok(ln * fn_ * n + lt * (f - fn_ * n))
     }
 }
+
+/// The most obstacles a [`MultiModulation`] combines (their distances are kept on the stack).
+pub const MAX_OBSTACLES: usize = 16;
+
+/// The modulation of several obstacles by the distance-weighted product of the original
+/// (Khansari-Zadeh and Billard): `M = Π_k M_k`, each `M_k` as in [`ModulationMatrix`] but with
+/// `1/Γ_M,k^{1/ρ}` scaled by the weight
+///
+/// `ω_k = Π_{i≠k} (Γ_M,i − 1) / ((Γ_M,k − 1) + (Γ_M,i − 1))`,
+///
+/// which is 1 on obstacle `k`'s surface and 0 on every other's, so next to one obstacle its own
+/// modulation acts alone (impenetrable as for one obstacle) and the others' are the identity.
+/// With one obstacle it is [`ModulationMatrix`] exactly. The factors apply in the obstacles'
+/// order, each with the no-tail rule on the velocity it receives; where a point touches two
+/// surfaces at once both weights are 1. Inside any obstacle: `InsideObstacle`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiModulation<F, G> {
+    /// The skill.
+    pub base: F,
+    /// The obstacles' distances (at most [`MAX_OBSTACLES`]).
+    pub obstacles: Vec<G>,
+    /// Reactivity `ρ` (default 1).
+    pub reactivity: f64,
+    /// Power `p` (default 1).
+    pub power: f64,
+}
+
+impl<F, G> MultiModulation<F, G> {
+    /// With `ρ = p = 1`.
+    pub fn new(base: F, obstacles: Vec<G>) -> Self {
+        Self {
+            base,
+            obstacles,
+            reactivity: 1.0,
+            power: 1.0,
+        }
+    }
+
+    /// The weights `ω_k` for the values `Γ_M,k − 1` (all `≥ 0`), written into `out`.
+    pub fn weights(excess: &[f64], out: &mut [f64]) {
+        for (k, w) in out.iter_mut().enumerate().take(excess.len()) {
+            *w = 1.0;
+            for (i, &e) in excess.iter().enumerate() {
+                if i == k {
+                    continue;
+                }
+                let den = excess[k] + e;
+                // Both on their surfaces: no preference (0/0 taken as 1).
+                *w *= if den > 0.0 { e / den } else { 1.0 };
+            }
+        }
+    }
+}
+
+impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N>
+    for MultiModulation<F, G>
+{
+    fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
+        let k = self.obstacles.len();
+        if k > MAX_OBSTACLES {
+            return Err(FieldError::TooMany {
+                what: "obstacles of the modulation",
+                found: k,
+                max: MAX_OBSTACLES,
+            });
+        }
+        let mut f = self.base.velocity(q)?;
+        let mut gm = [0.0; MAX_OBSTACLES];
+        let mut normals = [Vector::<N>::zeros(); MAX_OBSTACLES];
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let (gamma, g) = o.distance_and_gradient(q);
+            if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
+                return Err(FieldError::NonFiniteOutput { what: "distance" });
+            }
+            if gamma <= 0.0 {
+                return Err(FieldError::InsideObstacle { distance: gamma });
+            }
+            let gn = g.norm();
+            normals[i] = if gn < 1e-12 { Vector::zeros() } else { g / gn };
+            gm[i] = (gamma + 1.0).powf(2.0 * self.power);
+        }
+        let mut excess = [0.0; MAX_OBSTACLES];
+        for i in 0..k {
+            excess[i] = gm[i] - 1.0;
+        }
+        let mut w = [0.0; MAX_OBSTACLES];
+        Self::weights(&excess[..k], &mut w[..k]);
+        for i in 0..k {
+            let n = normals[i];
+            if n == Vector::<N>::zeros() {
+                continue;
+            }
+            let s = w[i] / gm[i].powf(1.0 / self.reactivity);
+            let fn_ = f.dot(&n);
+            let ln = if fn_ > 0.0 { 1.0 } else { 1.0 - s };
+            f = ln * fn_ * n + (1.0 + s) * (f - fn_ * n);
+        }
+        Ok(f)
+    }
+}

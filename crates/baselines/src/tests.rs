@@ -8,7 +8,7 @@ use fields::{
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
-use crate::{Arpf, ModulationMatrix, NaturalGradientDt};
+use crate::{Arpf, MAX_OBSTACLES, ModulationMatrix, MultiModulation, NaturalGradientDt};
 
 fn circle() -> PointRobot<Circle> {
     PointRobot(Circle::new(Vector2::zeros(), 0.5).unwrap())
@@ -208,4 +208,99 @@ fn arpf_breaks_contraction_next_to_a_curved_obstacle() {
         );
         assert_eq!(lmax > 0.0, expect_positive, "u = {u}: λmax = {lmax}");
     }
+}
+
+fn second_circle() -> PointRobot<Circle> {
+    PointRobot(Circle::new(Vector2::new(1.1, 0.9), 0.35).unwrap())
+}
+
+proptest! {
+    #[test]
+    fn with_one_obstacle_the_weighted_product_is_the_single_modulation(
+        x in -2.5..2.5f64, y in -2.5..2.5f64,
+    ) {
+        let q = Vector2::new(x, y);
+        prop_assume!(q.norm() > 0.51);
+        let one = ModulationMatrix::new(skill(), circle()).velocity(&q).unwrap();
+        let multi = MultiModulation::new(skill(), vec![circle()]).velocity(&q).unwrap();
+        prop_assert!((one - multi).norm() <= 1e-14 * (1.0 + one.norm()));
+    }
+
+    #[test]
+    fn the_weights_pick_the_touched_obstacle_and_sum_to_one_for_two(
+        a in 0.0..5.0f64, b in 0.0..5.0f64,
+    ) {
+        prop_assume!(a + b > 0.0);
+        let mut w = [0.0; 2];
+        MultiModulation::<(), ()>::weights(&[a, b], &mut w);
+        prop_assert!((w[0] - b / (a + b)).abs() < 1e-15 && (w[1] - a / (a + b)).abs() < 1e-15);
+        prop_assert!((w[0] + w[1] - 1.0).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn weights_of_three_obstacles() {
+    let mut w = [0.0; 3];
+    // On obstacle 1's surface: ω = (1, 0, 0) whatever the others.
+    MultiModulation::<(), ()>::weights(&[0.0, 0.7, 3.0], &mut w);
+    assert_eq!(w, [1.0, 0.0, 0.0]);
+    // By the formula: ω_1 = (2/(1+2))·(3/(1+3)) = 0.5.
+    MultiModulation::<(), ()>::weights(&[1.0, 2.0, 3.0], &mut w);
+    assert!((w[0] - 0.5).abs() < 1e-15, "{w:?}");
+    // Two surfaces touched at once: both count fully.
+    MultiModulation::<(), ()>::weights(&[0.0, 0.0, 1.0], &mut w);
+    assert_eq!(w, [1.0, 1.0, 0.0]);
+}
+
+#[test]
+fn multi_obstacle_rollouts_never_enter_either_circle_from_100_starts() {
+    let mm = MultiModulation::new(skill(), vec![circle(), second_circle()]);
+    let cfg = IntegrateConfig {
+        dt: 0.01,
+        max_steps: 1500,
+        stop_speed: Some(1e-6),
+    };
+    let gap = |p: &Vector2<f64>| (p.norm() - 0.5).min((p - Vector2::new(1.1, 0.9)).norm() - 0.35);
+    let mut near = 0;
+    let mut runs = 0;
+    for k in 0..130 {
+        let a = std::f64::consts::TAU * k as f64 / 130.0;
+        let r = 0.8 + 1.7 * ((k * 37) % 100) as f64 / 100.0;
+        let start = r * Vector2::new(a.cos(), a.sin());
+        if gap(&start) < 0.05 || runs == 100 {
+            continue;
+        }
+        runs += 1;
+        let run = Rk4.integrate(&mm, &start, &cfg).unwrap();
+        let dmin = run
+            .trajectory
+            .states()
+            .iter()
+            .map(|p| gap(&Vector2::new(p[0], p[1])))
+            .fold(f64::INFINITY, f64::min);
+        assert!(dmin > 0.0, "start {start}: entered (D_min {dmin})");
+        near += usize::from(dmin < 0.1);
+    }
+    assert_eq!(runs, 100);
+    // The test is not vacuous: many rollouts pass close to a surface.
+    assert!(near >= 10, "{near}");
+}
+
+#[test]
+fn the_multi_obstacle_modulation_refuses_what_it_cannot_hold() {
+    let q = Vector2::new(-1.0, -1.0);
+    let many = MultiModulation::new(skill(), vec![circle(); MAX_OBSTACLES + 1]);
+    assert!(matches!(
+        many.velocity(&q),
+        Err(FieldError::TooMany { found: 17, .. })
+    ));
+    let two = MultiModulation::new(skill(), vec![circle(), second_circle()]);
+    assert!(matches!(
+        two.velocity(&Vector2::new(1.1, 0.8)),
+        Err(FieldError::InsideObstacle { .. })
+    ));
+    // Far from both: the skill, almost unchanged (both weights' factors are small).
+    let far = Vector2::new(-40.0, 30.0);
+    let (f, v) = (skill().velocity(&far).unwrap(), two.velocity(&far).unwrap());
+    assert!((f - v).norm() < 1e-2 * f.norm());
 }

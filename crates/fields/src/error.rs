@@ -52,6 +52,16 @@ pub enum FieldError {
         /// The length handed in.
         found: usize,
     },
+    /// More items than a fixed-capacity computation holds.
+    #[error("{what}: {found} given, at most {max} supported")]
+    TooMany {
+        /// What was counted.
+        what: &'static str,
+        /// How many were given.
+        found: usize,
+        /// The capacity.
+        max: usize,
+    },
 }
 
 /// A primitive shape was given parameters that do not describe a shape.
