@@ -382,15 +382,21 @@ pub fn train(
                 }
             }
             let m = chunk.len();
-            let x = tensor(&xb, &[m, dim])?;
-            let v = tensor(&vb, &[m, dim])?;
-            let l_jac = mse(&graph.forward(&params, &x)?, &v)?;
-            let l_noise = if config.beta_noise > 0.0 {
-                let xn = tensor(&xnb, &[m, dim])?;
-                let vn = tensor(&vnb, &[m, dim])?;
-                mse(&graph.forward(&params, &xn)?, &vn)?
+            let (l_jac, l_noise) = if config.beta_noise > 0.0 {
+                // Clean and noisy states through the network in one pass: half the
+                // operations (each of which costs candle a fixed overhead) at twice the size.
+                xb.extend_from_slice(&xnb);
+                vb.extend_from_slice(&vnb);
+                let x = tensor(&xb, &[2 * m, dim])?;
+                let v = tensor(&vb, &[2 * m, dim])?;
+                let err = (graph.forward(&params, &x)? - v)?.sqr()?.sum(1)?;
+                (err.narrow(0, 0, m)?.mean(0)?, err.narrow(0, m, m)?.mean(0)?)
             } else {
-                l_jac.zeros_like()?
+                let x = tensor(&xb, &[m, dim])?;
+                let v = tensor(&vb, &[m, dim])?;
+                let l_jac = mse(&graph.forward(&params, &x)?, &v)?;
+                let zero = l_jac.zeros_like()?;
+                (l_jac, zero)
             };
             let l_eps = graph.eps_loss(&params)?;
             let total = ((&l_jac + l_noise.affine(config.beta_noise, 0.0)?)?
