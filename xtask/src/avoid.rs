@@ -67,6 +67,7 @@ pub struct AvoidArgs {
     pub s_grad: Option<f64>,
     pub t_save: f64,
     pub support: Option<Vec<f64>>,
+    pub audit: bool,
     pub epochs: usize,
     pub cache: std::path::PathBuf,
     pub out: std::path::PathBuf,
@@ -203,6 +204,21 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let (report, log) = avoid::run(&shape, &skill, &learned, &config)?;
     write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
     print_summary(&report);
+    if a.audit {
+        let r = eval::method_audit::audit(
+            &shape,
+            &skill,
+            &learned,
+            &config,
+            &eval::method_audit::AuditConfig::default(),
+        )
+        .context("auditing the method's contraction")?;
+        crate::write(
+            &a.out.join("audit.json"),
+            &serde_json::to_string_pretty(&r)?,
+        )?;
+        print_audit(&r);
+    }
     Ok(())
 }
 
@@ -226,6 +242,38 @@ fn write_outputs(
         out.display()
     );
     Ok(())
+}
+
+fn print_audit(r: &eval::method_audit::MethodAudit) {
+    let pct = |v: f64| format!("{:.1} %", 100.0 * v);
+    println!(
+        "audit {} on {} grid points ({} undefined): skill λ ≥ 0 on {}; identity metric: λ ≥ 0 on {}, contraction broken on {} (max λ {:.3} 1/s)",
+        r.method,
+        r.points,
+        r.undefined,
+        pct(r.skill_non_negative),
+        pct(r.identity.non_negative),
+        pct(r.identity.broken),
+        r.identity.max
+    );
+    if let Some(m) = r.own_metric {
+        println!(
+            "  metric J_ψᵀJ_ψ: λ ≥ 0 on {}, broken on {}, max |λ − λ_skill(ψ)| {:.3e} 1/s",
+            pct(m.non_negative),
+            pct(m.broken),
+            m.max_abs_difference
+        );
+    }
+    println!(
+        "  pairs 1 % apart: skill rate ≥ {:.3} 1/s growth ≤ {:.3}; method rate ≥ {:.3} 1/s growth ≤ {:.3}{}",
+        r.skill_pairs.rate_min,
+        r.skill_pairs.growth_max,
+        r.pairs.rate_min,
+        r.pairs.growth_max,
+        r.pairs_own_metric
+            .map(|p| format!(" (in ψ: growth ≤ {:.3})", p.growth_max))
+            .unwrap_or_default()
+    );
 }
 
 fn print_summary(r: &avoid::AvoidReport) {

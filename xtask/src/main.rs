@@ -171,6 +171,9 @@ enum Cmd {
         /// Compact support START,END of the barrier (scene units): SDC then keeps the goal.
         #[arg(long, value_delimiter = ',', num_args = 1)]
         support: Option<Vec<f64>>,
+        /// Also audit the method's contraction around the obstacle (DIR/audit.json).
+        #[arg(long)]
+        audit: bool,
         /// Skill training epochs.
         #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
         epochs: usize,
@@ -336,6 +339,7 @@ fn main() -> Result<()> {
             s_grad,
             t_save,
             support,
+            audit,
             epochs,
             cache,
             out,
@@ -355,6 +359,7 @@ fn main() -> Result<()> {
                 s_grad,
                 t_save,
                 support,
+                audit,
                 epochs,
                 cache: workspace_root().join(cache),
                 out,

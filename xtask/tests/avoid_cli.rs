@@ -67,10 +67,18 @@ fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
     }
     let svg = std::fs::read_to_string(out.join("field.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.len() > 10_000);
-    // The same skill settings again: from the cache.
-    let second = xtask(&args);
+    // The same skill settings again: from the cache, now with the contraction audit.
+    let mut with_audit = args.to_vec();
+    with_audit.push("--audit");
+    let second = xtask(&with_audit);
     assert!(second.status.success());
     assert!(String::from_utf8_lossy(&second.stderr).contains("cached"));
+    let audit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("audit.json")).unwrap()).unwrap();
+    assert_eq!(audit["points"], 1600);
+    assert_eq!(audit["method"], "SDDC (gp)");
+    assert!(audit["own_metric"]["broken"].as_f64().unwrap() >= 0.0);
+    assert!(String::from_utf8_lossy(&second.stdout).contains("audit SDDC"));
 }
 
 #[test]

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use baselines::{Arpf, ModulationMatrix, NaturalGradientDt};
+use baselines::NaturalGradientDt;
 use diffeo_flow::{
     Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
     Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, Variant,
@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::lasa::Shape;
 use crate::mcap_log::{LogStep, LoggedRollout, RolloutLog};
+use crate::method_audit::MethodField;
 use crate::obstacles::{ObstacleKind, SIZE};
 use crate::sdf_fit::FittedSdf;
 use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
@@ -711,7 +712,7 @@ pub fn run(
 /// baselines one explicit Euler step of their field with the same defined fallbacks (inside the
 /// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
 /// usable solve: the skill minus its approach).
-fn method_step(
+pub(crate) fn method_step(
     controller: &Controller<2, InScene<'_>, PointRobot<Placed<'_>>, ScenarioBarrier<'_>>,
     config: &AvoidConfig,
     z: &Vector<2>,
@@ -719,29 +720,27 @@ fn method_step(
     let field = &controller.field;
     let dt = controller.config.dt;
     let mut extra = Flags::default();
+    let pure = MethodField {
+        field,
+        method: config.method,
+        t_safe: config.t_save,
+    };
     let result = match config.method {
         Method::Sdc | Method::Sddc => return controller.step(z),
-        Method::Mm => ModulationMatrix::new(field.base, field.flow.distance).velocity(z),
-        Method::Arpf => Arpf {
-            t_safe: config.t_save,
-            ..Arpf::new(field.base, field.flow.distance)
-        }
-        .velocity(z),
-        Method::Dt => {
-            let dt_field = |flow| NaturalGradientDt {
-                base: field.base,
-                flow,
-            };
-            match dt_field(field.flow).velocity(z) {
-                Err(FieldError::BarrierReached { .. }) => {
-                    extra = Flags::FLOW_REACHED_BARRIER;
-                    let mut convex = field.flow;
-                    convex.solver = FlowSolver::Convex;
-                    dt_field(convex).velocity(z)
+        Method::Mm | Method::Arpf => pure.velocity(z),
+        Method::Dt => match pure.velocity(z) {
+            Err(FieldError::BarrierReached { .. }) => {
+                extra = Flags::FLOW_REACHED_BARRIER;
+                let mut convex = field.flow;
+                convex.solver = FlowSolver::Convex;
+                NaturalGradientDt {
+                    base: field.base,
+                    flow: convex,
                 }
-                other => other,
+                .velocity(z)
             }
-        }
+            other => other,
+        },
     };
     let (gamma, g) = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, z);
     let base = field.base.velocity(z)?;

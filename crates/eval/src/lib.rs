@@ -19,6 +19,7 @@ pub mod avoid;
 pub mod files;
 pub mod lasa;
 pub mod mcap_log;
+pub mod method_audit;
 pub mod model_file;
 pub mod obstacles;
 pub mod panda;

@@ -350,3 +350,59 @@ fn dt_on_the_hilbert_map_avoids_the_circle() {
         r.equilibrium_offset_rel
     );
 }
+
+#[test]
+fn the_contraction_audit_shows_what_each_method_keeps() {
+    use eval::method_audit::{AuditConfig, audit};
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let cfg = AuditConfig {
+        grid: 16,
+        ..AuditConfig::default()
+    };
+    let run = |method| {
+        audit(
+            &shape,
+            &skill,
+            &sdf,
+            &config(method, SolverKind::Convex),
+            &cfg,
+        )
+        .unwrap()
+    };
+    // The skill contracts everywhere on the grid (an untrained NCDS is nearly −c·x).
+    let sdc = run(Method::Sdc);
+    assert_eq!(sdc.points, 256);
+    assert_eq!(sdc.skill_non_negative, 0.0);
+    // SDC is a coordinate change: in the metric J_ψᵀJ_ψ its generalised Jacobian is the
+    // skill's at ψ(y), to finite-difference accuracy, and its executed pairs approach
+    // monotonically in ψ-coordinates as the skill's do...
+    let own = sdc.own_metric.unwrap();
+    assert!(
+        own.broken == 0.0 && own.max_abs_difference < 1e-3,
+        "{sdc:?}"
+    );
+    assert!(
+        sdc.pairs_own_metric.unwrap().growth_max <= 1.0 + 1e-9,
+        "{sdc:?}"
+    );
+    assert_eq!(sdc.skill_pairs.growth_max, 1.0);
+    // ... while in the identity metric it does not contract everywhere near the obstacle.
+    assert!(sdc.identity.broken > 0.05, "{sdc:?}");
+    // DT as printed (36) loses contraction in its own metric on part of the grid.
+    let dt = run(Method::Dt);
+    assert!(dt.own_metric.unwrap().broken > 0.05, "{dt:?}");
+    // MM has no metric of its own; in the identity metric it breaks the skill's contraction.
+    let mm = run(Method::Mm);
+    assert!(
+        mm.own_metric.is_none() && mm.identity.broken > 0.1,
+        "{mm:?}"
+    );
+    // ARPF's case: on the line of symmetry the start heads at the circle's centre, the
+    // rollout stops at the safety distance while its neighbour slides past: the pair separates.
+    let arpf = run(Method::Arpf);
+    assert!(arpf.pairs.growth_max > 10.0, "{arpf:?}");
+    assert!(
+        arpf.pairs.growth_max > 100.0 * sdc.pairs.growth_max,
+        "{arpf:?}"
+    );
+}
