@@ -1,15 +1,18 @@
 //! One SDC step (Convex solver) over each distance-field kind: the exact circle, a Bernstein
 //! field fitted to the circle (n = 8) and the hourglass network (softplus), all placed and
 //! scaled as in a scene — first with a linear skill (the transform alone), then the whole
-//! control step of a scenario with an NCDS skill of the default size (2 × 100, 8 nodes).
+//! control step of a scenario with an NCDS skill of the default size (2 × 100, 8 nodes), and
+//! one step of every method (SDC, SDDC, DT, MM, ARPF) over every field kind including the
+//! Hilbert map.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use diffeo_flow::{
     Controller, ControllerConfig, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
 };
 use eval::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SceneFrame, SolverKind};
+use eval::method_audit::MethodField;
 use eval::obstacles::{ObstacleKind, training_grid};
-use eval::sdf_fit::{BpSettings, FittedSdf, fit_bp};
+use eval::sdf_fit::{BpSettings, FittedSdf, fit_bp, fit_hilbert};
 use fields::{DistanceFieldHessian, LinearSystem, Placed2, PointRobot, Scaled, VectorField};
 use nalgebra::{Matrix2, Vector2};
 use ncds::{Ncds, NcdsWeights, Normalisation};
@@ -105,6 +108,54 @@ fn bench(c: &mut Criterion) {
     c.bench_function("ncds_velocity_2x100", |b| {
         b.iter(|| skill.velocity(black_box(&y)))
     });
+    // One step of every method over every field kind, the Hilbert map included: the pure
+    // modulated velocity (no execution fallback) with the same NCDS skill, Convex flow.
+    // The untrained network is not the circle's distance: each field gets the first point of
+    // a ray through the obstacle where every method is defined (the cost of a query does not
+    // depend on where it is made; an early error would be a different code path).
+    let hm = CanonicalSdf::Occupancy(fit_hilbert(ObstacleKind::Circle).expect("fit").0);
+    let methods = [
+        Method::Sdc,
+        Method::Sddc,
+        Method::Dt,
+        Method::Mm,
+        Method::Arpf,
+    ];
+    for (name, sdf) in fields.iter().map(|(n, f)| (*n, f)).chain([("hm", &hm)]) {
+        let built: Vec<_> = methods
+            .iter()
+            .map(|&method| {
+                let config = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, method);
+                let field = avoid::scenario_field(
+                    InScene {
+                        skill: &skill,
+                        frame,
+                    },
+                    sdf,
+                    &config,
+                    5.0,
+                )
+                .expect("valid scenario");
+                (method, config.t_save, field)
+            })
+            .collect();
+        let pure = |i: usize| MethodField {
+            field: &built[i].2,
+            method: built[i].0,
+            t_safe: built[i].1,
+        };
+        let at = (0..40)
+            .map(|k| Vector2::new(-6.5 + 0.05 * k as f64, 0.4))
+            .find(|p| (0..methods.len()).all(|i| pure(i).velocity(p).is_ok()))
+            .unwrap_or_else(|| panic!("no bench point where every method is defined over {name}"));
+        for (i, method) in methods.iter().enumerate() {
+            let label = method.label().to_lowercase();
+            let f = pure(i);
+            c.bench_function(&format!("method_step_{label}_{name}"), |b| {
+                b.iter(|| f.velocity(black_box(&at)))
+            });
+        }
+    }
 }
 
 criterion_group!(benches, bench);
