@@ -20,6 +20,7 @@ use eval::trajectory_csv::{self, TrajectoryFile};
 use indicatif::{ProgressBar, ProgressStyle};
 
 mod avoid;
+mod bench;
 mod panda;
 mod sdf;
 
@@ -124,6 +125,48 @@ enum Cmd {
         /// The --out directory of train-ncds.
         #[arg(long)]
         dir: PathBuf,
+    },
+    /// The paper's LASA study: 4 obstacles × 40 seeded placements on the skill's paths, every
+    /// method × distance field (Table II) and the s_grad sweep (Table I); resumable, shardable.
+    /// Writes DIR/{results.json, tables.md, runs/*.json, logs/*.mcap}.
+    BenchLasa {
+        #[command(flatten)]
+        source: LasaSource,
+        /// Shapes (comma-separated, case-insensitive) or `all`.
+        #[arg(long, value_delimiter = ',', default_value = "Sine")]
+        shapes: Vec<String>,
+        /// A small run: 4 placements per obstacle, no s_grad sweep.
+        #[arg(long)]
+        quick: bool,
+        /// Placements per obstacle (default 40, --quick 4).
+        #[arg(long)]
+        placements: Option<usize>,
+        /// Distance field kinds (gp, bp, mlp, hm; hm runs DT only, the original's setting).
+        /// MLP fits take ≈ 2.5 min per obstacle the first time.
+        #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
+        fields: Vec<String>,
+        /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
+        /// putting the shards' runs/ together and running with --merge.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Only collect DIR/runs into results.json and tables.md.
+        #[arg(long)]
+        merge: bool,
+        /// Seed of the placements.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Skill training epochs.
+        #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
+        epochs: usize,
+        /// Model cache.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "results/bench-lasa")]
+        out: PathBuf,
     },
     /// Avoid one obstacle with a learned skill (SDC/SDDC): rollouts from every demo start with and
     /// without it; writes DIR/{rollouts.mcap, metrics.json, field.svg}.
@@ -360,6 +403,35 @@ fn main() -> Result<()> {
                 t_save,
                 support,
                 audit,
+                epochs,
+                cache: workspace_root().join(cache),
+                out,
+            },
+        )?,
+        Cmd::BenchLasa {
+            source,
+            shapes,
+            quick,
+            placements,
+            fields,
+            shard,
+            threads,
+            merge,
+            seed,
+            epochs,
+            cache,
+            out,
+        } => bench::run(
+            &lasa(&source)?,
+            bench::BenchArgs {
+                shapes,
+                quick,
+                placements,
+                fields,
+                shard,
+                threads,
+                merge,
+                seed,
                 epochs,
                 cache: workspace_root().join(cache),
                 out,

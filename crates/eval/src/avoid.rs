@@ -37,7 +37,7 @@ use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
 pub const SCENE_EXTENT: f64 = 10.0;
 
 /// The modulation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Coordinate change (27).
@@ -66,7 +66,7 @@ impl Method {
 }
 
 /// Where the method's distance comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SdfKind {
     /// The exact primitive ("geometric primitive" in the paper).
@@ -92,7 +92,7 @@ impl SdfKind {
 }
 
 /// The flow solver family (steps from [`AvoidConfig::flow_steps`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SolverKind {
     /// One explicit step over the horizon.
@@ -158,6 +158,8 @@ pub struct AvoidConfig {
     pub stop_speed_fraction: f64,
     /// A rollout reached the goal if it ends within this fraction of the extent from it.
     pub goal_tolerance: f64,
+    /// Roll out from this demonstration's start only (1-based); `None`: from every start.
+    pub only_demo: Option<usize>,
     /// Seed (recorded; the scenario itself has no random choice).
     pub seed: u64,
 }
@@ -186,6 +188,7 @@ impl AvoidConfig {
             horizon_factor: 2.0,
             stop_speed_fraction: 1e-2,
             goal_tolerance: 0.01,
+            only_demo: None,
             seed: 0,
         }
     }
@@ -222,6 +225,9 @@ impl AvoidConfig {
         }
         if self.flow_steps == 0 {
             bail!("the flow needs at least one step");
+        }
+        if self.only_demo == Some(0) {
+            bail!("demonstrations are numbered from 1");
         }
         if !(self.horizon_factor > 0.0
             && self.stop_speed_fraction > 0.0
@@ -263,6 +269,9 @@ impl AvoidConfig {
                 "scene_extent": SCENE_EXTENT,
             })),
         );
+        if let Some(d) = self.only_demo {
+            m.insert("only_demo".into(), d.to_string());
+        }
         m.insert("seed".into(), self.seed.to_string());
         m
     }
@@ -606,14 +615,27 @@ pub fn run(
     let mut pairs = Vec::new();
     let (mut step_seconds, mut step_count) = (0.0, 0usize);
     let learned_distance = &controller.field.flow.distance;
+    if let Some(d) = config.only_demo
+        && d > shape.demos.len()
+    {
+        bail!(
+            "{} has {} demonstrations, not {d}",
+            shape.name,
+            shape.demos.len()
+        );
+    }
     for (i, demo) in shape.demos.iter().enumerate() {
+        if config.only_demo.is_some_and(|d| d != i + 1) {
+            continue;
+        }
         let x0 = demo
             .trajectory
             .states()
             .vector::<2>(0)
             .context("empty demonstration")?;
         let z0 = frame.to_scene(&x0);
-        let r = i;
+        // The log numbers its rollouts from 0 in the order they are written.
+        let r = log.rollouts.len();
         let record = |t: f64,
                       z: &Vector<2>,
                       fc: &Vector<2>,

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod avoid;
+pub mod bench;
 pub mod files;
 pub mod lasa;
 pub mod mcap_log;

@@ -31,7 +31,7 @@ pub const STEP_SCHEMA: &str = r#"{
   "description": "One step of a rollout of a 2-D or N-D dynamical system (sdt, docs/mcap.md). All vectors are in the dataset's own coordinates.",
   "type": "object",
   "properties": {
-    "rollout": {"type": "integer", "minimum": 0, "description": "Index of the rollout in the file (the demonstration it starts from, 0-based)."},
+    "rollout": {"type": "integer", "minimum": 0, "description": "Index of the rollout in the file (its position; the demonstration it starts from, 0-based, unless the scenario names only_demo)."},
     "t": {"type": "number", "description": "Time since the rollout's start (s)."},
     "q": {"type": "array", "items": {"type": "number"}, "description": "State."},
     "fc": {"type": "array", "items": {"type": "number"}, "description": "Base (skill) velocity at q."},

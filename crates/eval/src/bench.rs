@@ -1,0 +1,697 @@
+//! The LASA benchmark (method.md §6): seeded obstacle placements on a skill's own paths, the
+//! grid of methods × distance fields × solvers × barrier gains over them, a resumable and
+//! shardable runner, and the paper's tables with its values beside ours.
+//!
+//! A *job* is one placement of one obstacle with one method, field, solver and `s_grad`; it
+//! rolls out from the start of the demonstration whose path the obstacle was placed on (the
+//! paper's "40 trajectories per obstacle, each with a different obstacle position"). Every
+//! job's result is a file of its own (`runs/<id>.json`, written atomically), so an interrupted
+//! run resumes where it stopped and shards of a job array merge into exactly the results of one
+//! machine. Choices: `docs/decisions/0012-lasa-benchmark.md`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use fields::{DistanceField, Vector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::avoid::{
+    self, AvoidConfig, CanonicalSdf, Method, PairMetrics, SCENE_EXTENT, SdfKind, SolverKind,
+};
+use crate::lasa::Shape;
+use crate::obstacles::ObstacleKind;
+use crate::skill::extent;
+
+/// Placements per obstacle in the paper's study.
+pub const PLACEMENTS: usize = 40;
+/// Placements lie between these fractions of the path's arc length.
+pub const PATH_WINDOW: [f64; 2] = [0.25, 0.75];
+/// Standard deviation of the lateral jitter, as a fraction of the shape's extent.
+pub const LATERAL_JITTER: f64 = 0.03;
+/// Obstacle sizes are this fraction of the extent times a factor uniform in
+/// [`SIZE_SPREAD`].
+pub const SIZE_FRACTION: f64 = 0.2;
+/// See [`SIZE_FRACTION`].
+pub const SIZE_SPREAD: [f64; 2] = [0.8, 1.2];
+/// The goal and every demonstration start keep at least this fraction of the extent from a
+/// placed obstacle.
+pub const CLEARANCE: f64 = 0.05;
+
+/// A method with or without the swept factor (the paper's row labels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Variant {
+    /// The method.
+    pub method: Method,
+    /// Barrier times the swept factor (SDT and DT only).
+    pub swept: bool,
+}
+
+impl Variant {
+    /// The paper's label, e.g. `SDC_inv,swept`.
+    pub fn label(self) -> String {
+        match (self.method, self.swept) {
+            (Method::Mm, _) => "MM".into(),
+            (Method::Arpf, _) => "ARPF".into(),
+            (m, false) => format!("{}_inv", m.label()),
+            (m, true) => format!("{}_inv,swept", m.label()),
+        }
+    }
+}
+
+/// The rows of the paper's Table II, in its order.
+pub const TABLE_II: [Variant; 8] = [
+    Variant {
+        method: Method::Sddc,
+        swept: false,
+    },
+    Variant {
+        method: Method::Sddc,
+        swept: true,
+    },
+    Variant {
+        method: Method::Sdc,
+        swept: false,
+    },
+    Variant {
+        method: Method::Sdc,
+        swept: true,
+    },
+    Variant {
+        method: Method::Dt,
+        swept: false,
+    },
+    Variant {
+        method: Method::Dt,
+        swept: true,
+    },
+    Variant {
+        method: Method::Mm,
+        swept: false,
+    },
+    Variant {
+        method: Method::Arpf,
+        swept: false,
+    },
+];
+
+/// One obstacle position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// The obstacle.
+    pub obstacle: ObstacleKind,
+    /// Index among the obstacle's placements.
+    pub index: usize,
+    /// The demonstration (1-based) whose skill path the obstacle sits on.
+    pub demo: usize,
+    /// Where along that path (fraction of its arc length, before the jitter).
+    pub fraction: f64,
+    /// Centre, dataset units.
+    pub center: [f64; 2],
+    /// Size (longer side of the bounding box), dataset units.
+    pub size: f64,
+}
+
+/// `count` seeded placements of `obstacle` on the skill's paths from the demonstration starts:
+/// placement `k` on the path from demo `k mod 7`, at a stratified fraction of its arc length in
+/// [`PATH_WINDOW`], moved sideways by a normal jitter and sized by [`SIZE_FRACTION`] ×
+/// [`SIZE_SPREAD`]; redrawn (up to 100 times) until the goal and every start keep
+/// [`CLEARANCE`] from it.
+pub fn placements(
+    shape: &Shape,
+    skill: &ncds::Ncds<2>,
+    obstacle: ObstacleKind,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Placement>> {
+    let ext = extent(shape);
+    let probe = AvoidConfig::new(obstacle, [0.0, 0.0], 1.0, Method::Sdc);
+    let paths = (0..shape.demos.len())
+        .map(|d| avoid::skill_rollout(shape, skill, d, &probe))
+        .collect::<Result<Vec<_>>>()?;
+    if paths.is_empty() {
+        bail!("{} has no demonstrations", shape.name);
+    }
+    let goal = fields::ContractiveSystem::attractor(skill);
+    let starts: Vec<Vector<2>> = shape
+        .demos
+        .iter()
+        .map(|d| {
+            d.trajectory
+                .states()
+                .vector::<2>(0)
+                .context("empty demonstration")
+        })
+        .collect::<Result<_>>()?;
+    let kind_index = crate::obstacles::ALL_OBSTACLES
+        .iter()
+        .position(|k| *k == obstacle)
+        .unwrap_or(0) as u64;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(31).wrapping_add(kind_index));
+    let mut out = Vec::with_capacity(count);
+    for k in 0..count {
+        let demo = k % paths.len();
+        let mut found = None;
+        for _ in 0..100 {
+            let u = PATH_WINDOW[0]
+                + (PATH_WINDOW[1] - PATH_WINDOW[0]) * (k as f64 + rng.random::<f64>())
+                    / count as f64;
+            let p = Vector::<2>::from(avoid::point_along(&paths[demo], u)?);
+            let ahead = Vector::<2>::from(avoid::point_along(&paths[demo], u + 0.01)?);
+            let behind = Vector::<2>::from(avoid::point_along(&paths[demo], u - 0.01)?);
+            let t = ahead - behind;
+            let normal = if t.norm() > 0.0 {
+                Vector::<2>::new(-t.y, t.x) / t.norm()
+            } else {
+                Vector::<2>::zeros()
+            };
+            let jitter: f64 = StandardNormal.sample(&mut rng);
+            let center = p + normal * (jitter * LATERAL_JITTER * ext.size);
+            let size = SIZE_FRACTION * ext.size * rng.random_range(SIZE_SPREAD[0]..SIZE_SPREAD[1]);
+            let placed = fields::Placed2::new(
+                fields::Scaled {
+                    field: obstacle.shape(),
+                    scale: size / crate::obstacles::SIZE,
+                },
+                center,
+                0.0,
+            );
+            let clear = std::iter::once(&goal)
+                .chain(&starts)
+                .all(|q| placed.distance(q) > CLEARANCE * ext.size);
+            if clear {
+                found = Some(Placement {
+                    obstacle,
+                    index: k,
+                    demo: demo + 1,
+                    fraction: u,
+                    center: [center.x, center.y],
+                    size,
+                });
+                break;
+            }
+        }
+        out.push(found.with_context(|| {
+            format!(
+                "no placement {k} of the {} on {} keeps the goal and starts clear",
+                obstacle.name(),
+                shape.name
+            )
+        })?);
+    }
+    Ok(out)
+}
+
+/// One run of the benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Job {
+    /// LASA shape.
+    pub shape: String,
+    /// Where the obstacle is.
+    pub placement: Placement,
+    /// Method and swept factor.
+    pub variant: Variant,
+    /// Distance field.
+    pub sdf: SdfKind,
+    /// Flow solver (flow methods).
+    pub solver: SolverKind,
+    /// Barrier gain; `None`: the method's default (0.1, SDDC 0.05).
+    pub s_grad: Option<f64>,
+}
+
+impl Job {
+    /// A file-name-safe identifier, unique within a benchmark.
+    pub fn id(&self) -> String {
+        let p = &self.placement;
+        format!(
+            "{}-{}-{:02}-{}-{}-{}-s{}",
+            self.shape,
+            p.obstacle.name(),
+            p.index,
+            self.variant.label().replace(',', "-"),
+            self.sdf.name(),
+            self.solver.name(),
+            self.s_grad
+                .map_or("default".to_string(), |s| format!("{s}")),
+        )
+    }
+
+    /// The scenario settings of the job.
+    pub fn config(&self) -> AvoidConfig {
+        let p = &self.placement;
+        let mut c = AvoidConfig::new(p.obstacle, p.center, p.size, self.variant.method);
+        c.swept = self.variant.swept;
+        c.sdf = self.sdf;
+        c.solver = self.solver;
+        if let Some(s) = self.s_grad {
+            c.s_grad = s;
+        }
+        c.only_demo = Some(p.demo);
+        c
+    }
+}
+
+/// What one job gave.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobResult {
+    /// [`Job::id`].
+    pub id: String,
+    /// The job.
+    pub job: Job,
+    /// The barrier gain used.
+    pub s_grad: f64,
+    /// Dataset units per scene unit (the scene spans 10): divide dataset lengths by it to
+    /// compare across shapes.
+    pub scale: f64,
+    /// The rollout's metrics (dataset units, see [`PairMetrics`]).
+    pub metrics: PairMetrics,
+}
+
+impl JobResult {
+    /// Collision-free by the ground truth and at the goal.
+    pub fn success(&self) -> bool {
+        self.metrics.collision_free && self.metrics.reached_goal
+    }
+}
+
+/// Which share of the jobs this process runs: every `count`-th job from `index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 0-based.
+    pub index: usize,
+    /// Number of shards (≥ 1).
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole run.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// Parses `I/N` (1-based `I`, as job arrays number their tasks).
+    pub fn parse(text: &str) -> Result<Self> {
+        let (i, n) = text
+            .split_once('/')
+            .with_context(|| format!("a shard is I/N, not {text:?}"))?;
+        let (i, n): (usize, usize) = (
+            i.trim()
+                .parse()
+                .with_context(|| format!("shard {text:?}"))?,
+            n.trim()
+                .parse()
+                .with_context(|| format!("shard {text:?}"))?,
+        );
+        if n == 0 || i == 0 || i > n {
+            bail!("shard {text:?}: need 1 ≤ I ≤ N");
+        }
+        Ok(Self {
+            index: i - 1,
+            count: n,
+        })
+    }
+
+    /// Whether job number `k` (in plan order) belongs to this shard.
+    pub fn owns(self, k: usize) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// The result file of a job in an output directory.
+pub fn result_path(dir: &Path, job: &Job) -> PathBuf {
+    dir.join("runs").join(format!("{}.json", job.id()))
+}
+
+/// Runs (or, where a result file exists, reloads) this shard's jobs in parallel; `fields`
+/// holds the learned field of every (obstacle, kind) the jobs use. `logs`: write the MCAP log
+/// of every failed job and of placement 0 of every (method, field, obstacle) into
+/// `dir/logs`. `done` is called once per finished job (from any thread). The result does not
+/// depend on the number of threads: every job is independent and deterministic.
+pub fn run_jobs(
+    shape: &Shape,
+    skill: &ncds::Ncds<2>,
+    fields: &BTreeMap<(ObstacleKind, SdfKind), CanonicalSdf>,
+    jobs: &[Job],
+    shard: Shard,
+    dir: &Path,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<JobResult>> {
+    let mine: Vec<&Job> = jobs
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| shard.owns(*k))
+        .map(|(_, j)| j)
+        .collect();
+    mine.par_iter()
+        .map(|job| {
+            let path = result_path(dir, job);
+            if let Ok(text) = std::fs::read_to_string(&path)
+                && let Ok(r) = serde_json::from_str::<JobResult>(&text)
+                && r.job == **job
+            {
+                done();
+                return Ok(r);
+            }
+            let learned = fields
+                .get(&(job.placement.obstacle, job.sdf))
+                .with_context(|| {
+                    format!(
+                        "no {} field of the {}",
+                        job.sdf.name(),
+                        job.placement.obstacle.name()
+                    )
+                })?;
+            let config = job.config();
+            let (report, log) = avoid::run(shape, skill, learned, &config)
+                .with_context(|| format!("job {}", job.id()))?;
+            let metrics = report
+                .pairs
+                .into_iter()
+                .next()
+                .with_context(|| format!("job {} gave no rollout", job.id()))?;
+            let result = JobResult {
+                id: job.id(),
+                job: (*job).clone(),
+                s_grad: config.s_grad,
+                scale: report.frame.scale,
+                metrics,
+            };
+            if !result.success() || job.placement.index == 0 {
+                crate::mcap_log::write(&dir.join("logs").join(format!("{}.mcap", job.id())), &log)?;
+            }
+            crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
+            done();
+            Ok(result)
+        })
+        .collect()
+}
+
+/// Every result file under `dir/runs`, in identifier order (the merge of any set of shards).
+pub fn collect_results(dir: &Path) -> Result<Vec<JobResult>> {
+    let runs = dir.join("runs");
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(&runs).with_context(|| format!("reading {}", runs.display()))? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let text = std::fs::read_to_string(&path)?;
+            out.push(
+                serde_json::from_str::<JobResult>(&text)
+                    .with_context(|| format!("parsing {}", path.display()))?,
+            );
+        }
+    }
+    out.sort_by(|a, b| a.id.cmp(&b.id));
+    Ok(out)
+}
+
+/// Means of the paper's metrics over a group of results, lengths in scene units (the shape
+/// spans [`SCENE_EXTENT`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Aggregate {
+    /// Results in the group.
+    pub count: usize,
+    /// Mean MJ (60).
+    pub mj: f64,
+    /// Mean RFC (31).
+    pub rfc: f64,
+    /// Mean VM (32), radians.
+    pub vm: f64,
+    /// Mean DTWD (58), scene units.
+    pub dtwd: f64,
+    /// Mean D_min (59) by the ground truth, scene units.
+    pub dmin: f64,
+    /// Fraction collision-free and at the goal.
+    pub success: f64,
+    /// Fraction that ended at rest away from the goal (stuck).
+    pub stuck: f64,
+}
+
+/// The means of `results` (`None` for an empty group).
+pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option<Aggregate> {
+    let mut a = Aggregate {
+        count: 0,
+        mj: 0.0,
+        rfc: 0.0,
+        vm: 0.0,
+        dtwd: 0.0,
+        dmin: 0.0,
+        success: 0.0,
+        stuck: 0.0,
+    };
+    for r in results {
+        let m = &r.metrics;
+        a.count += 1;
+        a.mj += m.mj;
+        a.rfc += m.rfc;
+        a.vm += m.vm;
+        a.dtwd += m.dtwd / r.scale;
+        a.dmin += m.dmin / r.scale;
+        a.success += f64::from(u8::from(r.success()));
+        a.stuck += f64::from(u8::from(!m.reached_goal));
+    }
+    if a.count == 0 {
+        return None;
+    }
+    let n = a.count as f64;
+    for v in [
+        &mut a.mj,
+        &mut a.rfc,
+        &mut a.vm,
+        &mut a.dtwd,
+        &mut a.dmin,
+        &mut a.success,
+        &mut a.stuck,
+    ] {
+        *v /= n;
+    }
+    Some(a)
+}
+
+/// The paper's Table II cells (GP, MLP, BP): MJ, RFC, VM, DTWD, D_min per row of [`TABLE_II`].
+pub const PAPER_TABLE_II: [[[f64; 5]; 3]; 8] = [
+    [
+        [0.62e-4, 8.80, 0.57, 184.2, 0.31],
+        [4.02e-4, 7.78, 0.61, 174.2, 0.34],
+        [1.51e-4, 4.38, 0.74, 222.4, 0.31],
+    ],
+    [
+        [0.62e-4, 3.75, 0.54, 127.8, 0.32],
+        [3.37e-4, 6.96, 0.47, 129.9, 0.33],
+        [1.16e-4, 4.14, 0.49, 134.8, 0.30],
+    ],
+    [
+        [5.08e-4, 23.58, 0.20, 104.1, 0.35],
+        [7.44e-4, 28.47, 0.20, 98.5, 0.37],
+        [3.16e-4, 8.42, 0.10, 98.8, 0.34],
+    ],
+    [
+        [3.93e-4, 21.26, 0.15, 99.9, 0.34],
+        [6.33e-4, 27.79, 0.15, 97.7, 0.35],
+        [2.12e-4, 7.71, 0.09, 95.4, 0.33],
+    ],
+    [
+        [0.42e-4, 9.74, 0.42, 151.3, 0.40],
+        [3.27e-4, 12.31, 0.34, 132.9, 0.41],
+        [1.58e-4, 5.32, 0.42, 156.8, 0.37],
+    ],
+    [
+        [0.52e-4, 8.34, 0.40, 143.4, 0.38],
+        [2.67e-4, 8.95, 0.34, 132.9, 0.40],
+        [1.10e-4, 5.67, 0.28, 147.9, 0.34],
+    ],
+    [
+        [2.66e-4, 9.66, 0.45, 199.4, 0.34],
+        [9.13e-4, 18.63, 0.42, 177.1, 0.35],
+        [0.34e-4, 5.13, 0.62, 208.5, 0.33],
+    ],
+    [
+        [0.15e-4, 8.08, 0.61, 146.6, 0.32],
+        [2.00e-4, 22.13, 0.57, 135.1, 0.33],
+        [0.02e-4, 6.72, 0.84, 198.3, 0.31],
+    ],
+];
+
+/// The paper's Table I (GP): for `s_grad` 0.05, 0.1, 0.2 the rows SDDC_inv, SDDC_inv,swept,
+/// SDC_inv, SDC_inv,swept with MJ, RFC, VM, DTWD, D_min.
+pub const PAPER_TABLE_I: [(f64, [[f64; 5]; 4]); 3] = [
+    (
+        0.05,
+        [
+            [0.74e-4, 10.19, 0.49, 123.8, 0.28],
+            [0.69e-4, 3.80, 0.42, 84.9, 0.29],
+            [5.08e-4, 23.58, 0.20, 104.1, 0.35],
+            [3.93e-4, 21.26, 0.15, 99.9, 0.34],
+        ],
+    ),
+    (
+        0.1,
+        [
+            [0.62e-4, 8.80, 0.57, 184.2, 0.31],
+            [0.62e-4, 3.75, 0.54, 127.8, 0.32],
+            [4.81e-4, 15.50, 0.26, 163.4, 0.42],
+            [3.25e-4, 12.59, 0.20, 149.9, 0.41],
+        ],
+    ),
+    (
+        0.2,
+        [
+            [0.56e-4, 8.14, 0.69, 288.5, 0.34],
+            [0.62e-4, 3.99, 0.70, 177.2, 0.35],
+            [3.81e-4, 8.58, 0.36, 269.6, 0.53],
+            [3.33e-4, 5.99, 0.29, 238.6, 0.52],
+        ],
+    ),
+];
+
+fn cell(ours: Option<f64>, paper: Option<f64>) -> String {
+    let fmt = |v: f64| {
+        if v != 0.0 && v.abs() < 0.01 {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.2}")
+        }
+    };
+    match (ours, paper) {
+        (Some(o), Some(p)) => format!("{} ({})", fmt(o), fmt(p)),
+        (Some(o), None) => fmt(o),
+        (None, Some(p)) => format!("– ({})", fmt(p)),
+        (None, None) => "–".into(),
+    }
+}
+
+fn metrics_of(a: &Aggregate) -> [f64; 5] {
+    [a.mj, a.rfc, a.vm, a.dtwd, a.dmin]
+}
+
+/// The Markdown tables of a set of results: Table II (every row × field kind, Convex, default
+/// `s_grad`), Table I (the SDT rows on GP over `s_grad`), the per-obstacle success and stuck
+/// fractions (the arc's failure), each cell "ours (paper)".
+pub fn tables_markdown(results: &[JobResult]) -> String {
+    let mut md = String::new();
+    let groups = |variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
+        results.iter().filter(move |r| {
+            r.job.variant == variant
+                && r.job.sdf == sdf
+                && r.job.solver == SolverKind::Convex
+                && r.job.s_grad == s_grad
+        })
+    };
+    let count = results.len();
+    let shapes: std::collections::BTreeSet<&str> =
+        results.iter().map(|r| r.job.shape.as_str()).collect();
+    md.push_str(&format!(
+        "{count} rollouts over {} shape(s) ({}). Cells: ours (paper). Lengths (DTWD, D_min) in scene \
+         units, the shape spanning {SCENE_EXTENT} (decision 0009); the paper's in its own \
+         normalised units, so compare rankings and ratios, not the absolute lengths.\n\n",
+        shapes.len(),
+        shapes.into_iter().collect::<Vec<_>>().join(", ")
+    ));
+    md.push_str("## Table II: methods × distance fields (Convex flow, default s_grad)\n\n");
+    let kinds = [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp];
+    md.push_str("| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    for (row, variant) in TABLE_II.iter().enumerate() {
+        for (col, kind) in kinds.iter().enumerate() {
+            let paper = PAPER_TABLE_II[row][col];
+            let ours = aggregate(groups(*variant, *kind, None));
+            let values = ours.as_ref().map(metrics_of);
+            let mut line = format!(
+                "| {} | {} | {} |",
+                variant.label(),
+                kind.name(),
+                ours.as_ref().map_or(0, |a| a.count)
+            );
+            for (i, p) in paper.iter().enumerate() {
+                line.push_str(&format!(" {} |", cell(values.map(|v| v[i]), Some(*p))));
+            }
+            line.push_str(&format!(
+                " {} | {} |\n",
+                ours.as_ref()
+                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.success)),
+                ours.as_ref()
+                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.stuck)),
+            ));
+            md.push_str(&line);
+        }
+    }
+    let hm = aggregate(groups(
+        Variant {
+            method: Method::Dt,
+            swept: false,
+        },
+        SdfKind::Hm,
+        None,
+    ));
+    if let Some(a) = hm {
+        let v = metrics_of(&a);
+        md.push_str(&format!(
+            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % |\n",
+            a.count,
+            cell(Some(v[0]), None),
+            cell(Some(v[1]), None),
+            cell(Some(v[2]), None),
+            cell(Some(v[3]), None),
+            cell(Some(v[4]), None),
+            100.0 * a.success,
+            100.0 * a.stuck
+        ));
+    }
+    md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
+    md.push_str("| s_grad | method | n | MJ | RFC | VM | DTWD | D_min | success |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|\n");
+    for (s, rows) in PAPER_TABLE_I {
+        for (i, variant) in TABLE_II[..4].iter().enumerate() {
+            // The method's default gain is stored as `None`.
+            let default = if variant.method == Method::Sddc {
+                0.05
+            } else {
+                0.1
+            };
+            let key = if (s - default).abs() < 1e-12 {
+                None
+            } else {
+                Some(s)
+            };
+            let ours = aggregate(groups(*variant, SdfKind::Gp, key));
+            let values = ours.as_ref().map(metrics_of);
+            let mut line = format!(
+                "| {s} | {} | {} |",
+                variant.label(),
+                ours.as_ref().map_or(0, |a| a.count)
+            );
+            for (k, p) in rows[i].iter().enumerate() {
+                line.push_str(&format!(" {} |", cell(values.map(|v| v[k]), Some(*p))));
+            }
+            line.push_str(&format!(
+                " {} |\n",
+                ours.as_ref()
+                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.success))
+            ));
+            md.push_str(&line);
+        }
+    }
+    md.push_str("\n## Per obstacle (GP, Convex, default s_grad): success and stuck\n\n");
+    md.push_str("| method | circle | box | triangle | arc |\n|---|---|---|---|---|\n");
+    for variant in TABLE_II {
+        let mut line = format!("| {} |", variant.label());
+        for kind in crate::obstacles::ALL_OBSTACLES {
+            let a = aggregate(
+                groups(variant, SdfKind::Gp, None).filter(|r| r.job.placement.obstacle == kind),
+            );
+            line.push_str(&match a {
+                Some(a) => format!(
+                    " {:.0} % ok, {:.0} % stuck |",
+                    100.0 * a.success,
+                    100.0 * a.stuck
+                ),
+                None => " – |".into(),
+            });
+        }
+        md.push_str(&line);
+        md.push('\n');
+    }
+    md
+}

@@ -1,0 +1,179 @@
+//! The benchmark runner on the synthetic shape: seeded placements that keep their rules, shards
+//! that merge into exactly the single-machine results, resumption without recomputation, the
+//! same results on one thread and on two, and the tables.
+
+use std::collections::BTreeMap;
+
+use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
+use eval::bench::{
+    self, CLEARANCE, Job, JobResult, PATH_WINDOW, Placement, SIZE_FRACTION, SIZE_SPREAD, Shard,
+    TABLE_II, Variant,
+};
+use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
+use fields::{ContractiveSystem, DistanceField, Placed2, Scaled, Vector};
+
+#[path = "common/synthetic.rs"]
+mod synthetic;
+use synthetic::{shape, skill};
+
+fn jobs(placements: &[Placement]) -> Vec<Job> {
+    let mut out = Vec::new();
+    for p in placements {
+        for v in [TABLE_II[2], TABLE_II[0], TABLE_II[6]] {
+            out.push(Job {
+                shape: "Line".into(),
+                placement: *p,
+                variant: v,
+                sdf: SdfKind::Gp,
+                solver: SolverKind::Convex,
+                s_grad: None,
+            });
+        }
+    }
+    out
+}
+
+fn exact_fields() -> BTreeMap<(ObstacleKind, SdfKind), CanonicalSdf> {
+    ALL_OBSTACLES
+        .iter()
+        .map(|&k| ((k, SdfKind::Gp), CanonicalSdf::Exact(k.shape())))
+        .collect()
+}
+
+#[test]
+fn placements_follow_their_rules_and_the_seed() {
+    let (shape, skill) = (shape(), skill());
+    let ext = 10.0; // the synthetic demonstrations span x from −10 to 0
+    for kind in ALL_OBSTACLES {
+        let p = bench::placements(&shape, &skill, kind, 6, 3).unwrap();
+        assert_eq!(p.len(), 6);
+        assert_eq!(p, bench::placements(&shape, &skill, kind, 6, 3).unwrap());
+        assert_ne!(p, bench::placements(&shape, &skill, kind, 6, 4).unwrap());
+        for (k, q) in p.iter().enumerate() {
+            assert_eq!((q.index, q.demo, q.obstacle), (k, k % 3 + 1, kind));
+            // Stratified along the window: placement k in its own slice of it.
+            let w = (PATH_WINDOW[1] - PATH_WINDOW[0]) / 6.0;
+            let lo = PATH_WINDOW[0] + w * k as f64;
+            assert!((lo..=lo + w).contains(&q.fraction), "{q:?}");
+            let s = q.size / (SIZE_FRACTION * ext);
+            assert!((SIZE_SPREAD[0]..=SIZE_SPREAD[1]).contains(&s), "{q:?}");
+            // Independently: the goal and every start keep the clearance.
+            let placed = Placed2::new(
+                Scaled {
+                    field: kind.shape(),
+                    scale: q.size,
+                },
+                Vector::<2>::from(q.center),
+                0.0,
+            );
+            let goal = skill.attractor();
+            assert!(placed.distance(&goal) > CLEARANCE * ext);
+            for d in &shape.demos {
+                let start = d.trajectory.states().vector::<2>(0).unwrap();
+                assert!(placed.distance(&start) > CLEARANCE * ext);
+            }
+        }
+    }
+}
+
+fn run_into(dir: &std::path::Path, jobs: &[Job], shard: Shard) -> Vec<JobResult> {
+    let (shape, skill) = (shape(), skill());
+    bench::run_jobs(&shape, &skill, &exact_fields(), jobs, shard, dir, &|| {}).unwrap()
+}
+
+#[test]
+fn shards_merge_into_the_single_run_and_runs_resume() {
+    let (shape, skill) = (shape(), skill());
+    let placements = bench::placements(&shape, &skill, ObstacleKind::Circle, 3, 0).unwrap();
+    let jobs = jobs(&placements);
+    let whole = tempfile::tempdir().unwrap();
+    let all = run_into(whole.path(), &jobs, Shard::ALL);
+    assert_eq!(all.len(), 9);
+    let merged_dir = tempfile::tempdir().unwrap();
+    let first = run_into(merged_dir.path(), &jobs, Shard::parse("1/2").unwrap());
+    let second = run_into(merged_dir.path(), &jobs, Shard::parse("2/2").unwrap());
+    assert_eq!((first.len(), second.len()), (5, 4));
+    let single = bench::collect_results(whole.path()).unwrap();
+    let merged = bench::collect_results(merged_dir.path()).unwrap();
+    assert_eq!(single, merged);
+    assert_eq!(single.len(), 9);
+    // The rollouts did something: the obstacles sit on the paths of their demonstrations.
+    assert!(single.iter().all(|r| r.metrics.dmin_base < 0.0));
+    assert!(single.iter().all(|r| r.success()), "{single:?}");
+    // Placement 0 of each method and every failure leave a log.
+    let logs = std::fs::read_dir(whole.path().join("logs")).unwrap().count();
+    assert_eq!(logs, 3);
+    // A finished job is read back, not recomputed: a marked result file survives a rerun.
+    let path = bench::result_path(whole.path(), &jobs[4]);
+    let mut marked: JobResult =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    marked.metrics.rfc = 12345.0;
+    std::fs::write(&path, serde_json::to_string(&marked).unwrap()).unwrap();
+    // A lost one is recomputed, identically.
+    std::fs::remove_file(bench::result_path(whole.path(), &jobs[7])).unwrap();
+    let again = run_into(whole.path(), &jobs, Shard::ALL);
+    assert_eq!(again[4].metrics.rfc, 12345.0);
+    assert_eq!(again[7], all[7]);
+    // A result file of another job under the same name is not trusted.
+    let mut wrong = all[2].clone();
+    wrong.job.variant = Variant {
+        method: Method::Arpf,
+        swept: false,
+    };
+    std::fs::write(
+        bench::result_path(whole.path(), &jobs[2]),
+        serde_json::to_string(&wrong).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(run_into(whole.path(), &jobs, Shard::ALL)[2], all[2]);
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let (shape, skill) = (shape(), skill());
+    let placements = bench::placements(&shape, &skill, ObstacleKind::Box, 2, 1).unwrap();
+    let jobs = jobs(&placements);
+    let run_with = |threads: usize| {
+        let dir = tempfile::tempdir().unwrap();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| run_into(dir.path(), &jobs, Shard::ALL))
+    };
+    assert_eq!(run_with(1), run_with(2));
+}
+
+#[test]
+fn tables_put_the_papers_values_beside_ours() {
+    let (shape, skill) = (shape(), skill());
+    let placements = bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let results = run_into(dir.path(), &jobs(&placements), Shard::ALL);
+    let md = bench::tables_markdown(&results);
+    // SDC_inv on GP: our mean VM, then the paper's 0.20.
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| SDC_inv | gp | 2 |"))
+        .expect(&md);
+    let vm = bench::aggregate(
+        results
+            .iter()
+            .filter(|r| r.job.variant == TABLE_II[2]),
+    )
+    .unwrap()
+    .vm;
+    assert!(row.contains(&format!("{vm:.2} (0.20)")), "{row}");
+    // Rows without results show the paper's value alone.
+    assert!(md.contains("| DT_inv | gp | 0 |"));
+    assert!(md.contains("– (0.42)"));
+}
+
+#[test]
+fn bad_shards_are_errors() {
+    for bad in ["0/2", "3/2", "1/0", "a/b", "2"] {
+        assert!(Shard::parse(bad).is_err(), "{bad}");
+    }
+    let s = Shard::parse("2/3").unwrap();
+    assert!(s.owns(1) && s.owns(4) && !s.owns(0) && !s.owns(2));
+}

@@ -1,0 +1,214 @@
+//! `cargo xtask bench-lasa`: the paper's LASA study (method.md §6) over every method and field.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
+use eval::bench::{self, Job, Shard, TABLE_II, Variant};
+use eval::lasa::LasaDataset;
+use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
+use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Parsed options of `bench-lasa`.
+pub struct BenchArgs {
+    pub shapes: Vec<String>,
+    pub quick: bool,
+    pub placements: Option<usize>,
+    pub fields: Vec<String>,
+    pub shard: Option<String>,
+    pub threads: Option<usize>,
+    pub merge: bool,
+    pub seed: u64,
+    pub epochs: usize,
+    pub cache: PathBuf,
+    pub out: PathBuf,
+}
+
+fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
+    ProgressBar::new(len)
+        .with_style(
+            ProgressStyle::with_template(&format!(
+                "{{prefix:>24}} {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} [{{elapsed}}<{{eta}}]"
+            ))
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        )
+        .with_prefix(prefix)
+}
+
+fn kind(name: &str) -> Result<SdfKind> {
+    Ok(match name.trim().to_ascii_lowercase().as_str() {
+        "gp" => SdfKind::Gp,
+        "bp" => SdfKind::Bp,
+        "mlp" => SdfKind::Mlp,
+        "hm" => SdfKind::Hm,
+        other => bail!("--fields: unknown field kind {other:?} (gp, bp, mlp, hm)"),
+    })
+}
+
+/// The fields of every obstacle for the requested kinds (fitted or from the cache).
+fn fields(
+    kinds: &[SdfKind],
+    cache: &std::path::Path,
+) -> Result<BTreeMap<(ObstacleKind, SdfKind), CanonicalSdf>> {
+    let mut out = BTreeMap::new();
+    for obstacle in ALL_OBSTACLES {
+        for &k in kinds {
+            let field = match k {
+                SdfKind::Gp => CanonicalSdf::Exact(obstacle.shape()),
+                SdfKind::Hm => CanonicalSdf::Occupancy(eval::sdf_fit::fit_hilbert(obstacle)?.0),
+                SdfKind::Bp | SdfKind::Mlp => {
+                    let spec = if k == SdfKind::Bp {
+                        SdfSpec::Bp(BpSettings::default())
+                    } else {
+                        SdfSpec::Mlp(MlpSettings::default())
+                    };
+                    let b = bar(
+                        MlpSettings::default().train.epochs as u64,
+                        format!("{} {}", obstacle.name(), k.name()),
+                        "epochs",
+                    );
+                    let (f, _) = eval::sdf_fit::fit_or_load(obstacle, &spec, cache, |e, l| {
+                        b.set_position(e as u64 + 1);
+                        b.set_message(format!("loss {l:.3e}"));
+                    })?;
+                    b.finish_and_clear();
+                    CanonicalSdf::Fitted(f)
+                }
+            };
+            out.insert((obstacle, k), field);
+        }
+    }
+    Ok(out)
+}
+
+/// The jobs of one shape: every Table II row over every requested field kind (DT alone over
+/// the Hilbert map), the Table I gains for the SDT rows on GP, all with the Convex flow.
+pub fn plan(
+    shape: &str,
+    placements: &[bench::Placement],
+    kinds: &[SdfKind],
+    quick: bool,
+) -> Vec<Job> {
+    let mut jobs = Vec::new();
+    let job = |p: &bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| Job {
+        shape: shape.to_string(),
+        placement: *p,
+        variant,
+        sdf,
+        solver: SolverKind::Convex,
+        s_grad,
+    };
+    for p in placements {
+        for &k in kinds {
+            if k == SdfKind::Hm {
+                let dt = Variant {
+                    method: Method::Dt,
+                    swept: false,
+                };
+                jobs.push(job(p, dt, k, None));
+                continue;
+            }
+            for v in TABLE_II {
+                jobs.push(job(p, v, k, None));
+            }
+        }
+        if !quick && kinds.contains(&SdfKind::Gp) {
+            for v in &TABLE_II[..4] {
+                let default: f64 = if v.method == Method::Sddc { 0.05 } else { 0.1 };
+                for s in [0.05, 0.1, 0.2] {
+                    if (s - default).abs() > 1e-12 {
+                        jobs.push(job(p, *v, SdfKind::Gp, Some(s)));
+                    }
+                }
+            }
+        }
+    }
+    jobs
+}
+
+/// Runs the command.
+pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
+    let shard = match &a.shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::ALL,
+    };
+    let kinds = a
+        .fields
+        .iter()
+        .map(|f| kind(f))
+        .collect::<Result<Vec<_>>>()?;
+    if kinds.is_empty() {
+        bail!("--fields: at least one field kind");
+    }
+    let count = a
+        .placements
+        .unwrap_or(if a.quick { 4 } else { bench::PLACEMENTS });
+    if count == 0 {
+        bail!("--placements must be positive");
+    }
+    let names: Vec<&str> = if a.shapes.len() == 1 && a.shapes[0].eq_ignore_ascii_case("all") {
+        eval::lasa::SHAPES.to_vec()
+    } else {
+        a.shapes
+            .iter()
+            .map(|s| eval::lasa::resolve_name(s))
+            .collect::<Result<_, _>>()?
+    };
+    if let Some(t) = a.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("setting up the thread pool")?;
+    }
+    if !a.merge {
+        let fields = fields(&kinds, &a.cache)?;
+        for name in &names {
+            let shape = data.load(name)?;
+            let train = ncds::TrainConfig {
+                epochs: a.epochs,
+                ..Default::default()
+            };
+            let key = eval::skill::cache_key(&shape, &train);
+            let dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
+            let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
+            let (weights, _, _) = eval::skill::train_or_load(&shape, &train, &dir, &mut |e, l| {
+                b.set_position(e as u64 + 1);
+                b.set_message(format!("loss {l:.3e}"));
+            })?;
+            b.finish_and_clear();
+            let skill = ncds::Ncds::<2>::new(&weights)?;
+            let mut placements = Vec::new();
+            for obstacle in ALL_OBSTACLES {
+                placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
+            }
+            let jobs = plan(shape.name, &placements, &kinds, a.quick);
+            let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
+            let b = bar(
+                mine as u64,
+                format!("{} ({} jobs)", shape.name, jobs.len()),
+                "runs",
+            );
+            bench::run_jobs(&shape, &skill, &fields, &jobs, shard, &a.out, &|| b.inc(1))?;
+            b.finish_and_clear();
+        }
+    }
+    let results = bench::collect_results(&a.out)?;
+    if results.is_empty() {
+        bail!("no results under {}", a.out.join("runs").display());
+    }
+    crate::write(
+        &a.out.join("results.json"),
+        &serde_json::to_string_pretty(&results)?,
+    )?;
+    let tables = bench::tables_markdown(&results);
+    crate::write(&a.out.join("tables.md"), &tables)?;
+    println!("{tables}");
+    eprintln!(
+        "wrote {}/{{results.json, tables.md, runs/, logs/}} ({} results)",
+        a.out.display(),
+        results.len()
+    );
+    Ok(())
+}
