@@ -28,14 +28,17 @@ impl Flags {
     /// `det J_ψ ≤ 0`: the numerical map folds here (not a local diffeomorphism, decision 0008);
     /// handled like `ILL_CONDITIONED`.
     pub const FOLDED: Self = Self(32);
+    /// The executed speed exceeded the controller's speed limit and was scaled down to it.
+    pub const SATURATED: Self = Self(64);
 
-    const NAMES: [(Self, &'static str); 6] = [
+    const NAMES: [(Self, &'static str); 7] = [
         (Self::INSIDE_BARRIER, "inside_barrier"),
         (Self::FLOW_REACHED_BARRIER, "flow_reached_barrier"),
         (Self::ZERO_GRADIENT, "zero_gradient"),
         (Self::AT_GOAL, "at_goal"),
         (Self::ILL_CONDITIONED, "ill_conditioned"),
         (Self::FOLDED, "folded"),
+        (Self::SATURATED, "saturated"),
     ];
 
     /// This set with the flags of `other` added.
@@ -79,6 +82,9 @@ pub struct ControllerConfig {
     pub condition_limit: f64,
     /// Base speeds below this count as zero (at the goal).
     pub goal_speed: f64,
+    /// Largest executed speed (the actuators' limit, the same for every method); faster steps
+    /// keep their direction at this speed, flagged saturated. `None`: no limit.
+    pub speed_limit: Option<f64>,
 }
 
 impl Default for ControllerConfig {
@@ -87,6 +93,7 @@ impl Default for ControllerConfig {
             dt: 0.01,
             condition_limit: 1e3,
             goal_speed: 1e-12,
+            speed_limit: None,
         }
     }
 }
@@ -163,6 +170,24 @@ where
     /// One control step from `q`. Fails only for a non-finite state or a failing base field;
     /// every other case is a finite, flagged step.
     pub fn step(&self, q: &Vector<N>) -> Result<Step<N>, FieldError> {
+        Ok(self.limit_speed(q, self.step_unlimited(q)?))
+    }
+
+    /// `step` within [`ControllerConfig::speed_limit`]: a faster velocity keeps its direction
+    /// at the limit, the next state follows from it, and the step is flagged saturated.
+    pub fn limit_speed(&self, q: &Vector<N>, mut step: Step<N>) -> Step<N> {
+        if let Some(limit) = self.config.speed_limit {
+            let speed = step.velocity.norm();
+            if speed > limit {
+                step.velocity *= limit / speed;
+                step.next = q + self.config.dt * step.velocity;
+                step.flags.insert(Flags::SATURATED);
+            }
+        }
+        step
+    }
+
+    fn step_unlimited(&self, q: &Vector<N>) -> Result<Step<N>, FieldError> {
         if q.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteInput);
         }

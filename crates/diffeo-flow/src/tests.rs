@@ -407,6 +407,26 @@ mod controller {
     }
 
     #[test]
+    fn the_speed_limit_keeps_the_direction_and_flags_the_step() {
+        let free = controller(FlowSolver::Convex, Variant::Sdc);
+        let q = Vector2::new(-0.7, 0.2);
+        let s = free.step(&q).unwrap();
+        let speed = s.velocity.norm();
+        assert!(!s.flags.contains(Flags::SATURATED));
+        let mut limited = controller(FlowSolver::Convex, Variant::Sdc);
+        limited.config.speed_limit = Some(0.5 * speed);
+        let l = limited.step(&q).unwrap();
+        assert!(l.flags.contains(Flags::SATURATED));
+        assert!((l.velocity.norm() - 0.5 * speed).abs() < 1e-12);
+        assert!((l.velocity - 0.5 * s.velocity).norm() < 1e-12);
+        assert!((l.next - (q + limited.config.dt * l.velocity)).norm() < 1e-15);
+        assert!(l.flags.names().any(|n| n == "saturated"));
+        // Below the limit nothing changes.
+        limited.config.speed_limit = Some(2.0 * speed);
+        assert_eq!(limited.step(&q).unwrap(), s);
+    }
+
+    #[test]
     fn a_multi_step_flow_that_reaches_the_barrier_falls_back_to_the_convex_map() {
         let c = controller(FlowSolver::Rk4 { steps: 10 }, Variant::Sddc);
         let q = Vector2::new(-0.85, 0.05);

@@ -160,6 +160,9 @@ pub struct AvoidConfig {
     pub goal_tolerance: f64,
     /// Roll out from this demonstration's start only (1-based); `None`: from every start.
     pub only_demo: Option<usize>,
+    /// Executed speeds are capped at this multiple of the demonstrations' mean speed, for
+    /// every method alike (the actuators' limit; steps flagged `saturated`). `None`: no cap.
+    pub speed_limit_factor: Option<f64>,
     /// Seed (recorded; the scenario itself has no random choice).
     pub seed: u64,
 }
@@ -189,6 +192,7 @@ impl AvoidConfig {
             stop_speed_fraction: 1e-2,
             goal_tolerance: 0.01,
             only_demo: None,
+            speed_limit_factor: Some(20.0),
             seed: 0,
         }
     }
@@ -228,6 +232,11 @@ impl AvoidConfig {
         }
         if self.only_demo == Some(0) {
             bail!("demonstrations are numbered from 1");
+        }
+        if let Some(f) = self.speed_limit_factor
+            && !(f > 0.0 && f.is_finite())
+        {
+            bail!("the speed limit factor must be positive (got {f})");
         }
         if !(self.horizon_factor > 0.0
             && self.stop_speed_fraction > 0.0
@@ -272,6 +281,10 @@ impl AvoidConfig {
         if let Some(d) = self.only_demo {
             m.insert("only_demo".into(), d.to_string());
         }
+        m.insert(
+            "speed_limit_factor".into(),
+            json(serde_json::json!(self.speed_limit_factor)),
+        );
         m.insert("seed".into(), self.seed.to_string());
         m
     }
@@ -589,13 +602,7 @@ pub fn run(
     let field = scenario_field(in_scene, learned, config, speed)?;
     let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
     let truth = place(&truth_canonical, config, &frame);
-    let controller = Controller {
-        field,
-        config: ControllerConfig {
-            dt: shape.dt,
-            ..ControllerConfig::default()
-        },
-    };
+    let controller = scenario_controller(shape, field, config, &frame);
     let max_steps = rollout_steps(shape, config.horizon_factor);
     let stop = config.stop_speed_fraction * speed / frame.scale;
     let near = config.goal_tolerance * SCENE_EXTENT;
@@ -730,6 +737,26 @@ pub fn run(
     Ok((report, log))
 }
 
+/// The controller of a scenario: the demonstrations' sample interval as its period, the
+/// scenario's speed limit in scene units.
+pub(crate) fn scenario_controller<'a>(
+    shape: &Shape,
+    field: ScenarioField<'a>,
+    config: &AvoidConfig,
+    frame: &SceneFrame,
+) -> Controller<2, InScene<'a>, PointRobot<Placed<'a>>, ScenarioBarrier<'a>> {
+    Controller {
+        field,
+        config: ControllerConfig {
+            dt: shape.dt,
+            speed_limit: config
+                .speed_limit_factor
+                .map(|f| f * mean_demo_speed(shape) / frame.scale),
+            ..ControllerConfig::default()
+        },
+    }
+}
+
 /// One control step of the scenario's method: the SDT controller for SDC/SDDC; for the
 /// baselines one explicit Euler step of their field with the same defined fallbacks (inside the
 /// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
@@ -782,7 +809,7 @@ pub(crate) fn method_step(
         ),
         Err(e) => return Err(e),
     };
-    Ok(Step {
+    let step = Step {
         next: z + dt * velocity,
         velocity,
         base_velocity: base,
@@ -791,7 +818,8 @@ pub(crate) fn method_step(
         flow_evaluations: 0,
         condition: f64::INFINITY,
         flags,
-    })
+    };
+    Ok(controller.limit_speed(z, step))
 }
 
 /// The `(t, q)` trajectory of logged steps.

@@ -379,7 +379,8 @@ pub fn run_jobs(
                 metrics,
             };
             if !result.success() || job.placement.index == 0 {
-                crate::mcap_log::write(&dir.join("logs").join(format!("{}.mcap", job.id())), &log)?;
+                crate::mcap_log::write(&dir.join("logs").join(format!("{}.mcap", job.id())), &log)
+                    .with_context(|| format!("writing the log of job {}", job.id()))?;
             }
             crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
                 .with_context(|| format!("writing {}", path.display()))?;

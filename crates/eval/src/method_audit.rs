@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::avoid::{
     AvoidConfig, CanonicalSdf, InScene, Method, SCENE_EXTENT, ScenarioField, SceneFrame,
-    method_step, scenario_field,
+    method_step, scenario_controller, scenario_field,
 };
 use crate::lasa::Shape;
 use crate::skill::{extent, mean_demo_speed, rollout_steps};
@@ -239,13 +239,7 @@ pub fn audit(
     // Executed pairs from every demonstration's start.
     let steps = rollout_steps(shape, config.horizon_factor);
     let offset = Vector::<2>::repeat(audit.pair_offset * SCENE_EXTENT / 2f64.sqrt());
-    let controller = diffeo_flow::Controller {
-        field,
-        config: diffeo_flow::ControllerConfig {
-            dt: shape.dt,
-            ..diffeo_flow::ControllerConfig::default()
-        },
-    };
+    let controller = scenario_controller(shape, field, config, &frame);
     let run = |z0: Vector<2>, modulated: bool| -> Result<Vec<Vector<2>>> {
         let mut z = z0;
         let mut out = Vec::with_capacity(steps + 1);

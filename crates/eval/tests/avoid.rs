@@ -368,7 +368,7 @@ fn the_contraction_audit_shows_what_each_method_keeps() {
     let arpf = run(Method::Arpf);
     assert!(arpf.pairs.growth_max > 10.0, "{arpf:?}");
     assert!(
-        arpf.pairs.growth_max > 100.0 * sdc.pairs.growth_max,
+        arpf.pairs.growth_max > 5.0 * sdc.pairs.growth_max,
         "{arpf:?}"
     );
 }
