@@ -212,3 +212,57 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     );
     Ok(())
 }
+
+/// Where the committed benchmark results and their rendering live.
+pub const COMMITTED_RESULTS: &str = "docs/benchmarks/lasa-results.json";
+/// See [`COMMITTED_RESULTS`].
+pub const COMMITTED_TABLES: &str = "docs/benchmarks/lasa.md";
+
+/// `docs/benchmarks/lasa.md` as rendered from a set of results.
+pub fn render_doc(results: &[bench::JobResult]) -> String {
+    format!(
+        "# Benchmarks: the LASA study\n\n\
+         Rendered by `cargo xtask tables` from `{COMMITTED_RESULTS}` (written by `cargo xtask \
+         bench-lasa --out DIR` and copied with `cargo xtask tables --from DIR`); do not edit by \
+         hand. Placements, jobs, the speed limit and the units: \
+         `docs/decisions/0012-lasa-benchmark.md`.\n\n{}",
+        bench::tables_markdown(results)
+    )
+}
+
+/// `cargo xtask tables [--from DIR] [--check]`.
+pub fn tables(root: &std::path::Path, from: Option<PathBuf>, check: bool) -> Result<()> {
+    let results_path = root.join(COMMITTED_RESULTS);
+    if let Some(dir) = from {
+        let results = bench::collect_results(&dir)?;
+        if results.is_empty() {
+            bail!("no results under {}", dir.join("runs").display());
+        }
+        crate::write(&results_path, &serde_json::to_string(&results)?)?;
+    }
+    let text = std::fs::read_to_string(&results_path)
+        .with_context(|| format!("reading {}", results_path.display()))?;
+    let results: Vec<bench::JobResult> = serde_json::from_str(&text)
+        .with_context(|| format!("parsing {}", results_path.display()))?;
+    let doc = render_doc(&results);
+    let doc_path = root.join(COMMITTED_TABLES);
+    if check {
+        let committed = std::fs::read_to_string(&doc_path)
+            .with_context(|| format!("reading {}", doc_path.display()))?;
+        if committed != doc {
+            bail!(
+                "{} is stale: run `cargo xtask tables` and commit it",
+                doc_path.display()
+            );
+        }
+        eprintln!(
+            "{} is up to date ({} results)",
+            doc_path.display(),
+            results.len()
+        );
+    } else {
+        crate::write(&doc_path, &doc)?;
+        eprintln!("wrote {} ({} results)", doc_path.display(), results.len());
+    }
+    Ok(())
+}

@@ -168,6 +168,15 @@ enum Cmd {
         #[arg(long, default_value = "results/bench-lasa")]
         out: PathBuf,
     },
+    /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json).
+    Tables {
+        /// First replace the committed results with those of a bench-lasa output directory.
+        #[arg(long, value_name = "DIR")]
+        from: Option<PathBuf>,
+        /// Fail if the committed tables differ from a fresh rendering (nothing is written).
+        #[arg(long)]
+        check: bool,
+    },
     /// Avoid one obstacle with a learned skill (SDC/SDDC): rollouts from every demo start with and
     /// without it; writes DIR/{rollouts.mcap, metrics.json, field.svg}.
     Avoid {
@@ -437,6 +446,7 @@ fn main() -> Result<()> {
                 out,
             },
         )?,
+        Cmd::Tables { from, check } => bench::tables(&workspace_root(), from, check)?,
         Cmd::FitPanda {
             n,
             near_samples,

@@ -582,6 +582,9 @@ pub struct AvoidReport {
     pub equilibrium: [f64; 2],
     /// Its distance from the skill's goal, relative to the extent (fact 3).
     pub equilibrium_offset_rel: f64,
+    /// Whether `ψ⁻¹(goal)` was found (SDC, DT); if not, `equilibrium` is the goal and
+    /// "converged" is judged against it.
+    pub equilibrium_found: bool,
     /// Mean wall time of one modulated control step (µs), this run.
     pub step_us: f64,
 }
@@ -607,13 +610,18 @@ pub fn run(
     let stop = config.stop_speed_fraction * speed / frame.scale;
     let near = config.goal_tolerance * SCENE_EXTENT;
     // The equilibrium of the modulated field (scene frame; the goal is the origin).
-    let equilibrium = match config.method {
-        Method::Sddc | Method::Mm | Method::Arpf => Vector::<2>::zeros(),
-        Method::Sdc | Method::Dt => controller
-            .field
-            .flow
-            .invert(&Vector::<2>::zeros())
-            .context("inverting the flow at the goal (is the goal inside the obstacle?)")?,
+    // Where the inverse's iteration does not converge (a fitted field's gradient can be rough
+    // far from its box) the goal stands in, and the report says so.
+    let (equilibrium, equilibrium_found) = match config.method {
+        Method::Sddc | Method::Mm | Method::Arpf => (Vector::<2>::zeros(), true),
+        Method::Sdc | Method::Dt => match controller.field.flow.invert(&Vector::<2>::zeros()) {
+            Ok(e) => (e, true),
+            Err(FieldError::NotConverged { .. }) => (Vector::<2>::zeros(), false),
+            Err(e) => {
+                return Err(anyhow::Error::new(e)
+                    .context("inverting the flow at the goal (is the goal inside the obstacle?)"));
+            }
+        },
     };
     let mut log = RolloutLog {
         scenario: config.scenario_metadata(shape.name),
@@ -731,6 +739,7 @@ pub fn run(
             [e.x, e.y]
         },
         equilibrium_offset_rel: equilibrium.norm() * frame.scale / ext.size,
+        equilibrium_found,
         step_us: step_seconds * 1e6 / step_count.max(1) as f64,
         pairs,
     };

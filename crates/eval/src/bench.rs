@@ -267,14 +267,18 @@ pub struct JobResult {
     /// Dataset units per scene unit (the scene spans 10): divide dataset lengths by it to
     /// compare across shapes.
     pub scale: f64,
-    /// The rollout's metrics (dataset units, see [`PairMetrics`]).
-    pub metrics: PairMetrics,
+    /// The rollout's metrics (dataset units, see [`PairMetrics`]); `None` if the job failed.
+    pub metrics: Option<PairMetrics>,
+    /// Why the job failed (the scenario could not be run), if it did.
+    pub error: Option<String>,
 }
 
 impl JobResult {
-    /// Collision-free by the ground truth and at the goal.
+    /// Ran, collision-free by the ground truth and at the goal.
     pub fn success(&self) -> bool {
-        self.metrics.collision_free && self.metrics.reached_goal
+        self.metrics
+            .as_ref()
+            .is_some_and(|m| m.collision_free && m.reached_goal)
     }
 }
 
@@ -364,24 +368,42 @@ pub fn run_jobs(
                     )
                 })?;
             let config = job.config();
-            let (report, log) = avoid::run(shape, skill, learned, &config)
-                .with_context(|| format!("job {}", job.id()))?;
-            let metrics = report
-                .pairs
-                .into_iter()
-                .next()
-                .with_context(|| format!("job {} gave no rollout", job.id()))?;
-            let result = JobResult {
-                id: job.id(),
-                job: (*job).clone(),
-                s_grad: config.s_grad,
-                scale: report.frame.scale,
-                metrics,
+            // A scenario that cannot be run is a result (an error), not the end of the run.
+            let result = match avoid::run(shape, skill, learned, &config) {
+                Ok((report, log)) => {
+                    let metrics = report
+                        .pairs
+                        .into_iter()
+                        .next()
+                        .with_context(|| format!("job {} gave no rollout", job.id()))?;
+                    let result = JobResult {
+                        id: job.id(),
+                        job: (*job).clone(),
+                        s_grad: config.s_grad,
+                        scale: report.frame.scale,
+                        metrics: Some(metrics),
+                        error: None,
+                    };
+                    if !result.success() || job.placement.index == 0 {
+                        let path = dir.join("logs").join(format!("{}.mcap", job.id()));
+                        crate::mcap_log::write(&path, &log)
+                            .with_context(|| format!("writing the log of job {}", job.id()))?;
+                    }
+                    result
+                }
+                Err(e) => JobResult {
+                    id: job.id(),
+                    job: (*job).clone(),
+                    s_grad: config.s_grad,
+                    scale: crate::avoid::SceneFrame::new(
+                        &fields::ContractiveSystem::attractor(skill),
+                        &extent(shape),
+                    )
+                    .scale,
+                    metrics: None,
+                    error: Some(format!("{e:#}")),
+                },
             };
-            if !result.success() || job.placement.index == 0 {
-                crate::mcap_log::write(&dir.join("logs").join(format!("{}.mcap", job.id())), &log)
-                    .with_context(|| format!("writing the log of job {}", job.id()))?;
-            }
             crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
                 .with_context(|| format!("writing {}", path.display()))?;
             done();
@@ -408,15 +430,18 @@ pub fn collect_results(dir: &Path) -> Result<Vec<JobResult>> {
     Ok(out)
 }
 
-/// Means of the paper's metrics over a group of results, lengths in scene units (the shape
-/// spans [`SCENE_EXTENT`]).
+/// Means of the paper's metrics over a group of results, in scene units (the shape spans
+/// [`SCENE_EXTENT`]): lengths divided by the frame's scale, curvatures multiplied by it,
+/// accelerations divided by it; time in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aggregate {
     /// Results in the group.
     pub count: usize,
-    /// Mean MJ (60).
+    /// Of which failed to run (excluded from the means, counted as failures).
+    pub errors: usize,
+    /// Mean MJ (60), scene units per s².
     pub mj: f64,
-    /// Mean RFC (31).
+    /// Mean RFC (31), 1 / scene unit.
     pub rfc: f64,
     /// Mean VM (32), radians.
     pub vm: f64,
@@ -426,14 +451,17 @@ pub struct Aggregate {
     pub dmin: f64,
     /// Fraction collision-free and at the goal.
     pub success: f64,
-    /// Fraction that ended at rest away from the goal (stuck).
+    /// Fraction not at the goal at the end of the horizon (stuck).
     pub stuck: f64,
+    /// Fraction with at least one step at the speed limit.
+    pub saturated: f64,
 }
 
 /// The means of `results` (`None` for an empty group).
 pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option<Aggregate> {
     let mut a = Aggregate {
         count: 0,
+        errors: 0,
         mj: 0.0,
         rfc: 0.0,
         vm: 0.0,
@@ -441,33 +469,37 @@ pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option
         dmin: 0.0,
         success: 0.0,
         stuck: 0.0,
+        saturated: 0.0,
     };
+    let mut ran = 0usize;
     for r in results {
-        let m = &r.metrics;
         a.count += 1;
-        a.mj += m.mj;
-        a.rfc += m.rfc;
+        let Some(m) = &r.metrics else {
+            a.errors += 1;
+            continue;
+        };
+        ran += 1;
+        a.mj += m.mj / r.scale;
+        a.rfc += m.rfc * r.scale;
         a.vm += m.vm;
         a.dtwd += m.dtwd / r.scale;
         a.dmin += m.dmin / r.scale;
         a.success += f64::from(u8::from(r.success()));
         a.stuck += f64::from(u8::from(!m.reached_goal));
+        a.saturated += f64::from(u8::from(m.flags.get("saturated").is_some_and(|&n| n > 0)));
     }
     if a.count == 0 {
         return None;
     }
-    let n = a.count as f64;
-    for v in [
-        &mut a.mj,
-        &mut a.rfc,
-        &mut a.vm,
-        &mut a.dtwd,
-        &mut a.dmin,
-        &mut a.success,
-        &mut a.stuck,
-    ] {
+    let n = ran.max(1) as f64;
+    for v in [&mut a.mj, &mut a.rfc, &mut a.vm, &mut a.dtwd, &mut a.dmin] {
         *v /= n;
     }
+    // Rates over every job: a job that failed to run counts as a failure.
+    let all = a.count as f64;
+    a.stuck /= all;
+    a.saturated /= all;
+    a.success /= all;
     Some(a)
 }
 
@@ -563,6 +595,15 @@ fn cell(ours: Option<f64>, paper: Option<f64>) -> String {
     }
 }
 
+/// The group size, with the jobs that could not run.
+fn count_cell(a: &Aggregate) -> String {
+    if a.errors > 0 {
+        format!("{} ({} failed to run)", a.count, a.errors)
+    } else {
+        a.count.to_string()
+    }
+}
+
 fn metrics_of(a: &Aggregate) -> [f64; 5] {
     [a.mj, a.rfc, a.vm, a.dtwd, a.dmin]
 }
@@ -584,16 +625,21 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     let shapes: std::collections::BTreeSet<&str> =
         results.iter().map(|r| r.job.shape.as_str()).collect();
     md.push_str(&format!(
-        "{count} rollouts over {} shape(s) ({}). Cells: ours (paper). Lengths (DTWD, D_min) in scene \
-         units, the shape spanning {SCENE_EXTENT} (decision 0009); the paper's in its own \
-         normalised units, so compare rankings and ratios, not the absolute lengths.\n\n",
+        "{count} rollouts over {} shape(s) ({}). Cells: ours (paper). Ours in scene units, the \
+         shape spanning {SCENE_EXTENT} (decision 0009): DTWD and D_min in scene units, RFC in \
+         1/scene unit, MJ in scene units/s² (second derivatives). The paper's are in its own \
+         normalised units (its MJ evidently per squared sample interval): compare rankings and \
+         ratios, not absolute values. Success: collision-free by the exact obstacle and at the \
+         goal; stuck: not at the goal at the end of the horizon.\n\n",
         shapes.len(),
         shapes.into_iter().collect::<Vec<_>>().join(", ")
     ));
     md.push_str("## Table II: methods × distance fields (Convex flow, default s_grad)\n\n");
     let kinds = [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp];
-    md.push_str("| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str(
+        "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck | saturated |\n",
+    );
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (row, variant) in TABLE_II.iter().enumerate() {
         for (col, kind) in kinds.iter().enumerate() {
             let paper = PAPER_TABLE_II[row][col];
@@ -603,17 +649,20 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
                 "| {} | {} | {} |",
                 variant.label(),
                 kind.name(),
-                ours.as_ref().map_or(0, |a| a.count)
+                ours.as_ref().map_or("0".into(), count_cell)
             );
             for (i, p) in paper.iter().enumerate() {
                 line.push_str(&format!(" {} |", cell(values.map(|v| v[i]), Some(*p))));
             }
+            let pct = |f: fn(&Aggregate) -> f64| {
+                ours.as_ref()
+                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * f(a)))
+            };
             line.push_str(&format!(
-                " {} | {} |\n",
-                ours.as_ref()
-                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.success)),
-                ours.as_ref()
-                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.stuck)),
+                " {} | {} | {} |\n",
+                pct(|a| a.success),
+                pct(|a| a.stuck),
+                pct(|a| a.saturated),
             ));
             md.push_str(&line);
         }
@@ -629,15 +678,16 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     if let Some(a) = hm {
         let v = metrics_of(&a);
         md.push_str(&format!(
-            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % |\n",
-            a.count,
+            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |\n",
+            count_cell(&a),
             cell(Some(v[0]), None),
             cell(Some(v[1]), None),
             cell(Some(v[2]), None),
             cell(Some(v[3]), None),
             cell(Some(v[4]), None),
             100.0 * a.success,
-            100.0 * a.stuck
+            100.0 * a.stuck,
+            100.0 * a.saturated
         ));
     }
     md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
@@ -661,7 +711,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             let mut line = format!(
                 "| {s} | {} | {} |",
                 variant.label(),
-                ours.as_ref().map_or(0, |a| a.count)
+                ours.as_ref().map_or("0".into(), count_cell)
             );
             for (k, p) in rows[i].iter().enumerate() {
                 line.push_str(&format!(" {} |", cell(values.map(|v| v[k]), Some(*p))));

@@ -98,21 +98,27 @@ fn shards_merge_into_the_single_run_and_runs_resume() {
     assert_eq!(single, merged);
     assert_eq!(single.len(), 9);
     // The rollouts did something: the obstacles sit on the paths of their demonstrations.
-    assert!(single.iter().all(|r| r.metrics.dmin_base < 0.0));
+    assert!(
+        single
+            .iter()
+            .all(|r| r.metrics.as_ref().unwrap().dmin_base < 0.0)
+    );
     assert!(single.iter().all(|r| r.success()), "{single:?}");
     // Placement 0 of each method and every failure leave a log.
-    let logs = std::fs::read_dir(whole.path().join("logs")).unwrap().count();
+    let logs = std::fs::read_dir(whole.path().join("logs"))
+        .unwrap()
+        .count();
     assert_eq!(logs, 3);
     // A finished job is read back, not recomputed: a marked result file survives a rerun.
     let path = bench::result_path(whole.path(), &jobs[4]);
     let mut marked: JobResult =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    marked.metrics.rfc = 12345.0;
+    marked.metrics.as_mut().unwrap().rfc = 12345.0;
     std::fs::write(&path, serde_json::to_string(&marked).unwrap()).unwrap();
     // A lost one is recomputed, identically.
     std::fs::remove_file(bench::result_path(whole.path(), &jobs[7])).unwrap();
     let again = run_into(whole.path(), &jobs, Shard::ALL);
-    assert_eq!(again[4].metrics.rfc, 12345.0);
+    assert_eq!(again[4].metrics.as_ref().unwrap().rfc, 12345.0);
     assert_eq!(again[7], all[7]);
     // A result file of another job under the same name is not trusted.
     let mut wrong = all[2].clone();
@@ -156,13 +162,9 @@ fn tables_put_the_papers_values_beside_ours() {
         .lines()
         .find(|l| l.starts_with("| SDC_inv | gp | 2 |"))
         .expect(&md);
-    let vm = bench::aggregate(
-        results
-            .iter()
-            .filter(|r| r.job.variant == TABLE_II[2]),
-    )
-    .unwrap()
-    .vm;
+    let vm = bench::aggregate(results.iter().filter(|r| r.job.variant == TABLE_II[2]))
+        .unwrap()
+        .vm;
     assert!(row.contains(&format!("{vm:.2} (0.20)")), "{row}");
     // Rows without results show the paper's value alone.
     assert!(md.contains("| DT_inv | gp | 0 |"));
@@ -176,4 +178,31 @@ fn bad_shards_are_errors() {
     }
     let s = Shard::parse("2/3").unwrap();
     assert!(s.owns(1) && s.owns(4) && !s.owns(0) && !s.owns(2));
+}
+
+#[test]
+fn a_scenario_that_cannot_run_is_a_recorded_failure() {
+    // The obstacle on the goal: SDC has no ψ⁻¹(goal). The run goes on and says why.
+    let placement = Placement {
+        obstacle: ObstacleKind::Circle,
+        index: 0,
+        demo: 1,
+        fraction: 0.5,
+        center: [0.0, 0.0],
+        size: 2.0,
+    };
+    let mut all = jobs(&[placement]);
+    let good = bench::placements(&shape(), &skill(), ObstacleKind::Circle, 1, 0).unwrap();
+    all.extend(jobs(&good));
+    let dir = tempfile::tempdir().unwrap();
+    let results = run_into(dir.path(), &all, Shard::ALL);
+    let sdc = &results[0];
+    assert_eq!(sdc.job.variant, TABLE_II[2]);
+    assert!(sdc.metrics.is_none() && !sdc.success());
+    assert!(sdc.error.as_deref().unwrap().contains("inverting the flow"), "{sdc:?}");
+    let a = bench::aggregate(results.iter().filter(|r| r.job.variant == TABLE_II[2])).unwrap();
+    assert_eq!((a.count, a.errors), (2, 1));
+    assert!(a.success <= 0.5);
+    let md = bench::tables_markdown(&results);
+    assert!(md.contains("| SDC_inv | gp | 2 (1 failed to run) |"), "{md}");
 }

@@ -41,4 +41,3 @@ pub fn skill() -> Ncds<2> {
     };
     Ncds::new(&NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap()).unwrap()
 }
-
