@@ -82,7 +82,16 @@ fn every_metric_of_the_results_comes_back_from_the_logs() {
         })
         .collect();
     let dir = tempfile::tempdir().unwrap();
-    bench::run_jobs(&shape, &skill, &fields, &jobs, Shard::ALL, dir.path(), &|| {}).unwrap();
+    bench::run_jobs(
+        &shape,
+        &skill,
+        &fields,
+        &jobs,
+        Shard::ALL,
+        dir.path(),
+        &|| {},
+    )
+    .unwrap();
     // results.json as a third party sees it: JSON.
     let results = bench::collect_results(dir.path()).unwrap();
     let json: serde_json::Value = serde_json::to_value(&results).unwrap();

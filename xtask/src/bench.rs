@@ -204,9 +204,10 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     )?;
     let tables = bench::tables_markdown(&results);
     crate::write(&a.out.join("tables.md"), &tables)?;
+    bench::metrics_figure(&results, &a.out).context("drawing figures/metrics.svg")?;
     println!("{tables}");
     eprintln!(
-        "wrote {}/{{results.json, tables.md, runs/, logs/}} ({} results)",
+        "wrote {}/{{results.json, tables.md, runs/, logs/, figures/}} ({} results)",
         a.out.display(),
         results.len()
     );

@@ -373,8 +373,8 @@ pub fn run_jobs(
                 Ok((report, log)) => {
                     let metrics = report
                         .pairs
-                        .into_iter()
-                        .next()
+                        .first()
+                        .cloned()
                         .with_context(|| format!("job {} gave no rollout", job.id()))?;
                     let result = JobResult {
                         id: job.id(),
@@ -388,6 +388,12 @@ pub fn run_jobs(
                         let path = dir.join("logs").join(format!("{}.mcap", job.id()));
                         crate::mcap_log::write(&path, &log)
                             .with_context(|| format!("writing the log of job {}", job.id()))?;
+                    }
+                    // Fig. 6/8/9-style panels: placement 0 of every method, field and obstacle.
+                    if job.placement.index == 0 && job.s_grad.is_none() {
+                        let path = dir.join("figures").join(format!("{}.svg", job.id()));
+                        avoid::figure(&path, shape, skill, learned, &report, &log)
+                            .with_context(|| format!("drawing the figure of job {}", job.id()))?;
                     }
                     result
                 }
@@ -428,6 +434,56 @@ pub fn collect_results(dir: &Path) -> Result<Vec<JobResult>> {
     }
     out.sort_by(|a, b| a.id.cmp(&b.id));
     Ok(out)
+}
+
+/// `figures/metrics.svg`: the Table II means (GP, BP, MLP where present) as grouped bars, one
+/// panel per metric and one for the success rate.
+pub fn metrics_figure(results: &[JobResult], dir: &Path) -> Result<()> {
+    let kinds: Vec<SdfKind> = [SdfKind::Gp, SdfKind::Bp, SdfKind::Mlp]
+        .into_iter()
+        .filter(|k| results.iter().any(|r| r.job.sdf == *k))
+        .collect();
+    let categories: Vec<String> = TABLE_II.iter().map(|v| v.label()).collect();
+    let series: Vec<String> = kinds.iter().map(|k| k.name().to_uppercase()).collect();
+    let means: Vec<Vec<Option<Aggregate>>> = kinds
+        .iter()
+        .map(|k| {
+            TABLE_II
+                .iter()
+                .map(|v| {
+                    aggregate(results.iter().filter(|r| {
+                        r.job.variant == *v
+                            && r.job.sdf == *k
+                            && r.job.solver == SolverKind::Convex
+                            && r.job.s_grad.is_none()
+                    }))
+                })
+                .collect()
+        })
+        .collect();
+    let panel = |title: &str, f: fn(&Aggregate) -> f64| {
+        (
+            title.to_string(),
+            means
+                .iter()
+                .map(|row| row.iter().map(|a| a.as_ref().map_or(f64::NAN, f)).collect())
+                .collect::<Vec<Vec<f64>>>(),
+        )
+    };
+    let panels = [
+        panel("MJ [scene units/s²]", |a| a.mj),
+        panel("RFC [1/scene unit]", |a| a.rfc),
+        panel("VM [rad]", |a| a.vm),
+        panel("DTWD [scene units]", |a| a.dtwd),
+        panel("D_min [scene units]", |a| a.dmin),
+        panel("success [fraction]", |a| a.success),
+    ];
+    crate::plot::bars_svg(
+        &dir.join("figures").join("metrics.svg"),
+        &categories,
+        &series,
+        &panels,
+    )
 }
 
 /// Means of the paper's metrics over a group of results, in scene units (the shape spans

@@ -307,3 +307,89 @@ pub fn contours_svg(
     crate::files::write_atomic(path, svg.as_bytes())?;
     Ok(())
 }
+
+/// Grouped bars, one panel per metric: for each panel `(title, values)` with `values[s][c]` the
+/// value of series `s` (named in `series`) for category `c` (named in `categories`).
+pub fn bars_svg(
+    path: &Path,
+    categories: &[String],
+    series: &[String],
+    panels: &[(String, Vec<Vec<f64>>)],
+) -> Result<()> {
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+    ];
+    let columns = 3usize;
+    let rows = panels.len().div_ceil(columns).max(1);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (420 * columns as u32, 300 * rows as u32))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let areas = root.split_evenly((rows, columns));
+        for ((title, values), area) in panels.iter().zip(areas.iter()) {
+            let top = values
+                .iter()
+                .flatten()
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(0.0f64, f64::max);
+            let top = if top > 0.0 { top * 1.1 } else { 1.0 };
+            let n = categories.len() as f64;
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 14))
+                .margin(8)
+                .x_label_area_size(70)
+                .y_label_area_size(50)
+                .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)
+                .map_err(|e| anyhow!("{e}"))?;
+            let labels = categories.to_vec();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(categories.len())
+                .x_label_formatter(&|x: &f64| {
+                    let i = x.round();
+                    if (x - i).abs() < 1e-6 && i >= 0.0 {
+                        labels.get(i as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                })
+                .x_label_style(
+                    ("sans-serif", 9)
+                        .into_font()
+                        .transform(FontTransform::Rotate90),
+                )
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            let width = 0.8 / series.len().max(1) as f64;
+            for (s, (name, colour)) in series.iter().zip(colours.iter().cycle()).enumerate() {
+                let bars = values.get(s).cloned().unwrap_or_default();
+                chart
+                    .draw_series(bars.iter().enumerate().filter(|(_, v)| v.is_finite()).map(
+                        |(c, &v)| {
+                            let x0 = c as f64 - 0.4 + s as f64 * width;
+                            Rectangle::new([(x0, 0.0), (x0 + width, v)], colour.filled())
+                        },
+                    ))
+                    .map_err(|e| anyhow!("{e}"))?
+                    .label(name.as_str())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 4), (x + 8, y + 4)], colour.filled())
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .border_style(BLACK)
+                .background_style(WHITE.mix(0.8))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    crate::files::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}

@@ -109,6 +109,9 @@ fn shards_merge_into_the_single_run_and_runs_resume() {
         .unwrap()
         .count();
     assert_eq!(logs, 3);
+    // ... and a figure (placement 0 of each method).
+    let figures = std::fs::read_dir(whole.path().join("figures")).unwrap().count();
+    assert_eq!(figures, 3);
     // A finished job is read back, not recomputed: a marked result file survives a rerun.
     let path = bench::result_path(whole.path(), &jobs[4]);
     let mut marked: JobResult =
@@ -169,6 +172,9 @@ fn tables_put_the_papers_values_beside_ours() {
     // Rows without results show the paper's value alone.
     assert!(md.contains("| DT_inv | gp | 0 |"));
     assert!(md.contains("– (0.42)"));
+    bench::metrics_figure(&results, dir.path()).unwrap();
+    let svg = std::fs::read_to_string(dir.path().join("figures/metrics.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("VM [rad]") && svg.contains("SDC_inv"));
 }
 
 #[test]
@@ -199,10 +205,16 @@ fn a_scenario_that_cannot_run_is_a_recorded_failure() {
     let sdc = &results[0];
     assert_eq!(sdc.job.variant, TABLE_II[2]);
     assert!(sdc.metrics.is_none() && !sdc.success());
-    assert!(sdc.error.as_deref().unwrap().contains("inverting the flow"), "{sdc:?}");
+    assert!(
+        sdc.error.as_deref().unwrap().contains("inverting the flow"),
+        "{sdc:?}"
+    );
     let a = bench::aggregate(results.iter().filter(|r| r.job.variant == TABLE_II[2])).unwrap();
     assert_eq!((a.count, a.errors), (2, 1));
     assert!(a.success <= 0.5);
     let md = bench::tables_markdown(&results);
-    assert!(md.contains("| SDC_inv | gp | 2 (1 failed to run) |"), "{md}");
+    assert!(
+        md.contains("| SDC_inv | gp | 2 (1 failed to run) |"),
+        "{md}"
+    );
 }
