@@ -507,8 +507,12 @@ pub struct Aggregate {
     pub dmin: f64,
     /// Fraction collision-free and at the goal.
     pub success: f64,
-    /// Fraction not at the goal at the end of the horizon (stuck).
+    /// Fraction that did not reach their own equilibrium: at rest in front of the obstacle
+    /// or still moving at the end of the horizon (stuck).
     pub stuck: f64,
+    /// Fraction at rest at their own equilibrium, which is away from the goal (SDC's and DT's
+    /// `ψ⁻¹(goal)` next to an obstacle near the goal).
+    pub off_goal: f64,
     /// Fraction with at least one step at the speed limit.
     pub saturated: f64,
 }
@@ -525,6 +529,7 @@ pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option
         dmin: 0.0,
         success: 0.0,
         stuck: 0.0,
+        off_goal: 0.0,
         saturated: 0.0,
     };
     let mut ran = 0usize;
@@ -541,7 +546,8 @@ pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option
         a.dtwd += m.dtwd / r.scale;
         a.dmin += m.dmin / r.scale;
         a.success += f64::from(u8::from(r.success()));
-        a.stuck += f64::from(u8::from(!m.reached_goal));
+        a.stuck += f64::from(u8::from(m.stalled || (!m.converged && !m.reached_goal)));
+        a.off_goal += f64::from(u8::from(m.converged && !m.reached_goal));
         a.saturated += f64::from(u8::from(m.flags.get("saturated").is_some_and(|&n| n > 0)));
     }
     if a.count == 0 {
@@ -554,6 +560,7 @@ pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option
     // Rates over every job: a job that failed to run counts as a failure.
     let all = a.count as f64;
     a.stuck /= all;
+    a.off_goal /= all;
     a.saturated /= all;
     a.success /= all;
     Some(a)
@@ -686,16 +693,18 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
          1/scene unit, MJ in scene units/s² (second derivatives). The paper's are in its own \
          normalised units (its MJ evidently per squared sample interval): compare rankings and \
          ratios, not absolute values. Success: collision-free by the exact obstacle and at the \
-         goal; stuck: not at the goal at the end of the horizon.\n\n",
+         goal (1 % of the extent); stuck: not at rest at the method's own equilibrium by the end \
+         of the horizon (in front of the obstacle, or still moving); off goal: at rest at its \
+         equilibrium, which is not the goal; saturated: at least one step at the speed limit.\n\n",
         shapes.len(),
         shapes.into_iter().collect::<Vec<_>>().join(", ")
     ));
     md.push_str("## Table II: methods × distance fields (Convex flow, default s_grad)\n\n");
     let kinds = [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp];
     md.push_str(
-        "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck | saturated |\n",
+        "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck | off goal | saturated |\n",
     );
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (row, variant) in TABLE_II.iter().enumerate() {
         for (col, kind) in kinds.iter().enumerate() {
             let paper = PAPER_TABLE_II[row][col];
@@ -715,9 +724,10 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
                     .map_or("–".into(), |a| format!("{:.1} %", 100.0 * f(a)))
             };
             line.push_str(&format!(
-                " {} | {} | {} |\n",
+                " {} | {} | {} | {} |\n",
                 pct(|a| a.success),
                 pct(|a| a.stuck),
+                pct(|a| a.off_goal),
                 pct(|a| a.saturated),
             ));
             md.push_str(&line);
@@ -734,7 +744,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     if let Some(a) = hm {
         let v = metrics_of(&a);
         md.push_str(&format!(
-            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % |\n",
+            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {:.1} % |\n",
             count_cell(&a),
             cell(Some(v[0]), None),
             cell(Some(v[1]), None),
@@ -743,6 +753,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             cell(Some(v[4]), None),
             100.0 * a.success,
             100.0 * a.stuck,
+            100.0 * a.off_goal,
             100.0 * a.saturated
         ));
     }
@@ -780,7 +791,9 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             md.push_str(&line);
         }
     }
-    md.push_str("\n## Per obstacle (GP, Convex, default s_grad): success and stuck\n\n");
+    md.push_str(
+        "\n## Per obstacle (GP, Convex, default s_grad): success, stuck, at an equilibrium off the goal\n\n",
+    );
     md.push_str("| method | circle | box | triangle | arc |\n|---|---|---|---|---|\n");
     for variant in TABLE_II {
         let mut line = format!("| {} |", variant.label());
@@ -790,9 +803,10 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             );
             line.push_str(&match a {
                 Some(a) => format!(
-                    " {:.0} % ok, {:.0} % stuck |",
+                    " {:.0} % ok, {:.0} % stuck, {:.0} % off goal |",
                     100.0 * a.success,
-                    100.0 * a.stuck
+                    100.0 * a.stuck,
+                    100.0 * a.off_goal
                 ),
                 None => " – |".into(),
             });

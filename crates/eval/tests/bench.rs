@@ -110,7 +110,9 @@ fn shards_merge_into_the_single_run_and_runs_resume() {
         .count();
     assert_eq!(logs, 3);
     // ... and a figure (placement 0 of each method).
-    let figures = std::fs::read_dir(whole.path().join("figures")).unwrap().count();
+    let figures = std::fs::read_dir(whole.path().join("figures"))
+        .unwrap()
+        .count();
     assert_eq!(figures, 3);
     // A finished job is read back, not recomputed: a marked result file survives a rerun.
     let path = bench::result_path(whole.path(), &jobs[4]);
