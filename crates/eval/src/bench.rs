@@ -437,13 +437,21 @@ pub fn collect_results(dir: &Path) -> Result<Vec<JobResult>> {
 }
 
 /// `figures/metrics.svg`: the Table II means (GP, BP, MLP where present) as grouped bars, one
-/// panel per metric and one for the success rate.
+/// panel per metric and one for the success rate ("sw": with the swept factor).
 pub fn metrics_figure(results: &[JobResult], dir: &Path) -> Result<()> {
     let kinds: Vec<SdfKind> = [SdfKind::Gp, SdfKind::Bp, SdfKind::Mlp]
         .into_iter()
         .filter(|k| results.iter().any(|r| r.job.sdf == *k))
         .collect();
-    let categories: Vec<String> = TABLE_II.iter().map(|v| v.label()).collect();
+    // Short labels that fit under the bars.
+    let categories: Vec<String> = TABLE_II
+        .iter()
+        .map(|v| match (v.method, v.swept) {
+            (Method::Mm | Method::Arpf, _) => v.method.label().to_string(),
+            (m, true) => format!("{} sw", m.label()),
+            (m, false) => m.label().to_string(),
+        })
+        .collect();
     let series: Vec<String> = kinds.iter().map(|k| k.name().to_uppercase()).collect();
     let means: Vec<Vec<Option<Aggregate>>> = kinds
         .iter()

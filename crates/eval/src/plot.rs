@@ -341,7 +341,7 @@ pub fn bars_svg(
             let mut chart = ChartBuilder::on(area)
                 .caption(title, ("sans-serif", 14))
                 .margin(8)
-                .x_label_area_size(70)
+                .x_label_area_size(30)
                 .y_label_area_size(50)
                 .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)
                 .map_err(|e| anyhow!("{e}"))?;
@@ -358,11 +358,7 @@ pub fn bars_svg(
                         String::new()
                     }
                 })
-                .x_label_style(
-                    ("sans-serif", 9)
-                        .into_font()
-                        .transform(FontTransform::Rotate90),
-                )
+                .x_label_style(("sans-serif", 10))
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
             let width = 0.8 / series.len().max(1) as f64;

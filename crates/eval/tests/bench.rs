@@ -176,7 +176,7 @@ fn tables_put_the_papers_values_beside_ours() {
     assert!(md.contains("– (0.42)"));
     bench::metrics_figure(&results, dir.path()).unwrap();
     let svg = std::fs::read_to_string(dir.path().join("figures/metrics.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.contains("VM [rad]") && svg.contains("SDC_inv"));
+    assert!(svg.starts_with("<svg") && svg.contains("VM [rad]") && svg.contains("SDC sw"));
 }
 
 #[test]

@@ -1,0 +1,65 @@
+//! The committed LASA tables (docs/benchmarks/lasa.md) are a fresh rendering of the committed
+//! results: `cargo xtask tables --check` passes, and the numbers in the file are the means of
+//! the committed results recomputed here from the JSON alone.
+
+use std::path::Path;
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+#[test]
+fn the_committed_tables_are_up_to_date() {
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["tables", "--check"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_table_cell_is_the_mean_of_the_committed_results() {
+    let text = std::fs::read_to_string(root().join("docs/benchmarks/lasa-results.json")).unwrap();
+    let results: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // SDDC_inv on GP with the default gain: mean VM and the success rate, by hand.
+    let (mut n, mut vm, mut ok) = (0usize, 0.0, 0usize);
+    for r in results.as_array().unwrap() {
+        let job = &r["job"];
+        if job["variant"]["method"] == "sddc"
+            && job["variant"]["swept"] == false
+            && job["sdf"] == "gp"
+            && job["solver"] == "convex"
+            && job["s_grad"].is_null()
+        {
+            n += 1;
+            let m = &r["metrics"];
+            vm += m["vm"].as_f64().unwrap();
+            ok += usize::from(
+                m["collision_free"].as_bool().unwrap() && m["reached_goal"].as_bool().unwrap(),
+            );
+        }
+    }
+    assert!(n > 0);
+    let doc = std::fs::read_to_string(root().join("docs/benchmarks/lasa.md")).unwrap();
+    let row = doc
+        .lines()
+        .find(|l| l.starts_with("| SDDC_inv | gp |"))
+        .unwrap();
+    assert!(
+        row.starts_with(&format!("| SDDC_inv | gp | {n} |")),
+        "{row}"
+    );
+    assert!(
+        row.contains(&format!("{:.2} (0.57)", vm / n as f64)),
+        "{row}"
+    );
+    assert!(
+        row.contains(&format!("{:.1} %", 100.0 * ok as f64 / n as f64)),
+        "{row}"
+    );
+}
