@@ -226,7 +226,8 @@ pub fn render_doc(results: &[bench::JobResult]) -> String {
          Rendered by `cargo xtask tables` from `{COMMITTED_RESULTS}` (written by `cargo xtask \
          bench-lasa --out DIR` and copied with `cargo xtask tables --from DIR`); do not edit by \
          hand. Placements, jobs, the speed limit and the units: \
-         `docs/decisions/0012-lasa-benchmark.md`.\n\n{}",
+         `docs/decisions/0012-lasa-benchmark.md`; what agrees with the paper and what does \
+         not: `docs/benchmarks/lasa-findings.md`.\n\n{}",
         bench::tables_markdown(results)
     )
 }
