@@ -17,6 +17,7 @@ pub struct BenchArgs {
     pub quick: bool,
     pub placements: Option<usize>,
     pub fields: Vec<String>,
+    pub solvers: Vec<String>,
     pub shard: Option<String>,
     pub threads: Option<usize>,
     pub merge: bool,
@@ -89,16 +90,24 @@ pub fn plan(
     shape: &str,
     placements: &[bench::Placement],
     kinds: &[SdfKind],
+    solvers: &[SolverKind],
     quick: bool,
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
-    let job = |p: &bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| Job {
+    let job_with = |p: &bench::Placement,
+                    variant: Variant,
+                    sdf: SdfKind,
+                    solver: SolverKind,
+                    s_grad: Option<f64>| Job {
         shape: shape.to_string(),
         placement: *p,
         variant,
         sdf,
-        solver: SolverKind::Convex,
+        solver,
         s_grad,
+    };
+    let job = |p: &bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
+        job_with(p, variant, sdf, SolverKind::Convex, s_grad)
     };
     for p in placements {
         for &k in kinds {
@@ -124,6 +133,12 @@ pub fn plan(
                 }
             }
         }
+        // Other flow solvers: the flow rows (SDDC, SDC, DT) on the exact field.
+        for &solver in solvers.iter().filter(|s| **s != SolverKind::Convex) {
+            for v in &TABLE_II[..6] {
+                jobs.push(job_with(p, *v, SdfKind::Gp, solver, None));
+            }
+        }
     }
     jobs
 }
@@ -142,6 +157,16 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     if kinds.is_empty() {
         bail!("--fields: at least one field kind");
     }
+    let solvers = a
+        .solvers
+        .iter()
+        .map(|s| match s.trim().to_ascii_lowercase().as_str() {
+            "convex" => Ok(SolverKind::Convex),
+            "euler" => Ok(SolverKind::Euler),
+            "rk4" => Ok(SolverKind::Rk4),
+            other => bail!("--solvers: unknown solver {other:?} (convex, euler, rk4)"),
+        })
+        .collect::<Result<Vec<_>>>()?;
     let count = a
         .placements
         .unwrap_or(if a.quick { 4 } else { bench::PLACEMENTS });
@@ -183,7 +208,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             for obstacle in ALL_OBSTACLES {
                 placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
             }
-            let jobs = plan(shape.name, &placements, &kinds, a.quick);
+            let jobs = plan(shape.name, &placements, &kinds, &solvers, a.quick);
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
             let b = bar(
                 mine as u64,

@@ -145,6 +145,10 @@ enum Cmd {
         /// MLP fits take ≈ 2.5 min per obstacle the first time.
         #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
         fields: Vec<String>,
+        /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows run on GP with each
+        /// one besides Convex, for the solver table.
+        #[arg(long, value_delimiter = ',', default_value = "convex")]
+        solvers: Vec<String>,
         /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
         /// putting the shards' runs/ together and running with --merge.
         #[arg(long, value_name = "I/N")]
@@ -423,6 +427,7 @@ fn main() -> Result<()> {
             quick,
             placements,
             fields,
+            solvers,
             shard,
             threads,
             merge,
@@ -437,6 +442,7 @@ fn main() -> Result<()> {
                 quick,
                 placements,
                 fields,
+                solvers,
                 shard,
                 threads,
                 merge,

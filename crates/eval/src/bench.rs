@@ -799,6 +799,39 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             md.push_str(&line);
         }
     }
+    // The flow solvers, where other ones than Convex ran.
+    let solvers: Vec<SolverKind> = [SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4]
+        .into_iter()
+        .filter(|s| results.iter().any(|r| r.job.solver == *s))
+        .collect();
+    if solvers.len() > 1 {
+        md.push_str("\n## Flow solvers (GP, default s_grad, 10 steps for Euler and RK4)\n\n");
+        md.push_str("| method | solver | n | VM | D_min | success | stuck | saturated |\n");
+        md.push_str("|---|---|---|---|---|---|---|---|\n");
+        for variant in &TABLE_II[..6] {
+            for &solver in &solvers {
+                let a = aggregate(results.iter().filter(|r| {
+                    r.job.variant == *variant
+                        && r.job.sdf == SdfKind::Gp
+                        && r.job.solver == solver
+                        && r.job.s_grad.is_none()
+                }));
+                if let Some(a) = a {
+                    md.push_str(&format!(
+                        "| {} | {} | {} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+                        variant.label(),
+                        solver.name(),
+                        count_cell(&a),
+                        a.vm,
+                        a.dmin,
+                        100.0 * a.success,
+                        100.0 * a.stuck,
+                        100.0 * a.saturated
+                    ));
+                }
+            }
+        }
+    }
     md.push_str(
         "\n## Per obstacle (GP, Convex, default s_grad): success, stuck, at an equilibrium off the goal\n\n",
     );

@@ -174,6 +174,22 @@ fn tables_put_the_papers_values_beside_ours() {
     // Rows without results show the paper's value alone.
     assert!(md.contains("| DT_inv | gp | 0 |"));
     assert!(md.contains("– (0.42)"));
+    assert!(!md.contains("## Flow solvers"));
+    // With RK4 jobs the solver table appears.
+    let rk4: Vec<Job> = jobs(&placements)
+        .into_iter()
+        .filter(|j| j.variant == TABLE_II[2])
+        .map(|j| Job {
+            solver: SolverKind::Rk4,
+            ..j
+        })
+        .collect();
+    let mut with_rk4 = results.clone();
+    with_rk4.extend(run_into(dir.path(), &rk4, Shard::ALL));
+    let md = bench::tables_markdown(&with_rk4);
+    assert!(md.contains("## Flow solvers"), "{md}");
+    assert!(md.contains("| SDC_inv | rk4 | 2 |"), "{md}");
+    assert!(md.contains("| SDC_inv | convex | 2 |"), "{md}");
     bench::metrics_figure(&results, dir.path()).unwrap();
     let svg = std::fs::read_to_string(dir.path().join("figures/metrics.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("VM [rad]") && svg.contains("SDC sw"));
