@@ -133,10 +133,12 @@ pub fn plan(
                 }
             }
         }
-        // Other flow solvers: the flow rows (SDDC, SDC, DT) on the exact field.
+        // Other flow solvers: the flow rows without the swept factor (SDDC, SDC, DT) on the
+        // exact field. (With it, every flow point evaluates the skill and its Jacobian: a
+        // 10-step RK4 swept rollout takes seconds, the whole column hours.)
         for &solver in solvers.iter().filter(|s| **s != SolverKind::Convex) {
-            for v in &TABLE_II[..6] {
-                jobs.push(job_with(p, *v, SdfKind::Gp, solver, None));
+            for v in [TABLE_II[0], TABLE_II[2], TABLE_II[4]] {
+                jobs.push(job_with(p, v, SdfKind::Gp, solver, None));
             }
         }
     }

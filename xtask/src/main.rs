@@ -145,8 +145,8 @@ enum Cmd {
         /// MLP fits take ≈ 2.5 min per obstacle the first time.
         #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
         fields: Vec<String>,
-        /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows run on GP with each
-        /// one besides Convex, for the solver table.
+        /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows without the swept factor
+        /// run on GP with each one besides Convex, for the solver table.
         #[arg(long, value_delimiter = ',', default_value = "convex")]
         solvers: Vec<String>,
         /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
