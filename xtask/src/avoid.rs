@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use eval::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
 use eval::lasa::LasaDataset;
+use eval::obstacles::ObstacleKind;
 use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -73,7 +74,8 @@ pub struct AvoidArgs {
     pub out: std::path::PathBuf,
 }
 
-fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
+/// A progress bar `PREFIX [bar] pos/len UNIT msg [elapsed<eta]`.
+pub(crate) fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
     ProgressBar::new(len)
         .with_style(
             ProgressStyle::with_template(&format!(
@@ -82,6 +84,87 @@ fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
         )
         .with_prefix(prefix)
+}
+
+/// The shape's skill with the default training settings and `epochs`, trained once into
+/// `cache/ncds` (with a progress bar) or loaded from there: the model, its directory and whether
+/// it came from the cache.
+pub(crate) fn trained_skill(
+    shape: &eval::lasa::Shape,
+    epochs: usize,
+    cache: &Path,
+) -> Result<(ncds::Ncds<2>, std::path::PathBuf, bool)> {
+    let train = ncds::TrainConfig {
+        epochs,
+        ..Default::default()
+    };
+    let key = eval::skill::cache_key(shape, &train);
+    let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
+    let b = bar(epochs as u64, format!("skill {}", shape.name), "epochs");
+    let (weights, _, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
+        b.set_position(e as u64 + 1);
+        b.set_message(format!("loss {l:.3e}"));
+    })?;
+    b.finish_and_clear();
+    Ok((ncds::Ncds::<2>::new(&weights)?, dir, hit))
+}
+
+/// The canonical field of `obstacle` of `kind`: the exact primitive, a Bernstein or network fit
+/// (cached, with a progress bar) or a Hilbert map (fitted on the spot), with a line saying what
+/// it is and how good.
+pub(crate) fn learned_field(
+    obstacle: ObstacleKind,
+    kind: SdfKind,
+    cache: &Path,
+) -> Result<(avoid::CanonicalSdf, String)> {
+    Ok(match kind {
+        SdfKind::Gp => (
+            avoid::canonical(kind, obstacle, None)?,
+            format!("exact field of the {}", obstacle.name()),
+        ),
+        SdfKind::Hm => {
+            let (map, r) = eval::sdf_fit::fit_hilbert(obstacle)?;
+            (
+                avoid::CanonicalSdf::Occupancy(map),
+                format!(
+                    "Hilbert map of the {}: {} centres, {} Newton steps{}, {:.2} s; held-out grid {:.2} % right, near the surface {:.2} %, boundary Hausdorff {:.4}",
+                    obstacle.name(),
+                    r.centres,
+                    r.iterations,
+                    if r.converged { "" } else { " (not converged)" },
+                    r.fit_seconds,
+                    100.0 * r.grid_accuracy,
+                    100.0 * r.band_accuracy,
+                    r.hausdorff
+                ),
+            )
+        }
+        SdfKind::Bp | SdfKind::Mlp => {
+            let spec = if kind == SdfKind::Bp {
+                SdfSpec::Bp(BpSettings::default())
+            } else {
+                SdfSpec::Mlp(MlpSettings::default())
+            };
+            let b = bar(
+                MlpSettings::default().train.epochs as u64,
+                format!("{} {}", obstacle.name(), kind.name()),
+                "epochs",
+            );
+            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, cache, |e, l| {
+                b.set_position(e as u64 + 1);
+                b.set_message(format!("loss {l:.3e}"));
+            })?;
+            b.finish_and_clear();
+            let line = format!(
+                "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
+                kind.name(),
+                obstacle.name(),
+                if report.cached { "cached" } else { "fitted" },
+                100.0 * report.validation.band_mae
+            );
+            (avoid::canonical(kind, obstacle, Some(field))?, line)
+        }
+    })
 }
 
 /// Runs the command.
@@ -132,19 +215,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     };
     config.validate()?;
     // The skill, trained once per shape and settings.
-    let train = ncds::TrainConfig {
-        epochs: a.epochs,
-        ..Default::default()
-    };
-    let key = eval::skill::cache_key(&shape, &train);
-    let skill_dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
-    let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, _, hit) = eval::skill::train_or_load(&shape, &train, &skill_dir, &mut |e, l| {
-        b.set_position(e as u64 + 1);
-        b.set_message(format!("loss {l:.3e}"));
-    })?;
-    b.finish_and_clear();
-    let skill = ncds::Ncds::<2>::new(&weights)?;
+    let (skill, skill_dir, hit) = trained_skill(&shape, a.epochs, &a.cache)?;
     eprintln!(
         "skill {}: {} ({})",
         shape.name,
@@ -152,52 +223,8 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         skill_dir.display()
     );
     // The distance field.
-    let fitted = match sdf {
-        SdfKind::Gp | SdfKind::Hm => None,
-        SdfKind::Bp | SdfKind::Mlp => {
-            let spec = if sdf == SdfKind::Bp {
-                SdfSpec::Bp(BpSettings::default())
-            } else {
-                SdfSpec::Mlp(MlpSettings::default())
-            };
-            let epochs = MlpSettings::default().train.epochs as u64;
-            let b = bar(
-                epochs,
-                format!("{} {}", obstacle.name(), sdf.name()),
-                "epochs",
-            );
-            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, &a.cache, |e, l| {
-                b.set_position(e as u64 + 1);
-                b.set_message(format!("loss {l:.3e}"));
-            })?;
-            b.finish_and_clear();
-            eprintln!(
-                "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
-                sdf.name(),
-                obstacle.name(),
-                if report.cached { "cached" } else { "fitted" },
-                100.0 * report.validation.band_mae
-            );
-            Some(field)
-        }
-    };
-    let learned = if sdf == SdfKind::Hm {
-        let (map, r) = eval::sdf_fit::fit_hilbert(obstacle)?;
-        eprintln!(
-            "Hilbert map of the {}: {} centres, {} Newton steps{}, {:.2} s; held-out grid {:.2} % right, near the surface {:.2} %, boundary Hausdorff {:.4}",
-            obstacle.name(),
-            r.centres,
-            r.iterations,
-            if r.converged { "" } else { " (not converged)" },
-            r.fit_seconds,
-            100.0 * r.grid_accuracy,
-            100.0 * r.band_accuracy,
-            r.hausdorff
-        );
-        avoid::CanonicalSdf::Occupancy(map)
-    } else {
-        avoid::canonical(sdf, obstacle, fitted)?
-    };
+    let (learned, description) = learned_field(obstacle, sdf, &a.cache)?;
+    eprintln!("{description}");
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;
     }

@@ -8,34 +8,49 @@ use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
 use eval::bench::{self, Job, Shard, TABLE_II, Variant};
 use eval::lasa::LasaDataset;
 use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
-use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
-use indicatif::{ProgressBar, ProgressStyle};
 
-/// Parsed options of `bench-lasa`.
+/// Options of `bench-lasa`.
+#[derive(clap::Args)]
 pub struct BenchArgs {
+    /// Shapes (comma-separated, case-insensitive) or `all`.
+    #[arg(long, value_delimiter = ',', default_value = "Sine")]
     pub shapes: Vec<String>,
+    /// A small run: 4 placements per obstacle, no s_grad sweep.
+    #[arg(long)]
     pub quick: bool,
+    /// Placements per obstacle (default 40, --quick 4).
+    #[arg(long)]
     pub placements: Option<usize>,
+    /// Distance field kinds (gp, bp, mlp, hm; hm runs DT only, the original's setting).
+    /// MLP fits take ≈ 2.5 min per obstacle the first time.
+    #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
     pub fields: Vec<String>,
+    /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows without the swept factor
+    /// run on GP with each one besides Convex, for the solver table.
+    #[arg(long, value_delimiter = ',', default_value = "convex")]
     pub solvers: Vec<String>,
+    /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
+    /// putting the shards' runs/ together and running with --merge.
+    #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
     pub threads: Option<usize>,
+    /// Only collect DIR/runs into results.json and tables.md.
+    #[arg(long)]
     pub merge: bool,
+    /// Seed of the placements.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Skill training epochs.
+    #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
+    /// Model cache.
+    #[arg(long, default_value = "data/cache")]
     pub cache: PathBuf,
+    /// Output directory.
+    #[arg(long, default_value = "results/bench-lasa")]
     pub out: PathBuf,
-}
-
-fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
-    ProgressBar::new(len)
-        .with_style(
-            ProgressStyle::with_template(&format!(
-                "{{prefix:>24}} {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} [{{elapsed}}<{{eta}}]"
-            ))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        )
-        .with_prefix(prefix)
 }
 
 fn kind(name: &str) -> Result<SdfKind> {
@@ -56,29 +71,10 @@ fn fields(
     let mut out = BTreeMap::new();
     for obstacle in ALL_OBSTACLES {
         for &k in kinds {
-            let field = match k {
-                SdfKind::Gp => CanonicalSdf::Exact(obstacle.shape()),
-                SdfKind::Hm => CanonicalSdf::Occupancy(eval::sdf_fit::fit_hilbert(obstacle)?.0),
-                SdfKind::Bp | SdfKind::Mlp => {
-                    let spec = if k == SdfKind::Bp {
-                        SdfSpec::Bp(BpSettings::default())
-                    } else {
-                        SdfSpec::Mlp(MlpSettings::default())
-                    };
-                    let b = bar(
-                        MlpSettings::default().train.epochs as u64,
-                        format!("{} {}", obstacle.name(), k.name()),
-                        "epochs",
-                    );
-                    let (f, _) = eval::sdf_fit::fit_or_load(obstacle, &spec, cache, |e, l| {
-                        b.set_position(e as u64 + 1);
-                        b.set_message(format!("loss {l:.3e}"));
-                    })?;
-                    b.finish_and_clear();
-                    CanonicalSdf::Fitted(f)
-                }
-            };
-            out.insert((obstacle, k), field);
+            out.insert(
+                (obstacle, k),
+                crate::avoid::learned_field(obstacle, k, cache)?.0,
+            );
         }
     }
     Ok(out)
@@ -190,29 +186,18 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             .context("setting up the thread pool")?;
     }
     if !a.merge {
-        let fields = fields(&kinds, &a.cache)?;
+        let cache = crate::workspace_root().join(&a.cache);
+        let fields = fields(&kinds, &cache)?;
         for name in &names {
             let shape = data.load(name)?;
-            let train = ncds::TrainConfig {
-                epochs: a.epochs,
-                ..Default::default()
-            };
-            let key = eval::skill::cache_key(&shape, &train);
-            let dir = a.cache.join("ncds").join(format!("{}-{key}", shape.name));
-            let b = bar(a.epochs as u64, format!("skill {}", shape.name), "epochs");
-            let (weights, _, _) = eval::skill::train_or_load(&shape, &train, &dir, &mut |e, l| {
-                b.set_position(e as u64 + 1);
-                b.set_message(format!("loss {l:.3e}"));
-            })?;
-            b.finish_and_clear();
-            let skill = ncds::Ncds::<2>::new(&weights)?;
+            let (skill, _, _) = crate::avoid::trained_skill(&shape, a.epochs, &cache)?;
             let mut placements = Vec::new();
             for obstacle in ALL_OBSTACLES {
                 placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
             }
             let jobs = plan(shape.name, &placements, &kinds, &solvers, a.quick);
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
-            let b = bar(
+            let b = crate::avoid::bar(
                 mine as u64,
                 format!("{} ({} jobs)", shape.name, jobs.len()),
                 "runs",

@@ -132,45 +132,8 @@ enum Cmd {
     BenchLasa {
         #[command(flatten)]
         source: LasaSource,
-        /// Shapes (comma-separated, case-insensitive) or `all`.
-        #[arg(long, value_delimiter = ',', default_value = "Sine")]
-        shapes: Vec<String>,
-        /// A small run: 4 placements per obstacle, no s_grad sweep.
-        #[arg(long)]
-        quick: bool,
-        /// Placements per obstacle (default 40, --quick 4).
-        #[arg(long)]
-        placements: Option<usize>,
-        /// Distance field kinds (gp, bp, mlp, hm; hm runs DT only, the original's setting).
-        /// MLP fits take ≈ 2.5 min per obstacle the first time.
-        #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
-        fields: Vec<String>,
-        /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows without the swept factor
-        /// run on GP with each one besides Convex, for the solver table.
-        #[arg(long, value_delimiter = ',', default_value = "convex")]
-        solvers: Vec<String>,
-        /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
-        /// putting the shards' runs/ together and running with --merge.
-        #[arg(long, value_name = "I/N")]
-        shard: Option<String>,
-        /// Worker threads (default: all cores). Results do not depend on it.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Only collect DIR/runs into results.json and tables.md.
-        #[arg(long)]
-        merge: bool,
-        /// Seed of the placements.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Skill training epochs.
-        #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
-        epochs: usize,
-        /// Model cache.
-        #[arg(long, default_value = "data/cache")]
-        cache: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "results/bench-lasa")]
-        out: PathBuf,
+        #[command(flatten)]
+        args: bench::BenchArgs,
     },
     /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json).
     Tables {
@@ -421,37 +384,7 @@ fn main() -> Result<()> {
                 out,
             },
         )?,
-        Cmd::BenchLasa {
-            source,
-            shapes,
-            quick,
-            placements,
-            fields,
-            solvers,
-            shard,
-            threads,
-            merge,
-            seed,
-            epochs,
-            cache,
-            out,
-        } => bench::run(
-            &lasa(&source)?,
-            bench::BenchArgs {
-                shapes,
-                quick,
-                placements,
-                fields,
-                solvers,
-                shard,
-                threads,
-                merge,
-                seed,
-                epochs,
-                cache: workspace_root().join(cache),
-                out,
-            },
-        )?,
+        Cmd::BenchLasa { source, args } => bench::run(&lasa(&source)?, args)?,
         Cmd::Tables { from, check } => bench::tables(&workspace_root(), from, check)?,
         Cmd::FitPanda {
             n,
