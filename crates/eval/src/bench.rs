@@ -713,57 +713,47 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
         "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck | off goal | saturated |\n",
     );
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    // One line: label, field, count, the five metrics with the paper's values, the rates.
+    let row_line = |variant: Variant, kind: SdfKind, paper: Option<[f64; 5]>| {
+        let ours = aggregate(groups(variant, kind, None));
+        let values = ours.as_ref().map(metrics_of);
+        let mut line = format!(
+            "| {} | {} | {} |",
+            variant.label(),
+            kind.name(),
+            ours.as_ref().map_or("0".into(), count_cell)
+        );
+        for i in 0..5 {
+            line.push_str(&format!(
+                " {} |",
+                cell(values.map(|v| v[i]), paper.map(|p| p[i]))
+            ));
+        }
+        let pct = |f: fn(&Aggregate) -> f64| {
+            ours.as_ref()
+                .map_or("–".into(), |a| format!("{:.1} %", 100.0 * f(a)))
+        };
+        line.push_str(&format!(
+            " {} | {} | {} | {} |\n",
+            pct(|a| a.success),
+            pct(|a| a.stuck),
+            pct(|a| a.off_goal),
+            pct(|a| a.saturated),
+        ));
+        (line, ours.is_some())
+    };
     for (row, variant) in TABLE_II.iter().enumerate() {
         for (col, kind) in kinds.iter().enumerate() {
-            let paper = PAPER_TABLE_II[row][col];
-            let ours = aggregate(groups(*variant, *kind, None));
-            let values = ours.as_ref().map(metrics_of);
-            let mut line = format!(
-                "| {} | {} | {} |",
-                variant.label(),
-                kind.name(),
-                ours.as_ref().map_or("0".into(), count_cell)
-            );
-            for (i, p) in paper.iter().enumerate() {
-                line.push_str(&format!(" {} |", cell(values.map(|v| v[i]), Some(*p))));
-            }
-            let pct = |f: fn(&Aggregate) -> f64| {
-                ours.as_ref()
-                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * f(a)))
-            };
-            line.push_str(&format!(
-                " {} | {} | {} | {} |\n",
-                pct(|a| a.success),
-                pct(|a| a.stuck),
-                pct(|a| a.off_goal),
-                pct(|a| a.saturated),
-            ));
-            md.push_str(&line);
+            md.push_str(&row_line(*variant, *kind, Some(PAPER_TABLE_II[row][col])).0);
         }
     }
-    let hm = aggregate(groups(
-        Variant {
-            method: Method::Dt,
-            swept: false,
-        },
-        SdfKind::Hm,
-        None,
-    ));
-    if let Some(a) = hm {
-        let v = metrics_of(&a);
-        md.push_str(&format!(
-            "| DT_inv | hm | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {:.1} % |\n",
-            count_cell(&a),
-            cell(Some(v[0]), None),
-            cell(Some(v[1]), None),
-            cell(Some(v[2]), None),
-            cell(Some(v[3]), None),
-            cell(Some(v[4]), None),
-            100.0 * a.success,
-            100.0 * a.stuck,
-            100.0 * a.off_goal,
-            100.0 * a.saturated
-        ));
+    // DT on the Hilbert map (the paper has no such row), where it ran.
+    let dt = Variant {
+        method: Method::Dt,
+        swept: false,
+    };
+    if let (line, true) = row_line(dt, SdfKind::Hm, None) {
+        md.push_str(&line);
     }
     md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
     md.push_str("| s_grad | method | n | MJ | RFC | VM | DTWD | D_min | success |\n");
