@@ -249,10 +249,41 @@ fn bad_scenarios_are_errors() {
             },
             "tolerance",
         ),
+        (
+            AvoidConfig {
+                only_demo: Some(0),
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "numbered from 1",
+        ),
+        (
+            AvoidConfig {
+                speed_limit_factor: Some(0.0),
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "speed limit",
+        ),
     ] {
         let err = bad.validate().unwrap_err();
         assert!(format!("{err}").contains(needle), "{err}");
     }
+    // A demonstration the shape does not have (it has 3).
+    let c = AvoidConfig {
+        only_demo: Some(4),
+        ..config(Method::Sdc, SolverKind::Convex)
+    };
+    let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
+    assert!(format!("{err}").contains("3 demonstrations, not 4"), "{err}");
+    // One demonstration only: one rollout, numbered 0 in the log, from that start.
+    let c = AvoidConfig {
+        only_demo: Some(3),
+        ..config(Method::Sdc, SolverKind::Convex)
+    };
+    let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    assert_eq!((r.pairs.len(), r.pairs[0].demo), (1, 3));
+    assert_eq!(log.rollouts.len(), 1);
+    assert_eq!(log.rollouts[0].modulated[0].q, vec![-10.0, -1.0]);
+    assert_eq!(log.scenario["only_demo"], "3");
     let d = &shape.demos[1].trajectory;
     let mid = avoid::point_along(d, 0.5).unwrap();
     assert!(
