@@ -273,7 +273,10 @@ fn bad_scenarios_are_errors() {
         ..config(Method::Sdc, SolverKind::Convex)
     };
     let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
-    assert!(format!("{err}").contains("3 demonstrations, not 4"), "{err}");
+    assert!(
+        format!("{err}").contains("3 demonstrations, not 4"),
+        "{err}"
+    );
     // One demonstration only: one rollout, numbered 0 in the log, from that start.
     let c = AvoidConfig {
         only_demo: Some(3),
