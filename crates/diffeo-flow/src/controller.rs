@@ -85,6 +85,12 @@ pub struct ControllerConfig {
     /// Largest executed speed (the actuators' limit, the same for every method); faster steps
     /// keep their direction at this speed, flagged saturated. `None`: no limit.
     pub speed_limit: Option<f64>,
+    /// Whether an SDC step also evaluates the base at the state, `f_c(y)`, for
+    /// [`Step::base_velocity`] (logs, metrics). `false` saves one base evaluation per SDC step
+    /// (its velocity needs `f_c(ψ(y))` only): `Step::base_velocity` is then `f_c(ψ(y))` and the
+    /// at-goal test applies to it, i.e. at SDC's own equilibrium `ψ⁻¹(goal)`. SDDC and friction
+    /// need `f_c(y)` anyway.
+    pub base_at_state: bool,
 }
 
 impl Default for ControllerConfig {
@@ -94,6 +100,7 @@ impl Default for ControllerConfig {
             condition_limit: 1e3,
             goal_speed: 1e-12,
             speed_limit: None,
+            base_at_state: true,
         }
     }
 }
@@ -105,7 +112,8 @@ pub struct Step<const N: usize> {
     pub next: Vector<N>,
     /// The executed velocity.
     pub velocity: Vector<N>,
-    /// The base velocity at the state.
+    /// The base velocity at the state, `f_c(y)` (for SDC with
+    /// [`ControllerConfig::base_at_state`] off: `f_c(ψ(y))`).
     pub base_velocity: Vector<N>,
     /// `Γ` at the state.
     pub gamma: f64,
@@ -192,10 +200,14 @@ where
             return Err(FieldError::NonFiniteInput);
         }
         let mut flags = Flags::default();
-        let evaluation = match self.field.evaluate(q) {
+        let with_base = self.config.base_at_state;
+        let evaluation = match self
+            .field
+            .evaluate_parts(q, self.field.flow.solver, with_base)
+        {
             Err(FieldError::BarrierReached { .. }) => {
                 flags.insert(Flags::FLOW_REACHED_BARRIER);
-                self.field.evaluate_with(q, FlowSolver::Convex)
+                self.field.evaluate_parts(q, FlowSolver::Convex, with_base)
             }
             other => other,
         };
@@ -216,7 +228,8 @@ where
         if e.distance.gradient.norm() < 1e-12 {
             flags.insert(Flags::ZERO_GRADIENT);
         }
-        let (velocity, condition) = if e.base_at_state.norm() < self.config.goal_speed {
+        let base = e.base_at_state.unwrap_or(e.base_velocity);
+        let (velocity, condition) = if base.norm() < self.config.goal_speed {
             flags.insert(Flags::AT_GOAL);
             (Vector::<N>::zeros(), f64::INFINITY)
         } else {
@@ -238,7 +251,7 @@ where
         Ok(Step {
             next: q + self.config.dt * velocity,
             velocity,
-            base_velocity: e.base_at_state,
+            base_velocity: base,
             gamma: e.distance.value,
             barrier: e.barrier,
             flow_evaluations: e.flow_evaluations,

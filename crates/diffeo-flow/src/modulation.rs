@@ -89,8 +89,10 @@ pub struct Transformed<const N: usize, F, G, B> {
 pub struct Evaluation<const N: usize> {
     /// `f_c` at the point it is evaluated (`y` for SDDC, `ψ(y)` for SDC).
     pub base_velocity: Vector<N>,
-    /// `f_c(y)`.
-    pub base_at_state: Vector<N>,
+    /// `f_c(y)`: always for SDDC (it is `base_velocity`) and with friction (its speed needs
+    /// it); for SDC without friction only when asked ([`Transformed::evaluate_parts`]), since
+    /// its velocity needs `f_c` at `ψ(y)` alone.
+    pub base_at_state: Option<Vector<N>>,
     /// The executed velocity.
     pub velocity: Vector<N>,
     /// `ψ(y)`.
@@ -123,11 +125,32 @@ where
         y: &Vector<N>,
         solver: FlowSolver,
     ) -> Result<Evaluation<N>, FieldError> {
+        self.evaluate_parts(y, solver, true)
+    }
+
+    /// [`Self::evaluate_with`], evaluating `f_c(y)` for SDC without friction only if
+    /// `base_at_state` (SDC's velocity needs the base at `ψ(y)` alone: one base evaluation per
+    /// call instead of two).
+    pub fn evaluate_parts(
+        &self,
+        y: &Vector<N>,
+        solver: FlowSolver,
+        base_at_state: bool,
+    ) -> Result<Evaluation<N>, FieldError> {
         let r = self.flow.flow_with(y, solver)?;
-        let base_at_state = self.base.velocity(y)?;
-        let base_velocity = match self.variant {
-            Variant::Sddc => base_at_state,
-            Variant::Sdc => self.base.velocity(&r.point)?,
+        let (base_velocity, base_at_state) = match self.variant {
+            Variant::Sddc => {
+                let f = self.base.velocity(y)?;
+                (f, Some(f))
+            }
+            Variant::Sdc => {
+                let at_state = if base_at_state || self.friction.is_some() {
+                    Some(self.base.velocity(y)?)
+                } else {
+                    None
+                };
+                (self.base.velocity(&r.point)?, at_state)
+            }
         };
         let mut velocity = solve_velocity(
             &r.jacobian,
@@ -137,7 +160,8 @@ where
         )?;
         let gamma = r.start.value;
         if let Some(friction) = &self.friction {
-            velocity = friction.apply(gamma, &base_at_state, &velocity);
+            let speed_from = base_at_state.unwrap_or(base_velocity);
+            velocity = friction.apply(gamma, &speed_from, &velocity);
         }
         Ok(Evaluation {
             base_velocity,

@@ -536,6 +536,60 @@ mod controller {
         assert!(c.step(&Vector2::new(f64::NAN, 0.0)).is_err());
     }
 
+    /// The test skill, counting its evaluations.
+    struct Counting(std::cell::Cell<usize>);
+
+    impl VectorField<2> for Counting {
+        fn velocity(&self, q: &Vector2<f64>) -> Result<Vector2<f64>, FieldError> {
+            self.0.set(self.0.get() + 1);
+            skill().velocity(q)
+        }
+    }
+
+    #[test]
+    fn a_lean_sdc_step_evaluates_the_skill_once_and_moves_the_same() {
+        for solver in SOLVERS {
+            for friction in [None, Some(Friction { beta: 2.0 })] {
+                let counting = Counting(std::cell::Cell::new(0));
+                let field = Transformed {
+                    base: &counting,
+                    flow: flow(solver),
+                    variant: Variant::Sdc,
+                    friction,
+                };
+                let full = Controller {
+                    field,
+                    config: ControllerConfig::default(),
+                };
+                let lean = Controller {
+                    field,
+                    config: ControllerConfig {
+                        base_at_state: false,
+                        ..ControllerConfig::default()
+                    },
+                };
+                let q = Vector2::new(-1.2, 0.35);
+                let a = full.step(&q).unwrap();
+                let calls_full = counting.0.replace(0);
+                let b = lean.step(&q).unwrap();
+                let calls_lean = counting.0.replace(0);
+                assert!(a.flags.is_empty() && b.flags.is_empty(), "{a:?} {b:?}");
+                assert_eq!(a.velocity, b.velocity, "{solver:?}");
+                assert_eq!(a.next, b.next);
+                assert_eq!(a.base_velocity, skill().velocity(&q).unwrap());
+                let image = field.flow.flow(&q).unwrap().point;
+                // With friction the speed needs f_c(y): both evaluate it.
+                if friction.is_some() {
+                    assert_eq!((calls_full, calls_lean), (2, 2));
+                    assert_eq!(b.base_velocity, a.base_velocity);
+                } else {
+                    assert_eq!((calls_full, calls_lean), (2, 1), "{solver:?}");
+                    assert_eq!(b.base_velocity, skill().velocity(&image).unwrap());
+                }
+            }
+        }
+    }
+
     #[test]
     fn controlled_rollouts_stay_finite_and_outside_the_obstacle() {
         for solver in SOLVERS {

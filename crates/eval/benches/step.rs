@@ -73,16 +73,22 @@ fn bench(c: &mut Criterion) {
     ];
     let y = Vector2::new(-6.5, 0.4);
     for (name, sdf) in &fields {
-        let variants: &[(&str, SolverKind, bool)] = if *name == "gp" {
+        // `lean`: the step evaluates the skill only at ψ(y) (`base_at_state: false`).
+        let variants: &[(&str, SolverKind, bool, bool)] = if *name == "gp" {
             &[
-                ("convex", SolverKind::Convex, false),
-                ("convex_swept", SolverKind::Convex, true),
-                ("rk4_10", SolverKind::Rk4, false),
+                ("convex", SolverKind::Convex, false, false),
+                ("convex_lean", SolverKind::Convex, false, true),
+                ("convex_swept", SolverKind::Convex, true, false),
+                ("rk4_10", SolverKind::Rk4, false, false),
+                ("rk4_10_lean", SolverKind::Rk4, false, true),
             ]
         } else {
-            &[("convex", SolverKind::Convex, false)]
+            &[
+                ("convex", SolverKind::Convex, false, false),
+                ("convex_lean", SolverKind::Convex, false, true),
+            ]
         };
-        for (label, solver, swept) in variants {
+        for (label, solver, swept, lean) in variants {
             let mut config = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, Method::Sdc);
             config.solver = *solver;
             config.swept = *swept;
@@ -98,7 +104,10 @@ fn bench(c: &mut Criterion) {
             .expect("valid scenario");
             let controller = Controller {
                 field,
-                config: ControllerConfig::default(),
+                config: ControllerConfig {
+                    base_at_state: !lean,
+                    ..ControllerConfig::default()
+                },
             };
             c.bench_function(&format!("control_step_ncds_{name}_{label}"), |b| {
                 b.iter(|| controller.step(black_box(&y)))

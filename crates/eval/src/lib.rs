@@ -31,4 +31,5 @@ pub mod sdf_file;
 pub mod sdf_fit;
 pub mod skill;
 pub mod summary;
+pub mod timing;
 pub mod trajectory_csv;

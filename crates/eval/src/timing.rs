@@ -1,0 +1,424 @@
+//! Wall-time measurements of the hot paths for `cargo xtask bench-timing`: one cell per
+//! figure of the paper's timing tables (III, IV, VI, Fig. 13), each the median over repeated
+//! passes on one thread, with the paper's figure beside it.
+//!
+//! A LASA cell is measured on the states a real rollout visits: the benchmark's first circle
+//! placement on the shape, the modulated rollout from that placement's demonstration start is
+//! run once, and the step (or the flow) is then timed over exactly those states, pass after
+//! pass; a pass's mean time per call is one sample and the cell is the median of the samples.
+//! Criterion benches remain the per-function source of truth; these cells put every figure
+//! of a paper table side by side under one protocol.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use diffeo_flow::FlowSolver;
+use fields::{Vector, VectorField};
+use ncds::Ncds;
+use serde::{Deserialize, Serialize};
+
+use crate::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SdfKind};
+use crate::bench;
+use crate::lasa::Shape;
+use crate::obstacles::ObstacleKind;
+use crate::skill::mean_demo_speed;
+
+/// One measured figure: `{"table", "row", "column", "ours_us", "paper_ms", "ratio"}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimingCell {
+    /// The paper's table (or figure) the cell belongs to, e.g. `"III"`.
+    pub table: String,
+    /// Row label.
+    pub row: String,
+    /// Column label.
+    pub column: String,
+    /// Our median time per call (µs).
+    pub ours_us: f64,
+    /// The paper's figure (ms), where it has one.
+    pub paper_ms: Option<f64>,
+    /// `paper / ours`: how many times faster ours is (where the paper has a figure).
+    pub ratio: Option<f64>,
+}
+
+impl TimingCell {
+    /// A cell with the ratio filled in from `paper_ms`.
+    pub fn new(table: &str, row: &str, column: &str, ours_us: f64, paper_ms: Option<f64>) -> Self {
+        Self {
+            table: table.into(),
+            row: row.into(),
+            column: column.into(),
+            ours_us,
+            paper_ms,
+            ratio: paper_ms.map(|p| p * 1e3 / ours_us),
+        }
+    }
+}
+
+/// The median of `v` (the mean of the middle two for an even count); NaN for an empty slice.
+pub fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The median over `passes` passes of the mean time (µs) of `f` per item; every pass calls
+/// `f` once on each item, in order. One warm-up pass is not counted.
+pub fn median_pass_us<T>(items: &[T], passes: usize, mut f: impl FnMut(&T)) -> Result<f64> {
+    if items.is_empty() || passes == 0 {
+        bail!("nothing to time: {} items, {passes} passes", items.len());
+    }
+    for x in items {
+        f(x);
+    }
+    let samples: Vec<f64> = (0..passes)
+        .map(|_| {
+            let start = Instant::now();
+            for x in items {
+                f(x);
+            }
+            start.elapsed().as_secs_f64() * 1e6 / items.len() as f64
+        })
+        .collect();
+    Ok(median(&samples))
+}
+
+/// The paper's Table III (ms per step, i5-12600K + RTX A2000) for `method` on `field`.
+pub fn paper_table_iii(method: Method, field: SdfKind) -> Option<f64> {
+    let col = match field {
+        SdfKind::Gp => 0,
+        SdfKind::Mlp => 1,
+        SdfKind::Bp => 2,
+        SdfKind::Hm => 3,
+    };
+    let row: [Option<f64>; 4] = match method {
+        Method::Sdc | Method::Sddc | Method::Dt => [Some(2.2), Some(4.0), Some(9.0), Some(2.6)],
+        Method::Mm => [Some(1.7), Some(3.0), Some(5.7), None],
+        Method::Arpf => [Some(1.2), Some(2.5), Some(5.2), None],
+    };
+    row[col]
+}
+
+/// The paper's NCDS step alone (Table III, ms).
+pub const PAPER_NCDS_MS: f64 = 5.1;
+
+/// The paper's Table IV flow time per step (ms) for the solver family on `field`.
+pub fn paper_table_iv(solver: FlowSolver, field: SdfKind) -> Option<f64> {
+    let col = match field {
+        SdfKind::Gp => 0,
+        SdfKind::Mlp => 1,
+        SdfKind::Bp => 2,
+        SdfKind::Hm => 3,
+    };
+    let row = match solver {
+        FlowSolver::Convex => [1.8, 3.4, 7.3, 1.9],
+        FlowSolver::Euler { .. } => [3.7, 6.7, 14.8, 3.2],
+        FlowSolver::Rk4 { .. } => [10.2, 18.6, 40.5, 10.0],
+    };
+    Some(row[col])
+}
+
+/// A short label of a flow solver: `Convex`, `Euler-10`, `RK4-10`.
+pub fn solver_label(solver: FlowSolver) -> String {
+    match solver {
+        FlowSolver::Convex => "Convex".into(),
+        FlowSolver::Euler { steps } => format!("Euler-{steps}"),
+        FlowSolver::Rk4 { steps } => format!("RK4-{steps}"),
+    }
+}
+
+/// The states of a real rollout on `shape`, in the scene frame, on which LASA cells are timed:
+/// the modulated SDC rollout (Convex, exact circle) past the benchmark's first circle
+/// placement, from that placement's demonstration start.
+pub fn rollout_states(shape: &Shape, skill: &Ncds<2>, seed: u64) -> Result<Vec<Vector<2>>> {
+    let p = bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
+        .into_iter()
+        .next()
+        .context("no placement")?;
+    let mut config = AvoidConfig::new(ObstacleKind::Circle, p.center, p.size, Method::Sdc);
+    config.only_demo = Some(p.demo);
+    let exact = avoid::canonical(SdfKind::Gp, ObstacleKind::Circle, None)?;
+    let (report, log) = avoid::run(shape, skill, &exact, &config)?;
+    let rollout = log.rollouts.first().context("no rollout")?;
+    Ok(rollout
+        .modulated
+        .iter()
+        .map(|s| report.frame.to_scene(&Vector::<2>::from_column_slice(&s.q)))
+        .collect())
+}
+
+/// The circle placement the LASA cells use (the benchmark's first), as a scenario config for
+/// `method` on `field`.
+pub fn cell_config(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    method: Method,
+    field: SdfKind,
+    solver: FlowSolver,
+    seed: u64,
+) -> Result<AvoidConfig> {
+    let p = bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
+        .into_iter()
+        .next()
+        .context("no placement")?;
+    let mut config = AvoidConfig::new(ObstacleKind::Circle, p.center, p.size, method);
+    config.sdf = field;
+    let (kind, steps) = match solver {
+        FlowSolver::Convex => (avoid::SolverKind::Convex, 10),
+        FlowSolver::Euler { steps } => (avoid::SolverKind::Euler, steps),
+        FlowSolver::Rk4 { steps } => (avoid::SolverKind::Rk4, steps),
+    };
+    config.solver = kind;
+    config.flow_steps = steps;
+    config.only_demo = Some(p.demo);
+    Ok(config)
+}
+
+/// What is timed in a LASA cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LasaPath {
+    /// One control step of the method as the benchmark executes it (fallbacks, speed limit;
+    /// SDC also evaluates the skill at the state for the log).
+    Step,
+    /// One SDC/SDDC control step that evaluates the skill only where the velocity needs it
+    /// (`ControllerConfig::base_at_state` off): what a robot's control loop runs.
+    LeanStep,
+    /// The flow alone: `ψ(y)` and `J_ψ(y)` (one forward-sensitivity pass).
+    Flow,
+    /// The skill's velocity alone (NCDS).
+    Skill,
+}
+
+/// The median time (µs) of `path` for the scenario `config` over `states` (scene frame).
+pub fn lasa_cell_us(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    learned: &CanonicalSdf,
+    config: &AvoidConfig,
+    states: &[Vector<2>],
+    path: LasaPath,
+    passes: usize,
+) -> Result<f64> {
+    let ext = crate::skill::extent(shape);
+    let goal = fields::ContractiveSystem::attractor(skill);
+    let frame = avoid::SceneFrame::new(&goal, &ext);
+    let in_scene = InScene { skill, frame };
+    let field = avoid::scenario_field(in_scene, learned, config, mean_demo_speed(shape))?;
+    let mut controller = avoid::scenario_controller(shape, field, config, &frame);
+    controller.config.base_at_state = path != LasaPath::LeanStep;
+    let solver = controller.field.flow.solver;
+    match path {
+        LasaPath::Step | LasaPath::LeanStep => median_pass_us(states, passes, |z| {
+            let _ = std::hint::black_box(avoid::method_step(
+                &controller,
+                config,
+                std::hint::black_box(z),
+            ));
+        }),
+        LasaPath::Flow => median_pass_us(states, passes, |z| {
+            let _ = std::hint::black_box(
+                controller
+                    .field
+                    .flow
+                    .flow_with(std::hint::black_box(z), solver),
+            );
+        }),
+        LasaPath::Skill => median_pass_us(states, passes, |z| {
+            let _ = std::hint::black_box(in_scene.velocity(std::hint::black_box(z)));
+        }),
+    }
+}
+
+/// A Markdown table per paper table from `cells`: rows × columns in first-seen order, each
+/// cell `ours µs (paper ms, ×ratio)`.
+pub fn markdown(cells: &[TimingCell]) -> String {
+    let mut out = String::new();
+    let mut tables: Vec<&str> = Vec::new();
+    for c in cells {
+        if !tables.contains(&c.table.as_str()) {
+            tables.push(&c.table);
+        }
+    }
+    for t in tables {
+        let mine: Vec<&TimingCell> = cells.iter().filter(|c| c.table == t).collect();
+        let mut rows: Vec<&str> = Vec::new();
+        let mut cols: Vec<&str> = Vec::new();
+        for c in &mine {
+            if !rows.contains(&c.row.as_str()) {
+                rows.push(&c.row);
+            }
+            if !cols.contains(&c.column.as_str()) {
+                cols.push(&c.column);
+            }
+        }
+        out.push_str(&format!("\n### {}\n\n| |", table_title(t)));
+        for c in &cols {
+            out.push_str(&format!(" {c} |"));
+        }
+        out.push_str("\n|---|");
+        out.push_str(&"---|".repeat(cols.len()));
+        out.push('\n');
+        for r in &rows {
+            out.push_str(&format!("| {r} |"));
+            for c in &cols {
+                match mine.iter().find(|x| x.row == *r && x.column == *c) {
+                    Some(x) => out.push_str(&format!(" {} |", cell_text(x))),
+                    None => out.push_str(" |"),
+                }
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
+fn table_title(t: &str) -> String {
+    match t {
+        "III" => "Table III: time per control step, method × field".into(),
+        "IV" => "Table IV: flow (ψ and J_ψ) and SDC step per solver × field".into(),
+        "VI" => "Table VI: Panda, one SDC step against a 1000-point cloud".into(),
+        "Fig13" => "Fig. 13: Panda SDC step vs. point-cloud size".into(),
+        other => format!("Table {other}"),
+    }
+}
+
+/// `ours µs (paper ms, ×ratio)` with a precision that suits the size.
+fn cell_text(c: &TimingCell) -> String {
+    let ours = if c.ours_us >= 100.0 {
+        format!("{:.0} µs", c.ours_us)
+    } else {
+        format!("{:.1} µs", c.ours_us)
+    };
+    match (c.paper_ms, c.ratio) {
+        (Some(p), Some(r)) => format!("{ours} ({p} ms, ×{r:.0})"),
+        _ => ours,
+    }
+}
+
+/// The paper's Table VI (ms): SDC with the RDF against 1000 points, Convex / Euler / RK4.
+pub fn paper_table_vi(solver: FlowSolver) -> f64 {
+    match solver {
+        FlowSolver::Convex => 20.9,
+        FlowSolver::Euler { .. } => 41.1,
+        FlowSolver::Rk4 { .. } => 91.2,
+    }
+}
+
+/// The robot's timing scene: a 7-D skill, the configurations steps are timed at and the scene
+/// cloud drawn around them.
+pub struct RobotScene<'a> {
+    /// The robot.
+    pub panda: &'a kinematics_panda::Panda,
+    /// Its collision meshes (ground truth for the cloud's clearance, surface samples).
+    pub meshes: &'a kinematics_panda::RobotMeshes,
+    /// Its distance field.
+    pub rdf: &'a kinematics_panda::RobotSdf,
+    /// The joint-space skill (an NCDS of the default size; the cost of a step does not depend
+    /// on its weights).
+    pub skill: Ncds<7>,
+    /// Configurations the steps are timed at.
+    pub configurations: Vec<Vector<7>>,
+}
+
+/// Barrier of the robot scenes: `s_grad` 0.05 m, `t_save` 0.02 m.
+pub const ROBOT_BARRIER: diffeo_flow::InverseBarrier = diffeo_flow::InverseBarrier {
+    s_grad: 0.05,
+    t_save: 0.02,
+};
+
+/// Clearance (m, exact mesh distance) every scene point keeps from the robot at every timed
+/// configuration, so each step runs the method rather than its inside-the-margin fallback.
+pub const CLOUD_CLEARANCE: f64 = 0.05;
+
+impl<'a> RobotScene<'a> {
+    /// `count` configurations on the straight joint-space line from the ready pose to a second
+    /// pose (shoulder and elbow moved by 0.4 rad, wrist by 0.3), and an untrained NCDS
+    /// (2 × 100 tanh, 8 nodes) converging to the ready pose.
+    pub fn new(
+        panda: &'a kinematics_panda::Panda,
+        meshes: &'a kinematics_panda::RobotMeshes,
+        rdf: &'a kinematics_panda::RobotSdf,
+        count: usize,
+    ) -> Result<Self> {
+        let ready = crate::panda::ready();
+        let offset = Vector::<7>::from_column_slice(&[0.4, 0.4, 0.0, 0.4, 0.0, 0.3, 0.0]);
+        let configurations = (0..count.max(1))
+            .map(|k| ready + offset * (k as f64 / count.max(2).saturating_sub(1) as f64))
+            .collect();
+        let norm = ncds::Normalisation {
+            goal: ready.as_slice().to_vec(),
+            scale: 1.0,
+            time_scale: 1.0,
+        };
+        let weights = ncds::NcdsWeights::initial(7, &[100, 100], 8, 1e-3, norm, 0)?;
+        Ok(Self {
+            panda,
+            meshes,
+            rdf,
+            skill: Ncds::<7>::new(&weights)?,
+            configurations,
+        })
+    }
+
+    /// `count` seeded scene points, uniform in the box `[0.1, 1.0] × [−0.6, 0.6] × [0, 1.0]` m
+    /// in front of the robot, each at least [`CLOUD_CLEARANCE`] from it at every timed
+    /// configuration.
+    pub fn cloud(&self, count: usize, seed: u64) -> Vec<nalgebra::Point3<f64>> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let poses: Vec<_> = self
+            .configurations
+            .iter()
+            .map(|q| self.panda.forward_kinematics(q))
+            .collect();
+        let mut out = Vec::with_capacity(count);
+        while out.len() < count {
+            let x = nalgebra::Point3::new(
+                rng.random_range(0.1..1.0),
+                rng.random_range(-0.6..0.6),
+                rng.random_range(0.0..1.0),
+            );
+            if poses
+                .iter()
+                .all(|p| self.meshes.distance(p, &x).0 > CLOUD_CLEARANCE)
+            {
+                out.push(x);
+            }
+        }
+        out
+    }
+
+    /// The median time (µs) of one lean SDC control step against `distance` with `solver`
+    /// over the first `configurations` timed configurations.
+    pub fn sdc_step_us<G: fields::ConfigDistanceField<7> + Copy>(
+        &self,
+        distance: G,
+        solver: FlowSolver,
+        configurations: usize,
+        passes: usize,
+    ) -> Result<f64> {
+        let controller = diffeo_flow::Controller {
+            field: diffeo_flow::Transformed {
+                base: &self.skill,
+                flow: diffeo_flow::SdfFlow::new(distance, ROBOT_BARRIER, solver),
+                variant: diffeo_flow::Variant::Sdc,
+                friction: None,
+            },
+            config: diffeo_flow::ControllerConfig {
+                base_at_state: false,
+                ..diffeo_flow::ControllerConfig::default()
+            },
+        };
+        let n = configurations.clamp(1, self.configurations.len());
+        median_pass_us(&self.configurations[..n], passes, |q| {
+            let _ = std::hint::black_box(controller.step(std::hint::black_box(q)));
+        })
+    }
+}
