@@ -2,10 +2,15 @@
 //! Hessian, and the closest of a 1000-point cloud — with seeded random weights (the cost of a
 //! single evaluation does not depend on them) and with a quick real fit (3 500 samples per link;
 //! the cloud search prunes with bounds from the weights, so its cost depends on them: fitted
-//! n = 14 weights oscillate, down to −0.1…−0.9 on the box faces, and prune almost nothing).
+//! n = 14 weights oscillate, down to −0.1…−0.9 on the box faces, and prune almost nothing) —
+//! and nearest point first through a k-d tree (decision 0013).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use kinematics_panda::{LinkSdf, Panda, RdfConfig, RobotMeshes, RobotSdf, link_box};
+use fields::ConfigDistanceField;
+use kinematics_panda::{
+    LinkSdf, NearestFirstCloud, NearestFirstDistance, Panda, RdfConfig, RobotMeshes, RobotSdf,
+    link_box,
+};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -65,6 +70,21 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("rdf_n14_fitted_cloud_1000_closest", |b| {
         b.iter(|| fitted.cloud_query(&p, black_box(&poses), black_box(&cloud)))
+    });
+    // Nearest point first: the k-d tree from 16 surface samples per link, then the field with
+    // its joint Hessian at the chosen point (what one flow generator evaluation needs).
+    let nearest_cloud =
+        NearestFirstCloud::new(&meshes, cloud.clone(), 16, 0).expect("a valid cloud");
+    let nearest = NearestFirstDistance {
+        panda: &p,
+        rdf: &fitted,
+        cloud: &nearest_cloud,
+    };
+    c.bench_function("rdf_n14_fitted_cloud_1000_nearest_first_jet", |b| {
+        b.iter(|| nearest.distance_gradient_hessian(black_box(&q)))
+    });
+    c.bench_function("cloud_1000_nearest_to_176_samples", |b| {
+        b.iter(|| nearest_cloud.nearest(black_box(&poses)))
     });
 }
 

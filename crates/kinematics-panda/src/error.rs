@@ -60,4 +60,13 @@ pub enum PandaError {
         /// The prismatic joint's upper limit.
         upper: f64,
     },
+    /// A point cloud without points.
+    #[error("the point cloud is empty")]
+    EmptyCloud,
+    /// A point cloud with a NaN or infinite coordinate.
+    #[error("point {index} of the cloud is not finite")]
+    NonFinitePoint {
+        /// Index of the point.
+        index: usize,
+    },
 }

@@ -22,11 +22,13 @@
 
 mod error;
 mod geometry;
+mod nearest;
 mod rdf;
 mod robot;
 
 pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
+pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{
     Attached, LinkFit, LinkSdf, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf,
     fit_link, link_box, link_samples, surface_samples,

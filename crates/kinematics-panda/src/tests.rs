@@ -508,6 +508,123 @@ mod rdf {
         assert_eq!(empty.distance_and_gradient(&q).0, f64::INFINITY);
     }
 
+    fn scene(rng: &mut rand_chacha::ChaCha8Rng, count: usize) -> Vec<Point3<f64>> {
+        use rand::Rng;
+        (0..count)
+            .map(|_| {
+                Point3::new(
+                    rng.random_range(-0.6..0.9),
+                    rng.random_range(-0.6..0.6),
+                    rng.random_range(-0.1..1.2),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nearest_first_picks_the_point_nearest_to_the_surface_samples() {
+        use rand::{Rng, SeedableRng};
+        let (p, meshes, _) = fitted();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let cloud = crate::NearestFirstCloud::new(meshes, scene(&mut rng, 500), 8, 1).unwrap();
+        assert_eq!(cloud.samples().len(), 8 * meshes.links().len());
+        for _ in 0..5 {
+            let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
+            let poses = p.forward_kinematics(&q);
+            let (k, d) = cloud.nearest(&poses);
+            // Brute force over every sample and point.
+            let mut best = (usize::MAX, f64::INFINITY);
+            for (link, s) in cloud.samples() {
+                let x = poses.get(*link).transform_point(s);
+                for (i, y) in cloud.points().iter().enumerate() {
+                    let e = (x - y).norm();
+                    if e < best.1 {
+                        best = (i, e);
+                    }
+                }
+            }
+            assert_eq!(k, best.0);
+            assert!((d - best.1).abs() < 1e-12, "{d} vs {}", best.1);
+        }
+    }
+
+    #[test]
+    fn nearest_first_never_reports_less_than_the_exact_minimum() {
+        use fields::ConfigDistanceField;
+        use rand::{Rng, SeedableRng};
+        let (p, meshes, rdf) = fitted();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let cloud = crate::NearestFirstCloud::new(meshes, scene(&mut rng, 300), 16, 2).unwrap();
+        let field = crate::NearestFirstDistance {
+            panda: p,
+            rdf,
+            cloud: &cloud,
+        };
+        let exact = crate::RobotCloudDistance {
+            panda: p,
+            rdf,
+            points: cloud.points(),
+        };
+        let qs: Vec<Vector<ARM_JOINTS>> = (0..8)
+            .map(|_| ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5)))
+            .collect();
+        let e = field.exactness(&qs);
+        assert_eq!(e.configurations, 8);
+        assert!(e.max_excess >= 0.0);
+        for q in &qs {
+            let (v, g, h) = field.distance_gradient_hessian(q);
+            let (v2, g2) = field.distance_and_gradient(q);
+            assert_eq!((v, g), (v2, g2));
+            assert!(v >= exact.distance_and_gradient(q).0 - 1e-15);
+            // The field at the chosen point, and its gradient by FD where the choice is
+            // stable.
+            let k = field.chosen(q);
+            let poses = p.forward_kinematics(q);
+            assert_eq!(v, rdf.query(p, &poses, &cloud.points()[k]).distance);
+            let fixed = |q: &Vector<ARM_JOINTS>| {
+                rdf.query(p, &p.forward_kinematics(q), &cloud.points()[k])
+                    .distance
+            };
+            let g_fd = fields::fd::gradient(fixed, q, 1e-6);
+            assert!((g - g_fd).norm() < 1e-6 * (1.0 + g.norm()), "{g} vs {g_fd}");
+            assert!((h - h.transpose()).norm() < 1e-12);
+        }
+        // With one point there is nothing to choose: exactly the exact search.
+        let one =
+            crate::NearestFirstCloud::new(meshes, vec![Point3::new(0.4, 0.1, 0.3)], 4, 0).unwrap();
+        let single = crate::NearestFirstDistance {
+            panda: p,
+            rdf,
+            cloud: &one,
+        };
+        let exact_one = crate::RobotCloudDistance {
+            panda: p,
+            rdf,
+            points: one.points(),
+        };
+        assert_eq!(
+            single.distance_and_gradient(&qs[0]),
+            exact_one.distance_and_gradient(&qs[0])
+        );
+        let e1 = single.exactness(&qs);
+        assert_eq!((e1.other_point, e1.max_excess), (0, 0.0));
+    }
+
+    #[test]
+    fn a_bad_cloud_is_a_typed_error() {
+        let (_, meshes, _) = fitted();
+        assert!(matches!(
+            crate::NearestFirstCloud::new(meshes, vec![], 4, 0),
+            Err(PandaError::EmptyCloud)
+        ));
+        let nan = vec![Point3::new(0.1, 0.2, 0.3), Point3::new(0.0, f64::NAN, 0.0)];
+        assert!(matches!(
+            crate::NearestFirstCloud::new(meshes, nan, 4, 0),
+            Err(PandaError::NonFinitePoint { index: 1 })
+        ));
+        assert!(crate::NearestFirstCloud::new(meshes, vec![Point3::origin()], 0, 0).is_err());
+    }
+
     #[test]
     fn bounded_searches_equal_brute_force() {
         let (p, _, rdf) = fitted();
