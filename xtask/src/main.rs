@@ -23,6 +23,7 @@ mod avoid;
 mod bench;
 mod panda;
 mod sdf;
+mod timing;
 
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
 /// large ones to the kernel each time (page faults and TLB shootdowns took a third of training
@@ -134,6 +135,15 @@ enum Cmd {
         source: LasaSource,
         #[command(flatten)]
         args: bench::BenchArgs,
+    },
+    /// The paper's timing tables (III, IV) measured on one thread: median time per step per
+    /// method × field and per flow solver, beside the paper's figures. Writes
+    /// DIR/{timing.json, timing.md} and (without --quick) docs/benchmarks/timing.md.
+    BenchTiming {
+        #[command(flatten)]
+        source: LasaSource,
+        #[command(flatten)]
+        args: timing::TimingArgs,
     },
     /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json).
     Tables {
@@ -385,6 +395,7 @@ fn main() -> Result<()> {
             },
         )?,
         Cmd::BenchLasa { source, args } => bench::run(&lasa(&source)?, args)?,
+        Cmd::BenchTiming { source, args } => timing::run(&lasa(&source)?, args, &workspace_root())?,
         Cmd::Tables { from, check } => bench::tables(&workspace_root(), from, check)?,
         Cmd::FitPanda {
             n,

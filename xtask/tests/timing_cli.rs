@@ -1,0 +1,129 @@
+//! `cargo xtask bench-timing --quick` end to end on Sine with a barely trained skill: the JSON
+//! has the keys and every Table III/IV cell of the requested fields, the Markdown shows
+//! them, no docs page is written, and bad options are named.
+
+use std::process::Command;
+
+#[test]
+fn a_quick_run_writes_every_cell_as_json_and_markdown() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args([
+            "bench-timing",
+            "--quick",
+            "--fields",
+            "gp",
+            "--tables",
+            "III,IV",
+            "--passes",
+            "1",
+            "--epochs",
+            "2",
+            "--cache",
+            cache.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cells: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    // Table III: 6 method rows on GP + NCDS alone; Table IV: 3 solvers × (flow, step).
+    let count = |t: &str| cells.iter().filter(|c| c["table"] == t).count();
+    assert_eq!((count("III"), count("IV")), (7, 6));
+    for c in &cells {
+        let ours = c["ours_us"].as_f64().unwrap();
+        assert!(ours.is_finite() && ours > 0.0, "{c}");
+        if let Some(p) = c["paper_ms"].as_f64() {
+            let r = c["ratio"].as_f64().unwrap();
+            assert!((r - p * 1e3 / ours).abs() < 1e-9 * r, "{c}");
+        } else {
+            assert!(c["ratio"].is_null(), "{c}");
+        }
+    }
+    let sdc = cells
+        .iter()
+        .find(|c| c["table"] == "III" && c["row"] == "SDC")
+        .unwrap();
+    assert_eq!(
+        (sdc["column"].as_str(), sdc["paper_ms"].as_f64()),
+        (Some("GP"), Some(2.2))
+    );
+    let md = std::fs::read_to_string(out.join("timing.md")).unwrap();
+    assert!(
+        md.contains("### Table III") && md.contains("### Table IV"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| SDC, lean |") && md.contains("| flow, RK4-10 |"),
+        "{md}"
+    );
+    assert!(!md.contains("| SDC | |"), "an empty SDC cell: {md}");
+}
+
+#[test]
+fn bad_options_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (bad, needle) in [
+        (vec!["--fields", "voxels"], "--fields"),
+        (vec!["--passes", "0"], "--passes"),
+        (vec!["--tables", "V"], "--tables"),
+        (vec!["--shape", "Hexagon"], "Hexagon"),
+    ] {
+        let mut args = vec![
+            "bench-timing",
+            "--quick",
+            "--cache",
+            tmp.path().to_str().unwrap(),
+            "--out",
+            tmp.path().to_str().unwrap(),
+        ];
+        args.extend(bad);
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn the_robot_figure_times_both_searches_at_every_cloud_size() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args([
+            "bench-timing",
+            "--quick",
+            "--tables",
+            "13",
+            "--cache",
+            cache.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cells: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(cells.len(), 6);
+    for n in [10, 100, 1000] {
+        for row in ["every point (exact search)", "nearest point first"] {
+            let c = cells
+                .iter()
+                .find(|c| c["column"] == format!("{n} points").as_str() && c["row"] == row)
+                .unwrap_or_else(|| panic!("{n} {row}"));
+            assert!(c["ours_us"].as_f64().unwrap() > 0.0 && c["paper_ms"].is_null());
+        }
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("Fig. 13, 1000 points: nearest point first chose another point at"),
+        "{stdout}"
+    );
+}
