@@ -239,7 +239,8 @@ pub fn render_doc(results: &[bench::JobResult]) -> String {
          bench-lasa --out DIR` and copied with `cargo xtask tables --from DIR`); do not edit by \
          hand. Placements, jobs, the speed limit and the units: \
          `docs/decisions/0012-lasa-benchmark.md`; what agrees with the paper and what does \
-         not: `docs/benchmarks/lasa-findings.md`.\n\n{}",
+         not: `docs/benchmarks/lasa-findings.md`; the paper's Tables III and IV (time per step \
+         and per flow solver): `docs/benchmarks/timing.md` (`cargo xtask bench-timing`).\n\n{}",
         bench::tables_markdown(results)
     )
 }
