@@ -27,9 +27,14 @@ pub struct TimingArgs {
     /// The LASA shape the steps run on.
     #[arg(long, default_value = "Sine")]
     pub shape: String,
-    /// Passes over the rollout's states per cell (default 21, --quick 3).
+    /// Passes over the rollout's states per cell and round (default 7, --quick 3; the robot's
+    /// cells 3, --quick 1).
     #[arg(long)]
     pub passes: Option<usize>,
+    /// Rounds: every cell is measured once per round, rounds one after the other, and the cell
+    /// is the median of its rounds (default 3, --quick 1).
+    #[arg(long)]
+    pub rounds: Option<usize>,
     /// Skill training epochs (the skill is trained once and cached).
     #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
@@ -78,9 +83,13 @@ pub fn cpu_model() -> String {
 
 /// Runs the command; `root` is the workspace (for the docs page).
 pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
-    let passes = a.passes.unwrap_or(if a.quick { 3 } else { 21 });
+    let passes = a.passes.unwrap_or(if a.quick { 3 } else { 7 });
     if passes == 0 {
         bail!("--passes must be at least 1");
+    }
+    let rounds = a.rounds.unwrap_or(if a.quick { 1 } else { 3 });
+    if rounds == 0 {
+        bail!("--rounds must be at least 1");
     }
     let mut kinds = Vec::new();
     for f in &a.fields {
@@ -100,24 +109,30 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     }
     let wants = |t: &str| tables.iter().any(|x| x == t);
     let shape = data.load(&a.shape)?;
-    let mut cells = Vec::new();
+    let mut measured = Vec::with_capacity(rounds);
     let mut states = 0;
-    if wants("III") || wants("IV") {
-        states = lasa_cells(
-            &shape,
-            &a,
-            &kinds,
-            passes,
-            wants("III"),
-            wants("IV"),
-            &mut cells,
-        )?;
+    for round in 0..rounds {
+        println!("round {} of {rounds}", round + 1);
+        let mut cells = Vec::new();
+        if wants("III") || wants("IV") {
+            states = lasa_cells(
+                &shape,
+                &a,
+                &kinds,
+                passes,
+                wants("III"),
+                wants("IV"),
+                &mut cells,
+            )?;
+        }
+        if wants("VI") || wants("13") {
+            robot_cells(&a, wants("VI"), wants("13"), round == 0, &mut cells)?;
+        }
+        measured.push(cells);
     }
-    if wants("VI") || wants("13") {
-        robot_cells(&a, wants("VI"), wants("13"), &mut cells)?;
-    }
+    let mut cells = timing::combine_rounds(&measured)?;
     cells.sort_by_key(|c| c.column == "—");
-    let md = page(&cells, &a, passes, states);
+    let md = page(&cells, &a, passes, rounds, states);
     crate::write(
         &a.out.join("timing.json"),
         &serde_json::to_string_pretty(&cells)?,
@@ -238,7 +253,13 @@ fn lasa_cells(
 
 /// Table VI and Fig. 13: the Panda's lean SDC step against scene clouds, every point (the
 /// exact pruned search) against nearest point first.
-fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell>) -> Result<()> {
+fn robot_cells(
+    a: &TimingArgs,
+    vi: bool,
+    fig13: bool,
+    report_exactness: bool,
+    cells: &mut Vec<TimingCell>,
+) -> Result<()> {
     use kinematics_panda::{
         NearestFirstCloud, NearestFirstDistance, Panda, RdfConfig, RobotCloudDistance, RobotMeshes,
     };
@@ -264,12 +285,12 @@ fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell
         if report.cached { "cached" } else { "fitted" }
     );
     let scene = timing::RobotScene::new(&panda, &meshes, &rdf, 4)?;
-    let passes = a.passes.unwrap_or(if a.quick { 1 } else { 5 });
+    let passes = a.passes.unwrap_or(if a.quick { 1 } else { 3 });
     let measure = |points: &[nalgebra::Point3<f64>],
                    solver: FlowSolver,
                    exact_configs: usize,
                    exact_passes: usize|
-     -> Result<(f64, f64, kinematics_panda::Exactness)> {
+     -> Result<(f64, f64, Option<kinematics_panda::Exactness>)> {
         let cloud = NearestFirstCloud::new(&meshes, points.to_vec(), SURFACE_SAMPLES, a.seed)?;
         let nearest = NearestFirstDistance {
             panda: &panda,
@@ -283,7 +304,11 @@ fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell
         };
         let t_all = scene.sdc_step_us(all, solver, exact_configs, exact_passes)?;
         let t_near = scene.sdc_step_us(nearest, solver, scene.configurations.len(), passes)?;
-        Ok((t_all, t_near, nearest.exactness(&scene.configurations)))
+        Ok((
+            t_all,
+            t_near,
+            report_exactness.then(|| nearest.exactness(&scene.configurations)),
+        ))
     };
     if vi {
         let points = scene.cloud(1000, a.seed);
@@ -309,12 +334,14 @@ fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell
                 near,
                 paper,
             ));
-            println!(
-                "Table VI {label}: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
-                e.other_point,
-                e.configurations,
-                1e3 * e.max_excess
-            );
+            if let Some(e) = e {
+                println!(
+                    "Table VI {label}: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
+                    e.other_point,
+                    e.configurations,
+                    1e3 * e.max_excess
+                );
+            }
         }
     }
     if fig13 {
@@ -348,12 +375,14 @@ fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell
                 near,
                 None,
             ));
-            println!(
-                "Fig. 13, {n} points: nearest point first chose another point at {} of {} configurations, Γ up to {:.1} mm larger",
-                e.other_point,
-                e.configurations,
-                1e3 * e.max_excess
-            );
+            if let Some(e) = e {
+                println!(
+                    "Fig. 13, {n} points: nearest point first chose another point at {} of {} configurations, Γ up to {:.1} mm larger",
+                    e.other_point,
+                    e.configurations,
+                    1e3 * e.max_excess
+                );
+            }
         }
     }
     Ok(())
@@ -361,13 +390,20 @@ fn robot_cells(a: &TimingArgs, vi: bool, fig13: bool, cells: &mut Vec<TimingCell
 
 /// Surface samples per link for nearest point first.
 const SURFACE_SAMPLES: usize = 16;
-fn page(cells: &[TimingCell], a: &TimingArgs, passes: usize, states: usize) -> String {
+fn page(
+    cells: &[TimingCell],
+    a: &TimingArgs,
+    passes: usize,
+    rounds: usize,
+    states: usize,
+) -> String {
     let shape = a.shape.as_str();
     format!(
         "# Benchmarks: time per step against the paper\n\n\
          Generated by `cargo xtask bench-timing{}` (release build) on {} (this machine: 2 cores;\n\
-         the paper: i5-12600K + RTX A2000). Every cell is the median over {passes} passes of the\n\
-         mean time per call on one thread; a pass calls the path once on each of the {states}\n\
+         the paper: i5-12600K + RTX A2000). Every cell is the median over {rounds} rounds (every\n\
+         cell once per round, so a burst of interference spoils one round, not one cell) of the\n\
+         median over {passes} passes of the mean time per call on one thread; a pass calls the path once on each of the {states}\n\
          states of the SDC rollout past the benchmark's first circle placement on {shape} (the\n\
          same states for every cell). Cells read `ours (paper, ×paper/ours)`. Criterion benches\n\
          (`cargo bench -p eval --bench step`, `-p ncds`, `-p diffeo-flow`, `-p kinematics-panda`)\n\
@@ -384,7 +420,7 @@ fn page(cells: &[TimingCell], a: &TimingArgs, passes: usize, states: usize) -> S
          untrained: the cost does not depend on the weights; barrier s_grad 0.05 m, t_save\n\
          0.02 m) at 4 configurations on a joint-space line from the ready pose, against seeded\n\
          scene points in front of the robot that keep 5 cm from it (exact mesh distance);\n\
-         median of 5 passes (the exact search over 10⁴ points and more: one configuration, one\n\
+         3 passes per round (the exact search over 10⁴ points and more: one configuration, one\n\
          pass). *Every point* is the exact minimum of the robot field over the cloud (pruned\n\
          by rigorous bounds; the paper's GPU figure evaluates every point), *nearest point\n\
          first* evaluates the field at the cloud point nearest to 16 surface samples per link\n\

@@ -70,6 +70,7 @@ fn bad_options_are_named() {
         (vec!["--fields", "voxels"], "--fields"),
         (vec!["--passes", "0"], "--passes"),
         (vec!["--tables", "V"], "--tables"),
+        (vec!["--rounds", "0"], "--rounds"),
         (vec!["--shape", "Hexagon"], "Hexagon"),
     ] {
         let mut args = vec![

@@ -90,6 +90,44 @@ pub fn median_pass_us<T>(items: &[T], passes: usize, mut f: impl FnMut(&T)) -> R
     Ok(median(&samples))
 }
 
+/// Cells measured in several rounds (each round every cell once, in the same order) combined
+/// cell by cell: the median of the rounds' figures. A burst of interference on the machine then
+/// spoils one round of a few cells, not every pass of one cell. Fails if the rounds do not
+/// list the same cells.
+pub fn combine_rounds(rounds: &[Vec<TimingCell>]) -> Result<Vec<TimingCell>> {
+    let first = rounds.first().context("no rounds")?;
+    let mut out = Vec::with_capacity(first.len());
+    for (k, c) in first.iter().enumerate() {
+        let mut figures = Vec::with_capacity(rounds.len());
+        for r in rounds {
+            let other = r.get(k).context("rounds of different lengths")?;
+            if (&other.table, &other.row, &other.column) != (&c.table, &c.row, &c.column) {
+                bail!(
+                    "round cells differ: {}/{}/{} vs {}/{}/{}",
+                    c.table,
+                    c.row,
+                    c.column,
+                    other.table,
+                    other.row,
+                    other.column
+                );
+            }
+            figures.push(other.ours_us);
+        }
+        if rounds.iter().any(|r| r.len() != first.len()) {
+            bail!("rounds of different lengths");
+        }
+        out.push(TimingCell::new(
+            &c.table,
+            &c.row,
+            &c.column,
+            median(&figures),
+            c.paper_ms,
+        ));
+    }
+    Ok(out)
+}
+
 /// The paper's Table III (ms per step, i5-12600K + RTX A2000) for `method` on `field`.
 pub fn paper_table_iii(method: Method, field: SdfKind) -> Option<f64> {
     let col = match field {

@@ -122,3 +122,24 @@ fn lasa_cells_run_on_the_states_of_a_real_rollout() {
         assert!(us.is_finite() && us > 0.0, "{method:?} {path:?}: {us}");
     }
 }
+
+#[test]
+fn rounds_combine_cell_by_cell_by_their_median() {
+    let round = |a: f64, b: f64| {
+        vec![
+            TimingCell::new("III", "SDC", "GP", a, Some(2.2)),
+            TimingCell::new("III", "MM", "GP", b, None),
+        ]
+    };
+    let c =
+        timing::combine_rounds(&[round(10.0, 5.0), round(40.0, 6.0), round(12.0, 7.0)]).unwrap();
+    assert_eq!((c[0].ours_us, c[1].ours_us), (12.0, 6.0));
+    assert!((c[0].ratio.unwrap() - 2200.0 / 12.0).abs() < 1e-9);
+    assert_eq!(c[1].ratio, None);
+    // Rounds that do not list the same cells are refused.
+    let mut other = round(1.0, 1.0);
+    other[1].row = "ARPF".into();
+    assert!(timing::combine_rounds(&[round(1.0, 1.0), other]).is_err());
+    assert!(timing::combine_rounds(&[round(1.0, 1.0), vec![]]).is_err());
+    assert!(timing::combine_rounds(&[]).is_err());
+}
