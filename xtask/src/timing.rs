@@ -110,6 +110,7 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     let wants = |t: &str| tables.iter().any(|x| x == t);
     let shape = data.load(&a.shape)?;
     let mut measured = Vec::with_capacity(rounds);
+    let mut notes: Vec<String> = Vec::new();
     let mut states = 0;
     for round in 0..rounds {
         println!("round {} of {rounds}", round + 1);
@@ -126,13 +127,28 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
             )?;
         }
         if wants("VI") || wants("13") {
-            robot_cells(&a, wants("VI"), wants("13"), round == 0, &mut cells)?;
+            robot_cells(
+                &a,
+                wants("VI"),
+                wants("13"),
+                (round == 0).then_some(&mut notes),
+                &mut cells,
+            )?;
         }
         measured.push(cells);
     }
     let mut cells = timing::combine_rounds(&measured)?;
     cells.sort_by_key(|c| c.column == "—");
-    let md = page(&cells, &a, passes, rounds, states);
+    let mut md = page(&cells, &a, passes, rounds, states);
+    md.push_str(&targets(&cells));
+    if !notes.is_empty() {
+        md.push_str(
+            "\nNearest point first against the exact search (the same configurations):\n\n",
+        );
+        for line in &notes {
+            md.push_str(&format!("- {line}\n"));
+        }
+    }
     crate::write(
         &a.out.join("timing.json"),
         &serde_json::to_string_pretty(&cells)?,
@@ -257,9 +273,10 @@ fn robot_cells(
     a: &TimingArgs,
     vi: bool,
     fig13: bool,
-    report_exactness: bool,
+    mut notes: Option<&mut Vec<String>>,
     cells: &mut Vec<TimingCell>,
 ) -> Result<()> {
+    let report_exactness = notes.is_some();
     use kinematics_panda::{
         NearestFirstCloud, NearestFirstDistance, Panda, RdfConfig, RobotCloudDistance, RobotMeshes,
     };
@@ -334,13 +351,15 @@ fn robot_cells(
                 near,
                 paper,
             ));
-            if let Some(e) = e {
-                println!(
-                    "Table VI {label}: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
+            if let (Some(e), Some(n)) = (e, notes.as_deref_mut()) {
+                let line = format!(
+                    "Table VI, {label}: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
                     e.other_point,
                     e.configurations,
                     1e3 * e.max_excess
                 );
+                println!("{line}");
+                n.push(line);
             }
         }
     }
@@ -375,13 +394,15 @@ fn robot_cells(
                 near,
                 None,
             ));
-            if let Some(e) = e {
-                println!(
+            if let (Some(e), Some(lines)) = (e, notes.as_deref_mut()) {
+                let line = format!(
                     "Fig. 13, {n} points: nearest point first chose another point at {} of {} configurations, Γ up to {:.1} mm larger",
                     e.other_point,
                     e.configurations,
                     1e3 * e.max_excess
                 );
+                println!("{line}");
+                lines.push(line);
             }
         }
     }
@@ -435,4 +456,59 @@ fn page(
         cpu_model(),
         timing::markdown(cells)
     )
+}
+
+/// Issue 9's targets against the measured cells: `(what, table, row, column, limit µs)`, and
+/// RK4-10 against 5 × Convex for the lean SDC step.
+fn targets(cells: &[TimingCell]) -> String {
+    let find = |t: &str, r: &str, c: &str| {
+        cells
+            .iter()
+            .find(|x| x.table == t && x.row == r && x.column == c)
+            .map(|x| x.ours_us)
+    };
+    let mut out =
+        String::from("\n### Targets (issue 9)\n\n| target | measured | met |\n|---|---|---|\n");
+    let mut line = |what: String, ours: Option<f64>, limit: f64| {
+        if let Some(v) = ours {
+            out.push_str(&format!(
+                "| {what} | {v:.1} µs | {} |\n",
+                if v <= limit { "yes" } else { "**no**" }
+            ));
+        }
+    };
+    for (col, limit) in [("GP", 20.0), ("MLP", 50.0), ("BP", 50.0)] {
+        for row in ["SDC, lean", "SDDC"] {
+            line(
+                format!("LASA, one {row} step, {col}, Convex ≤ {limit:.0} µs"),
+                find("III", row, col),
+                limit,
+            );
+        }
+    }
+    for col in ["GP", "MLP", "BP"] {
+        let convex = find("IV", "SDC step (lean), Convex", col);
+        let rk4 = find("IV", "SDC step (lean), RK4-10", col);
+        if let (Some(c), Some(r)) = (convex, rk4) {
+            line(
+                format!(
+                    "LASA, SDC step with RK4-10 ≤ 5 × Convex ({:.1} µs), {col}",
+                    5.0 * c
+                ),
+                Some(r),
+                5.0 * c,
+            );
+        }
+    }
+    line(
+        "Panda, SDC step, 1000 points, nearest point first ≤ 1 ms".into(),
+        find("VI", "RDF, nearest point first", "Convex"),
+        1000.0,
+    );
+    line(
+        "Panda, SDC step, 100 000 points, nearest point first ≤ 5 ms".into(),
+        find("Fig13", "nearest point first", "100000 points"),
+        5000.0,
+    );
+    out
 }

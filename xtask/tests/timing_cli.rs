@@ -122,6 +122,11 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
             assert!(c["ours_us"].as_f64().unwrap() > 0.0 && c["paper_ms"].is_null());
         }
     }
+    let md = std::fs::read_to_string(out.join("timing.md")).unwrap();
+    assert!(
+        md.contains("### Fig. 13") && md.contains("- Fig. 13, 100 points: nearest point first"),
+        "{md}"
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         stdout.contains("Fig. 13, 1000 points: nearest point first chose another point at"),

@@ -331,8 +331,10 @@ fn table_title(t: &str) -> String {
 fn cell_text(c: &TimingCell) -> String {
     let ours = if c.ours_us >= 100.0 {
         format!("{:.0} µs", c.ours_us)
-    } else {
+    } else if c.ours_us >= 1.0 {
         format!("{:.1} µs", c.ours_us)
+    } else {
+        format!("{:.3} µs", c.ours_us)
     };
     match (c.paper_ms, c.ratio) {
         (Some(p), Some(r)) => format!("{ours} ({p} ms, ×{r:.0})"),

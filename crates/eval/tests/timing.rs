@@ -76,6 +76,7 @@ fn the_markdown_has_one_table_per_paper_table_with_every_cell() {
         TimingCell::new("III", "SDC", "BP", 250.0, Some(9.0)),
         TimingCell::new("III", "MM", "GP", 12.0, Some(1.7)),
         TimingCell::new("IV", "flow, Convex", "GP", 1.5, Some(1.8)),
+        TimingCell::new("IV", "flow, Convex", "BP", 0.0412, None),
     ];
     let md = timing::markdown(&cells);
     assert_eq!(md.matches("### Table").count(), 2);
