@@ -18,7 +18,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::PandaError;
 use crate::geometry::RobotMeshes;
-use crate::rdf::{RobotCloudDistance, RobotSdf, surface_samples};
+use crate::rdf::{RobotSdf, surface_samples};
 use crate::robot::{ARM_JOINTS, LinkId, Panda, Poses};
 
 /// A scene point cloud in a k-d tree with the robot's surface samples.
@@ -128,13 +128,9 @@ impl NearestFirstDistance<'_> {
         self.cloud.nearest(&self.panda.forward_kinematics(q)).0
     }
 
-    /// Compares with the exact search ([`RobotCloudDistance`]) at each of `configurations`.
+    /// Compares with the exact search ([`RobotSdf::cloud_query`]) at each of `configurations`
+    /// (one forward kinematics, one tree search and one exact search per configuration).
     pub fn exactness(&self, configurations: &[Vector<ARM_JOINTS>]) -> Exactness {
-        let exact = RobotCloudDistance {
-            panda: self.panda,
-            rdf: self.rdf,
-            points: &self.cloud.points,
-        };
         let mut out = Exactness {
             configurations: configurations.len(),
             other_point: 0,
@@ -143,12 +139,19 @@ impl NearestFirstDistance<'_> {
         for q in configurations {
             let poses = self.panda.forward_kinematics(q);
             let mine = self.cloud.nearest(&poses).0;
-            let theirs = self.rdf.cloud_query(self.panda, &poses, &self.cloud.points);
-            if theirs.is_some_and(|(k, _)| k != mine) {
+            let Some((theirs, exact)) =
+                self.rdf.cloud_query(self.panda, &poses, &self.cloud.points)
+            else {
+                continue;
+            };
+            if theirs != mine {
                 out.other_point += 1;
             }
-            let excess = self.distance_and_gradient(q).0 - exact.distance_and_gradient(q).0;
-            out.max_excess = out.max_excess.max(excess);
+            let chosen = self
+                .rdf
+                .query(self.panda, &poses, &self.cloud.points[mine])
+                .distance;
+            out.max_excess = out.max_excess.max(chosen - exact.distance);
         }
         out
     }

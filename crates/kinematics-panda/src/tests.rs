@@ -570,7 +570,17 @@ mod rdf {
             .collect();
         let e = field.exactness(&qs);
         assert_eq!(e.configurations, 8);
-        assert!(e.max_excess >= 0.0);
+        // Recounted independently: the exact search's point against the chosen one, and the
+        // largest excess of the chosen point's distance.
+        let (mut differ, mut excess) = (0, 0.0f64);
+        for q in &qs {
+            let poses = p.forward_kinematics(q);
+            let (k, r) = rdf.cloud_query(p, &poses, cloud.points()).unwrap();
+            differ += usize::from(k != field.chosen(q));
+            excess = excess.max(field.distance_and_gradient(q).0 - r.distance);
+        }
+        assert_eq!(e.other_point, differ);
+        assert_eq!(e.max_excess, excess);
         for q in &qs {
             let (v, g, h) = field.distance_gradient_hessian(q);
             let (v2, g2) = field.distance_and_gradient(q);
