@@ -53,7 +53,8 @@ pub struct BenchArgs {
     pub out: PathBuf,
 }
 
-fn kind(name: &str) -> Result<SdfKind> {
+/// A distance field kind from its `--fields` name.
+pub(crate) fn kind(name: &str) -> Result<SdfKind> {
     Ok(match name.trim().to_ascii_lowercase().as_str() {
         "gp" => SdfKind::Gp,
         "bp" => SdfKind::Bp,

@@ -49,16 +49,6 @@ pub struct TimingArgs {
     pub out: PathBuf,
 }
 
-fn kind(name: &str) -> Result<SdfKind> {
-    Ok(match name.trim().to_ascii_lowercase().as_str() {
-        "gp" => SdfKind::Gp,
-        "bp" => SdfKind::Bp,
-        "mlp" => SdfKind::Mlp,
-        "hm" => SdfKind::Hm,
-        other => bail!("--fields: unknown field kind {other:?} (gp, mlp, bp, hm)"),
-    })
-}
-
 fn column(k: SdfKind) -> &'static str {
     match k {
         SdfKind::Gp => "GP",
@@ -93,7 +83,7 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     }
     let mut kinds = Vec::new();
     for f in &a.fields {
-        let k = kind(f)?;
+        let k = crate::bench::kind(f)?;
         if !kinds.contains(&k) {
             kinds.push(k);
         }
@@ -109,36 +99,23 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     }
     let wants = |t: &str| tables.iter().any(|x| x == t);
     let shape = data.load(&a.shape)?;
-    let mut measured = Vec::with_capacity(rounds);
-    let mut notes: Vec<String> = Vec::new();
+    let mut cells = Vec::new();
     let mut states = 0;
-    for round in 0..rounds {
-        println!("round {} of {rounds}", round + 1);
-        let mut cells = Vec::new();
-        if wants("III") || wants("IV") {
-            states = lasa_cells(
-                &shape,
-                &a,
-                &kinds,
-                passes,
-                wants("III"),
-                wants("IV"),
-                &mut cells,
-            )?;
-        }
-        if wants("VI") || wants("13") {
-            robot_cells(
-                &a,
-                wants("VI"),
-                wants("13"),
-                (round == 0).then_some(&mut notes),
-                &mut cells,
-            )?;
-        }
-        measured.push(cells);
+    if wants("III") || wants("IV") {
+        states = lasa_cells(
+            &shape,
+            &a,
+            &kinds,
+            (passes, rounds),
+            wants("III"),
+            wants("IV"),
+            &mut cells,
+        )?;
     }
-    let mut cells = timing::combine_rounds(&measured)?;
-    cells.sort_by_key(|c| c.column == "—");
+    let mut notes = Vec::new();
+    if wants("VI") || wants("13") {
+        notes = robot_cells(&a, rounds, wants("VI"), wants("13"), &mut cells)?;
+    }
     let mut md = page(&cells, &a, passes, rounds, states);
     md.push_str(&targets(&cells));
     if !notes.is_empty() {
@@ -164,119 +141,118 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Tables III and IV on `shape`.
+/// Measures the cells `once` lists `rounds` times, one round after the other, and appends
+/// each cell's median over the rounds.
+fn in_rounds(
+    rounds: usize,
+    cells: &mut Vec<TimingCell>,
+    mut once: impl FnMut() -> Result<Vec<TimingCell>>,
+) -> Result<()> {
+    let measured = (0..rounds).map(|_| once()).collect::<Result<Vec<_>>>()?;
+    cells.extend(timing::combine_rounds(&measured)?);
+    Ok(())
+}
+
+/// Tables III and IV on `shape` (skill, fields and states prepared once, then measured in
+/// rounds); returns how many states the cells are timed on.
 fn lasa_cells(
     shape: &eval::lasa::Shape,
     a: &TimingArgs,
     kinds: &[SdfKind],
-    passes: usize,
+    (passes, rounds): (usize, usize),
     iii: bool,
     iv: bool,
     cells: &mut Vec<TimingCell>,
 ) -> Result<usize> {
-    let shape = shape.clone();
-    let (skill, _, _) = crate::avoid::trained_skill(&shape, a.epochs, &a.cache)?;
+    let (skill, _, _) = crate::avoid::trained_skill(shape, a.epochs, &a.cache)?;
     let mut learned = Vec::new();
     for &k in kinds {
         let (field, line) = crate::avoid::learned_field(ObstacleKind::Circle, k, &a.cache)?;
         println!("{line}");
         learned.push((k, field));
     }
-    let states = timing::rollout_states(&shape, &skill, a.seed)
+    let placement = timing::first_circle_placement(shape, &skill, a.seed)?;
+    let states = timing::rollout_states(shape, &skill, &placement)
         .context("the rollout the LASA cells are timed on")?;
     println!(
-        "timing on {} states of the SDC rollout past the first circle placement on {}, {passes} passes per cell, one thread",
+        "timing on {} states of the SDC rollout past the first circle placement on {}, {rounds} rounds of {passes} passes per cell, one thread",
         states.len(),
         shape.name
     );
-    let step_rows: [(&str, Method, LasaPath); 7] = [
+    let step_rows: [(&str, Method, LasaPath); 6] = [
         ("SDC", Method::Sdc, LasaPath::Step),
         ("SDC, lean", Method::Sdc, LasaPath::LeanStep),
         ("SDDC", Method::Sddc, LasaPath::Step),
         ("DT", Method::Dt, LasaPath::Step),
         ("MM", Method::Mm, LasaPath::Step),
         ("ARPF", Method::Arpf, LasaPath::Step),
-        ("NCDS alone", Method::Sdc, LasaPath::Skill),
     ];
     let solvers = [
         FlowSolver::Convex,
         FlowSolver::Euler { steps: 10 },
         FlowSolver::Rk4 { steps: 10 },
     ];
-    let total =
-        (usize::from(iii) * step_rows.len() + usize::from(iv) * 2 * solvers.len()) * kinds.len();
-    let bar = crate::avoid::bar(total as u64, "cells".into(), "cells");
-    for (k, field) in &learned {
-        let col = column(*k);
-        for (row, method, path) in step_rows.into_iter().filter(|_| iii) {
-            bar.inc(1);
-            if path == LasaPath::Skill && *k != SdfKind::Gp {
-                continue;
+    let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1)
+        + usize::from(iv) * 2 * solvers.len() * learned.len();
+    let bar = crate::avoid::bar((rounds * per_round) as u64, "cells".into(), "cells");
+    let cell = |field: &eval::avoid::CanonicalSdf,
+                method: Method,
+                kind: SdfKind,
+                solver: FlowSolver,
+                path: LasaPath| {
+        bar.inc(1);
+        let config = timing::cell_config(&placement, method, kind, solver);
+        timing::lasa_cell_us(shape, &skill, field, &config, &states, path, passes)
+            .with_context(|| format!("{method:?} {path:?} on {}", column(kind)))
+    };
+    in_rounds(rounds, cells, || {
+        let mut round = Vec::with_capacity(per_round);
+        for (k, field) in &learned {
+            let col = column(*k);
+            for (row, method, path) in step_rows.into_iter().filter(|_| iii) {
+                let us = cell(field, method, *k, FlowSolver::Convex, path)?;
+                let paper = timing::paper_table_iii(method, *k);
+                round.push(TimingCell::new("III", row, col, us, paper));
             }
-            let config =
-                timing::cell_config(&shape, &skill, method, *k, FlowSolver::Convex, a.seed)?;
-            let us = timing::lasa_cell_us(&shape, &skill, field, &config, &states, path, passes)
-                .with_context(|| format!("{row} on {col}"))?;
-            let paper = if path == LasaPath::Skill {
-                Some(timing::PAPER_NCDS_MS)
-            } else {
-                timing::paper_table_iii(method, *k)
-            };
-            let column = if path == LasaPath::Skill { "—" } else { col };
-            cells.push(TimingCell::new("III", row, column, us, paper));
+            for solver in solvers.into_iter().filter(|_| iv) {
+                let label = timing::solver_label(solver);
+                let flow = cell(field, Method::Sdc, *k, solver, LasaPath::Flow)?;
+                let paper = Some(timing::paper_table_iv(solver, *k));
+                round.push(TimingCell::new(
+                    "IV",
+                    &format!("flow, {label}"),
+                    col,
+                    flow,
+                    paper,
+                ));
+                let step = cell(field, Method::Sdc, *k, solver, LasaPath::LeanStep)?;
+                let row = format!("SDC step (lean), {label}");
+                round.push(TimingCell::new("IV", &row, col, step, None));
+            }
         }
-        for solver in solvers.into_iter().filter(|_| iv) {
-            bar.inc(2);
-            let label = timing::solver_label(solver);
-            let config = timing::cell_config(&shape, &skill, Method::Sdc, *k, solver, a.seed)?;
-            let flow = timing::lasa_cell_us(
-                &shape,
-                &skill,
-                field,
-                &config,
-                &states,
-                LasaPath::Flow,
-                passes,
-            )?;
-            cells.push(TimingCell::new(
-                "IV",
-                &format!("flow, {label}"),
-                col,
-                flow,
-                timing::paper_table_iv(solver, *k),
-            ));
-            let step = timing::lasa_cell_us(
-                &shape,
-                &skill,
-                field,
-                &config,
-                &states,
-                LasaPath::LeanStep,
-                passes,
-            )?;
-            cells.push(TimingCell::new(
-                "IV",
-                &format!("SDC step (lean), {label}"),
-                col,
-                step,
-                None,
-            ));
+        if let Some((k, field)) = learned.first().filter(|_| iii) {
+            // The skill alone does not depend on the field: one cell, in its own column.
+            let us = cell(field, Method::Sdc, *k, FlowSolver::Convex, LasaPath::Skill)?;
+            let paper = Some(timing::PAPER_NCDS_MS);
+            round.push(TimingCell::new("III", "NCDS alone", "—", us, paper));
         }
-    }
+        Ok(round)
+    })?;
     bar.finish_and_clear();
     Ok(states.len())
 }
 
 /// Table VI and Fig. 13: the Panda's lean SDC step against scene clouds, every point (the
-/// exact pruned search) against nearest point first.
+/// exact pruned search) against nearest point first. Clouds, trees and the comparison with
+/// the exact search are prepared once; the steps are measured in rounds. Returns one line per
+/// cloud size on how often nearest point first picked another point than the exact search.
 fn robot_cells(
     a: &TimingArgs,
+    rounds: usize,
     vi: bool,
     fig13: bool,
-    mut notes: Option<&mut Vec<String>>,
     cells: &mut Vec<TimingCell>,
-) -> Result<()> {
-    let report_exactness = notes.is_some();
+) -> Result<Vec<String>> {
     use kinematics_panda::{
         NearestFirstCloud, NearestFirstDistance, Panda, RdfConfig, RobotCloudDistance, RobotMeshes,
     };
@@ -303,65 +279,15 @@ fn robot_cells(
     );
     let scene = timing::RobotScene::new(&panda, &meshes, &rdf, 4)?;
     let passes = a.passes.unwrap_or(if a.quick { 1 } else { 3 });
-    let measure = |points: &[nalgebra::Point3<f64>],
-                   solver: FlowSolver,
-                   exact_configs: usize,
-                   exact_passes: usize|
-     -> Result<(f64, f64, Option<kinematics_panda::Exactness>)> {
-        let cloud = NearestFirstCloud::new(&meshes, points.to_vec(), SURFACE_SAMPLES, a.seed)?;
-        let nearest = NearestFirstDistance {
-            panda: &panda,
-            rdf: &rdf,
-            cloud: &cloud,
-        };
-        let all = RobotCloudDistance {
-            panda: &panda,
-            rdf: &rdf,
-            points,
-        };
-        let t_all = scene.sdc_step_us(all, solver, exact_configs, exact_passes)?;
-        let t_near = scene.sdc_step_us(nearest, solver, scene.configurations.len(), passes)?;
-        Ok((
-            t_all,
-            t_near,
-            report_exactness.then(|| nearest.exactness(&scene.configurations)),
-        ))
-    };
+    let solvers = [
+        FlowSolver::Convex,
+        FlowSolver::Euler { steps: 10 },
+        FlowSolver::Rk4 { steps: 10 },
+    ];
+    // (table, cloud size, solver): Table VI at 1000 points per solver, Fig. 13 per size.
+    let mut cases: Vec<(&str, usize, FlowSolver)> = Vec::new();
     if vi {
-        let points = scene.cloud(1000, a.seed);
-        for solver in [
-            FlowSolver::Convex,
-            FlowSolver::Euler { steps: 10 },
-            FlowSolver::Rk4 { steps: 10 },
-        ] {
-            let label = timing::solver_label(solver);
-            let (all, near, e) = measure(&points, solver, scene.configurations.len(), passes)?;
-            let paper = Some(timing::paper_table_vi(solver));
-            cells.push(TimingCell::new(
-                "VI",
-                "RDF, every point (exact search)",
-                &label,
-                all,
-                paper,
-            ));
-            cells.push(TimingCell::new(
-                "VI",
-                "RDF, nearest point first",
-                &label,
-                near,
-                paper,
-            ));
-            if let (Some(e), Some(n)) = (e, notes.as_deref_mut()) {
-                let line = format!(
-                    "Table VI, {label}: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
-                    e.other_point,
-                    e.configurations,
-                    1e3 * e.max_excess
-                );
-                println!("{line}");
-                n.push(line);
-            }
-        }
+        cases.extend(solvers.map(|s| ("VI", 1000, s)));
     }
     if fig13 {
         let sizes: &[usize] = if a.quick {
@@ -369,8 +295,50 @@ fn robot_cells(
         } else {
             &[10, 100, 1000, 10_000, 100_000]
         };
-        for &n in sizes {
-            let points = scene.cloud(n, a.seed);
+        cases.extend(sizes.iter().map(|&n| ("Fig13", n, FlowSolver::Convex)));
+    }
+    let mut sizes: Vec<usize> = cases.iter().map(|c| c.1).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let mut clouds = Vec::with_capacity(sizes.len());
+    let mut notes = Vec::with_capacity(sizes.len());
+    for &n in &sizes {
+        let cloud =
+            NearestFirstCloud::new(&meshes, scene.cloud(n, a.seed), SURFACE_SAMPLES, a.seed)?;
+        let e = NearestFirstDistance {
+            panda: &panda,
+            rdf: &rdf,
+            cloud: &cloud,
+        }
+        .exactness(&scene.configurations);
+        let line = format!(
+            "{n} points: nearest point first chose another point than the exact search at {} of {} configurations, Γ up to {:.1} mm larger",
+            e.other_point,
+            e.configurations,
+            1e3 * e.max_excess
+        );
+        println!("{line}");
+        notes.push(line);
+        clouds.push((n, cloud));
+    }
+    in_rounds(rounds, cells, || {
+        let mut round = Vec::with_capacity(2 * cases.len());
+        for &(table, n, solver) in &cases {
+            let cloud = &clouds
+                .iter()
+                .find(|c| c.0 == n)
+                .context("a prepared cloud")?
+                .1;
+            let nearest = NearestFirstDistance {
+                panda: &panda,
+                rdf: &rdf,
+                cloud,
+            };
+            let all = RobotCloudDistance {
+                panda: &panda,
+                rdf: &rdf,
+                points: cloud.points(),
+            };
             // The exact search over 10⁴ points and more takes seconds a step: one
             // configuration, one pass.
             let (configs, exact_passes) = if n >= 10_000 {
@@ -378,35 +346,30 @@ fn robot_cells(
             } else {
                 (scene.configurations.len(), passes)
             };
-            let (all, near, e) = measure(&points, FlowSolver::Convex, configs, exact_passes)?;
-            let col = format!("{n} points");
-            cells.push(TimingCell::new(
-                "Fig13",
-                "every point (exact search)",
-                &col,
-                all,
-                None,
-            ));
-            cells.push(TimingCell::new(
-                "Fig13",
-                "nearest point first",
-                &col,
-                near,
-                None,
-            ));
-            if let (Some(e), Some(lines)) = (e, notes.as_deref_mut()) {
-                let line = format!(
-                    "Fig. 13, {n} points: nearest point first chose another point at {} of {} configurations, Γ up to {:.1} mm larger",
-                    e.other_point,
-                    e.configurations,
-                    1e3 * e.max_excess
-                );
-                println!("{line}");
-                lines.push(line);
-            }
+            let t_all = scene.sdc_step_us(all, solver, configs, exact_passes)?;
+            let t_near = scene.sdc_step_us(nearest, solver, scene.configurations.len(), passes)?;
+            let (col, paper, rows) = if table == "VI" {
+                (
+                    timing::solver_label(solver),
+                    Some(timing::paper_table_vi(solver)),
+                    [
+                        "RDF, every point (exact search)",
+                        "RDF, nearest point first",
+                    ],
+                )
+            } else {
+                (
+                    format!("{n} points"),
+                    None,
+                    ["every point (exact search)", "nearest point first"],
+                )
+            };
+            round.push(TimingCell::new(table, rows[0], &col, t_all, paper));
+            round.push(TimingCell::new(table, rows[1], &col, t_near, paper));
         }
-    }
-    Ok(())
+        Ok(round)
+    })?;
+    Ok(notes)
 }
 
 /// Surface samples per link for nearest point first.

@@ -2,34 +2,42 @@
 //! has the keys and every Table III/IV cell of the requested fields, the Markdown shows
 //! them, no docs page is written, and bad options are named.
 
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// `bench-timing --quick` with a fresh cache and output under `tmp` and `extra` options; the
+/// run must succeed. Returns the output, the cells of timing.json and timing.md.
+fn quick_run(tmp: &Path, extra: &[&str]) -> (Output, Vec<serde_json::Value>, String) {
+    let (cache, out) = (tmp.join("cache"), tmp.join("out"));
+    let mut args = vec![
+        "bench-timing",
+        "--quick",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cells =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    let md = std::fs::read_to_string(out.join("timing.md")).unwrap();
+    (o, cells, md)
+}
 
 #[test]
 fn a_quick_run_writes_every_cell_as_json_and_markdown() {
     let tmp = tempfile::tempdir().unwrap();
-    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args([
-            "bench-timing",
-            "--quick",
-            "--fields",
-            "gp",
-            "--tables",
-            "III,IV",
-            "--passes",
-            "1",
-            "--epochs",
-            "2",
-            "--cache",
-            cache.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let cells: Vec<serde_json::Value> =
-        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    let (_, cells, md) = quick_run(
+        tmp.path(),
+        &[
+            "--fields", "gp", "--tables", "III,IV", "--passes", "1", "--epochs", "2",
+        ],
+    );
     // Table III: 6 method rows on GP + NCDS alone; Table IV: 3 solvers × (flow, step).
     let count = |t: &str| cells.iter().filter(|c| c["table"] == t).count();
     assert_eq!((count("III"), count("IV")), (7, 6));
@@ -51,7 +59,6 @@ fn a_quick_run_writes_every_cell_as_json_and_markdown() {
         (sdc["column"].as_str(), sdc["paper_ms"].as_f64()),
         (Some("GP"), Some(2.2))
     );
-    let md = std::fs::read_to_string(out.join("timing.md")).unwrap();
     assert!(
         md.contains("### Table III") && md.contains("### Table IV"),
         "{md}"
@@ -95,23 +102,7 @@ fn bad_options_are_named() {
 #[test]
 fn the_robot_figure_times_both_searches_at_every_cloud_size() {
     let tmp = tempfile::tempdir().unwrap();
-    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args([
-            "bench-timing",
-            "--quick",
-            "--tables",
-            "13",
-            "--cache",
-            cache.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let cells: Vec<serde_json::Value> =
-        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    let (o, cells, md) = quick_run(tmp.path(), &["--tables", "13"]);
     assert_eq!(cells.len(), 6);
     for n in [10, 100, 1000] {
         for row in ["every point (exact search)", "nearest point first"] {
@@ -122,14 +113,14 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
             assert!(c["ours_us"].as_f64().unwrap() > 0.0 && c["paper_ms"].is_null());
         }
     }
-    let md = std::fs::read_to_string(out.join("timing.md")).unwrap();
     assert!(
-        md.contains("### Fig. 13") && md.contains("- Fig. 13, 100 points: nearest point first"),
+        md.contains("### Fig. 13")
+            && md.contains("- 100 points: nearest point first chose another point than"),
         "{md}"
     );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
-        stdout.contains("Fig. 13, 1000 points: nearest point first chose another point at"),
+        stdout.contains("1000 points: nearest point first chose another point than the exact"),
         "{stdout}"
     );
 }

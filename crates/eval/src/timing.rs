@@ -96,11 +96,14 @@ pub fn median_pass_us<T>(items: &[T], passes: usize, mut f: impl FnMut(&T)) -> R
 /// list the same cells.
 pub fn combine_rounds(rounds: &[Vec<TimingCell>]) -> Result<Vec<TimingCell>> {
     let first = rounds.first().context("no rounds")?;
+    if rounds.iter().any(|r| r.len() != first.len()) {
+        bail!("rounds of different lengths");
+    }
     let mut out = Vec::with_capacity(first.len());
     for (k, c) in first.iter().enumerate() {
         let mut figures = Vec::with_capacity(rounds.len());
         for r in rounds {
-            let other = r.get(k).context("rounds of different lengths")?;
+            let other = &r[k];
             if (&other.table, &other.row, &other.column) != (&c.table, &c.row, &c.column) {
                 bail!(
                     "round cells differ: {}/{}/{} vs {}/{}/{}",
@@ -113,9 +116,6 @@ pub fn combine_rounds(rounds: &[Vec<TimingCell>]) -> Result<Vec<TimingCell>> {
                 );
             }
             figures.push(other.ours_us);
-        }
-        if rounds.iter().any(|r| r.len() != first.len()) {
-            bail!("rounds of different lengths");
         }
         out.push(TimingCell::new(
             &c.table,
@@ -148,7 +148,7 @@ pub fn paper_table_iii(method: Method, field: SdfKind) -> Option<f64> {
 pub const PAPER_NCDS_MS: f64 = 5.1;
 
 /// The paper's Table IV flow time per step (ms) for the solver family on `field`.
-pub fn paper_table_iv(solver: FlowSolver, field: SdfKind) -> Option<f64> {
+pub fn paper_table_iv(solver: FlowSolver, field: SdfKind) -> f64 {
     let col = match field {
         SdfKind::Gp => 0,
         SdfKind::Mlp => 1,
@@ -160,7 +160,7 @@ pub fn paper_table_iv(solver: FlowSolver, field: SdfKind) -> Option<f64> {
         FlowSolver::Euler { .. } => [3.7, 6.7, 14.8, 3.2],
         FlowSolver::Rk4 { .. } => [10.2, 18.6, 40.5, 10.0],
     };
-    Some(row[col])
+    row[col]
 }
 
 /// A short label of a flow solver: `Convex`, `Euler-10`, `RK4-10`.
@@ -172,16 +172,27 @@ pub fn solver_label(solver: FlowSolver) -> String {
     }
 }
 
-/// The states of a real rollout on `shape`, in the scene frame, on which LASA cells are timed:
-/// the modulated SDC rollout (Convex, exact circle) past the benchmark's first circle
-/// placement, from that placement's demonstration start.
-pub fn rollout_states(shape: &Shape, skill: &Ncds<2>, seed: u64) -> Result<Vec<Vector<2>>> {
-    let p = bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
+/// The circle placement the LASA cells use: the benchmark's first ([`bench::placements`]).
+pub fn first_circle_placement(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    seed: u64,
+) -> Result<bench::Placement> {
+    bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
         .into_iter()
         .next()
-        .context("no placement")?;
-    let mut config = AvoidConfig::new(ObstacleKind::Circle, p.center, p.size, Method::Sdc);
-    config.only_demo = Some(p.demo);
+        .context("no placement")
+}
+
+/// The states of a real rollout on `shape`, in the scene frame, on which LASA cells are timed:
+/// the modulated SDC rollout (Convex, exact circle) past `placement`, from its
+/// demonstration's start.
+pub fn rollout_states(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    placement: &bench::Placement,
+) -> Result<Vec<Vector<2>>> {
+    let config = cell_config(placement, Method::Sdc, SdfKind::Gp, FlowSolver::Convex);
     let exact = avoid::canonical(SdfKind::Gp, ObstacleKind::Circle, None)?;
     let (report, log) = avoid::run(shape, skill, &exact, &config)?;
     let rollout = log.rollouts.first().context("no rollout")?;
@@ -192,31 +203,24 @@ pub fn rollout_states(shape: &Shape, skill: &Ncds<2>, seed: u64) -> Result<Vec<V
         .collect())
 }
 
-/// The circle placement the LASA cells use (the benchmark's first), as a scenario config for
-/// `method` on `field`.
+/// The scenario of a LASA cell: `method` on `field` with `solver`, the circle at `placement`,
+/// rolled out from its demonstration's start.
 pub fn cell_config(
-    shape: &Shape,
-    skill: &Ncds<2>,
+    placement: &bench::Placement,
     method: Method,
     field: SdfKind,
     solver: FlowSolver,
-    seed: u64,
-) -> Result<AvoidConfig> {
-    let p = bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
-        .into_iter()
-        .next()
-        .context("no placement")?;
+) -> AvoidConfig {
+    let p = placement;
     let mut config = AvoidConfig::new(ObstacleKind::Circle, p.center, p.size, method);
     config.sdf = field;
-    let (kind, steps) = match solver {
-        FlowSolver::Convex => (avoid::SolverKind::Convex, 10),
+    (config.solver, config.flow_steps) = match solver {
+        FlowSolver::Convex => (avoid::SolverKind::Convex, config.flow_steps),
         FlowSolver::Euler { steps } => (avoid::SolverKind::Euler, steps),
         FlowSolver::Rk4 { steps } => (avoid::SolverKind::Rk4, steps),
     };
-    config.solver = kind;
-    config.flow_steps = steps;
     config.only_demo = Some(p.demo);
-    Ok(config)
+    config
 }
 
 /// What is timed in a LASA cell.

@@ -55,7 +55,7 @@ fn cells_carry_the_papers_figure_and_the_speed_up() {
     );
     assert_eq!(
         timing::paper_table_iv(FlowSolver::Rk4 { steps: 10 }, SdfKind::Mlp),
-        Some(18.6)
+        18.6
     );
     assert_eq!(
         timing::solver_label(FlowSolver::Euler { steps: 10 }),
@@ -96,7 +96,8 @@ fn the_markdown_has_one_table_per_paper_table_with_every_cell() {
 #[test]
 fn lasa_cells_run_on_the_states_of_a_real_rollout() {
     let (shape, skill) = (synthetic::shape(), synthetic::skill());
-    let states = timing::rollout_states(&shape, &skill, 0).unwrap();
+    let placement = timing::first_circle_placement(&shape, &skill, 0).unwrap();
+    let states = timing::rollout_states(&shape, &skill, &placement).unwrap();
     assert!(states.len() > 10, "{}", states.len());
     assert!(states.iter().all(|z| z.iter().all(|v| v.is_finite())));
     let exact = avoid::canonical(SdfKind::Gp, ObstacleKind::Circle, None).unwrap();
@@ -108,14 +109,11 @@ fn lasa_cells_run_on_the_states_of_a_real_rollout() {
         (Method::Mm, LasaPath::Step),
     ] {
         let config = timing::cell_config(
-            &shape,
-            &skill,
+            &placement,
             method,
             SdfKind::Gp,
             FlowSolver::Rk4 { steps: 10 },
-            0,
-        )
-        .unwrap();
+        );
         assert_eq!(config.solver, avoid::SolverKind::Rk4);
         assert_eq!(config.flow_steps, 10);
         let us =
