@@ -488,5 +488,66 @@ pub fn summary_markdown(reports: &[SkillReport]) -> String {
         "\n{within} of {} shapes reproduce within the demonstrations' spread; {ends} end within 0.5 % of the extent from the goal.\n",
         reports.len()
     ));
+    if reports.is_empty() {
+        return out;
+    }
+    let grid: Vec<f64> = reports
+        .iter()
+        .map(|r| 100.0 * r.audit.grid_fraction_non_negative)
+        .collect();
+    let contractive: Vec<&str> = reports
+        .iter()
+        .filter(|r| r.audit.grid_fraction_non_negative == 0.0)
+        .map(|r| r.shape.as_str())
+        .collect();
+    out.push_str(&format!(
+        "The share of grid points with a non-negative symmetric-Jacobian eigenvalue is {} % (median {:.1} %); contractive on the whole grid: {}.\n",
+        range_text(&grid, 1),
+        crate::timing::median(&grid),
+        if contractive.is_empty() {
+            "none".to_string()
+        } else {
+            contractive.join(", ")
+        }
+    ));
+    for fraction in [0.05, 0.01] {
+        let epochs: Vec<f64> = reports
+            .iter()
+            .filter_map(|r| epochs_to_within(&r.loss_every_10_epochs, fraction))
+            .map(|e| e as f64)
+            .collect();
+        if !epochs.is_empty() {
+            out.push_str(&format!(
+                "The mean loss per 10 epochs stays within {:.0} % of its final value after {} epochs (median {:.0}; {} shapes).\n",
+                100.0 * fraction,
+                range_text(&epochs, 0),
+                crate::timing::median(&epochs),
+                epochs.len()
+            ));
+        }
+    }
     out
+}
+
+/// "min–max" of `values` with `decimals` decimals.
+fn range_text(values: &[f64], decimals: usize) -> String {
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    format!("{lo:.decimals$}–{hi:.decimals$}")
+}
+
+/// The epochs a run needed: the end of the first 10-epoch window after which every mean loss
+/// (this one included) stays within `fraction` of the final one, from
+/// [`SkillReport::loss_every_10_epochs`]. `None` for an empty history or a final loss that is
+/// not positive and finite.
+pub fn epochs_to_within(loss_every_10: &[f64], fraction: f64) -> Option<usize> {
+    let last = *loss_every_10.last()?;
+    if !(last.is_finite() && last > 0.0) {
+        return None;
+    }
+    let tolerance = fraction * last;
+    let outside = loss_every_10
+        .iter()
+        .rposition(|l| !((l - last).abs() <= tolerance));
+    Some(10 * (outside.map_or(0, |i| i + 1) + 1))
 }
