@@ -548,6 +548,6 @@ pub fn epochs_to_within(loss_every_10: &[f64], fraction: f64) -> Option<usize> {
     let tolerance = fraction * last;
     let outside = loss_every_10
         .iter()
-        .rposition(|l| !((l - last).abs() <= tolerance));
+        .rposition(|l| (l - last).abs().is_nan() || (l - last).abs() > tolerance);
     Some(10 * (outside.map_or(0, |i| i + 1) + 1))
 }
