@@ -215,12 +215,17 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         &a.out.join("results.json"),
         &serde_json::to_string_pretty(&results)?,
     )?;
-    let tables = bench::tables_markdown(&results);
+    let groups = bench::group_results(&results);
+    crate::write(
+        &a.out.join("groups.json"),
+        &serde_json::to_string_pretty(&groups)?,
+    )?;
+    let tables = bench::tables_from_groups(&groups);
     crate::write(&a.out.join("tables.md"), &tables)?;
     bench::metrics_figure(&results, &a.out).context("drawing figures/metrics.svg")?;
     println!("{tables}");
     eprintln!(
-        "wrote {}/{{results.json, tables.md, runs/, logs/, figures/}} ({} results)",
+        "wrote {}/{{results.json, groups.json, tables.md, runs/, logs/, figures/}} ({} results)",
         a.out.display(),
         results.len()
     );
@@ -231,6 +236,10 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
 pub const COMMITTED_RESULTS: &str = "docs/benchmarks/lasa-results.json";
 /// See [`COMMITTED_RESULTS`].
 pub const COMMITTED_TABLES: &str = "docs/benchmarks/lasa.md";
+/// The committed groups of the many-shape run (every rollout of 30 shapes would be ≈ 40 MB).
+pub const COMMITTED_GROUPS: &str = "docs/benchmarks/lasa-all-groups.json";
+/// See [`COMMITTED_GROUPS`].
+pub const COMMITTED_ALL_TABLES: &str = "docs/benchmarks/lasa-all.md";
 
 /// `docs/benchmarks/lasa.md` as rendered from a set of results.
 pub fn render_doc(results: &[bench::JobResult]) -> String {
@@ -241,14 +250,68 @@ pub fn render_doc(results: &[bench::JobResult]) -> String {
          hand. Placements, jobs, the speed limit and the units: \
          `docs/decisions/0012-lasa-benchmark.md`; what agrees with the paper and what does \
          not: `docs/benchmarks/lasa-findings.md`; the paper's Tables III and IV (time per step \
-         and per flow solver): `docs/benchmarks/timing.md` (`cargo xtask bench-timing`).\n\n{}",
+         and per flow solver): `docs/benchmarks/timing.md` (`cargo xtask bench-timing`); the \
+         same study over every LASA shape: `{COMMITTED_ALL_TABLES}`.\n\n{}",
         bench::tables_markdown(results)
     )
 }
 
-/// `cargo xtask tables [--from DIR] [--check]`.
-pub fn tables(root: &std::path::Path, from: Option<PathBuf>, check: bool) -> Result<()> {
+/// `docs/benchmarks/lasa-all.md` as rendered from the groups of a many-shape run.
+pub fn render_all_doc(groups: &[bench::Group]) -> String {
+    let placements = groups
+        .iter()
+        .filter(|g| g.variant == bench::TABLE_II[0] && g.sdf == SdfKind::Gp && g.s_grad.is_none())
+        .map(|g| g.sums.count)
+        .max()
+        .unwrap_or(0);
+    format!(
+        "# Benchmarks: the LASA study over every shape\n\n\
+         Rendered by `cargo xtask tables` from `{COMMITTED_GROUPS}` (the sums of each group of \
+         rollouts: shape × obstacle × method × field × solver × gain, written by `cargo xtask \
+         bench-lasa --shapes all --out DIR` as `DIR/groups.json` and copied with `cargo xtask \
+         tables --from-all DIR`); do not edit by hand. Up to {placements} placements per \
+         obstacle and shape; the choices are those of the Sine study \
+         (`{COMMITTED_TABLES}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
+         `docs/benchmarks/lasa-findings.md`.\n\n{}",
+        bench::tables_from_groups(groups)
+    )
+}
+
+/// Reads a committed JSON file.
+fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Writes `doc` to `path`, or with `check` fails if the file there differs.
+fn write_or_check(path: &std::path::Path, doc: &str, check: bool, what: usize) -> Result<()> {
+    if check {
+        let committed =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        if committed != doc {
+            bail!(
+                "{} is stale: run `cargo xtask tables` and commit it",
+                path.display()
+            );
+        }
+        eprintln!("{} is up to date ({what} results)", path.display());
+    } else {
+        crate::write(path, doc)?;
+        eprintln!("wrote {} ({what} results)", path.display());
+    }
+    Ok(())
+}
+
+/// `cargo xtask tables [--from DIR] [--from-all DIR] [--check]`.
+pub fn tables(
+    root: &std::path::Path,
+    from: Option<PathBuf>,
+    from_all: Option<PathBuf>,
+    check: bool,
+) -> Result<()> {
     let results_path = root.join(COMMITTED_RESULTS);
+    let groups_path = root.join(COMMITTED_GROUPS);
     if let Some(dir) = from {
         let results = bench::collect_results(&dir)?;
         if results.is_empty() {
@@ -256,29 +319,32 @@ pub fn tables(root: &std::path::Path, from: Option<PathBuf>, check: bool) -> Res
         }
         crate::write(&results_path, &serde_json::to_string(&results)?)?;
     }
-    let text = std::fs::read_to_string(&results_path)
-        .with_context(|| format!("reading {}", results_path.display()))?;
-    let results: Vec<bench::JobResult> = serde_json::from_str(&text)
-        .with_context(|| format!("parsing {}", results_path.display()))?;
-    let doc = render_doc(&results);
-    let doc_path = root.join(COMMITTED_TABLES);
-    if check {
-        let committed = std::fs::read_to_string(&doc_path)
-            .with_context(|| format!("reading {}", doc_path.display()))?;
-        if committed != doc {
-            bail!(
-                "{} is stale: run `cargo xtask tables` and commit it",
-                doc_path.display()
-            );
+    if let Some(dir) = from_all {
+        let results = bench::collect_results(&dir)?;
+        if results.is_empty() {
+            bail!("no results under {}", dir.join("runs").display());
         }
-        eprintln!(
-            "{} is up to date ({} results)",
-            doc_path.display(),
-            results.len()
-        );
-    } else {
-        crate::write(&doc_path, &doc)?;
-        eprintln!("wrote {} ({} results)", doc_path.display(), results.len());
+        crate::write(
+            &groups_path,
+            &serde_json::to_string_pretty(&bench::group_results(&results))?,
+        )?;
+    }
+    let results: Vec<bench::JobResult> = read_json(&results_path)?;
+    write_or_check(
+        &root.join(COMMITTED_TABLES),
+        &render_doc(&results),
+        check,
+        results.len(),
+    )?;
+    if groups_path.exists() {
+        let groups: Vec<bench::Group> = read_json(&groups_path)?;
+        let count = groups.iter().map(|g| g.sums.count).sum();
+        write_or_check(
+            &root.join(COMMITTED_ALL_TABLES),
+            &render_all_doc(&groups),
+            check,
+            count,
+        )?;
     }
     Ok(())
 }

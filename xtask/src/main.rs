@@ -145,11 +145,17 @@ enum Cmd {
         #[command(flatten)]
         args: timing::TimingArgs,
     },
-    /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json).
+    /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json)
+    /// and docs/benchmarks/lasa-all.md from the committed groups of the many-shape run
+    /// (docs/benchmarks/lasa-all-groups.json).
     Tables {
         /// First replace the committed results with those of a bench-lasa output directory.
         #[arg(long, value_name = "DIR")]
         from: Option<PathBuf>,
+        /// First replace the committed many-shape groups with those of a bench-lasa output
+        /// directory (e.g. of `--shapes all`).
+        #[arg(long, value_name = "DIR")]
+        from_all: Option<PathBuf>,
         /// Fail if the committed tables differ from a fresh rendering (nothing is written).
         #[arg(long)]
         check: bool,
@@ -396,7 +402,11 @@ fn main() -> Result<()> {
         )?,
         Cmd::BenchLasa { source, args } => bench::run(&lasa(&source)?, args)?,
         Cmd::BenchTiming { source, args } => timing::run(&lasa(&source)?, args, &workspace_root())?,
-        Cmd::Tables { from, check } => bench::tables(&workspace_root(), from, check)?,
+        Cmd::Tables {
+            from,
+            from_all,
+            check,
+        } => bench::tables(&workspace_root(), from, from_all, check)?,
         Cmd::FitPanda {
             n,
             near_samples,

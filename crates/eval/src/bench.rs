@@ -525,53 +525,169 @@ pub struct Aggregate {
     pub saturated: f64,
 }
 
+/// Running sums of one group of results: what [`Aggregate`] is computed from, and what a
+/// committed many-shape result set keeps instead of every rollout (sums of different groups
+/// merge exactly into the sums of their union, up to the order of floating-point additions).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Sums {
+    /// Results.
+    pub count: usize,
+    /// Of which failed to run.
+    pub errors: usize,
+    /// Sum of MJ over the results that ran, scene units per s².
+    pub mj: f64,
+    /// Sum of RFC, 1 / scene unit.
+    pub rfc: f64,
+    /// Sum of VM, radians.
+    pub vm: f64,
+    /// Sum of DTWD, scene units.
+    pub dtwd: f64,
+    /// Sum of D_min, scene units.
+    pub dmin: f64,
+    /// Results collision-free and at the goal.
+    pub success: usize,
+    /// Results stuck (see [`Aggregate::stuck`]).
+    pub stuck: usize,
+    /// Results at rest off the goal (see [`Aggregate::off_goal`]).
+    pub off_goal: usize,
+    /// Results with a step at the speed limit.
+    pub saturated: usize,
+}
+
+impl Sums {
+    /// Adds one result (lengths to scene units by its frame's scale).
+    pub fn add(&mut self, r: &JobResult) {
+        self.count += 1;
+        let Some(m) = &r.metrics else {
+            self.errors += 1;
+            return;
+        };
+        self.mj += m.mj / r.scale;
+        self.rfc += m.rfc * r.scale;
+        self.vm += m.vm;
+        self.dtwd += m.dtwd / r.scale;
+        self.dmin += m.dmin / r.scale;
+        self.success += usize::from(r.success());
+        self.stuck += usize::from(m.stalled || (!m.converged && !m.reached_goal));
+        self.off_goal += usize::from(m.converged && !m.reached_goal);
+        self.saturated += usize::from(m.flags.get("saturated").is_some_and(|&n| n > 0));
+    }
+
+    /// Adds another group's sums.
+    pub fn merge(&mut self, o: &Sums) {
+        self.count += o.count;
+        self.errors += o.errors;
+        self.mj += o.mj;
+        self.rfc += o.rfc;
+        self.vm += o.vm;
+        self.dtwd += o.dtwd;
+        self.dmin += o.dmin;
+        self.success += o.success;
+        self.stuck += o.stuck;
+        self.off_goal += o.off_goal;
+        self.saturated += o.saturated;
+    }
+
+    /// The means (`None` for an empty group): metrics over the results that ran, rates over
+    /// every result (one that failed to run counts as a failure).
+    pub fn aggregate(&self) -> Option<Aggregate> {
+        if self.count == 0 {
+            return None;
+        }
+        let ran = (self.count - self.errors).max(1) as f64;
+        let all = self.count as f64;
+        Some(Aggregate {
+            count: self.count,
+            errors: self.errors,
+            mj: self.mj / ran,
+            rfc: self.rfc / ran,
+            vm: self.vm / ran,
+            dtwd: self.dtwd / ran,
+            dmin: self.dmin / ran,
+            success: self.success as f64 / all,
+            stuck: self.stuck as f64 / all,
+            off_goal: self.off_goal as f64 / all,
+            saturated: self.saturated as f64 / all,
+        })
+    }
+}
+
 /// The means of `results` (`None` for an empty group).
 pub fn aggregate<'a>(results: impl IntoIterator<Item = &'a JobResult>) -> Option<Aggregate> {
-    let mut a = Aggregate {
-        count: 0,
-        errors: 0,
-        mj: 0.0,
-        rfc: 0.0,
-        vm: 0.0,
-        dtwd: 0.0,
-        dmin: 0.0,
-        success: 0.0,
-        stuck: 0.0,
-        off_goal: 0.0,
-        saturated: 0.0,
-    };
-    let mut ran = 0usize;
+    let mut sums = Sums::default();
     for r in results {
-        a.count += 1;
-        let Some(m) = &r.metrics else {
-            a.errors += 1;
-            continue;
-        };
-        ran += 1;
-        a.mj += m.mj / r.scale;
-        a.rfc += m.rfc * r.scale;
-        a.vm += m.vm;
-        a.dtwd += m.dtwd / r.scale;
-        a.dmin += m.dmin / r.scale;
-        a.success += f64::from(u8::from(r.success()));
-        a.stuck += f64::from(u8::from(m.stalled || (!m.converged && !m.reached_goal)));
-        a.off_goal += f64::from(u8::from(m.converged && !m.reached_goal));
-        a.saturated += f64::from(u8::from(m.flags.get("saturated").is_some_and(|&n| n > 0)));
+        sums.add(r);
     }
-    if a.count == 0 {
-        return None;
+    sums.aggregate()
+}
+
+/// The results of one shape, obstacle, method variant, field, solver and barrier gain, over
+/// the obstacle's placements: the unit of the committed many-shape results
+/// (`docs/benchmarks/lasa-all-groups.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Group {
+    /// LASA shape.
+    pub shape: String,
+    /// Obstacle kind.
+    pub obstacle: ObstacleKind,
+    /// Method and swept factor.
+    pub variant: Variant,
+    /// Distance field.
+    pub sdf: SdfKind,
+    /// Flow solver.
+    pub solver: SolverKind,
+    /// Barrier gain; `None`: the method's default.
+    pub s_grad: Option<f64>,
+    /// The sums over the group's results.
+    pub sums: Sums,
+}
+
+/// The results grouped by everything but the placement, in a fixed order (shape, obstacle,
+/// method, swept, field, solver, gain).
+pub fn group_results(results: &[JobResult]) -> Vec<Group> {
+    type Key = (
+        String,
+        ObstacleKind,
+        Variant,
+        SdfKind,
+        SolverKind,
+        Option<u64>,
+    );
+    let mut groups: BTreeMap<Key, Group> = BTreeMap::new();
+    for r in results {
+        let j = &r.job;
+        let key = (
+            j.shape.clone(),
+            j.placement.obstacle,
+            j.variant,
+            j.sdf,
+            j.solver,
+            j.s_grad.map(f64::to_bits),
+        );
+        groups
+            .entry(key)
+            .or_insert_with(|| Group {
+                shape: j.shape.clone(),
+                obstacle: j.placement.obstacle,
+                variant: j.variant,
+                sdf: j.sdf,
+                solver: j.solver,
+                s_grad: j.s_grad,
+                sums: Sums::default(),
+            })
+            .sums
+            .add(r);
     }
-    let n = ran.max(1) as f64;
-    for v in [&mut a.mj, &mut a.rfc, &mut a.vm, &mut a.dtwd, &mut a.dmin] {
-        *v /= n;
+    groups.into_values().collect()
+}
+
+/// The means over a set of groups (`None` if they hold no result).
+pub fn aggregate_groups<'a>(groups: impl IntoIterator<Item = &'a Group>) -> Option<Aggregate> {
+    let mut sums = Sums::default();
+    for g in groups {
+        sums.merge(&g.sums);
     }
-    // Rates over every job: a job that failed to run counts as a failure.
-    let all = a.count as f64;
-    a.stuck /= all;
-    a.off_goal /= all;
-    a.saturated /= all;
-    a.success /= all;
-    Some(a)
+    sums.aggregate()
 }
 
 /// The paper's Table II cells (GP, MLP, BP): MJ, RFC, VM, DTWD, D_min per row of [`TABLE_II`].
@@ -679,24 +795,30 @@ fn metrics_of(a: &Aggregate) -> [f64; 5] {
     [a.mj, a.rfc, a.vm, a.dtwd, a.dmin]
 }
 
-/// The Markdown tables of a set of results: Table II (every row × field kind, Convex, default
-/// `s_grad`), Table I (the SDT rows on GP over `s_grad`), the per-obstacle success and stuck
-/// fractions (the arc's failure), each cell "ours (paper)".
+/// The Markdown tables of a set of results (see [`tables_from_groups`]).
 pub fn tables_markdown(results: &[JobResult]) -> String {
+    tables_from_groups(&group_results(results))
+}
+
+/// The Markdown tables of a set of result groups: Table II (every row × field kind, Convex,
+/// default `s_grad`), Table I (the SDT rows on GP over `s_grad`), the flow solvers where more
+/// than Convex ran, the per-obstacle success and stuck fractions (the arc's failure) and, over
+/// several shapes, the success per shape; each cell "ours (paper)".
+pub fn tables_from_groups(all: &[Group]) -> String {
     let mut md = String::new();
     let groups = |variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
-        results.iter().filter(move |r| {
-            r.job.variant == variant
-                && r.job.sdf == sdf
-                && r.job.solver == SolverKind::Convex
-                && r.job.s_grad == s_grad
+        all.iter().filter(move |g| {
+            g.variant == variant
+                && g.sdf == sdf
+                && g.solver == SolverKind::Convex
+                && g.s_grad == s_grad
         })
     };
-    let count = results.len();
-    let shapes: std::collections::BTreeSet<&str> =
-        results.iter().map(|r| r.job.shape.as_str()).collect();
+    let count: usize = all.iter().map(|g| g.sums.count).sum();
+    let shapes: std::collections::BTreeSet<&str> = all.iter().map(|g| g.shape.as_str()).collect();
+    let shape_count = shapes.len();
     md.push_str(&format!(
-        "{count} rollouts over {} shape(s) ({}). Cells: ours (paper). Ours in scene units, the \
+        "{count} rollouts over {shape_count} shape(s) ({}). Cells: ours (paper). Ours in scene units, the \
          shape spanning {SCENE_EXTENT} (decision 0009): DTWD and D_min in scene units, RFC in \
          1/scene unit, MJ in scene units/s² (second derivatives). The paper's are in its own \
          normalised units (its MJ evidently per squared sample interval): compare rankings and \
@@ -704,8 +826,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
          goal (1 % of the extent); stuck: not at rest at the method's own equilibrium by the end \
          of the horizon (in front of the obstacle, or still moving); off goal: at rest at its \
          equilibrium, which is not the goal; saturated: at least one step at the speed limit.\n\n",
-        shapes.len(),
-        shapes.into_iter().collect::<Vec<_>>().join(", ")
+        shapes.iter().copied().collect::<Vec<_>>().join(", ")
     ));
     md.push_str("## Table II: methods × distance fields (Convex flow, default s_grad)\n\n");
     let kinds = [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp];
@@ -715,7 +836,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     // One line: label, field, count, the five metrics with the paper's values, the rates.
     let row_line = |variant: Variant, kind: SdfKind, paper: Option<[f64; 5]>| {
-        let ours = aggregate(groups(variant, kind, None));
+        let ours = aggregate_groups(groups(variant, kind, None));
         let values = ours.as_ref().map(metrics_of);
         let mut line = format!(
             "| {} | {} | {} |",
@@ -771,7 +892,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
             } else {
                 Some(s)
             };
-            let ours = aggregate(groups(*variant, SdfKind::Gp, key));
+            let ours = aggregate_groups(groups(*variant, SdfKind::Gp, key));
             let values = ours.as_ref().map(metrics_of);
             let mut line = format!(
                 "| {s} | {} | {} |",
@@ -792,7 +913,7 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     // The flow solvers, where other ones than Convex ran.
     let solvers: Vec<SolverKind> = [SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4]
         .into_iter()
-        .filter(|s| results.iter().any(|r| r.job.solver == *s))
+        .filter(|s| all.iter().any(|g| g.solver == *s))
         .collect();
     if solvers.len() > 1 {
         md.push_str("\n## Flow solvers (GP, default s_grad, 10 steps for Euler and RK4)\n\n");
@@ -800,11 +921,11 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
         md.push_str("|---|---|---|---|---|---|---|---|\n");
         for variant in &TABLE_II[..6] {
             for &solver in &solvers {
-                let a = aggregate(results.iter().filter(|r| {
-                    r.job.variant == *variant
-                        && r.job.sdf == SdfKind::Gp
-                        && r.job.solver == solver
-                        && r.job.s_grad.is_none()
+                let a = aggregate_groups(all.iter().filter(|g| {
+                    g.variant == *variant
+                        && g.sdf == SdfKind::Gp
+                        && g.solver == solver
+                        && g.s_grad.is_none()
                 }));
                 if let Some(a) = a {
                     md.push_str(&format!(
@@ -829,9 +950,8 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
     for variant in TABLE_II {
         let mut line = format!("| {} |", variant.label());
         for kind in crate::obstacles::ALL_OBSTACLES {
-            let a = aggregate(
-                groups(variant, SdfKind::Gp, None).filter(|r| r.job.placement.obstacle == kind),
-            );
+            let a =
+                aggregate_groups(groups(variant, SdfKind::Gp, None).filter(|g| g.obstacle == kind));
             line.push_str(&match a {
                 Some(a) => format!(
                     " {:.0} % ok, {:.0} % stuck, {:.0} % off goal |",
@@ -844,6 +964,33 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
         }
         md.push_str(&line);
         md.push('\n');
+    }
+    if shape_count > 1 {
+        md.push_str(
+            "\n## Per shape (GP, Convex, default s_grad, all obstacles): success, stuck\n\n",
+        );
+        md.push_str("| shape | n |");
+        for v in TABLE_II {
+            md.push_str(&format!(" {} |", v.label()));
+        }
+        md.push_str("\n|---|---|");
+        md.push_str(&"---|".repeat(TABLE_II.len()));
+        md.push('\n');
+        for shape in &shapes {
+            let of = |v: Variant| {
+                aggregate_groups(groups(v, SdfKind::Gp, None).filter(|g| g.shape == *shape))
+            };
+            let n = of(TABLE_II[0]).map_or(0, |a| a.count);
+            let mut line = format!("| {shape} | {n} |");
+            for v in TABLE_II {
+                line.push_str(&match of(v) {
+                    Some(a) => format!(" {:.0} % ({:.0} %) |", 100.0 * a.success, 100.0 * a.stuck),
+                    None => " – |".into(),
+                });
+            }
+            md.push_str(&line);
+            md.push('\n');
+        }
     }
     md
 }

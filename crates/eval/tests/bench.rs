@@ -196,6 +196,74 @@ fn tables_put_the_papers_values_beside_ours() {
 }
 
 #[test]
+fn groups_keep_what_the_tables_need() {
+    let (shape, skill) = (shape(), skill());
+    let placements = bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let results = run_into(dir.path(), &jobs(&placements), Shard::ALL);
+    let groups = bench::group_results(&results);
+    // One group per variant and field: the two placements fall into one group each.
+    assert_eq!(groups.len(), jobs(&placements).len() / 2);
+    assert!(groups.iter().all(|g| g.sums.count == 2));
+    // Means from the groups are the means from the results.
+    for v in [TABLE_II[2], TABLE_II[0], TABLE_II[6]] {
+        let direct = bench::aggregate(results.iter().filter(|r| r.job.variant == v)).unwrap();
+        let merged = bench::aggregate_groups(groups.iter().filter(|g| g.variant == v)).unwrap();
+        assert_eq!(direct.count, merged.count);
+        for (a, b) in [
+            (direct.vm, merged.vm),
+            (direct.dtwd, merged.dtwd),
+            (direct.dmin, merged.dmin),
+            (direct.mj, merged.mj),
+            (direct.success, merged.success),
+            (direct.stuck, merged.stuck),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+                "{v:?}: {a} vs {b}"
+            );
+        }
+    }
+    // A JSON round trip keeps them, and they render the same tables as the results.
+    let back: Vec<bench::Group> =
+        serde_json::from_str(&serde_json::to_string(&groups).unwrap()).unwrap();
+    assert_eq!(back, groups);
+    assert_eq!(
+        bench::tables_from_groups(&back),
+        bench::tables_markdown(&results)
+    );
+    assert!(!bench::tables_markdown(&results).contains("## Per shape"));
+    // Over two shapes: twice the rollouts, the same means, a line per shape.
+    let mut two = results.clone();
+    two.extend(results.iter().cloned().map(|mut r| {
+        r.job.shape = "Other".into();
+        r
+    }));
+    let md = bench::tables_markdown(&two);
+    assert!(md.contains("over 2 shape(s) (Line, Other)"), "{md}");
+    let sdc = |r: &&bench::JobResult| r.job.variant == TABLE_II[2];
+    let a = bench::aggregate(results.iter().filter(sdc)).unwrap();
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| SDC_inv | gp | 4 |"))
+        .expect(&md);
+    assert!(row.contains(&format!("{:.2} (0.20)", a.vm)), "{row}");
+    assert!(md.contains("## Per shape"), "{md}");
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("| Other | 2 |"))
+        .expect(&md);
+    assert!(
+        line.contains(&format!(
+            "{:.0} % ({:.0} %)",
+            100.0 * a.success,
+            100.0 * a.stuck
+        )),
+        "{line}"
+    );
+}
+
+#[test]
 fn bad_shards_are_errors() {
     for bad in ["0/2", "3/2", "1/0", "a/b", "2"] {
         assert!(Shard::parse(bad).is_err(), "{bad}");
