@@ -116,6 +116,73 @@ impl<const D: usize, F: DistanceFieldHessian<D>> DistanceFieldHessian<D> for Sca
     }
 }
 
+/// Several obstacles as one field: `Γ(p) = min_k Γ_k(p)`, the exact distance to the union
+/// outside every part (inside, where parts overlap, it is the deepest part's value), with the
+/// gradient and Hessian of the part that attains the minimum. Where two parts tie (the
+/// bisector between two obstacles) the gradient jumps; the first part in the list wins there.
+/// Queries do not allocate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Union<F> {
+    parts: Vec<F>,
+}
+
+impl<F> Union<F> {
+    /// The union of `parts` (at least one).
+    pub fn new(parts: Vec<F>) -> Result<Self, crate::GeometryError> {
+        if parts.is_empty() {
+            return Err(crate::GeometryError::InvalidParameter {
+                shape: "union",
+                name: "parts",
+                value: 0.0,
+                requirement: "at least one field",
+            });
+        }
+        Ok(Self { parts })
+    }
+
+    /// The parts, in the order given.
+    pub fn parts(&self) -> &[F] {
+        &self.parts
+    }
+}
+
+impl<F> Union<F> {
+    /// The index of the part nearest to `p` (the first one on a tie) and its value and gradient.
+    pub fn nearest<const D: usize>(&self, p: &Vector<D>) -> (usize, f64, Vector<D>)
+    where
+        F: DistanceField<D>,
+    {
+        let (mut best, (mut d, mut g)) = (0, self.parts[0].distance_and_gradient(p));
+        for (k, part) in self.parts.iter().enumerate().skip(1) {
+            let (dk, gk) = part.distance_and_gradient(p);
+            if dk < d {
+                (best, d, g) = (k, dk, gk);
+            }
+        }
+        (best, d, g)
+    }
+}
+
+impl<const D: usize, F: DistanceField<D>> DistanceField<D> for Union<F> {
+    fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
+        let (_, d, g) = self.nearest(p);
+        (d, g)
+    }
+}
+
+impl<const D: usize, F: DistanceFieldHessian<D>> DistanceFieldHessian<D> for Union<F> {
+    fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        let mut best = self.parts[0].distance_gradient_hessian(p);
+        for part in &self.parts[1..] {
+            let next = part.distance_gradient_hessian(p);
+            if next.0 < best.0 {
+                best = next;
+            }
+        }
+        best
+    }
+}
+
 /// The distance between a robot at configuration `q` and its surroundings, with derivatives
 /// with respect to `q` (method.md §3: the flow of the SDF diffeomorphic transform runs in
 /// configuration space).
