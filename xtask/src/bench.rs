@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// Only collect DIR/runs into results.json and tables.md.
     #[arg(long)]
     pub merge: bool,
+    /// Also the two-circle scene (Fig. 14) on every shape; the multi-modal shapes
+    /// (Multi_Models_1–4) always have it.
+    #[arg(long)]
+    pub two_circles: bool,
     /// Seed of the placements.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -82,7 +86,8 @@ fn fields(
 }
 
 /// The jobs of one shape: every Table II row over every requested field kind (DT alone over
-/// the Hilbert map), the Table I gains for the SDT rows on GP, all with the Convex flow.
+/// the Hilbert map), the Table I gains for the SDT rows on GP, all with the Convex flow; the
+/// other solvers' rows on GP; on two-circle placements the Table II rows only.
 pub fn plan(
     shape: &str,
     placements: &[bench::Placement],
@@ -119,6 +124,10 @@ pub fn plan(
             for v in TABLE_II {
                 jobs.push(job(p, v, k, None));
             }
+        }
+        // The two-circle scene: the Table II rows only.
+        if p.second.is_some() {
+            continue;
         }
         if !quick && kinds.contains(&SdfKind::Gp) {
             for v in &TABLE_II[..4] {
@@ -195,6 +204,9 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             let mut placements = Vec::new();
             for obstacle in ALL_OBSTACLES {
                 placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
+            }
+            if a.two_circles || shape.name.starts_with("Multi_Models") {
+                placements.extend(bench::two_circle_placements(&shape, &skill, count, a.seed)?);
             }
             let jobs = plan(shape.name, &placements, &kinds, &solvers, a.quick);
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();

@@ -81,6 +81,20 @@ pub struct SdfFlow<const N: usize, G, B> {
 /// Newton iterations allowed for the inverse.
 const NEWTON_ITERATIONS: usize = 60;
 
+impl<const N: usize, G, B: Copy> SdfFlow<N, G, B> {
+    /// The same flow borrowing its distance and copying its barrier, so that a baseline or
+    /// another solver can run on it without cloning a distance that owns data.
+    pub fn by_ref(&self) -> SdfFlow<N, &G, B> {
+        SdfFlow {
+            distance: &self.distance,
+            barrier: self.barrier,
+            horizon: self.horizon,
+            solver: self.solver,
+            dim: PhantomData,
+        }
+    }
+}
+
 impl<const N: usize, G: ConfigDistanceField<N>, B: Barrier<N>> SdfFlow<N, G, B>
 where
     Const<N>: DimMin<Const<N>, Output = Const<N>>,

@@ -20,7 +20,7 @@ use diffeo_flow::{
 };
 use fields::{
     ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
-    PointRobot, Samples, Scaled, Shape2, Trajectory, Vector, VectorField,
+    PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector, VectorField,
 };
 use metrics::CurvatureConfig;
 use ncds::Ncds;
@@ -165,6 +165,19 @@ pub struct AvoidConfig {
     pub speed_limit_factor: Option<f64>,
     /// Seed (recorded; the scenario itself has no random choice).
     pub seed: u64,
+    /// More obstacles of the same kind (the scene is their union with the first, e.g. the
+    /// paper's two circles of Fig. 14); empty for one obstacle.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra: Vec<ObstacleAt>,
+}
+
+/// Where another obstacle of a scenario's kind is, and how large.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleAt {
+    /// Centre, dataset units.
+    pub center: [f64; 2],
+    /// Size (as [`AvoidConfig::size`]), dataset units.
+    pub size: f64,
 }
 
 impl AvoidConfig {
@@ -194,18 +207,38 @@ impl AvoidConfig {
             only_demo: None,
             speed_limit_factor: Some(20.0),
             seed: 0,
+            extra: Vec::new(),
         }
     }
 
-    /// Checks the settings: a finite centre, positive size, `s_grad > 0`, `t_save ≥ 0`,
+    /// Every obstacle of the scene: the first, then [`Self::extra`].
+    pub fn obstacles(&self) -> impl Iterator<Item = ObstacleAt> + '_ {
+        std::iter::once(ObstacleAt {
+            center: self.center,
+            size: self.size,
+        })
+        .chain(self.extra.iter().copied())
+    }
+
+    /// Checks the settings: finite centres, positive sizes, at most
+    /// [`baselines::MAX_OBSTACLES`] obstacles, `s_grad > 0`, `t_save ≥ 0`,
     /// `t_save ≤ start < end` for the compact support, positive friction β, at least one flow
     /// step, positive tolerances.
     pub fn validate(&self) -> Result<()> {
-        if !self.center.iter().all(|c| c.is_finite()) {
-            bail!("obstacle centre {:?} is not finite", self.center);
+        for o in self.obstacles() {
+            if !o.center.iter().all(|c| c.is_finite()) {
+                bail!("obstacle centre {:?} is not finite", o.center);
+            }
+            if !(o.size > 0.0 && o.size.is_finite()) {
+                bail!("obstacle size {} must be positive", o.size);
+            }
         }
-        if !(self.size > 0.0 && self.size.is_finite()) {
-            bail!("obstacle size {} must be positive", self.size);
+        if self.extra.len() + 1 > baselines::MAX_OBSTACLES {
+            bail!(
+                "{} obstacles given, at most {} supported",
+                self.extra.len() + 1,
+                baselines::MAX_OBSTACLES
+            );
         }
         if !(self.s_grad > 0.0 && self.s_grad.is_finite() && self.t_save >= 0.0) {
             bail!(
@@ -268,6 +301,12 @@ impl AvoidConfig {
             json(serde_json::json!(self.center)),
         );
         m.insert("obstacle_size".into(), json(serde_json::json!(self.size)));
+        if !self.extra.is_empty() {
+            m.insert(
+                "extra_obstacles".into(),
+                json(serde_json::json!(self.extra)),
+            );
+        }
         m.insert(
             "barrier".into(),
             json(serde_json::json!({
@@ -383,17 +422,35 @@ impl DistanceFieldHessian<2> for CanonicalSdf {
 /// A canonical field placed in the scene (uniform scale, then translation).
 pub type Placed<'a> = Placed2<Scaled<&'a CanonicalSdf>>;
 
-/// Places a canonical field at the scenario's obstacle, in scene units.
-pub fn place<'a>(field: &'a CanonicalSdf, config: &AvoidConfig, frame: &SceneFrame) -> Placed<'a> {
-    let center = frame.to_scene(&Vector::<2>::from(config.center));
+/// Every obstacle of a scene: the union of the placed fields (one part for one obstacle).
+pub type SceneDistance<'a> = Union<Placed<'a>>;
+
+/// Places a canonical field at one obstacle, in scene units.
+pub fn place_one<'a>(field: &'a CanonicalSdf, at: ObstacleAt, frame: &SceneFrame) -> Placed<'a> {
+    let center = frame.to_scene(&Vector::<2>::from(at.center));
     Placed2::new(
         Scaled {
             field,
-            scale: config.size / frame.scale / SIZE,
+            scale: at.size / frame.scale / SIZE,
         },
         center,
         0.0,
     )
+}
+
+/// Places a canonical field at every obstacle of the scenario, in scene units.
+pub fn place<'a>(
+    field: &'a CanonicalSdf,
+    config: &AvoidConfig,
+    frame: &SceneFrame,
+) -> SceneDistance<'a> {
+    Union::new(
+        config
+            .obstacles()
+            .map(|at| place_one(field, at, frame))
+            .collect(),
+    )
+    .expect("a scenario has at least one obstacle")
 }
 
 /// The inverse barrier, optionally cut off.
@@ -456,7 +513,7 @@ impl Barrier<2> for ScenarioBarrier<'_> {
 
 /// The modulated field of a scenario, in the scene frame.
 pub type ScenarioField<'a> =
-    Transformed<2, InScene<'a>, PointRobot<Placed<'a>>, ScenarioBarrier<'a>>;
+    Transformed<2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>>;
 
 /// Builds the modulated field of a scenario (scene frame).
 pub fn scenario_field<'a>(
@@ -753,7 +810,7 @@ pub(crate) fn scenario_controller<'a>(
     field: ScenarioField<'a>,
     config: &AvoidConfig,
     frame: &SceneFrame,
-) -> Controller<2, InScene<'a>, PointRobot<Placed<'a>>, ScenarioBarrier<'a>> {
+) -> Controller<2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>> {
     Controller {
         field,
         config: ControllerConfig {
@@ -771,7 +828,7 @@ pub(crate) fn scenario_controller<'a>(
 /// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
 /// usable solve: the skill minus its approach).
 pub(crate) fn method_step(
-    controller: &Controller<2, InScene<'_>, PointRobot<Placed<'_>>, ScenarioBarrier<'_>>,
+    controller: &Controller<2, InScene<'_>, PointRobot<SceneDistance<'_>>, ScenarioBarrier<'_>>,
     config: &AvoidConfig,
     z: &Vector<2>,
 ) -> Result<Step<2>, FieldError> {
@@ -789,7 +846,7 @@ pub(crate) fn method_step(
         Method::Dt => match pure.velocity(z) {
             Err(FieldError::BarrierReached { .. }) => {
                 extra = Flags::FLOW_REACHED_BARRIER;
-                let mut convex = field.flow;
+                let mut convex = field.flow.by_ref();
                 convex.solver = FlowSolver::Convex;
                 NaturalGradientDt {
                     base: field.base,
@@ -1048,7 +1105,7 @@ impl VectorField<2> for DataView<'_, '_> {
 
 /// A scene-frame distance in dataset units: `Γ_x(x) = scale · Γ_z(z(x))`.
 struct DataDistance<'a> {
-    field: Placed<'a>,
+    field: SceneDistance<'a>,
     frame: SceneFrame,
 }
 
@@ -1117,7 +1174,7 @@ pub fn figure(
         modulated_speed.push(speed(&r.modulated, true));
     }
     let title = format!(
-        "{}: {}{}{} with {} SDF, {} solver, {} at ({:.1}, {:.1}) size {:.2}",
+        "{}: {}{}{} with {} SDF, {} solver, {} at ({:.1}, {:.1}) size {:.2}{}",
         report.shape,
         config.method.label(),
         if config.swept { " swept" } else { "" },
@@ -1132,6 +1189,14 @@ pub fn figure(
         config.center[0],
         config.center[1],
         config.size,
+        config
+            .extra
+            .iter()
+            .map(|o| format!(
+                " and ({:.1}, {:.1}) size {:.2}",
+                o.center[0], o.center[1], o.size
+            ))
+            .collect::<String>(),
     );
     crate::plot::avoid_svg(
         path,

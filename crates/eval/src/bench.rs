@@ -21,7 +21,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::avoid::{
-    self, AvoidConfig, CanonicalSdf, Method, PairMetrics, SCENE_EXTENT, SdfKind, SolverKind,
+    self, AvoidConfig, CanonicalSdf, Method, ObstacleAt, PairMetrics, SCENE_EXTENT, SdfKind,
+    SolverKind,
 };
 use crate::lasa::Shape;
 use crate::obstacles::ObstacleKind;
@@ -114,21 +115,64 @@ pub struct Placement {
     pub center: [f64; 2],
     /// Size (longer side of the bounding box), dataset units.
     pub size: f64,
+    /// A second obstacle of the same kind further along the same path (the two-circle scene
+    /// of the paper's Fig. 14, [`two_circle_placements`]); `None` for one obstacle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub second: Option<ObstacleAt>,
 }
 
-/// `count` seeded placements of `obstacle` on the skill's paths from the demonstration starts:
-/// placement `k` on the path from demo `k mod 7`, at a stratified fraction of its arc length in
-/// [`PATH_WINDOW`], moved sideways by a normal jitter and sized by [`SIZE_FRACTION`] ×
-/// [`SIZE_SPREAD`]; redrawn (up to 100 times) until the goal and every start keep
-/// [`CLEARANCE`] from it.
-pub fn placements(
+impl Placement {
+    /// The scene's name: the obstacle's, or "two circles".
+    pub fn scene(&self) -> &'static str {
+        match self.second {
+            Some(_) => TWO_CIRCLES,
+            None => self.obstacle.name(),
+        }
+    }
+}
+
+/// The name of the two-circle scene.
+pub const TWO_CIRCLES: &str = "two circles";
+/// Where along the path the two circles of [`two_circle_placements`] are drawn (fractions of
+/// its arc length).
+pub const TWO_CIRCLE_WINDOWS: [[f64; 2]; 2] = [[0.2, 0.45], [0.55, 0.8]];
+
+/// A point on `path` at arc fraction `u`, moved sideways by `jitter` (in units of the normal).
+fn jittered_point(path: &fields::Trajectory, u: f64, jitter: f64) -> Result<Vector<2>> {
+    let p = Vector::<2>::from(avoid::point_along(path, u)?);
+    let ahead = Vector::<2>::from(avoid::point_along(path, u + 0.01)?);
+    let behind = Vector::<2>::from(avoid::point_along(path, u - 0.01)?);
+    let t = ahead - behind;
+    let normal = if t.norm() > 0.0 {
+        Vector::<2>::new(-t.y, t.x) / t.norm()
+    } else {
+        Vector::<2>::zeros()
+    };
+    Ok(p + normal * jitter)
+}
+
+/// `obstacle` placed at `center` with `size` (dataset units).
+fn placed_obstacle(
+    obstacle: ObstacleKind,
+    center: Vector<2>,
+    size: f64,
+) -> fields::Placed2<fields::Scaled<fields::Shape2>> {
+    fields::Placed2::new(
+        fields::Scaled {
+            field: obstacle.shape(),
+            scale: size / crate::obstacles::SIZE,
+        },
+        center,
+        0.0,
+    )
+}
+
+/// The skill's paths from every demonstration start, the goal and the starts.
+fn paths_goal_starts(
     shape: &Shape,
     skill: &ncds::Ncds<2>,
     obstacle: ObstacleKind,
-    count: usize,
-    seed: u64,
-) -> Result<Vec<Placement>> {
-    let ext = extent(shape);
+) -> Result<(Vec<fields::Trajectory>, Vector<2>, Vec<Vector<2>>)> {
     let probe = AvoidConfig::new(obstacle, [0.0, 0.0], 1.0, Method::Sdc);
     let paths = (0..shape.demos.len())
         .map(|d| avoid::skill_rollout(shape, skill, d, &probe))
@@ -147,6 +191,89 @@ pub fn placements(
                 .context("empty demonstration")
         })
         .collect::<Result<_>>()?;
+    Ok((paths, goal, starts))
+}
+
+/// `count` seeded scenes of two circles on the skill's paths: scene `k` on the path from demo
+/// `k mod 7`, one circle at a stratified fraction of [`TWO_CIRCLE_WINDOWS`]`[0]` and one of
+/// `[1]`, each moved sideways and sized by the single-obstacle rules; redrawn (up to 100
+/// times) until the goal and every start keep [`CLEARANCE`] from both and the circles' gap is
+/// at least [`CLEARANCE`] (a passage, not a wall).
+pub fn two_circle_placements(
+    shape: &Shape,
+    skill: &ncds::Ncds<2>,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Placement>> {
+    let obstacle = ObstacleKind::Circle;
+    let ext = extent(shape);
+    let (paths, goal, starts) = paths_goal_starts(shape, skill, obstacle)?;
+    // Its own stream: the single-circle placements stay what they were.
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(31).wrapping_add(1000));
+    let mut out = Vec::with_capacity(count);
+    for k in 0..count {
+        let demo = k % paths.len();
+        let mut found = None;
+        for _ in 0..100 {
+            let mut circles = [(Vector::<2>::zeros(), 0.0, 0.0); 2];
+            for (c, window) in circles.iter_mut().zip(TWO_CIRCLE_WINDOWS) {
+                let u = window[0]
+                    + (window[1] - window[0]) * (k as f64 + rng.random::<f64>()) / count as f64;
+                let jitter: f64 = StandardNormal.sample(&mut rng);
+                let center = jittered_point(&paths[demo], u, jitter * LATERAL_JITTER * ext.size)?;
+                let size =
+                    SIZE_FRACTION * ext.size * rng.random_range(SIZE_SPREAD[0]..SIZE_SPREAD[1]);
+                *c = (center, size, u);
+            }
+            let clear = circles.iter().all(|&(center, size, _)| {
+                let placed = placed_obstacle(obstacle, center, size);
+                std::iter::once(&goal)
+                    .chain(&starts)
+                    .all(|q| placed.distance(q) > CLEARANCE * ext.size)
+            });
+            let [(c1, s1, u1), (c2, s2, _)] = circles;
+            // Circles: the gap between them is the centre distance less both radii.
+            let gap = (c1 - c2).norm() - 0.5 * (s1 + s2);
+            if clear && gap >= CLEARANCE * ext.size {
+                found = Some(Placement {
+                    obstacle,
+                    index: k,
+                    demo: demo + 1,
+                    fraction: u1,
+                    center: [c1.x, c1.y],
+                    size: s1,
+                    second: Some(ObstacleAt {
+                        center: [c2.x, c2.y],
+                        size: s2,
+                    }),
+                });
+                break;
+            }
+        }
+        out.push(found.with_context(|| {
+            format!(
+                "no two-circle scene {k} on {} keeps the goal and starts clear",
+                shape.name
+            )
+        })?);
+    }
+    Ok(out)
+}
+
+/// `count` seeded placements of `obstacle` on the skill's paths from the demonstration starts:
+/// placement `k` on the path from demo `k mod 7`, at a stratified fraction of its arc length in
+/// [`PATH_WINDOW`], moved sideways by a normal jitter and sized by [`SIZE_FRACTION`] ×
+/// [`SIZE_SPREAD`]; redrawn (up to 100 times) until the goal and every start keep
+/// [`CLEARANCE`] from it.
+pub fn placements(
+    shape: &Shape,
+    skill: &ncds::Ncds<2>,
+    obstacle: ObstacleKind,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Placement>> {
+    let ext = extent(shape);
+    let (paths, goal, starts) = paths_goal_starts(shape, skill, obstacle)?;
     let kind_index = crate::obstacles::ALL_OBSTACLES
         .iter()
         .position(|k| *k == obstacle)
@@ -160,26 +287,10 @@ pub fn placements(
             let u = PATH_WINDOW[0]
                 + (PATH_WINDOW[1] - PATH_WINDOW[0]) * (k as f64 + rng.random::<f64>())
                     / count as f64;
-            let p = Vector::<2>::from(avoid::point_along(&paths[demo], u)?);
-            let ahead = Vector::<2>::from(avoid::point_along(&paths[demo], u + 0.01)?);
-            let behind = Vector::<2>::from(avoid::point_along(&paths[demo], u - 0.01)?);
-            let t = ahead - behind;
-            let normal = if t.norm() > 0.0 {
-                Vector::<2>::new(-t.y, t.x) / t.norm()
-            } else {
-                Vector::<2>::zeros()
-            };
             let jitter: f64 = StandardNormal.sample(&mut rng);
-            let center = p + normal * (jitter * LATERAL_JITTER * ext.size);
+            let center = jittered_point(&paths[demo], u, jitter * LATERAL_JITTER * ext.size)?;
             let size = SIZE_FRACTION * ext.size * rng.random_range(SIZE_SPREAD[0]..SIZE_SPREAD[1]);
-            let placed = fields::Placed2::new(
-                fields::Scaled {
-                    field: obstacle.shape(),
-                    scale: size / crate::obstacles::SIZE,
-                },
-                center,
-                0.0,
-            );
+            let placed = placed_obstacle(obstacle, center, size);
             let clear = std::iter::once(&goal)
                 .chain(&starts)
                 .all(|q| placed.distance(q) > CLEARANCE * ext.size);
@@ -191,6 +302,7 @@ pub fn placements(
                     fraction: u,
                     center: [center.x, center.y],
                     size,
+                    second: None,
                 });
                 break;
             }
@@ -230,7 +342,7 @@ impl Job {
         format!(
             "{}-{}-{:02}-{}-{}-{}-s{}",
             self.shape,
-            p.obstacle.name(),
+            p.scene().replace(' ', "-"),
             p.index,
             self.variant.label().replace(',', "-"),
             self.sdf.name(),
@@ -251,6 +363,7 @@ impl Job {
             c.s_grad = s;
         }
         c.only_demo = Some(p.demo);
+        c.extra.extend(p.second);
         c
     }
 }
@@ -436,7 +549,8 @@ pub fn collect_results(dir: &Path) -> Result<Vec<JobResult>> {
     Ok(out)
 }
 
-/// `figures/metrics.svg`: the Table II means (GP, BP, MLP where present) as grouped bars, one
+/// `figures/metrics.svg`: the Table II means (GP, BP, MLP where present; single obstacles) as
+/// grouped bars, one
 /// panel per metric and one for the success rate ("sw": with the swept factor).
 pub fn metrics_figure(results: &[JobResult], dir: &Path) -> Result<()> {
     let kinds: Vec<SdfKind> = [SdfKind::Gp, SdfKind::Bp, SdfKind::Mlp]
@@ -460,7 +574,8 @@ pub fn metrics_figure(results: &[JobResult], dir: &Path) -> Result<()> {
                 .iter()
                 .map(|v| {
                     aggregate(results.iter().filter(|r| {
-                        r.job.variant == *v
+                        r.job.placement.second.is_none()
+                            && r.job.variant == *v
                             && r.job.sdf == *k
                             && r.job.solver == SolverKind::Convex
                             && r.job.s_grad.is_none()
@@ -638,8 +753,19 @@ pub struct Group {
     pub solver: SolverKind,
     /// Barrier gain; `None`: the method's default.
     pub s_grad: Option<f64>,
+    /// Obstacles in the scene (2: the two-circle scene).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub obstacles: usize,
     /// The sums over the group's results.
     pub sums: Sums,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 /// The results grouped by everything but the placement, in a fixed order (shape, obstacle,
@@ -647,6 +773,7 @@ pub struct Group {
 pub fn group_results(results: &[JobResult]) -> Vec<Group> {
     type Key = (
         String,
+        usize,
         ObstacleKind,
         Variant,
         SdfKind,
@@ -656,8 +783,10 @@ pub fn group_results(results: &[JobResult]) -> Vec<Group> {
     let mut groups: BTreeMap<Key, Group> = BTreeMap::new();
     for r in results {
         let j = &r.job;
+        let obstacles = 1 + usize::from(j.placement.second.is_some());
         let key = (
             j.shape.clone(),
+            obstacles,
             j.placement.obstacle,
             j.variant,
             j.sdf,
@@ -673,6 +802,7 @@ pub fn group_results(results: &[JobResult]) -> Vec<Group> {
                 sdf: j.sdf,
                 solver: j.solver,
                 s_grad: j.s_grad,
+                obstacles,
                 sums: Sums::default(),
             })
             .sums
@@ -804,8 +934,15 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
 /// default `s_grad`), Table I (the SDT rows on GP over `s_grad`), the flow solvers where more
 /// than Convex ran, the per-obstacle success and stuck fractions (the arc's failure) and, over
 /// several shapes, the success per shape; each cell "ours (paper)".
-pub fn tables_from_groups(all: &[Group]) -> String {
+pub fn tables_from_groups(groups_in: &[Group]) -> String {
     let mut md = String::new();
+    // The paper's tables are over single obstacles; the two-circle scene has its own.
+    let single: Vec<Group> = groups_in
+        .iter()
+        .filter(|g| g.obstacles == 1)
+        .cloned()
+        .collect();
+    let all = &single[..];
     let groups = |variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
         all.iter().filter(move |g| {
             g.variant == variant
@@ -814,8 +951,9 @@ pub fn tables_from_groups(all: &[Group]) -> String {
                 && g.s_grad == s_grad
         })
     };
-    let count: usize = all.iter().map(|g| g.sums.count).sum();
-    let shapes: std::collections::BTreeSet<&str> = all.iter().map(|g| g.shape.as_str()).collect();
+    let count: usize = groups_in.iter().map(|g| g.sums.count).sum();
+    let shapes: std::collections::BTreeSet<&str> =
+        groups_in.iter().map(|g| g.shape.as_str()).collect();
     let shape_count = shapes.len();
     md.push_str(&format!(
         "{count} rollouts over {shape_count} shape(s) ({}). Cells: ours (paper). Ours in scene units, the \
@@ -964,6 +1102,40 @@ pub fn tables_from_groups(all: &[Group]) -> String {
         }
         md.push_str(&line);
         md.push('\n');
+    }
+    let two: Vec<&Group> = groups_in.iter().filter(|g| g.obstacles == 2).collect();
+    if !two.is_empty() {
+        let on: std::collections::BTreeSet<&str> = two.iter().map(|g| g.shape.as_str()).collect();
+        md.push_str(&format!(
+            "\n## Two circles (Fig. 14; Convex, default s_grad) on {}\n\n",
+            on.into_iter().collect::<Vec<_>>().join(", ")
+        ));
+        md.push_str("| method | field | n | VM | DTWD | D_min | success | stuck | saturated |\n");
+        md.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        for kind in [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp, SdfKind::Hm] {
+            for variant in TABLE_II {
+                let a = aggregate_groups(two.iter().copied().filter(|g| {
+                    g.variant == variant
+                        && g.sdf == kind
+                        && g.solver == SolverKind::Convex
+                        && g.s_grad.is_none()
+                }));
+                if let Some(a) = a {
+                    md.push_str(&format!(
+                        "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+                        variant.label(),
+                        kind.name(),
+                        count_cell(&a),
+                        a.vm,
+                        a.dtwd,
+                        a.dmin,
+                        100.0 * a.success,
+                        100.0 * a.stuck,
+                        100.0 * a.saturated
+                    ));
+                }
+            }
+        }
     }
     if shape_count > 1 {
         md.push_str(

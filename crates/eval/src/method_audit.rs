@@ -10,8 +10,10 @@
 //! rollouts started 1 % of the extent apart give the empirical rate.
 
 use anyhow::{Context, Result};
-use baselines::{Arpf, ModulationMatrix, NaturalGradientDt};
-use fields::{ContractiveSystem, FieldError, Matrix, Samples, Trajectory, Vector, VectorField, fd};
+use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
+use fields::{
+    ContractiveSystem, FieldError, Matrix, PointRobot, Samples, Trajectory, Vector, VectorField, fd,
+};
 use metrics::contraction::{grid, max_symmetric_eigenvalue, pair_convergence};
 use serde::{Deserialize, Serialize};
 
@@ -38,15 +40,22 @@ impl VectorField<2> for MethodField<'_, '_> {
         let f = self.field;
         match self.method {
             Method::Sdc | Method::Sddc => f.velocity(z),
-            Method::Mm => ModulationMatrix::new(f.base, f.flow.distance).velocity(z),
+            // One obstacle: the modulation matrix; several: the weighted product of theirs
+            // (the union's minimum would hand the modulation a kinked distance).
+            Method::Mm => match f.flow.distance.0.parts() {
+                [_] => ModulationMatrix::new(f.base, &f.flow.distance).velocity(z),
+                parts => {
+                    MultiModulation::new(f.base, parts.iter().map(PointRobot).collect()).velocity(z)
+                }
+            },
             Method::Arpf => Arpf {
                 t_safe: self.t_safe,
-                ..Arpf::new(f.base, f.flow.distance)
+                ..Arpf::new(f.base, &f.flow.distance)
             }
             .velocity(z),
             Method::Dt => NaturalGradientDt {
                 base: f.base,
-                flow: f.flow,
+                flow: f.flow.by_ref(),
             }
             .velocity(z),
         }

@@ -251,6 +251,39 @@ fn bad_scenarios_are_errors() {
         ),
         (
             AvoidConfig {
+                extra: vec![avoid::ObstacleAt {
+                    center: [0.0, f64::INFINITY],
+                    size: 1.0,
+                }],
+                ..config(Method::Sdc, SolverKind::Convex)
+            },
+            "centre",
+        ),
+        (
+            AvoidConfig {
+                extra: vec![avoid::ObstacleAt {
+                    center: [0.0, 3.0],
+                    size: -1.0,
+                }],
+                ..config(Method::Mm, SolverKind::Convex)
+            },
+            "size",
+        ),
+        (
+            AvoidConfig {
+                extra: vec![
+                    avoid::ObstacleAt {
+                        center: [0.0, 3.0],
+                        size: 1.0,
+                    };
+                    baselines::MAX_OBSTACLES
+                ],
+                ..config(Method::Mm, SolverKind::Convex)
+            },
+            "at most",
+        ),
+        (
+            AvoidConfig {
                 only_demo: Some(0),
                 ..config(Method::Sdc, SolverKind::Convex)
             },
@@ -405,4 +438,71 @@ fn the_contraction_audit_shows_what_each_method_keeps() {
         arpf.pairs.growth_max > 5.0 * sdc.pairs.growth_max,
         "{arpf:?}"
     );
+}
+
+#[test]
+fn two_circles_are_avoided_and_logged_as_their_union() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    // Two circles on the middle demonstration's straight path (y = 0), a passage between.
+    let first = ([-7.0, 0.2], 1.6);
+    let second = avoid::ObstacleAt {
+        center: [-3.0, -0.2],
+        size: 1.6,
+    };
+    let circles = [
+        fields::Circle::new(Vector2::new(-7.0, 0.2), 0.8).unwrap(),
+        fields::Circle::new(Vector2::new(-3.0, -0.2), 0.8).unwrap(),
+    ];
+    for method in [Method::Sddc, Method::Sdc, Method::Mm] {
+        let mut c = AvoidConfig::new(ObstacleKind::Circle, first.0, first.1, method);
+        c.extra.push(second);
+        c.support = Some([1.0, 3.0]);
+        let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+        assert!(r.all_collision_free, "{method:?}: {:?}", r.pairs);
+        assert!(r.all_reached_goal, "{method:?}: {:?}", r.pairs);
+        // The middle rollout passes both: the ground truth logged is the distance to the
+        // nearer circle, recomputed here from the two circles.
+        let middle = &log.rollouts[1].modulated;
+        let (mut near_first, mut near_second) = (false, false);
+        for s in middle {
+            let q = Vector2::new(s.q[0], s.q[1]);
+            let d = [0, 1].map(|k| fields::DistanceField::distance(&circles[k], &q));
+            assert!((s.gamma_true.unwrap() - d[0].min(d[1])).abs() < 1e-12);
+            near_first |= d[0] < 0.5;
+            near_second |= d[1] < 0.5;
+        }
+        assert!(near_first && near_second, "{method:?} did not pass both");
+        // The scenario record names the second obstacle.
+        assert!(
+            log.scenario["extra_obstacles"].contains("-3.0"),
+            "{:?}",
+            log.scenario
+        );
+    }
+}
+
+#[test]
+fn a_far_second_obstacle_changes_nothing_for_the_flow_and_little_for_mm() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    for method in [Method::Sddc, Method::Mm] {
+        let one = config(method, SolverKind::Convex);
+        let mut two = one.clone();
+        two.extra.push(avoid::ObstacleAt {
+            center: [500.0, 500.0],
+            size: 2.0,
+        });
+        let (a, _) = avoid::run(&shape, &skill, &sdf, &one).unwrap();
+        let (b, _) = avoid::run(&shape, &skill, &sdf, &two).unwrap();
+        for (p, q) in a.pairs.iter().zip(&b.pairs) {
+            match method {
+                // The union's minimum is the near circle's value, bit for bit.
+                Method::Sddc => assert_eq!((p.dmin, p.vm, p.dtwd), (q.dmin, q.vm, q.dtwd)),
+                // MM weighs the two modulations: the far one's weight is ≈ 0, not 0.
+                _ => {
+                    assert!((p.dmin - q.dmin).abs() < 1e-3, "{} vs {}", p.dmin, q.dmin);
+                    assert!((p.vm - q.vm).abs() < 1e-3, "{} vs {}", p.vm, q.vm);
+                }
+            }
+        }
+    }
 }

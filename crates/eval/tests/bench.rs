@@ -76,6 +76,103 @@ fn placements_follow_their_rules_and_the_seed() {
     }
 }
 
+#[test]
+fn two_circle_scenes_follow_their_rules_and_leave_the_single_placements_alone() {
+    let (shape, skill) = (shape(), skill());
+    let ext = 10.0;
+    let singles = bench::placements(&shape, &skill, ObstacleKind::Circle, 4, 3).unwrap();
+    let p = bench::two_circle_placements(&shape, &skill, 4, 3).unwrap();
+    assert_eq!(
+        p,
+        bench::two_circle_placements(&shape, &skill, 4, 3).unwrap()
+    );
+    assert_ne!(
+        p,
+        bench::two_circle_placements(&shape, &skill, 4, 4).unwrap()
+    );
+    assert_eq!(
+        singles,
+        bench::placements(&shape, &skill, ObstacleKind::Circle, 4, 3).unwrap()
+    );
+    let goal = skill.attractor();
+    for (k, q) in p.iter().enumerate() {
+        let second = q.second.expect("two circles");
+        assert_eq!(
+            (q.index, q.demo, q.scene()),
+            (k, k % 3 + 1, bench::TWO_CIRCLES)
+        );
+        let [w0, _] = bench::TWO_CIRCLE_WINDOWS;
+        let w = (w0[1] - w0[0]) / 4.0;
+        let lo = w0[0] + w * k as f64;
+        assert!((lo..=lo + w).contains(&q.fraction), "{q:?}");
+        // The synthetic paths run along x into the origin: the second circle is nearer the goal.
+        assert!(second.center[0] > q.center[0], "{q:?}");
+        // Independently: the gap between the circles and every clearance.
+        let circles = [(q.center, q.size), (second.center, second.size)]
+            .map(|(c, s)| fields::Circle::new(Vector::<2>::from(c), 0.5 * s).unwrap());
+        let centres = Vector::<2>::from(q.center) - Vector::<2>::from(second.center);
+        assert!(centres.norm() - 0.5 * (q.size + second.size) >= CLEARANCE * ext);
+        for c in &circles {
+            assert!(c.distance(&goal) > CLEARANCE * ext);
+            for d in &shape.demos {
+                assert!(
+                    c.distance(&d.trajectory.states().vector::<2>(0).unwrap()) > CLEARANCE * ext
+                );
+            }
+        }
+        // The job carries both into the scenario; its id names the scene.
+        let job = Job {
+            shape: "Line".into(),
+            placement: *q,
+            variant: TABLE_II[0],
+            sdf: SdfKind::Gp,
+            solver: SolverKind::Convex,
+            s_grad: None,
+        };
+        assert_eq!(job.config().extra, vec![second]);
+        assert!(job.id().starts_with("Line-two-circles-"), "{}", job.id());
+    }
+}
+
+#[test]
+fn two_circle_results_have_their_own_table() {
+    let (shape, skill) = (shape(), skill());
+    let singles = bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 0).unwrap();
+    let two = bench::two_circle_placements(&shape, &skill, 2, 0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let one_only = run_into(dir.path(), &jobs(&singles), Shard::ALL);
+    let mut all = jobs(&singles);
+    all.extend(jobs(&two));
+    let results = run_into(dir.path(), &all, Shard::ALL);
+    assert_eq!(results.len(), 2 * one_only.len());
+    let groups = bench::group_results(&results);
+    assert!(groups.iter().any(|g| g.obstacles == 2));
+    let md = bench::tables_markdown(&results);
+    let (paper_tables, two_table) = md.split_once("## Two circles").expect(&md);
+    // The paper's tables are those of the single obstacles alone.
+    let single_md = bench::tables_markdown(&one_only);
+    let body = |t: &str| t.split_once("\n\n").unwrap().1.to_string();
+    assert_eq!(body(paper_tables).trim_end(), body(&single_md).trim_end());
+    // The two-circle rows are the means of the two-circle results.
+    let sdc = bench::aggregate(
+        results
+            .iter()
+            .filter(|r| r.job.placement.second.is_some() && r.job.variant == TABLE_II[2]),
+    )
+    .unwrap();
+    let row = two_table
+        .lines()
+        .find(|l| l.starts_with("| SDC_inv | gp | 2 |"))
+        .expect(two_table);
+    assert!(
+        row.contains(&format!(
+            "| {:.2} | {:.2} | {:.2} |",
+            sdc.vm, sdc.dtwd, sdc.dmin
+        )),
+        "{row}"
+    );
+}
+
 fn run_into(dir: &std::path::Path, jobs: &[Job], shard: Shard) -> Vec<JobResult> {
     let (shape, skill) = (shape(), skill());
     bench::run_jobs(&shape, &skill, &exact_fields(), jobs, shard, dir, &|| {}).unwrap()
@@ -282,6 +379,7 @@ fn a_scenario_that_cannot_run_is_a_recorded_failure() {
         fraction: 0.5,
         center: [0.0, 0.0],
         size: 2.0,
+        second: None,
     };
     let mut all = jobs(&[placement]);
     let good = bench::placements(&shape(), &skill(), ObstacleKind::Circle, 1, 0).unwrap();
