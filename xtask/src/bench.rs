@@ -86,8 +86,9 @@ fn fields(
 }
 
 /// The jobs of one shape: every Table II row over every requested field kind (DT alone over
-/// the Hilbert map), the Table I gains for the SDT rows on GP, all with the Convex flow; the
-/// other solvers' rows on GP; on two-circle placements the Table II rows only.
+/// the Hilbert map) and the compact-support rows, the Table I gains for the SDT rows on GP,
+/// all with the Convex flow; the other solvers' rows on GP; on two-circle placements the
+/// Table II rows only.
 pub fn plan(
     shape: &str,
     placements: &[bench::Placement],
@@ -117,12 +118,19 @@ pub fn plan(
                 let dt = Variant {
                     method: Method::Dt,
                     swept: false,
+                    support: false,
                 };
                 jobs.push(job(p, dt, k, None));
                 continue;
             }
             for v in TABLE_II {
                 jobs.push(job(p, v, k, None));
+            }
+            // The compact-support rows, on single obstacles.
+            if p.second.is_none() {
+                for v in bench::SUPPORT_ROWS {
+                    jobs.push(job(p, v, k, None));
+                }
             }
         }
         // The two-circle scene: the Table II rows only.

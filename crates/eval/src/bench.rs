@@ -43,60 +43,100 @@ pub const SIZE_SPREAD: [f64; 2] = [0.8, 1.2];
 /// placed obstacle.
 pub const CLEARANCE: f64 = 0.05;
 
-/// A method with or without the swept factor (the paper's row labels).
+/// A method with or without the swept factor (the paper's row labels), and with or without
+/// the compact-support barrier (a row the paper does not have).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Variant {
     /// The method.
     pub method: Method,
     /// Barrier times the swept factor (SDT and DT only).
     pub swept: bool,
+    /// The barrier cut off by the compact support [`SUPPORT`] (SDT only).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub support: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Variant {
-    /// The paper's label, e.g. `SDC_inv,swept`.
+    /// The paper's label, e.g. `SDC_inv,swept`; `,support` for the compact support.
     pub fn label(self) -> String {
-        match (self.method, self.swept) {
+        let base = match (self.method, self.swept) {
             (Method::Mm, _) => "MM".into(),
             (Method::Arpf, _) => "ARPF".into(),
             (m, false) => format!("{}_inv", m.label()),
             (m, true) => format!("{}_inv,swept", m.label()),
+        };
+        if self.support {
+            format!("{base},support")
+        } else {
+            base
         }
     }
 }
+
+/// The compact support `[start, end]` of the `,support` rows, scene units (decision 0009:
+/// the barrier is the paper's below `start` and vanishes beyond `end`; a placed obstacle is
+/// 1.6–2.4 scene units across).
+pub const SUPPORT: [f64; 2] = [1.0, 3.0];
+
+/// Rows beyond the paper's: SDDC and SDC with the compact-support barrier.
+pub const SUPPORT_ROWS: [Variant; 2] = [
+    Variant {
+        method: Method::Sddc,
+        swept: false,
+        support: true,
+    },
+    Variant {
+        method: Method::Sdc,
+        swept: false,
+        support: true,
+    },
+];
 
 /// The rows of the paper's Table II, in its order.
 pub const TABLE_II: [Variant; 8] = [
     Variant {
         method: Method::Sddc,
         swept: false,
+        support: false,
     },
     Variant {
         method: Method::Sddc,
         swept: true,
+        support: false,
     },
     Variant {
         method: Method::Sdc,
         swept: false,
+        support: false,
     },
     Variant {
         method: Method::Sdc,
         swept: true,
+        support: false,
     },
     Variant {
         method: Method::Dt,
         swept: false,
+        support: false,
     },
     Variant {
         method: Method::Dt,
         swept: true,
+        support: false,
     },
     Variant {
         method: Method::Mm,
         swept: false,
+        support: false,
     },
     Variant {
         method: Method::Arpf,
         swept: false,
+        support: false,
     },
 ];
 
@@ -361,6 +401,9 @@ impl Job {
         c.solver = self.solver;
         if let Some(s) = self.s_grad {
             c.s_grad = s;
+        }
+        if self.variant.support {
+            c.support = Some(SUPPORT);
         }
         c.only_demo = Some(p.demo);
         c.extra.extend(p.second);
@@ -1010,9 +1053,18 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     let dt = Variant {
         method: Method::Dt,
         swept: false,
+        support: false,
     };
     if let (line, true) = row_line(dt, SdfKind::Hm, None) {
         md.push_str(&line);
+    }
+    // The compact-support rows (not in the paper), where they ran.
+    for variant in SUPPORT_ROWS {
+        for kind in kinds {
+            if let (line, true) = row_line(variant, kind, None) {
+                md.push_str(&line);
+            }
+        }
     }
     md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
     md.push_str("| s_grad | method | n | MJ | RFC | VM | DTWD | D_min | success |\n");
@@ -1085,7 +1137,11 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         "\n## Per obstacle (GP, Convex, default s_grad): success, stuck, at an equilibrium off the goal\n\n",
     );
     md.push_str("| method | circle | box | triangle | arc |\n|---|---|---|---|---|\n");
-    for variant in TABLE_II {
+    let ran = |v: &Variant| all.iter().any(|g| g.variant == *v && g.sdf == SdfKind::Gp);
+    for variant in TABLE_II
+        .into_iter()
+        .chain(SUPPORT_ROWS.into_iter().filter(ran))
+    {
         let mut line = format!("| {} |", variant.label());
         for kind in crate::obstacles::ALL_OBSTACLES {
             let a =

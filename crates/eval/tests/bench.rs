@@ -227,6 +227,7 @@ fn shards_merge_into_the_single_run_and_runs_resume() {
     wrong.job.variant = Variant {
         method: Method::Arpf,
         swept: false,
+        support: false,
     };
     std::fs::write(
         bench::result_path(whole.path(), &jobs[2]),
@@ -358,6 +359,56 @@ fn groups_keep_what_the_tables_need() {
         )),
         "{line}"
     );
+}
+
+#[test]
+fn the_compact_support_rows_cut_the_barrier_and_bend_sdc_less() {
+    let (shape, skill) = (shape(), skill());
+    let placements = bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 0).unwrap();
+    let [sddc_cs, sdc_cs] = bench::SUPPORT_ROWS;
+    assert_eq!(
+        (sddc_cs.label(), sdc_cs.label()),
+        (
+            "SDDC_inv,support".to_string(),
+            "SDC_inv,support".to_string()
+        )
+    );
+    let mut all = jobs(&placements);
+    for p in &placements {
+        all.push(Job {
+            shape: "Line".into(),
+            placement: *p,
+            variant: sdc_cs,
+            sdf: SdfKind::Gp,
+            solver: SolverKind::Convex,
+            s_grad: None,
+        });
+    }
+    let cs = all.last().unwrap();
+    assert_eq!(cs.config().support, Some(bench::SUPPORT));
+    assert_eq!(all[0].config().support, None);
+    let ids: std::collections::BTreeSet<String> = all.iter().map(Job::id).collect();
+    assert_eq!(ids.len(), all.len());
+    // A job without the field in its JSON (results written before the row existed) reads back
+    // as the row without support.
+    let text = serde_json::to_string(&all[0]).unwrap();
+    assert!(!text.contains("support"));
+    let dir = tempfile::tempdir().unwrap();
+    let results = run_into(dir.path(), &all, Shard::ALL);
+    let mean =
+        |v: Variant| bench::aggregate(results.iter().filter(|r| r.job.variant == v)).unwrap();
+    // Without the support ψ moves the whole plane, and SDC evaluates the skill at ψ(y) along
+    // the whole rollout; cut off, the skill is evaluated at y away from the obstacle.
+    let (plain, cut) = (mean(TABLE_II[2]), mean(sdc_cs));
+    assert!(cut.vm < 0.5 * plain.vm, "VM {} vs {}", cut.vm, plain.vm);
+    assert_eq!(cut.success, 1.0);
+    let md = bench::tables_markdown(&results);
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| SDC_inv,support | gp | 2 |"))
+        .expect(&md);
+    assert!(row.contains(&format!("| {:.2} |", cut.vm)), "{row}");
+    assert!(!md.contains("| SDDC_inv,support |"), "{md}");
 }
 
 #[test]
