@@ -209,13 +209,31 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         for name in &names {
             let shape = data.load(name)?;
             let (skill, _, _) = crate::avoid::trained_skill(&shape, a.epochs, &cache)?;
-            let mut placements = Vec::new();
-            for obstacle in ALL_OBSTACLES {
-                placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
-            }
-            if a.two_circles || shape.name.starts_with("Multi_Models") {
-                placements.extend(bench::two_circle_placements(&shape, &skill, count, a.seed)?);
-            }
+            let placed = (|| -> Result<Vec<bench::Placement>> {
+                let mut placements = Vec::new();
+                for obstacle in ALL_OBSTACLES {
+                    placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
+                }
+                if a.two_circles || shape.name.starts_with("Multi_Models") {
+                    placements.extend(bench::two_circle_placements(&shape, &skill, count, a.seed)?);
+                }
+                Ok(placements)
+            })();
+            // Over several shapes one whose skill leaves no room for an obstacle (its paths
+            // stall next to the starts) is recorded and skipped; alone it is an error.
+            let placements = match placed {
+                Ok(p) => p,
+                Err(e) if names.len() > 1 => {
+                    let reason = format!("{e:#}");
+                    eprintln!("skipping {}: {reason}", shape.name);
+                    crate::write(
+                        &a.out.join("skipped").join(format!("{}.txt", shape.name)),
+                        &reason,
+                    )?;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             let jobs = plan(shape.name, &placements, &kinds, &solvers, a.quick);
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
             let b = crate::avoid::bar(
@@ -235,12 +253,15 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         &a.out.join("results.json"),
         &serde_json::to_string_pretty(&results)?,
     )?;
-    let groups = bench::group_results(&results);
+    let set = GroupSet {
+        groups: bench::group_results(&results),
+        skipped: skipped(&a.out)?,
+    };
     crate::write(
         &a.out.join("groups.json"),
-        &serde_json::to_string_pretty(&groups)?,
+        &serde_json::to_string_pretty(&set)?,
     )?;
-    let tables = bench::tables_from_groups(&groups);
+    let tables = bench::tables_from_groups(&set.groups);
     crate::write(&a.out.join("tables.md"), &tables)?;
     bench::metrics_figure(&results, &a.out).context("drawing figures/metrics.svg")?;
     println!("{tables}");
@@ -250,6 +271,34 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         results.len()
     );
     Ok(())
+}
+
+/// The groups of a run and the shapes it skipped (`DIR/groups.json`, and committed for the
+/// many-shape run).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GroupSet {
+    /// See [`bench::group_results`].
+    pub groups: Vec<bench::Group>,
+    /// Shapes without placements, with the reason.
+    pub skipped: BTreeMap<String, String>,
+}
+
+/// The shapes a run skipped (`DIR/skipped/<shape>.txt`), with their reasons.
+fn skipped(dir: &std::path::Path) -> Result<BTreeMap<String, String>> {
+    let mut out = BTreeMap::new();
+    let sub = dir.join("skipped");
+    if !sub.is_dir() {
+        return Ok(out);
+    }
+    for entry in std::fs::read_dir(&sub).with_context(|| format!("reading {}", sub.display()))? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "txt")
+            && let Some(stem) = path.file_stem().and_then(|s| s.to_str())
+        {
+            out.insert(stem.to_string(), std::fs::read_to_string(&path)?);
+        }
+    }
+    Ok(out)
 }
 
 /// Where the committed benchmark results and their rendering live.
@@ -277,7 +326,19 @@ pub fn render_doc(results: &[bench::JobResult]) -> String {
 }
 
 /// `docs/benchmarks/lasa-all.md` as rendered from the groups of a many-shape run.
-pub fn render_all_doc(groups: &[bench::Group]) -> String {
+pub fn render_all_doc(set: &GroupSet) -> String {
+    let groups = &set.groups;
+    let skipped = if set.skipped.is_empty() {
+        String::new()
+    } else {
+        let mut t = String::from("Skipped (no placement possible):");
+        for (shape, reason) in &set.skipped {
+            t.push_str(&format!(" {shape} ({reason});"));
+        }
+        t.pop();
+        t.push_str(".\n\n");
+        t
+    };
     let placements = groups
         .iter()
         .filter(|g| g.variant == bench::TABLE_II[0] && g.sdf == SdfKind::Gp && g.s_grad.is_none())
@@ -292,7 +353,7 @@ pub fn render_all_doc(groups: &[bench::Group]) -> String {
          tables --from-all DIR`); do not edit by hand. Up to {placements} placements per \
          obstacle and shape; the choices are those of the Sine study \
          (`{COMMITTED_TABLES}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
-         `docs/benchmarks/lasa-findings.md`.\n\n{}",
+         `docs/benchmarks/lasa-findings.md`.\n\n{skipped}{}",
         bench::tables_from_groups(groups)
     )
 }
@@ -344,10 +405,11 @@ pub fn tables(
         if results.is_empty() {
             bail!("no results under {}", dir.join("runs").display());
         }
-        crate::write(
-            &groups_path,
-            &serde_json::to_string_pretty(&bench::group_results(&results))?,
-        )?;
+        let set = GroupSet {
+            groups: bench::group_results(&results),
+            skipped: skipped(&dir)?,
+        };
+        crate::write(&groups_path, &serde_json::to_string_pretty(&set)?)?;
     }
     let results: Vec<bench::JobResult> = read_json(&results_path)?;
     write_or_check(
@@ -357,11 +419,11 @@ pub fn tables(
         results.len(),
     )?;
     if groups_path.exists() {
-        let groups: Vec<bench::Group> = read_json(&groups_path)?;
-        let count = groups.iter().map(|g| g.sums.count).sum();
+        let set: GroupSet = read_json(&groups_path)?;
+        let count = set.groups.iter().map(|g| g.sums.count).sum();
         write_or_check(
             &root.join(COMMITTED_ALL_TABLES),
-            &render_all_doc(&groups),
+            &render_all_doc(&set),
             check,
             count,
         )?;

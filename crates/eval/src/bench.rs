@@ -191,6 +191,48 @@ fn jittered_point(path: &fields::Trajectory, u: f64, jitter: f64) -> Result<Vect
     Ok(p + normal * jitter)
 }
 
+/// "the skill's paths are a–b % of the extent long": why no placement may fit.
+fn path_lengths(paths: &[fields::Trajectory], extent: f64) -> String {
+    let lengths: Vec<f64> = paths
+        .iter()
+        .map(|p| {
+            let s = p.states();
+            (1..s.len())
+                .filter_map(|i| Some((s.vector::<2>(i)? - s.vector::<2>(i - 1)?).norm()))
+                .sum::<f64>()
+                / extent
+        })
+        .collect();
+    let lo = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = lengths.iter().copied().fold(0.0, f64::max);
+    format!(
+        "the skill's paths from the starts are {:.0}–{:.0} % of the extent long",
+        100.0 * lo,
+        100.0 * hi
+    )
+}
+
+/// Draws per placement in its own slice of the window before the whole window is tried.
+pub const DRAWS: usize = 100;
+
+/// A fraction of `window` for placement `k` of `count`: uniform in its own slice for the first
+/// [`DRAWS`] attempts, then uniform over the whole window (a slice can lie entirely where the
+/// path passes the goal or another demonstration's start).
+fn stratified(
+    window: [f64; 2],
+    k: usize,
+    count: usize,
+    attempt: usize,
+    rng: &mut ChaCha8Rng,
+) -> f64 {
+    let width = window[1] - window[0];
+    if attempt < DRAWS {
+        window[0] + width * (k as f64 + rng.random::<f64>()) / count as f64
+    } else {
+        window[0] + width * rng.random::<f64>()
+    }
+}
+
 /// `obstacle` placed at `center` with `size` (dataset units).
 fn placed_obstacle(
     obstacle: ObstacleKind,
@@ -236,9 +278,9 @@ fn paths_goal_starts(
 
 /// `count` seeded scenes of two circles on the skill's paths: scene `k` on the path from demo
 /// `k mod 7`, one circle at a stratified fraction of [`TWO_CIRCLE_WINDOWS`]`[0]` and one of
-/// `[1]`, each moved sideways and sized by the single-obstacle rules; redrawn (up to 100
-/// times) until the goal and every start keep [`CLEARANCE`] from both and the circles' gap is
-/// at least [`CLEARANCE`] (a passage, not a wall).
+/// `[1]`, each moved sideways and sized by the single-obstacle rules; redrawn as
+/// [`placements`] are until the goal and every start keep [`CLEARANCE`] from both and the
+/// circles' gap is at least [`CLEARANCE`] (a passage, not a wall).
 pub fn two_circle_placements(
     shape: &Shape,
     skill: &ncds::Ncds<2>,
@@ -252,13 +294,14 @@ pub fn two_circle_placements(
     let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(31).wrapping_add(1000));
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
-        let demo = k % paths.len();
         let mut found = None;
-        for _ in 0..100 {
+        for (attempt, demo) in (0..paths.len())
+            .flat_map(|d| std::iter::repeat_n((k + d) % paths.len(), 2 * DRAWS))
+            .enumerate()
+        {
             let mut circles = [(Vector::<2>::zeros(), 0.0, 0.0); 2];
             for (c, window) in circles.iter_mut().zip(TWO_CIRCLE_WINDOWS) {
-                let u = window[0]
-                    + (window[1] - window[0]) * (k as f64 + rng.random::<f64>()) / count as f64;
+                let u = stratified(window, k, count, attempt % (2 * DRAWS), &mut rng);
                 let jitter: f64 = StandardNormal.sample(&mut rng);
                 let center = jittered_point(&paths[demo], u, jitter * LATERAL_JITTER * ext.size)?;
                 let size =
@@ -292,8 +335,9 @@ pub fn two_circle_placements(
         }
         out.push(found.with_context(|| {
             format!(
-                "no two-circle scene {k} on {} keeps the goal and starts clear",
-                shape.name
+                "no two-circle scene {k} on {} keeps the goal and starts clear ({})",
+                shape.name,
+                path_lengths(&paths, ext.size)
             )
         })?);
     }
@@ -303,8 +347,9 @@ pub fn two_circle_placements(
 /// `count` seeded placements of `obstacle` on the skill's paths from the demonstration starts:
 /// placement `k` on the path from demo `k mod 7`, at a stratified fraction of its arc length in
 /// [`PATH_WINDOW`], moved sideways by a normal jitter and sized by [`SIZE_FRACTION`] ×
-/// [`SIZE_SPREAD`]; redrawn (up to 100 times) until the goal and every start keep
-/// [`CLEARANCE`] from it.
+/// [`SIZE_SPREAD`]; redrawn until the goal and every start keep [`CLEARANCE`] from it
+/// ([`DRAWS`] times in its slice of the window, as often again anywhere in the window, then
+/// the same on the next demonstration's path, and so on).
 pub fn placements(
     shape: &Shape,
     skill: &ncds::Ncds<2>,
@@ -321,12 +366,14 @@ pub fn placements(
     let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(31).wrapping_add(kind_index));
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
-        let demo = k % paths.len();
         let mut found = None;
-        for _ in 0..100 {
-            let u = PATH_WINDOW[0]
-                + (PATH_WINDOW[1] - PATH_WINDOW[0]) * (k as f64 + rng.random::<f64>())
-                    / count as f64;
+        // The path from demo k mod 7 first, then the next ones (a skill's path can stall close
+        // to its start, where nothing keeps the start clear).
+        for (attempt, demo) in (0..paths.len())
+            .flat_map(|d| std::iter::repeat_n((k + d) % paths.len(), 2 * DRAWS))
+            .enumerate()
+        {
+            let u = stratified(PATH_WINDOW, k, count, attempt % (2 * DRAWS), &mut rng);
             let jitter: f64 = StandardNormal.sample(&mut rng);
             let center = jittered_point(&paths[demo], u, jitter * LATERAL_JITTER * ext.size)?;
             let size = SIZE_FRACTION * ext.size * rng.random_range(SIZE_SPREAD[0]..SIZE_SPREAD[1]);
@@ -349,9 +396,10 @@ pub fn placements(
         }
         out.push(found.with_context(|| {
             format!(
-                "no placement {k} of the {} on {} keeps the goal and starts clear",
+                "no placement {k} of the {} on {} keeps the goal and starts clear ({})",
                 obstacle.name(),
-                shape.name
+                shape.name,
+                path_lengths(&paths, ext.size)
             )
         })?);
     }

@@ -412,6 +412,49 @@ fn the_compact_support_rows_cut_the_barrier_and_bend_sdc_less() {
 }
 
 #[test]
+fn a_blocked_slice_falls_back_to_the_whole_window_and_a_stalled_skill_is_named() {
+    // A fourth demonstration starting on the middle one's path at x = −5: the slice of
+    // placement 1 (on that path, 37.5–50 % of its length, x from −6.25 to −5) is blocked.
+    let mut shape = shape();
+    let mut blocker = shape.demos[1].clone();
+    let states: Vec<Vector<2>> = (0..200)
+        .map(|k| Vector::<2>::new(-5.0 * (1.0 - k as f64 / 199.0), 0.0))
+        .collect();
+    blocker.trajectory =
+        fields::Trajectory::uniform(0.0, 0.01, fields::Samples::from_vectors(&states).unwrap())
+            .unwrap();
+    shape.demos.push(blocker);
+    let skill = skill();
+    let p = bench::placements(&shape, &skill, ObstacleKind::Circle, 4, 0).unwrap();
+    assert_eq!(p[1].demo, 2);
+    let slice = PATH_WINDOW[0] + (PATH_WINDOW[1] - PATH_WINDOW[0]) * 0.25;
+    assert!(
+        !(slice..=slice + 0.125).contains(&p[1].fraction),
+        "{:?}",
+        p[1]
+    );
+    assert!((PATH_WINDOW[0]..=PATH_WINDOW[1]).contains(&p[1].fraction));
+    let start = Vector::<2>::new(-5.0, 0.0);
+    assert!((Vector::<2>::from(p[1].center) - start).norm() > 0.5 * p[1].size + CLEARANCE * 10.0);
+    // A skill a thousand times slower stops soon after its start (2 % of the extent): no
+    // placement anywhere, and the error says why.
+    let norm = ncds::Normalisation {
+        goal: vec![0.0, 0.0],
+        scale: 10.0,
+        time_scale: 0.4,
+    };
+    let slow = ncds::Ncds::new(&ncds::NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap())
+        .unwrap();
+    let err = bench::placements(&synthetic::shape(), &slow, ObstacleKind::Circle, 2, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("paths from the starts are 2–2 % of the extent long"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_shards_are_errors() {
     for bad in ["0/2", "3/2", "1/0", "a/b", "2"] {
         assert!(Shard::parse(bad).is_err(), "{bad}");
