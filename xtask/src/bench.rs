@@ -43,6 +43,10 @@ pub struct BenchArgs {
     /// (Multi_Models_1–4) always have it.
     #[arg(long)]
     pub two_circles: bool,
+    /// Also the compact-support rows (SDDC_inv,support and SDC_inv,support; not in the
+    /// paper) on every field kind but the Hilbert map.
+    #[arg(long)]
+    pub support_rows: bool,
     /// Seed of the placements.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -86,7 +90,7 @@ fn fields(
 }
 
 /// The jobs of one shape: every Table II row over every requested field kind (DT alone over
-/// the Hilbert map) and the compact-support rows, the Table I gains for the SDT rows on GP,
+/// the Hilbert map) and with `support_rows` the compact-support rows, the Table I gains for the SDT rows on GP,
 /// all with the Convex flow; the other solvers' rows on GP; on two-circle placements the
 /// Table II rows only.
 pub fn plan(
@@ -95,6 +99,7 @@ pub fn plan(
     kinds: &[SdfKind],
     solvers: &[SolverKind],
     quick: bool,
+    support_rows: bool,
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
     let job_with = |p: &bench::Placement,
@@ -127,7 +132,7 @@ pub fn plan(
                 jobs.push(job(p, v, k, None));
             }
             // The compact-support rows, on single obstacles.
-            if p.second.is_none() {
+            if support_rows && p.second.is_none() {
                 for v in bench::SUPPORT_ROWS {
                     jobs.push(job(p, v, k, None));
                 }
@@ -234,7 +239,14 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
                 }
                 Err(e) => return Err(e),
             };
-            let jobs = plan(shape.name, &placements, &kinds, &solvers, a.quick);
+            let jobs = plan(
+                shape.name,
+                &placements,
+                &kinds,
+                &solvers,
+                a.quick,
+                a.support_rows,
+            );
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
             let b = crate::avoid::bar(
                 mine as u64,
