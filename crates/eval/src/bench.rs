@@ -721,6 +721,9 @@ pub struct Aggregate {
     pub dmin: f64,
     /// Fraction collision-free and at the goal.
     pub success: f64,
+    /// Fraction collision-free by the ground truth (whether or not at the goal): the safety
+    /// part of success, apart from whether the skill reaches its goal at all.
+    pub collision_free: f64,
     /// Fraction that did not reach their own equilibrium: at rest in front of the obstacle
     /// or still moving at the end of the horizon (stuck).
     pub stuck: f64,
@@ -752,6 +755,9 @@ pub struct Sums {
     pub dmin: f64,
     /// Results collision-free and at the goal.
     pub success: usize,
+    /// Results collision-free by the ground truth, at the goal or not.
+    #[serde(default)]
+    pub collision_free: usize,
     /// Results stuck (see [`Aggregate::stuck`]).
     pub stuck: usize,
     /// Results at rest off the goal (see [`Aggregate::off_goal`]).
@@ -774,6 +780,7 @@ impl Sums {
         self.dtwd += m.dtwd / r.scale;
         self.dmin += m.dmin / r.scale;
         self.success += usize::from(r.success());
+        self.collision_free += usize::from(m.collision_free);
         self.stuck += usize::from(m.stalled || (!m.converged && !m.reached_goal));
         self.off_goal += usize::from(m.converged && !m.reached_goal);
         self.saturated += usize::from(m.flags.get("saturated").is_some_and(|&n| n > 0));
@@ -789,6 +796,7 @@ impl Sums {
         self.dtwd += o.dtwd;
         self.dmin += o.dmin;
         self.success += o.success;
+        self.collision_free += o.collision_free;
         self.stuck += o.stuck;
         self.off_goal += o.off_goal;
         self.saturated += o.saturated;
@@ -811,6 +819,7 @@ impl Sums {
             dtwd: self.dtwd / ran,
             dmin: self.dmin / ran,
             success: self.success as f64 / all,
+            collision_free: self.collision_free as f64 / all,
             stuck: self.stuck as f64 / all,
             off_goal: self.off_goal as f64 / all,
             saturated: self.saturated as f64 / all,
@@ -1052,7 +1061,8 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
          1/scene unit, MJ in scene units/s² (second derivatives). The paper's are in its own \
          normalised units (its MJ evidently per squared sample interval): compare rankings and \
          ratios, not absolute values. Success: collision-free by the exact obstacle and at the \
-         goal (1 % of the extent); stuck: not at rest at the method's own equilibrium by the end \
+         goal (1 % of the extent); collision-free: by the exact obstacle, at the goal or not; \
+         stuck: not at rest at the method's own equilibrium by the end \
          of the horizon (in front of the obstacle, or still moving); off goal: at rest at its \
          equilibrium, which is not the goal; saturated: at least one step at the speed limit.\n\n",
         shapes.iter().copied().collect::<Vec<_>>().join(", ")
@@ -1060,9 +1070,9 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     md.push_str("## Table II: methods × distance fields (Convex flow, default s_grad)\n\n");
     let kinds = [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp];
     md.push_str(
-        "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | stuck | off goal | saturated |\n",
+        "| method | field | n | MJ | RFC | VM | DTWD | D_min | success | collision-free | stuck | off goal | saturated |\n",
     );
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     // One line: label, field, count, the five metrics with the paper's values, the rates.
     let row_line = |variant: Variant, kind: SdfKind, paper: Option<[f64; 5]>| {
         let ours = aggregate_groups(groups(variant, kind, None));
@@ -1084,8 +1094,9 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
                 .map_or("–".into(), |a| format!("{:.1} %", 100.0 * f(a)))
         };
         line.push_str(&format!(
-            " {} | {} | {} | {} |\n",
+            " {} | {} | {} | {} | {} |\n",
             pct(|a| a.success),
+            pct(|a| a.collision_free),
             pct(|a| a.stuck),
             pct(|a| a.off_goal),
             pct(|a| a.saturated),
@@ -1214,8 +1225,10 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
             "\n## Two circles (Fig. 14; Convex, default s_grad) on {}\n\n",
             on.into_iter().collect::<Vec<_>>().join(", ")
         ));
-        md.push_str("| method | field | n | VM | DTWD | D_min | success | stuck | saturated |\n");
-        md.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        md.push_str(
+            "| method | field | n | VM | DTWD | D_min | success | collision-free | stuck | saturated |\n",
+        );
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
         for kind in [SdfKind::Gp, SdfKind::Mlp, SdfKind::Bp, SdfKind::Hm] {
             for variant in TABLE_II {
                 let a = aggregate_groups(two.iter().copied().filter(|g| {
@@ -1226,7 +1239,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
                 }));
                 if let Some(a) = a {
                     md.push_str(&format!(
-                        "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+                        "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % | {:.1} % |\n",
                         variant.label(),
                         kind.name(),
                         count_cell(&a),
@@ -1234,6 +1247,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
                         a.dtwd,
                         a.dmin,
                         100.0 * a.success,
+                        100.0 * a.collision_free,
                         100.0 * a.stuck,
                         100.0 * a.saturated
                     ));
@@ -1243,7 +1257,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     }
     if shape_count > 1 {
         md.push_str(
-            "\n## Per shape (GP, Convex, default s_grad, all obstacles): success, stuck\n\n",
+            "\n## Per shape (GP, Convex, default s_grad, all obstacles): success (collision-free, stuck)\n\n",
         );
         md.push_str("| shape | n |");
         for v in TABLE_II {
@@ -1260,7 +1274,12 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
             let mut line = format!("| {shape} | {n} |");
             for v in TABLE_II {
                 line.push_str(&match of(v) {
-                    Some(a) => format!(" {:.0} % ({:.0} %) |", 100.0 * a.success, 100.0 * a.stuck),
+                    Some(a) => format!(
+                        " {:.0} % ({:.0} %, {:.0} %) |",
+                        100.0 * a.success,
+                        100.0 * a.collision_free,
+                        100.0 * a.stuck
+                    ),
                     None => " – |".into(),
                 });
             }

@@ -308,12 +308,19 @@ fn groups_keep_what_the_tables_need() {
         let direct = bench::aggregate(results.iter().filter(|r| r.job.variant == v)).unwrap();
         let merged = bench::aggregate_groups(groups.iter().filter(|g| g.variant == v)).unwrap();
         assert_eq!(direct.count, merged.count);
+        // Collision-free counted independently from the metrics.
+        let free = results
+            .iter()
+            .filter(|r| r.job.variant == v && r.metrics.as_ref().is_some_and(|m| m.collision_free))
+            .count();
+        assert_eq!(merged.collision_free, free as f64 / merged.count as f64);
         for (a, b) in [
             (direct.vm, merged.vm),
             (direct.dtwd, merged.dtwd),
             (direct.dmin, merged.dmin),
             (direct.mj, merged.mj),
             (direct.success, merged.success),
+            (direct.collision_free, merged.collision_free),
             (direct.stuck, merged.stuck),
         ] {
             assert!(
@@ -353,8 +360,9 @@ fn groups_keep_what_the_tables_need() {
         .expect(&md);
     assert!(
         line.contains(&format!(
-            "{:.0} % ({:.0} %)",
+            "{:.0} % ({:.0} %, {:.0} %)",
             100.0 * a.success,
+            100.0 * a.collision_free,
             100.0 * a.stuck
         )),
         "{line}"
