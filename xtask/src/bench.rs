@@ -365,7 +365,8 @@ pub fn render_all_doc(set: &GroupSet) -> String {
          tables --from-all DIR`); do not edit by hand. Up to {placements} placements per \
          obstacle and shape; the choices are those of the Sine study \
          (`{COMMITTED_TABLES}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
-         `docs/benchmarks/lasa-findings.md`.\n\n{skipped}{}",
+         `docs/benchmarks/lasa-findings.md`. The paper's values (in parentheses) are its Sine \
+         figures, for scale only.\n\n{skipped}{}",
         bench::tables_from_groups(groups)
     )
 }

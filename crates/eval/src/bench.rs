@@ -1105,7 +1105,10 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     };
     for (row, variant) in TABLE_II.iter().enumerate() {
         for (col, kind) in kinds.iter().enumerate() {
-            md.push_str(&row_line(*variant, *kind, Some(PAPER_TABLE_II[row][col])).0);
+            // A field kind that ran for no method at all has no rows.
+            if all.iter().any(|g| g.sdf == *kind) {
+                md.push_str(&row_line(*variant, *kind, Some(PAPER_TABLE_II[row][col])).0);
+            }
         }
     }
     // DT on the Hilbert map (the paper has no such row), where it ran.
@@ -1125,38 +1128,41 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
             }
         }
     }
-    md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
-    md.push_str("| s_grad | method | n | MJ | RFC | VM | DTWD | D_min | success |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|\n");
-    for (s, rows) in PAPER_TABLE_I {
-        for (i, variant) in TABLE_II[..4].iter().enumerate() {
-            // The method's default gain is stored as `None`.
-            let default = if variant.method == Method::Sddc {
-                0.05
-            } else {
-                0.1
-            };
-            let key = if (s - default).abs() < 1e-12 {
-                None
-            } else {
-                Some(s)
-            };
-            let ours = aggregate_groups(groups(*variant, SdfKind::Gp, key));
-            let values = ours.as_ref().map(metrics_of);
-            let mut line = format!(
-                "| {s} | {} | {} |",
-                variant.label(),
-                ours.as_ref().map_or("0".into(), count_cell)
-            );
-            for (k, p) in rows[i].iter().enumerate() {
-                line.push_str(&format!(" {} |", cell(values.map(|v| v[k]), Some(*p))));
+    // Table I where the gains were swept.
+    if all.iter().any(|g| g.s_grad.is_some()) {
+        md.push_str("\n## Table I: s_grad (GP, Convex)\n\n");
+        md.push_str("| s_grad | method | n | MJ | RFC | VM | DTWD | D_min | success |\n");
+        md.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        for (s, rows) in PAPER_TABLE_I {
+            for (i, variant) in TABLE_II[..4].iter().enumerate() {
+                // The method's default gain is stored as `None`.
+                let default = if variant.method == Method::Sddc {
+                    0.05
+                } else {
+                    0.1
+                };
+                let key = if (s - default).abs() < 1e-12 {
+                    None
+                } else {
+                    Some(s)
+                };
+                let ours = aggregate_groups(groups(*variant, SdfKind::Gp, key));
+                let values = ours.as_ref().map(metrics_of);
+                let mut line = format!(
+                    "| {s} | {} | {} |",
+                    variant.label(),
+                    ours.as_ref().map_or("0".into(), count_cell)
+                );
+                for (k, p) in rows[i].iter().enumerate() {
+                    line.push_str(&format!(" {} |", cell(values.map(|v| v[k]), Some(*p))));
+                }
+                line.push_str(&format!(
+                    " {} |\n",
+                    ours.as_ref()
+                        .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.success))
+                ));
+                md.push_str(&line);
             }
-            line.push_str(&format!(
-                " {} |\n",
-                ours.as_ref()
-                    .map_or("–".into(), |a| format!("{:.1} %", 100.0 * a.success))
-            ));
-            md.push_str(&line);
         }
     }
     // The flow solvers, where other ones than Convex ran.

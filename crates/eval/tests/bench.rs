@@ -273,6 +273,9 @@ fn tables_put_the_papers_values_beside_ours() {
     assert!(md.contains("| DT_inv | gp | 0 |"));
     assert!(md.contains("– (0.42)"));
     assert!(!md.contains("## Flow solvers"));
+    // No gain sweep: no Table I; no BP or MLP results: no BP or MLP rows.
+    assert!(!md.contains("## Table I:"), "{md}");
+    assert!(!md.contains("| SDC_inv | bp |") && !md.contains("| SDC_inv | mlp |"));
     // With RK4 jobs the solver table appears.
     let rk4: Vec<Job> = jobs(&placements)
         .into_iter()
