@@ -32,6 +32,8 @@ fn a_table_cell_is_the_mean_of_the_committed_results() {
         let job = &r["job"];
         if job["variant"]["method"] == "sddc"
             && job["variant"]["swept"] == false
+            // The compact-support row is another row (the field is absent without it).
+            && job["variant"].get("support").is_none_or(|s| s == false)
             && job["sdf"] == "gp"
             && job["solver"] == "convex"
             && job["s_grad"].is_null()
@@ -60,6 +62,41 @@ fn a_table_cell_is_the_mean_of_the_committed_results() {
     );
     assert!(
         row.contains(&format!("{:.1} %", 100.0 * ok as f64 / n as f64)),
+        "{row}"
+    );
+}
+
+#[test]
+fn a_cell_of_the_many_shape_tables_is_the_mean_of_the_committed_groups() {
+    let text =
+        std::fs::read_to_string(root().join("docs/benchmarks/lasa-all-groups.json")).unwrap();
+    let set: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // MM on GP, single obstacles: rollouts, mean VM and the collision-free share, by hand.
+    let (mut n, mut errors, mut vm, mut free) = (0u64, 0u64, 0.0, 0u64);
+    for g in set["groups"].as_array().unwrap() {
+        if g["variant"]["method"] == "mm"
+            && g["sdf"] == "gp"
+            && g["solver"] == "convex"
+            && g["s_grad"].is_null()
+            && g.get("obstacles").is_none()
+        {
+            let s = &g["sums"];
+            n += s["count"].as_u64().unwrap();
+            errors += s["errors"].as_u64().unwrap();
+            vm += s["vm"].as_f64().unwrap();
+            free += s["collision_free"].as_u64().unwrap();
+        }
+    }
+    assert!(n > 0);
+    let doc = std::fs::read_to_string(root().join("docs/benchmarks/lasa-all.md")).unwrap();
+    let row = doc.lines().find(|l| l.starts_with("| MM | gp |")).unwrap();
+    assert!(row.starts_with(&format!("| MM | gp | {n} |")), "{row}");
+    assert!(
+        row.contains(&format!("{:.2} (0.45)", vm / (n - errors) as f64)),
+        "{row}"
+    );
+    assert!(
+        row.contains(&format!("{:.1} %", 100.0 * free as f64 / n as f64)),
         "{row}"
     );
 }
