@@ -164,6 +164,24 @@ pub fn plan(
     jobs
 }
 
+/// Every placement of one shape: each obstacle's, then the two-circle scenes if asked for.
+fn shape_placements(
+    shape: &eval::lasa::Shape,
+    skill: &ncds::Ncds<2>,
+    count: usize,
+    seed: u64,
+    two_circles: bool,
+) -> Result<Vec<bench::Placement>> {
+    let mut placements = Vec::new();
+    for obstacle in ALL_OBSTACLES {
+        placements.extend(bench::placements(shape, skill, obstacle, count, seed)?);
+    }
+    if two_circles {
+        placements.extend(bench::two_circle_placements(shape, skill, count, seed)?);
+    }
+    Ok(placements)
+}
+
 /// Runs the command.
 pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     let shard = match &a.shard {
@@ -214,16 +232,8 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         for name in &names {
             let shape = data.load(name)?;
             let (skill, _, _) = crate::avoid::trained_skill(&shape, a.epochs, &cache)?;
-            let placed = (|| -> Result<Vec<bench::Placement>> {
-                let mut placements = Vec::new();
-                for obstacle in ALL_OBSTACLES {
-                    placements.extend(bench::placements(&shape, &skill, obstacle, count, a.seed)?);
-                }
-                if a.two_circles || shape.name.starts_with("Multi_Models") {
-                    placements.extend(bench::two_circle_placements(&shape, &skill, count, a.seed)?);
-                }
-                Ok(placements)
-            })();
+            let two_circles = a.two_circles || shape.name.starts_with("Multi_Models");
+            let placed = shape_placements(&shape, &skill, count, a.seed, two_circles);
             // Over several shapes one whose skill leaves no room for an obstacle (its paths
             // stall next to the starts) is recorded and skipped; alone it is an error.
             let placements = match placed {

@@ -195,13 +195,7 @@ fn jittered_point(path: &fields::Trajectory, u: f64, jitter: f64) -> Result<Vect
 fn path_lengths(paths: &[fields::Trajectory], extent: f64) -> String {
     let lengths: Vec<f64> = paths
         .iter()
-        .map(|p| {
-            let s = p.states();
-            (1..s.len())
-                .filter_map(|i| Some((s.vector::<2>(i)? - s.vector::<2>(i - 1)?).norm()))
-                .sum::<f64>()
-                / extent
-        })
+        .map(|p| metrics::path_length(p.states()).unwrap_or(0.0) / extent)
         .collect();
     let lo = lengths.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = lengths.iter().copied().fold(0.0, f64::max);
@@ -1037,14 +1031,10 @@ pub fn tables_markdown(results: &[JobResult]) -> String {
 pub fn tables_from_groups(groups_in: &[Group]) -> String {
     let mut md = String::new();
     // The paper's tables are over single obstacles; the two-circle scene has its own.
-    let single: Vec<Group> = groups_in
-        .iter()
-        .filter(|g| g.obstacles == 1)
-        .cloned()
-        .collect();
+    let single: Vec<&Group> = groups_in.iter().filter(|g| g.obstacles == 1).collect();
     let all = &single[..];
     let groups = |variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
-        all.iter().filter(move |g| {
+        all.iter().copied().filter(move |g| {
             g.variant == variant
                 && g.sdf == sdf
                 && g.solver == SolverKind::Convex
@@ -1176,7 +1166,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         md.push_str("|---|---|---|---|---|---|---|---|\n");
         for variant in &TABLE_II[..6] {
             for &solver in &solvers {
-                let a = aggregate_groups(all.iter().filter(|g| {
+                let a = aggregate_groups(all.iter().copied().filter(|g| {
                     g.variant == *variant
                         && g.sdf == SdfKind::Gp
                         && g.solver == solver

@@ -16,18 +16,23 @@ use fields::{ContractiveSystem, DistanceField, Placed2, Scaled, Vector};
 mod synthetic;
 use synthetic::{shape, skill};
 
+/// One job on the synthetic shape: GP, Convex, the default gain.
+fn job(placement: &Placement, variant: Variant) -> Job {
+    Job {
+        shape: "Line".into(),
+        placement: *placement,
+        variant,
+        sdf: SdfKind::Gp,
+        solver: SolverKind::Convex,
+        s_grad: None,
+    }
+}
+
 fn jobs(placements: &[Placement]) -> Vec<Job> {
     let mut out = Vec::new();
     for p in placements {
         for v in [TABLE_II[2], TABLE_II[0], TABLE_II[6]] {
-            out.push(Job {
-                shape: "Line".into(),
-                placement: *p,
-                variant: v,
-                sdf: SdfKind::Gp,
-                solver: SolverKind::Convex,
-                s_grad: None,
-            });
+            out.push(job(p, v));
         }
     }
     out
@@ -121,16 +126,9 @@ fn two_circle_scenes_follow_their_rules_and_leave_the_single_placements_alone() 
             }
         }
         // The job carries both into the scenario; its id names the scene.
-        let job = Job {
-            shape: "Line".into(),
-            placement: *q,
-            variant: TABLE_II[0],
-            sdf: SdfKind::Gp,
-            solver: SolverKind::Convex,
-            s_grad: None,
-        };
-        assert_eq!(job.config().extra, vec![second]);
-        assert!(job.id().starts_with("Line-two-circles-"), "{}", job.id());
+        let j = job(q, TABLE_II[0]);
+        assert_eq!(j.config().extra, vec![second]);
+        assert!(j.id().starts_with("Line-two-circles-"), "{}", j.id());
     }
 }
 
@@ -336,8 +334,11 @@ fn groups_keep_what_the_tables_need() {
     let back: Vec<bench::Group> =
         serde_json::from_str(&serde_json::to_string(&groups).unwrap()).unwrap();
     assert_eq!(back, groups);
+    // The rendering does not depend on the order the groups come in (a merged file's order).
+    let mut reversed = back.clone();
+    reversed.reverse();
     assert_eq!(
-        bench::tables_from_groups(&back),
+        bench::tables_from_groups(&reversed),
         bench::tables_markdown(&results)
     );
     assert!(!bench::tables_markdown(&results).contains("## Per shape"));
@@ -386,14 +387,7 @@ fn the_compact_support_rows_cut_the_barrier_and_bend_sdc_less() {
     );
     let mut all = jobs(&placements);
     for p in &placements {
-        all.push(Job {
-            shape: "Line".into(),
-            placement: *p,
-            variant: sdc_cs,
-            sdf: SdfKind::Gp,
-            solver: SolverKind::Convex,
-            s_grad: None,
-        });
+        all.push(job(p, sdc_cs));
     }
     let cs = all.last().unwrap();
     assert_eq!(cs.config().support, Some(bench::SUPPORT));
