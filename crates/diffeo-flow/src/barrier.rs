@@ -185,7 +185,7 @@ impl<const N: usize, F: VectorField<N>> Barrier<N> for Swept<F> {
         q: &Vector<N>,
         d: &DistanceJet<N>,
     ) -> Result<Option<(f64, Vector<N>)>, FieldError> {
-        let f = self.skill.velocity(q)?;
+        let (f, df) = self.skill.velocity_and_jacobian(q)?;
         let speed = f.norm();
         let floor = self.speed_floor.max(f64::MIN_POSITIVE);
         // Blend weight w(speed): 0 at rest, 1 from the floor on, C¹ (cubic smoothstep).
@@ -198,7 +198,6 @@ impl<const N: usize, F: VectorField<N>> Barrier<N> for Swept<F> {
         if w == 0.0 {
             return Ok(Some((1.0, Vector::<N>::zeros())));
         }
-        let df = self.skill.jacobian(q)?;
         let a = f / speed;
         let gnorm = d.gradient.norm();
         let (cos, dcos) = if gnorm > 0.0 {

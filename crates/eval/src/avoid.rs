@@ -375,6 +375,11 @@ impl VectorField<2> for InScene<'_> {
     fn jacobian(&self, z: &Vector<2>) -> Result<Matrix<2>, FieldError> {
         self.skill.jacobian(&self.frame.to_data(z))
     }
+
+    fn velocity_and_jacobian(&self, z: &Vector<2>) -> Result<(Vector<2>, Matrix<2>), FieldError> {
+        let (v, j) = self.skill.velocity_and_jacobian(&self.frame.to_data(z))?;
+        Ok((v / self.frame.scale, j))
+    }
 }
 
 impl ContractiveSystem<2> for InScene<'_> {
@@ -654,6 +659,81 @@ pub fn run(
     learned: &CanonicalSdf,
     config: &AvoidConfig,
 ) -> Result<(AvoidReport, RolloutLog)> {
+    run_with(shape, skill, learned, config, None)
+}
+
+/// The skill's own rollouts (scene frame, `(state, velocity)` per step) from every
+/// demonstration's start. They do not depend on the obstacle, so the scenarios of one shape
+/// can share them ([`run_with`]) instead of each integrating the skill again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkillRollouts {
+    /// The horizon, stop speed and goal radius they were integrated with.
+    max_steps: usize,
+    stop: f64,
+    near: f64,
+    paths: Vec<Vec<(Vector<2>, Vector<2>)>>,
+}
+
+/// The horizon (steps), the stop speed and the goal radius (scene units) of a scenario.
+fn rollout_limits(shape: &Shape, frame: &SceneFrame, config: &AvoidConfig) -> (usize, f64, f64) {
+    (
+        rollout_steps(shape, config.horizon_factor),
+        config.stop_speed_fraction * mean_demo_speed(shape) / frame.scale,
+        config.goal_tolerance * SCENE_EXTENT,
+    )
+}
+
+impl SkillRollouts {
+    /// Integrates `skill` from every demonstration's start with `config`'s horizon and stop
+    /// rule (explicit Euler at the demonstrations' sample interval, as [`run`] does).
+    pub fn new(shape: &Shape, skill: &Ncds<2>, config: &AvoidConfig) -> Result<Self> {
+        let frame = SceneFrame::new(&skill.attractor(), &extent(shape));
+        let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
+        let in_scene = InScene { skill, frame };
+        let paths = shape
+            .demos
+            .iter()
+            .enumerate()
+            .map(|(i, demo)| {
+                let x0 = demo
+                    .trajectory
+                    .states()
+                    .vector::<2>(0)
+                    .context("empty demonstration")?;
+                skill_alone(
+                    &in_scene,
+                    frame.to_scene(&x0),
+                    shape.dt,
+                    max_steps,
+                    stop,
+                    near,
+                )
+                .with_context(|| format!("the skill alone from demo {}", i + 1))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Self {
+            max_steps,
+            stop,
+            near,
+            paths,
+        })
+    }
+
+    /// The rollout from demonstration `demo` (0-based).
+    pub fn path(&self, demo: usize) -> Option<&[(Vector<2>, Vector<2>)]> {
+        self.paths.get(demo).map(Vec::as_slice)
+    }
+}
+
+/// [`run`], taking the skill's own rollouts from `skill_rollouts` where they were made with
+/// this scenario's horizon and stop rule (else they are integrated here, as `run` does).
+pub fn run_with(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    learned: &CanonicalSdf,
+    config: &AvoidConfig,
+    skill_rollouts: Option<&SkillRollouts>,
+) -> Result<(AvoidReport, RolloutLog)> {
     let ext = extent(shape);
     let goal = skill.attractor();
     let frame = SceneFrame::new(&goal, &ext);
@@ -663,9 +743,10 @@ pub fn run(
     let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
     let truth = place(&truth_canonical, config, &frame);
     let controller = scenario_controller(shape, field, config, &frame);
-    let max_steps = rollout_steps(shape, config.horizon_factor);
-    let stop = config.stop_speed_fraction * speed / frame.scale;
-    let near = config.goal_tolerance * SCENE_EXTENT;
+    let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
+    let shared = skill_rollouts
+        .filter(|r| (r.max_steps, r.stop, r.near) == (max_steps, stop, near))
+        .filter(|r| r.paths.len() == shape.demos.len());
     // The equilibrium of the modulated field (scene frame; the goal is the origin).
     // Where the inverse's iteration does not converge (a fitted field's gradient can be rough
     // far from its box) the goal stands in, and the report says so.
@@ -724,12 +805,17 @@ pub fn run(
             flags,
         };
         // Base rollout.
+        let own;
+        let alone = match shared.and_then(|r| r.path(i)) {
+            Some(p) => p,
+            None => {
+                own = skill_alone(&in_scene, z0, shape.dt, max_steps, stop, near)
+                    .with_context(|| format!("the skill alone from demo {}", i + 1))?;
+                &own[..]
+            }
+        };
         let mut base = Vec::new();
-        for (k, (z, fc)) in skill_alone(&in_scene, z0, shape.dt, max_steps, stop, near)
-            .with_context(|| format!("the skill alone from demo {}", i + 1))?
-            .iter()
-            .enumerate()
-        {
+        for (k, (z, fc)) in alone.iter().enumerate() {
             let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, z).0;
             base.push(record(k as f64 * shape.dt, z, fc, fc, gamma, Vec::new()));
         }
@@ -934,6 +1020,7 @@ pub fn pair_metrics(
     let truth_base: Vec<f64> = base.iter().filter_map(|s| s.gamma_true).collect();
     let learned: Vec<f64> = modulated.iter().filter_map(|s| s.gamma).collect();
     let dmin = metrics::d_min(&truth)?;
+    let distances = metrics::dtw_and_dtwd(b.states(), m.states())?;
     let last = modulated.last().context("empty rollout")?;
     let final_offset = (Vector::<2>::from_column_slice(&last.q) - goal).norm();
     let mut flags: BTreeMap<String, usize> = BTreeMap::new();
@@ -959,8 +1046,8 @@ pub fn pair_metrics(
     Ok(PairMetrics {
         demo,
         max_speed_ratio: top(modulated, true) / top(base, false).max(f64::MIN_POSITIVE),
-        dtwd: metrics::dtwd(b.states(), m.states())?,
-        dtw: metrics::dtw(b.states(), m.states())?,
+        dtwd: distances.dtwd,
+        dtw: distances.dtw,
         rfc: metrics::rfc(&b, &m, &curvature)?,
         mj: metrics::mj(&b, &m)?,
         vm: metrics::vm(

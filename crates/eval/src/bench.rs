@@ -546,6 +546,9 @@ pub fn run_jobs(
         .filter(|(k, _)| shard.owns(*k))
         .map(|(_, j)| j)
         .collect();
+    // The skill's own rollouts are the same for every job (they do not see the obstacle):
+    // integrated once, by the first job that needs them.
+    let skill_rollouts = std::sync::OnceLock::new();
     mine.par_iter()
         .map(|job| {
             let path = result_path(dir, job);
@@ -567,7 +570,10 @@ pub fn run_jobs(
                 })?;
             let config = job.config();
             // A scenario that cannot be run is a result (an error), not the end of the run.
-            let result = match avoid::run(shape, skill, learned, &config) {
+            let shared = skill_rollouts
+                .get_or_init(|| avoid::SkillRollouts::new(shape, skill, &config).ok())
+                .as_ref();
+            let result = match avoid::run_with(shape, skill, learned, &config, shared) {
                 Ok((report, log)) => {
                     let metrics = report
                         .pairs

@@ -506,3 +506,30 @@ fn a_far_second_obstacle_changes_nothing_for_the_flow_and_little_for_mm() {
         }
     }
 }
+
+#[test]
+fn shared_skill_rollouts_give_the_same_scenario_and_are_ignored_when_they_do_not_fit() {
+    let (shape, skill, sdf) = (shape(), skill(), exact());
+    let c = config(Method::Sdc, SolverKind::Convex);
+    let shared = avoid::SkillRollouts::new(&shape, &skill, &c).unwrap();
+    let (alone, alone_log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let (with, with_log) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared)).unwrap();
+    assert_eq!(alone.pairs, with.pairs);
+    assert_eq!(alone_log, with_log);
+    // The base rollouts in the log are the shared paths, step for step.
+    for (i, r) in with_log.rollouts.iter().enumerate() {
+        let path = shared.path(i).unwrap();
+        assert_eq!(r.base.len(), path.len());
+        let last = r.base.last().unwrap();
+        let z = path.last().unwrap().0;
+        let x = with.frame.to_data(&z);
+        assert_eq!(last.q, vec![x.x, x.y]);
+    }
+    // Rollouts made with another horizon do not fit: the scenario integrates its own.
+    let mut short = c.clone();
+    short.horizon_factor *= 0.25;
+    let shared_short = avoid::SkillRollouts::new(&shape, &skill, &short).unwrap();
+    assert!(shared_short.path(0).unwrap().len() < shared.path(0).unwrap().len());
+    let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared_short)).unwrap();
+    assert_eq!(other.pairs, alone.pairs);
+}

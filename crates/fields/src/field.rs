@@ -237,6 +237,13 @@ pub trait VectorField<const D: usize> {
     fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
         fd::jacobian_of_field(self, x, fd::default_step(x))
     }
+
+    /// The velocity and the Jacobian at `x` together. The provided method calls
+    /// [`VectorField::velocity`] and [`VectorField::jacobian`]; fields that get both from one
+    /// pass (a network's forward-mode derivative) override it.
+    fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        Ok((self.velocity(x)?, self.jacobian(x)?))
+    }
 }
 
 impl<const D: usize, T: VectorField<D> + ?Sized> VectorField<D> for &T {
@@ -245,6 +252,9 @@ impl<const D: usize, T: VectorField<D> + ?Sized> VectorField<D> for &T {
     }
     fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
         (**self).jacobian(x)
+    }
+    fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        (**self).velocity_and_jacobian(x)
     }
 }
 

@@ -33,36 +33,66 @@ fn check_pair(a: &Samples, b: &Samples, what: &'static str) -> Result<(), Metric
 /// point of the other path, summed over both paths. Zero exactly when the two point sets
 /// coincide; it grows with the number of samples (it is a sum, not a mean).
 pub fn dtwd(base: &Samples, modulated: &Samples) -> Result<f64, MetricError> {
-    check_pair(base, modulated, "DTWD")?;
-    let mut nearest_in_m = vec![f64::INFINITY; base.len()];
-    let mut nearest_in_b = vec![f64::INFINITY; modulated.len()];
-    for (i, p) in base.iter().enumerate() {
-        for (j, q) in modulated.iter().enumerate() {
-            let d = distance(p, q);
-            nearest_in_m[i] = nearest_in_m[i].min(d);
-            nearest_in_b[j] = nearest_in_b[j].min(d);
-        }
-    }
-    Ok(nearest_in_m.iter().sum::<f64>() + nearest_in_b.iter().sum::<f64>())
+    Ok(path_distances(base, modulated, "DTWD")?.dtwd)
 }
 
 /// Classic dynamic-time-warping distance: the smallest sum of Euclidean distances along a
 /// monotone alignment of the two paths that matches first with first and last with last.
 pub fn dtw(a: &Samples, b: &Samples) -> Result<f64, MetricError> {
-    check_pair(a, b, "DTW")?;
+    Ok(path_distances(a, b, "DTW")?.dtw)
+}
+
+/// [`dtw`] and [`dtwd`] of one pair of paths.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathDistances {
+    /// Classic DTW ([`dtw`]).
+    pub dtw: f64,
+    /// DTWD (58) ([`dtwd`]).
+    pub dtwd: f64,
+}
+
+/// [`dtw`] and [`dtwd`] from one pass over the pairwise distances: each distance is computed
+/// once, a row at a time, and serves both (the values are the same as the two functions').
+pub fn dtw_and_dtwd(a: &Samples, b: &Samples) -> Result<PathDistances, MetricError> {
+    path_distances(a, b, "DTW and DTWD")
+}
+
+fn path_distances(
+    a: &Samples,
+    b: &Samples,
+    what: &'static str,
+) -> Result<PathDistances, MetricError> {
+    check_pair(a, b, what)?;
     let m = b.len();
+    let mut row = vec![0.0; m];
+    // DTWD's parts: each point of b's distance to a; the sum of a's points' distances to b.
+    let mut b_to_a = vec![f64::INFINITY; m];
+    let mut a_to_b_sum = 0.0;
+    // DTW's cost rows: previous[j + 1] is the best alignment of the rows so far ending at j.
     let mut previous = vec![f64::INFINITY; m + 1];
     let mut current = vec![f64::INFINITY; m + 1];
     previous[0] = 0.0;
     for p in a.iter() {
+        for (d, q) in row.iter_mut().zip(b.iter()) {
+            *d = distance(p, q);
+        }
+        let mut nearest = f64::INFINITY;
+        for (&d, n) in row.iter().zip(&mut b_to_a) {
+            nearest = nearest.min(d);
+            *n = n.min(d);
+        }
+        a_to_b_sum += nearest;
         current[0] = f64::INFINITY;
-        for (j, q) in b.iter().enumerate() {
+        for (j, &d) in row.iter().enumerate() {
             let best = previous[j].min(previous[j + 1]).min(current[j]);
-            current[j + 1] = distance(p, q) + best;
+            current[j + 1] = d + best;
         }
         std::mem::swap(&mut previous, &mut current);
     }
-    Ok(previous[m])
+    Ok(PathDistances {
+        dtw: previous[m],
+        dtwd: a_to_b_sum + b_to_a.iter().sum::<f64>(),
+    })
 }
 
 /// Length of the polyline through the points (0 for fewer than two points).

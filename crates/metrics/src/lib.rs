@@ -30,7 +30,7 @@ pub mod sdf;
 pub use derivatives::{
     CurvatureConfig, curvature, derivatives, max_acceleration, max_curvature, mj, rfc,
 };
-pub use distance::{d_min, d_min_field, dtw, dtwd, path_length, vm};
+pub use distance::{PathDistances, d_min, d_min_field, dtw, dtw_and_dtwd, dtwd, path_length, vm};
 
 /// Why a metric could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -315,6 +315,36 @@ proptest! {
     }
 
     #[test]
+    fn dtw_and_dtwd_match_the_full_cost_matrix(a in path(), b in path()) {
+        // Independent: the whole cost matrix, DTW by its recursion over a full table, DTWD
+        // from row and column minima.
+        let cost: Vec<Vec<f64>> = a
+            .iter()
+            .map(|p| b.iter().map(|q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).collect())
+            .collect();
+        let (n, m) = (a.len(), b.len());
+        let mut table = vec![vec![f64::INFINITY; m]; n];
+        for i in 0..n {
+            for j in 0..m {
+                let before = match (i, j) {
+                    (0, 0) => 0.0,
+                    (0, _) => table[0][j - 1],
+                    (_, 0) => table[i - 1][0],
+                    _ => table[i - 1][j - 1].min(table[i - 1][j]).min(table[i][j - 1]),
+                };
+                table[i][j] = cost[i][j] + before;
+            }
+        }
+        let rows: f64 = cost.iter().map(|r| r.iter().copied().fold(f64::INFINITY, f64::min)).sum();
+        let cols: f64 = (0..m).map(|j| cost.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min)).sum();
+        let both = dtw_and_dtwd(&a, &b).unwrap();
+        prop_assert!((both.dtw - table[n - 1][m - 1]).abs() <= 1e-12 * (1.0 + both.dtw));
+        prop_assert!((both.dtwd - (rows + cols)).abs() <= 1e-12 * (1.0 + both.dtwd));
+        prop_assert_eq!(both.dtw, dtw(&a, &b).unwrap());
+        prop_assert_eq!(both.dtwd, dtwd(&a, &b).unwrap());
+    }
+
+    #[test]
     fn curvature_scales_inversely_with_the_path(scale in 0.1..10.0f64, shift in -3.0..3.0f64) {
         let times = uneven(300, 3.0);
         let base = traj(times.clone(), |t| vec![t.cos() + 0.3 * (2.0 * t).sin(), t.sin()]);

@@ -194,8 +194,6 @@ impl NcdsWeights {
 pub struct Ncds<const D: usize> {
     weights: NcdsWeights,
     eps: Vector<D>,
-    nodes: Vec<f64>,
-    node_weights: Vec<f64>,
     /// Nodes and weights in blocks of [`LANES`], padded with weight 0.
     lane_nodes: Vec<[f64; LANES]>,
     lane_weights: Vec<[f64; LANES]>,
@@ -224,16 +222,32 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// accumulator chains, enough to hide the latency of the multiply-adds.
 const ROWS: usize = 4;
 
-/// `output[i·LANES + lane] = act(Σ_c W[i][c] · input[c·LANES + lane] + b[i])` for one block.
+/// What [`dense_block`] does with `Σ_c W[i][c] · input[c·LANES + lane]`.
+#[derive(Clone, Copy)]
+enum Post<'a> {
+    /// `tanh(W x + b)`: a hidden layer.
+    Tanh,
+    /// `W x + b`: the output layer.
+    Affine,
+    /// `(1 − y²) ⊙ W ẋ`: the tangent of a hidden layer whose output is `y` (same layout).
+    TanhTangent(&'a [f64]),
+    /// `W ẋ`: the tangent of the output layer.
+    Linear,
+}
+
+/// `output[i·LANES + lane] = post(Σ_c W[i][c] · input[c·LANES + lane])` for one block.
 #[inline]
-fn dense_block(layer: &Layer, input: &[f64], output: &mut [f64], tanh: bool) {
+fn dense_block(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
     let cols = layer.cols;
+    let biased = matches!(post, Post::Tanh | Post::Affine);
     let mut i = 0;
     while i < layer.rows {
         let n = ROWS.min(layer.rows - i);
         let mut acc = [[0.0; LANES]; ROWS];
-        for (r, a) in acc.iter_mut().enumerate().take(n) {
-            *a = [layer.bias[i + r]; LANES];
+        if biased {
+            for (r, a) in acc.iter_mut().enumerate().take(n) {
+                *a = [layer.bias[i + r]; LANES];
+            }
         }
         if n == ROWS {
             let rows: [&[f64]; ROWS] =
@@ -259,9 +273,21 @@ fn dense_block(layer: &Layer, input: &[f64], output: &mut [f64], tanh: bool) {
             }
         }
         for (r, a) in acc.iter().enumerate().take(n) {
-            let out = &mut output[(i + r) * LANES..(i + r + 1) * LANES];
-            for lane in 0..LANES {
-                out[lane] = if tanh { fast::tanh(a[lane]) } else { a[lane] };
+            let at = (i + r) * LANES;
+            let out = &mut output[at..at + LANES];
+            match post {
+                Post::Tanh => {
+                    for lane in 0..LANES {
+                        out[lane] = fast::tanh(a[lane]);
+                    }
+                }
+                Post::Affine | Post::Linear => out.copy_from_slice(a),
+                Post::TanhTangent(y) => {
+                    let y = &y[at..at + LANES];
+                    for lane in 0..LANES {
+                        out[lane] = (1.0 - y[lane] * y[lane]) * a[lane];
+                    }
+                }
             }
         }
         i += n;
@@ -294,8 +320,6 @@ impl<const D: usize> Ncds<D> {
             eps: Vector::<D>::from_vec(weights.eps()),
             goal: Vector::<D>::from_column_slice(&weights.normalisation.goal),
             weights: weights.clone(),
-            nodes,
-            node_weights,
         })
     }
 
@@ -361,7 +385,7 @@ impl<const D: usize> Ncds<D> {
                     layer,
                     &input[..layer.cols * LANES],
                     &mut output[..layer.rows * LANES],
-                    l != last,
+                    if l == last { Post::Affine } else { Post::Tanh },
                 );
                 std::mem::swap(&mut input, &mut output);
             }
@@ -384,59 +408,85 @@ impl<const D: usize> Ncds<D> {
         -(s + self.eps.component_mul(q))
     }
 
-    /// The exact Jacobian `∂f/∂q` of the implemented (quadrature) field in normalised units,
-    /// by forward-mode differentiation through the network written out by hand:
-    /// `∂f/∂q_j = −Σ_k w_k [GᵀG e_j + t_k((∂G/∂c_j)ᵀ G q + Gᵀ (∂G/∂c_j) q)] − ε_j e_j` with
-    /// `G = G(t_k q)`.
+    /// The exact Jacobian `∂f/∂q` of the implemented (quadrature) field in normalised units;
+    /// see [`Ncds::velocity_and_jacobian_normalised`].
     pub fn jacobian_normalised(&self, q: &Vector<D>) -> Matrix<D> {
+        self.velocity_and_jacobian_normalised(q).1
+    }
+
+    /// The velocity and its exact Jacobian `∂f/∂q` (normalised units) in one pass,
+    /// allocation-free: forward-mode differentiation through the network written out by hand,
+    /// `∂f/∂q_j = −Σ_k w_k [GᵀG e_j + (∂G/∂q_j)ᵀ G q + Gᵀ (∂G/∂q_j) q] − ε_j e_j` with
+    /// `G = G(t_k q)`. The nodes go through the network in blocks of [`LANES`] as in
+    /// [`Ncds::velocity_normalised`]; each layer's weights serve the activations and the `D`
+    /// tangents, so the pass costs about `D + 1` velocities.
+    pub fn velocity_and_jacobian_normalised(&self, q: &Vector<D>) -> (Vector<D>, Matrix<D>) {
         let layers = &self.weights.layers;
         let last = layers.len() - 1;
+        let mut s = Vector::<D>::zeros();
         let mut jac = Matrix::<D>::zeros();
-        let mut act = vec![0.0; MAX_WIDTH];
-        let mut next = vec![0.0; MAX_WIDTH];
-        let mut tan = vec![0.0; MAX_WIDTH * D];
-        let mut tan_next = vec![0.0; MAX_WIDTH * D];
-        for (&t, &w) in self.nodes.iter().zip(&self.node_weights) {
-            let c = q * t;
-            act[..D].copy_from_slice(c.as_slice());
-            // Tangent of the input along q_j is t·e_j (tangents have stride MAX_WIDTH).
-            tan.fill(0.0);
-            for j in 0..D {
-                tan[j * MAX_WIDTH + j] = t;
-            }
-            let mut width = D;
-            for (l, layer) in layers.iter().enumerate() {
-                for i in 0..layer.rows {
-                    let row = &layer.weight[i * layer.cols..(i + 1) * layer.cols];
-                    let v = dot(row, &act[..width]) + layer.bias[i];
-                    let (y, dy) = if l == last {
-                        (v, 1.0)
-                    } else {
-                        let y = fast::tanh(v);
-                        (y, 1.0 - y * y)
-                    };
-                    next[i] = y;
+        let (mut act_a, mut act_b) = ([0.0; MAX_WIDTH * LANES], [0.0; MAX_WIDTH * LANES]);
+        let (mut tan_a, mut tan_b) = ([[0.0; MAX_WIDTH * LANES]; D], [[0.0; MAX_WIDTH * LANES]; D]);
+        for (t_block, w_block) in self.lane_nodes.iter().zip(&self.lane_weights) {
+            let (mut act, mut act_next) = (&mut act_a, &mut act_b);
+            let (mut tan, mut tan_next) = (&mut tan_a, &mut tan_b);
+            // First layer at c = t q: y = tanh(t (W₀ q) + b), ∂y/∂q_j = (1 − y²) t W₀[·][j].
+            let first = &layers[0];
+            for i in 0..first.rows {
+                let row = &first.weight[i * D..(i + 1) * D];
+                let wq = dot(row, q.as_slice());
+                for lane in 0..LANES {
+                    let t = t_block[lane];
+                    let y = fast::tanh(t * wq + first.bias[i]);
+                    act[i * LANES + lane] = y;
+                    let dy = (1.0 - y * y) * t;
                     for j in 0..D {
-                        let tj = &tan[j * MAX_WIDTH..j * MAX_WIDTH + width];
-                        tan_next[j * MAX_WIDTH + i] = dy * dot(row, tj);
+                        tan[j][i * LANES + lane] = dy * row[j];
                     }
                 }
-                width = layer.rows;
-                std::mem::swap(&mut act, &mut next);
+            }
+            for (l, layer) in layers.iter().enumerate().skip(1) {
+                let (inputs, outputs) = (layer.cols * LANES, layer.rows * LANES);
+                let hidden = l != last;
+                dense_block(
+                    layer,
+                    &act[..inputs],
+                    &mut act_next[..outputs],
+                    if hidden { Post::Tanh } else { Post::Affine },
+                );
+                for j in 0..D {
+                    let post = if hidden {
+                        Post::TanhTangent(&act_next[..outputs])
+                    } else {
+                        Post::Linear
+                    };
+                    dense_block(layer, &tan[j][..inputs], &mut tan_next[j][..outputs], post);
+                }
+                std::mem::swap(&mut act, &mut act_next);
                 std::mem::swap(&mut tan, &mut tan_next);
             }
-            let g = Matrix::<D>::from_row_slice(&act[..D * D]);
-            let gq = g * q;
-            let gtg = g.transpose() * g;
-            for j in 0..D {
-                let dg = Matrix::<D>::from_row_slice(&tan[j * MAX_WIDTH..j * MAX_WIDTH + D * D]);
-                // `dg` is ∂G/∂q_j: the seed t·e_j already carries the factor t of c = t q.
-                let col = gtg.column(j) + dg.transpose() * gq + g.transpose() * (dg * q);
-                let mut c = jac.column_mut(j);
-                c += col * w;
+            // act[(r·D + c)·LANES + lane] = G_lane[r][c], tan[j][…] = ∂G_lane/∂q_j.
+            for lane in 0..LANES {
+                let w = w_block[lane];
+                if w == 0.0 {
+                    continue;
+                }
+                let g = Matrix::<D>::from_fn(|r, c| act[(r * D + c) * LANES + lane]);
+                let gq = g * q;
+                s += (g.transpose() * gq) * w;
+                let gtg = g.transpose() * g;
+                for (j, tan_j) in tan.iter().enumerate() {
+                    let dg = Matrix::<D>::from_fn(|r, c| tan_j[(r * D + c) * LANES + lane]);
+                    let col = gtg.column(j) + dg.transpose() * gq + g.transpose() * (dg * q);
+                    let mut cj = jac.column_mut(j);
+                    cj += col * w;
+                }
             }
         }
-        -(jac + Matrix::<D>::from_diagonal(&self.eps))
+        (
+            -(s + self.eps.component_mul(q)),
+            -(jac + Matrix::<D>::from_diagonal(&self.eps)),
+        )
     }
 }
 
@@ -461,6 +511,22 @@ impl<const D: usize> VectorField<D> for Ncds<D> {
             return Err(FieldError::NonFiniteInput);
         }
         Ok(self.jacobian_normalised(&self.normalise(x)) / self.weights.normalisation.time_scale)
+    }
+
+    fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(FieldError::NonFiniteInput);
+        }
+        let n = &self.weights.normalisation;
+        let (v, j) = self.velocity_and_jacobian_normalised(&self.normalise(x));
+        let v = v * (n.scale / n.time_scale);
+        if v.iter().chain(j.iter()).all(|c| c.is_finite()) {
+            Ok((v, j / n.time_scale))
+        } else {
+            Err(FieldError::NonFiniteOutput {
+                what: "the NCDS velocity and Jacobian",
+            })
+        }
     }
 }
 

@@ -75,20 +75,26 @@ fn max_diff_for<const D: usize>(w: &NcdsWeights, pts: &[f64], f_ref: &[f64]) -> 
         .fold(0.0, f64::max)
 }
 
-#[test]
-fn jacobian_matches_candle_autodiff_and_finite_differences() {
-    let w = weights(3, &[40, 40], 6, 5);
-    let m = Ncds::<3>::new(&w).unwrap();
-    let pts = random_points(3, 20, 8);
-    for p in pts.chunks(3) {
-        let q = Vector::<3>::from_column_slice(p);
-        let j = m.jacobian_normalised(&q);
-        for i in 0..3 {
+/// The one-pass velocity and Jacobian against candle's autodiff, finite differences and the
+/// velocity-only path, at random points.
+fn check_jacobian<const D: usize>(w: &NcdsWeights, seed: u64) {
+    let m = Ncds::<D>::new(w).unwrap();
+    let pts = random_points(D, 20, seed);
+    for p in pts.chunks(D) {
+        let q = Vector::<D>::from_column_slice(p);
+        let (v, j) = m.velocity_and_jacobian_normalised(&q);
+        assert_eq!(j, m.jacobian_normalised(&q));
+        let v_ref = m.velocity_normalised(&q);
+        assert!(
+            (v - v_ref).amax() <= 1e-13 * (1.0 + v_ref.amax()),
+            "{v} vs {v_ref}"
+        );
+        for i in 0..D {
             // Row i of the Jacobian is the input gradient of f_i.
-            let mut ct = vec![0.0; 3];
+            let mut ct = vec![0.0; D];
             ct[i] = 1.0;
-            let (_, grad) = reference_forward(&w, p, &ct).unwrap();
-            for c in 0..3 {
+            let (_, grad) = reference_forward(w, p, &ct).unwrap();
+            for c in 0..D {
                 assert!(
                     (j[(i, c)] - grad[c]).abs() < 1e-10,
                     "row {i} col {c}: {} vs {}",
@@ -100,6 +106,14 @@ fn jacobian_matches_candle_autodiff_and_finite_differences() {
         let fd = fields::fd::jacobian(|x| m.velocity_normalised(x), &q, 1e-6);
         assert!((fd - j).amax() < 1e-6 * (1.0 + j.amax()));
     }
+}
+
+#[test]
+fn jacobian_matches_candle_autodiff_and_finite_differences() {
+    // One block of nodes with padded lanes.
+    check_jacobian::<3>(&weights(3, &[40, 40], 6, 5), 8);
+    // Two blocks (12 nodes), three hidden layers of unequal widths (row remainders).
+    check_jacobian::<2>(&weights(2, &[16, 22, 9], 12, 6), 9);
 }
 
 #[test]
