@@ -1,4 +1,5 @@
-//! DTW, DTWD and RFC of two 1000-point rollouts (the LASA resolution).
+//! DTW, DTWD (alone and from the one shared pass) and RFC of two 1000-point rollouts (the LASA
+//! resolution).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fields::{Samples, Trajectory};
@@ -21,6 +22,9 @@ fn metrics(c: &mut Criterion) {
     });
     c.bench_function("dtwd_1000x1000", |bench| {
         bench.iter(|| metrics::dtwd(black_box(a.states()), b.states()))
+    });
+    c.bench_function("dtw_and_dtwd_1000x1000", |bench| {
+        bench.iter(|| metrics::dtw_and_dtwd(black_box(a.states()), b.states()))
     });
     c.bench_function("rfc_1000", |bench| {
         bench.iter(|| metrics::rfc(black_box(&a), &b, &cfg))

@@ -316,8 +316,8 @@ proptest! {
 
     #[test]
     fn dtw_and_dtwd_match_the_full_cost_matrix(a in path(), b in path()) {
-        // Independent: the whole cost matrix, DTW by its recursion over a full table, DTWD
-        // from row and column minima.
+        // Independent: the whole cost matrix, DTW by its recursion over a full table row by
+        // row, DTWD from row and column minima.
         let cost: Vec<Vec<f64>> = a
             .iter()
             .map(|p| b.iter().map(|q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).collect())
@@ -337,9 +337,11 @@ proptest! {
         }
         let rows: f64 = cost.iter().map(|r| r.iter().copied().fold(f64::INFINITY, f64::min)).sum();
         let cols: f64 = (0..m).map(|j| cost.iter().map(|r| r[j]).fold(f64::INFINITY, f64::min)).sum();
+        // The same operations in the same order per cell: the same bits, whatever the order
+        // of the cells.
         let both = dtw_and_dtwd(&a, &b).unwrap();
-        prop_assert!((both.dtw - table[n - 1][m - 1]).abs() <= 1e-12 * (1.0 + both.dtw));
-        prop_assert!((both.dtwd - (rows + cols)).abs() <= 1e-12 * (1.0 + both.dtwd));
+        prop_assert_eq!(both.dtw, table[n - 1][m - 1]);
+        prop_assert_eq!(both.dtwd, rows + cols);
         prop_assert_eq!(both.dtw, dtw(&a, &b).unwrap());
         prop_assert_eq!(both.dtwd, dtwd(&a, &b).unwrap());
     }
