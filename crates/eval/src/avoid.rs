@@ -926,25 +926,30 @@ pub(crate) fn method_step(
         method: config.method,
         t_safe: config.t_save,
     };
+    if matches!(config.method, Method::Sdc | Method::Sddc) {
+        return controller.step(z);
+    }
+    // The skill at the state, for the log and the fallbacks, evaluated once: the method reads
+    // it from here too.
+    let known = fields::KnownAt::new(field.base, *z)?;
+    let base = known.value;
     let result = match config.method {
-        Method::Sdc | Method::Sddc => return controller.step(z),
-        Method::Mm | Method::Arpf => pure.velocity(z),
-        Method::Dt => match pure.velocity(z) {
+        Method::Dt => match pure.velocity_over(known, z) {
             Err(FieldError::BarrierReached { .. }) => {
                 extra = Flags::FLOW_REACHED_BARRIER;
                 let mut convex = field.flow.by_ref();
                 convex.solver = FlowSolver::Convex;
                 NaturalGradientDt {
-                    base: field.base,
+                    base: known,
                     flow: convex,
                 }
                 .velocity(z)
             }
             other => other,
         },
+        _ => pure.velocity_over(known, z),
     };
     let (gamma, g) = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, z);
-    let base = field.base.velocity(z)?;
     let n = if g.norm() > 1e-12 {
         g / g.norm()
     } else {

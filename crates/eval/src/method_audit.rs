@@ -37,24 +37,36 @@ pub struct MethodField<'a, 'b> {
 
 impl VectorField<2> for MethodField<'_, '_> {
     fn velocity(&self, z: &Vector<2>) -> Result<Vector<2>, FieldError> {
+        self.velocity_over(self.field.base, z)
+    }
+}
+
+impl MethodField<'_, '_> {
+    /// The method's velocity at `z` over `base` in place of the scenario's skill (the same
+    /// skill with its velocity at `z` already known, [`fields::KnownAt`]).
+    pub(crate) fn velocity_over<B: VectorField<2> + Copy>(
+        &self,
+        base: B,
+        z: &Vector<2>,
+    ) -> Result<Vector<2>, FieldError> {
         let f = self.field;
         match self.method {
             Method::Sdc | Method::Sddc => f.velocity(z),
             // One obstacle: the modulation matrix; several: the weighted product of theirs
             // (the union's minimum would hand the modulation a kinked distance).
             Method::Mm => match f.flow.distance.0.parts() {
-                [_] => ModulationMatrix::new(f.base, &f.flow.distance).velocity(z),
+                [_] => ModulationMatrix::new(base, &f.flow.distance).velocity(z),
                 parts => {
-                    MultiModulation::new(f.base, parts.iter().map(PointRobot).collect()).velocity(z)
+                    MultiModulation::new(base, parts.iter().map(PointRobot).collect()).velocity(z)
                 }
             },
             Method::Arpf => Arpf {
                 t_safe: self.t_safe,
-                ..Arpf::new(f.base, &f.flow.distance)
+                ..Arpf::new(base, &f.flow.distance)
             }
             .velocity(z),
             Method::Dt => NaturalGradientDt {
-                base: f.base,
+                base,
                 flow: f.flow.by_ref(),
             }
             .velocity(z),

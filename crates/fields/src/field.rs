@@ -258,6 +258,57 @@ impl<const D: usize, T: VectorField<D> + ?Sized> VectorField<D> for &T {
     }
 }
 
+/// A field whose velocity at one point is already known: `velocity(at)` returns `value` without
+/// evaluating `field`; everywhere else, and for the Jacobian, it is `field`. A controller that
+/// needs the skill at the state twice in one step (for its own output and inside a method that
+/// takes the skill as a field) evaluates it once. `value` must be `field.velocity(at)`; the
+/// match is exact (bit for bit), so no other point is served from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KnownAt<const D: usize, F> {
+    /// The field.
+    pub field: F,
+    /// The point whose velocity is known.
+    pub at: Vector<D>,
+    /// `field.velocity(at)`.
+    pub value: Vector<D>,
+}
+
+impl<const D: usize, F: VectorField<D>> KnownAt<D, F> {
+    /// Evaluates `field` at `at` once and remembers it.
+    pub fn new(field: F, at: Vector<D>) -> Result<Self, FieldError> {
+        let value = field.velocity(&at)?;
+        Ok(Self { field, at, value })
+    }
+}
+
+impl<const D: usize, F> KnownAt<D, F> {
+    fn is_at(&self, x: &Vector<D>) -> bool {
+        x.iter()
+            .zip(self.at.iter())
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
+impl<const D: usize, F: VectorField<D>> VectorField<D> for KnownAt<D, F> {
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        if self.is_at(x) {
+            Ok(self.value)
+        } else {
+            self.field.velocity(x)
+        }
+    }
+    fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
+        self.field.jacobian(x)
+    }
+    fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        if self.is_at(x) {
+            Ok((self.value, self.field.jacobian(x)?))
+        } else {
+            self.field.velocity_and_jacobian(x)
+        }
+    }
+}
+
 /// A vector field that claims to be contractive: it has a single attractor and, in the metric
 /// it names, the symmetric part of its Jacobian is negative definite.
 ///

@@ -34,7 +34,8 @@ mod trajectory;
 pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
 pub use field::{
     ConfigDistanceField, ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian,
-    Matrix, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, Vector, VectorField,
+    KnownAt, Matrix, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, Vector,
+    VectorField,
 };
 pub use linear::LinearSystem;
 pub use ode::{
