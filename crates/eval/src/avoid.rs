@@ -726,7 +726,8 @@ impl SkillRollouts {
 }
 
 /// [`run`], taking the skill's own rollouts from `skill_rollouts` where they were made with
-/// this scenario's horizon and stop rule (else they are integrated here, as `run` does).
+/// this scenario's horizon and stop rule and start at its demonstrations' starts (else they are
+/// integrated here, as `run` does). They must come from the same skill.
 pub fn run_with(
     shape: &Shape,
     skill: &Ncds<2>,
@@ -744,9 +745,8 @@ pub fn run_with(
     let truth = place(&truth_canonical, config, &frame);
     let controller = scenario_controller(shape, field, config, &frame);
     let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
-    let shared = skill_rollouts
-        .filter(|r| (r.max_steps, r.stop, r.near) == (max_steps, stop, near))
-        .filter(|r| r.paths.len() == shape.demos.len());
+    let shared =
+        skill_rollouts.filter(|r| (r.max_steps, r.stop, r.near) == (max_steps, stop, near));
     // The equilibrium of the modulated field (scene frame; the goal is the origin).
     // Where the inverse's iteration does not converge (a fitted field's gradient can be rough
     // far from its box) the goal stands in, and the report says so.
@@ -806,7 +806,11 @@ pub fn run_with(
         };
         // Base rollout.
         let own;
-        let alone = match shared.and_then(|r| r.path(i)) {
+        // Shared rollouts serve a demonstration only if they start where it does.
+        let alone = match shared
+            .and_then(|r| r.path(i))
+            .filter(|p| p.first().is_some_and(|(z, _)| *z == z0))
+        {
             Some(p) => p,
             None => {
                 own = skill_alone(&in_scene, z0, shape.dt, max_steps, stop, near)

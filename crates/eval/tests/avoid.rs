@@ -532,4 +532,24 @@ fn shared_skill_rollouts_give_the_same_scenario_and_are_ignored_when_they_do_not
     assert!(shared_short.path(0).unwrap().len() < shared.path(0).unwrap().len());
     let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared_short)).unwrap();
     assert_eq!(other.pairs, alone.pairs);
+    // Rollouts with the same horizon and stop rule from other starts (the demonstrations
+    // shifted sideways: same extent, speed and length) do not fit either.
+    let mut shifted = shape.clone();
+    for d in &mut shifted.demos {
+        let moved: Vec<_> = (0..d.trajectory.states().len())
+            .map(|k| d.trajectory.states().vector::<2>(k).unwrap() + Vector2::new(0.0, 0.5))
+            .collect();
+        d.trajectory = fields::Trajectory::new(
+            d.trajectory.times().to_vec(),
+            fields::Samples::from_vectors(&moved).unwrap(),
+        )
+        .unwrap();
+    }
+    let elsewhere = avoid::SkillRollouts::new(&shifted, &skill, &c).unwrap();
+    assert_ne!(
+        elsewhere.path(0).unwrap()[0].0,
+        shared.path(0).unwrap()[0].0
+    );
+    let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&elsewhere)).unwrap();
+    assert_eq!(other.pairs, alone.pairs);
 }

@@ -83,7 +83,12 @@ fn check_jacobian<const D: usize>(w: &NcdsWeights, seed: u64) {
     for p in pts.chunks(D) {
         let q = Vector::<D>::from_column_slice(p);
         let (v, j) = m.velocity_and_jacobian_normalised(&q);
-        assert_eq!(j, m.jacobian_normalised(&q));
+        // The physical-unit wrapper against the separate velocity and Jacobian.
+        let x = m.denormalise(&q);
+        let (v_phys, j_phys) = VectorField::velocity_and_jacobian(&m, &x).unwrap();
+        let v_sep = m.velocity(&x).unwrap();
+        assert!((v_phys - v_sep).amax() <= 1e-13 * (1.0 + v_sep.amax()));
+        assert_eq!(j_phys, m.jacobian(&x).unwrap());
         let v_ref = m.velocity_normalised(&q);
         assert!(
             (v - v_ref).amax() <= 1e-13 * (1.0 + v_ref.amax()),
