@@ -23,9 +23,9 @@
 
 mod error;
 mod fast;
+mod fused;
 mod model;
 mod quadrature;
-mod tanh_op;
 mod train;
 
 pub use error::NcdsError;

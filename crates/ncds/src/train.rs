@@ -11,13 +11,15 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::NcdsError;
+use crate::fused::{Architecture, FusedLoss};
 use crate::model::{Layer, NcdsWeights, Normalisation};
 use crate::quadrature::gauss_legendre_unit;
 
 /// Changes whenever the trainer's arithmetic changes (not its settings, which
 /// [`TrainConfig`] carries): caches of trained models include it in their key, so a model is
-/// never reused across trainers that would not reproduce it. 2: the fused f32 bias-tanh.
-pub const TRAINER_REVISION: u32 = 2;
+/// never reused across trainers that would not reproduce it. 2: the fused f32 bias-tanh;
+/// 3: the whole loss and its gradient as one operation (`fused`).
+pub const TRAINER_REVISION: u32 = 3;
 
 /// Training settings (defaults: the paper's, see `docs/decisions/` for the choices it leaves open).
 #[derive(Debug, Clone, PartialEq)]
@@ -222,13 +224,12 @@ struct Graph {
     nodes: Tensor,
     node_weights: Tensor,
     eps_floor: f64,
-    dim: usize,
     k: usize,
 }
 
 impl Graph {
     fn eps(&self, p: &Params) -> candle_core::Result<Tensor> {
-        softplus(p.eps_raw.as_tensor())?.affine(1.0, self.eps_floor)
+        eps_of(p.eps_raw.as_tensor(), self.eps_floor)
     }
 
     /// `f(x)` for a batch `x` of shape `(B, D)`.
@@ -241,12 +242,10 @@ impl Graph {
         let mut h = c;
         let last = p.weights.len() - 1;
         for (l, (w, bias)) in p.weights.iter().zip(&p.biases).enumerate() {
-            let z = h.matmul(&w.as_tensor().t()?)?;
-            h = if l < last {
-                z.apply_op2(bias.as_tensor(), crate::tanh_op::BiasTanh)?
-            } else {
-                z.broadcast_add(bias.as_tensor())?
-            };
+            let z = h
+                .matmul(&w.as_tensor().t()?)?
+                .broadcast_add(bias.as_tensor())?;
+            h = if l < last { z.tanh()? } else { z };
         }
         let g = h.reshape((b, self.k, d, d))?;
         let q = x.reshape((b, 1, 1, d))?;
@@ -255,22 +254,24 @@ impl Graph {
         let s = s.broadcast_mul(&self.node_weights)?.sum(1)?;
         (s + x.broadcast_mul(&self.eps(p)?)?)?.neg()
     }
-
-    fn eps_loss(&self, p: &Params) -> candle_core::Result<Tensor> {
-        let eps = self.eps(p)?;
-        if self.dim < 2 {
-            return eps.zeros_like()?.sum_all();
-        }
-        let first = eps.narrow(0, 0, 1)?;
-        eps.narrow(0, 1, self.dim - 1)?
-            .broadcast_sub(&first)?
-            .sqr()?
-            .sum_all()
-    }
 }
 
-fn mse(f: &Tensor, target: &Tensor) -> candle_core::Result<Tensor> {
-    (f - target)?.sqr()?.sum(1)?.mean(0)
+/// `ε = softplus(ε_raw) + floor`.
+pub(crate) fn eps_of(eps_raw: &Tensor, floor: f64) -> candle_core::Result<Tensor> {
+    softplus(eps_raw)?.affine(1.0, floor)
+}
+
+/// `L_ε = Σ_{i>0} (ε_i − ε_0)²`.
+fn eps_loss(eps: &Tensor) -> candle_core::Result<Tensor> {
+    let dim = eps.dims1()?;
+    if dim < 2 {
+        return eps.zeros_like()?.sum_all();
+    }
+    let first = eps.narrow(0, 0, 1)?;
+    eps.narrow(0, 1, dim - 1)?
+        .broadcast_sub(&first)?
+        .sqr()?
+        .sum_all()
 }
 
 /// Trains an NCDS on demonstrations. `progress` is called after every epoch with the epoch
@@ -310,36 +311,28 @@ pub fn train(
     let tensor = |v: &[f64], shape: &[usize]| -> candle_core::Result<Tensor> {
         Tensor::from_slice(v, shape, &dev)?.to_dtype(dtype)
     };
-    let params = Params {
-        weights: init
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&tensor(&l.weight, &[l.rows, l.cols])?))
-            .collect::<candle_core::Result<_>>()?,
-        biases: init
-            .layers
-            .iter()
-            .map(|l| Var::from_tensor(&tensor(&l.bias, &[l.rows])?))
-            .collect::<candle_core::Result<_>>()?,
-        eps_raw: Var::from_tensor(&tensor(&init.eps_raw, &[dim])?)?,
-    };
-    let k = config.quadrature_nodes;
+    // Every layer's weight and bias in one flat vector: the fused loss's `θ`.
+    let flat: Vec<f64> = init
+        .layers
+        .iter()
+        .flat_map(|l| l.weight.iter().chain(&l.bias).copied())
+        .collect();
+    let theta = Var::from_tensor(&tensor(&flat, &[flat.len()])?)?;
+    let eps_raw = Var::from_tensor(&tensor(&init.eps_raw, &[dim])?)?;
     let (t, w) = gauss_legendre_unit(
-        std::num::NonZeroUsize::new(k)
+        std::num::NonZeroUsize::new(config.quadrature_nodes)
             .ok_or_else(|| NcdsError::InvalidConfig("no quadrature nodes".into()))?,
     );
-    let graph = Graph {
-        nodes: tensor(&t, &[1, k, 1])?,
-        node_weights: tensor(&w, &[1, k, 1])?,
-        eps_floor: config.eps_floor,
+    let mut sizes = vec![dim];
+    sizes.extend(init.layers.iter().map(|l| l.rows));
+    let arch = Architecture {
         dim,
-        k,
+        sizes,
+        nodes: t,
+        node_weights: w,
     };
-    let mut vars: Vec<Var> = params.weights.clone();
-    vars.extend(params.biases.iter().cloned());
-    vars.push(params.eps_raw.clone());
     let mut opt = AdamW::new(
-        vars,
+        vec![theta.clone(), eps_raw.clone()],
         ParamsAdamW {
             lr: config.learning_rate,
             weight_decay: 0.0,
@@ -354,51 +347,44 @@ pub fn train(
         final_components: [0.0; 3],
         samples: n,
     };
-    let (mut xb, mut vb, mut xnb, mut vnb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut clean, mut noisy) = (Vec::new(), Vec::new());
     for epoch in 0..config.epochs {
         let decays = (epoch / config.decay_every) as i32;
         opt.set_learning_rate(config.learning_rate * config.decay_factor.powi(decays));
         order.shuffle(&mut rng);
         let mut sums = [0.0; 4];
         for (batch, chunk) in order.chunks(config.batch_size).enumerate() {
-            xb.clear();
-            vb.clear();
-            xnb.clear();
-            vnb.clear();
+            // Rows of the fused loss's batch: state, target velocity, group (0 clean, 1 noisy).
+            clean.clear();
+            noisy.clear();
             for &i in chunk {
                 let x = &data.states[i * dim..(i + 1) * dim];
                 let v = &data.velocities[i * dim..(i + 1) * dim];
                 let d = &data.directions[i * dim..(i + 1) * dim];
-                xb.extend_from_slice(x);
-                vb.extend_from_slice(v);
+                clean.extend_from_slice(x);
+                clean.extend_from_slice(v);
+                clean.push(0.0);
                 // Noise orthogonal to the direction of motion: z − (z·d) d.
                 let z: Vec<f64> = (0..dim).map(|_| StandardNormal.sample(&mut rng)).collect();
                 let zd: f64 = z.iter().zip(d).map(|(a, b)| a * b).sum();
-                for c in 0..dim {
-                    let noise = config.noise_std * (z[c] - zd * d[c]);
-                    xnb.push(x[c] + noise);
-                    // x_{t+1} − x̃_t = (x_{t+1} − x_t) − noise, per unit of normalised time.
-                    vnb.push(v[c] - noise / data.steps[i]);
-                }
+                let noise: Vec<f64> = (0..dim)
+                    .map(|c| config.noise_std * (z[c] - zd * d[c]))
+                    .collect();
+                noisy.extend(x.iter().zip(&noise).map(|(x, e)| x + e));
+                // x_{t+1} − x̃_t = (x_{t+1} − x_t) − noise, per unit of normalised time.
+                noisy.extend(v.iter().zip(&noise).map(|(v, e)| v - e / data.steps[i]));
+                noisy.push(1.0);
             }
-            let m = chunk.len();
-            let (l_jac, l_noise) = if config.beta_noise > 0.0 {
-                // Clean and noisy states through the network in one pass: half the
-                // operations (each of which costs candle a fixed overhead) at twice the size.
-                xb.extend_from_slice(&xnb);
-                vb.extend_from_slice(&vnb);
-                let x = tensor(&xb, &[2 * m, dim])?;
-                let v = tensor(&vb, &[2 * m, dim])?;
-                let err = (graph.forward(&params, &x)? - v)?.sqr()?.sum(1)?;
-                (err.narrow(0, 0, m)?.mean(0)?, err.narrow(0, m, m)?.mean(0)?)
-            } else {
-                let x = tensor(&xb, &[m, dim])?;
-                let v = tensor(&vb, &[m, dim])?;
-                let l_jac = mse(&graph.forward(&params, &x)?, &v)?;
-                let zero = l_jac.zeros_like()?;
-                (l_jac, zero)
-            };
-            let l_eps = graph.eps_loss(&params)?;
+            if config.beta_noise > 0.0 {
+                clean.extend_from_slice(&noisy);
+            }
+            let rows = clean.len() / (2 * dim + 1);
+            let batch_t = tensor(&clean, &[rows, 2 * dim + 1])?;
+            let eps = eps_of(eps_raw.as_tensor(), config.eps_floor)?;
+            let losses =
+                batch_t.apply_op3(theta.as_tensor(), &eps, FusedLoss::new(arch.clone(), 2))?;
+            let (l_jac, l_noise) = (losses.get(0)?, losses.get(1)?);
+            let l_eps = eps_loss(&eps)?;
             let total = ((&l_jac + l_noise.affine(config.beta_noise, 0.0)?)?
                 + l_eps.affine(config.beta_eps, 0.0)?)?;
             let value = total.to_dtype(DType::F64)?.to_scalar::<f64>()?;
@@ -406,7 +392,7 @@ pub fn train(
                 return Err(NcdsError::NonFiniteLoss { epoch, batch });
             }
             opt.backward_step(&total)?;
-            let weight = m as f64 / n as f64;
+            let weight = chunk.len() as f64 / n as f64;
             for (s, t) in sums.iter_mut().zip([&total, &l_jac, &l_noise, &l_eps]) {
                 *s += weight * t.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             }
@@ -421,22 +407,26 @@ pub fn train(
             .flatten_all()?
             .to_vec1::<f64>()
     };
+    let trained = export(&theta)?;
+    let mut at = 0;
     let layers = init
         .layers
         .iter()
-        .zip(params.weights.iter().zip(&params.biases))
-        .map(|(l, (w, b))| {
-            Ok(Layer {
+        .map(|l| {
+            let (w, b) = (l.rows * l.cols, l.rows);
+            let layer = Layer {
                 rows: l.rows,
                 cols: l.cols,
-                weight: export(w)?,
-                bias: export(b)?,
-            })
+                weight: trained[at..at + w].to_vec(),
+                bias: trained[at + w..at + w + b].to_vec(),
+            };
+            at += w + b;
+            layer
         })
-        .collect::<candle_core::Result<Vec<_>>>()?;
+        .collect();
     let weights = NcdsWeights {
         layers,
-        eps_raw: export(&params.eps_raw)?,
+        eps_raw: export(&eps_raw)?,
         ..init
     };
     weights.validate()?;
@@ -477,7 +467,6 @@ pub fn reference_forward(
         nodes: Tensor::from_slice(&t, (1, k, 1), &dev)?,
         node_weights: Tensor::from_slice(&w, (1, k, 1), &dev)?,
         eps_floor: weights.eps_floor,
-        dim,
         k,
     };
     let x = var(points, &[m, dim])?;
@@ -488,4 +477,82 @@ pub fn reference_forward(
         .get(x.as_tensor())
         .ok_or_else(|| NcdsError::Backend("no gradient for the input".into()))?;
     Ok((f.flatten_all()?.to_vec1()?, gx.flatten_all()?.to_vec1()?))
+}
+
+/// Candle's composed operations for what [`crate::fused::FusedLoss`] computes in one: each
+/// group's mean squared velocity error over `batch` (rows of state, target velocity, group),
+/// and the gradients of `Σ_g cotangent_g · loss_g` with respect to the flat `θ` (layer by
+/// layer, weight then bias) and to the raw `ε`. f64 throughout.
+#[cfg(test)]
+pub(crate) fn reference_group_losses(
+    weights: &NcdsWeights,
+    batch: &[f64],
+    cotangent: &[f64],
+) -> candle_core::Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let dev = Device::Cpu;
+    let dim = weights.dim;
+    let cols = 2 * dim + 1;
+    let rows = batch.len() / cols;
+    let var = |v: &[f64], shape: &[usize]| Var::from_tensor(&Tensor::from_slice(v, shape, &dev)?);
+    let params = Params {
+        weights: weights
+            .layers
+            .iter()
+            .map(|l| var(&l.weight, &[l.rows, l.cols]))
+            .collect::<candle_core::Result<_>>()?,
+        biases: weights
+            .layers
+            .iter()
+            .map(|l| var(&l.bias, &[l.rows]))
+            .collect::<candle_core::Result<_>>()?,
+        eps_raw: var(&weights.eps_raw, &[dim])?,
+    };
+    let k = weights.quadrature_nodes;
+    let (t, w) = gauss_legendre_unit(std::num::NonZeroUsize::new(k).expect("nodes"));
+    let graph = Graph {
+        nodes: Tensor::from_slice(&t, (1, k, 1), &dev)?,
+        node_weights: Tensor::from_slice(&w, (1, k, 1), &dev)?,
+        eps_floor: weights.eps_floor,
+        k,
+    };
+    let all = Tensor::from_slice(batch, (rows, cols), &dev)?;
+    let x = all.narrow(1, 0, dim)?.contiguous()?;
+    let v = all.narrow(1, dim, dim)?;
+    let err = (graph.forward(&params, &x)? - v)?.sqr()?.sum(1)?;
+    let mut losses = Vec::new();
+    let mut total = err.zeros_like()?.sum_all()?;
+    for (g, &c) in cotangent.iter().enumerate() {
+        let members = batch
+            .chunks_exact(cols)
+            .filter(|r| r[2 * dim] == g as f64)
+            .count()
+            .max(1);
+        let mask: Vec<f64> = batch
+            .chunks_exact(cols)
+            .map(|r| {
+                if r[2 * dim] == g as f64 {
+                    1.0 / members as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let lg = (&err * Tensor::from_vec(mask, rows, &dev)?)?.sum_all()?;
+        losses.push(lg.to_scalar::<f64>()?);
+        total = (total + lg.affine(c, 0.0)?)?;
+    }
+    let grads = total.backward()?;
+    let get = |v: &Var| -> candle_core::Result<Vec<f64>> {
+        grads
+            .get(v.as_tensor())
+            .ok_or_else(|| candle_core::Error::Msg("no gradient".into()))?
+            .flatten_all()?
+            .to_vec1()
+    };
+    let mut theta = Vec::new();
+    for (w, b) in params.weights.iter().zip(&params.biases) {
+        theta.extend(get(w)?);
+        theta.extend(get(b)?);
+    }
+    Ok((losses, theta, get(&params.eps_raw)?))
 }
