@@ -101,8 +101,9 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     let shape = data.load(&a.shape)?;
     let mut cells = Vec::new();
     let mut states = 0;
+    let mut costs = Vec::new();
     if wants("III") || wants("IV") {
-        states = lasa_cells(
+        (states, costs) = lasa_cells(
             &shape,
             &a,
             &kinds,
@@ -118,6 +119,9 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     }
     let mut md = page(&cells, &a, passes, rounds, states);
     md.push_str(&targets(&cells));
+    if !costs.is_empty() {
+        md.push_str(&cost_model(&cells, &costs, timing::fma_peak_gflops()));
+    }
     if !notes.is_empty() {
         md.push_str(
             "\nNearest point first against the exact search (the same configurations):\n\n",
@@ -153,8 +157,18 @@ fn in_rounds(
     Ok(())
 }
 
+/// A row of the cost model: where its time is (table, row, column of a cell) and its counted
+/// arithmetic, exact or (`at_least`) a lower bound.
+struct CostRow {
+    label: String,
+    cell: (&'static str, String, String),
+    flops: fields::FlopCount,
+    at_least: bool,
+}
+
 /// Tables III and IV on `shape` (skill, fields and states prepared once, then measured in
-/// rounds); returns how many states the cells are timed on.
+/// rounds), with the cost model's own cells when Table III runs; returns how many states the
+/// cells are timed on and the cost model's rows.
 fn lasa_cells(
     shape: &eval::lasa::Shape,
     a: &TimingArgs,
@@ -163,7 +177,7 @@ fn lasa_cells(
     iii: bool,
     iv: bool,
     cells: &mut Vec<TimingCell>,
-) -> Result<usize> {
+) -> Result<(usize, Vec<CostRow>)> {
     let (skill, _, _) = crate::avoid::trained_skill(shape, a.epochs, &a.cache)?;
     let mut learned = Vec::new();
     for &k in kinds {
@@ -192,7 +206,30 @@ fn lasa_cells(
         FlowSolver::Euler { steps: 10 },
         FlowSolver::Rk4 { steps: 10 },
     ];
-    let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1)
+    let mlp = learned
+        .iter()
+        .find(|(k, _)| *k == SdfKind::Mlp)
+        .map(|(_, f)| f);
+    let cost_paths: Vec<(&str, timing::CostPath)> = [
+        ("NCDS velocity", timing::CostPath::NcdsVelocity),
+        (
+            "NCDS velocity and Jacobian",
+            timing::CostPath::NcdsVelocityJacobian,
+        ),
+    ]
+    .into_iter()
+    .chain(mlp.into_iter().flat_map(|_| {
+        [
+            ("MLP SDF: value, gradient", timing::CostPath::SdfGradient),
+            (
+                "MLP SDF: value, gradient, Hessian",
+                timing::CostPath::SdfHessian,
+            ),
+        ]
+    }))
+    .filter(|_| iii)
+    .collect();
+    let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1 + cost_paths.len())
         + usize::from(iv) * 2 * solvers.len() * learned.len();
     let bar = crate::avoid::bar((rounds * per_round) as u64, "cells".into(), "cells");
     let cell = |field: &eval::avoid::CanonicalSdf,
@@ -236,10 +273,160 @@ fn lasa_cells(
             let paper = Some(timing::PAPER_NCDS_MS);
             round.push(TimingCell::new("III", "NCDS alone", "—", us, paper));
         }
+        for &(row, path) in &cost_paths {
+            let field = mlp
+                .or(learned.first().map(|(_, f)| f))
+                .context("no field")?;
+            bar.inc(1);
+            let us = timing::cost_path_us(shape, &skill, field, &states, path, passes)
+                .with_context(|| format!("cost model: {row}"))?;
+            round.push(TimingCell::new("cost", row, "µs", us, None));
+        }
         Ok(round)
     })?;
     bar.finish_and_clear();
-    Ok(states.len())
+    let mut costs = Vec::new();
+    let own = |row: &str| ("cost", row.to_string(), "µs".to_string());
+    if iii {
+        costs.push(CostRow {
+            label: "NCDS velocity (D = 2, 2 × 100, 8 nodes)".into(),
+            cell: own("NCDS velocity"),
+            flops: skill.flops_velocity(),
+            at_least: false,
+        });
+        costs.push(CostRow {
+            label: "NCDS velocity and Jacobian".into(),
+            cell: own("NCDS velocity and Jacobian"),
+            flops: skill.flops_velocity_and_jacobian(),
+            at_least: false,
+        });
+    }
+    if let Some(field) = mlp {
+        let (plain, hess) = (
+            timing::sdf_flops(field, false).context("MLP count")?,
+            timing::sdf_flops(field, true).context("MLP count")?,
+        );
+        if iii {
+            costs.push(CostRow {
+                label: "MLP SDF: value, gradient".into(),
+                cell: own("MLP SDF: value, gradient"),
+                flops: plain,
+                at_least: false,
+            });
+            costs.push(CostRow {
+                label: "MLP SDF: value, gradient, Hessian (one jet)".into(),
+                cell: own("MLP SDF: value, gradient, Hessian"),
+                flops: hess,
+                at_least: false,
+            });
+        }
+        if iv {
+            for (solver, jets) in [("Convex", 1), ("Euler-10", 10), ("RK4-10", 40)] {
+                costs.push(CostRow {
+                    label: format!(
+                        "MLP flow ψ, J_ψ, {solver} ({jets} jet{})",
+                        if jets == 1 { "" } else { "s" }
+                    ),
+                    cell: ("IV", format!("flow, {solver}"), "MLP".into()),
+                    flops: hess * jets,
+                    at_least: true,
+                });
+            }
+        }
+    }
+    Ok((states.len(), costs))
+}
+
+/// The measured rate (GFLOP/s) of a cost row.
+fn jet_rate(row: &CostRow, cells: &[TimingCell]) -> Option<f64> {
+    let (t, r, c) = &row.cell;
+    cells
+        .iter()
+        .find(|x| x.table == *t && x.row == *r && x.column == *c)
+        .map(|x| row.flops.gflops_at(x.ours_us))
+}
+
+/// The cost model: every row's counted arithmetic against its measured time, the rate that
+/// makes and its share of one core's peak (measured for this build's AVX2 FMA; AVX-512 taken
+/// as twice that), and what bounds the MLP flow with RK4.
+fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
+    let find = |(t, r, c): &(&str, String, String)| {
+        cells
+            .iter()
+            .find(|x| x.table == *t && x.row == *r && x.column == *c)
+            .map(|x| x.ours_us)
+    };
+    let mut out = format!(
+        "\n### Cost model (issue 9)\n\n\
+         Arithmetic per call counted from each path's loops (`fields::FlopCount`: add, multiply, \
+         divide 1, multiply-add 2; library calls such as softplus's `exp` and `ln_1p` apart), \
+         against the measured time. One core's f64 peak measured on this build's vector width \
+         (12 chains of AVX2 multiply-adds, `eval::timing::fma_peak_gflops`): **{peak:.1} GFLOP/s**; \
+         AVX-512 would double it (≈ {:.0} GFLOP/s), but the hand-written kernels are compiled \
+         for x86-64-v3 (`.cargo/config.toml`), where multiversioned AVX-512 clones measured \
+         slower (`docs/benchmarks/ncds-lasa.md`). Flow rows count the jets alone (≥).\n\n\
+         | path | FLOP per call | library calls | µs | GFLOP/s | of the AVX2 peak |\n\
+         |---|---|---|---|---|---|\n",
+        2.0 * peak
+    );
+    for r in rows {
+        let Some(us) = find(&r.cell) else { continue };
+        let ge = if r.at_least { "≥ " } else { "" };
+        let rate = r.flops.gflops_at(us);
+        out.push_str(&format!(
+            "| {} | {ge}{} | {ge}{} | {us:.2} | {ge}{rate:.1} | {ge}{:.0} % |\n",
+            r.label,
+            r.flops.arithmetic,
+            r.flops.library_calls,
+            100.0 * rate / peak
+        ));
+    }
+    // The RK4 target: the lean step's ratio to Convex cannot fall below what the skill and
+    // 40 jets at the peak take against the Convex step as measured.
+    let skill = find(&("III", "NCDS alone".into(), "—".into()));
+    let jet = rows
+        .iter()
+        .find(|r| r.label.starts_with("MLP SDF: value, gradient, Hessian"));
+    let convex = find(&("IV", "SDC step (lean), Convex".into(), "MLP".into()));
+    if let (Some(skill), Some(jet), Some(convex)) = (skill, jet, convex) {
+        let flops = jet.flops.arithmetic as f64;
+        let at_peak = |p: f64| flops / (p * 1e3);
+        let (bound2, bound512) = (
+            skill + 40.0 * at_peak(peak),
+            skill + 40.0 * at_peak(2.0 * peak),
+        );
+        let target = 5.0 * convex;
+        let needed_us = (target - skill) / 40.0;
+        let verdict = if bound2 > target {
+            format!(
+                "so **no AVX2 code can meet it**, at any efficiency. With AVX-512 the bound is \
+                 {bound512:.0} µs: meeting the target would need every jet within {needed_us:.2} µs, \
+                 {:.0} GFLOP/s, {:.0} % of the AVX-512 peak sustained over the whole network \
+                 (the kernels reach {:.0} % of the AVX2 peak today)",
+                flops / (needed_us * 1e3),
+                100.0 * flops / (needed_us * 1e3) / (2.0 * peak),
+                100.0 * jet_rate(jet, cells).unwrap_or(0.0) / peak,
+            )
+        } else {
+            format!(
+                "within reach in principle: it needs every jet within {needed_us:.2} µs, \
+                 {:.0} % of the AVX2 peak",
+                100.0 * flops / (needed_us * 1e3) / peak
+            )
+        };
+        out.push_str(&format!(
+            "\n**MLP with RK4-10 against ≤ 5 × Convex**: RK4 with 10 steps evaluates the \
+             network's jet (value, gradient, Hessian: {} FLOP) at least 40 times, Convex once. \
+             At the AVX2 peak a jet takes {:.2} µs, so the lean RK4-10 step takes at least \
+             {skill:.1} µs (the skill alone, measured) + 40 × {:.2} µs = {bound2:.0} µs, against \
+             the target 5 × {convex:.1} = {target:.0} µs: {verdict}. For the exact field and the \
+             Bernstein fit the jet is cheap against the skill and the target holds.\n",
+            jet.flops.arithmetic,
+            at_peak(peak),
+            at_peak(peak),
+        ));
+    }
+    out
 }
 
 /// Table VI and Fig. 13: the Panda's lean SDC step against scene clouds, every point (the
@@ -417,7 +604,13 @@ fn page(
             format!(" --fields {}", a.fields.join(","))
         },
         cpu_model(),
-        timing::markdown(cells)
+        timing::markdown(
+            &cells
+                .iter()
+                .filter(|c| c.table != "cost")
+                .cloned()
+                .collect::<Vec<_>>()
+        )
     )
 }
 

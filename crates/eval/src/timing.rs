@@ -466,3 +466,90 @@ impl<'a> RobotScene<'a> {
         })
     }
 }
+
+/// Rows of the cost model's hot paths that [`cost_path_us`] times on their own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CostPath {
+    /// [`Ncds::velocity_normalised`].
+    NcdsVelocity,
+    /// [`Ncds::velocity_and_jacobian_normalised`].
+    NcdsVelocityJacobian,
+    /// The learned field's value and gradient.
+    SdfGradient,
+    /// The learned field's value, gradient and Hessian (what the flow's sensitivity needs).
+    SdfHessian,
+}
+
+/// The median time (µs) of one call of `path` over `states` (scene frame; the skill's paths
+/// run on them mapped to its normalised units, as inside a step).
+pub fn cost_path_us(
+    shape: &Shape,
+    skill: &Ncds<2>,
+    learned: &CanonicalSdf,
+    states: &[Vector<2>],
+    path: CostPath,
+    passes: usize,
+) -> Result<f64> {
+    use fields::{DistanceField, DistanceFieldHessian};
+    use std::hint::black_box;
+    let ext = crate::skill::extent(shape);
+    let goal = fields::ContractiveSystem::attractor(skill);
+    let frame = avoid::SceneFrame::new(&goal, &ext);
+    let normalised: Vec<Vector<2>> = states
+        .iter()
+        .map(|z| skill.normalise(&frame.to_data(z)))
+        .collect();
+    match path {
+        CostPath::NcdsVelocity => median_pass_us(&normalised, passes, |q| {
+            black_box(skill.velocity_normalised(black_box(q)));
+        }),
+        CostPath::NcdsVelocityJacobian => median_pass_us(&normalised, passes, |q| {
+            black_box(skill.velocity_and_jacobian_normalised(black_box(q)));
+        }),
+        CostPath::SdfGradient => median_pass_us(states, passes, |z| {
+            black_box(learned.distance_and_gradient(black_box(z)));
+        }),
+        CostPath::SdfHessian => median_pass_us(states, passes, |z| {
+            black_box(learned.distance_gradient_hessian(black_box(z)));
+        }),
+    }
+}
+
+/// The counted arithmetic of one call of the learned field (value, gradient and, with
+/// `hessian`, the Hessian), where a count exists (the network fields).
+pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCount> {
+    match learned {
+        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(m.flops(hessian)),
+        _ => None,
+    }
+}
+
+/// The f64 multiply-add rate (GFLOP/s) one core reaches on this build's vector width:
+/// 12 independent chains of 4-wide fused multiply-adds (enough to cover the FMA latency on
+/// two ports), the best of 5 runs of 2·10⁷ operations. The ceiling the hand-written
+/// kernels (compiled for x86-64-v3: AVX2 and FMA) can reach on this machine.
+pub fn fma_peak_gflops() -> f64 {
+    const CHAINS: usize = 12;
+    const WIDTH: usize = 4;
+    let (a, b) = (
+        std::hint::black_box(0.999_999_9f64),
+        std::hint::black_box(1e-9f64),
+    );
+    let iters = 10_000_000 / (CHAINS * WIDTH) * 2;
+    (0..5)
+        .map(|_| {
+            let mut acc = [[1.0f64; WIDTH]; CHAINS];
+            let start = Instant::now();
+            for _ in 0..iters {
+                for chain in acc.iter_mut() {
+                    for v in chain.iter_mut() {
+                        *v = v.mul_add(a, b);
+                    }
+                }
+            }
+            let seconds = start.elapsed().as_secs_f64();
+            std::hint::black_box(&acc);
+            (iters * CHAINS * WIDTH * 2) as f64 / seconds / 1e9
+        })
+        .fold(0.0, f64::max)
+}

@@ -22,6 +22,7 @@
 //! assert!(rollout.stats.converged);
 //! ```
 
+mod cost;
 mod error;
 pub mod fd;
 mod field;
@@ -31,6 +32,7 @@ mod primitives2d;
 mod primitives3d;
 mod trajectory;
 
+pub use cost::FlopCount;
 pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
 pub use field::{
     ConfigDistanceField, ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian,

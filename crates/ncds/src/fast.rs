@@ -34,6 +34,11 @@ fn exp_non_positive(y: f64) -> f64 {
     p * f64::from_bits(n_bits.wrapping_add(1023) << 52)
 }
 
+/// Arithmetic of one [`tanh`] by the convention of [`fields::FlopCount`]: `e^y` takes 32
+/// (`k`: 2, `n`: 1, `r`: 4, the degree-12 polynomial: 24, the scaling by `2ⁿ`: 1), then
+/// `−2|x|`, `1 − e`, `1 + e` and the division.
+pub const TANH_FLOPS: u64 = 36;
+
 /// `tanh(x)` with an absolute error below `1e-15` for every finite `x`. A NaN input gives ±1,
 /// not NaN: callers validate their inputs (the model rejects non-finite states).
 #[inline(always)]

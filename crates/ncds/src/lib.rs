@@ -29,6 +29,7 @@ mod quadrature;
 mod train;
 
 pub use error::NcdsError;
+pub use fast::TANH_FLOPS;
 pub use model::{LANES, Layer, MAX_NODES, MAX_WIDTH, Ncds, NcdsWeights, Normalisation};
 pub use quadrature::gauss_legendre_unit;
 pub use train::{

@@ -408,6 +408,61 @@ impl<const D: usize> Ncds<D> {
         -(s + self.eps.component_mul(q))
     }
 
+    /// The arithmetic of one [`Ncds::velocity_normalised`], counted from its loops
+    /// ([`fields::FlopCount`]'s convention; `tanh` as [`crate::TANH_FLOPS`]). Per block of
+    /// [`LANES`] nodes (padding lanes are computed too): the first layer's `W₀ q` once (`2D` per
+    /// row) and `t·(W₀ q) + b` and `tanh` per lane; every further layer `2 · rows · cols` per
+    /// lane, plus `tanh` per row and lane if hidden. Per node of non-zero weight:
+    /// `u = G q` (`2D²`) and `s += w Gᵀu` (`2D² + 2D`). At the end `ε ⊙ q` and the sum (`2D`).
+    pub fn flops_velocity(&self) -> fields::FlopCount {
+        self.flops(false)
+    }
+
+    /// The arithmetic of one [`Ncds::velocity_and_jacobian_normalised`], counted as in
+    /// [`Ncds::flops_velocity`]: the first layer also forms `(1 − y²) t` and the `D` tangents,
+    /// every further layer runs `1 + D` streams (the tangents' `(1 − y²)` factor: 3 per row,
+    /// lane and tangent), and per node the `2×2` products of the Jacobian's three terms.
+    pub fn flops_velocity_and_jacobian(&self) -> fields::FlopCount {
+        self.flops(true)
+    }
+
+    fn flops(&self, jacobian: bool) -> fields::FlopCount {
+        let (d, lanes) = (D as u64, LANES as u64);
+        let layers = &self.weights.layers;
+        let last = layers.len() - 1;
+        let streams = if jacobian { 1 + d } else { 1 };
+        // First layer per row: W₀ q, then per lane t·wq + b and tanh (+ (1 − y²)·t and the D
+        // tangents with the Jacobian).
+        let per_lane = 2 + crate::fast::TANH_FLOPS + if jacobian { 3 + d } else { 0 };
+        let mut block = layers[0].rows as u64 * (2 * d + lanes * per_lane);
+        for (l, layer) in layers.iter().enumerate().skip(1) {
+            let (r, c) = (layer.rows as u64, layer.cols as u64);
+            block += streams * 2 * r * c * lanes;
+            if l != last {
+                block += r * lanes * crate::fast::TANH_FLOPS;
+                if jacobian {
+                    block += d * r * lanes * 3;
+                }
+            }
+        }
+        let nodes = self
+            .lane_weights
+            .iter()
+            .flatten()
+            .filter(|&&w| w != 0.0)
+            .count() as u64;
+        // Per node: G q and w·Gᵀ(G q) accumulated; with the Jacobian also GᵀG and, per
+        // tangent j, ∂Gᵀ(Gq), ∂G q, Gᵀ(∂G q), two sums, the weight and the accumulation.
+        let mv = 2 * d * d; // a D×D matrix times a vector, multiply-accumulates
+        let tail = if jacobian {
+            mv + (mv + 2 * d) + d * mv + d * (3 * mv + 2 * d + 2 * d)
+        } else {
+            mv + mv + 2 * d
+        };
+        let end = 2 * d + if jacobian { d * d } else { 0 };
+        fields::FlopCount::arithmetic(self.lane_nodes.len() as u64 * block + nodes * tail + end)
+    }
+
     /// The exact Jacobian `∂f/∂q` of the implemented (quadrature) field in normalised units;
     /// see [`Ncds::velocity_and_jacobian_normalised`].
     pub fn jacobian_normalised(&self, q: &Vector<D>) -> Matrix<D> {

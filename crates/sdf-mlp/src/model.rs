@@ -213,6 +213,33 @@ impl<const D: usize> MlpSdf<D> {
         &self.weights
     }
 
+    /// The arithmetic of one evaluation, counted from [`MlpSdf`]'s loops by the convention of
+    /// [`fields::FlopCount`]: the input's normalisation (`2D`); per layer `2 · rows · cols`
+    /// for each stream (the value, `D` tangents and, with the Hessian, its `D(D+1)/2`
+    /// entries); per hidden unit the activation (softplus: 9 operations and two library calls,
+    /// `exp` and `ln_1p`; ReLU: none), the tangents' chain rule (`D`) and the Hessian's
+    /// (4 per entry); at the end the value's scale and the Hessian's (`D(D+1)/2` divisions).
+    pub fn flops(&self, hessian: bool) -> fields::FlopCount {
+        let d = D as u64;
+        let entries = if hessian { d * (d + 1) / 2 } else { 0 };
+        let streams = 1 + d + entries;
+        let layers = &self.weights.layers;
+        let mut count = fields::FlopCount::arithmetic(2 * d + 1 + entries);
+        for (l, layer) in layers.iter().enumerate() {
+            let (r, c) = (layer.rows as u64, layer.cols as u64);
+            count.arithmetic += streams * 2 * r * c;
+            if l + 1 < layers.len() {
+                let (ops, calls) = match self.weights.activation {
+                    Activation::Relu => (0, 0),
+                    Activation::Softplus { .. } => (9, 2),
+                };
+                count.arithmetic += r * (ops + d + 4 * entries);
+                count.library_calls += r * calls;
+            }
+        }
+        count
+    }
+
     /// Value, gradient and (if `H`) Hessian by forward-mode propagation.
     fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
         let w = &self.weights;

@@ -203,3 +203,24 @@ fn bad_inputs_are_typed_errors() {
     );
     assert!(MlpWeights::initial(2, &[crate::MAX_WIDTH + 1], SMOOTH, vec![0.0; 2], 1.0, 0).is_err());
 }
+
+#[test]
+fn operation_counts_of_the_default_network_by_hand() {
+    // 2 → 128 → 64 → 32 → 32 → 1, softplus: Σ rows·cols = 11 552.
+    let w = MlpWeights::initial(2, &[128, 64, 32, 32], SMOOTH, vec![0.0; 2], 1.0, 1).unwrap();
+    let f = MlpSdf::<2>::new(w).unwrap();
+    // Value and gradient: 3 streams × 2 × 11 552 = 69 312; 256 hidden units × (9 + 2);
+    // input 4, value scale 1.
+    let g = f.flops(false);
+    assert_eq!(g.arithmetic, 69_312 + 256 * 11 + 5);
+    assert_eq!(g.library_calls, 512);
+    // With the Hessian: 6 streams, 256 × (9 + 2 + 12), input 4, scale 1 + 3.
+    let h = f.flops(true);
+    assert_eq!(h.arithmetic, 138_624 + 256 * 23 + 8);
+    // ReLU: no activation arithmetic beyond the chain rule, no library calls.
+    let w = MlpWeights::initial(3, &[8], Activation::Relu, vec![0.0; 3], 1.0, 1).unwrap();
+    let r = MlpSdf::<3>::new(w).unwrap().flops(true);
+    // 1 + 3 + 6 streams × 2 × (3·8 + 8·1), 8 units × (3 + 24), input 6, scale 1 + 6.
+    assert_eq!(r.arithmetic, 10 * 2 * 32 + 8 * 27 + 13);
+    assert_eq!(r.library_calls, 0);
+}

@@ -208,3 +208,28 @@ proptest! {
         prop_assert!((s - (1.0 + x.exp()).ln()).abs() < 1e-12 * (1.0 + s));
     }
 }
+
+#[test]
+fn operation_counts_of_the_default_network_by_hand() {
+    let m = Ncds::<2>::new(&weights(2, &[100, 100], 8, 1)).unwrap();
+    // One block of 8 nodes. First layer: 100 rows × (W₀q: 4 + 8 lanes × (2 + tanh 36)) =
+    // 30 800; hidden 100×100: 2·10⁴·8 = 160 000 + tanh 100·8·36 = 28 800; output 4×100:
+    // 6 400. Per node 8 + 8 + 4, eight nodes: 160. End: 4.
+    assert_eq!(
+        m.flops_velocity().arithmetic,
+        30_800 + 188_800 + 6_400 + 160 + 4
+    );
+    // With the Jacobian: first layer 100 × (4 + 8 × 43) = 34 800; hidden: 3 streams ×
+    // 160 000 + tanh 28 800 + tangent factors 2·100·8·3 = 4 800; output 3 × 6 400. Per node
+    // 8 + 12 + 16 + 2 × 32 = 100. End: 4 + 4.
+    assert_eq!(
+        m.flops_velocity_and_jacobian().arithmetic,
+        34_800 + 513_600 + 19_200 + 800 + 8
+    );
+    // Nine nodes take two blocks: the padding lanes are computed, the tail only for the nine.
+    let m9 = Ncds::<2>::new(&weights(2, &[100, 100], 9, 1)).unwrap();
+    assert_eq!(
+        m9.flops_velocity().arithmetic,
+        2 * (30_800 + 188_800 + 6_400) + 9 * 20 + 4
+    );
+}
