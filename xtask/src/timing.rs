@@ -525,6 +525,7 @@ fn robot_cells(
                 panda: &panda,
                 rdf: &rdf,
                 points: cloud.points(),
+                parallel: false,
             };
             // The exact search over 10⁴ points and more takes seconds a step: one
             // configuration, one pass.
@@ -553,6 +554,19 @@ fn robot_cells(
             };
             round.push(TimingCell::new(table, rows[0], &col, t_all, paper));
             round.push(TimingCell::new(table, rows[1], &col, t_near, paper));
+            if table == "Fig13" && n >= 1000 {
+                // The batch path: the same exact search over blocks of the cloud on every core.
+                let par = RobotCloudDistance {
+                    parallel: true,
+                    ..all
+                };
+                let t_par = scene.sdc_step_us(par, solver, configs, exact_passes)?;
+                let row = format!(
+                    "every point, {} threads (`cloud_query_par`)",
+                    rayon::current_num_threads()
+                );
+                round.push(TimingCell::new(table, &row, &col, t_par, paper));
+            }
         }
         Ok(round)
     })?;

@@ -59,6 +59,22 @@ fn bench(c: &mut Criterion) {
     c.bench_function("rdf_n14_cloud_1000_closest", |b| {
         b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&cloud)))
     });
+    // The batch path: 10 000 points, the exact search on one core and over blocks on all.
+    let big: Vec<Point3<f64>> = (0..10_000)
+        .map(|_| {
+            Point3::new(
+                rng.random_range(0.2..0.9),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(0.0..0.8),
+            )
+        })
+        .collect();
+    c.bench_function("rdf_n14_cloud_10000_closest", |b| {
+        b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&big)))
+    });
+    c.bench_function("rdf_n14_cloud_10000_closest_par", |b| {
+        b.iter(|| rdf.cloud_query_par(&p, black_box(&poses), black_box(&big)))
+    });
     let quick = RdfConfig {
         near_samples: 2_500,
         uniform_samples: 1_000,

@@ -30,8 +30,8 @@ pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{
-    Attached, LinkFit, LinkSdf, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf,
-    fit_link, link_box, link_samples, surface_samples,
+    Attached, CLOUD_BLOCK, LinkFit, LinkSdf, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance,
+    RobotSdf, fit_link, link_box, link_samples, surface_samples,
 };
 pub use robot::{
     ARM_JOINTS, CollisionMesh, Jacobian, LinkId, MAX_LINKS, PANDA_URDF, Panda, Pose, Poses,

@@ -516,6 +516,71 @@ impl RobotSdf {
     }
 }
 
+impl RobotSdf {
+    /// [`RobotSdf::cloud_query`] for large clouds, over blocks of [`CLOUD_BLOCK`] points in
+    /// parallel (`rayon`): the same exact minimum. Each block starts at its point of smallest
+    /// bound and prunes against the best distance found by any block so far (shared, read
+    /// before each point); a block still reports points that tie the shared best, and the
+    /// blocks' results are merged by distance, then index. The chosen point is therefore the
+    /// lowest-indexed one at the exact minimum, whatever the number of threads and their
+    /// timing (the sequential search may name another point at an exact tie).
+    pub fn cloud_query_par(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        points: &[Point3<f64>],
+    ) -> Option<(usize, RdfQuery)> {
+        use rayon::prelude::*;
+        use std::sync::atomic::{AtomicU64, Ordering};
+        // f64 → u64 preserving the total order, so the shared best can be an atomic minimum.
+        let key = |v: f64| {
+            let b = v.to_bits();
+            if b >> 63 == 1 { !b } else { b | (1 << 63) }
+        };
+        let value = |k: u64| f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k });
+        let shared = AtomicU64::new(key(f64::INFINITY));
+        let lower = |x: &Point3<f64>| {
+            self.links
+                .iter()
+                .zip(&self.bounds)
+                .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let best = points
+            .par_chunks(CLOUD_BLOCK)
+            .enumerate()
+            .filter_map(|(b, block)| {
+                let (start, _) = block
+                    .iter()
+                    .map(lower)
+                    .enumerate()
+                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
+                let mut local: Option<(usize, f64)> = None;
+                for i in std::iter::once(start).chain((0..block.len()).filter(|&i| i != start)) {
+                    let known = local.map_or(f64::INFINITY, |l| l.1);
+                    let cutoff = known.min(value(shared.load(Ordering::Relaxed)));
+                    // Strictly below the next float up: a tie with the shared best is kept.
+                    let Some((v, ..)) = self.closest_link(poses, &block[i], cutoff.next_up())
+                    else {
+                        continue;
+                    };
+                    let k = b * CLOUD_BLOCK + i;
+                    if local.is_none_or(|(lk, lv)| v < lv || (v == lv && k < lk)) {
+                        local = Some((k, v));
+                        shared.fetch_min(key(v), Ordering::Relaxed);
+                    }
+                }
+                local
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
+        Some((best.0, self.query(panda, poses, &points[best.0])))
+    }
+}
+
+/// Points per block of [`RobotSdf::cloud_query_par`]: large enough that a block's work
+/// (hundreds of pruned link evaluations) outweighs the scheduling.
+pub const CLOUD_BLOCK: usize = 2048;
+
 /// The robot against a fixed set of scene points as a configuration-space distance
 /// (`fields::ConfigDistanceField<7>`): `Γ(q) = min_points Γ_R(x, q)`, with the analytic gradient
 /// and Hessian of the closest point and link. Nonsmooth where the closest point or link
@@ -528,6 +593,19 @@ pub struct RobotCloudDistance<'a> {
     pub rdf: &'a RobotSdf,
     /// Scene points (base frame), at least one.
     pub points: &'a [Point3<f64>],
+    /// Search the cloud with [`RobotSdf::cloud_query_par`] (blocks of points on every core;
+    /// for clouds of many thousand points) instead of [`RobotSdf::cloud_query`].
+    pub parallel: bool,
+}
+
+impl RobotCloudDistance<'_> {
+    fn closest(&self, poses: &Poses) -> Option<(usize, RdfQuery)> {
+        if self.parallel {
+            self.rdf.cloud_query_par(self.panda, poses, self.points)
+        } else {
+            self.rdf.cloud_query(self.panda, poses, self.points)
+        }
+    }
 }
 
 impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
@@ -536,7 +614,7 @@ impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
         q: &Vector<ARM_JOINTS>,
     ) -> (f64, Vector<ARM_JOINTS>, Matrix<ARM_JOINTS>) {
         let poses = self.panda.forward_kinematics(q);
-        match self.rdf.cloud_query(self.panda, &poses, self.points) {
+        match self.closest(&poses) {
             Some((k, _)) => {
                 let jet = self
                     .rdf
@@ -553,7 +631,7 @@ impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
 
     fn distance_and_gradient(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
         let poses = self.panda.forward_kinematics(q);
-        match self.rdf.cloud_query(self.panda, &poses, self.points) {
+        match self.closest(&poses) {
             Some((_, r)) => (r.distance, r.grad_q),
             None => (f64::INFINITY, Vector::<ARM_JOINTS>::zeros()),
         }

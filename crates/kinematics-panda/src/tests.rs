@@ -485,6 +485,7 @@ mod rdf {
             panda: p,
             rdf,
             points: &points,
+            parallel: false,
         };
         let q = ready() + Vector::<ARM_JOINTS>::from_fn(|i, _| 0.05 * i as f64);
         let (v, g, hm) = field.distance_gradient_hessian(&q);
@@ -504,6 +505,7 @@ mod rdf {
             panda: p,
             rdf,
             points: &[],
+            parallel: false,
         };
         assert_eq!(empty.distance_and_gradient(&q).0, f64::INFINITY);
     }
@@ -564,6 +566,7 @@ mod rdf {
             panda: p,
             rdf,
             points: cloud.points(),
+            parallel: false,
         };
         let qs: Vec<Vector<ARM_JOINTS>> = (0..8)
             .map(|_| ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5)))
@@ -611,6 +614,7 @@ mod rdf {
             panda: p,
             rdf,
             points: one.points(),
+            parallel: false,
         };
         assert_eq!(
             single.distance_and_gradient(&qs[0]),
@@ -670,6 +674,54 @@ mod rdf {
             rdf.cloud_query(p, &p.forward_kinematics(&ready()), &[])
                 .is_none()
         );
+        // The parallel search over blocks: the same exact minimum at the lowest index that
+        // attains it, on any number of threads, including with exact ties (a point repeated
+        // in several blocks) and a cloud whose blocks do not divide evenly.
+        let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
+        let poses = p.forward_kinematics(&q);
+        let mut cloud: Vec<Point3<f64>> = (0..3 * crate::CLOUD_BLOCK + 123)
+            .map(|_| {
+                Point3::new(
+                    rng.random_range(-0.6..0.9),
+                    rng.random_range(-0.6..0.6),
+                    rng.random_range(-0.1..1.2),
+                )
+            })
+            .collect();
+        let brute = |x: &Point3<f64>| {
+            rdf.links()
+                .iter()
+                .map(|l| rdf.link_distance(&poses, l, x).0)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let lowest = |c: &[Point3<f64>]| {
+            let d: Vec<f64> = c.iter().map(brute).collect();
+            let m = d.iter().copied().fold(f64::INFINITY, f64::min);
+            (d.iter().position(|&v| v == m).unwrap(), m)
+        };
+        let (_, seq) = rdf.cloud_query(p, &poses, &cloud).unwrap();
+        for ties in [false, true] {
+            if ties {
+                // The closest point copied into the last block and an earlier one.
+                let (k, _) = lowest(&cloud);
+                let x = cloud[k];
+                let n = cloud.len();
+                cloud[n - 1] = x;
+                cloud[crate::CLOUD_BLOCK + 5] = x;
+            }
+            let expected = lowest(&cloud);
+            for threads in [1, 2, 3] {
+                let (k, r) = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| rdf.cloud_query_par(p, &poses, &cloud))
+                    .unwrap();
+                assert_eq!((k, r.distance), expected, "{threads} threads, ties {ties}");
+                assert_eq!(r.distance, seq.distance);
+            }
+        }
+        assert!(rdf.cloud_query_par(p, &poses, &[]).is_none());
         assert!(matches!(
             RobotSdf::from_links(Vec::new()),
             Err(PandaError::Fit(_))
