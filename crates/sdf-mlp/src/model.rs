@@ -192,6 +192,11 @@ impl<const D: usize> MlpSdf<D> {
                 weights.dim
             )));
         }
+        if D > 3 {
+            return Err(MlpError::InvalidModel(format!(
+                "the fast path evaluates dimensions up to 3, not {D}"
+            )));
+        }
         let columns = weights
             .layers
             .iter()
@@ -240,118 +245,142 @@ impl<const D: usize> MlpSdf<D> {
         count
     }
 
-    /// Value, gradient and (if `H`) Hessian by forward-mode propagation.
+    /// Value, gradient and (if `H`) Hessian by forward-mode propagation: the value, the `D`
+    /// tangents and the Hessian's `D(D+1)/2` entries are streams through the same layers, and
+    /// each layer's weights are loaded once for all of them ([`accumulate_streams`]).
     fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
         let w = &self.weights;
         let s = w.scale;
-        // Streams: value `a`, tangents `t[k]` = ∂a/∂u_k, second derivatives `h[k][l]` (k ≤ l).
-        let mut a = [0.0; MAX_WIDTH];
-        let mut t = [[0.0; MAX_WIDTH]; D];
-        let mut h = [[[0.0; MAX_WIDTH]; D]; D];
+        let streams = 1 + D + if H { D * (D + 1) / 2 } else { 0 };
+        // Stream 0: the value; 1 + k: ∂/∂u_k; hessian(k, l), k ≤ l: ∂²/∂u_k∂u_l.
+        let hessian = |k: usize, l: usize| 1 + D + k * D - k * (k + 1) / 2 + l;
+        let mut cur = [[0.0; MAX_WIDTH]; MAX_STREAMS];
+        let mut next = [[0.0; MAX_WIDTH]; MAX_STREAMS];
         for k in 0..D {
-            a[k] = (x[k] - w.offset[k]) / s;
-            t[k][k] = 1.0;
+            cur[0][k] = (x[k] - w.offset[k]) / s;
+            cur[1 + k][k] = 1.0;
         }
-        let mut z = [0.0; MAX_WIDTH];
-        let mut tz = [[0.0; MAX_WIDTH]; D];
-        let mut hz = [[[0.0; MAX_WIDTH]; D]; D];
         let last = w.layers.len() - 1;
         for (li, layer) in w.layers.iter().enumerate() {
             let rows = layer.rows;
-            let columns = &self.columns[li];
-            z[..rows].copy_from_slice(&layer.bias);
-            for (k, (tk, hk)) in tz.iter_mut().zip(hz.iter_mut()).enumerate() {
-                tk[..rows].fill(0.0);
-                if H {
-                    for hkl in &mut hk[k..] {
-                        hkl[..rows].fill(0.0);
-                    }
-                }
+            next[0][..rows].copy_from_slice(&layer.bias);
+            for out in &mut next[1..streams] {
+                out[..rows].fill(0.0);
             }
-            let cols = layer.cols;
-            accumulate(columns, rows, &a[..cols], &mut z[..rows]);
-            for k in 0..D {
-                accumulate(columns, rows, &t[k][..cols], &mut tz[k][..rows]);
-                if H {
-                    for l in k..D {
-                        accumulate(columns, rows, &h[k][l][..cols], &mut hz[k][l][..rows]);
-                    }
-                }
-            }
+            accumulate_streams(
+                &self.columns[li],
+                rows,
+                layer.cols,
+                streams,
+                &cur,
+                &mut next,
+            );
             if li == last {
-                a[..rows].copy_from_slice(&z[..rows]);
-                for k in 0..D {
-                    t[k][..rows].copy_from_slice(&tz[k][..rows]);
-                    if H {
-                        for l in k..D {
-                            h[k][l][..rows].copy_from_slice(&hz[k][l][..rows]);
-                        }
-                    }
-                }
+                std::mem::swap(&mut cur, &mut next);
                 continue;
             }
             for j in 0..rows {
-                let (v, d1, d2) = w.activation.eval(z[j]);
-                a[j] = v;
+                let (v, d1, d2) = w.activation.eval(next[0][j]);
+                cur[0][j] = v;
                 for k in 0..D {
                     if H {
                         for l in k..D {
-                            h[k][l][j] = d2 * tz[k][j] * tz[l][j] + d1 * hz[k][l][j];
+                            let e = hessian(k, l);
+                            cur[e][j] = d2 * next[1 + k][j] * next[1 + l][j] + d1 * next[e][j];
                         }
                     }
-                    t[k][j] = d1 * tz[k][j];
+                    cur[1 + k][j] = d1 * next[1 + k][j];
                 }
             }
         }
-        let value = s * a[0];
-        let gradient = Vector::<D>::from_fn(|k, _| t[k][0]);
-        let mut hessian = Matrix::<D>::zeros();
+        let value = s * cur[0][0];
+        let gradient = Vector::<D>::from_fn(|k, _| cur[1 + k][0]);
+        let mut out = Matrix::<D>::zeros();
         if H {
             for k in 0..D {
                 for l in k..D {
-                    hessian[(k, l)] = h[k][l][0] / s;
-                    hessian[(l, k)] = h[k][l][0] / s;
+                    out[(k, l)] = cur[hessian(k, l)][0] / s;
+                    out[(l, k)] = cur[hessian(k, l)][0] / s;
                 }
             }
         }
-        (value, gradient, hessian)
+        (value, gradient, out)
     }
 }
 
-/// `out += W x` for input-major `columns` (`W[:, i]` contiguous, `rows` long).
-///
-/// Outputs are taken in blocks that stay in registers while the inputs stream past: 32 at a time
-/// (eight independent vector accumulators, enough to hide the FMA latency), then 8, then one.
-#[inline]
-fn accumulate(columns: &[f64], rows: usize, x: &[f64], out: &mut [f64]) {
-    let mut j = 0;
-    while j + 32 <= rows {
-        block::<32>(columns, rows, x, j, out);
-        j += 32;
+/// The most streams one evaluation carries: `D ≤ 3` with the Hessian (1 + 3 + 6).
+const MAX_STREAMS: usize = 10;
+
+/// `out[s][..rows] += W · inp[s][..cols]` for the first `streams` streams, with input-major
+/// `columns` (`W[:, i]` contiguous, `rows` long). Outputs go in blocks whose accumulators for
+/// every stream stay in registers while the inputs stream past: each weight is loaded once and
+/// serves all streams (one load per `streams` multiply-adds instead of one per multiply-add),
+/// each output's sum runs over the inputs in order, as a single stream would.
+fn accumulate_streams(
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    streams: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    match streams {
+        1 => blocks::<1, 16>(columns, rows, cols, inp, out),
+        2 => blocks::<2, 16>(columns, rows, cols, inp, out),
+        3 => blocks::<3, 8>(columns, rows, cols, inp, out),
+        4 => blocks::<4, 8>(columns, rows, cols, inp, out),
+        6 => blocks::<6, 8>(columns, rows, cols, inp, out),
+        10 => blocks::<10, 4>(columns, rows, cols, inp, out),
+        n => unreachable!("{n} streams: D ≤ 3 is checked on construction"),
     }
-    while j + 8 <= rows {
-        block::<8>(columns, rows, x, j, out);
-        j += 8;
+}
+
+#[inline(always)]
+fn blocks<const S: usize, const B: usize>(
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    let mut j = 0;
+    while j + B <= rows {
+        block::<S, B>(columns, rows, cols, j, inp, out);
+        j += B;
     }
     while j < rows {
-        block::<1>(columns, rows, x, j, out);
+        block::<S, 1>(columns, rows, cols, j, inp, out);
         j += 1;
     }
 }
 
 #[inline(always)]
-fn block<const B: usize>(columns: &[f64], rows: usize, x: &[f64], j: usize, out: &mut [f64]) {
-    let mut acc = [0.0; B];
-    acc.copy_from_slice(&out[j..j + B]);
-    for (i, &xi) in x.iter().enumerate() {
+fn block<const S: usize, const B: usize>(
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    j: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    let mut acc = [[0.0; B]; S];
+    for (a, o) in acc.iter_mut().zip(out.iter()) {
+        a.copy_from_slice(&o[j..j + B]);
+    }
+    for i in 0..cols {
         let col: &[f64; B] = columns[i * rows + j..i * rows + j + B]
             .try_into()
             .expect("block inside the column");
-        for m in 0..B {
-            acc[m] = col[m].mul_add(xi, acc[m]);
+        for (a, x) in acc.iter_mut().zip(inp.iter()) {
+            let xi = x[i];
+            for m in 0..B {
+                a[m] = col[m].mul_add(xi, a[m]);
+            }
         }
     }
-    out[j..j + B].copy_from_slice(&acc);
+    for (a, o) in acc.iter().zip(out.iter_mut()) {
+        o[j..j + B].copy_from_slice(a);
+    }
 }
 
 impl<const D: usize> DistanceField<D> for MlpSdf<D> {

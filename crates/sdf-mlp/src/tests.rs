@@ -224,3 +224,9 @@ fn operation_counts_of_the_default_network_by_hand() {
     assert_eq!(r.arithmetic, 10 * 2 * 32 + 8 * 27 + 13);
     assert_eq!(r.library_calls, 0);
 }
+
+#[test]
+fn the_fast_path_refuses_more_than_three_dimensions() {
+    let w = MlpWeights::initial(4, &[8], SMOOTH, vec![0.0; 4], 1.0, 1).unwrap();
+    assert!(matches!(MlpSdf::<4>::new(w), Err(MlpError::InvalidModel(_))));
+}
