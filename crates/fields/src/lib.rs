@@ -24,6 +24,7 @@
 
 mod cost;
 mod error;
+pub mod fast;
 pub mod fd;
 mod field;
 mod linear;

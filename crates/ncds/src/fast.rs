@@ -1,43 +1,11 @@
 //! A branch-free `tanh` for the inference path: written so that the compiler vectorises it over
 //! the quadrature nodes, accurate to a few units in the last place (tested against `f64::tanh`).
 
-const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵², for round-to-nearest by addition
-const LN2_HI: f64 = 0.693_147_180_369_123_8; // ln 2 rounded to 32 significant bits
-const LN2_LO: f64 = 1.908_214_929_270_587_7e-10; // ln 2 − LN2_HI
+use fields::fast::exp_non_positive;
 
-/// `e^y` for `y ∈ [−60, 0]`: `y = n ln 2 + r` with `|r| ≤ ln 2 / 2`, `e^r` by its Taylor
-/// polynomial of degree 12 (truncation below 2e-16), `2ⁿ` assembled from the exponent bits.
-#[inline(always)]
-fn exp_non_positive(y: f64) -> f64 {
-    let k = y * std::f64::consts::LOG2_E + MAGIC;
-    let n = k - MAGIC;
-    let r = (y - n * LN2_HI) - n * LN2_LO;
-    let mut p = 1.0 / 479_001_600.0;
-    for d in [
-        39_916_800.0,
-        3_628_800.0,
-        362_880.0,
-        40_320.0,
-        5_040.0,
-        720.0,
-        120.0,
-        24.0,
-        6.0,
-        2.0,
-        1.0,
-        1.0,
-    ] {
-        p = p * r + 1.0 / d;
-    }
-    // k's bits minus MAGIC's bits is n (both lie in [2⁵², 2⁵³), where the spacing is 1).
-    let n_bits = k.to_bits().wrapping_sub(MAGIC.to_bits());
-    p * f64::from_bits(n_bits.wrapping_add(1023) << 52)
-}
-
-/// Arithmetic of one [`tanh`] by the convention of [`fields::FlopCount`]: `e^y` takes 32
-/// (`k`: 2, `n`: 1, `r`: 4, the degree-12 polynomial: 24, the scaling by `2ⁿ`: 1), then
-/// `−2|x|`, `1 − e`, `1 + e` and the division.
-pub const TANH_FLOPS: u64 = 36;
+/// Arithmetic of one [`tanh`] by the convention of [`fields::FlopCount`]: `e^y`
+/// ([`fields::fast::EXP_FLOPS`]), then `−2|x|`, `1 − e`, `1 + e` and the division.
+pub const TANH_FLOPS: u64 = fields::fast::EXP_FLOPS + 4;
 
 /// `tanh(x)` with an absolute error below `1e-15` for every finite `x`. A NaN input gives ±1,
 /// not NaN: callers validate their inputs (the model rejects non-finite states).

@@ -37,10 +37,11 @@ impl Activation {
                 }
             }
             Self::Softplus { beta } => {
-                // One exponential serves all three: e = exp(−|βz|).
+                // One exponential serves all three: e = exp(−|βz|), from the branch-free
+                // polynomials (clamped where e^y underflows anyway: e^−700 ≈ 1e-304).
                 let y = beta * z;
-                let e = (-y.abs()).exp();
-                let s = y.max(0.0) + e.ln_1p();
+                let e = fields::fast::exp_non_positive((-y.abs()).max(-700.0));
+                let s = y.max(0.0) + fields::fast::ln_1p_unit(e);
                 let r = 1.0 / (1.0 + e);
                 let s1 = if y >= 0.0 { r } else { e * r };
                 (s / beta, s1, beta * s1 * (1.0 - s1))
@@ -221,8 +222,8 @@ impl<const D: usize> MlpSdf<D> {
     /// The arithmetic of one evaluation, counted from [`MlpSdf`]'s loops by the convention of
     /// [`fields::FlopCount`]: the input's normalisation (`2D`); per layer `2 · rows · cols`
     /// for each stream (the value, `D` tangents and, with the Hessian, its `D(D+1)/2`
-    /// entries); per hidden unit the activation (softplus: 9 operations and two library calls,
-    /// `exp` and `ln_1p`; ReLU: none), the tangents' chain rule (`D`) and the Hessian's
+    /// entries); per hidden unit the activation (softplus: 9 operations, `e^y` and
+    /// `ln(1 + e)` by `fields::fast`; ReLU: none), the tangents' chain rule (`D`) and the Hessian's
     /// (4 per entry); at the end the value's scale and the Hessian's (`D(D+1)/2` divisions).
     pub fn flops(&self, hessian: bool) -> fields::FlopCount {
         let d = D as u64;
@@ -234,12 +235,13 @@ impl<const D: usize> MlpSdf<D> {
             let (r, c) = (layer.rows as u64, layer.cols as u64);
             count.arithmetic += streams * 2 * r * c;
             if l + 1 < layers.len() {
-                let (ops, calls) = match self.weights.activation {
-                    Activation::Relu => (0, 0),
-                    Activation::Softplus { .. } => (9, 2),
+                let ops = match self.weights.activation {
+                    Activation::Relu => 0,
+                    Activation::Softplus { .. } => {
+                        9 + fields::fast::EXP_FLOPS + fields::fast::LN_1P_FLOPS
+                    }
                 };
                 count.arithmetic += r * (ops + d + 4 * entries);
-                count.library_calls += r * calls;
             }
         }
         count

@@ -209,14 +209,14 @@ fn operation_counts_of_the_default_network_by_hand() {
     // 2 → 128 → 64 → 32 → 32 → 1, softplus: Σ rows·cols = 11 552.
     let w = MlpWeights::initial(2, &[128, 64, 32, 32], SMOOTH, vec![0.0; 2], 1.0, 1).unwrap();
     let f = MlpSdf::<2>::new(w).unwrap();
-    // Value and gradient: 3 streams × 2 × 11 552 = 69 312; 256 hidden units × (9 + 2);
-    // input 4, value scale 1.
+    // Value and gradient: 3 streams × 2 × 11 552 = 69 312; 256 hidden units × (softplus
+    // 9 + e^y 32 + ln(1 + e) 37, chain rule 2); input 4, value scale 1.
     let g = f.flops(false);
-    assert_eq!(g.arithmetic, 69_312 + 256 * 11 + 5);
-    assert_eq!(g.library_calls, 512);
-    // With the Hessian: 6 streams, 256 × (9 + 2 + 12), input 4, scale 1 + 3.
+    assert_eq!(g.arithmetic, 69_312 + 256 * 80 + 5);
+    assert_eq!(g.library_calls, 0);
+    // With the Hessian: 6 streams, 256 × (78 + 2 + 12), input 4, scale 1 + 3.
     let h = f.flops(true);
-    assert_eq!(h.arithmetic, 138_624 + 256 * 23 + 8);
+    assert_eq!(h.arithmetic, 138_624 + 256 * 92 + 8);
     // ReLU: no activation arithmetic beyond the chain rule, no library calls.
     let w = MlpWeights::initial(3, &[8], Activation::Relu, vec![0.0; 3], 1.0, 1).unwrap();
     let r = MlpSdf::<3>::new(w).unwrap().flops(true);
@@ -228,5 +228,8 @@ fn operation_counts_of_the_default_network_by_hand() {
 #[test]
 fn the_fast_path_refuses_more_than_three_dimensions() {
     let w = MlpWeights::initial(4, &[8], SMOOTH, vec![0.0; 4], 1.0, 1).unwrap();
-    assert!(matches!(MlpSdf::<4>::new(w), Err(MlpError::InvalidModel(_))));
+    assert!(matches!(
+        MlpSdf::<4>::new(w),
+        Err(MlpError::InvalidModel(_))
+    ));
 }
