@@ -120,6 +120,10 @@ enum Cmd {
         /// Output directory: DIR/<shape>/{model.json, model.safetensors, report.json, reproductions.csv, field.svg}.
         #[arg(long)]
         out: PathBuf,
+        /// Model cache shared with bench-lasa, avoid and bench-timing (relative to the
+        /// workspace): a model trained here is reused there, and the other way round.
+        #[arg(long, default_value = "data/cache")]
+        cache: PathBuf,
     },
     /// Collect the report.json files of earlier train-ncds runs under DIR into DIR/summary.{md,json}.
     NcdsSummary {
@@ -332,6 +336,28 @@ fn lasa(source: &LasaSource) -> Result<LasaDataset> {
     LasaDataset::open(&dir).with_context(|| format!("opening LASA at {}", dir.display()))
 }
 
+/// Copies the model files (`model.json`, `model.safetensors`) from `from` to `to` when `from`
+/// holds a model of cache key `key` and `to` does not (each file written atomically).
+fn copy_model(from: &Path, to: &Path, key: &str) -> Result<()> {
+    let has = |d: &Path| {
+        eval::model_file::load_meta(d)
+            .ok()
+            .is_some_and(|m| m.provenance.get("cache_key").map(String::as_str) == Some(key))
+    };
+    if !has(from) || has(to) {
+        return Ok(());
+    }
+    // The tensors first: the metadata names the key, so a crash in between leaves no model
+    // that claims it.
+    for name in ["model.safetensors", "model.json"] {
+        let bytes = std::fs::read(from.join(name))
+            .with_context(|| format!("reading {}", from.join(name).display()))?;
+        eval::files::write_atomic(&to.join(name), &bytes)
+            .with_context(|| format!("writing {}", to.join(name).display()))?;
+    }
+    Ok(())
+}
+
 pub(crate) fn write(path: &Path, text: &str) -> Result<()> {
     eval::files::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
@@ -529,8 +555,10 @@ fn main() -> Result<()> {
             nodes,
             decay_every,
             out,
+            cache,
         } => {
             let data = lasa(&source)?;
+            let cache = workspace_root().join(cache);
             let names: Vec<&str> = if shape.eq_ignore_ascii_case("all") {
                 SHAPES.to_vec()
             } else {
@@ -562,11 +590,17 @@ fn main() -> Result<()> {
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
                 );
                 bar.set_prefix(format!("{} ({}/{})", shape.name, k + 1, names.len()));
+                // The shared cache's copy serves when DIR has no model of this key; a model
+                // trained here goes to the cache too.
+                let key = eval::skill::cache_key(&shape, &config.train);
+                let shared = cache.join("ncds").join(format!("{}-{key}", shape.name));
+                copy_model(&shared, &dir, &key)?;
                 let run = eval::skill::run(&shape, &config, &dir, &mut |epoch, loss| {
                     bar.set_position(epoch as u64 + 1);
                     bar.set_message(format!("loss {loss:.3e}"));
                 })?;
                 bar.finish_and_clear();
+                copy_model(&dir, &shared, &key)?;
                 let r = &run.report;
                 write(&dir.join("report.json"), &serde_json::to_string_pretty(r)?)?;
                 write(
