@@ -103,7 +103,13 @@ fn bad_options_are_named() {
 fn the_robot_figure_times_both_searches_at_every_cloud_size() {
     let tmp = tempfile::tempdir().unwrap();
     let (o, cells, md) = quick_run(tmp.path(), &["--tables", "13"]);
-    assert_eq!(cells.len(), 6);
+    // Both searches at every size, and the all-cores exact search where a cloud fills a block.
+    assert_eq!(cells.len(), 7);
+    let parallel = cells
+        .iter()
+        .find(|c| c["row"].as_str().unwrap().contains("`cloud_query_par`"))
+        .expect("the all-cores row");
+    assert_eq!(parallel["column"], "1000 points");
     for n in [10, 100, 1000] {
         for row in ["every point (exact search)", "nearest point first"] {
             let c = cells
