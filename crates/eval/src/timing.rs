@@ -524,11 +524,24 @@ pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCo
     }
 }
 
-/// The f64 multiply-add rate (GFLOP/s) one core reaches on this build's vector width:
-/// 12 independent chains of 4-wide fused multiply-adds (enough to cover the FMA latency on
-/// two ports), the best of 5 runs of 2·10⁷ operations. The ceiling the hand-written
-/// kernels (compiled for x86-64-v3: AVX2 and FMA) can reach on this machine.
+/// The f64 multiply-add rate (GFLOP/s) one core reaches at the kernels' instruction-set
+/// level ([`fields::simd::Isa::current`]): 12 independent chains of 4 fused multiply-adds
+/// (enough to cover the FMA latency on two ports), the best of 5 runs of 2·10⁷ operations.
+/// The ceiling the hand-written kernels can reach on this machine.
 pub fn fma_peak_gflops() -> f64 {
+    fields::with_isa!(fields::simd::Isa::current(), peak_v3(), peak_body())
+}
+
+/// [`fma_peak_gflops`] compiled for [`fields::simd::Isa::X86V3`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn peak_v3() -> f64 {
+    peak_body()
+}
+
+/// [`fma_peak_gflops`]'s loop at one level.
+#[inline(always)]
+fn peak_body() -> f64 {
     const CHAINS: usize = 12;
     const WIDTH: usize = 4;
     let (a, b) = (

@@ -31,6 +31,7 @@ mod linear;
 mod ode;
 mod primitives2d;
 mod primitives3d;
+pub mod simd;
 mod trajectory;
 
 pub use cost::FlopCount;

@@ -19,6 +19,7 @@ use std::sync::Mutex;
 
 use candle_core::{CpuStorage, CustomOp3, Error, Layout, Result, Shape, Tensor};
 use faer::{Accum, MatMut, MatRef, Par};
+use fields::simd::Isa;
 use rayon::prelude::*;
 
 /// Samples per chunk (with 8 nodes: 256 network rows, whose activations stay in L2).
@@ -169,8 +170,30 @@ struct Task<'a, T> {
 
 impl<T: Real> Task<'_, T> {
     /// Error sum and gradient over `samples` (row indices of the batch), each error weighted
-    /// by `weight`.
+    /// by `weight`, compiled for [`Isa::current`] (the same bits on every level).
     fn run(&self, group: usize, samples: &[usize], weight: f64) -> Partial {
+        self.run_at(Isa::current(), group, samples, weight)
+    }
+
+    /// [`Task::run`] compiled for `isa`, or the portable level where this CPU lacks it.
+    fn run_at(&self, isa: Isa, group: usize, samples: &[usize], weight: f64) -> Partial {
+        fields::with_isa!(
+            isa,
+            self.run_v3(group, samples, weight),
+            self.run_body(group, samples, weight)
+        )
+    }
+
+    /// [`Task::run`] compiled for [`Isa::X86V3`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn run_v3(&self, group: usize, samples: &[usize], weight: f64) -> Partial {
+        self.run_body(group, samples, weight)
+    }
+
+    /// [`Task::run`]'s body at one level.
+    #[inline(always)]
+    fn run_body(&self, group: usize, samples: &[usize], weight: f64) -> Partial {
         let a = self.arch;
         let (d, k) = (a.dim, a.nodes.len());
         let layers = a.sizes.len() - 1;

@@ -2,6 +2,7 @@
 
 use std::num::NonZeroUsize;
 
+use fields::simd::Isa;
 use fields::{ContractiveSystem, FieldError, Matrix, Vector, VectorField};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -201,7 +202,7 @@ pub struct Ncds<const D: usize> {
 }
 
 /// Dot product with four accumulators (vectorises).
-#[inline]
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -235,9 +236,58 @@ enum Post<'a> {
     Linear,
 }
 
-/// `output[i·LANES + lane] = post(Σ_c W[i][c] · input[c·LANES + lane])` for one block.
-#[inline]
-fn dense_block(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
+/// `output[i·LANES + lane] = post(Σ_c W[i][c] · input[c·LANES + lane])` for one block, at
+/// instruction-set level `isa`. Never inlined: inlined into the velocity, its accumulators
+/// spill and `tanh` stops vectorising (measured: 33 µs per velocity instead of 9).
+#[inline(never)]
+fn dense_block(isa: Isa, layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
+    fields::with_isa!(
+        isa,
+        dense_block_v3(layer, input, output, post),
+        dense_block_body(layer, input, output, post)
+    )
+}
+
+/// [`dense_block`] compiled for [`Isa::X86V3`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn dense_block_v3(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
+    dense_block_body(layer, input, output, post)
+}
+
+/// The first hidden layer of one block, `output[i·LANES + lane] = tanh(t[lane] · wq[i] + b[i])`
+/// with `wq = W₀ q`, at level `isa`: a function of its own, because written inline in the
+/// velocity its `tanh` did not vectorise in the target-feature copy (measured: 13.3 µs per
+/// velocity against 8.8 µs with the workspace built for x86-64-v3).
+#[inline(never)]
+fn first_layer(isa: Isa, t: &[f64; LANES], wq: &[f64], bias: &[f64], output: &mut [f64]) {
+    fields::with_isa!(
+        isa,
+        first_layer_v3(t, wq, bias, output),
+        first_layer_body(t, wq, bias, output)
+    )
+}
+
+/// [`first_layer`] compiled for [`Isa::X86V3`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn first_layer_v3(t: &[f64; LANES], wq: &[f64], bias: &[f64], output: &mut [f64]) {
+    first_layer_body(t, wq, bias, output)
+}
+
+/// [`first_layer`]'s loop.
+#[inline(always)]
+fn first_layer_body(t: &[f64; LANES], wq: &[f64], bias: &[f64], output: &mut [f64]) {
+    for ((out, &w), &b) in output.chunks_exact_mut(LANES).zip(wq).zip(bias) {
+        for lane in 0..LANES {
+            out[lane] = fast::tanh(t[lane] * w + b);
+        }
+    }
+}
+
+/// [`dense_block`]'s loops.
+#[inline(always)]
+fn dense_block_body(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
     let cols = layer.cols;
     let biased = matches!(post, Post::Tanh | Post::Affine);
     let mut i = 0;
@@ -364,6 +414,29 @@ impl<const D: usize> Ncds<D> {
     /// [`LANES`], stored feature-major (`act[feature · LANES + lane]`), so every weight is
     /// loaded once per block and the inner loops vectorise.
     pub fn velocity_normalised(&self, q: &Vector<D>) -> Vector<D> {
+        self.velocity_normalised_at(Isa::current(), q)
+    }
+
+    /// [`Ncds::velocity_normalised`] compiled for `isa` (or the portable level where this
+    /// CPU lacks it): the same bits on every level (tested).
+    pub fn velocity_normalised_at(&self, isa: Isa, q: &Vector<D>) -> Vector<D> {
+        fields::with_isa!(
+            isa,
+            self.velocity_v3(q),
+            self.velocity_body(Isa::Portable, q)
+        )
+    }
+
+    /// [`Ncds::velocity_normalised`] compiled for [`Isa::X86V3`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn velocity_v3(&self, q: &Vector<D>) -> Vector<D> {
+        self.velocity_body(Isa::X86V3, q)
+    }
+
+    /// [`Ncds::velocity_normalised`]'s body at one level.
+    #[inline(always)]
+    fn velocity_body(&self, isa: Isa, q: &Vector<D>) -> Vector<D> {
         let layers = &self.weights.layers;
         let last = layers.len() - 1;
         let mut s = Vector::<D>::zeros();
@@ -372,16 +445,21 @@ impl<const D: usize> Ncds<D> {
         for (t_block, w_block) in self.lane_nodes.iter().zip(&self.lane_weights) {
             // First layer: W₀(t q) = t (W₀ q), so one product serves every node.
             let first = &layers[0];
-            for i in 0..first.rows {
-                let wq = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
-                let out = &mut buf_a[i * LANES..(i + 1) * LANES];
-                for lane in 0..LANES {
-                    out[lane] = fast::tanh(t_block[lane] * wq + first.bias[i]);
-                }
+            let mut wq = [0.0; MAX_WIDTH];
+            for (i, v) in wq.iter_mut().enumerate().take(first.rows) {
+                *v = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
             }
+            first_layer(
+                isa,
+                t_block,
+                &wq[..first.rows],
+                &first.bias,
+                &mut buf_a[..first.rows * LANES],
+            );
             let (mut input, mut output) = (&mut buf_a, &mut buf_b);
             for (l, layer) in layers.iter().enumerate().skip(1) {
                 dense_block(
+                    isa,
                     layer,
                     &input[..layer.cols * LANES],
                     &mut output[..layer.rows * LANES],
@@ -476,6 +554,33 @@ impl<const D: usize> Ncds<D> {
     /// [`Ncds::velocity_normalised`]; each layer's weights serve the activations and the `D`
     /// tangents, so the pass costs about `D + 1` velocities.
     pub fn velocity_and_jacobian_normalised(&self, q: &Vector<D>) -> (Vector<D>, Matrix<D>) {
+        self.velocity_and_jacobian_normalised_at(Isa::current(), q)
+    }
+
+    /// [`Ncds::velocity_and_jacobian_normalised`] compiled for `isa` (or the portable level
+    /// where this CPU lacks it): the same bits on every level (tested).
+    pub fn velocity_and_jacobian_normalised_at(
+        &self,
+        isa: Isa,
+        q: &Vector<D>,
+    ) -> (Vector<D>, Matrix<D>) {
+        fields::with_isa!(
+            isa,
+            self.velocity_and_jacobian_v3(q),
+            self.velocity_and_jacobian_body(Isa::Portable, q)
+        )
+    }
+
+    /// [`Ncds::velocity_and_jacobian_normalised`] compiled for [`Isa::X86V3`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn velocity_and_jacobian_v3(&self, q: &Vector<D>) -> (Vector<D>, Matrix<D>) {
+        self.velocity_and_jacobian_body(Isa::X86V3, q)
+    }
+
+    /// [`Ncds::velocity_and_jacobian_normalised`]'s body at one level.
+    #[inline(always)]
+    fn velocity_and_jacobian_body(&self, isa: Isa, q: &Vector<D>) -> (Vector<D>, Matrix<D>) {
         let layers = &self.weights.layers;
         let last = layers.len() - 1;
         let mut s = Vector::<D>::zeros();
@@ -504,6 +609,7 @@ impl<const D: usize> Ncds<D> {
                 let (inputs, outputs) = (layer.cols * LANES, layer.rows * LANES);
                 let hidden = l != last;
                 dense_block(
+                    isa,
                     layer,
                     &act[..inputs],
                     &mut act_next[..outputs],
@@ -515,7 +621,13 @@ impl<const D: usize> Ncds<D> {
                     } else {
                         Post::Linear
                     };
-                    dense_block(layer, &tan[j][..inputs], &mut tan_next[j][..outputs], post);
+                    dense_block(
+                        isa,
+                        layer,
+                        &tan[j][..inputs],
+                        &mut tan_next[j][..outputs],
+                        post,
+                    );
                 }
                 std::mem::swap(&mut act, &mut act_next);
                 std::mem::swap(&mut tan, &mut tan_next);

@@ -1,6 +1,7 @@
 //! The network's weights and the fast inference path: value, gradient and Hessian by
 //! forward-mode propagation on the stack (no allocation, no training graph).
 
+use fields::simd::Isa;
 use fields::{DistanceField, DistanceFieldHessian, Matrix, Vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,7 +27,7 @@ pub enum Activation {
 
 impl Activation {
     /// `σ(z)`, `σ'(z)`, `σ''(z)`.
-    #[inline]
+    #[inline(always)]
     pub fn eval(self, z: f64) -> (f64, f64, f64) {
         match self {
             Self::Relu => {
@@ -251,6 +252,33 @@ impl<const D: usize> MlpSdf<D> {
     /// tangents and the Hessian's `D(D+1)/2` entries are streams through the same layers, and
     /// each layer's weights are loaded once for all of them ([`accumulate_streams`]).
     fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.evaluate_at::<H>(Isa::current(), x)
+    }
+
+    /// Value, gradient and Hessian (zero unless `H`) compiled for `isa` (or the portable
+    /// level where this CPU lacks it): the same bits on every level (tested).
+    pub fn evaluate_at<const H: bool>(
+        &self,
+        isa: Isa,
+        x: &Vector<D>,
+    ) -> (f64, Vector<D>, Matrix<D>) {
+        fields::with_isa!(
+            isa,
+            self.evaluate_v3::<H>(x),
+            self.evaluate_body::<H>(Isa::Portable, x)
+        )
+    }
+
+    /// [`MlpSdf::evaluate_at`] compiled for [`Isa::X86V3`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn evaluate_v3<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.evaluate_body::<H>(Isa::X86V3, x)
+    }
+
+    /// [`MlpSdf::evaluate_at`]'s body at one level.
+    #[inline(always)]
+    fn evaluate_body<const H: bool>(&self, isa: Isa, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
         let w = &self.weights;
         let s = w.scale;
         let streams = 1 + D + if H { D * (D + 1) / 2 } else { 0 };
@@ -270,6 +298,7 @@ impl<const D: usize> MlpSdf<D> {
                 out[..rows].fill(0.0);
             }
             accumulate_streams(
+                isa,
                 &self.columns[li],
                 rows,
                 layer.cols,
@@ -317,8 +346,42 @@ const MAX_STREAMS: usize = 10;
 /// `columns` (`W[:, i]` contiguous, `rows` long). Outputs go in blocks whose accumulators for
 /// every stream stay in registers while the inputs stream past: each weight is loaded once and
 /// serves all streams (one load per `streams` multiply-adds instead of one per multiply-add),
-/// each output's sum runs over the inputs in order, as a single stream would.
+/// each output's sum runs over the inputs in order, as a single stream would. At
+/// instruction-set level `isa`, never inlined (as `ncds`'s layer kernel).
+#[inline(never)]
 fn accumulate_streams(
+    isa: Isa,
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    streams: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    fields::with_isa!(
+        isa,
+        accumulate_streams_v3(columns, rows, cols, streams, inp, out),
+        accumulate_streams_body(columns, rows, cols, streams, inp, out)
+    )
+}
+
+/// [`accumulate_streams`] compiled for [`Isa::X86V3`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn accumulate_streams_v3(
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    streams: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    accumulate_streams_body(columns, rows, cols, streams, inp, out)
+}
+
+/// [`accumulate_streams`]'s loops.
+#[inline(always)]
+fn accumulate_streams_body(
     columns: &[f64],
     rows: usize,
     cols: usize,

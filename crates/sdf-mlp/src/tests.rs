@@ -1,3 +1,4 @@
+use fields::simd::Isa;
 use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
@@ -45,6 +46,40 @@ fn fast_path_agrees_with_the_training_graph() {
     agree::<3>(SMOOTH);
     agree::<2>(Activation::Relu);
     agree::<3>(Activation::Relu);
+}
+
+/// Every instruction-set level gives the same bits (value, gradient, Hessian), in every
+/// stream count the fast path has (D = 1, 2, 3, with and without the Hessian).
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    fn check<const D: usize>(activation: Activation) {
+        let field = net::<D>(activation, 7);
+        for i in 0..40 {
+            let p = Vector::<D>::from_fn(|k, _| ((i * (k + 2)) as f64 * 0.413).cos() * 1.3);
+            let bits = |(v, g, h): (f64, Vector<D>, nalgebra::SMatrix<f64, D, D>)| {
+                let mut b = vec![v.to_bits()];
+                b.extend(g.iter().chain(h.iter()).map(|x| x.to_bits()));
+                b
+            };
+            let portable = bits(field.evaluate_at::<true>(Isa::Portable, &p));
+            let portable_g = bits(field.evaluate_at::<false>(Isa::Portable, &p));
+            for isa in Isa::ALL {
+                assert_eq!(
+                    bits(field.evaluate_at::<true>(isa, &p)),
+                    portable,
+                    "{}",
+                    isa.name()
+                );
+                assert_eq!(bits(field.evaluate_at::<false>(isa, &p)), portable_g);
+            }
+            assert_eq!(bits(field.distance_gradient_hessian(&p)), portable);
+        }
+    }
+    for activation in [SMOOTH, Activation::Relu] {
+        check::<1>(activation);
+        check::<2>(activation);
+        check::<3>(activation);
+    }
 }
 
 /// Gradient and Hessian of the fast path against central differences at `p`.

@@ -6,6 +6,7 @@ use crate::model::{NcdsWeights, Normalisation};
 use crate::quadrature::gauss_legendre_unit;
 use crate::train::reference_group_losses;
 use candle_core::{DType, Device, Var};
+use fields::simd::Isa;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -198,4 +199,49 @@ fn malformed_inputs_are_errors() {
     assert!(odd.apply_op3(&theta, &eps, op()).is_err());
     let f32s = rows(0.0).to_dtype(DType::F32).unwrap();
     assert!(f32s.apply_op3(&theta, &eps, op()).is_err());
+}
+
+/// One task's loss and gradient come out bit for bit the same at every instruction-set
+/// level, in f32 (training) and f64.
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    fn check<T: Real>(cast: fn(f64) -> T) {
+        let w = weights(2, &[20, 13], 8, 4);
+        let arch = architecture(&w);
+        let offsets = arch.offsets();
+        let rows: Vec<T> = batch(2, 150, 1, 6).into_iter().map(cast).collect();
+        let theta: Vec<T> = w
+            .layers
+            .iter()
+            .flat_map(|l| l.weight.iter().chain(&l.bias).copied())
+            .map(cast)
+            .collect();
+        let eps = [0.01, 0.02];
+        let task = Task {
+            arch: &arch,
+            offsets: &offsets,
+            theta: &theta,
+            eps: &eps,
+            batch: &rows,
+            cols: 5,
+        };
+        let samples: Vec<usize> = (0..150).collect();
+        let bits = |p: Partial| {
+            let mut b = vec![p.loss.to_bits()];
+            b.extend(p.theta.iter().chain(&p.eps).map(|v| v.to_bits()));
+            b
+        };
+        let portable = bits(task.run_at(Isa::Portable, 0, &samples, 0.5));
+        assert_eq!(portable.len(), 1 + 389 + 2);
+        for isa in Isa::ALL {
+            assert_eq!(
+                bits(task.run_at(isa, 0, &samples, 0.5)),
+                portable,
+                "{}",
+                isa.name()
+            );
+        }
+    }
+    check::<f32>(|v| v as f32);
+    check::<f64>(|v| v);
 }

@@ -233,3 +233,30 @@ fn operation_counts_of_the_default_network_by_hand() {
         2 * (30_800 + 188_800 + 6_400) + 9 * 20 + 4
     );
 }
+
+/// Every instruction-set level gives the same bits, for the velocity and the one-pass
+/// Jacobian, on networks whose widths are and are not multiples of the vector width.
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    fn check<const D: usize>(hidden: &[usize], nodes: usize) {
+        let m = Ncds::<D>::new(&weights(D, hidden, nodes, 5)).unwrap();
+        for p in random_points(D, 30, 9).chunks(D) {
+            let q = Vector::<D>::from_column_slice(p);
+            let portable = m.velocity_normalised_at(Isa::Portable, &q);
+            let portable_j = m.velocity_and_jacobian_normalised_at(Isa::Portable, &q);
+            for isa in Isa::ALL {
+                let v = m.velocity_normalised_at(isa, &q);
+                let vj = m.velocity_and_jacobian_normalised_at(isa, &q);
+                let bits = |v: &Vector<D>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&v), bits(&portable), "{} velocity", isa.name());
+                assert_eq!(bits(&vj.0), bits(&portable_j.0), "{}", isa.name());
+                let jb = |m: &Matrix<D>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(jb(&vj.1), jb(&portable_j.1), "{} Jacobian", isa.name());
+            }
+            assert_eq!(m.velocity_normalised(&q), portable);
+        }
+    }
+    check::<2>(&[100, 100], 8);
+    check::<3>(&[21, 13, 7], 11);
+    check::<7>(&[64, 64], 4);
+}
