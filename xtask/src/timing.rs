@@ -359,12 +359,13 @@ fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
     let mut out = format!(
         "\n### Cost model (issue 9)\n\n\
          Arithmetic per call counted from each path's loops (`fields::FlopCount`: add, multiply, \
-         divide 1, multiply-add 2; library calls such as softplus's `exp` and `ln_1p` apart), \
-         against the measured time. One core's f64 peak measured on this build's vector width \
+         divide 1, multiply-add 2; calls of library functions would be counted apart, and none \
+         remain: `exp`, `ln(1 + e)` and `tanh` are the polynomials of `fields::fast`), against \
+         the measured time. The kernels run their x86-64-v3 copies (AVX2, FMA), chosen at run \
+         time (`fields::simd`, decision 0016). One core's f64 peak at that level \
          (12 chains of AVX2 multiply-adds, `eval::timing::fma_peak_gflops`): **{peak:.1} GFLOP/s**; \
-         AVX-512 would double it (≈ {:.0} GFLOP/s), but the hand-written kernels are compiled \
-         for x86-64-v3 (`.cargo/config.toml`), where multiversioned AVX-512 clones measured \
-         slower (`docs/benchmarks/ncds-lasa.md`). Flow rows count the jets alone (≥).\n\n\
+         AVX-512 would double it (≈ {:.0} GFLOP/s), but the kernels have no AVX-512 copies. \
+         Flow rows count the jets alone (≥).\n\n\
          | path | FLOP per call | library calls | µs | GFLOP/s | of the AVX2 peak |\n\
          |---|---|---|---|---|---|\n",
         2.0 * peak

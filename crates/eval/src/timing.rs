@@ -549,20 +549,22 @@ fn peak_body() -> f64 {
         std::hint::black_box(1e-9f64),
     );
     let iters = 10_000_000 / (CHAINS * WIDTH) * 2;
-    (0..5)
-        .map(|_| {
-            let mut acc = [[1.0f64; WIDTH]; CHAINS];
-            let start = Instant::now();
-            for _ in 0..iters {
-                for chain in acc.iter_mut() {
-                    for v in chain.iter_mut() {
-                        *v = v.mul_add(a, b);
-                    }
+    // A plain loop, not a closure: a closure is a function of its own, compiled without the
+    // caller's target features (its `mul_add` became a call of the C library's `fma`).
+    let mut best: f64 = 0.0;
+    for _ in 0..5 {
+        let mut acc = [[1.0f64; WIDTH]; CHAINS];
+        let start = Instant::now();
+        for _ in 0..iters {
+            for chain in acc.iter_mut() {
+                for v in chain.iter_mut() {
+                    *v = v.mul_add(a, b);
                 }
             }
-            let seconds = start.elapsed().as_secs_f64();
-            std::hint::black_box(&acc);
-            (iters * CHAINS * WIDTH * 2) as f64 / seconds / 1e9
-        })
-        .fold(0.0, f64::max)
+        }
+        let seconds = start.elapsed().as_secs_f64();
+        std::hint::black_box(&acc);
+        best = best.max((iters * CHAINS * WIDTH * 2) as f64 / seconds / 1e9);
+    }
+    best
 }
