@@ -111,16 +111,18 @@ pub(crate) fn trained_skill(
 
 /// The canonical field of `obstacle` of `kind`: the exact primitive, a Bernstein or network fit
 /// (cached, with a progress bar) or a Hilbert map (fitted on the spot), with a line saying what
-/// it is and how good.
+/// it is and how good, and for the cached fits the seconds their fit took (recorded when it
+/// ran).
 pub(crate) fn learned_field(
     obstacle: ObstacleKind,
     kind: SdfKind,
     cache: &Path,
-) -> Result<(avoid::CanonicalSdf, String)> {
+) -> Result<(avoid::CanonicalSdf, String, Option<f64>)> {
     Ok(match kind {
         SdfKind::Gp => (
             avoid::canonical(kind, obstacle, None)?,
             format!("exact field of the {}", obstacle.name()),
+            None,
         ),
         SdfKind::Hm => {
             let (map, r) = eval::sdf_fit::fit_hilbert(obstacle)?;
@@ -137,6 +139,7 @@ pub(crate) fn learned_field(
                     100.0 * r.band_accuracy,
                     r.hausdorff
                 ),
+                None,
             )
         }
         SdfKind::Bp | SdfKind::Mlp => {
@@ -162,7 +165,11 @@ pub(crate) fn learned_field(
                 if report.cached { "cached" } else { "fitted" },
                 100.0 * report.validation.band_mae
             );
-            (avoid::canonical(kind, obstacle, Some(field))?, line)
+            (
+                avoid::canonical(kind, obstacle, Some(field))?,
+                line,
+                Some(report.fit_seconds),
+            )
         }
     })
 }
@@ -223,7 +230,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         skill_dir.display()
     );
     // The distance field.
-    let (learned, description) = learned_field(obstacle, sdf, &a.cache)?;
+    let (learned, description, _) = learned_field(obstacle, sdf, &a.cache)?;
     eprintln!("{description}");
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;

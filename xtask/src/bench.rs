@@ -25,8 +25,8 @@ pub struct BenchArgs {
     /// MLP fits take ≈ 2.5 min per obstacle the first time.
     #[arg(long, value_delimiter = ',', default_value = "gp,bp,hm")]
     pub fields: Vec<String>,
-    /// Flow solvers (convex, euler, rk4; 10 steps): the flow rows without the swept factor
-    /// run on GP with each one besides Convex, for the solver table.
+    /// Flow solvers (convex, euler, rk4; 10 steps): the six flow rows run on GP with each
+    /// one besides Convex, for the solver table.
     #[arg(long, value_delimiter = ',', default_value = "convex")]
     pub solvers: Vec<String>,
     /// Run every N-th job from the I-th (1-based I/N), e.g. a job array's task; merge by
@@ -152,12 +152,11 @@ pub fn plan(
                 }
             }
         }
-        // Other flow solvers: the flow rows without the swept factor (SDDC, SDC, DT) on the
-        // exact field. (With it, every flow point evaluates the skill and its Jacobian: a
-        // 10-step RK4 swept rollout takes seconds, the whole column hours.)
+        // Other flow solvers: the six flow rows (SDDC, SDC, DT, each with and without the
+        // swept factor) on the exact field.
         for &solver in solvers.iter().filter(|s| **s != SolverKind::Convex) {
-            for v in [TABLE_II[0], TABLE_II[2], TABLE_II[4]] {
-                jobs.push(job_with(p, v, SdfKind::Gp, solver, None));
+            for v in &TABLE_II[..6] {
+                jobs.push(job_with(p, *v, SdfKind::Gp, solver, None));
             }
         }
     }
@@ -452,4 +451,46 @@ pub fn tables(
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With another solver than Convex, the six flow rows (each with and without the swept
+    /// factor) run on the exact field with it, and nothing else does.
+    #[test]
+    fn other_solvers_run_the_six_flow_rows_on_the_exact_field() {
+        let p = bench::Placement {
+            obstacle: ObstacleKind::Circle,
+            index: 0,
+            demo: 1,
+            fraction: 0.5,
+            center: [0.0, 0.0],
+            size: 1.0,
+            second: None,
+        };
+        let kinds = [SdfKind::Gp, SdfKind::Bp];
+        let convex = plan("Sine", &[p], &kinds, &[SolverKind::Convex], true, false);
+        let all = plan(
+            "Sine",
+            &[p],
+            &kinds,
+            &[SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4],
+            true,
+            false,
+        );
+        assert_eq!(convex.len(), 16);
+        assert_eq!(all.len(), 16 + 2 * 6);
+        for solver in [SolverKind::Euler, SolverKind::Rk4] {
+            let rows: Vec<Variant> = all
+                .iter()
+                .filter(|j| j.solver == solver)
+                .inspect(|j| assert_eq!(j.sdf, SdfKind::Gp))
+                .map(|j| j.variant)
+                .collect();
+            assert_eq!(rows, TABLE_II[..6].to_vec());
+            assert_eq!(rows.iter().filter(|v| v.swept).count(), 3);
+        }
+    }
 }

@@ -102,8 +102,9 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     let mut cells = Vec::new();
     let mut states = 0;
     let mut costs = Vec::new();
+    let mut recorded = Recorded::default();
     if wants("III") || wants("IV") {
-        (states, costs) = lasa_cells(
+        (states, costs, recorded) = lasa_cells(
             &shape,
             &a,
             &kinds,
@@ -118,7 +119,7 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
         notes = robot_cells(&a, rounds, wants("VI"), wants("13"), &mut cells)?;
     }
     let mut md = page(&cells, &a, passes, rounds, states);
-    md.push_str(&targets(&cells));
+    md.push_str(&targets(&cells, &recorded, shape.name, a.epochs));
     if !costs.is_empty() {
         md.push_str(&cost_model(&cells, &costs, timing::fma_peak_gflops()));
     }
@@ -164,6 +165,19 @@ struct CostRow {
     cell: (&'static str, String, String),
     flops: fields::FlopCount,
     at_least: bool,
+    /// Bytes of weights the path reads per call (its working set beside a few kB of
+    /// activations).
+    weight_bytes: usize,
+}
+
+/// How long the models the cells use took to build, as recorded when they were built (they
+/// are usually loaded from the cache): issue 9's training and fitting targets.
+#[derive(Default)]
+struct Recorded {
+    /// The skill's training (1000 epochs by default).
+    train_seconds: Option<f64>,
+    /// The MLP fit of the circle.
+    mlp_fit_seconds: Option<f64>,
 }
 
 /// Tables III and IV on `shape` (skill, fields and states prepared once, then measured in
@@ -177,12 +191,20 @@ fn lasa_cells(
     iii: bool,
     iv: bool,
     cells: &mut Vec<TimingCell>,
-) -> Result<(usize, Vec<CostRow>)> {
-    let (skill, _, _) = crate::avoid::trained_skill(shape, a.epochs, &a.cache)?;
+) -> Result<(usize, Vec<CostRow>, Recorded)> {
+    let mut recorded = Recorded::default();
+    let (skill, skill_dir, _) = crate::avoid::trained_skill(shape, a.epochs, &a.cache)?;
+    recorded.train_seconds = eval::model_file::load_meta(&skill_dir)
+        .ok()
+        .and_then(|m| m.provenance.get("train_seconds")?.parse().ok());
     let mut learned = Vec::new();
     for &k in kinds {
-        let (field, line) = crate::avoid::learned_field(ObstacleKind::Circle, k, &a.cache)?;
+        let (field, line, seconds) =
+            crate::avoid::learned_field(ObstacleKind::Circle, k, &a.cache)?;
         println!("{line}");
+        if k == SdfKind::Mlp {
+            recorded.mlp_fit_seconds = seconds;
+        }
         learned.push((k, field));
     }
     let placement = timing::first_circle_placement(shape, &skill, a.seed)?;
@@ -287,18 +309,21 @@ fn lasa_cells(
     bar.finish_and_clear();
     let mut costs = Vec::new();
     let own = |row: &str| ("cost", row.to_string(), "µs".to_string());
+    let ncds_bytes = timing::layer_bytes(skill.weights().layers.iter().map(|l| (l.rows, l.cols)));
     if iii {
         costs.push(CostRow {
             label: "NCDS velocity (D = 2, 2 × 100, 8 nodes)".into(),
             cell: own("NCDS velocity"),
             flops: skill.flops_velocity(),
             at_least: false,
+            weight_bytes: ncds_bytes,
         });
         costs.push(CostRow {
             label: "NCDS velocity and Jacobian".into(),
             cell: own("NCDS velocity and Jacobian"),
             flops: skill.flops_velocity_and_jacobian(),
             at_least: false,
+            weight_bytes: ncds_bytes,
         });
     }
     if let Some(field) = mlp {
@@ -306,18 +331,21 @@ fn lasa_cells(
             timing::sdf_flops(field, false).context("MLP count")?,
             timing::sdf_flops(field, true).context("MLP count")?,
         );
+        let mlp_bytes = timing::sdf_weight_bytes(field).context("MLP weights")?;
         if iii {
             costs.push(CostRow {
                 label: "MLP SDF: value, gradient".into(),
                 cell: own("MLP SDF: value, gradient"),
                 flops: plain,
                 at_least: false,
+                weight_bytes: mlp_bytes,
             });
             costs.push(CostRow {
                 label: "MLP SDF: value, gradient, Hessian (one jet)".into(),
                 cell: own("MLP SDF: value, gradient, Hessian"),
                 flops: hess,
                 at_least: false,
+                weight_bytes: mlp_bytes,
             });
         }
         if iv {
@@ -330,11 +358,12 @@ fn lasa_cells(
                     cell: ("IV", format!("flow, {solver}"), "MLP".into()),
                     flops: hess * jets,
                     at_least: true,
+                    weight_bytes: mlp_bytes,
                 });
             }
         }
     }
-    Ok((states.len(), costs))
+    Ok((states.len(), costs, recorded))
 }
 
 /// The measured rate (GFLOP/s) of a cost row.
@@ -344,6 +373,37 @@ fn jet_rate(row: &CostRow, cells: &[TimingCell]) -> Option<f64> {
         .iter()
         .find(|x| x.table == *t && x.row == *r && x.column == *c)
         .map(|x| row.flops.gflops_at(x.ours_us))
+}
+
+/// One cache level's size as the kernel reports it (`/sys/devices/system/cpu/cpu0/cache`),
+/// e.g. "2048K"; `None` where it cannot be read.
+fn cache_size(index: usize) -> Option<String> {
+    let dir = format!("/sys/devices/system/cpu/cpu0/cache/index{index}");
+    let size = std::fs::read_to_string(format!("{dir}/size")).ok()?;
+    Some(size.trim().to_string())
+}
+
+/// What bounds the cost rows: their working sets against this machine's caches, and the
+/// dependency chains the counts cannot see.
+fn bounds_paragraph(rows: &[CostRow]) -> String {
+    let largest = rows.iter().map(|r| r.weight_bytes).max().unwrap_or(0);
+    let caches = match (cache_size(0), cache_size(2)) {
+        (Some(l1), Some(l2)) => format!("one core's L2 cache ({l2}; L1 data {l1})"),
+        _ => "one core's L2 cache (size not readable here)".to_string(),
+    };
+    format!(
+        "\n**What bounds each path.** None of these paths is memory-bound. The largest set of \
+         weights a call reads ({:.0} kB) fits in {caches}. Every call reads the same weights \
+         again, so after the first state they come from cache. The rates stay below the \
+         peak for two reasons, neither visible in the counts. First, latency: in the NCDS \
+         kernels each `tanh` is a dependent chain of 12 multiply-adds and a division, and \
+         only the 8 lanes of one block (2 vectors) overlap it. Second, the loads: the layer \
+         kernels reload each weight once per block of 8 nodes (NCDS) or once per set of \
+         streams (MLP). The Panda's exact search is arithmetic, one robot-field evaluation \
+         per point whose bounds prune nothing. Nearest point first is latency-bound: the k-d \
+         tree query is a chain of dependent loads.\n",
+        largest as f64 / 1e3
+    )
 }
 
 /// The cost model: every row's counted arithmetic against its measured time, the rate that
@@ -366,8 +426,8 @@ fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
          (12 chains of AVX2 multiply-adds, `eval::timing::fma_peak_gflops`): **{peak:.1} GFLOP/s**; \
          AVX-512 would double it (≈ {:.0} GFLOP/s), but the kernels have no AVX-512 copies. \
          Flow rows count the jets alone (≥).\n\n\
-         | path | FLOP per call | library calls | µs | GFLOP/s | of the AVX2 peak |\n\
-         |---|---|---|---|---|---|\n",
+         | path | FLOP per call | library calls | weights read | µs | GFLOP/s | of the AVX2 peak |\n\
+         |---|---|---|---|---|---|---|\n",
         2.0 * peak
     );
     for r in rows {
@@ -375,13 +435,15 @@ fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
         let ge = if r.at_least { "≥ " } else { "" };
         let rate = r.flops.gflops_at(us);
         out.push_str(&format!(
-            "| {} | {ge}{} | {ge}{} | {us:.2} | {ge}{rate:.1} | {ge}{:.0} % |\n",
+            "| {} | {ge}{} | {ge}{} | {:.1} kB | {us:.2} | {ge}{rate:.1} | {ge}{:.0} % |\n",
             r.label,
             r.flops.arithmetic,
             r.flops.library_calls,
+            r.weight_bytes as f64 / 1e3,
             100.0 * rate / peak
         ));
     }
+    out.push_str(&bounds_paragraph(rows));
     // The RK4 target: the lean step's ratio to Convex cannot fall below what the skill and
     // 40 jets at the peak take against the Convex step as measured.
     let skill = find(&("III", "NCDS alone".into(), "—".into()));
@@ -629,9 +691,9 @@ fn page(
     )
 }
 
-/// Issue 9's targets against the measured cells: `(what, table, row, column, limit µs)`, and
-/// RK4-10 against 5 × Convex for the lean SDC step.
-fn targets(cells: &[TimingCell]) -> String {
+/// Issue 9's targets against the measured cells: `(what, table, row, column, limit µs)`,
+/// RK4-10 against 5 × Convex for the lean SDC step, and the recorded build times.
+fn targets(cells: &[TimingCell], recorded: &Recorded, shape: &str, epochs: usize) -> String {
     let find = |t: &str, r: &str, c: &str| {
         cells
             .iter()
@@ -680,6 +742,24 @@ fn targets(cells: &[TimingCell]) -> String {
         "Panda, SDC step, 100 000 points, nearest point first ≤ 5 ms".into(),
         find("Fig13", "nearest point first", "100000 points"),
         5000.0,
+    );
+    let mut built = |what: String, seconds: Option<f64>, limit: f64| {
+        if let Some(s) = seconds {
+            out.push_str(&format!(
+                "| {what} | {s:.0} s (recorded when it was built) | {} |\n",
+                if s <= limit { "yes" } else { "**no**" }
+            ));
+        }
+    };
+    built(
+        format!("NCDS training of {shape}, {epochs} epochs, ≤ 2 min"),
+        recorded.train_seconds,
+        120.0,
+    );
+    built(
+        "MLP SDF of one 2-D obstacle (the circle) ≤ 3 min".into(),
+        recorded.mlp_fit_seconds,
+        180.0,
     );
     out
 }

@@ -1168,8 +1168,10 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         .collect();
     if solvers.len() > 1 {
         md.push_str("\n## Flow solvers (GP, default s_grad, 10 steps for Euler and RK4)\n\n");
-        md.push_str("| method | solver | n | VM | D_min | success | stuck | saturated |\n");
-        md.push_str("|---|---|---|---|---|---|---|---|\n");
+        md.push_str(
+            "| method | solver | n | MJ | RFC | VM | DTWD | D_min | success | stuck | saturated |\n",
+        );
+        md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
         for variant in &TABLE_II[..6] {
             for &solver in &solvers {
                 let a = aggregate_groups(all.iter().copied().filter(|g| {
@@ -1180,11 +1182,14 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
                 }));
                 if let Some(a) = a {
                     md.push_str(&format!(
-                        "| {} | {} | {} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+                        "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
                         variant.label(),
                         solver.name(),
                         count_cell(&a),
+                        a.mj,
+                        a.rfc,
                         a.vm,
+                        a.dtwd,
                         a.dmin,
                         100.0 * a.success,
                         100.0 * a.stuck,

@@ -524,6 +524,22 @@ pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCo
     }
 }
 
+/// Bytes of `f64` weights and biases in dense layers of `(rows, cols)`.
+pub fn layer_bytes(layers: impl Iterator<Item = (usize, usize)>) -> usize {
+    layers.map(|(r, c)| (r * c + r) * 8).sum()
+}
+
+/// Bytes of weights one call of the learned field reads, where it has any (the network
+/// fields).
+pub fn sdf_weight_bytes(learned: &CanonicalSdf) -> Option<usize> {
+    match learned {
+        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(layer_bytes(
+            m.weights().layers.iter().map(|l| (l.rows, l.cols)),
+        )),
+        _ => None,
+    }
+}
+
 /// The f64 multiply-add rate (GFLOP/s) one core reaches at the kernels' instruction-set
 /// level ([`fields::simd::Isa::current`]): 12 independent chains of 4 fused multiply-adds
 /// (enough to cover the FMA latency on two ports), the best of 5 runs of 2·10⁷ operations.
