@@ -228,29 +228,38 @@ fn lasa_cells(
         FlowSolver::Euler { steps: 10 },
         FlowSolver::Rk4 { steps: 10 },
     ];
-    let mlp = learned
-        .iter()
-        .find(|(k, _)| *k == SdfKind::Mlp)
-        .map(|(_, f)| f);
-    let cost_paths: Vec<(&str, timing::CostPath)> = [
-        ("NCDS velocity", timing::CostPath::NcdsVelocity),
+    // The fitted fields whose arithmetic is counted, with their names in the cost rows.
+    let counted: Vec<(&str, &eval::avoid::CanonicalSdf)> =
+        [(SdfKind::Mlp, "MLP"), (SdfKind::Bp, "BP")]
+            .into_iter()
+            .filter_map(|(kind, name)| {
+                let field = learned.iter().find(|(k, _)| *k == kind)?;
+                Some((name, &field.1))
+            })
+            .collect();
+    let mut cost_paths: Vec<(String, timing::CostPath, Option<&eval::avoid::CanonicalSdf>)> = vec![
+        ("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None),
         (
-            "NCDS velocity and Jacobian",
+            "NCDS velocity and Jacobian".into(),
             timing::CostPath::NcdsVelocityJacobian,
+            None,
         ),
-    ]
-    .into_iter()
-    .chain(mlp.into_iter().flat_map(|_| {
-        [
-            ("MLP SDF: value, gradient", timing::CostPath::SdfGradient),
-            (
-                "MLP SDF: value, gradient, Hessian",
-                timing::CostPath::SdfHessian,
-            ),
-        ]
-    }))
-    .filter(|_| iii)
-    .collect();
+    ];
+    for &(name, field) in &counted {
+        cost_paths.push((
+            format!("{name} SDF: value, gradient"),
+            timing::CostPath::SdfGradient,
+            Some(field),
+        ));
+        cost_paths.push((
+            format!("{name} SDF: value, gradient, Hessian"),
+            timing::CostPath::SdfHessian,
+            Some(field),
+        ));
+    }
+    if !iii {
+        cost_paths.clear();
+    }
     let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1 + cost_paths.len())
         + usize::from(iv) * 2 * solvers.len() * learned.len();
     let bar = crate::avoid::bar((rounds * per_round) as u64, "cells".into(), "cells");
@@ -295,12 +304,12 @@ fn lasa_cells(
             let paper = Some(timing::PAPER_NCDS_MS);
             round.push(TimingCell::new("III", "NCDS alone", "—", us, paper));
         }
-        for &(row, path) in &cost_paths {
-            let field = mlp
+        for (row, path, field) in &cost_paths {
+            let field = field
                 .or(learned.first().map(|(_, f)| f))
                 .context("no field")?;
             bar.inc(1);
-            let us = timing::cost_path_us(shape, &skill, field, &states, path, passes)
+            let us = timing::cost_path_us(shape, &skill, field, &states, *path, passes)
                 .with_context(|| format!("cost model: {row}"))?;
             round.push(TimingCell::new("cost", row, "µs", us, None));
         }
@@ -326,39 +335,39 @@ fn lasa_cells(
             weight_bytes: ncds_bytes,
         });
     }
-    if let Some(field) = mlp {
+    for &(name, field) in &counted {
         let (plain, hess) = (
-            timing::sdf_flops(field, false).context("MLP count")?,
-            timing::sdf_flops(field, true).context("MLP count")?,
+            timing::sdf_flops(field, false).with_context(|| format!("{name} count"))?,
+            timing::sdf_flops(field, true).with_context(|| format!("{name} count"))?,
         );
-        let mlp_bytes = timing::sdf_weight_bytes(field).context("MLP weights")?;
+        let bytes = timing::sdf_weight_bytes(field).with_context(|| format!("{name} weights"))?;
         if iii {
             costs.push(CostRow {
-                label: "MLP SDF: value, gradient".into(),
-                cell: own("MLP SDF: value, gradient"),
+                label: format!("{name} SDF: value, gradient"),
+                cell: own(&format!("{name} SDF: value, gradient")),
                 flops: plain,
                 at_least: false,
-                weight_bytes: mlp_bytes,
+                weight_bytes: bytes,
             });
             costs.push(CostRow {
-                label: "MLP SDF: value, gradient, Hessian (one jet)".into(),
-                cell: own("MLP SDF: value, gradient, Hessian"),
+                label: format!("{name} SDF: value, gradient, Hessian (one jet)"),
+                cell: own(&format!("{name} SDF: value, gradient, Hessian")),
                 flops: hess,
                 at_least: false,
-                weight_bytes: mlp_bytes,
+                weight_bytes: bytes,
             });
         }
         if iv {
             for (solver, jets) in [("Convex", 1), ("Euler-10", 10), ("RK4-10", 40)] {
                 costs.push(CostRow {
                     label: format!(
-                        "MLP flow ψ, J_ψ, {solver} ({jets} jet{})",
+                        "{name} flow ψ, J_ψ, {solver} ({jets} jet{})",
                         if jets == 1 { "" } else { "s" }
                     ),
-                    cell: ("IV", format!("flow, {solver}"), "MLP".into()),
+                    cell: ("IV", format!("flow, {solver}"), name.into()),
                     flops: hess * jets,
                     at_least: true,
-                    weight_bytes: mlp_bytes,
+                    weight_bytes: bytes,
                 });
             }
         }

@@ -516,10 +516,12 @@ pub fn cost_path_us(
 }
 
 /// The counted arithmetic of one call of the learned field (value, gradient and, with
-/// `hessian`, the Hessian), where a count exists (the network fields).
+/// `hessian`, the Hessian), where a count exists (the fitted fields; the Bernstein field's
+/// inside its box).
 pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCount> {
     match learned {
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(m.flops(hessian)),
+        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(b.flops(hessian)),
         _ => None,
     }
 }
@@ -529,13 +531,14 @@ pub fn layer_bytes(layers: impl Iterator<Item = (usize, usize)>) -> usize {
     layers.map(|(r, c)| (r * c + r) * 8).sum()
 }
 
-/// Bytes of weights one call of the learned field reads, where it has any (the network
+/// Bytes of weights one call of the learned field reads, where it has any (the fitted
 /// fields).
 pub fn sdf_weight_bytes(learned: &CanonicalSdf) -> Option<usize> {
     match learned {
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(layer_bytes(
             m.weights().layers.iter().map(|l| (l.rows, l.cols)),
         )),
+        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(8 * b.weights().len()),
         _ => None,
     }
 }

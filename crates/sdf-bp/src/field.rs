@@ -91,6 +91,33 @@ impl<const D: usize> BernsteinSdf<D> {
         self.n
     }
 
+    /// The arithmetic of one evaluation inside the box (value and gradient, and with
+    /// `hessian` the Hessian), counted from its loops by [`fields::FlopCount`]'s convention,
+    /// the norm's square root as one operation. Per axis, the basis at `u`: `u` itself (2),
+    /// the de Casteljau elevations `Σ_{k<m} (3 + 3k)` with `m = n − 1`, the first derivatives
+    /// (`2n`, if `m ≥ 1`) and the second ones (`4n`, if `m ≥ 2`; computed with or without
+    /// `hessian`). The contraction: `n (4 + 2H)` on the last axis, and on an axis with `r`
+    /// axes after it `n (inner + 4 + 2r + H (2 + 2r + r(r + 1)))`. Then the offset from the
+    /// box and its norm (`3D`), the gradient's scaling (`D`) and the Hessian's (`D(D + 1)`).
+    /// Outside the box the extension adds a few operations more.
+    pub fn flops(&self, hessian: bool) -> fields::FlopCount {
+        let (n, d, h) = (self.n as u64, D as u64, u64::from(hessian));
+        let m = n - 1;
+        let mut basis = 2 + 3 * m + 3 * m * m.saturating_sub(1) / 2;
+        if m >= 1 {
+            basis += 2 * n;
+        }
+        if m >= 2 {
+            basis += 4 * n;
+        }
+        let mut contract = n * (4 + 2 * h);
+        for axis in (0..D.saturating_sub(1)).rev() {
+            let r = (D - 1 - axis) as u64;
+            contract = n * (contract + 4 + 2 * r + h * (2 + 2 * r + r * (r + 1)));
+        }
+        fields::FlopCount::arithmetic(d * basis + contract + 3 * d + d + h * d * (d + 1))
+    }
+
     /// Lower corner of the box.
     pub fn lower(&self) -> Vector<D> {
         self.lower

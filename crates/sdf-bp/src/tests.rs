@@ -240,3 +240,24 @@ fn bad_construction_and_fit_inputs_are_typed_errors() {
         Err(BpError::Config(_))
     ));
 }
+
+#[test]
+fn operation_counts_by_hand() {
+    // n = 3 (m = 2), D = 2. One axis: u 2, elevations 3 + 6, first derivatives 6, second 12:
+    // 29. Contraction with the Hessian: last axis 3 × 6 = 18; axis 0 (r = 1) per function
+    // 18 + 4 + 2 + 6 = 30, × 3 = 90. Offset and norm 6, gradient 2, Hessian 6.
+    let f = wiggly::<2>(3, Vector2::new(-1.0, -1.0), Vector2::new(1.0, 1.0));
+    assert_eq!(f.flops(true).arithmetic, 2 * 29 + 90 + 6 + 2 + 6);
+    // Without: last axis 3 × 4 = 12; axis 0 per function 12 + 6 = 18, × 3 = 54.
+    assert_eq!(f.flops(false).arithmetic, 2 * 29 + 54 + 6 + 2);
+    // n = 8, D = 3 with the Hessian. One axis: 2 + 3·7 + 3·21 + 16 + 32 = 134. Last axis
+    // 8 × 6 = 48; axis 1 (r = 1): 8 × (48 + 4 + 2 + 6) = 480; axis 0 (r = 2):
+    // 8 × (480 + 4 + 4 + 2 + 4 + 6) = 4000. Offset and norm 9, gradient 3, Hessian 12.
+    let g = wiggly::<3>(
+        8,
+        Vector3::new(-1.0, -1.0, -1.0),
+        Vector3::new(1.0, 1.0, 1.0),
+    );
+    assert_eq!(g.flops(true).arithmetic, 3 * 134 + 4000 + 9 + 3 + 12);
+    assert_eq!(g.flops(true).library_calls, 0);
+}
