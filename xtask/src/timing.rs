@@ -408,7 +408,9 @@ fn bounds_paragraph(rows: &[CostRow]) -> String {
          kernels each `tanh` is a dependent chain of 12 multiply-adds and a division, and \
          only the 8 lanes of one block (2 vectors) overlap it. Second, the loads: the layer \
          kernels reload each weight once per block of 8 nodes (NCDS) or once per set of \
-         streams (MLP). The Panda's exact search is arithmetic, one robot-field evaluation \
+         streams (MLP). The Bernstein jets are latency-bound too: a few hundred operations in \
+         short recurrences that depend on each other (de Casteljau), too few to fill the \
+         vector units. The Panda's exact search is arithmetic, one robot-field evaluation \
          per point whose bounds prune nothing. Nearest point first is latency-bound: the k-d \
          tree query is a chain of dependent loads.\n",
         largest as f64 / 1e3
