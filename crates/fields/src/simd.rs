@@ -34,8 +34,6 @@
 //! assert_eq!(sum(Isa::X86V3, &v), 6.5); // runs portably where the CPU lacks AVX2
 //! ```
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 /// An instruction-set level a kernel is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
@@ -46,24 +44,16 @@ pub enum Isa {
     X86V3,
 }
 
-/// Set by [`Isa::limit_to`]`(Isa::Portable)`.
-static PORTABLE_ONLY: AtomicBool = AtomicBool::new(false);
-
 impl Isa {
     /// Every level, lowest first.
     pub const ALL: [Isa; 2] = [Isa::Portable, Isa::X86V3];
 
-    /// Its name, as [`Isa::parse`] reads it: `portable`, `x86-64-v3`.
+    /// Its name: `portable`, `x86-64-v3`.
     pub fn name(self) -> &'static str {
         match self {
             Isa::Portable => "portable",
             Isa::X86V3 => "x86-64-v3",
         }
-    }
-
-    /// The level of a name ([`Isa::name`]); `None` for an unknown one.
-    pub fn parse(name: &str) -> Option<Isa> {
-        Isa::ALL.into_iter().find(|i| i.name() == name)
     }
 
     /// Whether this CPU runs code of this level (detected by `cpuid` once, then cached).
@@ -83,22 +73,11 @@ impl Isa {
         }
     }
 
-    /// The level [`dispatch`] uses: [`Isa::best`], or [`Isa::Portable`] after
-    /// [`Isa::limit_to`]`(Isa::Portable)`.
+    /// The level the kernels' plain entry points use: [`Isa::best`] (their `*_at`
+    /// variants take a level, for tests and comparisons).
     #[inline]
     pub fn current() -> Isa {
-        if PORTABLE_ONLY.load(Ordering::Relaxed) {
-            Isa::Portable
-        } else {
-            Isa::best()
-        }
-    }
-
-    /// Caps the level of every kernel of the process from now on: a binary's
-    /// `--isa portable`, or a benchmark comparing the levels. A level above what the CPU
-    /// supports is never used, whatever the cap.
-    pub fn limit_to(max: Isa) {
-        PORTABLE_ONLY.store(max == Isa::Portable, Ordering::Relaxed);
+        Isa::best()
     }
 }
 
@@ -150,23 +129,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_round_trip_and_levels_are_ordered() {
-        for isa in Isa::ALL {
-            assert_eq!(Isa::parse(isa.name()), Some(isa));
-        }
-        assert_eq!(Isa::parse("avx512"), None);
+    fn levels_are_ordered_and_the_current_one_is_supported() {
         assert!(Isa::Portable < Isa::X86V3);
         assert!(Isa::Portable.supported());
-        assert!(Isa::best().supported());
-    }
-
-    #[test]
-    fn the_limit_caps_the_current_level() {
-        // The only test that touches the process-wide cap.
-        Isa::limit_to(Isa::Portable);
-        assert_eq!(Isa::current(), Isa::Portable);
-        Isa::limit_to(Isa::X86V3);
-        assert_eq!(Isa::current(), Isa::best());
+        assert!(Isa::current().supported());
+        assert_eq!(Isa::ALL.map(Isa::name), ["portable", "x86-64-v3"]);
     }
 
     /// Returns true: tells the test that the target-feature copy ran.

@@ -442,13 +442,13 @@ impl<const D: usize> Ncds<D> {
         let mut s = Vector::<D>::zeros();
         let mut buf_a = [0.0; MAX_WIDTH * LANES];
         let mut buf_b = [0.0; MAX_WIDTH * LANES];
+        // First layer: W₀(t q) = t (W₀ q), so one product serves every node of every block.
+        let first = &layers[0];
+        let mut wq = [0.0; MAX_WIDTH];
+        for (i, v) in wq.iter_mut().enumerate().take(first.rows) {
+            *v = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
+        }
         for (t_block, w_block) in self.lane_nodes.iter().zip(&self.lane_weights) {
-            // First layer: W₀(t q) = t (W₀ q), so one product serves every node.
-            let first = &layers[0];
-            let mut wq = [0.0; MAX_WIDTH];
-            for (i, v) in wq.iter_mut().enumerate().take(first.rows) {
-                *v = dot(&first.weight[i * D..(i + 1) * D], q.as_slice());
-            }
             first_layer(
                 isa,
                 t_block,
