@@ -17,6 +17,19 @@ use rand_chacha::ChaCha8Rng;
 use sdf_bp::BernsteinSdf;
 use std::hint::black_box;
 
+/// `n` seeded points in front of the robot.
+fn cloud_in_front(rng: &mut ChaCha8Rng, n: usize) -> Vec<Point3<f64>> {
+    (0..n)
+        .map(|_| {
+            Point3::new(
+                rng.random_range(0.2..0.9),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(0.0..0.8),
+            )
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let p = Panda::new();
     let meshes = RobotMeshes::new(&p).expect("vendored meshes");
@@ -47,28 +60,12 @@ fn bench(c: &mut Criterion) {
     c.bench_function("rdf_n14_point_with_hessian", |b| {
         b.iter(|| rdf.query_with_hessian(&p, black_box(&poses), black_box(&x)))
     });
-    let cloud: Vec<Point3<f64>> = (0..1000)
-        .map(|_| {
-            Point3::new(
-                rng.random_range(0.2..0.9),
-                rng.random_range(-0.5..0.5),
-                rng.random_range(0.0..0.8),
-            )
-        })
-        .collect();
+    let cloud = cloud_in_front(&mut rng, 1000);
     c.bench_function("rdf_n14_cloud_1000_closest", |b| {
         b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&cloud)))
     });
     // The batch path: 10 000 points, the exact search on one core and over blocks on all.
-    let big: Vec<Point3<f64>> = (0..10_000)
-        .map(|_| {
-            Point3::new(
-                rng.random_range(0.2..0.9),
-                rng.random_range(-0.5..0.5),
-                rng.random_range(0.0..0.8),
-            )
-        })
-        .collect();
+    let big = cloud_in_front(&mut rng, 10_000);
     c.bench_function("rdf_n14_cloud_10000_closest", |b| {
         b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&big)))
     });

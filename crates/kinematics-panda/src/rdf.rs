@@ -475,6 +475,16 @@ impl RobotSdf {
         }
     }
 
+    /// A rigorous lower bound of the learned distance from the robot at `poses` to `x`: the
+    /// smallest of the links' bounds, which the cloud searches prune with.
+    fn lower_bound(&self, poses: &Poses, x: &Point3<f64>) -> f64 {
+        self.links
+            .iter()
+            .zip(&self.bounds)
+            .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The smallest learned distance from the robot at the configuration of `poses` to any of
     /// `points`, with its query and the index of the point.
     pub fn cloud_query(
@@ -485,13 +495,7 @@ impl RobotSdf {
     ) -> Option<(usize, RdfQuery)> {
         // Points are pruned against the best distance so far by the same rigorous bounds; the
         // point with the smallest bound goes first to make the best value small early.
-        let lower = |x: &Point3<f64>| {
-            self.links
-                .iter()
-                .zip(&self.bounds)
-                .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
-                .fold(f64::INFINITY, f64::min)
-        };
+        let lower = |x: &Point3<f64>| self.lower_bound(poses, x);
         let mut first = None;
         let mut first_bound = f64::INFINITY;
         for (k, x) in points.iter().enumerate() {
@@ -539,13 +543,7 @@ impl RobotSdf {
         };
         let value = |k: u64| f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k });
         let shared = AtomicU64::new(key(f64::INFINITY));
-        let lower = |x: &Point3<f64>| {
-            self.links
-                .iter()
-                .zip(&self.bounds)
-                .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
-                .fold(f64::INFINITY, f64::min)
-        };
+        let lower = |x: &Point3<f64>| self.lower_bound(poses, x);
         let best = points
             .par_chunks(CLOUD_BLOCK)
             .enumerate()

@@ -639,6 +639,28 @@ mod rdf {
         assert!(crate::NearestFirstCloud::new(meshes, vec![Point3::origin()], 0, 0).is_err());
     }
 
+    /// `n` seeded points around the robot's workspace.
+    fn random_cloud(rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<Point3<f64>> {
+        use rand::Rng;
+        (0..n)
+            .map(|_| {
+                Point3::new(
+                    rng.random_range(-0.6..0.9),
+                    rng.random_range(-0.6..0.6),
+                    rng.random_range(-0.1..1.2),
+                )
+            })
+            .collect()
+    }
+
+    /// The learned distance at `x` by evaluating every link, no bounds.
+    fn brute_force(rdf: &RobotSdf, poses: &crate::Poses, x: &Point3<f64>) -> f64 {
+        rdf.links()
+            .iter()
+            .map(|l| rdf.link_distance(poses, l, x).0)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     #[test]
     fn bounded_searches_equal_brute_force() {
         let (p, _, rdf) = fitted();
@@ -647,21 +669,8 @@ mod rdf {
         for _ in 0..5 {
             let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
             let poses = p.forward_kinematics(&q);
-            let cloud: Vec<Point3<f64>> = (0..300)
-                .map(|_| {
-                    Point3::new(
-                        rng.random_range(-0.6..0.9),
-                        rng.random_range(-0.6..0.6),
-                        rng.random_range(-0.1..1.2),
-                    )
-                })
-                .collect();
-            let brute = |x: &Point3<f64>| {
-                rdf.links()
-                    .iter()
-                    .map(|l| rdf.link_distance(&poses, l, x).0)
-                    .fold(f64::INFINITY, f64::min)
-            };
+            let cloud = random_cloud(&mut rng, 300);
+            let brute = |x: &Point3<f64>| brute_force(rdf, &poses, x);
             for x in &cloud {
                 assert_eq!(rdf.query(p, &poses, x).distance, brute(x));
             }
@@ -679,21 +688,8 @@ mod rdf {
         // in several blocks) and a cloud whose blocks do not divide evenly.
         let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
         let poses = p.forward_kinematics(&q);
-        let mut cloud: Vec<Point3<f64>> = (0..3 * crate::CLOUD_BLOCK + 123)
-            .map(|_| {
-                Point3::new(
-                    rng.random_range(-0.6..0.9),
-                    rng.random_range(-0.6..0.6),
-                    rng.random_range(-0.1..1.2),
-                )
-            })
-            .collect();
-        let brute = |x: &Point3<f64>| {
-            rdf.links()
-                .iter()
-                .map(|l| rdf.link_distance(&poses, l, x).0)
-                .fold(f64::INFINITY, f64::min)
-        };
+        let mut cloud = random_cloud(&mut rng, 3 * crate::CLOUD_BLOCK + 123);
+        let brute = |x: &Point3<f64>| brute_force(rdf, &poses, x);
         let lowest = |c: &[Point3<f64>]| {
             let d: Vec<f64> = c.iter().map(brute).collect();
             let m = d.iter().copied().fold(f64::INFINITY, f64::min);
