@@ -516,13 +516,14 @@ pub fn cost_path_us(
 }
 
 /// The counted arithmetic of one call of the learned field (value, gradient and, with
-/// `hessian`, the Hessian), where a count exists (the fitted fields; the Bernstein field's
-/// inside its box).
+/// `hessian`, the Hessian), where a count exists (the fitted fields, the Bernstein field's
+/// inside its box, and the Hilbert map's margin).
 pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCount> {
     match learned {
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(m.flops(hessian)),
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(b.flops(hessian)),
-        _ => None,
+        CanonicalSdf::Occupancy(h) => Some(h.flops(hessian)),
+        CanonicalSdf::Exact(_) => None,
     }
 }
 
@@ -531,38 +532,51 @@ pub fn layer_bytes(layers: impl Iterator<Item = (usize, usize)>) -> usize {
     layers.map(|(r, c)| (r * c + r) * 8).sum()
 }
 
-/// Bytes of weights one call of the learned field reads, where it has any (the fitted
-/// fields).
+/// Bytes of weights one call of the learned field reads, where it has any (the fitted fields
+/// and the Hilbert map).
 pub fn sdf_weight_bytes(learned: &CanonicalSdf) -> Option<usize> {
     match learned {
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(layer_bytes(
             m.weights().layers.iter().map(|l| (l.rows, l.cols)),
         )),
         CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(8 * b.weights().len()),
-        _ => None,
+        CanonicalSdf::Occupancy(h) => Some(h.parameter_bytes()),
+        CanonicalSdf::Exact(_) => None,
     }
 }
 
 /// The f64 multiply-add rate (GFLOP/s) one core reaches at the kernels' instruction-set
-/// level ([`fields::simd::Isa::current`]): 12 independent chains of 4 fused multiply-adds
-/// (enough to cover the FMA latency on two ports), the best of 5 runs of 2·10⁷ operations.
-/// The ceiling the hand-written kernels can reach on this machine.
+/// level ([`fields::simd::Isa::current`]): see [`fma_peak_gflops_at`]. The ceiling the
+/// hand-written kernels can reach on this machine.
 pub fn fma_peak_gflops() -> f64 {
-    fields::with_isa!(fields::simd::Isa::current(), peak_v3(), peak_body())
+    fma_peak_gflops_at(fields::simd::Isa::current())
 }
 
-/// [`fma_peak_gflops`] compiled for [`fields::simd::Isa::X86V3`].
+/// The f64 multiply-add rate (GFLOP/s) one core reaches at level `isa` (or the highest level
+/// below it this CPU runs): 12 independent chains of fused multiply-adds one vector wide
+/// (enough to cover the FMA latency on two ports), the best of 5 runs of 2·10⁷ operations.
+pub fn fma_peak_gflops_at(isa: fields::simd::Isa) -> f64 {
+    fields::with_isa!(isa, peak_v4(), peak_v3(), peak_body::<2>())
+}
+
+/// [`fma_peak_gflops_at`] compiled for [`fields::simd::Isa::X86V3`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn peak_v3() -> f64 {
-    peak_body()
+    peak_body::<4>()
+}
+
+/// [`fma_peak_gflops_at`] compiled for [`fields::simd::Isa::X86V4`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+fn peak_v4() -> f64 {
+    peak_body::<8>()
 }
 
 /// [`fma_peak_gflops`]'s loop at one level.
 #[inline(always)]
-fn peak_body() -> f64 {
+fn peak_body<const WIDTH: usize>() -> f64 {
     const CHAINS: usize = 12;
-    const WIDTH: usize = 4;
     let (a, b) = (
         std::hint::black_box(0.999_999_9f64),
         std::hint::black_box(1e-9f64),

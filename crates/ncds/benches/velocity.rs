@@ -3,6 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fields::VectorField;
+use fields::simd::Isa;
 use nalgebra::Vector2;
 use ncds::{Ncds, NcdsWeights, Normalisation};
 use std::hint::black_box;
@@ -22,6 +23,19 @@ fn velocity(c: &mut Criterion) {
     c.bench_function("ncds_jacobian_d2_h100x2_k8", |b| {
         b.iter(|| m.jacobian(black_box(&x)))
     });
+    // Every instruction-set level this CPU runs, for comparison (the entries above use the
+    // highest).
+    let q = m.normalise(&x);
+    let mut levels = c.benchmark_group("ncds_velocity_d2_h100x2_k8_at");
+    for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+        levels.bench_function(isa.name(), |b| {
+            b.iter(|| m.velocity_normalised_at(isa, black_box(&q)))
+        });
+        levels.bench_function(format!("{}_jacobian", isa.name()), |b| {
+            b.iter(|| m.velocity_and_jacobian_normalised_at(isa, black_box(&q)))
+        });
+    }
+    levels.finish();
     let (tanh_in, mut out) = (
         (0..1600)
             .map(|i| (i as f64 - 800.0) / 200.0)

@@ -220,7 +220,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Rows of a layer computed together: 4 rows × [`LANES`] nodes give eight independent
-/// accumulator chains, enough to hide the latency of the multiply-adds.
+/// four-wide accumulator chains at x86-64-v3, enough to hide the latency of the additions.
+/// At x86-64-v4 they are four eight-wide chains; 2, 6 and 8 rows measured slower there.
 const ROWS: usize = 4;
 
 /// What [`dense_block`] does with `Σ_c W[i][c] · input[c·LANES + lane]`.
@@ -243,6 +244,7 @@ enum Post<'a> {
 fn dense_block(isa: Isa, layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
     fields::with_isa!(
         isa,
+        dense_block_v4(layer, input, output, post),
         dense_block_v3(layer, input, output, post),
         dense_block_body(layer, input, output, post)
     )
@@ -255,6 +257,13 @@ fn dense_block_v3(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'
     dense_block_body(layer, input, output, post)
 }
 
+/// [`dense_block`] compiled for [`Isa::X86V4`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+fn dense_block_v4(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'_>) {
+    dense_block_body(layer, input, output, post)
+}
+
 /// The first hidden layer of one block, `output[i·LANES + lane] = tanh(t[lane] · wq[i] + b[i])`
 /// with `wq = W₀ q`, at level `isa`: a function of its own, because written inline in the
 /// velocity its `tanh` did not vectorise in the target-feature copy (measured: 13.3 µs per
@@ -263,9 +272,17 @@ fn dense_block_v3(layer: &Layer, input: &[f64], output: &mut [f64], post: Post<'
 fn first_layer(isa: Isa, t: &[f64; LANES], wq: &[f64], bias: &[f64], output: &mut [f64]) {
     fields::with_isa!(
         isa,
+        first_layer_v4(t, wq, bias, output),
         first_layer_v3(t, wq, bias, output),
         first_layer_body(t, wq, bias, output)
     )
+}
+
+/// [`first_layer`] compiled for [`Isa::X86V4`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+fn first_layer_v4(t: &[f64; LANES], wq: &[f64], bias: &[f64], output: &mut [f64]) {
+    first_layer_body(t, wq, bias, output)
 }
 
 /// [`first_layer`] compiled for [`Isa::X86V3`].
@@ -422,9 +439,17 @@ impl<const D: usize> Ncds<D> {
     pub fn velocity_normalised_at(&self, isa: Isa, q: &Vector<D>) -> Vector<D> {
         fields::with_isa!(
             isa,
+            self.velocity_v4(q),
             self.velocity_v3(q),
             self.velocity_body(Isa::Portable, q)
         )
+    }
+
+    /// [`Ncds::velocity_normalised`] compiled for [`Isa::X86V4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    fn velocity_v4(&self, q: &Vector<D>) -> Vector<D> {
+        self.velocity_body(Isa::X86V4, q)
     }
 
     /// [`Ncds::velocity_normalised`] compiled for [`Isa::X86V3`].
@@ -566,9 +591,17 @@ impl<const D: usize> Ncds<D> {
     ) -> (Vector<D>, Matrix<D>) {
         fields::with_isa!(
             isa,
+            self.velocity_and_jacobian_v4(q),
             self.velocity_and_jacobian_v3(q),
             self.velocity_and_jacobian_body(Isa::Portable, q)
         )
+    }
+
+    /// [`Ncds::velocity_and_jacobian_normalised`] compiled for [`Isa::X86V4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    fn velocity_and_jacobian_v4(&self, q: &Vector<D>) -> (Vector<D>, Matrix<D>) {
+        self.velocity_and_jacobian_body(Isa::X86V4, q)
     }
 
     /// [`Ncds::velocity_and_jacobian_normalised`] compiled for [`Isa::X86V3`].

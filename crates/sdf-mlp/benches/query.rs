@@ -1,6 +1,7 @@
 //! One query of the hourglass network SDF (value + gradient, and with the Hessian), 2-D.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use fields::simd::Isa;
 use fields::{DistanceField, DistanceFieldHessian};
 use nalgebra::Vector2;
 use sdf_mlp::{Activation, MlpSdf, MlpWeights};
@@ -24,6 +25,15 @@ fn bench(c: &mut Criterion) {
     c.bench_function("mlp2d_value_gradient_hessian", |b| {
         b.iter(|| f.distance_gradient_hessian(black_box(&p)))
     });
+    // Every instruction-set level this CPU runs, for comparison (the entries above use the
+    // highest).
+    let mut levels = c.benchmark_group("mlp2d_value_gradient_hessian_at");
+    for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+        levels.bench_function(isa.name(), |b| {
+            b.iter(|| f.evaluate_at::<true>(isa, black_box(&p)))
+        });
+    }
+    levels.finish();
     let points: Vec<Vector2<f64>> = (0..10_000)
         .map(|i| {
             let t = i as f64;

@@ -264,9 +264,17 @@ impl<const D: usize> MlpSdf<D> {
     ) -> (f64, Vector<D>, Matrix<D>) {
         fields::with_isa!(
             isa,
+            self.evaluate_v4::<H>(x),
             self.evaluate_v3::<H>(x),
             self.evaluate_body::<H>(Isa::Portable, x)
         )
+    }
+
+    /// [`MlpSdf::evaluate_at`] compiled for [`Isa::X86V4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+    fn evaluate_v4<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+        self.evaluate_body::<H>(Isa::X86V4, x)
     }
 
     /// [`MlpSdf::evaluate_at`] compiled for [`Isa::X86V3`].
@@ -360,9 +368,25 @@ fn accumulate_streams(
 ) {
     fields::with_isa!(
         isa,
+        accumulate_streams_v4(columns, rows, cols, streams, inp, out),
         accumulate_streams_v3(columns, rows, cols, streams, inp, out),
-        accumulate_streams_body(columns, rows, cols, streams, inp, out)
+        accumulate_streams_body::<1>(columns, rows, cols, streams, inp, out)
     )
+}
+
+/// [`accumulate_streams`] compiled for [`Isa::X86V4`]: blocks twice as wide, so that as many
+/// registers accumulate as at x86-64-v3 with vectors of eight doubles.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+fn accumulate_streams_v4(
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    streams: usize,
+    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
+    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+) {
+    accumulate_streams_body::<2>(columns, rows, cols, streams, inp, out)
 }
 
 /// [`accumulate_streams`] compiled for [`Isa::X86V3`].
@@ -376,12 +400,13 @@ fn accumulate_streams_v3(
     inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
     out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
 ) {
-    accumulate_streams_body(columns, rows, cols, streams, inp, out)
+    accumulate_streams_body::<1>(columns, rows, cols, streams, inp, out)
 }
 
-/// [`accumulate_streams`]'s loops.
+/// [`accumulate_streams`]'s loops, with output blocks `WIDE` times the x86-64-v3 width (each
+/// output's sum runs over the inputs in order whatever the block, so the bits do not change).
 #[inline(always)]
-fn accumulate_streams_body(
+fn accumulate_streams_body<const WIDE: usize>(
     columns: &[f64],
     rows: usize,
     cols: usize,
@@ -389,14 +414,20 @@ fn accumulate_streams_body(
     inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
     out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
 ) {
-    match streams {
-        1 => blocks::<1, 16>(columns, rows, cols, inp, out),
-        2 => blocks::<2, 16>(columns, rows, cols, inp, out),
-        3 => blocks::<3, 8>(columns, rows, cols, inp, out),
-        4 => blocks::<4, 8>(columns, rows, cols, inp, out),
-        6 => blocks::<6, 8>(columns, rows, cols, inp, out),
-        10 => blocks::<10, 4>(columns, rows, cols, inp, out),
-        n => unreachable!("{n} streams: D ≤ 3 is checked on construction"),
+    match (streams, WIDE) {
+        (1, 1) => blocks::<1, 16>(columns, rows, cols, inp, out),
+        (2, 1) => blocks::<2, 16>(columns, rows, cols, inp, out),
+        (3, 1) => blocks::<3, 8>(columns, rows, cols, inp, out),
+        (4, 1) => blocks::<4, 8>(columns, rows, cols, inp, out),
+        (6, 1) => blocks::<6, 8>(columns, rows, cols, inp, out),
+        (10, 1) => blocks::<10, 4>(columns, rows, cols, inp, out),
+        (1, _) => blocks::<1, 32>(columns, rows, cols, inp, out),
+        (2, _) => blocks::<2, 32>(columns, rows, cols, inp, out),
+        (3, _) => blocks::<3, 16>(columns, rows, cols, inp, out),
+        (4, _) => blocks::<4, 16>(columns, rows, cols, inp, out),
+        (6, _) => blocks::<6, 16>(columns, rows, cols, inp, out),
+        (10, _) => blocks::<10, 8>(columns, rows, cols, inp, out),
+        (n, _) => unreachable!("{n} streams: D ≤ 3 is checked on construction"),
     }
 }
 
