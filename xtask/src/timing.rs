@@ -9,6 +9,7 @@ use eval::avoid::{Method, SdfKind};
 use eval::lasa::LasaDataset;
 use eval::obstacles::ObstacleKind;
 use eval::timing::{self, LasaPath, TimingCell};
+use fields::simd::Isa;
 
 /// Options of `bench-timing`.
 #[derive(clap::Args)]
@@ -116,16 +117,24 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     }
     let mut notes = Vec::new();
     if wants("VI") || wants("13") {
-        notes = robot_cells(&a, rounds, wants("VI"), wants("13"), &mut cells)?;
+        let robot_costs;
+        (notes, robot_costs) = robot_cells(&a, rounds, wants("VI"), wants("13"), &mut cells)?;
+        costs.extend(robot_costs);
     }
     let mut md = page(&cells, &a, passes, rounds, states);
     md.push_str(&targets(&cells, &recorded, shape.name, a.epochs));
     if !costs.is_empty() {
-        md.push_str(&cost_model(&cells, &costs, timing::fma_peak_gflops()));
+        let peaks: Vec<(Isa, f64)> = Isa::ALL
+            .into_iter()
+            .filter(|&isa| isa >= Isa::X86V3 && isa.supported())
+            .map(|isa| (isa, timing::fma_peak_gflops_at(isa)))
+            .collect();
+        md.push_str(&cost_model(&cells, &costs, Isa::current(), &peaks));
     }
     if !notes.is_empty() {
         md.push_str(
-            "\nNearest point first against the exact search (the same configurations):\n\n",
+            "\nThe exact search's work, and nearest point first against it (the same \
+             configurations):\n\n",
         );
         for line in &notes {
             md.push_str(&format!("- {line}\n"));
@@ -229,14 +238,17 @@ fn lasa_cells(
         FlowSolver::Rk4 { steps: 10 },
     ];
     // The fitted fields whose arithmetic is counted, with their names in the cost rows.
-    let counted: Vec<(&str, &eval::avoid::CanonicalSdf)> =
-        [(SdfKind::Mlp, "MLP"), (SdfKind::Bp, "BP")]
-            .into_iter()
-            .filter_map(|(kind, name)| {
-                let field = learned.iter().find(|(k, _)| *k == kind)?;
-                Some((name, &field.1))
-            })
-            .collect();
+    let counted: Vec<(&str, &eval::avoid::CanonicalSdf)> = [
+        (SdfKind::Mlp, "MLP"),
+        (SdfKind::Bp, "BP"),
+        (SdfKind::Hm, "HM"),
+    ]
+    .into_iter()
+    .filter_map(|(kind, name)| {
+        let field = learned.iter().find(|(k, _)| *k == kind)?;
+        Some((name, &field.1))
+    })
+    .collect();
     let mut cost_paths: Vec<(String, timing::CostPath, Option<&eval::avoid::CanonicalSdf>)> = vec![
         ("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None),
         (
@@ -403,43 +415,61 @@ fn bounds_paragraph(rows: &[CostRow]) -> String {
     format!(
         "\n**What bounds each path.** None of these paths is memory-bound. The largest set of \
          weights a call reads ({:.0} kB) fits in {caches}. Every call reads the same weights \
-         again, so after the first state they come from cache. The rates stay below the \
-         peak for two reasons, neither visible in the counts. First, latency: in the NCDS \
-         kernels each `tanh` is a dependent chain of 12 multiply-adds and a division, and \
-         only the 8 lanes of one block (2 vectors) overlap it. Second, the loads: the layer \
-         kernels reload each weight once per block of 8 nodes (NCDS) or once per set of \
-         streams (MLP). The Bernstein jets are latency-bound too: a few hundred operations in \
-         short recurrences that depend on each other (de Casteljau), too few to fill the \
-         vector units. The Panda's exact search is arithmetic, one robot-field evaluation \
-         per point whose bounds prune nothing. Nearest point first is latency-bound: the k-d \
+         again, so after the first state they come from cache. The MLP's layers use fused \
+         multiply-adds (`mul_add`); the NCDS layers multiply and add apart (two instructions \
+         per multiply-add, so at most half the FMA peak where additions share the FMA ports, \
+         somewhat more on cores with separate adders): with `mul_add` the portable level would \
+         call the C library's `fma` and every committed result would change in its last bits. \
+         Below that ceiling the rates are held down by latency: each `tanh` is a dependent \
+         chain of 12 multiply-adds and a division over the 8 lanes of one block (one AVX-512 \
+         vector, two AVX2 vectors), and the layer kernels reload each weight once per block \
+         of 8 nodes (NCDS) or once per set of streams (MLP). The Bernstein jets are \
+         latency-bound too, and not dispatched (baseline SSE2 code): a few hundred operations \
+         in short recurrences that depend on each other (de Casteljau), too few to fill the \
+         vector units. The Panda's exact search is arithmetic: Bernstein fields in 3-D \
+         (baseline code), most of the links' fields at every point, because the links' box \
+         bounds prune few (the count is below). The Hilbert map calls the C library's `exp` \
+         once per centre; those calls, not its counted arithmetic, take its time. Nearest point first is latency-bound: the k-d \
          tree query is a chain of dependent loads.\n",
         largest as f64 / 1e3
     )
 }
 
 /// The cost model: every row's counted arithmetic against its measured time, the rate that
-/// makes and its share of one core's peak (measured for this build's AVX2 FMA; AVX-512 taken
-/// as twice that), and what bounds the MLP flow with RK4.
-fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
+/// makes and its share of one core's FMA peak at the kernels' level `level` (`peaks`: the
+/// measured peak of every vector level this CPU runs), and what bounds the MLP flow with RK4.
+fn cost_model(cells: &[TimingCell], rows: &[CostRow], level: Isa, peaks: &[(Isa, f64)]) -> String {
     let find = |(t, r, c): &(&str, String, String)| {
         cells
             .iter()
             .find(|x| x.table == *t && x.row == *r && x.column == *c)
             .map(|x| x.ours_us)
     };
+    let peak_list = peaks
+        .iter()
+        .map(|(isa, p)| format!("{} {p:.1} GFLOP/s", isa.name()))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let Some(&(_, peak)) = peaks.iter().find(|(isa, _)| *isa == level) else {
+        return format!(
+            "\n### Cost model (issue 9)\n\nThe kernels run at the {} level here, which has no \
+             fused multiply-add: no peak to compare against.\n",
+            level.name()
+        );
+    };
+    let name = level.name();
     let mut out = format!(
         "\n### Cost model (issue 9)\n\n\
          Arithmetic per call counted from each path's loops (`fields::FlopCount`: add, multiply, \
-         divide 1, multiply-add 2; calls of library functions would be counted apart, and none \
-         remain: `exp`, `ln(1 + e)` and `tanh` are the polynomials of `fields::fast`), against \
-         the measured time. The kernels run their x86-64-v3 copies (AVX2, FMA), chosen at run \
-         time (`fields::simd`, decision 0016). One core's f64 peak at that level \
-         (12 chains of AVX2 multiply-adds, `eval::timing::fma_peak_gflops`): **{peak:.1} GFLOP/s**; \
-         AVX-512 would double it (≈ {:.0} GFLOP/s), but the kernels have no AVX-512 copies. \
+         divide 1, multiply-add 2; calls of library functions are counted apart: the NCDS and \
+         MLP make none, their `exp`, `ln(1 + e)` and `tanh` are the polynomials of \
+         `fields::fast`; the Hilbert map calls `exp`), against the measured time. The NCDS and MLP kernels run the copies of the highest level this \
+         CPU has, here **{name}**, chosen at run time (`fields::simd`, decisions 0016 and 0017). \
+         One core's f64 FMA peak per level (12 chains of vector multiply-adds, \
+         `eval::timing::fma_peak_gflops_at`): {peak_list}. Rates are against the {name} peak. \
          Flow rows count the jets alone (≥).\n\n\
-         | path | FLOP per call | library calls | weights read | µs | GFLOP/s | of the AVX2 peak |\n\
-         |---|---|---|---|---|---|---|\n",
-        2.0 * peak
+         | path | FLOP per call | library calls | weights read | µs | GFLOP/s | of the {name} peak |\n\
+         |---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let Some(us) = find(&r.cell) else { continue };
@@ -464,40 +494,34 @@ fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
     let convex = find(&("IV", "SDC step (lean), Convex".into(), "MLP".into()));
     if let (Some(skill), Some(jet), Some(convex)) = (skill, jet, convex) {
         let flops = jet.flops.arithmetic as f64;
-        let at_peak = |p: f64| flops / (p * 1e3);
-        let (bound2, bound512) = (
-            skill + 40.0 * at_peak(peak),
-            skill + 40.0 * at_peak(2.0 * peak),
-        );
+        let at_peak = flops / (peak * 1e3);
+        let bound = skill + 40.0 * at_peak;
         let target = 5.0 * convex;
         let needed_us = (target - skill) / 40.0;
-        let verdict = if bound2 > target {
+        let reached = 100.0 * jet_rate(jet, cells).unwrap_or(0.0) / peak;
+        let verdict = if bound > target {
             format!(
-                "so **no AVX2 code can meet it**, at any efficiency. With AVX-512 the bound is \
-                 {bound512:.0} µs: meeting the target would need every jet within {needed_us:.2} µs, \
-                 {:.0} GFLOP/s, {:.0} % of the AVX-512 peak sustained over the whole network \
-                 (the kernels reach {:.0} % of the AVX2 peak today)",
-                flops / (needed_us * 1e3),
-                100.0 * flops / (needed_us * 1e3) / (2.0 * peak),
-                100.0 * jet_rate(jet, cells).unwrap_or(0.0) / peak,
+                "so **no {name} code can meet it**, at any efficiency (the jets reach \
+                 {reached:.0} % of the peak today)"
             )
         } else {
             format!(
-                "within reach in principle: it needs every jet within {needed_us:.2} µs, \
-                 {:.0} % of the AVX2 peak",
+                "within reach in principle, but only with every jet within {needed_us:.2} µs, \
+                 {:.0} GFLOP/s, {:.0} % of the {name} peak sustained over the whole network \
+                 (the jets reach {reached:.0} % today)",
+                flops / (needed_us * 1e3),
                 100.0 * flops / (needed_us * 1e3) / peak
             )
         };
         out.push_str(&format!(
             "\n**MLP with RK4-10 against ≤ 5 × Convex**: RK4 with 10 steps evaluates the \
              network's jet (value, gradient, Hessian: {} FLOP) at least 40 times, Convex once. \
-             At the AVX2 peak a jet takes {:.2} µs, so the lean RK4-10 step takes at least \
-             {skill:.1} µs (the skill alone, measured) + 40 × {:.2} µs = {bound2:.0} µs, against \
-             the target 5 × {convex:.1} = {target:.0} µs: {verdict}. For the exact field and the \
-             Bernstein fit the jet is cheap against the skill and the target holds.\n",
+             At the {name} peak a jet takes {at_peak:.2} µs, so the lean RK4-10 step takes at \
+             least {skill:.1} µs (the skill alone, measured) + 40 × {at_peak:.2} µs = \
+             {bound:.0} µs, against the target 5 × {convex:.1} = {target:.0} µs: {verdict}. For \
+             the exact field and the Bernstein fit the jet is cheap against the skill and the \
+             target holds.\n",
             jet.flops.arithmetic,
-            at_peak(peak),
-            at_peak(peak),
         ));
     }
     out
@@ -506,14 +530,16 @@ fn cost_model(cells: &[TimingCell], rows: &[CostRow], peak: f64) -> String {
 /// Table VI and Fig. 13: the Panda's lean SDC step against scene clouds, every point (the
 /// exact pruned search) against nearest point first. Clouds, trees and the comparison with
 /// the exact search are prepared once; the steps are measured in rounds. Returns one line per
-/// cloud size on how often nearest point first picked another point than the exact search.
+/// cloud size on how often nearest point first picked another point than the exact search,
+/// and the cost rows of the exact search at [`COUNTED_CLOUD`] points (its cell is timed on its
+/// own, beside the steps).
 fn robot_cells(
     a: &TimingArgs,
     rounds: usize,
     vi: bool,
     fig13: bool,
     cells: &mut Vec<TimingCell>,
-) -> Result<Vec<String>> {
+) -> Result<(Vec<String>, Vec<CostRow>)> {
     use kinematics_panda::{
         NearestFirstCloud, NearestFirstDistance, Panda, RdfConfig, RobotCloudDistance, RobotMeshes,
     };
@@ -582,8 +608,61 @@ fn robot_cells(
         notes.push(line);
         clouds.push((n, cloud));
     }
+    // The exact search's counted work at the configurations its steps are timed at.
+    let poses: Vec<_> = scene
+        .configurations
+        .iter()
+        .map(|q| panda.forward_kinematics(q))
+        .collect();
+    let mut costs = Vec::new();
+    let counted_row = format!("Panda exact cloud search, {COUNTED_CLOUD} points");
+    if let Some((_, cloud)) = clouds.iter().find(|c| c.0 == COUNTED_CLOUD) {
+        let works: Vec<kinematics_panda::CloudWork> = poses
+            .iter()
+            .map(|p| {
+                rdf.cloud_query_counted(&panda, p, cloud.points())
+                    .map(|w| w.2)
+                    .context("a search of a non-empty cloud")
+            })
+            .collect::<Result<_>>()?;
+        let mean = |f: &dyn Fn(&kinematics_panda::CloudWork) -> u64| {
+            works.iter().map(f).sum::<u64>() as f64 / works.len() as f64
+        };
+        let evaluations = mean(&|w| w.link_evaluations());
+        let line = format!(
+            "{COUNTED_CLOUD} points, exact search: {:.2} link fields evaluated per point (of {}) after the bounds, {:.0} FLOP per search (mean over the {} configurations)",
+            evaluations / (COUNTED_CLOUD as f64 + 1.0),
+            rdf.links().len(),
+            mean(&|w| w.arithmetic),
+            works.len()
+        );
+        println!("{line}");
+        notes.push(line);
+        let n = rdf.links().first().map_or(0, |l| l.field.n());
+        costs.push(CostRow {
+            label: format!("{counted_row} (RDF n = {n}, ≥: fields counted in their boxes)"),
+            cell: ("cost", counted_row.clone(), "µs".into()),
+            flops: fields::FlopCount::arithmetic(mean(&|w| w.arithmetic).round() as u64),
+            at_least: true,
+            weight_bytes: rdf
+                .links()
+                .iter()
+                .map(|l| 8 * l.field.weights().len())
+                .sum(),
+        });
+    }
     in_rounds(rounds, cells, || {
-        let mut round = Vec::with_capacity(2 * cases.len());
+        let mut round = Vec::with_capacity(2 * cases.len() + 1);
+        if let Some((_, cloud)) = clouds.iter().find(|c| c.0 == COUNTED_CLOUD) {
+            let us = timing::median_pass_us(&poses, passes, |p| {
+                std::hint::black_box(rdf.cloud_query(
+                    &panda,
+                    p,
+                    std::hint::black_box(cloud.points()),
+                ));
+            })?;
+            round.push(TimingCell::new("cost", &counted_row, "µs", us, None));
+        }
         for &(table, n, solver) in &cases {
             let cloud = &clouds
                 .iter()
@@ -644,11 +723,14 @@ fn robot_cells(
         }
         Ok(round)
     })?;
-    Ok(notes)
+    Ok((notes, costs))
 }
 
 /// Surface samples per link for nearest point first.
 const SURFACE_SAMPLES: usize = 16;
+
+/// The cloud size whose exact search the cost model counts (Table VI's).
+const COUNTED_CLOUD: usize = 1000;
 fn page(
     cells: &[TimingCell],
     a: &TimingArgs,

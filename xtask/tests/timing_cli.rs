@@ -103,8 +103,15 @@ fn bad_options_are_named() {
 fn the_robot_figure_times_both_searches_at_every_cloud_size() {
     let tmp = tempfile::tempdir().unwrap();
     let (o, cells, md) = quick_run(tmp.path(), &["--tables", "13"]);
-    // Both searches at every size, and the all-cores exact search where a cloud fills a block.
-    assert_eq!(cells.len(), 7);
+    // Both searches at every size, the all-cores exact search where a cloud fills a block,
+    // and the exact search at 1000 points alone for the cost model.
+    assert_eq!(cells.len(), 8);
+    let cost = cells
+        .iter()
+        .find(|c| c["table"] == "cost")
+        .expect("the cost model's cell");
+    assert_eq!(cost["row"], "Panda exact cloud search, 1000 points");
+    assert!(cost["ours_us"].as_f64().unwrap() > 0.0);
     let parallel = cells
         .iter()
         .find(|c| c["row"].as_str().unwrap().contains("`cloud_query_par`"))
@@ -124,6 +131,22 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
             && md.contains("- 100 points: nearest point first chose another point than"),
         "{md}"
     );
+    // The counted search: its row in the cost table, with a count of at least the bounds of
+    // every point (11 links, 43 FLOP each, twice per point) and the evaluations per point.
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| Panda exact cloud search, 1000 points"))
+        .unwrap_or_else(|| panic!("{md}"));
+    let flops: u64 = row
+        .split('|')
+        .nth(2)
+        .unwrap()
+        .trim()
+        .trim_start_matches("≥ ")
+        .parse()
+        .unwrap();
+    assert!(flops > 2 * 1000 * 11 * 43, "{row}");
+    assert!(md.contains("1000 points, exact search: "), "{md}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         stdout.contains("1000 points: nearest point first chose another point than the exact"),

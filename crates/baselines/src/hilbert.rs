@@ -237,6 +237,32 @@ impl<const D: usize> HilbertMap<D> {
         self.centres.len()
     }
 
+    /// The arithmetic of one [`DistanceField`] query (value and gradient of `Γ_HM`, and with
+    /// `hessian` its Hessian, [`DistanceFieldHessian`]), counted from the code by
+    /// [`fields::FlopCount`]'s convention, the `nalgebra` expressions at their written cost (a
+    /// `D`-vector's squared norm `2D − 1`, an outer product `D²`, a scaled or added `D × D`
+    /// matrix `D²`, the identity's scaling included). Per centre: the offset, its squared norm
+    /// and scaling, the weight and the sum (`3D + 2`), the gradient's term (`2D + 1`), and with
+    /// the Hessian its term (`5D² + D + 1`); one `exp` each. Once: `2/(2ℓ²)`, the sigmoid (2
+    /// and one `exp`) and the margin's chain rule (`D + 5`, with the Hessian `4D² + 3D + 6`).
+    pub fn flops(&self, hessian: bool) -> fields::FlopCount {
+        let (n, d) = (self.centres.len() as u64, D as u64);
+        let (per_centre, once) = if hessian {
+            (5 * d * d + 6 * d + 4, 1 + 2 + 4 * d * d + 3 * d + 6)
+        } else {
+            (5 * d + 3, 1 + 2 + d + 5)
+        };
+        fields::FlopCount {
+            arithmetic: n * per_centre + once,
+            library_calls: n + 1,
+        }
+    }
+
+    /// Bytes of parameters one query reads: the centres, the weights and the bias.
+    pub fn parameter_bytes(&self) -> usize {
+        8 * (self.centres.len() * (D + 1) + 1)
+    }
+
     /// The logit `w₀ + Σ_j w_j φ_j(x)`.
     pub fn logit(&self, x: &Vector<D>) -> f64 {
         self.bias
@@ -316,6 +342,41 @@ impl<const D: usize> DistanceFieldHessian<D> for HilbertMap<D> {
     fn distance_gradient_hessian(&self, p: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
         let (o, g, h) = self.occupancy_jet(p);
         (1.0 - 2.0 * o, -2.0 * g, -2.0 * h)
+    }
+}
+
+#[cfg(test)]
+mod flop_tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn flops_match_a_count_of_the_code_by_hand() {
+        // Three centres in 2-D: the count does not depend on the values.
+        let map = HilbertMap::<2> {
+            centres: vec![
+                Vector2::new(0.0, 0.0),
+                Vector2::new(1.0, 0.0),
+                Vector2::new(0.0, 1.0),
+            ],
+            inv_two_l2: 2.0,
+            weights: vec![1.0, -1.0, 0.5],
+            bias: 0.1,
+        };
+        // Value and gradient. Per centre: x − c 2, |d|² 3, × 1/(2ℓ²) 1, × w 1, z += 1,
+        // wf·a 1, ·d 2, g −= 2: 13. Once: a = 2·(1/(2ℓ²)) 1; sigmoid 1 + e, 1/(…) 2;
+        // 1 − 2o 2; −2·o, 1 − o, their product 3, × ∇z 2: 10.
+        let plain = map.flops(false);
+        assert_eq!(plain.arithmetic, 3 * 13 + 10);
+        assert_eq!(plain.library_calls, 3 + 1);
+        // With the Hessian. Per centre: the value and gradient parts 8 + 5, then a·a 1, ·d 2,
+        // ·dᵀ 4, a·I 4, the difference 4, × wf 4, h += 4: 36. Once: a 1; sigmoid 2;
+        // s = p(1 − p) 2, s·∇z 2, 1 − 2p 2, ·∇z 2, ·∇zᵀ 4, ∇²z + … 4, s·(…) 4; 1 − 2o 2,
+        // −2∇p 2, −2∇²p 4: 31.
+        let jet = map.flops(true);
+        assert_eq!(jet.arithmetic, 3 * 36 + 31);
+        assert_eq!(jet.library_calls, 3 + 1);
+        assert_eq!(map.parameter_bytes(), 8 * (3 * 3 + 1));
     }
 }
 

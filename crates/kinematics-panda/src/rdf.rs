@@ -342,19 +342,21 @@ impl RobotSdf {
 
     /// The closest link to `x` if its distance is below `cutoff`: `(Γ, ∇_xΓ, link)`. Links are
     /// visited in the order of their lower bounds and skipped once the bound reaches the best
-    /// value so far (exact: the bounds are rigorous).
-    fn closest_link(
+    /// value so far (exact: the bounds are rigorous). `tally` hears of every bound and field
+    /// evaluated (`()` for none).
+    fn closest_link<T: Tally>(
         &self,
         poses: &Poses,
         x: &Point3<f64>,
         cutoff: f64,
+        tally: &mut T,
     ) -> Option<(f64, Vector3<f64>, LinkId, Option<usize>)> {
         let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
         let n = self.links.len();
-        for (k, (l, b)) in self.links.iter().zip(&self.bounds).enumerate() {
-            let y = poses.get(l.link).inverse_transform_point(x);
-            order[k] = (b.at(&y.coords), k);
+        for (k, o) in order[..n].iter_mut().enumerate() {
+            *o = (self.link_bound(poses, k, x), k);
         }
+        tally.bounds(n);
         order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(f64, Vector3<f64>, LinkId, Option<usize>)> = None;
         let mut bound = cutoff;
@@ -363,6 +365,7 @@ impl RobotSdf {
             let frame = poses.get(a.link) * a.link_from_object;
             let y = frame.inverse_transform_point(x);
             let (v, g) = a.field.distance_and_gradient(&y.coords);
+            tally.attached();
             if v < bound {
                 bound = v;
                 best = Some((v, frame.rotation * g, a.link, Some(k)));
@@ -374,6 +377,7 @@ impl RobotSdf {
             }
             let l = &self.links[k];
             let (v, g) = self.link_distance(poses, l, x);
+            tally.link(k);
             if v < bound {
                 bound = v;
                 best = Some((v, g, l.link, None));
@@ -386,12 +390,24 @@ impl RobotSdf {
     /// `∇_q`: for the closest link `k`, `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for every joint
     /// `i` that moves `k` (the point seen from the link moves opposite to the link).
     pub fn query(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfQuery {
+        self.query_with(panda, poses, x, &mut ())
+    }
+
+    /// [`RobotSdf::query`], telling `tally` what it evaluates.
+    fn query_with<T: Tally>(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        x: &Point3<f64>,
+        tally: &mut T,
+    ) -> RdfQuery {
         let (distance, grad_x, link, attached) = self
-            .closest_link(poses, x, f64::INFINITY)
+            .closest_link(poses, x, f64::INFINITY, tally)
             .expect("an unbounded search always finds a link");
         let mut grad_q = Vector::<ARM_JOINTS>::zeros();
         for i in 0..ARM_JOINTS {
             if panda.moves(i, link) {
+                tally.joint();
                 let z = poses.joint_axis(i);
                 grad_q[i] = -grad_x.dot(&z.cross(&(x - poses.joint_anchor(i))));
             }
@@ -478,11 +494,16 @@ impl RobotSdf {
     /// A rigorous lower bound of the learned distance from the robot at `poses` to `x`: the
     /// smallest of the links' bounds, which the cloud searches prune with.
     fn lower_bound(&self, poses: &Poses, x: &Point3<f64>) -> f64 {
-        self.links
-            .iter()
-            .zip(&self.bounds)
-            .map(|(l, b)| b.at(&poses.get(l.link).inverse_transform_point(x).coords))
+        (0..self.links.len())
+            .map(|k| self.link_bound(poses, k, x))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// A rigorous lower bound of link `k`'s learned distance to the base-frame point `x`.
+    #[inline]
+    pub(crate) fn link_bound(&self, poses: &Poses, k: usize, x: &Point3<f64>) -> f64 {
+        let y = poses.get(self.links[k].link).inverse_transform_point(x);
+        self.bounds[k].at(&y.coords)
     }
 
     /// The smallest learned distance from the robot at the configuration of `poses` to any of
@@ -493,13 +514,46 @@ impl RobotSdf {
         poses: &Poses,
         points: &[Point3<f64>],
     ) -> Option<(usize, RdfQuery)> {
+        self.cloud_query_with(panda, poses, points, &mut ())
+    }
+
+    /// [`RobotSdf::cloud_query`] with the work it did, counted as it ran (for the cost model:
+    /// the same search, the same result).
+    pub fn cloud_query_counted(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        points: &[Point3<f64>],
+    ) -> Option<(usize, RdfQuery, CloudWork)> {
+        let mut work = CloudWork::default();
+        let (k, query) = self.cloud_query_with(panda, poses, points, &mut work)?;
+        work.arithmetic = work.bounds * (TRANSFORM_FLOPS + BOUND_FLOPS)
+            + work.joints * JOINT_GRADIENT_FLOPS
+            + (0..self.links.len())
+                .map(|l| {
+                    work.evaluations[l]
+                        * (TRANSFORM_FLOPS
+                            + ROTATE_FLOPS
+                            + self.links[l].field.flops(false).arithmetic)
+                })
+                .sum::<u64>();
+        Some((k, query, work))
+    }
+
+    fn cloud_query_with<T: Tally>(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        points: &[Point3<f64>],
+        tally: &mut T,
+    ) -> Option<(usize, RdfQuery)> {
         // Points are pruned against the best distance so far by the same rigorous bounds; the
         // point with the smallest bound goes first to make the best value small early.
-        let lower = |x: &Point3<f64>| self.lower_bound(poses, x);
         let mut first = None;
         let mut first_bound = f64::INFINITY;
         for (k, x) in points.iter().enumerate() {
-            let b = lower(x);
+            let b = self.lower_bound(poses, x);
+            tally.bounds(self.links.len());
             if first.is_none() || b < first_bound {
                 (first, first_bound) = (Some(k), b);
             }
@@ -507,16 +561,109 @@ impl RobotSdf {
         let first = first?;
         let mut best = (
             first,
-            self.closest_link(poses, &points[first], f64::INFINITY)?.0,
+            self.closest_link(poses, &points[first], f64::INFINITY, tally)?
+                .0,
         );
         for (k, x) in points.iter().enumerate() {
             if k != first
-                && let Some((v, _, _, _)) = self.closest_link(poses, x, best.1)
+                && let Some((v, _, _, _)) = self.closest_link(poses, x, best.1, tally)
             {
                 best = (k, v);
             }
         }
-        Some((best.0, self.query(panda, poses, &points[best.0])))
+        Some((
+            best.0,
+            self.query_with(panda, poses, &points[best.0], tally),
+        ))
+    }
+}
+
+/// Arithmetic of moving a base-frame point into a link's frame
+/// (`Isometry3::inverse_transform_point`, unit quaternion), by [`fields::FlopCount`]'s
+/// convention: `x − t` (3), then the rotation by the conjugate as `nalgebra` writes it,
+/// `t = 2 (v × p)` (6 + 3 + 3), `v × t` (9) and `s t + (v × t) + p` (9).
+pub const TRANSFORM_FLOPS: u64 = 33;
+
+/// Arithmetic of rotating a link-frame gradient back to the base frame (unit quaternion times
+/// vector, as in [`TRANSFORM_FLOPS`] without the offset).
+pub const ROTATE_FLOPS: u64 = 30;
+
+/// Arithmetic of one link's lower bound at a link-frame point: the offset from the box (3),
+/// its norm (5 and the square root, 1) and the floor (1).
+pub const BOUND_FLOPS: u64 = 10;
+
+/// Arithmetic of one joint's term of `∇_q Γ`: `x − o` (3), `z × (x − o)` (9), the dot product
+/// with `∇_x Γ` (5).
+pub const JOINT_GRADIENT_FLOPS: u64 = 17;
+
+/// The work of one cloud search ([`RobotSdf::cloud_query_counted`]), counted as it ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CloudWork {
+    /// Link bounds computed (each a transform and [`BOUND_FLOPS`]).
+    pub bounds: u64,
+    /// Link fields evaluated, per link (in the order of [`RobotSdf::links`]): a transform, the
+    /// Bernstein field's value and gradient and the gradient's rotation.
+    pub evaluations: [u64; crate::robot::MAX_LINKS],
+    /// Attached objects' fields evaluated (of unknown cost: not in `arithmetic`).
+    pub attached: u64,
+    /// Joint terms of the chosen point's `∇_q Γ` ([`JOINT_GRADIENT_FLOPS`] each).
+    pub joints: u64,
+    /// All of it in [`fields::FlopCount`]'s convention, each Bernstein field counted inside
+    /// its box ([`BernsteinSdf::flops`]; outside it adds a few operations): a lower bound.
+    pub arithmetic: u64,
+}
+
+impl CloudWork {
+    /// Link fields evaluated in all.
+    pub fn link_evaluations(&self) -> u64 {
+        self.evaluations.iter().sum()
+    }
+
+    /// The count as a [`fields::FlopCount`] (attached objects' fields as library calls).
+    pub fn flops(&self) -> fields::FlopCount {
+        fields::FlopCount {
+            arithmetic: self.arithmetic,
+            library_calls: self.attached,
+        }
+    }
+}
+
+/// What a search tells as it goes: the bounds it computes and the fields it evaluates.
+trait Tally {
+    /// `n` link bounds computed.
+    fn bounds(&mut self, n: usize);
+    /// Link `k`'s field evaluated.
+    fn link(&mut self, k: usize);
+    /// An attached object's field evaluated.
+    fn attached(&mut self);
+    /// One joint term of `∇_q Γ` computed.
+    fn joint(&mut self);
+}
+
+/// No tally: the searches' plain entry points (compiled away).
+impl Tally for () {
+    #[inline(always)]
+    fn bounds(&mut self, _: usize) {}
+    #[inline(always)]
+    fn link(&mut self, _: usize) {}
+    #[inline(always)]
+    fn attached(&mut self) {}
+    #[inline(always)]
+    fn joint(&mut self) {}
+}
+
+impl Tally for CloudWork {
+    fn bounds(&mut self, n: usize) {
+        self.bounds += n as u64;
+    }
+    fn link(&mut self, k: usize) {
+        self.evaluations[k] += 1;
+    }
+    fn attached(&mut self) {
+        self.attached += 1;
+    }
+    fn joint(&mut self) {
+        self.joints += 1;
     }
 }
 
@@ -558,7 +705,8 @@ impl RobotSdf {
                     let known = local.map_or(f64::INFINITY, |l| l.1);
                     let cutoff = known.min(value(shared.load(Ordering::Relaxed)));
                     // Strictly below the next float up: a tie with the shared best is kept.
-                    let Some((v, ..)) = self.closest_link(poses, &block[i], cutoff.next_up())
+                    let Some((v, ..)) =
+                        self.closest_link(poses, &block[i], cutoff.next_up(), &mut ())
                     else {
                         continue;
                     };

@@ -661,6 +661,108 @@ mod rdf {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// Link fields the search evaluates for one point with no cutoff: in the order of their
+    /// bounds, while the bound is below the best value so far (recomputed here from the bounds
+    /// and the link fields).
+    fn visited(rdf: &RobotSdf, poses: &crate::Poses, x: &Point3<f64>) -> Vec<usize> {
+        let mut order: Vec<(f64, usize)> = (0..rdf.links().len())
+            .map(|k| (rdf.link_bound(poses, k, x), k))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut best, mut out) = (f64::INFINITY, Vec::new());
+        for (lb, k) in order {
+            if lb >= best {
+                break;
+            }
+            out.push(k);
+            best = best.min(rdf.link_distance(poses, &rdf.links()[k], x).0);
+        }
+        out
+    }
+
+    #[test]
+    fn the_counted_search_counts_what_it_evaluates() {
+        let (p, _, rdf) = fitted();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        use rand::{Rng, SeedableRng};
+        let n = rdf.links().len() as u64;
+        let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
+        let poses = p.forward_kinematics(&q);
+        // One point: its bounds in the first pass, in the search and in the final query; its
+        // visited links twice; the joints that move its closest link once.
+        for x in random_cloud(&mut rng, 20) {
+            let (_, r, work) = rdf.cloud_query_counted(p, &poses, &[x]).unwrap();
+            let links = visited(rdf, &poses, &x);
+            assert_eq!(work.bounds, 3 * n);
+            assert_eq!(work.link_evaluations(), 2 * links.len() as u64);
+            for (k, &e) in work.evaluations.iter().enumerate() {
+                assert_eq!(e, 2 * u64::from(links.contains(&k)), "link {k}");
+            }
+            let moving = (0..ARM_JOINTS).filter(|&i| p.moves(i, r.link)).count() as u64;
+            assert_eq!(work.joints, moving);
+            // The arithmetic: a bound is a transform and the box distance; an evaluation a
+            // transform, the link's field and the gradient's rotation.
+            let fields: u64 = links
+                .iter()
+                .map(|&k| 2 * rdf.links()[k].field.flops(false).arithmetic)
+                .sum();
+            assert_eq!(
+                work.arithmetic,
+                3 * n * (33 + 10) + 2 * links.len() as u64 * (33 + 30) + fields + 17 * moving
+            );
+            assert_eq!(work.flops().library_calls, 0);
+        }
+        // A cloud: the same answer as the plain search; every point's bounds twice (first pass
+        // and search) and the chosen one's once more; at most every link of every search.
+        let cloud = random_cloud(&mut rng, 300);
+        let (k, r, work) = rdf.cloud_query_counted(p, &poses, &cloud).unwrap();
+        let (k0, r0) = rdf.cloud_query(p, &poses, &cloud).unwrap();
+        assert_eq!((k, r), (k0, r0));
+        assert_eq!(work.bounds, (2 * 300 + 1) * n);
+        assert!(work.link_evaluations() >= 2 && work.link_evaluations() <= 301 * n);
+        // An attached object's field is called once per search of a point (and the final
+        // query), and counted apart.
+        use std::sync::Arc;
+        use std::sync::atomic::{AtomicU64, Ordering};
+        /// A field that counts its calls.
+        struct Counting {
+            inner: fields::Cylinder,
+            calls: Arc<AtomicU64>,
+        }
+        impl fields::DistanceField<3> for Counting {
+            fn distance_and_gradient(&self, p: &Vector<3>) -> (f64, Vector<3>) {
+                self.calls.fetch_add(1, Ordering::Relaxed);
+                self.inner.distance_and_gradient(p)
+            }
+        }
+        impl fields::DistanceFieldHessian<3> for Counting {
+            fn distance_gradient_hessian(
+                &self,
+                p: &Vector<3>,
+            ) -> (f64, Vector<3>, fields::Matrix<3>) {
+                self.calls.fetch_add(1, Ordering::Relaxed);
+                self.inner.distance_gradient_hessian(p)
+            }
+        }
+        let calls = Arc::new(AtomicU64::new(0));
+        let mut with_object = rdf.clone();
+        with_object.attach(crate::Attached {
+            name: "counting ball".into(),
+            link: rdf.links()[rdf.links().len() - 1].link,
+            link_from_object: crate::Pose::identity(),
+            field: Arc::new(Counting {
+                inner: fields::Cylinder::new(0.02, 0.01).unwrap(),
+                calls: calls.clone(),
+            }),
+        });
+        let (_, _, work) = with_object
+            .cloud_query_counted(p, &poses, &cloud[..50])
+            .unwrap();
+        assert_eq!(work.attached, 51);
+        assert_eq!(calls.load(Ordering::Relaxed), 51);
+        assert_eq!(work.flops().library_calls, 51);
+    }
+
     #[test]
     fn bounded_searches_equal_brute_force() {
         let (p, _, rdf) = fitted();
