@@ -115,40 +115,96 @@ impl PartialEq for Attached {
     }
 }
 
-/// A rigorous lower bound of one link's field: its box, the smallest weight on the box's faces
-/// and the smallest weight overall. Bernstein polynomials lie in the convex hull of their
-/// weights, a face's restriction uses only that face's weights, and outside the box the field
-/// is `Γ(c) + ‖y − c‖` with `c` the nearest box point, so `Γ(y) ≥ ‖y − c‖ + face_floor` outside
-/// and `Γ(y) ≥ floor` inside.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Cells per axis of a link box's faces in [`Bound`] (the interior has half as many).
+const FACE_CELLS: usize = 8;
+
+/// Cells per axis of a link box's interior in [`Bound`].
+const INTERIOR_CELLS: usize = FACE_CELLS / 2;
+
+/// A rigorous lower bound of one link's field from a grid of cells over its box and its
+/// faces. A Bernstein polynomial lies between the smallest and largest of its coefficients,
+/// and its restriction to a cell has coefficients of its own (de Casteljau subdivision,
+/// `sdf_bp::subdivide`), so each cell stores the smallest of those. Outside the box the field
+/// is `Γ(c) + ‖y − c‖` with `c` the nearest box point, which lies on a face: there the bound is
+/// `‖y − c‖` plus the face cell's minimum (the face's restriction is a 2-D polynomial of the
+/// face's weights); inside, the interior cell's minimum. Cells are `FACE_CELLS²` per face and
+/// `INTERIOR_CELLS³` inside; every minimum is lowered by a rounding allowance. Much tighter
+/// than the smallest weight of the whole box (decision 0010's amendment): the exact cloud
+/// search evaluates a link's field only where this bound is below its best distance.
+#[derive(Debug, Clone, PartialEq)]
 struct Bound {
     lower: Vector3<f64>,
     upper: Vector3<f64>,
-    face_floor: f64,
-    floor: f64,
+    /// `FACE_CELLS / size` per axis: box coordinates to face-cell coordinates.
+    cell_scale: Vector3<f64>,
+    /// Face `2k + side` (axis `k`, `side` 0 at the lower corner), cell `(i, j)` over the other
+    /// two axes in increasing order: `faces[(2k + side)·F² + i·F + j]`.
+    faces: Vec<f64>,
+    /// Interior cell `(i, j, k)`: `interior[(i·I + j)·I + k]`.
+    interior: Vec<f64>,
 }
 
 impl Bound {
     fn of(field: &BernsteinSdf<3>) -> Self {
         let n = field.n();
         let w = field.weights();
-        let (mut face_floor, mut floor) = (f64::INFINITY, f64::INFINITY);
-        for i in 0..n {
-            for j in 0..n {
-                for k in 0..n {
-                    let v = w[(i * n + j) * n + k];
-                    floor = floor.min(v);
-                    if [i, j, k].iter().any(|&a| a == 0 || a == n - 1) {
-                        face_floor = face_floor.min(v);
+        // Rounding allowance: each restricted coefficient is a convex combination of the
+        // weights computed in a few dozen operations.
+        let scale = w.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        let allowance = 1e-12 * scale;
+        let cell =
+            |i: usize, cells: usize| (i as f64 / cells as f64, (i + 1) as f64 / cells as f64);
+        let (f, c) = (FACE_CELLS, INTERIOR_CELLS);
+        let mut faces = vec![0.0; 6 * f * f];
+        let mut slice = vec![0.0; n * n];
+        let mut scratch = vec![0.0; n * n];
+        for k in 0..3 {
+            let (p, q) = match k {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            for side in 0..2 {
+                let at = if side == 0 { 0 } else { n - 1 };
+                for i in 0..n {
+                    for j in 0..n {
+                        let mut index = [0; 3];
+                        (index[k], index[p], index[q]) = (at, i, j);
+                        slice[i * n + j] = w[(index[0] * n + index[1]) * n + index[2]];
+                    }
+                }
+                for i in 0..f {
+                    for j in 0..f {
+                        scratch.copy_from_slice(&slice);
+                        sdf_bp::subdivide::restrict(&mut scratch, n, &[cell(i, f), cell(j, f)]);
+                        faces[(2 * k + side) * f * f + i * f + j] =
+                            sdf_bp::subdivide::range(&scratch).0 - allowance;
                     }
                 }
             }
         }
+        let mut interior = vec![0.0; c * c * c];
+        let mut cube = vec![0.0; w.len()];
+        for i in 0..c {
+            for j in 0..c {
+                for k in 0..c {
+                    cube.copy_from_slice(w);
+                    sdf_bp::subdivide::restrict(
+                        &mut cube,
+                        n,
+                        &[cell(i, c), cell(j, c), cell(k, c)],
+                    );
+                    interior[(i * c + j) * c + k] = sdf_bp::subdivide::range(&cube).0 - allowance;
+                }
+            }
+        }
+        let (lower, upper) = (field.lower(), field.upper());
         Self {
-            lower: field.lower(),
-            upper: field.upper(),
-            face_floor,
-            floor,
+            lower,
+            upper,
+            cell_scale: (upper - lower).map(|s| FACE_CELLS as f64 / s),
+            faces,
+            interior,
         }
     }
 
@@ -157,11 +213,34 @@ impl Bound {
     fn at(&self, y: &Vector3<f64>) -> f64 {
         let c = y.zip_zip_map(&self.lower, &self.upper, |v, l, u| v.clamp(l, u));
         let d = (y - c).norm();
-        if d > 0.0 {
-            d + self.face_floor
+        // Face-cell coordinates of c, each in 0..FACE_CELLS.
+        let u = (c - self.lower).component_mul(&self.cell_scale);
+        let cell: [usize; 3] = std::array::from_fn(|k| (u[k] as usize).min(FACE_CELLS - 1));
+        let floor = if d > 0.0 {
+            // c lies on every face y is clamped to; each face's cell bounds Γ(c).
+            let mut best = f64::NEG_INFINITY;
+            for k in 0..3 {
+                let side = if y[k] < self.lower[k] {
+                    0
+                } else if y[k] > self.upper[k] {
+                    1
+                } else {
+                    continue;
+                };
+                let (i, j) = match k {
+                    0 => (cell[1], cell[2]),
+                    1 => (cell[0], cell[2]),
+                    _ => (cell[0], cell[1]),
+                };
+                best = best
+                    .max(self.faces[(2 * k + side) * FACE_CELLS * FACE_CELLS + i * FACE_CELLS + j]);
+            }
+            best
         } else {
-            self.floor
-        }
+            let [i, j, k] = cell.map(|v| v / (FACE_CELLS / INTERIOR_CELLS));
+            self.interior[(i * INTERIOR_CELLS + j) * INTERIOR_CELLS + k]
+        };
+        d + floor
     }
 }
 
@@ -588,9 +667,10 @@ pub const TRANSFORM_FLOPS: u64 = 33;
 /// vector, as in [`TRANSFORM_FLOPS`] without the offset).
 pub const ROTATE_FLOPS: u64 = 30;
 
-/// Arithmetic of one link's lower bound at a link-frame point: the offset from the box (3),
-/// its norm (5 and the square root, 1) and the floor (1).
-pub const BOUND_FLOPS: u64 = 10;
+/// Arithmetic of one link's lower bound at a link-frame point: the offset from the box (3), its
+/// norm (5 and the square root, 1), the nearest box point's cell coordinates (6) and the cell's
+/// minimum added (1).
+pub const BOUND_FLOPS: u64 = 16;
 
 /// Arithmetic of one joint's term of `∇_q Γ`: `x − o` (3), `z × (x − o)` (9), the dot product
 /// with `∇_x Γ` (5).

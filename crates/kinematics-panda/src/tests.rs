@@ -681,6 +681,68 @@ mod rdf {
     }
 
     #[test]
+    fn link_bounds_never_exceed_the_link_fields_and_are_tight_near_them() {
+        let (p, _, rdf) = fitted();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        use rand::{Rng, SeedableRng};
+        let poses = p.forward_kinematics(&ready());
+        let (mut inside, mut outside) = (0, 0);
+        // The gaps below the field outside the boxes: of these bounds and of the box's
+        // smallest face weight (what the search pruned with before, decision 0010).
+        let (mut gap, mut gap_face_floor) = (0.0, 0.0);
+        for (k, link) in rdf.links().iter().enumerate() {
+            let (lo, hi) = (link.field.lower(), link.field.upper());
+            let pose = poses.get(link.link);
+            let n = link.field.n();
+            let w = link.field.weights();
+            let face_floor = (0..w.len())
+                .filter(|&i| {
+                    [i / (n * n), (i / n) % n, i % n]
+                        .iter()
+                        .any(|&a| a == 0 || a == n - 1)
+                })
+                .map(|i| w[i])
+                .fold(f64::INFINITY, f64::min);
+            for _ in 0..400 {
+                // Link coordinates in the box grown by half its size on every side.
+                let y = Vector::<3>::from_fn(|a, _| {
+                    let s = hi[a] - lo[a];
+                    rng.random_range(lo[a] - 0.5 * s..hi[a] + 0.5 * s)
+                });
+                let x = pose * Point3::from(y);
+                let bound = rdf.link_bound(&poses, k, &x);
+                let value = rdf.link_distance(&poses, link, &x).0;
+                assert!(
+                    bound <= value,
+                    "link {k}: bound {bound} above the field {value}"
+                );
+                if link.field.contains(&y) {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                    let c = y.zip_zip_map(&lo, &hi, |v, l, u| v.clamp(l, u));
+                    let old = (y - c).norm() + face_floor;
+                    assert!(bound >= old - 1e-9, "link {k}: {bound} below {old}");
+                    gap += value - bound;
+                    gap_face_floor += value - old;
+                }
+            }
+        }
+        assert!(
+            inside > 100 && outside > 1000,
+            "{inside} inside, {outside} outside"
+        );
+        // Measured with this fit: 2.4 cm against 1.57 m on average (the oscillating weights
+        // of a least-squares fit put the smallest face weight far below the field).
+        assert!(
+            gap < 0.05 * gap_face_floor,
+            "mean gaps {} m against {} m",
+            gap / outside as f64,
+            gap_face_floor / outside as f64
+        );
+    }
+
+    #[test]
     fn the_counted_search_counts_what_it_evaluates() {
         let (p, _, rdf) = fitted();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -708,7 +770,7 @@ mod rdf {
                 .sum();
             assert_eq!(
                 work.arithmetic,
-                3 * n * (33 + 10) + 2 * links.len() as u64 * (33 + 30) + fields + 17 * moving
+                3 * n * (33 + 16) + 2 * links.len() as u64 * (33 + 30) + fields + 17 * moving
             );
             assert_eq!(work.flops().library_calls, 0);
         }

@@ -118,6 +118,22 @@ impl<const D: usize> BernsteinSdf<D> {
         fields::FlopCount::arithmetic(d * basis + contract + 3 * d + d + h * d * (d + 1))
     }
 
+    /// Bounds of the polynomial on the sub-box `[lo, hi]` of its box (physical coordinates,
+    /// clamped to the box): the smallest and largest Bernstein coefficient of its restriction
+    /// there (`crate::subdivide`). Rigorous up to rounding (every coefficient is a convex
+    /// combination of the weights); tight as the sub-box shrinks: on a point both equal the
+    /// polynomial's value there.
+    pub fn range_on(&self, lo: &Vector<D>, hi: &Vector<D>) -> (f64, f64) {
+        let unit = |x: f64, k: usize| ((x - self.lower[k]) * self.inv_size[k]).clamp(0.0, 1.0);
+        let intervals: [(f64, f64); D] = std::array::from_fn(|k| {
+            let (a, b) = (unit(lo[k], k), unit(hi[k], k));
+            (a.min(b), a.max(b))
+        });
+        let mut c = self.weights.clone();
+        crate::subdivide::restrict(&mut c, self.n, &intervals);
+        crate::subdivide::range(&c)
+    }
+
     /// Lower corner of the box.
     pub fn lower(&self) -> Vector<D> {
         self.lower

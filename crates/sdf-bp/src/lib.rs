@@ -28,6 +28,7 @@ mod basis;
 mod error;
 mod field;
 mod fit;
+pub mod subdivide;
 
 pub use basis::MAX_BASIS;
 pub use error::BpError;

@@ -261,3 +261,54 @@ fn operation_counts_by_hand() {
     assert_eq!(g.flops(true).arithmetic, 3 * 134 + 4000 + 9 + 3 + 12);
     assert_eq!(g.flops(true).library_calls, 0);
 }
+
+#[test]
+fn restricting_one_axis_matches_the_reparametrised_polynomial() {
+    // P(u) = u: coefficients (0, 1); on [0.25, 0.75] it runs from 0.25 to 0.75.
+    let mut line = [0.0, 1.0];
+    crate::subdivide::restrict(&mut line, 2, &[(0.25, 0.75)]);
+    assert_eq!(line, [0.25, 0.75]);
+    // P(u) = u²: coefficients (0, 0, 1); on [a, b], P(a + (b − a)s) has (a², ab, b²).
+    let mut square = [0.0, 0.0, 1.0];
+    crate::subdivide::restrict(&mut square, 3, &[(0.2, 0.6)]);
+    for (got, want) in square.iter().zip([0.04, 0.12, 0.36]) {
+        assert!((got - want).abs() < 1e-15, "{square:?}");
+    }
+    // A point: every coefficient becomes the value there.
+    let mut cubic = [1.0, -2.0, 0.5, 3.0];
+    crate::subdivide::restrict(&mut cubic, 4, &[(0.3, 0.3)]);
+    let u: f64 = 0.3;
+    let v = 1.0 - u;
+    let p = v.powi(3) - 2.0 * 3.0 * u * v * v + 0.5 * 3.0 * u * u * v + 3.0 * u.powi(3);
+    assert!(
+        cubic.iter().all(|c| (c - p).abs() < 1e-14),
+        "{cubic:?} vs {p}"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// The restriction's coefficients bound the field on every sub-box, and pin it on a point.
+    #[test]
+    fn sub_box_ranges_bound_the_polynomial(
+        n in 2usize..9,
+        corners in prop::array::uniform6(0.0f64..1.0),
+        at in prop::array::uniform3(0.0f64..1.0),
+    ) {
+        let field = wiggly::<3>(n, Vector3::new(-1.0, 0.0, 2.0), Vector3::new(1.0, 0.5, 3.0));
+        let phys = |u: [f64; 3]| Vector3::new(-1.0 + 2.0 * u[0], 0.5 * u[1], 2.0 + u[2]);
+        let lo = [0, 1, 2].map(|k| corners[k].min(corners[k + 3]));
+        let hi = [0, 1, 2].map(|k| corners[k].max(corners[k + 3]));
+        let (min, max) = field.range_on(&phys(lo), &phys(hi));
+        let inside = phys([0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * at[k]));
+        let v = field.distance(&inside);
+        prop_assert!(min - 1e-12 <= v && v <= max + 1e-12, "{min} ≤ {v} ≤ {max}");
+        // The whole box's range is the weights' range; a point's is its value.
+        let (wmin, wmax) = field.range_on(&phys([0.0; 3]), &phys([1.0; 3]));
+        let (fmin, fmax) = crate::subdivide::range(field.weights());
+        prop_assert!((wmin - fmin).abs() < 1e-12 && (wmax - fmax).abs() < 1e-12);
+        let (pmin, pmax) = field.range_on(&inside, &inside);
+        prop_assert!((pmin - v).abs() < 1e-12 && (pmax - v).abs() < 1e-12, "{pmin} {pmax} {v}");
+    }
+}

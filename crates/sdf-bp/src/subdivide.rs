@@ -1,0 +1,68 @@
+//! Bernstein coefficients of a polynomial restricted to a sub-box (de Casteljau subdivision),
+//! and the bounds they give: on any box a Bernstein polynomial lies between its smallest and
+//! largest coefficient, so the coefficients of the restriction bound it on the sub-box.
+
+use crate::basis::MAX_BASIS;
+
+/// Rewrites the `n` coefficients `c` (degree `n − 1`, on `[0, 1]`) as those of the same
+/// polynomial on `[a, b]`, reparametrised to `[0, 1]` (`0 ≤ a ≤ b ≤ 1`; `a = b` gives the
+/// constant `P(a)`). Two de Casteljau passes: the left part at `b`, then the right part of that
+/// at `a / b`. Every coefficient stays a convex combination of the old ones.
+pub(crate) fn restrict_axis(c: &mut [f64], a: f64, b: f64) {
+    let m = c.len().saturating_sub(1);
+    // Left part at t = b: c[j] ← β₀⁽ʲ⁾(b).
+    for r in 1..=m {
+        for j in (r..=m).rev() {
+            c[j] = (1.0 - b) * c[j - 1] + b * c[j];
+        }
+    }
+    if b > 0.0 && a > 0.0 {
+        // Right part at t = a / b: c[j] ← βⱼ⁽ᵐ⁻ʲ⁾(t).
+        let t = (a / b).min(1.0);
+        for r in 1..=m {
+            for j in 0..=(m - r) {
+                c[j] = (1.0 - t) * c[j] + t * c[j + 1];
+            }
+        }
+    }
+}
+
+/// Restricts a tensor of coefficients (`n` per axis, `intervals.len()` axes, the last axis
+/// fastest) to the sub-box `∏ [aₖ, bₖ]` of the unit box, in place.
+///
+/// # Panics
+/// If `coefficients.len() != n^axes` or `n > MAX_BASIS` (callers own their layouts).
+pub fn restrict(coefficients: &mut [f64], n: usize, intervals: &[(f64, f64)]) {
+    let axes = intervals.len();
+    assert!(
+        n <= MAX_BASIS && coefficients.len() == n.pow(axes as u32),
+        "{} coefficients are not {n}^{axes}",
+        coefficients.len()
+    );
+    let mut fiber = [0.0; MAX_BASIS];
+    for (k, &(a, b)) in intervals.iter().enumerate() {
+        let stride = n.pow((axes - 1 - k) as u32);
+        let block = stride * n;
+        for start in (0..coefficients.len()).step_by(block) {
+            for offset in 0..stride {
+                let base = start + offset;
+                for (i, f) in fiber[..n].iter_mut().enumerate() {
+                    *f = coefficients[base + i * stride];
+                }
+                restrict_axis(&mut fiber[..n], a, b);
+                for (i, f) in fiber[..n].iter().enumerate() {
+                    coefficients[base + i * stride] = *f;
+                }
+            }
+        }
+    }
+}
+
+/// The smallest and largest coefficient: bounds of the polynomial on its box.
+pub fn range(coefficients: &[f64]) -> (f64, f64) {
+    coefficients
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
+}
