@@ -142,6 +142,11 @@ struct Bound {
     faces: Vec<f64>,
     /// Interior cell `(i, j, k)`: `interior[(i·I + j)·I + k]`.
     interior: Vec<f64>,
+    /// The box's centre (link frame) and half its diagonal: its bounding sphere.
+    centre: Point3<f64>,
+    radius: f64,
+    /// The smallest cell minimum, face or interior: a bound of the field on the whole box.
+    floor: f64,
 }
 
 impl Bound {
@@ -199,12 +204,19 @@ impl Bound {
             }
         }
         let (lower, upper) = (field.lower(), field.upper());
+        let floor = faces
+            .iter()
+            .chain(&interior)
+            .fold(f64::INFINITY, |m, &v| m.min(v));
         Self {
             lower,
             upper,
             cell_scale: (upper - lower).map(|s| FACE_CELLS as f64 / s),
             faces,
             interior,
+            centre: Point3::from((lower + upper) / 2.0),
+            radius: (upper - lower).norm() / 2.0,
+            floor,
         }
     }
 
@@ -241,6 +253,30 @@ impl Bound {
             self.interior[(i * INTERIOR_CELLS + j) * INTERIOR_CELLS + k]
         };
         d + floor
+    }
+}
+
+/// A link's bounding sphere in the base frame for one configuration, with the floor of its
+/// field: `Γ(x) ≥ max(‖x − centre‖ − radius, 0) + floor`. Outside the box `Γ = P(c) + ‖y − c‖`
+/// with `‖y − c‖ ≥ ‖y − centre‖ − radius` and `P(c) ≥ floor`; inside, `Γ ≥ floor`. Cheaper
+/// than [`Bound::at`] (no change of frame), so the cloud searches try it first.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Sphere {
+    centre: Point3<f64>,
+    radius: f64,
+    floor: f64,
+}
+
+impl Sphere {
+    const NONE: Self = Self {
+        centre: Point3::new(0.0, 0.0, 0.0),
+        radius: 0.0,
+        floor: f64::NEG_INFINITY,
+    };
+
+    #[inline]
+    pub(crate) fn at(&self, x: &Point3<f64>) -> f64 {
+        ((x - self.centre).norm() - self.radius).max(0.0) + self.floor
     }
 }
 
@@ -428,14 +464,26 @@ impl RobotSdf {
         poses: &Poses,
         x: &Point3<f64>,
         cutoff: f64,
+        spheres: Option<&[Sphere]>,
         tally: &mut T,
     ) -> Option<(f64, Vector3<f64>, LinkId, Option<usize>)> {
+        // The links whose bound is below the cutoff, sphere first where given.
         let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
-        let n = self.links.len();
-        for (k, o) in order[..n].iter_mut().enumerate() {
-            *o = (self.link_bound(poses, k, x), k);
+        let mut n = 0;
+        for k in 0..self.links.len() {
+            if let Some(s) = spheres {
+                tally.spheres(1);
+                if s[k].at(x) >= cutoff {
+                    continue;
+                }
+            }
+            let lb = self.link_bound(poses, k, x);
+            tally.bounds(1);
+            if lb < cutoff {
+                order[n] = (lb, k);
+                n += 1;
+            }
         }
-        tally.bounds(n);
         order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(f64, Vector3<f64>, LinkId, Option<usize>)> = None;
         let mut bound = cutoff;
@@ -481,7 +529,7 @@ impl RobotSdf {
         tally: &mut T,
     ) -> RdfQuery {
         let (distance, grad_x, link, attached) = self
-            .closest_link(poses, x, f64::INFINITY, tally)
+            .closest_link(poses, x, f64::INFINITY, None, tally)
             .expect("an unbounded search always finds a link");
         let mut grad_q = Vector::<ARM_JOINTS>::zeros();
         for i in 0..ARM_JOINTS {
@@ -570,11 +618,26 @@ impl RobotSdf {
         }
     }
 
-    /// A rigorous lower bound of the learned distance from the robot at `poses` to `x`: the
-    /// smallest of the links' bounds, which the cloud searches prune with.
-    fn lower_bound(&self, poses: &Poses, x: &Point3<f64>) -> f64 {
-        (0..self.links.len())
-            .map(|k| self.link_bound(poses, k, x))
+    /// Every link's bounding sphere at the configuration of `poses` (the rest of the array
+    /// unused).
+    pub(crate) fn spheres(&self, poses: &Poses) -> [Sphere; crate::robot::MAX_LINKS] {
+        let mut out = [Sphere::NONE; crate::robot::MAX_LINKS];
+        for ((s, l), b) in out.iter_mut().zip(&self.links).zip(&self.bounds) {
+            *s = Sphere {
+                centre: poses.get(l.link) * b.centre,
+                radius: b.radius,
+                floor: b.floor,
+            };
+        }
+        out
+    }
+
+    /// The smallest of the links' sphere bounds at `x`: a rigorous lower bound of the learned
+    /// distance from the robot, which the cloud searches start from.
+    fn lower_bound(&self, spheres: &[Sphere], x: &Point3<f64>) -> f64 {
+        spheres[..self.links.len()]
+            .iter()
+            .map(|s| s.at(x))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -607,6 +670,8 @@ impl RobotSdf {
         let mut work = CloudWork::default();
         let (k, query) = self.cloud_query_with(panda, poses, points, &mut work)?;
         work.arithmetic = work.bounds * (TRANSFORM_FLOPS + BOUND_FLOPS)
+            + work.spheres * SPHERE_FLOPS
+            + work.sphere_centres * TRANSFORM_FLOPS
             + work.joints * JOINT_GRADIENT_FLOPS
             + (0..self.links.len())
                 .map(|l| {
@@ -628,11 +693,13 @@ impl RobotSdf {
     ) -> Option<(usize, RdfQuery)> {
         // Points are pruned against the best distance so far by the same rigorous bounds; the
         // point with the smallest bound goes first to make the best value small early.
+        let spheres = self.spheres(poses);
+        tally.sphere_centres(self.links.len());
         let mut first = None;
         let mut first_bound = f64::INFINITY;
         for (k, x) in points.iter().enumerate() {
-            let b = self.lower_bound(poses, x);
-            tally.bounds(self.links.len());
+            let b = self.lower_bound(&spheres, x);
+            tally.spheres(self.links.len());
             if first.is_none() || b < first_bound {
                 (first, first_bound) = (Some(k), b);
             }
@@ -640,12 +707,13 @@ impl RobotSdf {
         let first = first?;
         let mut best = (
             first,
-            self.closest_link(poses, &points[first], f64::INFINITY, tally)?
+            self.closest_link(poses, &points[first], f64::INFINITY, Some(&spheres), tally)?
                 .0,
         );
         for (k, x) in points.iter().enumerate() {
             if k != first
-                && let Some((v, _, _, _)) = self.closest_link(poses, x, best.1, tally)
+                && let Some((v, _, _, _)) =
+                    self.closest_link(poses, x, best.1, Some(&spheres), tally)
             {
                 best = (k, v);
             }
@@ -672,6 +740,10 @@ pub const ROTATE_FLOPS: u64 = 30;
 /// minimum added (1).
 pub const BOUND_FLOPS: u64 = 16;
 
+/// Arithmetic of one link's sphere bound at a base-frame point: the offset from the centre
+/// (3), its norm (5 and the square root, 1), the radius and the floor (2).
+pub const SPHERE_FLOPS: u64 = 11;
+
 /// Arithmetic of one joint's term of `∇_q Γ`: `x − o` (3), `z × (x − o)` (9), the dot product
 /// with `∇_x Γ` (5).
 pub const JOINT_GRADIENT_FLOPS: u64 = 17;
@@ -681,6 +753,11 @@ pub const JOINT_GRADIENT_FLOPS: u64 = 17;
 pub struct CloudWork {
     /// Link bounds computed (each a transform and [`BOUND_FLOPS`]).
     pub bounds: u64,
+    /// Sphere bounds computed ([`SPHERE_FLOPS`] each).
+    pub spheres: u64,
+    /// Sphere centres moved to the base frame, once per link and search ([`TRANSFORM_FLOPS`]
+    /// each: a point transform).
+    pub sphere_centres: u64,
     /// Link fields evaluated, per link (in the order of [`RobotSdf::links`]): a transform, the
     /// Bernstein field's value and gradient and the gradient's rotation.
     pub evaluations: [u64; crate::robot::MAX_LINKS],
@@ -712,6 +789,10 @@ impl CloudWork {
 trait Tally {
     /// `n` link bounds computed.
     fn bounds(&mut self, n: usize);
+    /// `n` sphere bounds computed.
+    fn spheres(&mut self, n: usize);
+    /// `n` sphere centres moved to the base frame.
+    fn sphere_centres(&mut self, n: usize);
     /// Link `k`'s field evaluated.
     fn link(&mut self, k: usize);
     /// An attached object's field evaluated.
@@ -725,6 +806,10 @@ impl Tally for () {
     #[inline(always)]
     fn bounds(&mut self, _: usize) {}
     #[inline(always)]
+    fn spheres(&mut self, _: usize) {}
+    #[inline(always)]
+    fn sphere_centres(&mut self, _: usize) {}
+    #[inline(always)]
     fn link(&mut self, _: usize) {}
     #[inline(always)]
     fn attached(&mut self) {}
@@ -735,6 +820,12 @@ impl Tally for () {
 impl Tally for CloudWork {
     fn bounds(&mut self, n: usize) {
         self.bounds += n as u64;
+    }
+    fn spheres(&mut self, n: usize) {
+        self.spheres += n as u64;
+    }
+    fn sphere_centres(&mut self, n: usize) {
+        self.sphere_centres += n as u64;
     }
     fn link(&mut self, k: usize) {
         self.evaluations[k] += 1;
@@ -770,7 +861,8 @@ impl RobotSdf {
         };
         let value = |k: u64| f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k });
         let shared = AtomicU64::new(key(f64::INFINITY));
-        let lower = |x: &Point3<f64>| self.lower_bound(poses, x);
+        let spheres = self.spheres(poses);
+        let lower = |x: &Point3<f64>| self.lower_bound(&spheres, x);
         let best = points
             .par_chunks(CLOUD_BLOCK)
             .enumerate()
@@ -785,9 +877,13 @@ impl RobotSdf {
                     let known = local.map_or(f64::INFINITY, |l| l.1);
                     let cutoff = known.min(value(shared.load(Ordering::Relaxed)));
                     // Strictly below the next float up: a tie with the shared best is kept.
-                    let Some((v, ..)) =
-                        self.closest_link(poses, &block[i], cutoff.next_up(), &mut ())
-                    else {
+                    let Some((v, ..)) = self.closest_link(
+                        poses,
+                        &block[i],
+                        cutoff.next_up(),
+                        Some(&spheres),
+                        &mut (),
+                    ) else {
                         continue;
                     };
                     let k = b * CLOUD_BLOCK + i;

@@ -750,38 +750,50 @@ mod rdf {
         let n = rdf.links().len() as u64;
         let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
         let poses = p.forward_kinematics(&q);
-        // One point: its bounds in the first pass, in the search and in the final query; its
-        // visited links twice; the joints that move its closest link once.
+        // One point: its sphere bounds in the first pass and the search, its cell bounds in the
+        // search and the final query, its visited links twice, the joints that move its
+        // closest link once, and every link's sphere centre once.
         for x in random_cloud(&mut rng, 20) {
             let (_, r, work) = rdf.cloud_query_counted(p, &poses, &[x]).unwrap();
             let links = visited(rdf, &poses, &x);
-            assert_eq!(work.bounds, 3 * n);
+            assert_eq!(
+                (work.bounds, work.spheres, work.sphere_centres),
+                (2 * n, 2 * n, n)
+            );
             assert_eq!(work.link_evaluations(), 2 * links.len() as u64);
             for (k, &e) in work.evaluations.iter().enumerate() {
                 assert_eq!(e, 2 * u64::from(links.contains(&k)), "link {k}");
             }
             let moving = (0..ARM_JOINTS).filter(|&i| p.moves(i, r.link)).count() as u64;
             assert_eq!(work.joints, moving);
-            // The arithmetic: a bound is a transform and the box distance; an evaluation a
-            // transform, the link's field and the gradient's rotation.
+            // The arithmetic: a cell bound is a transform and the box distance, a sphere bound
+            // 11, a centre a transform; an evaluation a transform, the link's field and the
+            // gradient's rotation.
             let fields: u64 = links
                 .iter()
                 .map(|&k| 2 * rdf.links()[k].field.flops(false).arithmetic)
                 .sum();
             assert_eq!(
                 work.arithmetic,
-                3 * n * (33 + 16) + 2 * links.len() as u64 * (33 + 30) + fields + 17 * moving
+                2 * n * (33 + 16)
+                    + 2 * n * 11
+                    + n * 33
+                    + 2 * links.len() as u64 * (33 + 30)
+                    + fields
+                    + 17 * moving
             );
             assert_eq!(work.flops().library_calls, 0);
         }
-        // A cloud: the same answer as the plain search; every point's bounds twice (first pass
-        // and search) and the chosen one's once more; at most every link of every search.
+        // A cloud: the same answer as the plain search; every point's sphere bounds twice
+        // (first pass and search); cell bounds and fields at most for every link of every
+        // search (the first point's and the final query's at least).
         let cloud = random_cloud(&mut rng, 300);
         let (k, r, work) = rdf.cloud_query_counted(p, &poses, &cloud).unwrap();
         let (k0, r0) = rdf.cloud_query(p, &poses, &cloud).unwrap();
         assert_eq!((k, r), (k0, r0));
-        assert_eq!(work.bounds, (2 * 300 + 1) * n);
-        assert!(work.link_evaluations() >= 2 && work.link_evaluations() <= 301 * n);
+        assert_eq!(work.spheres, 2 * 300 * n);
+        assert!(work.bounds >= 2 * n && work.bounds <= 301 * n, "{work:?}");
+        assert!(work.link_evaluations() >= 2 && work.link_evaluations() <= work.bounds);
         // An attached object's field is called once per search of a point (and the final
         // query), and counted apart.
         use std::sync::Arc;
