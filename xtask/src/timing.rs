@@ -426,9 +426,11 @@ fn bounds_paragraph(rows: &[CostRow]) -> String {
          of 8 nodes (NCDS) or once per set of streams (MLP). The Bernstein jets are \
          latency-bound too, and not dispatched (baseline SSE2 code): a few hundred operations \
          in short recurrences that depend on each other (de Casteljau), too few to fill the \
-         vector units. The Panda's exact search is arithmetic: Bernstein fields in 3-D \
-         (baseline code), most of the links' fields at every point, because the links' box \
-         bounds prune few (the count is below). The Hilbert map calls the C library's `exp` \
+         vector units. The Panda's exact search is mostly its bounds: per point 2 × 11 \
+         sphere bounds (a square root each), then the cell bounds and fields of the few links \
+         whose sphere bound is below the best distance so far (the count is below; decision \
+         0010, amended): scalar baseline code over the points one at a time, so a few \
+         GFLOP/s. The Hilbert map calls the C library's `exp` \
          once per centre; those calls, not its counted arithmetic, take its time. Nearest point first is latency-bound: the k-d \
          tree query is a chain of dependent loads.\n",
         largest as f64 / 1e3
@@ -680,13 +682,9 @@ fn robot_cells(
                 points: cloud.points(),
                 parallel: false,
             };
-            // The exact search over 10⁴ points and more takes seconds a step: one
-            // configuration, one pass.
-            let (configs, exact_passes) = if n >= 10_000 {
-                (1, 1)
-            } else {
-                (scene.configurations.len(), passes)
-            };
+            // Every configuration, every pass: the exact search over 10⁵ points takes a few
+            // milliseconds a step since its cell bounds (decision 0010, amended).
+            let (configs, exact_passes) = (scene.configurations.len(), passes);
             let t_all = scene.sdc_step_us(all, solver, configs, exact_passes)?;
             let t_near = scene.sdc_step_us(nearest, solver, scene.configurations.len(), passes)?;
             let (col, paper, rows) = if table == "VI" {
@@ -748,8 +746,8 @@ fn page(
          states of the SDC rollout past the benchmark's first circle placement on {shape} (the\n\
          same states for every cell). Cells read `ours (paper, ×paper/ours)`. Criterion benches\n\
          (`cargo bench -p eval --bench step`, `-p ncds`, `-p diffeo-flow`, `-p kinematics-panda`)\n\
-         stay the per-function source of truth; their baselines are in\n\
-         [`avoid-sine.md`](avoid-sine.md) and [`ncds-lasa.md`](ncds-lasa.md).\n\n\
+         stay the per-function source of truth; their baselines, and how to compare against\n\
+         them, are in [`criterion.md`](criterion.md).\n\n\
          Rows: *SDC* is the step the benchmark executes (it also evaluates the skill at the\n\
          state for the log and the metrics), *SDC, lean* the step a control loop runs\n\
          (`ControllerConfig::base_at_state` off: the skill only at ψ(y)); the baselines' steps\n\
@@ -761,9 +759,9 @@ fn page(
          untrained: the cost does not depend on the weights; barrier s_grad 0.05 m, t_save\n\
          0.02 m) at 4 configurations on a joint-space line from the ready pose, against seeded\n\
          scene points in front of the robot that keep 5 cm from it (exact mesh distance);\n\
-         3 passes per round (the exact search over 10⁴ points and more: one configuration, one\n\
-         pass). *Every point* is the exact minimum of the robot field over the cloud (pruned\n\
-         by rigorous bounds; the paper's GPU figure evaluates every point), *nearest point\n\
+         3 passes per round. *Every point* is the exact minimum of the robot field over the\n\
+         cloud (pruned by rigorous bounds: each link's bounding sphere, then de Casteljau cell\n\
+         minima; the paper's GPU figure evaluates every point), *nearest point\n\
          first* evaluates the field at the cloud point nearest to 16 surface samples per link\n\
          (k-d tree, `kiddo`): an approximation that never reports less than the exact minimum;\n\
          how often it picks another point is printed by the command. The paper's Table VI\n\
@@ -836,6 +834,30 @@ fn targets(cells: &[TimingCell], recorded: &Recorded, shape: &str, epochs: usize
         find("Fig13", "nearest point first", "100000 points"),
         5000.0,
     );
+    // The same limits for the exact search (not issue 9's targets, which name nearest point
+    // first: the exact search has become fast enough to hold to them too).
+    line(
+        "Panda, SDC step, 1000 points, exact search (same limit)".into(),
+        find("VI", "RDF, every point (exact search)", "Convex"),
+        1000.0,
+    );
+    line(
+        "Panda, SDC step, 100 000 points, exact search (same limit)".into(),
+        find("Fig13", "every point (exact search)", "100000 points"),
+        5000.0,
+    );
+    if let Some(par) = cells.iter().find(|c| {
+        c.table == "Fig13" && c.row.contains("`cloud_query_par`") && c.column == "100000 points"
+    }) {
+        line(
+            format!(
+                "Panda, SDC step, 100 000 points, exact search, {} (same limit)",
+                par.row
+            ),
+            Some(par.ours_us),
+            5000.0,
+        );
+    }
     let mut built = |what: String, seconds: Option<f64>, limit: f64| {
         if let Some(s) = seconds {
             out.push_str(&format!(

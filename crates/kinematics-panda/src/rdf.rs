@@ -899,8 +899,8 @@ impl RobotSdf {
     }
 }
 
-/// Points per block of [`RobotSdf::cloud_query_par`]: large enough that a block's work
-/// (hundreds of pruned link evaluations) outweighs the scheduling.
+/// Points per block of [`RobotSdf::cloud_query_par`]: large enough that a block's work (its
+/// points' bounds, about 0.1 ms, and the few link fields they leave) outweighs the scheduling.
 pub const CLOUD_BLOCK: usize = 2048;
 
 /// The robot against a fixed set of scene points as a configuration-space distance
