@@ -34,7 +34,7 @@ fn bench(c: &mut Criterion) {
     let p = Panda::new();
     let meshes = RobotMeshes::new(&p).expect("vendored meshes");
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let links = meshes
+    let links: Vec<LinkSdf> = meshes
         .links()
         .iter()
         .map(|m| {
@@ -48,6 +48,10 @@ fn bench(c: &mut Criterion) {
             }
         })
         .collect();
+    // Building the field: the links' cell bounds (de Casteljau subdivisions), once per load.
+    c.bench_function("rdf_n14_from_links", |b| {
+        b.iter(|| RobotSdf::from_links(black_box(links.clone())).expect("links"))
+    });
     let rdf = RobotSdf::from_links(links).expect("links");
     let q = p
         .config(&[0.1, -0.785, 0.2, -2.356, 0.1, 1.571, 0.785])

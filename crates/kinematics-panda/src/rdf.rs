@@ -162,7 +162,7 @@ impl Bound {
         let (f, c) = (FACE_CELLS, INTERIOR_CELLS);
         let mut faces = vec![0.0; 6 * f * f];
         let mut slice = vec![0.0; n * n];
-        let mut scratch = vec![0.0; n * n];
+        let (mut row, mut scratch) = (vec![0.0; n * n], vec![0.0; n * n]);
         for k in 0..3 {
             let (p, q) = match k {
                 0 => (1, 2),
@@ -179,26 +179,30 @@ impl Bound {
                     }
                 }
                 for i in 0..f {
+                    row.copy_from_slice(&slice);
+                    sdf_bp::subdivide::restrict_one(&mut row, n, 2, 0, cell(i, f));
                     for j in 0..f {
-                        scratch.copy_from_slice(&slice);
-                        sdf_bp::subdivide::restrict(&mut scratch, n, &[cell(i, f), cell(j, f)]);
+                        scratch.copy_from_slice(&row);
+                        sdf_bp::subdivide::restrict_one(&mut scratch, n, 2, 1, cell(j, f));
                         faces[(2 * k + side) * f * f + i * f + j] =
                             sdf_bp::subdivide::range(&scratch).0 - allowance;
                     }
                 }
             }
         }
+        // Inside: one axis at a time, each restriction reused by the cells that share it.
         let mut interior = vec![0.0; c * c * c];
-        let mut cube = vec![0.0; w.len()];
+        let (mut x_cut, mut xy_cut, mut cube) =
+            (vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]);
         for i in 0..c {
+            x_cut.copy_from_slice(w);
+            sdf_bp::subdivide::restrict_one(&mut x_cut, n, 3, 0, cell(i, c));
             for j in 0..c {
+                xy_cut.copy_from_slice(&x_cut);
+                sdf_bp::subdivide::restrict_one(&mut xy_cut, n, 3, 1, cell(j, c));
                 for k in 0..c {
-                    cube.copy_from_slice(w);
-                    sdf_bp::subdivide::restrict(
-                        &mut cube,
-                        n,
-                        &[cell(i, c), cell(j, c), cell(k, c)],
-                    );
+                    cube.copy_from_slice(&xy_cut);
+                    sdf_bp::subdivide::restrict_one(&mut cube, n, 3, 2, cell(k, c));
                     interior[(i * c + j) * c + k] = sdf_bp::subdivide::range(&cube).0 - allowance;
                 }
             }

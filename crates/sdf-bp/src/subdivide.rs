@@ -33,26 +33,40 @@ pub(crate) fn restrict_axis(c: &mut [f64], a: f64, b: f64) {
 /// # Panics
 /// If `coefficients.len() != n^axes` or `n > MAX_BASIS` (callers own their layouts).
 pub fn restrict(coefficients: &mut [f64], n: usize, intervals: &[(f64, f64)]) {
-    let axes = intervals.len();
+    for (k, &interval) in intervals.iter().enumerate() {
+        restrict_one(coefficients, n, intervals.len(), k, interval);
+    }
+}
+
+/// [`restrict`] along axis `axis` of `axes` only (the others keep their whole interval):
+/// callers that visit a grid of cells restrict one axis at a time and reuse the result.
+///
+/// # Panics
+/// As [`restrict`], and if `axis >= axes`.
+pub fn restrict_one(
+    coefficients: &mut [f64],
+    n: usize,
+    axes: usize,
+    axis: usize,
+    (a, b): (f64, f64),
+) {
     assert!(
-        n <= MAX_BASIS && coefficients.len() == n.pow(axes as u32),
-        "{} coefficients are not {n}^{axes}",
+        n <= MAX_BASIS && axis < axes && coefficients.len() == n.pow(axes as u32),
+        "{} coefficients are not {n}^{axes}, or axis {axis} is not one of them",
         coefficients.len()
     );
     let mut fiber = [0.0; MAX_BASIS];
-    for (k, &(a, b)) in intervals.iter().enumerate() {
-        let stride = n.pow((axes - 1 - k) as u32);
-        let block = stride * n;
-        for start in (0..coefficients.len()).step_by(block) {
-            for offset in 0..stride {
-                let base = start + offset;
-                for (i, f) in fiber[..n].iter_mut().enumerate() {
-                    *f = coefficients[base + i * stride];
-                }
-                restrict_axis(&mut fiber[..n], a, b);
-                for (i, f) in fiber[..n].iter().enumerate() {
-                    coefficients[base + i * stride] = *f;
-                }
+    let stride = n.pow((axes - 1 - axis) as u32);
+    let block = stride * n;
+    for start in (0..coefficients.len()).step_by(block) {
+        for offset in 0..stride {
+            let base = start + offset;
+            for (i, f) in fiber[..n].iter_mut().enumerate() {
+                *f = coefficients[base + i * stride];
+            }
+            restrict_axis(&mut fiber[..n], a, b);
+            for (i, f) in fiber[..n].iter().enumerate() {
+                coefficients[base + i * stride] = *f;
             }
         }
     }
