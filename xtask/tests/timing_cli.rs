@@ -131,8 +131,9 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
             && md.contains("- 100 points: nearest point first chose another point than"),
         "{md}"
     );
-    // The counted search: its row in the cost table, with a count of at least the bounds of
-    // every point (11 links, 49 FLOP each, twice per point) and the evaluations per point.
+    // The counted search: its row in the cost table, with a count of at least the sphere
+    // bounds of every point (11 links, 11 FLOP each, twice per point) and the evaluations
+    // per point.
     let row = md
         .lines()
         .find(|l| l.starts_with("| Panda exact cloud search, 1000 points"))
@@ -145,7 +146,7 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
         .trim_start_matches("≥ ")
         .parse()
         .unwrap();
-    assert!(flops > 2 * 1000 * 11 * 49, "{row}");
+    assert!(flops > 2 * 1000 * 11 * 11, "{row}");
     assert!(md.contains("1000 points, exact search: "), "{md}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
