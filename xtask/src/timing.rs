@@ -824,28 +824,40 @@ fn targets(cells: &[TimingCell], recorded: &Recorded, shape: &str, epochs: usize
             );
         }
     }
-    line(
-        "Panda, SDC step, 1000 points, nearest point first ≤ 1 ms".into(),
-        find("VI", "RDF, nearest point first", "Convex"),
-        1000.0,
-    );
-    line(
-        "Panda, SDC step, 100 000 points, nearest point first ≤ 5 ms".into(),
-        find("Fig13", "nearest point first", "100000 points"),
-        5000.0,
-    );
-    // The same limits for the exact search (not issue 9's targets, which name nearest point
-    // first: the exact search has become fast enough to hold to them too).
-    line(
-        "Panda, SDC step, 1000 points, exact search (same limit)".into(),
-        find("VI", "RDF, every point (exact search)", "Convex"),
-        1000.0,
-    );
-    line(
-        "Panda, SDC step, 100 000 points, exact search (same limit)".into(),
-        find("Fig13", "every point (exact search)", "100000 points"),
-        5000.0,
-    );
+    // Issue 9's Panda targets name nearest point first; the exact search is held to the same
+    // limits (it has become fast enough to meet them too).
+    for (what, table, row, column, limit) in [
+        (
+            "Panda, SDC step, 1000 points, nearest point first ≤ 1 ms",
+            "VI",
+            "RDF, nearest point first",
+            "Convex",
+            1000.0,
+        ),
+        (
+            "Panda, SDC step, 100 000 points, nearest point first ≤ 5 ms",
+            "Fig13",
+            "nearest point first",
+            "100000 points",
+            5000.0,
+        ),
+        (
+            "Panda, SDC step, 1000 points, exact search (same limit)",
+            "VI",
+            "RDF, every point (exact search)",
+            "Convex",
+            1000.0,
+        ),
+        (
+            "Panda, SDC step, 100 000 points, exact search (same limit)",
+            "Fig13",
+            "every point (exact search)",
+            "100000 points",
+            5000.0,
+        ),
+    ] {
+        line(what.into(), find(table, row, column), limit);
+    }
     if let Some(par) = cells.iter().find(|c| {
         c.table == "Fig13" && c.row.contains("`cloud_query_par`") && c.column == "100000 points"
     }) {

@@ -545,15 +545,8 @@ pub fn sdf_weight_bytes(learned: &CanonicalSdf) -> Option<usize> {
     }
 }
 
-/// The f64 multiply-add rate (GFLOP/s) one core reaches at the kernels' instruction-set
-/// level ([`fields::simd::Isa::current`]): see [`fma_peak_gflops_at`]. The ceiling the
-/// hand-written kernels can reach on this machine.
-pub fn fma_peak_gflops() -> f64 {
-    fma_peak_gflops_at(fields::simd::Isa::current())
-}
-
 /// The f64 multiply-add rate (GFLOP/s) one core reaches at level `isa` (or the highest level
-/// below it this CPU runs): 12 independent chains of fused multiply-adds one vector wide
+/// below it this CPU runs), the ceiling the hand-written kernels can reach there: 12 independent chains of fused multiply-adds one vector wide
 /// (enough to cover the FMA latency on two ports), the best of 5 runs of 2·10⁷ operations.
 pub fn fma_peak_gflops_at(isa: fields::simd::Isa) -> f64 {
     fields::with_isa!(isa, peak_v4(), peak_v3(), peak_body::<2>())
@@ -573,7 +566,7 @@ fn peak_v4() -> f64 {
     peak_body::<8>()
 }
 
-/// [`fma_peak_gflops`]'s loop at one level.
+/// [`fma_peak_gflops_at`]'s loop at one level.
 #[inline(always)]
 fn peak_body<const WIDTH: usize>() -> f64 {
     const CHAINS: usize = 12;

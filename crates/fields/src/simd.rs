@@ -61,15 +61,6 @@ impl Isa {
         }
     }
 
-    /// Doubles per vector register at this level.
-    pub fn f64_lanes(self) -> usize {
-        match self {
-            Isa::Portable => 2,
-            Isa::X86V3 => 4,
-            Isa::X86V4 => 8,
-        }
-    }
-
     /// Whether this CPU runs code of this level (detected by `cpuid` once, then cached).
     pub fn supported(self) -> bool {
         match self {
@@ -200,7 +191,6 @@ mod tests {
             Isa::ALL.map(Isa::name),
             ["portable", "x86-64-v3", "x86-64-v4"]
         );
-        assert_eq!(Isa::ALL.map(Isa::f64_lanes), [2, 4, 8]);
         // AVX-512 implies the level below.
         assert!(!Isa::X86V4.supported() || Isa::X86V3.supported());
     }

@@ -157,20 +157,12 @@ impl Bound {
         // weights computed in a few dozen operations.
         let scale = w.iter().fold(1.0f64, |m, v| m.max(v.abs()));
         let allowance = 1e-12 * scale;
-        let cell =
-            |i: usize, cells: usize| (i as f64 / cells as f64, (i + 1) as f64 / cells as f64);
-        let (f, c) = (FACE_CELLS, INTERIOR_CELLS);
-        let mut faces = vec![0.0; 6 * f * f];
+        let mut faces = Vec::with_capacity(6 * FACE_CELLS * FACE_CELLS);
         let mut slice = vec![0.0; n * n];
-        let (mut row, mut scratch) = (vec![0.0; n * n], vec![0.0; n * n]);
         for k in 0..3 {
-            let (p, q) = match k {
-                0 => (1, 2),
-                1 => (0, 2),
-                _ => (0, 1),
-            };
-            for side in 0..2 {
-                let at = if side == 0 { 0 } else { n - 1 };
+            let (p, q) = other_axes(k);
+            for at in [0, n - 1] {
+                // The face's restriction: the weights with index `at` along axis k.
                 for i in 0..n {
                     for j in 0..n {
                         let mut index = [0; 3];
@@ -178,34 +170,12 @@ impl Bound {
                         slice[i * n + j] = w[(index[0] * n + index[1]) * n + index[2]];
                     }
                 }
-                for i in 0..f {
-                    row.copy_from_slice(&slice);
-                    sdf_bp::subdivide::restrict_one(&mut row, n, 2, 0, cell(i, f));
-                    for j in 0..f {
-                        scratch.copy_from_slice(&row);
-                        sdf_bp::subdivide::restrict_one(&mut scratch, n, 2, 1, cell(j, f));
-                        faces[(2 * k + side) * f * f + i * f + j] =
-                            sdf_bp::subdivide::range(&scratch).0 - allowance;
-                    }
-                }
+                faces.extend(sdf_bp::subdivide::cell_minima(&slice, n, 2, FACE_CELLS));
             }
         }
-        // Inside: one axis at a time, each restriction reused by the cells that share it.
-        let mut interior = vec![0.0; c * c * c];
-        let (mut x_cut, mut xy_cut, mut cube) =
-            (vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]);
-        for i in 0..c {
-            x_cut.copy_from_slice(w);
-            sdf_bp::subdivide::restrict_one(&mut x_cut, n, 3, 0, cell(i, c));
-            for j in 0..c {
-                xy_cut.copy_from_slice(&x_cut);
-                sdf_bp::subdivide::restrict_one(&mut xy_cut, n, 3, 1, cell(j, c));
-                for k in 0..c {
-                    cube.copy_from_slice(&xy_cut);
-                    sdf_bp::subdivide::restrict_one(&mut cube, n, 3, 2, cell(k, c));
-                    interior[(i * c + j) * c + k] = sdf_bp::subdivide::range(&cube).0 - allowance;
-                }
-            }
+        let mut interior = sdf_bp::subdivide::cell_minima(w, n, 3, INTERIOR_CELLS);
+        for v in faces.iter_mut().chain(interior.iter_mut()) {
+            *v -= allowance;
         }
         let (lower, upper) = (field.lower(), field.upper());
         let floor = faces
@@ -243,11 +213,8 @@ impl Bound {
                 } else {
                     continue;
                 };
-                let (i, j) = match k {
-                    0 => (cell[1], cell[2]),
-                    1 => (cell[0], cell[2]),
-                    _ => (cell[0], cell[1]),
-                };
+                let (p, q) = other_axes(k);
+                let (i, j) = (cell[p], cell[q]);
                 best = best
                     .max(self.faces[(2 * k + side) * FACE_CELLS * FACE_CELLS + i * FACE_CELLS + j]);
             }
@@ -257,6 +224,15 @@ impl Bound {
             self.interior[(i * INTERIOR_CELLS + j) * INTERIOR_CELLS + k]
         };
         d + floor
+    }
+}
+
+/// The two axes other than `k`, in increasing order (a face's cell grid is over them).
+fn other_axes(k: usize) -> (usize, usize) {
+    match k {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
     }
 }
 

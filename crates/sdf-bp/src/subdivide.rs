@@ -72,6 +72,43 @@ pub fn restrict_one(
     }
 }
 
+/// The smallest coefficient of the restriction to every cell of a grid of `cells` per axis over
+/// the unit box (`n` coefficients per axis, `axes` axes, the last fastest), cells in the same
+/// order: a lower bound of the polynomial on each cell. Restricts one axis at a time and reuses
+/// each restriction for the cells that share it (`cells + cells² + …` passes instead of `axes`
+/// per cell).
+///
+/// # Panics
+/// As [`restrict`].
+pub fn cell_minima(coefficients: &[f64], n: usize, axes: usize, cells: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(cells.pow(axes as u32));
+    // One working copy per depth: level `d` holds the restriction along the first `d` axes.
+    let mut levels = vec![coefficients.to_vec(); axes + 1];
+    descend(&mut levels, n, axes, cells, 0, &mut out);
+    out
+}
+
+fn descend(
+    levels: &mut [Vec<f64>],
+    n: usize,
+    axes: usize,
+    cells: usize,
+    axis: usize,
+    out: &mut Vec<f64>,
+) {
+    if axis == axes {
+        out.push(range(&levels[axes]).0);
+        return;
+    }
+    for i in 0..cells {
+        let (done, rest) = levels.split_at_mut(axis + 1);
+        rest[0].copy_from_slice(&done[axis]);
+        let cell = (i as f64 / cells as f64, (i + 1) as f64 / cells as f64);
+        restrict_one(&mut rest[0], n, axes, axis, cell);
+        descend(levels, n, axes, cells, axis + 1, out);
+    }
+}
+
 /// The smallest and largest coefficient: bounds of the polynomial on its box.
 pub fn range(coefficients: &[f64]) -> (f64, f64) {
     coefficients

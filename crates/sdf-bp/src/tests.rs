@@ -312,3 +312,30 @@ proptest! {
         prop_assert!((pmin - v).abs() < 1e-12 && (pmax - v).abs() < 1e-12, "{pmin} {pmax} {v}");
     }
 }
+
+#[test]
+fn cell_minima_equal_each_cell_restricted_on_its_own() {
+    for (axes, n, cells) in [(2usize, 5usize, 3usize), (3, 4, 2)] {
+        let w: Vec<f64> = (0..n.pow(axes as u32))
+            .map(|i| ((i as f64 * 7.31).sin() * 91.7).fract())
+            .collect();
+        let got = crate::subdivide::cell_minima(&w, n, axes, cells);
+        assert_eq!(got.len(), cells.pow(axes as u32));
+        for (index, &m) in got.iter().enumerate() {
+            // Cell `index` in row-major order, the last axis fastest.
+            let intervals: Vec<(f64, f64)> = (0..axes)
+                .map(|a| {
+                    let i = index / cells.pow((axes - 1 - a) as u32) % cells;
+                    (i as f64 / cells as f64, (i + 1) as f64 / cells as f64)
+                })
+                .collect();
+            let mut c = w.clone();
+            crate::subdivide::restrict(&mut c, n, &intervals);
+            assert_eq!(
+                m,
+                crate::subdivide::range(&c).0,
+                "{axes} axes, cell {index}"
+            );
+        }
+    }
+}
