@@ -17,8 +17,8 @@ fn root() -> PathBuf {
 fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
-        "ncds" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow" | "baselines"
-        | "metrics" => Some(1),
+        "ncds" | "skill-flow" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow"
+        | "baselines" | "metrics" => Some(1),
         "eval" => Some(2),
         "xtask" | "tests" => Some(3),
         _ => None,

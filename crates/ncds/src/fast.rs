@@ -1,20 +1,7 @@
-//! A branch-free `tanh` for the inference path: written so that the compiler vectorises it over
-//! the quadrature nodes, accurate to a few units in the last place (tested against `f64::tanh`).
+//! The branch-free `tanh` of the inference path (shared with the other models, in
+//! `fields::fast`) and its f32 copy for training.
 
-use fields::fast::exp_non_positive;
-
-/// Arithmetic of one [`tanh`] by the convention of [`fields::FlopCount`]: `e^y`
-/// ([`fields::fast::EXP_FLOPS`]), then `−2|x|`, `1 − e`, `1 + e` and the division.
-pub const TANH_FLOPS: u64 = fields::fast::EXP_FLOPS + 4;
-
-/// `tanh(x)` with an absolute error below `1e-15` for every finite `x`. A NaN input gives ±1,
-/// not NaN: callers validate their inputs (the model rejects non-finite states).
-#[inline(always)]
-pub fn tanh(x: f64) -> f64 {
-    let a = x.abs().min(20.0);
-    let e = exp_non_positive(-2.0 * a);
-    ((1.0 - e) / (1.0 + e)).copysign(x)
-}
+pub use fields::fast::{TANH_FLOPS, tanh};
 
 /// `tanh(x)` in f32 for training (the activations are f32 there): `e^{−2|x|}` from a degree-7
 /// polynomial of `e^r − 1` after `y = n ln 2 + r`, assembled as `2ⁿ(e^r − 1) + (2ⁿ − 1)` so small
@@ -44,20 +31,6 @@ pub fn tanh_f32(x: f32) -> f32 {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-
-    #[test]
-    fn matches_std_tanh_on_a_dense_range() {
-        let mut worst: f64 = 0.0;
-        for i in -400_000..=400_000 {
-            let x = i as f64 * 1e-4;
-            worst = worst.max((tanh(x) - x.tanh()).abs());
-        }
-        assert!(worst < 1e-15, "worst abs error {worst}");
-        assert_eq!(tanh(0.0), 0.0);
-        assert_eq!(tanh(1e300), 1.0);
-        assert_eq!(tanh(f64::NEG_INFINITY), -1.0);
-        assert_eq!(tanh(f64::NAN).abs(), 1.0);
-    }
 
     #[test]
     fn f32_version_matches_std_tanh() {

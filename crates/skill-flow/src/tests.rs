@@ -1,0 +1,325 @@
+use fields::{ContractiveSystem, Diffeomorphism, Matrix, Trajectory, Vector, VectorField, fd};
+use nalgebra::{Const, DimMin, SymmetricEigen};
+use proptest::prelude::*;
+
+use crate::{Architecture, FlowSkill, FlowSkillError, FlowWeights, Normalisation, TrainConfig};
+
+fn random_skill<const D: usize>(seed: u64, head_std: f64) -> FlowSkill<D>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let norm = Normalisation {
+        goal: (0..D).map(|i| 0.5 * i as f64 - 1.0).collect(),
+        scale: 3.0,
+        time_scale: 2.0,
+    };
+    let arch = Architecture {
+        layers: 6,
+        hidden: 12,
+        head_std,
+        ..Architecture::default()
+    };
+    FlowSkill::new(&FlowWeights::initial(D, &arch, 2.5, norm, seed).unwrap()).unwrap()
+}
+
+fn vec_strategy<const D: usize>() -> impl Strategy<Value = Vector<D>> {
+    proptest::collection::vec(-6.0..6.0f64, D).prop_map(|v| Vector::<D>::from_column_slice(&v))
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / (1.0 + b.abs())
+}
+
+/// Largest eigenvalue of the symmetric part of `(J̇ + J Df) J⁻¹`, the generalised Jacobian
+/// of the contraction argument, with `J̇` by central differences of `J_φ` along `f` (not the
+/// model's own derivative) and `Df` by central differences of the velocity.
+fn generalised_max_eig<const D: usize>(skill: &FlowSkill<D>, x: &Vector<D>) -> f64
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let f = skill.velocity(x).unwrap();
+    let jac = |p: &Vector<D>| skill.map().jacobian(p).unwrap();
+    let h = 1e-5 / f.norm().max(1e-12);
+    let jd = (jac(&(x + f * h)) - jac(&(x - f * h))) / (2.0 * h);
+    let df = fd::jacobian_of_field(skill, x, 1e-5).unwrap();
+    let j = jac(x);
+    let g = (jd + j * df) * j.try_inverse().unwrap();
+    let sym = (g + g.transpose()) * 0.5;
+    let dm = nalgebra::DMatrix::from_column_slice(D, D, sym.as_slice());
+    SymmetricEigen::new(dm).eigenvalues.max()
+}
+
+#[test]
+fn identity_map_gives_the_linear_field() {
+    let skill = random_skill::<3>(1, 0.0);
+    let x = Vector::<3>::new(2.0, -1.0, 0.5);
+    let goal = skill.attractor();
+    // With zero heads φ(x) = (x − x*) / σ, so f(x) = −λ_n (x − x*) / τ.
+    let expected = (x - goal) * (-2.5 / 2.0);
+    assert!((skill.velocity(&x).unwrap() - expected).norm() < 1e-12);
+    let (_, df) = skill.velocity_and_jacobian(&x).unwrap();
+    assert!((df + Matrix::<3>::identity() * 1.25).norm() < 1e-12);
+    assert_eq!(skill.claimed_rate(), Some(1.25));
+}
+
+#[test]
+fn goal_is_the_equilibrium_and_maps_to_the_origin() {
+    let skill = random_skill::<2>(3, 0.5);
+    let goal = skill.attractor();
+    assert!(skill.velocity(&goal).unwrap().norm() < 1e-12);
+    assert!(skill.map().forward(&goal).unwrap().norm() < 1e-12);
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let skill = random_skill::<2>(3, 0.5);
+    let nan = Vector::<2>::new(f64::NAN, 0.0);
+    assert!(skill.velocity(&nan).is_err());
+    assert!(skill.velocity_and_jacobian(&nan).is_err());
+    assert!(skill.map().inverse(&nan).is_err());
+    assert_eq!(skill.metric(&nan), Matrix::<2>::identity());
+    let mut w = FlowWeights::initial(
+        2,
+        &Architecture::default(),
+        1.0,
+        Normalisation {
+            goal: vec![0.0, 0.0],
+            scale: 1.0,
+            time_scale: 1.0,
+        },
+        0,
+    )
+    .unwrap();
+    assert!(matches!(
+        FlowSkill::<3>::new(&w),
+        Err(FlowSkillError::InvalidModel(_))
+    ));
+    w.layers[2].ws[4] = f64::NAN;
+    let err = FlowSkill::<2>::new(&w).unwrap_err().to_string();
+    assert!(err.contains("layer 2: ws[4]"), "{err}");
+    w.layers[2].ws[4] = 0.0;
+    w.layers[1].moved = vec![1];
+    w.layers[1].fixed = vec![1];
+    assert!(FlowSkill::<2>::new(&w).is_err());
+    w.layers[1].fixed = vec![0];
+    w.rate = 0.0;
+    assert!(FlowSkill::<2>::new(&w).is_err());
+}
+
+fn check_derivatives<const D: usize>(skill: &FlowSkill<D>, x: &Vector<D>)
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let map = skill.map();
+    // J_φ against central differences of φ.
+    let j = map.jacobian(x).unwrap();
+    let j_fd = fd::jacobian(|p: &Vector<D>| map.forward(p).unwrap(), x, 1e-6);
+    assert!(
+        (j - j_fd).norm() < 1e-7 * (1.0 + j.norm()),
+        "J {j} vs {j_fd}"
+    );
+    // J̇ along a direction against central differences of J.
+    let v = Vector::<D>::from_fn(|i, _| 0.3 + 0.2 * i as f64);
+    let (_, jd) = map.jacobian_and_derivative(x, &v).unwrap();
+    let h = 1e-5;
+    let jd_fd =
+        (map.jacobian(&(x + v * h)).unwrap() - map.jacobian(&(x - v * h)).unwrap()) / (2.0 * h);
+    assert!(
+        (jd - jd_fd).norm() < 1e-6 * (1.0 + jd.norm()),
+        "J̇ {jd} vs {jd_fd}"
+    );
+    // Df against central differences of the velocity; the velocity agrees with the
+    // velocity-only path bit for bit.
+    let (f, df) = skill.velocity_and_jacobian(x).unwrap();
+    assert_eq!(f, skill.velocity(x).unwrap());
+    let df_fd = fd::jacobian_of_field(skill, x, 1e-5).unwrap();
+    assert!(
+        (df - df_fd).norm() < 1e-6 * (1.0 + df.norm()),
+        "Df {df} vs {df_fd}"
+    );
+}
+
+#[test]
+fn derivatives_match_finite_differences_in_2d_and_7d() {
+    for seed in 0..4 {
+        let s2 = random_skill::<2>(seed, 0.6);
+        let s7 = random_skill::<7>(seed, 0.3);
+        for k in 0..5 {
+            let t = seed as f64 + k as f64;
+            check_derivatives(&s2, &Vector::<2>::new(2.0 * t.sin(), 3.0 * (1.3 * t).cos()));
+            check_derivatives(
+                &s7,
+                &Vector::<7>::from_fn(|i, _| (t + i as f64).sin() * 2.0),
+            );
+        }
+    }
+}
+
+#[test]
+fn contracts_in_its_own_metric_at_the_claimed_rate() {
+    for seed in 0..3 {
+        let skill = random_skill::<2>(seed, 0.8);
+        let rate = skill.claimed_rate().unwrap();
+        for k in 0..20 {
+            let t = k as f64 * 0.7 + seed as f64;
+            let x = Vector::<2>::new(4.0 * t.sin(), 4.0 * (0.6 * t).cos());
+            // With the model's analytic J̇ and Df: (J̇ + J Df) J⁻¹ = −λ I to rounding.
+            let (f, df) = skill.velocity_and_jacobian(&x).unwrap();
+            let (j, jd) = skill.map().jacobian_and_derivative(&x, &f).unwrap();
+            let g = (jd + j * df) * j.try_inverse().unwrap();
+            let err = (g + Matrix::<2>::identity() * rate).norm();
+            assert!(
+                err < 1e-9 * (1.0 + df.norm()),
+                "generalised Jacobian {g} at {x}"
+            );
+        }
+    }
+    // An independent check: J̇ and Df by finite differences, not the model's formulas, on a
+    // gentler map (finite differences lose digits where J_φ is ill-conditioned).
+    for seed in 0..3 {
+        let skill = random_skill::<2>(seed, 0.3);
+        let rate = skill.claimed_rate().unwrap();
+        for k in 0..20 {
+            let t = k as f64 * 0.7 + seed as f64;
+            let x = Vector::<2>::new(3.0 * t.sin(), 3.0 * (0.6 * t).cos());
+            let lam = generalised_max_eig(&skill, &x);
+            assert!((lam + rate).abs() < 1e-4, "max eig {lam} vs −{rate} at {x}");
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn inverse_undoes_the_map_2d(x in vec_strategy::<2>(), seed in 0u64..20) {
+        let skill = random_skill::<2>(seed, 0.8);
+        let y = skill.map().forward(&x).unwrap();
+        let back = skill.map().inverse(&y).unwrap();
+        prop_assert!((back - x).norm() < 1e-10 * (1.0 + x.norm()));
+        let again = skill.map().forward(&skill.map().inverse(&x).unwrap()).unwrap();
+        prop_assert!((again - x).norm() < 1e-10 * (1.0 + x.norm()));
+    }
+
+    #[test]
+    fn inverse_undoes_the_map_7d(x in vec_strategy::<7>(), seed in 0u64..20) {
+        let skill = random_skill::<7>(seed, 0.5);
+        let back = skill.map().inverse(&skill.map().forward(&x).unwrap()).unwrap();
+        prop_assert!((back - x).norm() < 1e-10 * (1.0 + x.norm()));
+    }
+
+    #[test]
+    fn the_jacobian_is_invertible_with_the_product_of_scales(x in vec_strategy::<2>(), seed in 0u64..20) {
+        // det J_Φ = Π exp(s): bounded by e^{±K s_max} (K layers of one moved coordinate).
+        let skill = random_skill::<2>(seed, 0.8);
+        let det = skill.map().jacobian(&x).unwrap().determinant() * 9.0; // σ² = 9
+        prop_assert!(det > (-6.0f64).exp() * 0.999 && det < 6.0f64.exp() * 1.001);
+    }
+
+    #[test]
+    fn latent_distance_of_rollout_pairs_decays_at_the_rate(
+        a in vec_strategy::<2>(), b in vec_strategy::<2>(), seed in 0u64..10
+    ) {
+        // The latent image of a rollout is y(t) = e^{−λt} y(0) exactly; RK4 keeps it to
+        // its truncation error, so ‖φ(x₁(t)) − φ(x₂(t))‖ follows e^{−λt}.
+        use fields::{IntegrateConfig, OdeSolver, Rk4ThreeEighths};
+        // A gentle map (random maps with larger heads are stiff: speeds of 10⁴ where J_φ is
+        // nearly singular in one direction, and RK4's error there is not the map's).
+        let skill = random_skill::<2>(seed, 0.2);
+        let cfg = IntegrateConfig { dt: 0.002, max_steps: 1000, stop_speed: None };
+        let ra = Rk4ThreeEighths.integrate(&skill, &a, &cfg).unwrap().trajectory;
+        let rb = Rk4ThreeEighths.integrate(&skill, &b, &cfg).unwrap().trajectory;
+        let lat = |t: &Trajectory, i: usize| skill.map().forward(&t.states().vector::<2>(i).unwrap()).unwrap();
+        let d0 = (lat(&ra, 0) - lat(&rb, 0)).norm();
+        let rate = skill.claimed_rate().unwrap();
+        for i in [250, 500, 1000] {
+            let d = (lat(&ra, i) - lat(&rb, i)).norm();
+            let expected = d0 * (-rate * ra.times()[i]).exp();
+            prop_assert!(rel(d, expected) < 1e-6, "step {}: {} vs {}", i, d, expected);
+        }
+    }
+}
+
+fn sine_demos() -> Vec<Trajectory> {
+    // Three demonstrations of a path that first swings away from the goal (the Euclidean
+    // distance grows), which the NCDS cannot follow.
+    (0..3)
+        .map(|k| {
+            let n = 120;
+            let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.05).collect();
+            let mut states = Vec::new();
+            for i in 0..n {
+                let s = i as f64 / (n - 1) as f64;
+                let off = 0.05 * k as f64;
+                states.push(-3.0 + 3.0 * s + off * (1.0 - s));
+                states.push(2.5 * (std::f64::consts::PI * s).sin() * (1.0 - s) + off * (1.0 - s));
+            }
+            Trajectory::new(times, fields::Samples::from_flat(2, states).unwrap()).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn a_short_training_follows_a_swinging_path_and_is_deterministic() {
+    use fields::{IntegrateConfig, OdeSolver, Rk4ThreeEighths};
+    let demos = sine_demos();
+    let config = TrainConfig {
+        arch: Architecture {
+            layers: 6,
+            hidden: 16,
+            ..Architecture::default()
+        },
+        steps: 300,
+        samples_per_demo: 40,
+        ..TrainConfig::default()
+    };
+    let (w, report) = crate::train(&demos, &config, &mut |_, _| {}).unwrap();
+    let (w2, _) = crate::train(&demos, &config, &mut |_, _| {}).unwrap();
+    assert_eq!(w, w2, "the same config and data give the same weights");
+    let first = report.loss_history[0];
+    let last = *report.loss_history.last().unwrap();
+    assert!(last < 0.2 * first, "loss {first} → {last}");
+    let skill = FlowSkill::<2>::new(&w).unwrap();
+    // Reproduce demo 0 from its start: the path's highest point is reached (the radial
+    // field of the initial map would go straight to the goal, never above y = 0.5).
+    let x0 = demos[0].states().vector::<2>(0).unwrap();
+    let cfg = IntegrateConfig {
+        dt: 0.05,
+        max_steps: 400,
+        stop_speed: None,
+    };
+    let r = Rk4ThreeEighths
+        .integrate(&skill, &x0, &cfg)
+        .unwrap()
+        .trajectory;
+    let top = r.states().iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+    assert!(top > 0.9, "highest point {top}");
+    let end = r.states().vector::<2>(r.len() - 1).unwrap();
+    assert!((end - skill.attractor()).norm() < 1e-2, "end {end}");
+}
+
+#[test]
+fn training_rejects_bad_data_and_settings() {
+    let demos = sine_demos();
+    let bad_steps = TrainConfig {
+        steps: 0,
+        ..TrainConfig::default()
+    };
+    assert!(matches!(
+        crate::train(&demos, &bad_steps, &mut |_, _| {}),
+        Err(FlowSkillError::InvalidConfig(_))
+    ));
+    assert!(matches!(
+        crate::train(&[], &TrainConfig::default(), &mut |_, _| {}),
+        Err(FlowSkillError::InvalidData(_))
+    ));
+    let still = Trajectory::new(
+        vec![0.0, 1.0, 2.0],
+        fields::Samples::from_flat(2, vec![1.0; 6]).unwrap(),
+    )
+    .unwrap();
+    assert!(matches!(
+        crate::train(&[still], &TrainConfig::default(), &mut |_, _| {}),
+        Err(FlowSkillError::InvalidData(_))
+    ));
+}

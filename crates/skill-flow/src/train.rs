@@ -1,0 +1,550 @@
+//! Training with `candle` (CPU): the pulled-back velocity `J_Φ⁻¹ g(Φ)` of a whole batch by one
+//! forward pass through the layers and one tangent pass back through their closed-form
+//! inverses (no linear solve), a smooth-L1 velocity loss in normalised units, a time-free path
+//! loss (each demonstration's latent image on the ray of its start), Adam with cosine decay,
+//! full batches (deterministic on any thread count).
+
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use fields::Trajectory;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal, Uniform};
+
+use crate::error::FlowSkillError;
+use crate::model::{CouplingLayer, FlowWeights, MAX_HIDDEN, Normalisation};
+
+/// Changes whenever the trainer's arithmetic changes (its settings are in [`TrainConfig`]):
+/// caches of trained models include it in their key.
+pub const TRAINER_REVISION: u32 = 1;
+
+/// The shape of the map and its initialisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Architecture {
+    /// Number of coupling layers.
+    pub layers: usize,
+    /// Hidden units of each layer's conditioner.
+    pub hidden: usize,
+    /// Bound of the log-scales.
+    pub s_max: f64,
+    /// Standard deviation of the conditioners' first-layer weights at initialisation (the
+    /// inverse length scale of their features, in normalised units).
+    pub feature_scale: f64,
+    /// Standard deviation of the scale and shift heads at initialisation (0: `φ` starts as
+    /// the identity).
+    pub head_std: f64,
+}
+
+impl Default for Architecture {
+    fn default() -> Self {
+        Self {
+            layers: 10,
+            hidden: 48,
+            s_max: 1.0,
+            feature_scale: 2.0,
+            head_std: 0.0,
+        }
+    }
+}
+
+/// Training settings (the choices are in docs/decisions/0018-flow-skill.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    /// The map.
+    pub arch: Architecture,
+    /// Optimiser steps (full batches).
+    pub steps: usize,
+    /// Initial learning rate.
+    pub learning_rate: f64,
+    /// Learning rate at the last step (cosine decay in between).
+    pub final_learning_rate: f64,
+    /// Samples taken from each demonstration, evenly by index.
+    pub samples_per_demo: usize,
+    /// Transition of the smooth-L1 velocity loss (normalised velocity units).
+    pub huber_delta: f64,
+    /// Weight of the path loss.
+    pub path_weight: f64,
+    /// The latent rate `λ` (per normalised time unit) at initialisation.
+    pub initial_rate: f64,
+    /// Whether `λ` is learned (else it stays at `initial_rate`).
+    pub learn_rate: bool,
+    /// Seed of the masks and the initial weights.
+    pub seed: u64,
+    /// Train in f64 instead of f32.
+    pub double_precision: bool,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            arch: Architecture::default(),
+            steps: 1500,
+            learning_rate: 1e-2,
+            final_learning_rate: 1e-4,
+            samples_per_demo: 200,
+            huber_delta: 1.0,
+            path_weight: 1.0,
+            initial_rate: 3.0,
+            learn_rate: true,
+            seed: 0,
+            double_precision: false,
+        }
+    }
+}
+
+/// What training did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    /// Total loss at every step.
+    pub loss_history: Vec<f64>,
+    /// Last step's velocity and path losses.
+    pub final_components: [f64; 2],
+    /// Training samples.
+    pub samples: usize,
+}
+
+/// Training samples in normalised units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainingSet {
+    /// State dimension.
+    pub dim: usize,
+    /// The normalisation: goal the mean final state, scale the largest coordinate offset
+    /// from it, time scale the mean demonstration duration.
+    pub normalisation: Normalisation,
+    /// Sample states (flat, normalised).
+    pub states: Vec<f64>,
+    /// Velocities there by central differences of the raw samples (flat, normalised).
+    pub velocities: Vec<f64>,
+    /// The demonstration of each sample.
+    pub demo: Vec<u32>,
+    /// Index (into the samples) of each demonstration's first sample.
+    pub starts: Vec<u32>,
+}
+
+impl TrainingSet {
+    /// `per_demo` samples from each demonstration (all of one dimension ≥ 2, at least 3
+    /// samples each).
+    pub fn new(demos: &[Trajectory], per_demo: usize) -> Result<Self, FlowSkillError> {
+        let bad = |m: String| Err(FlowSkillError::InvalidData(m));
+        let Some(first) = demos.first() else {
+            return bad("no demonstrations".into());
+        };
+        let dim = first.dim();
+        if dim < 2 {
+            return bad(format!("dimension {dim}: a coupling flow needs at least 2"));
+        }
+        if per_demo < 2 {
+            return bad(format!(
+                "{per_demo} samples per demonstration: need at least 2"
+            ));
+        }
+        for (i, d) in demos.iter().enumerate() {
+            if d.dim() != dim {
+                return bad(format!(
+                    "demonstration {i} has dimension {}, not {dim}",
+                    d.dim()
+                ));
+            }
+            if d.len() < 3 {
+                return bad(format!("demonstration {i} has fewer than 3 samples"));
+            }
+        }
+        let mut goal = vec![0.0; dim];
+        for d in demos {
+            for (g, v) in goal.iter_mut().zip(d.states().get(d.len() - 1)) {
+                *g += v / demos.len() as f64;
+            }
+        }
+        let mut scale: f64 = 0.0;
+        for d in demos {
+            for x in d.states().iter() {
+                for (v, g) in x.iter().zip(&goal) {
+                    scale = scale.max((v - g).abs());
+                }
+            }
+        }
+        if !(scale.is_finite() && scale > 0.0) {
+            return bad("the demonstrations do not move".into());
+        }
+        let time_scale = demos.iter().map(|d| d.duration()).sum::<f64>() / demos.len() as f64;
+        let mut set = Self {
+            dim,
+            normalisation: Normalisation {
+                goal: goal.clone(),
+                scale,
+                time_scale,
+            },
+            states: Vec::new(),
+            velocities: Vec::new(),
+            demo: Vec::new(),
+            starts: Vec::new(),
+        };
+        for (k, d) in demos.iter().enumerate() {
+            let n = d.len();
+            let m = per_demo.min(n);
+            set.starts.push(set.demo.len() as u32);
+            for s in 0..m {
+                let i = (s * (n - 1) + (m - 1) / 2) / (m - 1);
+                let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+                let dt = (d.times()[b] - d.times()[a]) / time_scale;
+                let (xa, xb, xi) = (d.states().get(a), d.states().get(b), d.states().get(i));
+                for c in 0..dim {
+                    set.states.push((xi[c] - goal[c]) / scale);
+                    set.velocities.push((xb[c] - xa[c]) / scale / dt);
+                }
+                set.demo.push(k as u32);
+            }
+        }
+        Ok(set)
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.demo.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.demo.is_empty()
+    }
+}
+
+/// Seeded masks: pairs of complementary layers over a random half split of the coordinates.
+fn masks(dim: usize, layers: usize, rng: &mut ChaCha8Rng) -> Vec<(Vec<usize>, Vec<usize>)> {
+    let mut out = Vec::with_capacity(layers);
+    let mut perm: Vec<usize> = (0..dim).collect();
+    for l in 0..layers {
+        if l % 2 == 0 {
+            perm.shuffle(rng);
+        }
+        let (mut a, mut b) = (perm[..dim / 2].to_vec(), perm[dim / 2..].to_vec());
+        if l % 2 == 1 {
+            std::mem::swap(&mut a, &mut b);
+        }
+        a.sort_unstable();
+        b.sort_unstable();
+        out.push((a, b));
+    }
+    out
+}
+
+impl FlowWeights {
+    /// Seeded initial weights: masks, features `W₁ ~ N(0, feature_scale²)`,
+    /// `b₁ ~ U(−feature_scale, feature_scale)`, heads `~ N(0, head_std²)` (zero biases).
+    pub fn initial(
+        dim: usize,
+        arch: &Architecture,
+        rate: f64,
+        normalisation: Normalisation,
+        seed: u64,
+    ) -> Result<Self, FlowSkillError> {
+        if arch.hidden == 0 || arch.hidden > MAX_HIDDEN || arch.layers == 0 {
+            return Err(FlowSkillError::InvalidConfig(format!(
+                "need 1..={MAX_HIDDEN} hidden units and at least one layer, got {} and {}",
+                arch.hidden, arch.layers
+            )));
+        }
+        if !(arch.feature_scale.is_finite()
+            && arch.feature_scale > 0.0
+            && arch.head_std.is_finite()
+            && arch.head_std >= 0.0)
+        {
+            return Err(FlowSkillError::InvalidConfig(format!(
+                "feature_scale {} must be positive and head_std {} non-negative",
+                arch.feature_scale, arch.head_std
+            )));
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let h = arch.hidden;
+        let normal = |n: usize, std: f64, rng: &mut ChaCha8Rng| -> Vec<f64> {
+            (0..n)
+                .map(|_| std * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, rng))
+                .collect()
+        };
+        let uniform = Uniform::new_inclusive(-arch.feature_scale, arch.feature_scale)
+            .map_err(|e| FlowSkillError::InvalidConfig(e.to_string()))?;
+        let mut layers = Vec::with_capacity(arch.layers);
+        for (fixed, moved) in masks(dim, arch.layers, &mut rng) {
+            let (a, b) = (fixed.len(), moved.len());
+            let w1 = normal(h * a, arch.feature_scale, &mut rng);
+            let b1 = (0..h).map(|_| uniform.sample(&mut rng)).collect();
+            let ws = normal(b * h, arch.head_std, &mut rng);
+            let wt = normal(b * h, arch.head_std, &mut rng);
+            layers.push(CouplingLayer {
+                fixed,
+                moved,
+                w1,
+                b1,
+                ws,
+                bs: vec![0.0; b],
+                wt,
+                bt: vec![0.0; b],
+            });
+        }
+        let w = Self {
+            dim,
+            hidden: h,
+            s_max: arch.s_max,
+            layers,
+            rate,
+            normalisation,
+        };
+        w.validate()?;
+        Ok(w)
+    }
+}
+
+struct LayerVars {
+    fixed: Vec<usize>,
+    moved: Vec<usize>,
+    w1: Var,
+    b1: Var,
+    ws: Var,
+    bs: Var,
+    wt: Var,
+    bt: Var,
+}
+
+/// What the tangent pass needs of one layer's forward pass.
+struct Saved {
+    zb: Tensor,
+    h: Tensor,
+    th: Tensor,
+    e: Tensor,
+}
+
+struct Model {
+    layers: Vec<LayerVars>,
+    log_rate: Var,
+    s_max: f64,
+}
+
+fn cat_cols(cols: &[Tensor], idx: &[usize]) -> candle_core::Result<Tensor> {
+    let parts: Vec<&Tensor> = idx.iter().map(|&i| &cols[i]).collect();
+    Tensor::cat(&parts, 1)
+}
+
+impl Model {
+    /// `Φ` of a batch given as columns `(N, 1)`, with what the tangent pass needs.
+    fn forward(
+        &self,
+        mut z: Vec<Tensor>,
+        save: bool,
+    ) -> candle_core::Result<(Vec<Tensor>, Vec<Saved>)> {
+        let mut saved = Vec::new();
+        for l in &self.layers {
+            let za = cat_cols(&z, &l.fixed)?;
+            let zb = cat_cols(&z, &l.moved)?;
+            let h = za
+                .matmul(&l.w1.as_tensor().t()?)?
+                .broadcast_add(l.b1.as_tensor())?
+                .tanh()?;
+            let th = h
+                .matmul(&l.ws.as_tensor().t()?)?
+                .broadcast_add(l.bs.as_tensor())?
+                .tanh()?;
+            let e = (&th * self.s_max)?.exp()?;
+            let t = h
+                .matmul(&l.wt.as_tensor().t()?)?
+                .broadcast_add(l.bt.as_tensor())?;
+            let out = ((&zb * &e)? + t)?;
+            for (j, &b) in l.moved.iter().enumerate() {
+                z[b] = out.narrow(1, j, 1)?;
+            }
+            if save {
+                saved.push(Saved { zb, h, th, e });
+            }
+        }
+        Ok((z, saved))
+    }
+
+    /// `J_Φ⁻¹ w` given the forward pass's saved values: the tangent of each layer's inverse.
+    fn inverse_tangent(
+        &self,
+        mut w: Vec<Tensor>,
+        saved: &[Saved],
+    ) -> candle_core::Result<Vec<Tensor>> {
+        for (l, s) in self.layers.iter().zip(saved).rev() {
+            let wa = cat_cols(&w, &l.fixed)?;
+            let wb = cat_cols(&w, &l.moved)?;
+            let hd = (wa.matmul(&l.w1.as_tensor().t()?)? * (1.0 - s.h.sqr()?)?)?;
+            let sd = ((hd.matmul(&l.ws.as_tensor().t()?)? * (1.0 - s.th.sqr()?)?)? * self.s_max)?;
+            let td = hd.matmul(&l.wt.as_tensor().t()?)?;
+            let back = ((((wb - (&s.zb * &s.e)?.mul(&sd)?)? - td)?) / &s.e)?;
+            for (j, &b) in l.moved.iter().enumerate() {
+                w[b] = back.narrow(1, j, 1)?;
+            }
+        }
+        Ok(w)
+    }
+}
+
+fn huber(r: &Tensor, delta: f64) -> candle_core::Result<Tensor> {
+    let d = r.abs()?;
+    let m = d.clamp(0.0, delta)?;
+    ((m.sqr()? * (0.5 / delta))? + (d - m)?)?.mean_all()
+}
+
+/// Trains a flow skill on demonstrations. `progress` gets `(step, loss)` after every step.
+/// Deterministic for a given config and data, on any number of threads.
+pub fn train(
+    demos: &[Trajectory],
+    config: &TrainConfig,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<(FlowWeights, TrainReport), FlowSkillError> {
+    let bad = |m: String| Err(FlowSkillError::InvalidConfig(m));
+    if config.steps == 0 {
+        return bad("steps must be positive".into());
+    }
+    if !(config.learning_rate > 0.0
+        && config.final_learning_rate > 0.0
+        && config.huber_delta > 0.0
+        && config.path_weight >= 0.0
+        && config.initial_rate > 0.0
+        && config.arch.s_max > 0.0)
+    {
+        return bad(
+            "learning rates, huber_delta, initial_rate and s_max must be positive; path_weight non-negative"
+                .into(),
+        );
+    }
+    let data = TrainingSet::new(demos, config.samples_per_demo)?;
+    let dim = data.dim;
+    let init = FlowWeights::initial(
+        dim,
+        &config.arch,
+        config.initial_rate,
+        data.normalisation.clone(),
+        config.seed,
+    )?;
+    let dev = Device::Cpu;
+    let dtype = if config.double_precision {
+        DType::F64
+    } else {
+        DType::F32
+    };
+    let tensor = |v: &[f64], shape: &[usize]| -> candle_core::Result<Tensor> {
+        Tensor::from_slice(v, shape, &dev)?.to_dtype(dtype)
+    };
+    let var = |v: &[f64], shape: &[usize]| -> candle_core::Result<Var> {
+        Var::from_tensor(&tensor(v, shape)?)
+    };
+    let h = init.hidden;
+    let mut layers = Vec::with_capacity(init.layers.len());
+    for l in &init.layers {
+        let (a, b) = (l.fixed.len(), l.moved.len());
+        layers.push(LayerVars {
+            fixed: l.fixed.clone(),
+            moved: l.moved.clone(),
+            w1: var(&l.w1, &[h, a])?,
+            b1: var(&l.b1, &[h])?,
+            ws: var(&l.ws, &[b, h])?,
+            bs: var(&l.bs, &[b])?,
+            wt: var(&l.wt, &[b, h])?,
+            bt: var(&l.bt, &[b])?,
+        });
+    }
+    let model = Model {
+        layers,
+        log_rate: var(&[config.initial_rate.ln()], &[1])?,
+        s_max: init.s_max,
+    };
+    let mut params: Vec<Var> = Vec::new();
+    for l in &model.layers {
+        params.extend([&l.w1, &l.b1, &l.ws, &l.bs, &l.wt, &l.bt].map(|v| (*v).clone()));
+    }
+    if config.learn_rate {
+        params.push(model.log_rate.clone());
+    }
+    let n = data.len();
+    let x = tensor(&data.states, &[n, dim])?;
+    let v = tensor(&data.velocities, &[n, dim])?;
+    let x_cols: Vec<Tensor> = (0..dim)
+        .map(|c| x.narrow(1, c, 1))
+        .collect::<candle_core::Result<_>>()?;
+    let zero_cols: Vec<Tensor> = (0..dim)
+        .map(|_| Tensor::zeros((1, 1), dtype, &dev))
+        .collect::<candle_core::Result<_>>()?;
+    let demo_idx = Tensor::from_slice(&data.demo, n, &dev)?;
+    let start_idx = Tensor::from_slice(&data.starts, data.starts.len(), &dev)?;
+    let mut opt = AdamW::new(
+        params,
+        ParamsAdamW {
+            lr: config.learning_rate,
+            weight_decay: 0.0,
+            ..ParamsAdamW::default()
+        },
+    )?;
+    let mut history = Vec::with_capacity(config.steps);
+    let mut components = [f64::NAN; 2];
+    for step in 0..config.steps {
+        let progress_frac = step as f64 / (config.steps.max(2) - 1) as f64;
+        let lr = config.final_learning_rate
+            + 0.5
+                * (config.learning_rate - config.final_learning_rate)
+                * (1.0 + (std::f64::consts::PI * progress_frac).cos());
+        opt.set_learning_rate(lr);
+        let (z, saved) = model.forward(x_cols.clone(), true)?;
+        let (origin, _) = model.forward(zero_cols.clone(), false)?;
+        let y = Tensor::cat(&z, 1)?.broadcast_sub(&Tensor::cat(&origin, 1)?)?;
+        let rate = model.log_rate.as_tensor().exp()?;
+        let g = y.broadcast_mul(&rate)?.neg()?;
+        let g_cols: Vec<Tensor> = (0..dim)
+            .map(|c| g.narrow(1, c, 1))
+            .collect::<candle_core::Result<_>>()?;
+        let f = Tensor::cat(&model.inverse_tangent(g_cols, &saved)?, 1)?;
+        let vel_loss = huber(&(f - &v)?, config.huber_delta)?;
+        let total = if config.path_weight > 0.0 {
+            // Each sample's latent state against the ray from the origin through its
+            // demonstration's start: the squared distance to the ray (the part across it,
+            // and the part behind the origin), relative to the start's squared radius.
+            let y0 = y.index_select(&start_idx, 0)?;
+            let r0 = y0.sqr()?.sum_keepdim(1)?;
+            let u = y0.broadcast_div(&r0.sqrt()?)?;
+            let (u, r0) = (
+                u.index_select(&demo_idx, 0)?,
+                r0.index_select(&demo_idx, 0)?,
+            );
+            let along = (&y * &u)?.sum_keepdim(1)?;
+            let across = (&y - u.broadcast_mul(&along)?)?.sqr()?.sum_keepdim(1)?;
+            let behind = along.neg()?.relu()?.sqr()?;
+            let path_loss = ((across + behind)? / r0)?.mean_all()?;
+            components[1] = path_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+            (&vel_loss + (path_loss * config.path_weight)?)?
+        } else {
+            components[1] = 0.0;
+            vel_loss.clone()
+        };
+        let value = total.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+        if !value.is_finite() {
+            return Err(FlowSkillError::NonFiniteLoss { step });
+        }
+        components[0] = vel_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+        opt.backward_step(&total)?;
+        history.push(value);
+        progress(step, value);
+    }
+    let export = |v: &Var| -> candle_core::Result<Vec<f64>> {
+        v.as_tensor().to_dtype(DType::F64)?.flatten_all()?.to_vec1()
+    };
+    let mut out = init.clone();
+    for (w, l) in out.layers.iter_mut().zip(&model.layers) {
+        w.w1 = export(&l.w1)?;
+        w.b1 = export(&l.b1)?;
+        w.ws = export(&l.ws)?;
+        w.bs = export(&l.bs)?;
+        w.wt = export(&l.wt)?;
+        w.bt = export(&l.bt)?;
+    }
+    out.rate = export(&model.log_rate)?[0].exp();
+    out.validate()?;
+    Ok((
+        out,
+        TrainReport {
+            loss_history: history,
+            final_components: components,
+            samples: n,
+        },
+    ))
+}
