@@ -24,6 +24,7 @@ mod bench;
 mod panda;
 mod sdf;
 mod timing;
+mod train_skill;
 
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
 /// large ones to the kernel each time (page faults and TLB shootdowns took a third of training
@@ -82,6 +83,14 @@ enum Cmd {
         /// Output CSV file.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Learn LASA skills as flow skills (default) or NCDS: train (cached), reproduce, score
+    /// against the demonstrations' spread, audit contraction in both metrics, plot.
+    TrainSkill {
+        #[command(flatten)]
+        source: LasaSource,
+        #[command(flatten)]
+        args: train_skill::TrainSkillArgs,
     },
     /// Learn LASA skills as NCDS: train (cached), reproduce, audit contraction, plot.
     TrainNcds {
@@ -427,6 +436,9 @@ fn main() -> Result<()> {
             },
         )?,
         Cmd::BenchLasa { source, args } => bench::run(&lasa(&source)?, args)?,
+        Cmd::TrainSkill { source, args } => {
+            train_skill::run(&lasa(&source)?, args, &workspace_root())?
+        }
         Cmd::BenchTiming { source, args } => timing::run(&lasa(&source)?, args, &workspace_root())?,
         Cmd::Tables {
             from,

@@ -18,6 +18,7 @@
 pub mod avoid;
 pub mod bench;
 pub mod files;
+pub mod flow_file;
 pub mod lasa;
 pub mod mcap_log;
 pub mod method_audit;
@@ -30,6 +31,7 @@ pub mod report;
 pub mod sdf_file;
 pub mod sdf_fit;
 pub mod skill;
+pub mod skill_model;
 pub mod summary;
 pub mod timing;
 pub mod trajectory_csv;

@@ -105,15 +105,8 @@ fn dtw_rel(a: &Samples, demo: &Samples, size: f64) -> Result<f64> {
 /// For each demonstration, the per-point DTW distance (relative to the extent) to its nearest
 /// other demonstration: the demonstrations' own spread.
 pub fn demo_spread(shape: &Shape, ext: &Extent) -> Result<Vec<f64>> {
-    let mut nearest = vec![f64::INFINITY; shape.demos.len()];
-    for (i, a) in shape.demos.iter().enumerate() {
-        for (j, b) in shape.demos.iter().enumerate().skip(i + 1) {
-            let v = dtw_rel(a.trajectory.states(), b.trajectory.states(), ext.size)?;
-            nearest[i] = nearest[i].min(v);
-            nearest[j] = nearest[j].min(v);
-        }
-    }
-    Ok(nearest)
+    let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
+    crate::skill_model::demo_spread_of(&demos, ext.size)
 }
 
 /// Identifies a training run: model format, config and the exact data.
@@ -438,13 +431,7 @@ fn parse_triple(s: &str) -> [f64; 3] {
 
 /// The reproductions as CSV: `demo,t,x0,x1`.
 pub fn reproductions_csv(rollouts: &[Trajectory]) -> String {
-    let mut out = String::from("demo,t,x0,x1\n");
-    for (i, r) in rollouts.iter().enumerate() {
-        for (t, x) in r.times().iter().zip(r.states().iter()) {
-            out.push_str(&format!("{},{t},{},{}\n", i + 1, x[0], x[1]));
-        }
-    }
-    out
+    crate::skill_model::reproductions_csv(rollouts)
 }
 
 /// The field's velocity at a point, for plots (zero where it fails).

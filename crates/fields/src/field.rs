@@ -326,6 +326,19 @@ pub trait ContractiveSystem<const D: usize>: VectorField<D> {
     fn metric(&self, _x: &Vector<D>) -> Matrix<D> {
         Matrix::<D>::identity()
     }
+
+    /// A factor `Θ(x)` of the metric (`M = ΘᵀΘ`) and its derivative along `v`,
+    /// `Θ̇ = Σ_k v_k ∂Θ/∂x_k`: what the generalised Jacobian `(Θ̇ + Θ Df) Θ⁻¹` of the
+    /// contraction audit needs (its symmetric part ≤ −c is contraction at rate `c` in `M`).
+    /// Identity and zero by default, matching the default [`ContractiveSystem::metric`];
+    /// systems with their own metric override both.
+    fn metric_factor(
+        &self,
+        _x: &Vector<D>,
+        _v: &Vector<D>,
+    ) -> Result<(Matrix<D>, Matrix<D>), FieldError> {
+        Ok((Matrix::<D>::identity(), Matrix::<D>::zeros()))
+    }
 }
 
 /// A diffeomorphism `ψ` with its inverse and Jacobian. Flows can fail (reach a barrier), so

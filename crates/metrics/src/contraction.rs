@@ -18,6 +18,27 @@ pub fn max_symmetric_eigenvalue<const D: usize>(j: &Matrix<D>) -> f64 {
         .max()
 }
 
+/// Largest eigenvalue of the symmetric part of the generalised Jacobian
+/// `F = (Θ̇ + Θ Df) Θ⁻¹` of a field with Jacobian `df` in the metric `ΘᵀΘ` (`Θ̇` the derivative
+/// of `Θ` along the field): at most `−c` ⇔ contraction at rate `c` in that metric there.
+/// `None` if `Θ` is singular.
+pub fn generalised_max_eigenvalue<const D: usize>(
+    theta: &Matrix<D>,
+    theta_dot: &Matrix<D>,
+    df: &Matrix<D>,
+) -> Option<f64>
+where
+    nalgebra::Const<D>: nalgebra::DimMin<nalgebra::Const<D>, Output = nalgebra::Const<D>>,
+{
+    // F Θ = Θ̇ + Θ Df, so Fᵀ = Θ⁻ᵀ (Θ̇ + Θ Df)ᵀ: one LU solve with Θᵀ.
+    let rhs = (theta_dot + theta * df).transpose();
+    let ft = theta.transpose().lu().solve(&rhs)?;
+    let f = ft.transpose();
+    f.iter()
+        .all(|v| v.is_finite())
+        .then(|| max_symmetric_eigenvalue(&f))
+}
+
 /// Eigenvalue statistics over a set of states.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EigenStats {

@@ -96,3 +96,23 @@ fn eigenvalues_in_three_dimensions_and_degenerate_pairs() {
         27
     );
 }
+
+#[test]
+fn generalised_eigenvalue_sees_contraction_in_a_non_identity_metric() {
+    use metrics::contraction::generalised_max_eigenvalue;
+    // ẋ = A x with A = Θ⁻¹ (−I) Θ contracts at rate 1 in ΘᵀΘ, though the symmetric part of A
+    // has a positive eigenvalue: the identity-metric audit flags it, the metric one does not.
+    let theta = nalgebra::Matrix2::new(1.0, 4.0, 0.0, 1.0);
+    let a = theta.try_inverse().unwrap() * -nalgebra::Matrix2::identity() * theta
+        + theta.try_inverse().unwrap() * nalgebra::Matrix2::new(0.0, 3.0, -3.0, 0.0) * theta;
+    assert!(metrics::contraction::max_symmetric_eigenvalue(&a) > 0.0);
+    let mu = generalised_max_eigenvalue(&theta, &nalgebra::Matrix2::zeros(), &a).unwrap();
+    assert!((mu + 1.0).abs() < 1e-12, "{mu}");
+    // A varying factor: Θ(x) = diag(e^{x₀}, 1) along v contributes Θ̇ = diag(v₀ e^{x₀}, 0).
+    let theta = nalgebra::Matrix2::new(2.0, 0.0, 0.0, 1.0);
+    let theta_dot = nalgebra::Matrix2::new(0.5, 0.0, 0.0, 0.0);
+    let df = -nalgebra::Matrix2::identity();
+    let mu = generalised_max_eigenvalue(&theta, &theta_dot, &df).unwrap();
+    assert!((mu - (0.25 - 1.0)).abs() < 1e-12, "{mu}");
+    assert!(generalised_max_eigenvalue(&nalgebra::Matrix2::zeros(), &theta_dot, &df).is_none());
+}

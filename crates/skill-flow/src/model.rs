@@ -627,4 +627,13 @@ where
             Err(_) => Matrix::<D>::identity(),
         }
     }
+
+    /// `Θ = J_φ(x)` and `Θ̇ = J̇_φ` along `v`.
+    fn metric_factor(
+        &self,
+        x: &Vector<D>,
+        v: &Vector<D>,
+    ) -> Result<(Matrix<D>, Matrix<D>), FieldError> {
+        self.map.jacobian_and_derivative(x, v)
+    }
 }

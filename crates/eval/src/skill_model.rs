@@ -1,0 +1,627 @@
+//! Either skill model behind one type, and the scoring both share: train (or reuse) a flow
+//! skill or an NCDS, reproduce every demonstration from its start, score against the
+//! demonstrations' own spread, and audit contraction in the identity metric and in the
+//! model's own (`cargo xtask train-skill`, decision 0018).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use fields::{
+    ContractiveSystem, FieldError, IntegrateConfig, Matrix, OdeSolver, Rk4ThreeEighths, Samples,
+    Trajectory, Vector, VectorField,
+};
+use metrics::contraction::{generalised_max_eigenvalue, max_symmetric_eigenvalue};
+use nalgebra::{Const, DimMin};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use skill_flow::{FlowSkill, FlowWeights};
+
+use crate::lasa::Shape;
+use crate::skill::ReproductionScore;
+
+/// Which model a skill is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SkillKind {
+    /// The coupling-flow skill of `skill-flow` (contractive by construction in `J_φᵀJ_φ`).
+    Flow,
+    /// The paper's neural contractive dynamical system.
+    Ncds,
+}
+
+impl SkillKind {
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Flow => "flow",
+            Self::Ncds => "ncds",
+        }
+    }
+}
+
+/// A trained skill of either kind, as one field.
+#[derive(Debug, Clone)]
+pub enum Skill<const D: usize> {
+    /// A flow skill.
+    Flow(FlowSkill<D>),
+    /// An NCDS.
+    Ncds(ncds::Ncds<D>),
+}
+
+impl<const D: usize> Skill<D> {
+    /// The kind.
+    pub fn kind(&self) -> SkillKind {
+        match self {
+            Self::Flow(_) => SkillKind::Flow,
+            Self::Ncds(_) => SkillKind::Ncds,
+        }
+    }
+}
+
+macro_rules! both {
+    ($self:expr, $s:ident => $e:expr) => {
+        match $self {
+            Skill::Flow($s) => $e,
+            Skill::Ncds($s) => $e,
+        }
+    };
+}
+
+impl<const D: usize> VectorField<D> for Skill<D>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError> {
+        both!(self, s => s.velocity(x))
+    }
+    fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
+        both!(self, s => s.jacobian(x))
+    }
+    fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
+        both!(self, s => s.velocity_and_jacobian(x))
+    }
+}
+
+impl<const D: usize> ContractiveSystem<D> for Skill<D>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    fn attractor(&self) -> Vector<D> {
+        both!(self, s => s.attractor())
+    }
+    fn claimed_rate(&self) -> Option<f64> {
+        both!(self, s => s.claimed_rate())
+    }
+    fn metric(&self, x: &Vector<D>) -> Matrix<D> {
+        both!(self, s => s.metric(x))
+    }
+    fn metric_factor(
+        &self,
+        x: &Vector<D>,
+        v: &Vector<D>,
+    ) -> Result<(Matrix<D>, Matrix<D>), FieldError> {
+        both!(self, s => s.metric_factor(x, v))
+    }
+}
+
+/// Demonstrations of a skill of any dimension, with a name and the mean sample interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkillData {
+    /// The name (a LASA shape, or shapes joined by `+`).
+    pub name: String,
+    /// Mean time step (s).
+    pub dt: f64,
+    /// The demonstrations.
+    pub demos: Vec<Trajectory>,
+}
+
+impl SkillData {
+    /// One LASA shape.
+    pub fn from_shape(shape: &Shape) -> Self {
+        Self {
+            name: shape.name.to_string(),
+            dt: shape.dt,
+            demos: shape.demos.iter().map(|d| d.trajectory.clone()).collect(),
+        }
+    }
+
+    /// LASA shapes side by side (LASA-4D, LASA-8D of the NCDS paper): demonstration `i` of
+    /// every shape, coordinates concatenated in the order given, sample by sample on the
+    /// first shape's time stamps (LASA's demonstrations all have 1000 samples).
+    pub fn side_by_side(shapes: &[Shape]) -> Result<Self> {
+        let Some(first) = shapes.first() else {
+            bail!("no shapes to put side by side");
+        };
+        let count = shapes.iter().map(|s| s.demos.len()).min().unwrap_or(0);
+        let mut demos = Vec::with_capacity(count);
+        for i in 0..count {
+            let base = &first.demos[i].trajectory;
+            let n = base.len();
+            let dim: usize = shapes.iter().map(|s| s.demos[i].trajectory.dim()).sum();
+            let mut flat = Vec::with_capacity(n * dim);
+            for k in 0..n {
+                for s in shapes {
+                    let t = &s.demos[i].trajectory;
+                    if t.len() != n {
+                        bail!(
+                            "demonstration {} of {} has {} samples, of {} {n}",
+                            i + 1,
+                            s.name,
+                            t.len(),
+                            first.name
+                        );
+                    }
+                    flat.extend_from_slice(t.states().get(k));
+                }
+            }
+            demos.push(Trajectory::new(
+                base.times().to_vec(),
+                Samples::from_flat(dim, flat)?,
+            )?);
+        }
+        Ok(Self {
+            name: shapes.iter().map(|s| s.name).collect::<Vec<_>>().join("+"),
+            dt: first.dt,
+            demos,
+        })
+    }
+
+    /// State dimension.
+    pub fn dim(&self) -> usize {
+        self.demos.first().map_or(0, |d| d.dim())
+    }
+
+    /// The bounding box of every demonstration and its largest side (the extent).
+    pub fn bounds(&self) -> (Vec<f64>, Vec<f64>, f64) {
+        let d = self.dim();
+        let (mut lo, mut hi) = (vec![f64::INFINITY; d], vec![f64::NEG_INFINITY; d]);
+        for t in &self.demos {
+            for p in t.states().iter() {
+                for c in 0..d {
+                    lo[c] = lo[c].min(p[c]);
+                    hi[c] = hi[c].max(p[c]);
+                }
+            }
+        }
+        let size = lo.iter().zip(&hi).map(|(l, h)| h - l).fold(0.0, f64::max);
+        (lo, hi, size)
+    }
+}
+
+/// Per demonstration, the per-point DTW distance (relative to `size`) to its nearest other
+/// demonstration: the demonstrations' own spread.
+pub fn demo_spread_of(demos: &[Trajectory], size: f64) -> Result<Vec<f64>> {
+    let mut nearest = vec![f64::INFINITY; demos.len()];
+    for (i, a) in demos.iter().enumerate() {
+        for (j, b) in demos.iter().enumerate().skip(i + 1) {
+            let v = metrics::dtw(a.states(), b.states())? / b.len() as f64 / size;
+            nearest[i] = nearest[i].min(v);
+            nearest[j] = nearest[j].min(v);
+        }
+    }
+    Ok(nearest)
+}
+
+/// Identifies a flow-skill training run: model format, trainer, config and the exact data.
+pub fn flow_cache_key(data: &SkillData, config: &skill_flow::TrainConfig) -> String {
+    let mut h = Sha256::new();
+    h.update(
+        format!(
+            "sdt-skill-flow v{} trainer {} {:?} {}",
+            crate::flow_file::VERSION,
+            skill_flow::TRAINER_REVISION,
+            config,
+            data.name
+        )
+        .as_bytes(),
+    );
+    for d in &data.demos {
+        for v in d.times().iter().chain(d.states().as_flat()) {
+            h.update(v.to_le_bytes());
+        }
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The trained flow weights: loaded from `dir` when its cache key matches, else trained and
+/// saved there. Returns the weights, their provenance and whether they came from the cache.
+pub fn train_or_load_flow(
+    data: &SkillData,
+    config: &skill_flow::TrainConfig,
+    dir: &Path,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<(FlowWeights, BTreeMap<String, String>, bool)> {
+    let key = flow_cache_key(data, config);
+    let cached = crate::flow_file::load_meta(dir)
+        .ok()
+        .filter(|m| m.provenance.get("cache_key") == Some(&key))
+        .and_then(|_| crate::flow_file::load(dir).ok());
+    if let Some((w, meta)) = cached {
+        return Ok((w, meta.provenance, true));
+    }
+    let start = Instant::now();
+    let (w, rep) = skill_flow::train(&data.demos, config, progress)
+        .with_context(|| format!("training the flow skill of {}", data.name))?;
+    let secs = start.elapsed().as_secs_f64();
+    let mut prov = BTreeMap::new();
+    prov.insert("cache_key".into(), key);
+    prov.insert("shape".into(), data.name.clone());
+    prov.insert("train_config".into(), format!("{config:?}"));
+    prov.insert("train_seconds".into(), format!("{secs}"));
+    prov.insert("steps".into(), rep.loss_history.len().to_string());
+    prov.insert(
+        "final_loss".into(),
+        format!("{}", rep.loss_history.last().copied().unwrap_or(f64::NAN)),
+    );
+    prov.insert(
+        "final_components".into(),
+        format!("{:?}", rep.final_components),
+    );
+    prov.insert(
+        "loss_every_10_steps".into(),
+        rep.loss_history
+            .iter()
+            .step_by(10)
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::flow_file::save(dir, &w, prov.clone())?;
+    Ok((w, prov, false))
+}
+
+/// Settings of the scoring and the audit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalConfig {
+    /// Rollouts run for at most this multiple of the longest demonstration's duration.
+    pub horizon_factor: f64,
+    /// Rollouts stop once the speed falls below this fraction of the demonstrations' mean speed.
+    pub stop_speed_fraction: f64,
+    /// Audit grid points per axis in 2-D.
+    pub audit_grid: usize,
+    /// Audit points (seeded, uniform in the padded box) in more dimensions.
+    pub audit_points: usize,
+    /// Offset of the second rollout of each pair, as a fraction of the extent.
+    pub pair_offset: f64,
+    /// A point violates the claimed rate `c` when its generalised eigenvalue exceeds
+    /// `−c + tolerance` (1/s).
+    pub tolerance: f64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            horizon_factor: 2.0,
+            stop_speed_fraction: 1e-3,
+            audit_grid: 50,
+            audit_points: 2500,
+            pair_offset: 0.01,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// The contraction audit of a skill in its own metric and in the identity metric.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricAudit {
+    /// The model's metric: `"J_phi^T J_phi"` (flow) or `"identity"` (NCDS).
+    pub metric: String,
+    /// The claimed rate (1/s).
+    pub rate: f64,
+    /// Points audited (grid over the data box padded by 25 % of each side).
+    pub grid_points: usize,
+    /// Fraction of them where the generalised eigenvalue in the model's metric exceeds
+    /// `−rate + tolerance` (or could not be evaluated).
+    pub grid_fraction_violating: f64,
+    /// The largest generalised eigenvalue plus the rate (≤ 0: the rate holds everywhere).
+    pub grid_max_excess: f64,
+    /// Fraction where the identity-metric eigenvalue is ≥ 0.
+    pub identity_metric_grid_fraction_violating: f64,
+    /// The largest identity-metric eigenvalue (1/s).
+    pub identity_grid_max: f64,
+    /// Pairs of rollouts `pair_offset` × extent apart: the largest
+    /// `d(t) / (d(0) e^{−rate t})`, `d` the distance in the model's metric (latent distance
+    /// for the flow, Euclidean for the NCDS); ≤ 1 up to the solver's error when the rate holds.
+    pub pair_metric_max_ratio: f64,
+    /// The largest Euclidean `max_t d(t)/d(0)` of the same pairs.
+    pub pair_max_growth: f64,
+    /// `sup‖Θ‖ · sup‖Θ⁻¹‖` over the grid (`M = ΘᵀΘ`): the Euclidean overshoot bound
+    /// `‖δx(t)‖ ≤ bound · e^{−rate t} ‖δx(0)‖`.
+    pub overshoot_bound: f64,
+}
+
+/// What `train-skill` reports for one skill (written as `report.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelReport {
+    /// `"flow"` or `"ncds"`.
+    pub model: String,
+    /// Shape name.
+    pub shape: String,
+    /// State dimension.
+    pub dim: usize,
+    /// Whether the model came from the cache.
+    pub cache_hit: bool,
+    /// Training wall time (s) of the run that produced the model.
+    pub train_seconds: f64,
+    /// Final training loss.
+    pub final_loss: f64,
+    /// The extent (largest side of the demonstrations' box).
+    pub extent: f64,
+    /// Per-demo reproduction scores.
+    pub reproductions: Vec<ReproductionScore>,
+    /// Mean per-point DTW of the reproductions, relative to the extent.
+    pub mean_dtw_fraction: f64,
+    /// Mean of the demonstrations' own spread, same measure.
+    pub spread_fraction: f64,
+    /// `mean_dtw_fraction ≤ spread_fraction`.
+    pub within_spread: bool,
+    /// Largest distance of a reproduction's end from the goal, relative to the extent.
+    pub max_end_fraction: f64,
+    /// The contraction audit.
+    pub audit: MetricAudit,
+    /// Time of one velocity evaluation (µs), mean over the reproductions.
+    pub velocity_eval_us: f64,
+}
+
+fn audit_states<const D: usize>(lo: &[f64], hi: &[f64], cfg: &EvalConfig) -> Vec<Vector<D>> {
+    let pad: Vec<f64> = lo.iter().zip(hi).map(|(l, h)| 0.25 * (h - l)).collect();
+    let lo = Vector::<D>::from_fn(|i, _| lo[i] - pad[i]);
+    let hi = Vector::<D>::from_fn(|i, _| hi[i] + pad[i]);
+    if D == 2 {
+        return metrics::contraction::grid(&lo, &hi, cfg.audit_grid);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    (0..cfg.audit_points)
+        .map(|_| Vector::<D>::from_fn(|i, _| lo[i] + (hi[i] - lo[i]) * rng.random::<f64>()))
+        .collect()
+}
+
+/// The distance between two states in the skill's own metric (latent for a flow skill).
+fn metric_distance<const D: usize>(
+    skill: &Skill<D>,
+    a: &Vector<D>,
+    b: &Vector<D>,
+) -> Result<f64, FieldError>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    use fields::Diffeomorphism;
+    match skill {
+        Skill::Flow(s) => Ok((s.map().forward(a)? - s.map().forward(b)?).norm()),
+        Skill::Ncds(_) => Ok((a - b).norm()),
+    }
+}
+
+/// Spectral norm of `m` and of its inverse.
+fn norms<const D: usize>(m: &Matrix<D>) -> (f64, f64) {
+    let sv = nalgebra::DMatrix::from_column_slice(D, D, m.as_slice()).singular_values();
+    let (max, min) = (sv.max(), sv.min());
+    (max, if min > 0.0 { 1.0 / min } else { f64::INFINITY })
+}
+
+/// Reproduces every demonstration with `skill`, scores the reproductions and audits the
+/// contraction. Returns the report (training fields from `provenance`) and the rollouts.
+pub fn evaluate<const D: usize>(
+    data: &SkillData,
+    skill: &Skill<D>,
+    cfg: &EvalConfig,
+    provenance: &BTreeMap<String, String>,
+    cache_hit: bool,
+) -> Result<(ModelReport, Vec<Trajectory>)>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    if data.dim() != D {
+        bail!(
+            "{} has dimension {}, the skill {D}",
+            data.name,
+            data.dim()
+        );
+    }
+    let (lo, hi, size) = data.bounds();
+    let spread = demo_spread_of(&data.demos, size)?;
+    let demo_speed = data
+        .demos
+        .iter()
+        .map(|d| metrics::path_length(d.states()).unwrap_or(0.0) / d.duration())
+        .sum::<f64>()
+        / data.demos.len().max(1) as f64;
+    let longest = data.demos.iter().map(|d| d.duration()).fold(0.0, f64::max);
+    let roll_cfg = IntegrateConfig {
+        dt: data.dt,
+        max_steps: (cfg.horizon_factor * longest / data.dt).ceil() as usize,
+        stop_speed: Some(cfg.stop_speed_fraction * demo_speed),
+    };
+    let start_of = |d: &Trajectory| Vector::<D>::from_column_slice(d.states().get(0));
+    let mut runs = Vec::with_capacity(data.demos.len());
+    let mut evals = 0usize;
+    let clock = Instant::now();
+    for (i, d) in data.demos.iter().enumerate() {
+        let r = Rk4ThreeEighths
+            .integrate(skill, &start_of(d), &roll_cfg)
+            .with_context(|| format!("reproducing demo {}", i + 1))?;
+        evals += r.stats.evaluations;
+        runs.push(r);
+    }
+    let velocity_eval_us = clock.elapsed().as_secs_f64() * 1e6 / evals.max(1) as f64;
+    let goal = skill.attractor();
+    let mut scores = Vec::with_capacity(runs.len());
+    let mut rollouts = Vec::with_capacity(runs.len());
+    for (i, (r, d)) in runs.into_iter().zip(&data.demos).enumerate() {
+        let n = r.trajectory.len();
+        let last = r
+            .trajectory
+            .states()
+            .vector::<D>(n - 1)
+            .unwrap_or_else(Vector::<D>::zeros);
+        scores.push(ReproductionScore {
+            demo: i + 1,
+            dtw_rel: metrics::dtw(r.trajectory.states(), d.states())? / d.len() as f64 / size,
+            end_rel: (last - goal).norm() / size,
+            converged: r.stats.converged,
+            steps: r.stats.steps,
+        });
+        rollouts.push(r.trajectory);
+    }
+    // The audit: generalised eigenvalue in the model's metric and the identity one.
+    let rate = skill.claimed_rate().unwrap_or(0.0);
+    let states = audit_states::<D>(&lo, &hi, cfg);
+    let (mut own_bad, mut id_bad) = (0usize, 0usize);
+    let (mut own_max, mut id_max) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut theta_sup, mut theta_inv_sup): (f64, f64) = (0.0, 0.0);
+    for x in &states {
+        let Ok((f, df)) = skill.velocity_and_jacobian(x) else {
+            own_bad += 1;
+            id_bad += 1;
+            continue;
+        };
+        let id = max_symmetric_eigenvalue(&df);
+        id_max = id_max.max(id);
+        id_bad += usize::from(id.is_nan() || id >= 0.0);
+        let own = skill
+            .metric_factor(x, &f)
+            .ok()
+            .and_then(|(theta, theta_dot)| {
+                let (n, ni) = norms(&theta);
+                theta_sup = theta_sup.max(n);
+                theta_inv_sup = theta_inv_sup.max(ni);
+                generalised_max_eigenvalue(&theta, &theta_dot, &df)
+            });
+        match own {
+            Some(mu) => {
+                own_max = own_max.max(mu);
+                own_bad += usize::from(mu.is_nan() || mu > -rate + cfg.tolerance);
+            }
+            None => own_bad += 1,
+        }
+    }
+    // Pairs of nearby fixed-horizon rollouts from every start.
+    let pair_cfg = IntegrateConfig {
+        stop_speed: None,
+        ..roll_cfg
+    };
+    let offset = Vector::<D>::repeat(cfg.pair_offset * size / (D as f64).sqrt());
+    let (mut ratio_max, mut growth_max): (f64, f64) = (0.0, 0.0);
+    for d in &data.demos {
+        let x0 = start_of(d);
+        let a = Rk4ThreeEighths.integrate(skill, &x0, &pair_cfg)?.trajectory;
+        let b = Rk4ThreeEighths
+            .integrate(skill, &(x0 + offset), &pair_cfg)?
+            .trajectory;
+        let n = a.len().min(b.len());
+        let at = |t: &Trajectory, i: usize| t.states().vector::<D>(i).unwrap_or(goal);
+        let m0 = metric_distance(skill, &at(&a, 0), &at(&b, 0))?;
+        let e0 = (at(&a, 0) - at(&b, 0)).norm();
+        for i in 0..n {
+            let m = metric_distance(skill, &at(&a, i), &at(&b, i))?;
+            ratio_max = ratio_max.max(m / (m0 * (-rate * a.times()[i]).exp()));
+            growth_max = growth_max.max((at(&a, i) - at(&b, i)).norm() / e0);
+        }
+    }
+    let points = states.len().max(1) as f64;
+    let audit = MetricAudit {
+        metric: match skill.kind() {
+            SkillKind::Flow => "J_phi^T J_phi".into(),
+            SkillKind::Ncds => "identity".into(),
+        },
+        rate,
+        grid_points: states.len(),
+        grid_fraction_violating: own_bad as f64 / points,
+        grid_max_excess: own_max + rate,
+        identity_metric_grid_fraction_violating: id_bad as f64 / points,
+        identity_grid_max: id_max,
+        pair_metric_max_ratio: ratio_max,
+        pair_max_growth: growth_max,
+        overshoot_bound: theta_sup * theta_inv_sup,
+    };
+    let num = |k: &str| {
+        provenance
+            .get(k)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    let mean_dtw_fraction = scores.iter().map(|s| s.dtw_rel).sum::<f64>() / scores.len() as f64;
+    let spread_fraction = spread.iter().sum::<f64>() / spread.len() as f64;
+    Ok((
+        ModelReport {
+            model: skill.kind().name().into(),
+            shape: data.name.clone(),
+            dim: D,
+            cache_hit,
+            train_seconds: num("train_seconds"),
+            final_loss: num("final_loss"),
+            extent: size,
+            max_end_fraction: scores.iter().map(|s| s.end_rel).fold(0.0, f64::max),
+            reproductions: scores,
+            mean_dtw_fraction,
+            spread_fraction,
+            within_spread: mean_dtw_fraction <= spread_fraction,
+            audit,
+            velocity_eval_us,
+        },
+        rollouts,
+    ))
+}
+
+/// The reproductions as CSV: `demo,t,x0,x1[,…]`, demonstrations numbered from 1.
+pub fn reproductions_csv(rollouts: &[Trajectory]) -> String {
+    let dim = rollouts.first().map_or(2, |r| r.dim());
+    let mut out = String::from("demo,t");
+    for c in 0..dim {
+        out.push_str(&format!(",x{c}"));
+    }
+    out.push('\n');
+    for (i, r) in rollouts.iter().enumerate() {
+        for (t, x) in r.times().iter().zip(r.states().iter()) {
+            out.push_str(&format!("{},{t}", i + 1));
+            for v in x {
+                out.push_str(&format!(",{v}"));
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// A Markdown table of reports, one row per shape, with a closing line of totals.
+pub fn reports_markdown(reports: &[ModelReport]) -> String {
+    let mut out = String::from(
+        "| shape | model | repro DTW/pt [% ext] | spread [% ext] | within | max end [% ext] | own-metric grid violating [%] | max excess [1/s] | identity grid ≥ 0 [%] | pair ratio | overshoot bound | train [s] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in reports {
+        out.push_str(&format!(
+            "| {} | {} | {:.2} | {:.2} | {} | {:.3} | {:.1} | {:.1e} | {:.1} | {:.4} | {:.1} | {:.0} |\n",
+            r.shape,
+            r.model,
+            100.0 * r.mean_dtw_fraction,
+            100.0 * r.spread_fraction,
+            if r.within_spread { "yes" } else { "no" },
+            100.0 * r.max_end_fraction,
+            100.0 * r.audit.grid_fraction_violating,
+            r.audit.grid_max_excess,
+            100.0 * r.audit.identity_metric_grid_fraction_violating,
+            r.audit.pair_metric_max_ratio,
+            r.audit.overshoot_bound,
+            r.train_seconds,
+        ));
+    }
+    let within = reports.iter().filter(|r| r.within_spread).count();
+    let ends = reports
+        .iter()
+        .filter(|r| r.max_end_fraction <= 0.005)
+        .count();
+    let contractive = reports
+        .iter()
+        .filter(|r| r.audit.grid_fraction_violating == 0.0)
+        .count();
+    out.push_str(&format!(
+        "\n{within} of {n} reproduce within the demonstrations' spread; {ends} of {n} end within 0.5 % of the extent from the goal; {contractive} of {n} contract at the claimed rate on the whole audit grid in their own metric.\n",
+        n = reports.len()
+    ));
+    out
+}

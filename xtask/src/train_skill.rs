@@ -1,0 +1,307 @@
+//! `cargo xtask train-skill`: learn LASA skills as flow skills or NCDS, reproduce, audit,
+//! plot, and summarise (decision 0018).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, bail};
+use eval::lasa::{LasaDataset, SHAPES};
+use eval::skill_model::{EvalConfig, ModelReport, Skill, SkillData, SkillKind};
+use fields::{Vector, VectorField};
+use nalgebra::{Const, DimMin};
+
+use crate::avoid::bar;
+use crate::write;
+
+/// The flow skill's training settings on the command line.
+#[derive(clap::Args, Clone, Debug)]
+pub(crate) struct FlowArgs {
+    /// Optimiser steps (full batches).
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().steps)]
+    pub steps: usize,
+    /// Coupling layers.
+    #[arg(long, default_value_t = skill_flow::Architecture::default().layers)]
+    pub layers: usize,
+    /// Hidden units per conditioner.
+    #[arg(long, default_value_t = skill_flow::Architecture::default().hidden)]
+    pub hidden: usize,
+    /// Bound of the log-scales.
+    #[arg(long, default_value_t = skill_flow::Architecture::default().s_max)]
+    pub s_max: f64,
+    /// Initial learning rate (cosine decay to 1e-4).
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().learning_rate)]
+    pub lr: f64,
+    /// Weight of the time-free path loss.
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().path_weight)]
+    pub path_weight: f64,
+    /// Samples per demonstration.
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().samples_per_demo)]
+    pub samples_per_demo: usize,
+    /// Standard deviation of the conditioners' first-layer weights at initialisation.
+    #[arg(long, default_value_t = skill_flow::Architecture::default().feature_scale)]
+    pub feature_scale: f64,
+    /// Seed of masks and initial weights.
+    #[arg(long, default_value_t = 0)]
+    pub flow_seed: u64,
+}
+
+impl FlowArgs {
+    pub(crate) fn config(&self) -> skill_flow::TrainConfig {
+        skill_flow::TrainConfig {
+            arch: skill_flow::Architecture {
+                layers: self.layers,
+                hidden: self.hidden,
+                s_max: self.s_max,
+                feature_scale: self.feature_scale,
+                ..Default::default()
+            },
+            steps: self.steps,
+            learning_rate: self.lr,
+            path_weight: self.path_weight,
+            samples_per_demo: self.samples_per_demo,
+            seed: self.flow_seed,
+            ..Default::default()
+        }
+    }
+}
+
+/// The arguments of `train-skill`.
+#[derive(clap::Args, Clone, Debug)]
+pub(crate) struct TrainSkillArgs {
+    /// `flow` (contractive by construction) or `ncds` (the paper's model).
+    #[arg(long, value_enum, default_value_t = ModelArg::Flow)]
+    pub model: ModelArg,
+    /// Shape name (case-insensitive), `all` for the 30 shapes, or shapes joined by `+` side
+    /// by side (LASA-4D: `Sine+Angle`; LASA-8D: four shapes).
+    #[arg(long)]
+    pub shape: String,
+    #[command(flatten)]
+    pub flow: FlowArgs,
+    /// NCDS training epochs (paper: 1000).
+    #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
+    pub epochs: usize,
+    /// Output directory: DIR/<shape>/{model.json, model.safetensors, report.json,
+    /// reproductions.csv, field.svg}, and DIR/summary.{md,json} for several shapes.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Model cache shared with bench-lasa, avoid and bench-timing (relative to the workspace).
+    #[arg(long, default_value = "data/cache")]
+    pub cache: PathBuf,
+}
+
+/// The skill model on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ModelArg {
+    /// The coupling-flow skill.
+    Flow,
+    /// The NCDS.
+    Ncds,
+}
+
+impl From<ModelArg> for SkillKind {
+    fn from(m: ModelArg) -> Self {
+        match m {
+            ModelArg::Flow => SkillKind::Flow,
+            ModelArg::Ncds => SkillKind::Ncds,
+        }
+    }
+}
+
+/// Copies `model.safetensors` then `model.json` from `from` to `to` (tensors first: the
+/// metadata names the cache key, so a crash in between leaves no model that claims it).
+fn copy_model_files(from: &Path, to: &Path) -> Result<()> {
+    for name in ["model.safetensors", "model.json"] {
+        let bytes = std::fs::read(from.join(name))
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", from.join(name).display()))?;
+        eval::files::write_atomic(&to.join(name), &bytes)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", to.join(name).display()))?;
+    }
+    Ok(())
+}
+
+/// The flow skill of `data`, trained once into `cache/skill-flow` (with a progress bar) or
+/// loaded from there: the skill, its provenance, its directory and whether it was cached.
+pub(crate) fn trained_flow<const D: usize>(
+    data: &SkillData,
+    config: &skill_flow::TrainConfig,
+    cache: &Path,
+) -> Result<(skill_flow::FlowSkill<D>, BTreeMap<String, String>, PathBuf, bool)>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let key = eval::skill_model::flow_cache_key(data, config);
+    let dir = cache
+        .join("skill-flow")
+        .join(format!("{}-{}", data.name, &key[..16]));
+    let b = bar(config.steps as u64, format!("flow {}", data.name), "steps");
+    let (weights, prov, hit) =
+        eval::skill_model::train_or_load_flow(data, config, &dir, &mut |s, l| {
+            b.set_position(s as u64 + 1);
+            b.set_message(format!("loss {l:.3e}"));
+        })?;
+    b.finish_and_clear();
+    Ok((skill_flow::FlowSkill::<D>::new(&weights)?, prov, dir, hit))
+}
+
+/// A field of dimension `D = 2` seen as a `VectorField<2>` (for the figure).
+struct Plane<'a, const D: usize, F>(&'a F);
+
+impl<const D: usize, F: VectorField<D>> VectorField<2> for Plane<'_, D, F> {
+    fn velocity(&self, x: &Vector<2>) -> Result<Vector<2>, fields::FieldError> {
+        let v = self.0.velocity(&Vector::<D>::from_fn(|i, _| x[i]))?;
+        Ok(Vector::<2>::new(v[0], v[1]))
+    }
+}
+
+fn run_one<const D: usize>(
+    data: &SkillData,
+    args: &TrainSkillArgs,
+    cache: &Path,
+) -> Result<ModelReport>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let dir = args.out.join(&data.name);
+    std::fs::create_dir_all(&dir)?;
+    let (skill, prov, hit) = match args.model {
+        ModelArg::Flow => {
+            let (s, prov, model_dir, hit) = trained_flow::<D>(data, &args.flow.config(), cache)?;
+            copy_model_files(&model_dir, &dir)?;
+            (Skill::Flow(s), prov, hit)
+        }
+        ModelArg::Ncds => {
+            if D != 2 {
+                bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
+            }
+            let shape_like = eval::lasa::Shape {
+                name: SHAPES
+                    .iter()
+                    .copied()
+                    .find(|s| *s == data.name)
+                    .unwrap_or("skill"),
+                dt: data.dt,
+                demos: data
+                    .demos
+                    .iter()
+                    .map(|t| eval::lasa::Demonstration {
+                        trajectory: t.clone(),
+                        accelerations: fields::Samples::new(t.dim()).expect("dimension ≥ 1"),
+                    })
+                    .collect(),
+            };
+            let train = ncds::TrainConfig {
+                epochs: args.epochs,
+                ..Default::default()
+            };
+            let key = eval::skill::cache_key(&shape_like, &train);
+            let model_dir = cache.join("ncds").join(format!("{}-{key}", data.name));
+            let b = bar(args.epochs as u64, format!("ncds {}", data.name), "epochs");
+            let (w, prov, hit) =
+                eval::skill::train_or_load(&shape_like, &train, &model_dir, &mut |e, l| {
+                    b.set_position(e as u64 + 1);
+                    b.set_message(format!("loss {l:.3e}"));
+                })?;
+            b.finish_and_clear();
+            copy_model_files(&model_dir, &dir)?;
+            (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), prov, hit)
+        }
+    };
+    let (report, rollouts) =
+        eval::skill_model::evaluate::<D>(data, &skill, &EvalConfig::default(), &prov, hit)?;
+    write(
+        &dir.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
+    write(
+        &dir.join("reproductions.csv"),
+        &eval::skill_model::reproductions_csv(&rollouts),
+    )?;
+    if D == 2 {
+        let (lo, hi, size) = data.bounds();
+        let ext = eval::skill::Extent {
+            lo: [lo[0], lo[1]],
+            hi: [hi[0], hi[1]],
+            size,
+        };
+        let demos: Vec<&fields::Trajectory> = data.demos.iter().collect();
+        eval::plot::field_svg(
+            &dir.join("field.svg"),
+            &format!(
+                "{} skill {}: field (gray), demos (black), reproductions (blue)",
+                args.model_name(),
+                data.name
+            ),
+            &Plane::<D, _>(&skill),
+            &ext,
+            &demos,
+            &rollouts,
+        )?;
+    }
+    println!(
+        "{:<16} {} {} | repro {:.2} % (spread {:.2} %) end {:.3} % | own metric: {:.1} % violating, excess {:.1e} 1/s; identity: {:.1} % ≥ 0 | pair ratio {:.4}, overshoot ≤ {:.1} | {:.1} s",
+        data.name,
+        args.model_name(),
+        if report.cache_hit { "cached " } else { "trained" },
+        100.0 * report.mean_dtw_fraction,
+        100.0 * report.spread_fraction,
+        100.0 * report.max_end_fraction,
+        100.0 * report.audit.grid_fraction_violating,
+        report.audit.grid_max_excess,
+        100.0 * report.audit.identity_metric_grid_fraction_violating,
+        report.audit.pair_metric_max_ratio,
+        report.audit.overshoot_bound,
+        report.train_seconds,
+    );
+    Ok(report)
+}
+
+impl TrainSkillArgs {
+    fn model_name(&self) -> &'static str {
+        SkillKind::from(self.model).name()
+    }
+}
+
+/// Runs `train-skill`.
+pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Result<()> {
+    let cache = root.join(&args.cache);
+    let groups: Vec<Vec<&str>> = if args.shape.eq_ignore_ascii_case("all") {
+        SHAPES.iter().map(|s| vec![*s]).collect()
+    } else {
+        vec![
+            args.shape
+                .split('+')
+                .map(eval::lasa::resolve_name)
+                .collect::<Result<_, _>>()?,
+        ]
+    };
+    let mut reports = Vec::new();
+    for names in &groups {
+        let shapes = names
+            .iter()
+            .map(|n| lasa.load(n))
+            .collect::<Result<Vec<_>, _>>()?;
+        let data = if shapes.len() == 1 {
+            SkillData::from_shape(&shapes[0])
+        } else {
+            SkillData::side_by_side(&shapes)?
+        };
+        let report = match data.dim() {
+            2 => run_one::<2>(&data, &args, &cache)?,
+            4 => run_one::<4>(&data, &args, &cache)?,
+            6 => run_one::<6>(&data, &args, &cache)?,
+            8 => run_one::<8>(&data, &args, &cache)?,
+            d => bail!("{} shapes side by side give dimension {d}: use 1 to 4", names.len()),
+        };
+        reports.push(report);
+    }
+    if reports.len() > 1 {
+        let md = eval::skill_model::reports_markdown(&reports);
+        write(&args.out.join("summary.md"), &md)?;
+        write(
+            &args.out.join("summary.json"),
+            &serde_json::to_string_pretty(&reports)?,
+        )?;
+        print!("{md}");
+    }
+    Ok(())
+}
