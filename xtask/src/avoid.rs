@@ -70,6 +70,7 @@ pub struct AvoidArgs {
     pub support: Option<Vec<f64>>,
     pub audit: bool,
     pub epochs: usize,
+    pub skill: crate::train_skill::ModelArg,
     pub cache: std::path::PathBuf,
     pub out: std::path::PathBuf,
 }
@@ -86,14 +87,25 @@ pub(crate) fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
         .with_prefix(prefix)
 }
 
-/// The shape's skill with the default training settings and `epochs`, trained once into
-/// `cache/ncds` (with a progress bar) or loaded from there: the model, its directory and whether
-/// it came from the cache.
+/// The shape's skill of kind `model` with the default training settings (and `epochs` for
+/// the NCDS), trained once into `cache/ncds` or `cache/skill-flow` (with a progress bar) or
+/// loaded from there: the model, its directory and whether it came from the cache.
 pub(crate) fn trained_skill(
     shape: &eval::lasa::Shape,
+    model: crate::train_skill::ModelArg,
     epochs: usize,
     cache: &Path,
-) -> Result<(ncds::Ncds<2>, std::path::PathBuf, bool)> {
+) -> Result<(eval::skill_model::Skill<2>, std::path::PathBuf, bool)> {
+    use eval::skill_model::Skill;
+    if model == crate::train_skill::ModelArg::Flow {
+        let data = eval::skill_model::SkillData::from_shape(shape);
+        let (s, _, dir, hit) = crate::train_skill::trained_flow::<2>(
+            &data,
+            &skill_flow::TrainConfig::default(),
+            cache,
+        )?;
+        return Ok((Skill::Flow(s), dir, hit));
+    }
     let train = ncds::TrainConfig {
         epochs,
         ..Default::default()
@@ -106,7 +118,7 @@ pub(crate) fn trained_skill(
         b.set_message(format!("loss {l:.3e}"));
     })?;
     b.finish_and_clear();
-    Ok((ncds::Ncds::<2>::new(&weights)?, dir, hit))
+    Ok((Skill::Ncds(ncds::Ncds::<2>::new(&weights)?), dir, hit))
 }
 
 /// The canonical field of `obstacle` of `kind`: the exact primitive, a Bernstein or network fit
@@ -222,7 +234,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     };
     config.validate()?;
     // The skill, trained once per shape and settings.
-    let (skill, skill_dir, hit) = trained_skill(&shape, a.epochs, &a.cache)?;
+    let (skill, skill_dir, hit) = trained_skill(&shape, a.skill, a.epochs, &a.cache)?;
     eprintln!(
         "skill {}: {} ({})",
         shape.name,
@@ -259,7 +271,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
 fn write_outputs(
     out: &Path,
     shape: &eval::lasa::Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &eval::skill_model::Skill<2>,
     learned: &avoid::CanonicalSdf,
     report: &avoid::AvoidReport,
     log: &eval::mcap_log::RolloutLog,

@@ -50,9 +50,14 @@ pub struct BenchArgs {
     /// Seed of the placements.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Skill training epochs.
+    /// Skill training epochs (NCDS).
     #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
+    /// The skill model every method bends: `flow` (contractive by construction, follows its
+    /// demonstrations; decision 0018) or `ncds` (the paper's). Recorded in OUT/skill.txt; a
+    /// run into a directory of the other skill's runs is refused.
+    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Flow)]
+    pub skill: crate::train_skill::ModelArg,
     /// Model cache.
     #[arg(long, default_value = "data/cache")]
     pub cache: PathBuf,
@@ -166,7 +171,7 @@ pub fn plan(
 /// Every placement of one shape: each obstacle's, then the two-circle scenes if asked for.
 fn shape_placements(
     shape: &eval::lasa::Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &eval::skill_model::Skill<2>,
     count: usize,
     seed: u64,
     two_circles: bool,
@@ -226,11 +231,24 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             .context("setting up the thread pool")?;
     }
     if !a.merge {
+        let skill_name = eval::skill_model::SkillKind::from(a.skill).name();
+        let marker = a.out.join("skill.txt");
+        match std::fs::read_to_string(&marker) {
+            Ok(held) if held.trim() != skill_name => bail!(
+                "{} holds runs of the {} skill, not {skill_name}: pass --skill {} to resume them, or another --out",
+                a.out.display(),
+                held.trim(),
+                held.trim()
+            ),
+            Ok(_) => {}
+            Err(_) => crate::write(&marker, &format!("{skill_name}\n"))?,
+        }
+        println!("skill: {skill_name}");
         let cache = crate::workspace_root().join(&a.cache);
         let fields = fields(&kinds, &cache)?;
         for name in &names {
             let shape = data.load(name)?;
-            let (skill, _, _) = crate::avoid::trained_skill(&shape, a.epochs, &cache)?;
+            let (skill, _, _) = crate::avoid::trained_skill(&shape, a.skill, a.epochs, &cache)?;
             let two_circles = a.two_circles || shape.name.starts_with("Multi_Models");
             let placed = shape_placements(&shape, &skill, count, a.seed, two_circles);
             // Over several shapes one whose skill leaves no room for an obstacle (its paths

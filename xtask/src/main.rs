@@ -222,9 +222,13 @@ enum Cmd {
         /// Also audit the method's contraction around the obstacle (DIR/audit.json).
         #[arg(long)]
         audit: bool,
-        /// Skill training epochs.
+        /// Skill training epochs (NCDS).
         #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
         epochs: usize,
+        /// The skill model: `flow` (contractive by construction, follows its
+        /// demonstrations) or `ncds` (the paper's).
+        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Flow)]
+        skill: train_skill::ModelArg,
         /// Cache of trained skills and fitted fields.
         #[arg(long, default_value = "data/cache")]
         cache: PathBuf,
@@ -411,6 +415,7 @@ fn main() -> Result<()> {
             support,
             audit,
             epochs,
+            skill,
             cache,
             out,
         } => avoid::run(
@@ -431,6 +436,7 @@ fn main() -> Result<()> {
                 support,
                 audit,
                 epochs,
+                skill,
                 cache: workspace_root().join(cache),
                 out,
             },

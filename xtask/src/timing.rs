@@ -36,9 +36,13 @@ pub struct TimingArgs {
     /// is the median of its rounds (default 3, --quick 1).
     #[arg(long)]
     pub rounds: Option<usize>,
-    /// Skill training epochs (the skill is trained once and cached).
+    /// Skill training epochs (NCDS; the skill is trained once and cached).
     #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
+    /// The skill the LASA cells bend: `ncds` (the paper's tables time it; the cost model's
+    /// NCDS rows need it) or `flow`.
+    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Ncds)]
+    pub skill: crate::train_skill::ModelArg,
     /// Seed of the obstacle placement.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -202,10 +206,18 @@ fn lasa_cells(
     cells: &mut Vec<TimingCell>,
 ) -> Result<(usize, Vec<CostRow>, Recorded)> {
     let mut recorded = Recorded::default();
-    let (skill, skill_dir, _) = crate::avoid::trained_skill(shape, a.epochs, &a.cache)?;
-    recorded.train_seconds = eval::model_file::load_meta(&skill_dir)
+    let (skill, skill_dir, _) = crate::avoid::trained_skill(shape, a.skill, a.epochs, &a.cache)?;
+    let provenance = match a.skill {
+        crate::train_skill::ModelArg::Ncds => {
+            eval::model_file::load_meta(&skill_dir).map(|m| m.provenance)
+        }
+        crate::train_skill::ModelArg::Flow => {
+            eval::flow_file::load_meta(&skill_dir).map(|m| m.provenance)
+        }
+    };
+    recorded.train_seconds = provenance
         .ok()
-        .and_then(|m| m.provenance.get("train_seconds")?.parse().ok());
+        .and_then(|p| p.get("train_seconds")?.parse().ok());
     let mut learned = Vec::new();
     for &k in kinds {
         let (field, line, seconds) =
@@ -249,14 +261,16 @@ fn lasa_cells(
         Some((name, &field.1))
     })
     .collect();
-    let mut cost_paths: Vec<(String, timing::CostPath, Option<&eval::avoid::CanonicalSdf>)> = vec![
-        ("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None),
-        (
+    let mut cost_paths: Vec<(String, timing::CostPath, Option<&eval::avoid::CanonicalSdf>)> =
+        Vec::new();
+    if a.skill == crate::train_skill::ModelArg::Ncds {
+        cost_paths.push(("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None));
+        cost_paths.push((
             "NCDS velocity and Jacobian".into(),
             timing::CostPath::NcdsVelocityJacobian,
             None,
-        ),
-    ];
+        ));
+    }
     for &(name, field) in &counted {
         cost_paths.push((
             format!("{name} SDF: value, gradient"),
@@ -314,7 +328,11 @@ fn lasa_cells(
             // The skill alone does not depend on the field: one cell, in its own column.
             let us = cell(field, Method::Sdc, *k, FlowSolver::Convex, LasaPath::Skill)?;
             let paper = Some(timing::PAPER_NCDS_MS);
-            round.push(TimingCell::new("III", "NCDS alone", "—", us, paper));
+            let row = match a.skill {
+                crate::train_skill::ModelArg::Ncds => "NCDS alone",
+                crate::train_skill::ModelArg::Flow => "flow skill alone",
+            };
+            round.push(TimingCell::new("III", row, "—", us, paper));
         }
         for (row, path, field) in &cost_paths {
             let field = field
@@ -330,8 +348,9 @@ fn lasa_cells(
     bar.finish_and_clear();
     let mut costs = Vec::new();
     let own = |row: &str| ("cost", row.to_string(), "µs".to_string());
-    let ncds_bytes = timing::layer_bytes(skill.weights().layers.iter().map(|l| (l.rows, l.cols)));
-    if iii {
+    if let (true, eval::skill_model::Skill::Ncds(skill)) = (iii, &skill) {
+        let ncds_bytes =
+            timing::layer_bytes(skill.weights().layers.iter().map(|l| (l.rows, l.cols)));
         costs.push(CostRow {
             label: "NCDS velocity (D = 2, 2 × 100, 8 nodes)".into(),
             cell: own("NCDS velocity"),

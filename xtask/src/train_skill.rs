@@ -34,6 +34,10 @@ pub(crate) struct FlowArgs {
     /// Weight of the time-free path loss.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().path_weight)]
     pub path_weight: f64,
+    /// Samples before a demonstration first reaches this fraction of its peak speed, and after
+    /// it last does, are left out of the velocity loss.
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().slow_fraction)]
+    pub slow: f64,
     /// Samples per demonstration.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().samples_per_demo)]
     pub samples_per_demo: usize,
@@ -58,6 +62,7 @@ impl FlowArgs {
             steps: self.steps,
             learning_rate: self.lr,
             path_weight: self.path_weight,
+            slow_fraction: self.slow,
             samples_per_demo: self.samples_per_demo,
             seed: self.flow_seed,
             ..Default::default()
@@ -125,7 +130,12 @@ pub(crate) fn trained_flow<const D: usize>(
     data: &SkillData,
     config: &skill_flow::TrainConfig,
     cache: &Path,
-) -> Result<(skill_flow::FlowSkill<D>, BTreeMap<String, String>, PathBuf, bool)>
+) -> Result<(
+    skill_flow::FlowSkill<D>,
+    BTreeMap<String, String>,
+    PathBuf,
+    bool,
+)>
 where
     Const<D>: DimMin<Const<D>, Output = Const<D>>,
 {
@@ -241,7 +251,11 @@ where
         "{:<16} {} {} | repro {:.2} % (spread {:.2} %) end {:.3} % | own metric: {:.1} % violating, excess {:.1e} 1/s; identity: {:.1} % ≥ 0 | pair ratio {:.4}, overshoot ≤ {:.1} | {:.1} s",
         data.name,
         args.model_name(),
-        if report.cache_hit { "cached " } else { "trained" },
+        if report.cache_hit {
+            "cached "
+        } else {
+            "trained"
+        },
         100.0 * report.mean_dtw_fraction,
         100.0 * report.spread_fraction,
         100.0 * report.max_end_fraction,
@@ -290,7 +304,10 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
             4 => run_one::<4>(&data, &args, &cache)?,
             6 => run_one::<6>(&data, &args, &cache)?,
             8 => run_one::<8>(&data, &args, &cache)?,
-            d => bail!("{} shapes side by side give dimension {d}: use 1 to 4", names.len()),
+            d => bail!(
+                "{} shapes side by side give dimension {d}: use 1 to 4",
+                names.len()
+            ),
         };
         reports.push(report);
     }

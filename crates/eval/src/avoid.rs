@@ -23,7 +23,6 @@ use fields::{
     PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector, VectorField,
 };
 use metrics::CurvatureConfig;
-use ncds::Ncds;
 use serde::{Deserialize, Serialize};
 
 use crate::lasa::Shape;
@@ -362,7 +361,7 @@ impl SceneFrame {
 #[derive(Debug, Clone, Copy)]
 pub struct InScene<'a> {
     /// The skill (dataset units).
-    pub skill: &'a Ncds<2>,
+    pub skill: &'a crate::skill_model::Skill<2>,
     /// The frame.
     pub frame: SceneFrame,
 }
@@ -390,6 +389,18 @@ impl ContractiveSystem<2> for InScene<'_> {
     /// Rates are per second and unchanged by a change of length unit.
     fn claimed_rate(&self) -> Option<f64> {
         self.skill.claimed_rate()
+    }
+
+    /// `x = origin + scale · z`: the factor and its derivative scale by `scale`, the
+    /// direction `v` in scene units becomes `scale · v` in dataset units.
+    fn metric_factor(
+        &self,
+        z: &Vector<2>,
+        v: &Vector<2>,
+    ) -> Result<(Matrix<2>, Matrix<2>), FieldError> {
+        let s = self.frame.scale;
+        let (theta, theta_dot) = self.skill.metric_factor(&self.frame.to_data(z), &(v * s))?;
+        Ok((theta * s, theta_dot * s))
     }
 }
 
@@ -655,7 +666,7 @@ pub struct AvoidReport {
 /// explicit Euler at the demos' sample interval) and with it (the controller, same step).
 pub fn run(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
 ) -> Result<(AvoidReport, RolloutLog)> {
@@ -686,7 +697,11 @@ fn rollout_limits(shape: &Shape, frame: &SceneFrame, config: &AvoidConfig) -> (u
 impl SkillRollouts {
     /// Integrates `skill` from every demonstration's start with `config`'s horizon and stop
     /// rule (explicit Euler at the demonstrations' sample interval, as [`run`] does).
-    pub fn new(shape: &Shape, skill: &Ncds<2>, config: &AvoidConfig) -> Result<Self> {
+    pub fn new(
+        shape: &Shape,
+        skill: &crate::skill_model::Skill<2>,
+        config: &AvoidConfig,
+    ) -> Result<Self> {
         let frame = SceneFrame::new(&skill.attractor(), &extent(shape));
         let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
         let in_scene = InScene { skill, frame };
@@ -730,7 +745,7 @@ impl SkillRollouts {
 /// integrated here, as `run` does). They must come from the same skill.
 pub fn run_with(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     skill_rollouts: Option<&SkillRollouts>,
@@ -1107,7 +1122,7 @@ pub fn point_along(trajectory: &Trajectory, fraction: f64) -> Result<[f64; 2]> {
 /// interval, the base rollout of [`run`]), dataset units.
 pub fn skill_rollout(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     demo: usize,
     config: &AvoidConfig,
 ) -> Result<Trajectory> {
@@ -1161,7 +1176,11 @@ fn skill_alone<F: ContractiveSystem<2>>(
 
 /// The default obstacle centre: half-way (by arc length) along the skill's rollout from
 /// demonstration 1's start, so the obstacle blocks what the skill actually does (decision 0009).
-pub fn default_center(shape: &Shape, skill: &Ncds<2>, config: &AvoidConfig) -> Result<[f64; 2]> {
+pub fn default_center(
+    shape: &Shape,
+    skill: &crate::skill_model::Skill<2>,
+    config: &AvoidConfig,
+) -> Result<[f64; 2]> {
     point_along(&skill_rollout(shape, skill, 0, config)?, 0.5)
 }
 
@@ -1217,7 +1236,7 @@ impl DistanceField<2> for DataDistance<'_> {
 pub fn figure(
     path: &std::path::Path,
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     report: &AvoidReport,
     log: &RolloutLog,

@@ -246,7 +246,7 @@ fn placed_obstacle(
 /// The skill's paths from every demonstration start, the goal and the starts.
 fn paths_goal_starts(
     shape: &Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     obstacle: ObstacleKind,
 ) -> Result<(Vec<fields::Trajectory>, Vector<2>, Vec<Vector<2>>)> {
     let probe = AvoidConfig::new(obstacle, [0.0, 0.0], 1.0, Method::Sdc);
@@ -277,7 +277,7 @@ fn paths_goal_starts(
 /// circles' gap is at least [`CLEARANCE`] (a passage, not a wall).
 pub fn two_circle_placements(
     shape: &Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     count: usize,
     seed: u64,
 ) -> Result<Vec<Placement>> {
@@ -346,7 +346,7 @@ pub fn two_circle_placements(
 /// the same on the next demonstration's path, and so on).
 pub fn placements(
     shape: &Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     obstacle: ObstacleKind,
     count: usize,
     seed: u64,
@@ -533,7 +533,7 @@ pub fn result_path(dir: &Path, job: &Job) -> PathBuf {
 /// depend on the number of threads: every job is independent and deterministic.
 pub fn run_jobs(
     shape: &Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     fields: &BTreeMap<(ObstacleKind, SdfKind), CanonicalSdf>,
     jobs: &[Job],
     shard: Shard,

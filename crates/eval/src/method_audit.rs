@@ -206,7 +206,7 @@ fn pair_summary(pairs: &[(Vec<Vector<2>>, Vec<Vector<2>>)], dt: f64) -> Result<P
 /// Audits the method of `config` on `shape`'s skill (scene frame; rates in 1/s).
 pub fn audit(
     shape: &Shape,
-    skill: &ncds::Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     audit: &AuditConfig,

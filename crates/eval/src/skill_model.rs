@@ -417,11 +417,7 @@ where
     Const<D>: DimMin<Const<D>, Output = Const<D>>,
 {
     if data.dim() != D {
-        bail!(
-            "{} has dimension {}, the skill {D}",
-            data.name,
-            data.dim()
-        );
+        bail!("{} has dimension {}, the skill {D}", data.name, data.dim());
     }
     let (lo, hi, size) = data.bounds();
     let spread = demo_spread_of(&data.demos, size)?;

@@ -175,7 +175,7 @@ pub fn solver_label(solver: FlowSolver) -> String {
 /// The circle placement the LASA cells use: the benchmark's first ([`bench::placements`]).
 pub fn first_circle_placement(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     seed: u64,
 ) -> Result<bench::Placement> {
     bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
@@ -189,7 +189,7 @@ pub fn first_circle_placement(
 /// demonstration's start.
 pub fn rollout_states(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     placement: &bench::Placement,
 ) -> Result<Vec<Vector<2>>> {
     let config = cell_config(placement, Method::Sdc, SdfKind::Gp, FlowSolver::Convex);
@@ -234,14 +234,14 @@ pub enum LasaPath {
     LeanStep,
     /// The flow alone: `ψ(y)` and `J_ψ(y)` (one forward-sensitivity pass).
     Flow,
-    /// The skill's velocity alone (NCDS).
+    /// The skill's velocity alone (either model).
     Skill,
 }
 
 /// The median time (µs) of `path` for the scenario `config` over `states` (scene frame).
 pub fn lasa_cell_us(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     states: &[Vector<2>],
@@ -484,7 +484,7 @@ pub enum CostPath {
 /// run on them mapped to its normalised units, as inside a step).
 pub fn cost_path_us(
     shape: &Shape,
-    skill: &Ncds<2>,
+    skill: &crate::skill_model::Skill<2>,
     learned: &CanonicalSdf,
     states: &[Vector<2>],
     path: CostPath,
@@ -495,17 +495,31 @@ pub fn cost_path_us(
     let ext = crate::skill::extent(shape);
     let goal = fields::ContractiveSystem::attractor(skill);
     let frame = avoid::SceneFrame::new(&goal, &ext);
-    let normalised: Vec<Vector<2>> = states
-        .iter()
-        .map(|z| skill.normalise(&frame.to_data(z)))
-        .collect();
+    let ncds = || match skill {
+        crate::skill_model::Skill::Ncds(n) => Ok(n),
+        crate::skill_model::Skill::Flow(_) => Err(anyhow::anyhow!(
+            "the NCDS cost paths need an NCDS skill, not a flow skill"
+        )),
+    };
+    let normalised = |n: &Ncds<2>| -> Vec<Vector<2>> {
+        states
+            .iter()
+            .map(|z| n.normalise(&frame.to_data(z)))
+            .collect()
+    };
     match path {
-        CostPath::NcdsVelocity => median_pass_us(&normalised, passes, |q| {
-            black_box(skill.velocity_normalised(black_box(q)));
-        }),
-        CostPath::NcdsVelocityJacobian => median_pass_us(&normalised, passes, |q| {
-            black_box(skill.velocity_and_jacobian_normalised(black_box(q)));
-        }),
+        CostPath::NcdsVelocity => {
+            let n = ncds()?;
+            median_pass_us(&normalised(n), passes, |q| {
+                black_box(n.velocity_normalised(black_box(q)));
+            })
+        }
+        CostPath::NcdsVelocityJacobian => {
+            let n = ncds()?;
+            median_pass_us(&normalised(n), passes, |q| {
+                black_box(n.velocity_and_jacobian_normalised(black_box(q)));
+            })
+        }
         CostPath::SdfGradient => median_pass_us(states, passes, |z| {
             black_box(learned.distance_and_gradient(black_box(z)));
         }),

@@ -32,7 +32,10 @@ mod train;
 
 pub use error::FlowSkillError;
 pub use model::{CouplingLayer, CouplingMap, FlowSkill, FlowWeights, MAX_HIDDEN, Normalisation};
-pub use train::{Architecture, TRAINER_REVISION, TrainConfig, TrainReport, TrainingSet, train};
+pub use train::{
+    Architecture, TRAINER_REVISION, TrainConfig, TrainReport, TrainingSet, reference_velocities,
+    train,
+};
 
 #[cfg(test)]
 mod tests;

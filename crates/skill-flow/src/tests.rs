@@ -323,3 +323,46 @@ fn training_rejects_bad_data_and_settings() {
         Err(FlowSkillError::InvalidData(_))
     ));
 }
+
+#[test]
+fn the_trainers_velocity_is_the_inference_velocity() {
+    // Training computes J_Φ⁻¹ g by a tangent pass through the inverse layers; inference by an
+    // LU solve with the forward Jacobian. Same function, two computations.
+    for (seed, dim) in [(1u64, 2usize), (2, 7)] {
+        let norm = Normalisation {
+            goal: vec![0.0; dim],
+            scale: 1.0,
+            time_scale: 1.0,
+        };
+        let arch = Architecture {
+            layers: 5,
+            hidden: 9,
+            head_std: 0.5,
+            ..Architecture::default()
+        };
+        let w = FlowWeights::initial(dim, &arch, 1.7, norm, seed).unwrap();
+        let states: Vec<f64> = (0..20 * dim)
+            .map(|i| (i as f64 * 0.37).sin() * 1.5)
+            .collect();
+        let reference = crate::reference_velocities(&w, &states).unwrap();
+        for (x, r) in states.chunks(dim).zip(reference.chunks(dim)) {
+            let v = match dim {
+                2 => FlowSkill::<2>::new(&w)
+                    .unwrap()
+                    .velocity(&Vector::<2>::from_column_slice(x))
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+                _ => FlowSkill::<7>::new(&w)
+                    .unwrap()
+                    .velocity(&Vector::<7>::from_column_slice(x))
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+            };
+            for (a, b) in v.iter().zip(r) {
+                assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{v:?} vs {r:?}");
+            }
+        }
+    }
+}

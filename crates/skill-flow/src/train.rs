@@ -16,8 +16,13 @@ use crate::error::FlowSkillError;
 use crate::model::{CouplingLayer, FlowWeights, MAX_HIDDEN, Normalisation};
 
 /// Changes whenever the trainer's arithmetic changes (its settings are in [`TrainConfig`]):
-/// caches of trained models include it in their key.
-pub const TRAINER_REVISION: u32 = 1;
+/// caches of trained models include it in their key. 2: the path loss relative to each
+/// sample's own latent radius; the slow start out of the velocity loss. 3: the final braking
+/// out of it too.
+pub const TRAINER_REVISION: u32 = 3;
+
+/// The path loss divides by `‖y‖² + PATH_SOFTENING ‖y₀‖²`.
+const PATH_SOFTENING: f64 = 1e-2;
 
 /// The shape of the map and its initialisation.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,6 +70,11 @@ pub struct TrainConfig {
     pub huber_delta: f64,
     /// Weight of the path loss.
     pub path_weight: f64,
+    /// Samples of a demonstration before its speed first reaches this fraction of its peak
+    /// speed, and after it last does, are left out of the velocity loss (they stay in the path
+    /// loss): the latent field cannot start at rest, and its speed near the goal is fixed by
+    /// the rate; matching the slow start and the final braking distorts the map.
+    pub slow_fraction: f64,
     /// The latent rate `λ` (per normalised time unit) at initialisation.
     pub initial_rate: f64,
     /// Whether `λ` is learned (else it stays at `initial_rate`).
@@ -80,11 +90,12 @@ impl Default for TrainConfig {
         Self {
             arch: Architecture::default(),
             steps: 1500,
-            learning_rate: 1e-2,
+            learning_rate: 3e-3,
             final_learning_rate: 1e-4,
             samples_per_demo: 200,
             huber_delta: 1.0,
             path_weight: 1.0,
+            slow_fraction: 0.2,
             initial_rate: 3.0,
             learn_rate: true,
             seed: 0,
@@ -116,6 +127,8 @@ pub struct TrainingSet {
     pub states: Vec<f64>,
     /// Velocities there by central differences of the raw samples (flat, normalised).
     pub velocities: Vec<f64>,
+    /// Whether each sample is in the velocity loss (1) or not (0).
+    pub in_velocity_loss: Vec<f64>,
     /// The demonstration of each sample.
     pub demo: Vec<u32>,
     /// Index (into the samples) of each demonstration's first sample.
@@ -125,7 +138,11 @@ pub struct TrainingSet {
 impl TrainingSet {
     /// `per_demo` samples from each demonstration (all of one dimension ≥ 2, at least 3
     /// samples each).
-    pub fn new(demos: &[Trajectory], per_demo: usize) -> Result<Self, FlowSkillError> {
+    pub fn new(
+        demos: &[Trajectory],
+        per_demo: usize,
+        slow_fraction: f64,
+    ) -> Result<Self, FlowSkillError> {
         let bad = |m: String| Err(FlowSkillError::InvalidData(m));
         let Some(first) = demos.first() else {
             return bad("no demonstrations".into());
@@ -177,6 +194,7 @@ impl TrainingSet {
             },
             states: Vec::new(),
             velocities: Vec::new(),
+            in_velocity_loss: Vec::new(),
             demo: Vec::new(),
             starts: Vec::new(),
         };
@@ -184,17 +202,33 @@ impl TrainingSet {
             let n = d.len();
             let m = per_demo.min(n);
             set.starts.push(set.demo.len() as u32);
+            let mut speeds = Vec::with_capacity(m);
             for s in 0..m {
                 let i = (s * (n - 1) + (m - 1) / 2) / (m - 1);
                 let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
                 let dt = (d.times()[b] - d.times()[a]) / time_scale;
                 let (xa, xb, xi) = (d.states().get(a), d.states().get(b), d.states().get(i));
+                let mut speed2 = 0.0;
                 for c in 0..dim {
+                    let v = (xb[c] - xa[c]) / scale / dt;
                     set.states.push((xi[c] - goal[c]) / scale);
-                    set.velocities.push((xb[c] - xa[c]) / scale / dt);
+                    set.velocities.push(v);
+                    speed2 += v * v;
                 }
+                speeds.push(speed2.sqrt());
                 set.demo.push(k as u32);
             }
+            let peak = speeds.iter().copied().fold(0.0, f64::max);
+            let fast = |v: &f64| *v >= slow_fraction * peak;
+            let first = speeds.iter().position(fast).unwrap_or(0);
+            let last = speeds.iter().rposition(fast).unwrap_or(m - 1);
+            set.in_velocity_loss.extend((0..m).map(|s| {
+                if (first..=last).contains(&s) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }));
         }
         Ok(set)
     }
@@ -326,6 +360,53 @@ fn cat_cols(cols: &[Tensor], idx: &[usize]) -> candle_core::Result<Tensor> {
 }
 
 impl Model {
+    /// Trainable variables holding `w`.
+    fn new(w: &FlowWeights, dtype: DType, dev: &Device) -> candle_core::Result<Self> {
+        let var = |v: &[f64], shape: &[usize]| -> candle_core::Result<Var> {
+            Var::from_tensor(&Tensor::from_slice(v, shape, dev)?.to_dtype(dtype)?)
+        };
+        let h = w.hidden;
+        let mut layers = Vec::with_capacity(w.layers.len());
+        for l in &w.layers {
+            let (a, b) = (l.fixed.len(), l.moved.len());
+            layers.push(LayerVars {
+                fixed: l.fixed.clone(),
+                moved: l.moved.clone(),
+                w1: var(&l.w1, &[h, a])?,
+                b1: var(&l.b1, &[h])?,
+                ws: var(&l.ws, &[b, h])?,
+                bs: var(&l.bs, &[b])?,
+                wt: var(&l.wt, &[b, h])?,
+                bt: var(&l.bt, &[b])?,
+            });
+        }
+        Ok(Self {
+            layers,
+            log_rate: var(&[w.rate.ln()], &[1])?,
+            s_max: w.s_max,
+        })
+    }
+
+    /// The normalised velocity `J_Φ⁻¹ g(Φ(x) − Φ(0))` of a batch `x` `(N, D)`, as training
+    /// computes it.
+    fn velocity(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        let (_, dim) = x.dims2()?;
+        let cols: Vec<Tensor> = (0..dim)
+            .map(|c| x.narrow(1, c, 1))
+            .collect::<candle_core::Result<_>>()?;
+        let zero: Vec<Tensor> = (0..dim)
+            .map(|_| Tensor::zeros((1, 1), x.dtype(), x.device()))
+            .collect::<candle_core::Result<_>>()?;
+        let (z, saved) = self.forward(cols, true)?;
+        let (origin, _) = self.forward(zero, false)?;
+        let y = Tensor::cat(&z, 1)?.broadcast_sub(&Tensor::cat(&origin, 1)?)?;
+        let g = y.broadcast_mul(&self.log_rate.as_tensor().exp()?)?.neg()?;
+        let g_cols: Vec<Tensor> = (0..dim)
+            .map(|c| g.narrow(1, c, 1))
+            .collect::<candle_core::Result<_>>()?;
+        Ok((Tensor::cat(&self.inverse_tangent(g_cols, &saved)?, 1)?, y))
+    }
+
     /// `Φ` of a batch given as columns `(N, 1)`, with what the tangent pass needs.
     fn forward(
         &self,
@@ -380,10 +461,13 @@ impl Model {
     }
 }
 
-fn huber(r: &Tensor, delta: f64) -> candle_core::Result<Tensor> {
+/// The smooth-L1 loss of the residuals `r` `(N, D)`, averaged over the rows with `mask` 1
+/// (`mask` `(N, 1)`, `count` of them) and the coordinates.
+fn huber(r: &Tensor, delta: f64, mask: &Tensor, count: f64) -> candle_core::Result<Tensor> {
     let d = r.abs()?;
     let m = d.clamp(0.0, delta)?;
-    ((m.sqr()? * (0.5 / delta))? + (d - m)?)?.mean_all()
+    let per = ((m.sqr()? * (0.5 / delta))? + (d - m)?)?.broadcast_mul(mask)?;
+    per.sum_all()? / (count * r.dim(1)? as f64)
 }
 
 /// Trains a flow skill on demonstrations. `progress` gets `(step, loss)` after every step.
@@ -409,7 +493,13 @@ pub fn train(
                 .into(),
         );
     }
-    let data = TrainingSet::new(demos, config.samples_per_demo)?;
+    if !(0.0..1.0).contains(&config.slow_fraction) {
+        return bad(format!(
+            "slow_fraction {} must be in [0, 1)",
+            config.slow_fraction
+        ));
+    }
+    let data = TrainingSet::new(demos, config.samples_per_demo, config.slow_fraction)?;
     let dim = data.dim;
     let init = FlowWeights::initial(
         dim,
@@ -427,29 +517,7 @@ pub fn train(
     let tensor = |v: &[f64], shape: &[usize]| -> candle_core::Result<Tensor> {
         Tensor::from_slice(v, shape, &dev)?.to_dtype(dtype)
     };
-    let var = |v: &[f64], shape: &[usize]| -> candle_core::Result<Var> {
-        Var::from_tensor(&tensor(v, shape)?)
-    };
-    let h = init.hidden;
-    let mut layers = Vec::with_capacity(init.layers.len());
-    for l in &init.layers {
-        let (a, b) = (l.fixed.len(), l.moved.len());
-        layers.push(LayerVars {
-            fixed: l.fixed.clone(),
-            moved: l.moved.clone(),
-            w1: var(&l.w1, &[h, a])?,
-            b1: var(&l.b1, &[h])?,
-            ws: var(&l.ws, &[b, h])?,
-            bs: var(&l.bs, &[b])?,
-            wt: var(&l.wt, &[b, h])?,
-            bt: var(&l.bt, &[b])?,
-        });
-    }
-    let model = Model {
-        layers,
-        log_rate: var(&[config.initial_rate.ln()], &[1])?,
-        s_max: init.s_max,
-    };
+    let model = Model::new(&init, dtype, &dev)?;
     let mut params: Vec<Var> = Vec::new();
     for l in &model.layers {
         params.extend([&l.w1, &l.b1, &l.ws, &l.bs, &l.wt, &l.bt].map(|v| (*v).clone()));
@@ -460,12 +528,8 @@ pub fn train(
     let n = data.len();
     let x = tensor(&data.states, &[n, dim])?;
     let v = tensor(&data.velocities, &[n, dim])?;
-    let x_cols: Vec<Tensor> = (0..dim)
-        .map(|c| x.narrow(1, c, 1))
-        .collect::<candle_core::Result<_>>()?;
-    let zero_cols: Vec<Tensor> = (0..dim)
-        .map(|_| Tensor::zeros((1, 1), dtype, &dev))
-        .collect::<candle_core::Result<_>>()?;
+    let mask = tensor(&data.in_velocity_loss, &[n, 1])?;
+    let count = data.in_velocity_loss.iter().sum::<f64>().max(1.0);
     let demo_idx = Tensor::from_slice(&data.demo, n, &dev)?;
     let start_idx = Tensor::from_slice(&data.starts, data.starts.len(), &dev)?;
     let mut opt = AdamW::new(
@@ -485,20 +549,15 @@ pub fn train(
                 * (config.learning_rate - config.final_learning_rate)
                 * (1.0 + (std::f64::consts::PI * progress_frac).cos());
         opt.set_learning_rate(lr);
-        let (z, saved) = model.forward(x_cols.clone(), true)?;
-        let (origin, _) = model.forward(zero_cols.clone(), false)?;
-        let y = Tensor::cat(&z, 1)?.broadcast_sub(&Tensor::cat(&origin, 1)?)?;
-        let rate = model.log_rate.as_tensor().exp()?;
-        let g = y.broadcast_mul(&rate)?.neg()?;
-        let g_cols: Vec<Tensor> = (0..dim)
-            .map(|c| g.narrow(1, c, 1))
-            .collect::<candle_core::Result<_>>()?;
-        let f = Tensor::cat(&model.inverse_tangent(g_cols, &saved)?, 1)?;
-        let vel_loss = huber(&(f - &v)?, config.huber_delta)?;
+        let (f, y) = model.velocity(&x)?;
+        let vel_loss = huber(&(f - &v)?, config.huber_delta, &mask, count)?;
         let total = if config.path_weight > 0.0 {
             // Each sample's latent state against the ray from the origin through its
             // demonstration's start: the squared distance to the ray (the part across it,
-            // and the part behind the origin), relative to the start's squared radius.
+            // and the part behind the origin) relative to the sample's own squared radius
+            // (the squared sine of its angle off the ray, so that the final approach, where
+            // the radii are small, counts as much as the start), softened by a hundredth of
+            // the start's squared radius at the goal itself.
             let y0 = y.index_select(&start_idx, 0)?;
             let r0 = y0.sqr()?.sum_keepdim(1)?;
             let u = y0.broadcast_div(&r0.sqrt()?)?;
@@ -509,7 +568,8 @@ pub fn train(
             let along = (&y * &u)?.sum_keepdim(1)?;
             let across = (&y - u.broadcast_mul(&along)?)?.sqr()?.sum_keepdim(1)?;
             let behind = along.neg()?.relu()?.sqr()?;
-            let path_loss = ((across + behind)? / r0)?.mean_all()?;
+            let radius = (y.sqr()?.sum_keepdim(1)? + (r0 * PATH_SOFTENING)?)?;
+            let path_loss = ((across + behind)? / radius)?.mean_all()?;
             components[1] = path_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
             (&vel_loss + (path_loss * config.path_weight)?)?
         } else {
@@ -547,4 +607,18 @@ pub fn train(
             samples: n,
         },
     ))
+}
+
+/// The normalised velocities of `weights` at normalised `states` (flat, `dim` per state) as
+/// the trainer computes them (candle, f64: one pass through the layers, one tangent pass back
+/// through their inverses), for tests against the inference path.
+pub fn reference_velocities(
+    weights: &FlowWeights,
+    states: &[f64],
+) -> Result<Vec<f64>, FlowSkillError> {
+    weights.validate()?;
+    let dev = Device::Cpu;
+    let model = Model::new(weights, DType::F64, &dev)?;
+    let x = Tensor::from_slice(states, (states.len() / weights.dim, weights.dim), &dev)?;
+    Ok(model.velocity(&x)?.0.flatten_all()?.to_vec1()?)
 }
