@@ -53,10 +53,10 @@ pub struct BenchArgs {
     /// Skill training epochs (NCDS).
     #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
-    /// The skill model every method bends: `flow` (contractive by construction, follows its
-    /// demonstrations; decision 0018) or `ncds` (the paper's). Recorded in OUT/skill.txt; a
-    /// run into a directory of the other skill's runs is refused.
-    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Flow)]
+    /// The skill model every method bends: `ncds` (the paper's; the committed studies) or
+    /// `flow` (contractive by construction in its own metric; decision 0018). Recorded in
+    /// OUT/skill.txt; a run into a directory of the other skill's runs is refused.
+    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Ncds)]
     pub skill: crate::train_skill::ModelArg,
     /// Model cache.
     #[arg(long, default_value = "data/cache")]

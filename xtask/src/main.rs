@@ -225,9 +225,9 @@ enum Cmd {
         /// Skill training epochs (NCDS).
         #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
         epochs: usize,
-        /// The skill model: `flow` (contractive by construction, follows its
-        /// demonstrations) or `ncds` (the paper's).
-        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Flow)]
+        /// The skill model: `ncds` (the paper's) or `flow` (contractive by construction in
+        /// its own metric; decision 0018).
+        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Ncds)]
         skill: train_skill::ModelArg,
         /// Cache of trained skills and fitted fields.
         #[arg(long, default_value = "data/cache")]

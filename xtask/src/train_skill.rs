@@ -92,6 +92,10 @@ pub(crate) struct TrainSkillArgs {
     /// Model cache shared with bench-lasa, avoid and bench-timing (relative to the workspace).
     #[arg(long, default_value = "data/cache")]
     pub cache: PathBuf,
+    /// A summary.json of another run (train-skill or train-ncds) whose mean DTW per shape
+    /// summary.md shows beside this run's, e.g. docs/benchmarks/ncds-lasa/summary.json.
+    #[arg(long)]
+    pub compare: Option<PathBuf>,
 }
 
 /// The skill model on the command line.
@@ -278,6 +282,18 @@ impl TrainSkillArgs {
 /// Runs `train-skill`.
 pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Result<()> {
     let cache = root.join(&args.cache);
+    // Read the comparison first: a bad file is an error before any training.
+    let compare = match &args.compare {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+            Some(
+                eval::skill_model::comparison_from_json(&text)
+                    .map_err(|e| anyhow::anyhow!("{}: {e:#}", path.display()))?,
+            )
+        }
+        None => None,
+    };
     let groups: Vec<Vec<&str>> = if args.shape.eq_ignore_ascii_case("all") {
         SHAPES.iter().map(|s| vec![*s]).collect()
     } else {
@@ -312,7 +328,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         reports.push(report);
     }
     if reports.len() > 1 {
-        let md = eval::skill_model::reports_markdown(&reports);
+        let md = eval::skill_model::reports_markdown(&reports, compare.as_ref());
         write(&args.out.join("summary.md"), &md)?;
         write(
             &args.out.join("summary.json"),

@@ -59,9 +59,10 @@ fn bench(c: &mut Criterion) {
         scale: 10.0,
         time_scale: 0.005,
     };
-    let skill =
+    let skill = eval::skill_model::Skill::Ncds(
         Ncds::<2>::new(&NcdsWeights::initial(2, &[100, 100], 8, 1e-5, norm, 0).expect("valid"))
-            .expect("2-D");
+            .expect("2-D"),
+    );
     let frame = SceneFrame {
         origin: [0.0, 0.0],
         scale: 1.0,

@@ -39,6 +39,10 @@ pub struct FlowMeta {
     pub s_max: f64,
     /// Latent rate per normalised time unit.
     pub rate: f64,
+    /// Latent cruise speed.
+    pub speed: f64,
+    /// Latent braking radius.
+    pub core: f64,
     /// Goal (physical units).
     pub goal: Vec<f64>,
     /// Length scale.
@@ -81,6 +85,8 @@ pub fn save(
         hidden: h,
         s_max: weights.s_max,
         rate: weights.rate,
+        speed: weights.speed,
+        core: weights.core,
         goal: n.goal.clone(),
         scale: n.scale,
         time_scale: n.time_scale,
@@ -140,6 +146,8 @@ pub fn load(dir: &Path) -> Result<(FlowWeights, FlowMeta), ModelFileError> {
         s_max: meta.s_max,
         layers,
         rate: meta.rate,
+        speed: meta.speed,
+        core: meta.core,
         normalisation: Normalisation {
             goal: meta.goal.clone(),
             scale: meta.scale,
@@ -172,7 +180,18 @@ mod tests {
             head_std: 0.4,
             ..Architecture::default()
         };
-        let w = FlowWeights::initial(3, &arch, 1.7, norm, 9).unwrap();
+        let w = FlowWeights::initial(
+            3,
+            &arch,
+            skill_flow::LatentField {
+                rate: 1.7,
+                speed: 0.9,
+                core: 0.2,
+            },
+            norm,
+            9,
+        )
+        .unwrap();
         let mut prov = BTreeMap::new();
         prov.insert("cache_key".to_string(), "abc".to_string());
         save(dir.path(), &w, prov.clone()).unwrap();

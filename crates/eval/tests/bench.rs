@@ -448,8 +448,10 @@ fn a_blocked_slice_falls_back_to_the_whole_window_and_a_stalled_skill_is_named()
         scale: 10.0,
         time_scale: 0.4,
     };
-    let slow = ncds::Ncds::new(&ncds::NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap())
-        .unwrap();
+    let slow = eval::skill_model::Skill::Ncds(
+        ncds::Ncds::new(&ncds::NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap())
+            .unwrap(),
+    );
     let err = bench::placements(&synthetic::shape(), &slow, ObstacleKind::Circle, 2, 0)
         .unwrap_err()
         .to_string();

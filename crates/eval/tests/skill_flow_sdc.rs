@@ -8,7 +8,7 @@ use fields::{
     Circle, ContractiveSystem, Diffeomorphism, Matrix, PointRobot, Vector, VectorField, fd,
 };
 use metrics::contraction::{generalised_max_eigenvalue, max_symmetric_eigenvalue};
-use skill_flow::{Architecture, FlowSkill, FlowWeights, Normalisation};
+use skill_flow::{Architecture, FlowSkill, FlowWeights, LatentField, Normalisation};
 
 #[test]
 fn sdc_with_the_flow_skill_contracts_in_the_composite_metric() {
@@ -23,8 +23,13 @@ fn sdc_with_the_flow_skill_contracts_in_the_composite_metric() {
         head_std: 0.3,
         ..Architecture::default()
     };
+    let latent = LatentField {
+        rate: 2.0,
+        speed: 1.0,
+        core: 0.2,
+    };
     let skill =
-        FlowSkill::<2>::new(&FlowWeights::initial(2, &arch, 2.0, norm, 4).unwrap()).unwrap();
+        FlowSkill::<2>::new(&FlowWeights::initial(2, &arch, latent, norm, 4).unwrap()).unwrap();
     let rate = skill.claimed_rate().unwrap();
     let scene = PointRobot(Circle::new(Vector::<2>::new(-1.5, 0.5), 0.4).unwrap());
     let flow = SdfFlow::new(scene, InverseBarrier::default(), FlowSolver::Convex);
@@ -51,10 +56,14 @@ fn sdc_with_the_flow_skill_contracts_in_the_composite_metric() {
             let theta_dot = (theta(&(y + f * h)) - theta(&(y - f * h))) / (2.0 * h);
             let df = fd::jacobian_of_field(&sdc, &y, 1e-6).unwrap();
             let mu = generalised_max_eigenvalue(&theta(&y), &theta_dot, &df).unwrap();
+            // The generalised Jacobian is the latent field's Dg at φ(ψ(y)) (per second).
+            let latent_y = skill.map().forward(&flow.forward(&y).unwrap()).unwrap();
+            let expected = max_symmetric_eigenvalue(&(latent.jacobian(&latent_y) / 2.0));
             assert!(
-                (mu + rate).abs() < 1e-4 * (1.0 + df.norm()),
-                "at {y}: generalised eigenvalue {mu}, rate {rate}"
+                (mu - expected).abs() < 1e-4 * (1.0 + df.norm()),
+                "at {y}: generalised eigenvalue {mu}, expected {expected}"
             );
+            assert!(mu <= -rate + 1e-4, "at {y}: {mu} above −{rate}");
             identity_flagged += usize::from(max_symmetric_eigenvalue(&df) > -rate);
             checked += 1;
         }

@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fields::{Vector, VectorField};
-use skill_flow::{Architecture, FlowSkill, FlowWeights, Normalisation};
+use skill_flow::{Architecture, FlowSkill, FlowWeights, LatentField, Normalisation};
 use std::hint::black_box;
 
 fn skill<const D: usize>() -> FlowSkill<D>
@@ -19,7 +19,12 @@ where
         head_std: 0.3,
         ..Architecture::default()
     };
-    FlowSkill::new(&FlowWeights::initial(D, &arch, 3.0, norm, 1).unwrap()).unwrap()
+    let latent = LatentField {
+        rate: 1.0,
+        speed: 1.5,
+        core: 0.1,
+    };
+    FlowSkill::new(&FlowWeights::initial(D, &arch, latent, norm, 1).unwrap()).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

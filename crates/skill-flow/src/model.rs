@@ -59,8 +59,14 @@ pub struct FlowWeights {
     pub s_max: f64,
     /// The coupling layers, applied in order.
     pub layers: Vec<CouplingLayer>,
-    /// The latent contraction rate `λ` per normalised time unit (`g(y) = −λ y`).
+    /// The latent contraction rate `λ` per normalised time unit.
     pub rate: f64,
+    /// The latent cruise speed `v₀ ≥ 0` (normalised units per normalised time): the latent
+    /// field is `g(y) = −(v₀ / (‖y‖ + r_c) + λ) y`, nearly constant speed `v₀` far from the
+    /// goal, braking within `r_c` of it (`v₀ = 0`: the linear field `−λ y`).
+    pub speed: f64,
+    /// The braking radius `r_c > 0` of the latent field.
+    pub core: f64,
     /// The normalisation of states and time.
     pub normalisation: Normalisation,
 }
@@ -86,6 +92,15 @@ impl FlowWeights {
         }
         if !(self.rate.is_finite() && self.rate > 0.0) {
             return bad(format!("rate = {} must be finite and positive", self.rate));
+        }
+        if !(self.speed.is_finite() && self.speed >= 0.0) {
+            return bad(format!(
+                "speed = {} must be finite and non-negative",
+                self.speed
+            ));
+        }
+        if !(self.core.is_finite() && self.core > 0.0) {
+            return bad(format!("core = {} must be finite and positive", self.core));
         }
         let n = &self.normalisation;
         if n.goal.len() != d || n.goal.iter().any(|g| !g.is_finite()) {
@@ -523,14 +538,47 @@ impl<const D: usize> Diffeomorphism<D> for CouplingMap<D> {
     }
 }
 
-/// A skill contractive by construction: `f(x) = J_φ(x)⁻¹ g(φ(x))` with `g(y) = −λ y`. It
-/// contracts at rate `λ` in the metric `M(x) = J_φ(x)ᵀ J_φ(x)` (docs/decisions/0018), and its
-/// Jacobian `Df = J_φ⁻¹ (−λ J_φ − J̇_φ[f])` is exact.
+/// The latent field `g(y) = −k(‖y‖) y`, `k(r) = v₀ / (r + r_c) + λ`, with its Jacobian
+/// `Dg = −k I + v₀ y yᵀ / (r (r + r_c)²)`, whose eigenvalues are `−k` across `y` and
+/// `−λ − v₀ r_c / (r + r_c)²` along it: both `≤ −λ` (decision 0018).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatentField {
+    /// `λ` (per normalised time unit).
+    pub rate: f64,
+    /// `v₀`.
+    pub speed: f64,
+    /// `r_c`.
+    pub core: f64,
+}
+
+impl LatentField {
+    /// `g(y)`.
+    #[inline]
+    pub fn velocity<const D: usize>(&self, y: &Vector<D>) -> Vector<D> {
+        y * -(self.speed / (y.norm() + self.core) + self.rate)
+    }
+
+    /// `Dg(y)`.
+    #[inline]
+    pub fn jacobian<const D: usize>(&self, y: &Vector<D>) -> Matrix<D> {
+        let r = y.norm();
+        let rc = r + self.core;
+        let mut dg = Matrix::<D>::identity() * -(self.speed / rc + self.rate);
+        if r > 0.0 {
+            dg += y * y.transpose() * (self.speed / (r * rc * rc));
+        }
+        dg
+    }
+}
+
+/// A skill contractive by construction: `f(x) = J_φ(x)⁻¹ g(φ(x))` with the latent field `g`
+/// of [`LatentField`]. It contracts at rate `λ` in the metric `M(x) = J_φ(x)ᵀ J_φ(x)`
+/// (docs/decisions/0018), and its Jacobian `Df = J_φ⁻¹ (Dg J_φ − J̇_φ[f])` is exact.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlowSkill<const D: usize> {
     map: CouplingMap<D>,
-    /// Latent rate per normalised time unit.
-    rate_n: f64,
+    /// The latent field, per normalised time unit.
+    latent: LatentField,
     time_scale: f64,
 }
 
@@ -542,7 +590,11 @@ where
     pub fn new(weights: &FlowWeights) -> Result<Self, FlowSkillError> {
         Ok(Self {
             map: CouplingMap::new(weights)?,
-            rate_n: weights.rate,
+            latent: LatentField {
+                rate: weights.rate,
+                speed: weights.speed,
+                core: weights.core,
+            },
             time_scale: weights.normalisation.time_scale,
         })
     }
@@ -554,7 +606,12 @@ where
 
     /// The latent contraction rate `λ` in 1/s.
     pub fn rate(&self) -> f64 {
-        self.rate_n / self.time_scale
+        self.latent.rate / self.time_scale
+    }
+
+    /// The latent field (per normalised time unit).
+    pub fn latent_field(&self) -> LatentField {
+        self.latent
     }
 
     /// Velocity in normalised units at the normalised state `xn`, with `J_Φ(xn)`.
@@ -562,7 +619,7 @@ where
         let (y, j) = self.map.normalised_with_jacobian(xn);
         let v = j
             .lu()
-            .solve(&(y * -self.rate_n))
+            .solve(&self.latent.velocity(&y))
             .ok_or(FieldError::Singular {
                 what: "the flow skill's Jacobian",
             })?;
@@ -590,14 +647,20 @@ where
     fn velocity_and_jacobian(&self, x: &Vector<D>) -> Result<(Vector<D>, Matrix<D>), FieldError> {
         check_finite(x)?;
         let xn = self.map.normalise(x);
-        let (v, j) = self.normalised_velocity(&xn)?;
-        let (_, jd) = self.map.normalised_jacobian_derivative(&xn, &v);
+        let (y, j) = self.map.normalised_with_jacobian(&xn);
         let lu = j.lu();
-        let m = lu.solve(&jd).ok_or(FieldError::Singular {
+        let singular = FieldError::Singular {
             what: "the flow skill's Jacobian",
-        })?;
-        // Df_n = −λ I − J⁻¹ J̇[f]; physical time divides by the time scale (lengths cancel).
-        let df = (Matrix::<D>::identity() * -self.rate_n - m) / self.time_scale;
+        };
+        let v = lu
+            .solve(&self.latent.velocity(&y))
+            .ok_or(singular.clone())?;
+        let (_, jd) = self.map.normalised_jacobian_derivative(&xn, &v);
+        // Df_n = J⁻¹ (Dg J − J̇[f]); physical time divides by the time scale (lengths cancel).
+        let m = lu
+            .solve(&(self.latent.jacobian(&y) * j - jd))
+            .ok_or(singular)?;
+        let df = m / self.time_scale;
         Ok((
             finite_or(
                 v * (self.map.scale / self.time_scale),

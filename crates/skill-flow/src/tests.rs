@@ -2,9 +2,21 @@ use fields::{ContractiveSystem, Diffeomorphism, Matrix, Trajectory, Vector, Vect
 use nalgebra::{Const, DimMin, SymmetricEigen};
 use proptest::prelude::*;
 
-use crate::{Architecture, FlowSkill, FlowSkillError, FlowWeights, Normalisation, TrainConfig};
+use crate::{
+    Architecture, FlowSkill, FlowSkillError, FlowWeights, LatentField, Normalisation, TrainConfig,
+};
 
+/// A random map with the linear latent field `−2.5 y`.
 fn random_skill<const D: usize>(seed: u64, head_std: f64) -> FlowSkill<D>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    random_skill_with(seed, head_std, 0.0)
+}
+
+/// A random map with the braking latent field of cruise speed `speed` (`λ = 2.5`,
+/// `r_c = 0.2`).
+fn random_skill_with<const D: usize>(seed: u64, head_std: f64, speed: f64) -> FlowSkill<D>
 where
     Const<D>: DimMin<Const<D>, Output = Const<D>>,
 {
@@ -19,7 +31,12 @@ where
         head_std,
         ..Architecture::default()
     };
-    FlowSkill::new(&FlowWeights::initial(D, &arch, 2.5, norm, seed).unwrap()).unwrap()
+    let latent = LatentField {
+        rate: 2.5,
+        speed,
+        core: 0.2,
+    };
+    FlowSkill::new(&FlowWeights::initial(D, &arch, latent, norm, seed).unwrap()).unwrap()
 }
 
 fn vec_strategy<const D: usize>() -> impl Strategy<Value = Vector<D>> {
@@ -44,7 +61,10 @@ where
     let df = fd::jacobian_of_field(skill, x, 1e-5).unwrap();
     let j = jac(x);
     let g = (jd + j * df) * j.try_inverse().unwrap();
-    let sym = (g + g.transpose()) * 0.5;
+    max_eig(&((g + g.transpose()) * 0.5))
+}
+
+fn max_eig<const D: usize>(sym: &Matrix<D>) -> f64 {
     let dm = nalgebra::DMatrix::from_column_slice(D, D, sym.as_slice());
     SymmetricEigen::new(dm).eigenvalues.max()
 }
@@ -60,6 +80,11 @@ fn identity_map_gives_the_linear_field() {
     let (_, df) = skill.velocity_and_jacobian(&x).unwrap();
     assert!((df + Matrix::<3>::identity() * 1.25).norm() < 1e-12);
     assert_eq!(skill.claimed_rate(), Some(1.25));
+    // The braking field: f = −(v₀/(r + r_c) + λ) (x − x*) / τ with r = ‖x − x*‖ / σ.
+    let braking = random_skill_with::<3>(1, 0.0, 0.7);
+    let r = (x - goal).norm() / 3.0;
+    let expected = (x - goal) * (-(0.7 / (r + 0.2) + 2.5) / 2.0);
+    assert!((braking.velocity(&x).unwrap() - expected).norm() < 1e-12);
 }
 
 #[test]
@@ -81,7 +106,11 @@ fn bad_inputs_are_errors() {
     let mut w = FlowWeights::initial(
         2,
         &Architecture::default(),
-        1.0,
+        LatentField {
+            rate: 1.0,
+            speed: 1.0,
+            core: 0.1,
+        },
         Normalisation {
             goal: vec![0.0, 0.0],
             scale: 1.0,
@@ -103,6 +132,12 @@ fn bad_inputs_are_errors() {
     assert!(FlowSkill::<2>::new(&w).is_err());
     w.layers[1].fixed = vec![0];
     w.rate = 0.0;
+    assert!(FlowSkill::<2>::new(&w).is_err());
+    w.rate = 1.0;
+    w.core = 0.0;
+    assert!(FlowSkill::<2>::new(&w).is_err());
+    w.core = 0.1;
+    w.speed = -1.0;
     assert!(FlowSkill::<2>::new(&w).is_err());
 }
 
@@ -142,8 +177,9 @@ where
 #[test]
 fn derivatives_match_finite_differences_in_2d_and_7d() {
     for seed in 0..4 {
-        let s2 = random_skill::<2>(seed, 0.6);
-        let s7 = random_skill::<7>(seed, 0.3);
+        let speed = if seed % 2 == 0 { 0.0 } else { 1.3 };
+        let s2 = random_skill_with::<2>(seed, 0.6, speed);
+        let s7 = random_skill_with::<7>(seed, 0.3, speed);
         for k in 0..5 {
             let t = seed as f64 + k as f64;
             check_derivatives(&s2, &Vector::<2>::new(2.0 * t.sin(), 3.0 * (1.3 * t).cos()));
@@ -158,32 +194,45 @@ fn derivatives_match_finite_differences_in_2d_and_7d() {
 #[test]
 fn contracts_in_its_own_metric_at_the_claimed_rate() {
     for seed in 0..3 {
-        let skill = random_skill::<2>(seed, 0.8);
+        let skill = random_skill_with::<2>(seed, 0.8, 1.0);
         let rate = skill.claimed_rate().unwrap();
+        let latent = skill.latent_field();
         for k in 0..20 {
             let t = k as f64 * 0.7 + seed as f64;
             let x = Vector::<2>::new(4.0 * t.sin(), 4.0 * (0.6 * t).cos());
-            // With the model's analytic J̇ and Df: (J̇ + J Df) J⁻¹ = −λ I to rounding.
+            // With the model's analytic J̇ and Df: (J̇ + J Df) J⁻¹ = Dg(φ(x)) (per second).
             let (f, df) = skill.velocity_and_jacobian(&x).unwrap();
             let (j, jd) = skill.map().jacobian_and_derivative(&x, &f).unwrap();
             let g = (jd + j * df) * j.try_inverse().unwrap();
-            let err = (g + Matrix::<2>::identity() * rate).norm();
+            let dg = latent.jacobian(&skill.map().forward(&x).unwrap()) / 2.0;
             assert!(
-                err < 1e-9 * (1.0 + df.norm()),
-                "generalised Jacobian {g} at {x}"
+                (g - dg).norm() < 1e-9 * (1.0 + df.norm()),
+                "generalised Jacobian {g} vs Dg {dg} at {x}"
+            );
+            let sym_max = max_eig(&((dg + dg.transpose()) * 0.5));
+            assert!(
+                sym_max <= -rate + 1e-12,
+                "Dg's largest eigenvalue {sym_max}"
             );
         }
     }
     // An independent check: J̇ and Df by finite differences, not the model's formulas, on a
-    // gentler map (finite differences lose digits where J_φ is ill-conditioned).
+    // gentler map (finite differences lose digits where J_φ is ill-conditioned): linear
+    // latent field, the eigenvalue is −λ exactly; braking, at most −λ.
     for seed in 0..3 {
-        let skill = random_skill::<2>(seed, 0.3);
-        let rate = skill.claimed_rate().unwrap();
-        for k in 0..20 {
-            let t = k as f64 * 0.7 + seed as f64;
-            let x = Vector::<2>::new(3.0 * t.sin(), 3.0 * (0.6 * t).cos());
-            let lam = generalised_max_eig(&skill, &x);
-            assert!((lam + rate).abs() < 1e-4, "max eig {lam} vs −{rate} at {x}");
+        for speed in [0.0, 1.0] {
+            let skill = random_skill_with::<2>(seed, 0.3, speed);
+            let rate = skill.claimed_rate().unwrap();
+            for k in 0..20 {
+                let t = k as f64 * 0.7 + seed as f64;
+                let x = Vector::<2>::new(3.0 * t.sin(), 3.0 * (0.6 * t).cos());
+                let lam = generalised_max_eig(&skill, &x);
+                if speed == 0.0 {
+                    assert!((lam + rate).abs() < 1e-4, "max eig {lam} vs −{rate} at {x}");
+                } else {
+                    assert!(lam < -rate + 1e-4, "max eig {lam} above −{rate} at {x}");
+                }
+            }
         }
     }
 }
@@ -236,6 +285,16 @@ proptest! {
             let d = (lat(&ra, i) - lat(&rb, i)).norm();
             let expected = d0 * (-rate * ra.times()[i]).exp();
             prop_assert!(rel(d, expected) < 1e-6, "step {}: {} vs {}", i, d, expected);
+        }
+        // The braking field contracts faster than λ: the latent distance stays below e^{−λt}.
+        let braking = random_skill_with::<2>(seed, 0.2, 1.0);
+        let ra = Rk4ThreeEighths.integrate(&braking, &a, &cfg).unwrap().trajectory;
+        let rb = Rk4ThreeEighths.integrate(&braking, &b, &cfg).unwrap().trajectory;
+        let lat = |t: &Trajectory, i: usize| braking.map().forward(&t.states().vector::<2>(i).unwrap()).unwrap();
+        let d0 = (lat(&ra, 0) - lat(&rb, 0)).norm();
+        for i in [250, 500, 1000] {
+            let d = (lat(&ra, i) - lat(&rb, i)).norm();
+            prop_assert!(d <= d0 * (-rate * ra.times()[i]).exp() * (1.0 + 1e-6), "step {}: {}", i, d);
         }
     }
 }
@@ -340,7 +399,12 @@ fn the_trainers_velocity_is_the_inference_velocity() {
             head_std: 0.5,
             ..Architecture::default()
         };
-        let w = FlowWeights::initial(dim, &arch, 1.7, norm, seed).unwrap();
+        let latent = LatentField {
+            rate: 1.7,
+            speed: 0.8,
+            core: 0.3,
+        };
+        let w = FlowWeights::initial(dim, &arch, latent, norm, seed).unwrap();
         let states: Vec<f64> = (0..20 * dim)
             .map(|i| (i as f64 * 0.37).sin() * 1.5)
             .collect();

@@ -13,13 +13,13 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal, Uniform};
 
 use crate::error::FlowSkillError;
-use crate::model::{CouplingLayer, FlowWeights, MAX_HIDDEN, Normalisation};
+use crate::model::{CouplingLayer, FlowWeights, LatentField, MAX_HIDDEN, Normalisation};
 
 /// Changes whenever the trainer's arithmetic changes (its settings are in [`TrainConfig`]):
 /// caches of trained models include it in their key. 2: the path loss relative to each
 /// sample's own latent radius; the slow start out of the velocity loss. 3: the final braking
-/// out of it too.
-pub const TRAINER_REVISION: u32 = 3;
+/// out of it too. 4: the braking latent field (cruise speed and braking radius learned).
+pub const TRAINER_REVISION: u32 = 4;
 
 /// The path loss divides by `‖y‖² + PATH_SOFTENING ‖y₀‖²`.
 const PATH_SOFTENING: f64 = 1e-2;
@@ -77,8 +77,12 @@ pub struct TrainConfig {
     pub slow_fraction: f64,
     /// The latent rate `λ` (per normalised time unit) at initialisation.
     pub initial_rate: f64,
-    /// Whether `λ` is learned (else it stays at `initial_rate`).
+    /// Whether `λ` is learned (else it stays at `initial_rate`, the claimed rate).
     pub learn_rate: bool,
+    /// The latent cruise speed `v₀` at initialisation (learned; 0 keeps the linear field).
+    pub initial_speed: f64,
+    /// The latent braking radius `r_c` at initialisation (learned).
+    pub initial_core: f64,
     /// Seed of the masks and the initial weights.
     pub seed: u64,
     /// Train in f64 instead of f32.
@@ -96,8 +100,10 @@ impl Default for TrainConfig {
             huber_delta: 1.0,
             path_weight: 1.0,
             slow_fraction: 0.2,
-            initial_rate: 3.0,
-            learn_rate: true,
+            initial_rate: 1.0,
+            learn_rate: false,
+            initial_speed: 1.5,
+            initial_core: 0.1,
             seed: 0,
             double_precision: false,
         }
@@ -269,7 +275,7 @@ impl FlowWeights {
     pub fn initial(
         dim: usize,
         arch: &Architecture,
-        rate: f64,
+        latent: LatentField,
         normalisation: Normalisation,
         seed: u64,
     ) -> Result<Self, FlowSkillError> {
@@ -321,7 +327,9 @@ impl FlowWeights {
             hidden: h,
             s_max: arch.s_max,
             layers,
-            rate,
+            rate: latent.rate,
+            speed: latent.speed,
+            core: latent.core,
             normalisation,
         };
         w.validate()?;
@@ -351,6 +359,9 @@ struct Saved {
 struct Model {
     layers: Vec<LayerVars>,
     log_rate: Var,
+    /// `v₀` is kept as `v₀ = exp(log_speed)` when positive; a zero speed stays zero.
+    log_speed: Option<Var>,
+    log_core: Var,
     s_max: f64,
 }
 
@@ -383,6 +394,12 @@ impl Model {
         Ok(Self {
             layers,
             log_rate: var(&[w.rate.ln()], &[1])?,
+            log_speed: if w.speed > 0.0 {
+                Some(var(&[w.speed.ln()], &[1])?)
+            } else {
+                None
+            },
+            log_core: var(&[w.core.ln()], &[1])?,
             s_max: w.s_max,
         })
     }
@@ -400,7 +417,19 @@ impl Model {
         let (z, saved) = self.forward(cols, true)?;
         let (origin, _) = self.forward(zero, false)?;
         let y = Tensor::cat(&z, 1)?.broadcast_sub(&Tensor::cat(&origin, 1)?)?;
-        let g = y.broadcast_mul(&self.log_rate.as_tensor().exp()?)?.neg()?;
+        // g = −(v₀ / (‖y‖ + r_c) + λ) y.
+        let mut k = self
+            .log_rate
+            .as_tensor()
+            .exp()?
+            .broadcast_as((y.dim(0)?, 1))?
+            .contiguous()?;
+        if let Some(log_speed) = &self.log_speed {
+            let r = (y.sqr()?.sum_keepdim(1)? + 1e-30)?.sqrt()?;
+            let rc = r.broadcast_add(&self.log_core.as_tensor().exp()?)?;
+            k = (k + rc.recip()?.broadcast_mul(&log_speed.as_tensor().exp()?)?)?;
+        }
+        let g = y.broadcast_mul(&k)?.neg()?;
         let g_cols: Vec<Tensor> = (0..dim)
             .map(|c| g.narrow(1, c, 1))
             .collect::<candle_core::Result<_>>()?;
@@ -486,6 +515,8 @@ pub fn train(
         && config.huber_delta > 0.0
         && config.path_weight >= 0.0
         && config.initial_rate > 0.0
+        && config.initial_speed >= 0.0
+        && config.initial_core > 0.0
         && config.arch.s_max > 0.0)
     {
         return bad(
@@ -504,7 +535,11 @@ pub fn train(
     let init = FlowWeights::initial(
         dim,
         &config.arch,
-        config.initial_rate,
+        LatentField {
+            rate: config.initial_rate,
+            speed: config.initial_speed,
+            core: config.initial_core,
+        },
         data.normalisation.clone(),
         config.seed,
     )?;
@@ -524,6 +559,10 @@ pub fn train(
     }
     if config.learn_rate {
         params.push(model.log_rate.clone());
+    }
+    if let Some(v) = &model.log_speed {
+        params.push(v.clone());
+        params.push(model.log_core.clone());
     }
     let n = data.len();
     let x = tensor(&data.states, &[n, dim])?;
@@ -598,6 +637,10 @@ pub fn train(
         w.bt = export(&l.bt)?;
     }
     out.rate = export(&model.log_rate)?[0].exp();
+    if let Some(v) = &model.log_speed {
+        out.speed = export(v)?[0].exp();
+        out.core = export(&model.log_core)?[0].exp();
+    }
     out.validate()?;
     Ok((
         out,

@@ -1,0 +1,136 @@
+//! `cargo xtask train-skill` end to end with barely trained flow skills: the outputs exist in
+//! the documented form, the audit finds the model's own metric contracting at the claimed rate
+//! everywhere (by construction, whatever the weights), the second run reuses the cached model,
+//! LASA-4D runs in four dimensions, and bad requests fail with a message naming them.
+
+use std::process::Command;
+
+fn xtask(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+const TINY: [&str; 8] = [
+    "--steps",
+    "20",
+    "--layers",
+    "2",
+    "--hidden",
+    "8",
+    "--samples-per-demo",
+    "30",
+];
+
+#[test]
+fn a_tiny_flow_skill_is_trained_scored_audited_and_cached() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let mut args = vec![
+        "train-skill",
+        "--shape",
+        "sine",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(TINY);
+    let first = xtask(&args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    assert!(String::from_utf8_lossy(&first.stdout).contains("trained"));
+    let dir = out.join("Sine");
+    for f in [
+        "model.json",
+        "model.safetensors",
+        "report.json",
+        "reproductions.csv",
+        "field.svg",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["model"], "flow");
+    assert_eq!(report["audit"]["metric"], "J_phi^T J_phi");
+    assert_eq!(report["audit"]["grid_fraction_violating"], 0.0);
+    assert!(report["audit"]["grid_max_excess"].as_f64().unwrap() <= 1e-6);
+    assert!(report["audit"]["pair_metric_max_ratio"].as_f64().unwrap() <= 1.0 + 1e-3);
+    assert!(report["audit"]["overshoot_bound"].as_f64().unwrap() >= 1.0);
+    for key in [
+        "train_seconds",
+        "mean_dtw_fraction",
+        "spread_fraction",
+        "max_end_fraction",
+    ] {
+        assert!(report[key].as_f64().is_some(), "{key}");
+    }
+    let identity = report["audit"]["identity_metric_grid_fraction_violating"]
+        .as_f64()
+        .unwrap();
+    assert!((0.0..=1.0).contains(&identity));
+    let csv = std::fs::read_to_string(dir.join("reproductions.csv")).unwrap();
+    assert!(csv.starts_with("demo,t,x0,x1\n"));
+    let demos: std::collections::BTreeSet<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(demos.len(), 7);
+    assert!(demos.contains("1") && demos.contains("7"));
+    // The same request again comes from the cache, with the same report numbers.
+    let second = xtask(&args);
+    assert!(second.status.success());
+    assert!(String::from_utf8_lossy(&second.stdout).contains("cached"));
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(again["mean_dtw_fraction"], report["mean_dtw_fraction"]);
+    assert_eq!(again["cache_hit"], true);
+}
+
+#[test]
+fn lasa_4d_runs_in_four_dimensions_and_bad_requests_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let mut args = vec![
+        "train-skill",
+        "--shape",
+        "Sine+Angle",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(TINY);
+    let o = xtask(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = out.join("Sine+Angle");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["dim"], 4);
+    assert_eq!(report["audit"]["grid_fraction_violating"], 0.0);
+    let csv = std::fs::read_to_string(dir.join("reproductions.csv")).unwrap();
+    assert!(csv.starts_with("demo,t,x0,x1,x2,x3\n"));
+    assert!(!dir.join("field.svg").exists());
+    for (shape, model, needle) in [("Sine+Nope", "flow", "Nope"), ("Sine+Angle", "ncds", "2-D")] {
+        let o = xtask(&[
+            "train-skill",
+            "--model",
+            model,
+            "--shape",
+            shape,
+            "--cache",
+            cache.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{shape} {model}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{shape} {model}: {err}");
+    }
+}
