@@ -206,7 +206,17 @@ mod tests {
         assert!(err.contains("model.json"), "{err}");
         std::fs::write(&json, &text).unwrap();
         // A layer whose split does not match the tensors is refused.
-        std::fs::write(&json, text.replacen("\"moved\":[", "\"moved\":[0,", 1)).unwrap();
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["layers"][0]["moved"] = serde_json::json!([0, 1, 2]);
+        std::fs::write(&json, value.to_string()).unwrap();
         assert!(load(dir.path()).is_err());
+        // A missing tensor is named.
+        std::fs::write(&json, &text).unwrap();
+        let mut fewer = w.clone();
+        fewer.layers.pop();
+        save(dir.path(), &fewer, prov.clone()).unwrap();
+        std::fs::write(&json, &text).unwrap();
+        let err = load(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("layer3"), "{err}");
     }
 }

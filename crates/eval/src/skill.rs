@@ -8,8 +8,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use fields::{
-    ContractiveSystem, IntegrateConfig, OdeSolver, Rk4ThreeEighths, Samples, Trajectory, Vector,
-    VectorField,
+    ContractiveSystem, IntegrateConfig, OdeSolver, Rk4ThreeEighths, Trajectory, Vector, VectorField,
 };
 use metrics::contraction::{self, EigenStats};
 use ncds::{Ncds, TrainConfig};
@@ -95,11 +94,6 @@ pub fn rollout_steps(shape: &Shape, horizon_factor: f64) -> usize {
         .map(|d| d.trajectory.duration())
         .fold(0.0, f64::max);
     (horizon_factor * longest / shape.dt).ceil() as usize
-}
-
-/// Mean DTW distance per demonstration point, relative to the extent.
-fn dtw_rel(a: &Samples, demo: &Samples, size: f64) -> Result<f64> {
-    Ok(metrics::dtw(a, demo)? / demo.len() as f64 / size)
 }
 
 /// For each demonstration, the per-point DTW distance (relative to the extent) to its nearest
@@ -304,44 +298,17 @@ pub fn run(
     let model = Ncds::<2>::new(&weights)?;
     let ext = extent(shape);
     let spread = demo_spread(shape, &ext)?;
-    let demo_speed = mean_demo_speed(shape);
-    let max_steps = rollout_steps(shape, config.horizon_factor);
-    let roll_cfg = IntegrateConfig {
-        dt: shape.dt,
-        max_steps,
-        stop_speed: Some(config.stop_speed_fraction * demo_speed),
-    };
-    // Time the rollouts alone (the scoring below is not part of a control step).
-    let mut runs = Vec::with_capacity(shape.demos.len());
-    let mut evals = 0usize;
-    let start = Instant::now();
-    for (i, d) in shape.demos.iter().enumerate() {
-        let x0 = Vector::<2>::from_column_slice(d.trajectory.states().get(0));
-        let r = Rk4ThreeEighths
-            .integrate(&model, &x0, &roll_cfg)
-            .with_context(|| format!("reproducing demo {}", i + 1))?;
-        evals += r.stats.evaluations;
-        runs.push(r);
-    }
-    let velocity_eval_us = start.elapsed().as_secs_f64() * 1e6 / evals.max(1) as f64;
-    let mut scores = Vec::with_capacity(runs.len());
-    let mut rollouts = Vec::with_capacity(runs.len());
-    for (i, (r, d)) in runs.into_iter().zip(&shape.demos).enumerate() {
-        let n = r.trajectory.len();
-        let last = r
-            .trajectory
-            .states()
-            .vector::<2>(n - 1)
-            .unwrap_or_else(Vector::<2>::zeros);
-        scores.push(ReproductionScore {
-            demo: i + 1,
-            dtw_rel: dtw_rel(r.trajectory.states(), d.trajectory.states(), ext.size)?,
-            end_rel: (last - model.attractor()).norm() / ext.size,
-            converged: r.stats.converged,
-            steps: r.stats.steps,
-        });
-        rollouts.push(r.trajectory);
-    }
+    let crate::skill_model::Reproduced {
+        scores,
+        rollouts,
+        velocity_eval_us,
+        config: roll_cfg,
+    } = crate::skill_model::reproduce(
+        &crate::skill_model::SkillData::from_shape(shape),
+        &model,
+        config.horizon_factor,
+        config.stop_speed_fraction,
+    )?;
     // Audit: grid over the padded box, the rollouts, and pairs of nearby fixed-horizon rollouts.
     let pad = [
         0.25 * (ext.hi[0] - ext.lo[0]),

@@ -404,23 +404,29 @@ fn norms<const D: usize>(m: &Matrix<D>) -> (f64, f64) {
     (max, if min > 0.0 { 1.0 / min } else { f64::INFINITY })
 }
 
-/// Reproduces every demonstration with `skill`, scores the reproductions and audits the
-/// contraction. Returns the report (training fields from `provenance`) and the rollouts.
-pub fn evaluate<const D: usize>(
+/// The reproductions of a skill's demonstrations: one per demonstration from its start.
+#[derive(Debug, Clone)]
+pub struct Reproduced {
+    /// Their scores against the demonstrations.
+    pub scores: Vec<ReproductionScore>,
+    /// The rollouts.
+    pub rollouts: Vec<Trajectory>,
+    /// Mean time of one velocity evaluation in the rollouts (µs).
+    pub velocity_eval_us: f64,
+    /// The rollout settings: RK4 (3/8 rule) at the data's time step for `horizon_factor` ×
+    /// the longest demonstration, stopping below `stop_speed_fraction` × the mean speed.
+    pub config: IntegrateConfig,
+}
+
+/// Reproduces every demonstration of `data` with `skill` from its start and scores each
+/// against its demonstration (per-point DTW and end offset, fractions of the extent).
+pub fn reproduce<const D: usize, F: VectorField<D> + ContractiveSystem<D>>(
     data: &SkillData,
-    skill: &Skill<D>,
-    cfg: &EvalConfig,
-    provenance: &BTreeMap<String, String>,
-    cache_hit: bool,
-) -> Result<(ModelReport, Vec<Trajectory>)>
-where
-    Const<D>: DimMin<Const<D>, Output = Const<D>>,
-{
-    if data.dim() != D {
-        bail!("{} has dimension {}, the skill {D}", data.name, data.dim());
-    }
-    let (lo, hi, size) = data.bounds();
-    let spread = demo_spread_of(&data.demos, size)?;
+    skill: &F,
+    horizon_factor: f64,
+    stop_speed_fraction: f64,
+) -> Result<Reproduced> {
+    let (_, _, size) = data.bounds();
     let demo_speed = data
         .demos
         .iter()
@@ -428,18 +434,19 @@ where
         .sum::<f64>()
         / data.demos.len().max(1) as f64;
     let longest = data.demos.iter().map(|d| d.duration()).fold(0.0, f64::max);
-    let roll_cfg = IntegrateConfig {
+    let config = IntegrateConfig {
         dt: data.dt,
-        max_steps: (cfg.horizon_factor * longest / data.dt).ceil() as usize,
-        stop_speed: Some(cfg.stop_speed_fraction * demo_speed),
+        max_steps: (horizon_factor * longest / data.dt).ceil() as usize,
+        stop_speed: Some(stop_speed_fraction * demo_speed),
     };
-    let start_of = |d: &Trajectory| Vector::<D>::from_column_slice(d.states().get(0));
     let mut runs = Vec::with_capacity(data.demos.len());
     let mut evals = 0usize;
+    // Time the rollouts alone (the scoring below is not part of a control step).
     let clock = Instant::now();
     for (i, d) in data.demos.iter().enumerate() {
+        let x0 = Vector::<D>::from_column_slice(d.states().get(0));
         let r = Rk4ThreeEighths
-            .integrate(skill, &start_of(d), &roll_cfg)
+            .integrate(skill, &x0, &config)
             .with_context(|| format!("reproducing demo {}", i + 1))?;
         evals += r.stats.evaluations;
         runs.push(r);
@@ -464,6 +471,39 @@ where
         });
         rollouts.push(r.trajectory);
     }
+    Ok(Reproduced {
+        scores,
+        rollouts,
+        velocity_eval_us,
+        config,
+    })
+}
+
+/// Reproduces every demonstration with `skill`, scores the reproductions and audits the
+/// contraction. Returns the report (training fields from `provenance`) and the rollouts.
+pub fn evaluate<const D: usize>(
+    data: &SkillData,
+    skill: &Skill<D>,
+    cfg: &EvalConfig,
+    provenance: &BTreeMap<String, String>,
+    cache_hit: bool,
+) -> Result<(ModelReport, Vec<Trajectory>)>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    if data.dim() != D {
+        bail!("{} has dimension {}, the skill {D}", data.name, data.dim());
+    }
+    let (lo, hi, size) = data.bounds();
+    let spread = demo_spread_of(&data.demos, size)?;
+    let Reproduced {
+        scores,
+        rollouts,
+        velocity_eval_us,
+        config: roll_cfg,
+    } = reproduce(data, skill, cfg.horizon_factor, cfg.stop_speed_fraction)?;
+    let goal = skill.attractor();
+    let start_of = |d: &Trajectory| Vector::<D>::from_column_slice(d.states().get(0));
     // The audit: generalised eigenvalue in the model's metric and the identity one.
     let rate = skill.claimed_rate().unwrap_or(0.0);
     let states = audit_states::<D>(&lo, &hi, cfg);

@@ -28,6 +28,7 @@ pub mod fast;
 pub mod fd;
 mod field;
 mod linear;
+mod normalisation;
 mod ode;
 mod primitives2d;
 mod primitives3d;
@@ -42,6 +43,7 @@ pub use field::{
     VectorField,
 };
 pub use linear::LinearSystem;
+pub use normalisation::{Normalisation, goal_and_scale};
 pub use ode::{
     Euler, FixedStep, IntegrateConfig, OdeSolver, Rk4, Rk4ThreeEighths, Rollout, RolloutStats,
 };

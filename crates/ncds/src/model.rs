@@ -19,17 +19,9 @@ pub const MAX_NODES: usize = 16;
 pub const LANES: usize = 8;
 
 /// How states and time are normalised for the network: `q = (x − goal) / scale` and
-/// `s = t / time_scale`, so the goal is the origin, the data lie in `[−1, 1]^D` and one unit of
-/// normalised time is one (mean) demonstration step.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Normalisation {
-    /// The goal (equilibrium) in physical units.
-    pub goal: Vec<f64>,
-    /// Length scale (physical units per normalised unit).
-    pub scale: f64,
-    /// Time scale (seconds per normalised time unit).
-    pub time_scale: f64,
-}
+/// `s = t / time_scale`; for the NCDS one unit of normalised time is one (mean) demonstration
+/// step.
+pub use fields::Normalisation;
 
 /// A dense layer `y = W x + b`, `W` row-major with `rows × cols` entries.
 #[derive(Debug, Clone, PartialEq)]

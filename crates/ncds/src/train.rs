@@ -132,25 +132,12 @@ impl TrainingSet {
             };
             resampled.push(d);
         }
-        let mut goal = vec![0.0; dim];
-        for d in &resampled {
-            for (g, v) in goal.iter_mut().zip(d.states().get(d.len() - 1)) {
-                *g += v / resampled.len() as f64;
-            }
-        }
-        let mut scale: f64 = 0.0;
+        let (goal, scale) = fields::goal_and_scale(&resampled)
+            .ok_or_else(|| bad("the demonstrations do not move".into()))?;
         let (mut total_time, mut total_steps) = (0.0, 0usize);
         for d in &resampled {
-            for x in d.states().iter() {
-                for (v, g) in x.iter().zip(&goal) {
-                    scale = scale.max((v - g).abs());
-                }
-            }
             total_time += d.duration();
             total_steps += d.len() - 1;
-        }
-        if scale <= 0.0 || !scale.is_finite() {
-            return Err(bad("the demonstrations do not move".into()));
         }
         let time_scale = total_time / total_steps as f64;
         let mut set = Self {

@@ -14,16 +14,9 @@ use crate::error::FlowSkillError;
 pub const MAX_HIDDEN: usize = 256;
 
 /// How physical states and times relate to the model's normalised ones:
-/// `x_n = (x − goal) / scale`, `s = t / time_scale`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Normalisation {
-    /// The goal (equilibrium) in physical units.
-    pub goal: Vec<f64>,
-    /// Length scale (physical units per normalised unit).
-    pub scale: f64,
-    /// Time scale (seconds per normalised time unit).
-    pub time_scale: f64,
-}
+/// `x_n = (x − goal) / scale`, `s = t / time_scale`; for the flow skill one unit of normalised
+/// time is the mean demonstration duration.
+pub use fields::Normalisation;
 
 /// One affine coupling layer: the coordinates `fixed` pass unchanged and condition the
 /// others, `z'_B = z_B ⊙ exp(s(z_A)) + t(z_A)` with `h = tanh(W₁ z_A + b₁)`,

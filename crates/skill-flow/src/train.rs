@@ -173,23 +173,9 @@ impl TrainingSet {
                 return bad(format!("demonstration {i} has fewer than 3 samples"));
             }
         }
-        let mut goal = vec![0.0; dim];
-        for d in demos {
-            for (g, v) in goal.iter_mut().zip(d.states().get(d.len() - 1)) {
-                *g += v / demos.len() as f64;
-            }
-        }
-        let mut scale: f64 = 0.0;
-        for d in demos {
-            for x in d.states().iter() {
-                for (v, g) in x.iter().zip(&goal) {
-                    scale = scale.max((v - g).abs());
-                }
-            }
-        }
-        if !(scale.is_finite() && scale > 0.0) {
+        let Some((goal, scale)) = fields::goal_and_scale(demos) else {
             return bad("the demonstrations do not move".into());
-        }
+        };
         let time_scale = demos.iter().map(|d| d.duration()).sum::<f64>() / demos.len() as f64;
         let mut set = Self {
             dim,
