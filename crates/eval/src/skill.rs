@@ -257,27 +257,14 @@ pub fn train_or_load(
             let (w, rep) = ncds::train(&demos, train, progress)
                 .with_context(|| format!("training {}", shape.name))?;
             let secs = start.elapsed().as_secs_f64();
-            let mut prov = BTreeMap::new();
-            prov.insert("cache_key".into(), key.clone());
-            prov.insert("shape".into(), shape.name.to_string());
-            prov.insert("train_config".into(), format!("{train:?}"));
-            prov.insert("train_seconds".into(), format!("{secs}"));
-            prov.insert(
-                "final_loss".into(),
-                format!("{}", rep.loss_history.last().copied().unwrap_or(f64::NAN)),
-            );
-            prov.insert(
-                "final_components".into(),
-                format!("{:?}", rep.final_components),
-            );
-            prov.insert(
-                "loss_every_10_epochs".into(),
-                rep.loss_history
-                    .iter()
-                    .step_by(10)
-                    .map(|v| v.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" "),
+            let mut prov = crate::skill_model::training_provenance(
+                &key,
+                shape.name,
+                &format!("{train:?}"),
+                secs,
+                &rep.loss_history,
+                &format!("{:?}", rep.final_components),
+                "epochs",
             );
             prov.insert("epochs".into(), rep.loss_history.len().to_string());
             crate::model_file::save(dir, &w, prov.clone())?;

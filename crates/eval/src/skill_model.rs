@@ -227,6 +227,40 @@ pub fn flow_cache_key(data: &SkillData, config: &skill_flow::TrainConfig) -> Str
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The provenance a trained skill's model file records: cache key, shape, config, training
+/// seconds, final loss and its parts, and the loss every 10 `unit`s (epochs or steps) under
+/// `loss_every_10_<unit>`.
+pub fn training_provenance(
+    key: &str,
+    shape: &str,
+    config: &str,
+    seconds: f64,
+    history: &[f64],
+    components: &str,
+    unit: &str,
+) -> BTreeMap<String, String> {
+    let mut prov = BTreeMap::new();
+    prov.insert("cache_key".into(), key.to_string());
+    prov.insert("shape".into(), shape.to_string());
+    prov.insert("train_config".into(), config.to_string());
+    prov.insert("train_seconds".into(), format!("{seconds}"));
+    prov.insert(
+        "final_loss".into(),
+        format!("{}", history.last().copied().unwrap_or(f64::NAN)),
+    );
+    prov.insert("final_components".into(), components.to_string());
+    prov.insert(
+        format!("loss_every_10_{unit}"),
+        history
+            .iter()
+            .step_by(10)
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+    );
+    prov
+}
+
 /// The trained flow weights: loaded from `dir` when its cache key matches, else trained and
 /// saved there. Returns the weights, their provenance and whether they came from the cache.
 pub fn train_or_load_flow(
@@ -247,29 +281,16 @@ pub fn train_or_load_flow(
     let (w, rep) = skill_flow::train(&data.demos, config, progress)
         .with_context(|| format!("training the flow skill of {}", data.name))?;
     let secs = start.elapsed().as_secs_f64();
-    let mut prov = BTreeMap::new();
-    prov.insert("cache_key".into(), key);
-    prov.insert("shape".into(), data.name.clone());
-    prov.insert("train_config".into(), format!("{config:?}"));
-    prov.insert("train_seconds".into(), format!("{secs}"));
+    let mut prov = training_provenance(
+        &key,
+        &data.name,
+        &format!("{config:?}"),
+        secs,
+        &rep.loss_history,
+        &format!("{:?}", rep.final_components),
+        "steps",
+    );
     prov.insert("steps".into(), rep.loss_history.len().to_string());
-    prov.insert(
-        "final_loss".into(),
-        format!("{}", rep.loss_history.last().copied().unwrap_or(f64::NAN)),
-    );
-    prov.insert(
-        "final_components".into(),
-        format!("{:?}", rep.final_components),
-    );
-    prov.insert(
-        "loss_every_10_steps".into(),
-        rep.loss_history
-            .iter()
-            .step_by(10)
-            .map(|v| v.to_string())
-            .collect::<Vec<_>>()
-            .join(" "),
-    );
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     crate::flow_file::save(dir, &w, prov.clone())?;
     Ok((w, prov, false))
