@@ -38,6 +38,9 @@ pub(crate) struct FlowArgs {
     /// it last does, are left out of the velocity loss.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().slow_fraction)]
     pub slow: f64,
+    /// Weight of the time-to-goal loss (experimental; 0 = off).
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().time_weight)]
+    pub time_weight: f64,
     /// Samples per demonstration.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().samples_per_demo)]
     pub samples_per_demo: usize,
@@ -63,6 +66,7 @@ impl FlowArgs {
             learning_rate: self.lr,
             path_weight: self.path_weight,
             slow_fraction: self.slow,
+            time_weight: self.time_weight,
             samples_per_demo: self.samples_per_demo,
             seed: self.flow_seed,
             ..Default::default()

@@ -372,6 +372,14 @@ fn training_rejects_bad_data_and_settings() {
         crate::train(&[], &TrainConfig::default(), &mut |_, _| {}),
         Err(FlowSkillError::InvalidData(_))
     ));
+    let bad_time = TrainConfig {
+        time_weight: -1.0,
+        ..TrainConfig::default()
+    };
+    assert!(matches!(
+        crate::train(&demos, &bad_time, &mut |_, _| {}),
+        Err(FlowSkillError::InvalidConfig(_))
+    ));
     let still = Trajectory::new(
         vec![0.0, 1.0, 2.0],
         fields::Samples::from_flat(2, vec![1.0; 6]).unwrap(),

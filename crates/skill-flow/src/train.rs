@@ -83,6 +83,11 @@ pub struct TrainConfig {
     pub initial_speed: f64,
     /// The latent braking radius `r_c` at initialisation (learned).
     pub initial_core: f64,
+    /// Weight of the time-to-goal loss (0: off, the default): each sample's latent radius
+    /// against the cruise speed times its demonstration's remaining time, relative to the
+    /// squared mean of those targets. An experiment (decision 0018), not yet measured on every
+    /// shape.
+    pub time_weight: f64,
     /// Seed of the masks and the initial weights.
     pub seed: u64,
     /// Train in f64 instead of f32.
@@ -104,6 +109,7 @@ impl Default for TrainConfig {
             learn_rate: false,
             initial_speed: 1.5,
             initial_core: 0.1,
+            time_weight: 0.0,
             seed: 0,
             double_precision: false,
         }
@@ -135,6 +141,8 @@ pub struct TrainingSet {
     pub velocities: Vec<f64>,
     /// Whether each sample is in the velocity loss (1) or not (0).
     pub in_velocity_loss: Vec<f64>,
+    /// The demonstration's remaining (normalised) time at each sample.
+    pub remaining: Vec<f64>,
     /// The demonstration of each sample.
     pub demo: Vec<u32>,
     /// Index (into the samples) of each demonstration's first sample.
@@ -187,6 +195,7 @@ impl TrainingSet {
             states: Vec::new(),
             velocities: Vec::new(),
             in_velocity_loss: Vec::new(),
+            remaining: Vec::new(),
             demo: Vec::new(),
             starts: Vec::new(),
         };
@@ -208,6 +217,8 @@ impl TrainingSet {
                     speed2 += v * v;
                 }
                 speeds.push(speed2.sqrt());
+                set.remaining
+                    .push((d.times()[n - 1] - d.times()[i]) / time_scale);
                 set.demo.push(k as u32);
             }
             let peak = speeds.iter().copied().fold(0.0, f64::max);
@@ -500,6 +511,7 @@ pub fn train(
         && config.final_learning_rate > 0.0
         && config.huber_delta > 0.0
         && config.path_weight >= 0.0
+        && config.time_weight >= 0.0
         && config.initial_rate > 0.0
         && config.initial_speed >= 0.0
         && config.initial_core > 0.0
@@ -554,6 +566,7 @@ pub fn train(
     let x = tensor(&data.states, &[n, dim])?;
     let v = tensor(&data.velocities, &[n, dim])?;
     let mask = tensor(&data.in_velocity_loss, &[n, 1])?;
+    let remaining = tensor(&data.remaining, &[n, 1])?;
     let count = data.in_velocity_loss.iter().sum::<f64>().max(1.0);
     let demo_idx = Tensor::from_slice(&data.demo, n, &dev)?;
     let start_idx = Tensor::from_slice(&data.starts, data.starts.len(), &dev)?;
@@ -600,6 +613,16 @@ pub fn train(
         } else {
             components[1] = 0.0;
             vel_loss.clone()
+        };
+        let total = match (&model.log_speed, config.time_weight > 0.0) {
+            (Some(log_speed), true) => {
+                let target = remaining.broadcast_mul(&log_speed.as_tensor().exp()?)?;
+                let r = (y.sqr()?.sum_keepdim(1)? + 1e-30)?.sqrt()?;
+                let scale = target.mean_all()?.sqr()?;
+                let time_loss = (r - &target)?.sqr()?.mean_all()?.broadcast_div(&scale)?;
+                (total + (time_loss * config.time_weight)?)?
+            }
+            _ => total,
         };
         let value = total.to_dtype(DType::F64)?.to_scalar::<f64>()?;
         if !value.is_finite() {
