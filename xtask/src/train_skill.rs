@@ -38,7 +38,7 @@ pub(crate) struct FlowArgs {
     /// it last does, are left out of the velocity loss.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().slow_fraction)]
     pub slow: f64,
-    /// Weight of the time-to-goal loss (experimental; 0 = off).
+    /// Weight of the time-to-goal loss (0: off).
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().time_weight)]
     pub time_weight: f64,
     /// Samples per demonstration.

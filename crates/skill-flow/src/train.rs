@@ -83,10 +83,9 @@ pub struct TrainConfig {
     pub initial_speed: f64,
     /// The latent braking radius `r_c` at initialisation (learned).
     pub initial_core: f64,
-    /// Weight of the time-to-goal loss (0: off, the default): each sample's latent radius
-    /// against the cruise speed times its demonstration's remaining time, relative to the
-    /// squared mean of those targets. An experiment (decision 0018), not yet measured on every
-    /// shape.
+    /// Weight of the time-to-goal loss (0: off): each sample's latent radius against the
+    /// cruise speed times its demonstration's remaining time, relative to the squared mean of
+    /// those targets (decision 0018).
     pub time_weight: f64,
     /// Seed of the masks and the initial weights.
     pub seed: u64,
