@@ -21,6 +21,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 mod avoid;
 mod bench;
+mod cost_model;
 mod panda;
 mod sdf;
 mod timing;
