@@ -361,15 +361,7 @@ fn copy_model(from: &Path, to: &Path, key: &str) -> Result<()> {
     if !has(from) || has(to) {
         return Ok(());
     }
-    // The tensors first: the metadata names the key, so a crash in between leaves no model
-    // that claims it.
-    for name in ["model.safetensors", "model.json"] {
-        let bytes = std::fs::read(from.join(name))
-            .with_context(|| format!("reading {}", from.join(name).display()))?;
-        eval::files::write_atomic(&to.join(name), &bytes)
-            .with_context(|| format!("writing {}", to.join(name).display()))?;
-    }
-    Ok(())
+    train_skill::copy_model_files(from, to)
 }
 
 pub(crate) fn write(path: &Path, text: &str) -> Result<()> {

@@ -122,7 +122,7 @@ impl From<ModelArg> for SkillKind {
 
 /// Copies `model.safetensors` then `model.json` from `from` to `to` (tensors first: the
 /// metadata names the cache key, so a crash in between leaves no model that claims it).
-fn copy_model_files(from: &Path, to: &Path) -> Result<()> {
+pub(crate) fn copy_model_files(from: &Path, to: &Path) -> Result<()> {
     for name in ["model.safetensors", "model.json"] {
         let bytes = std::fs::read(from.join(name))
             .map_err(|e| anyhow::anyhow!("reading {}: {e}", from.join(name).display()))?;
@@ -173,6 +173,7 @@ impl<const D: usize, F: VectorField<D>> VectorField<2> for Plane<'_, D, F> {
 
 fn run_one<const D: usize>(
     data: &SkillData,
+    shapes: &[eval::lasa::Shape],
     args: &TrainSkillArgs,
     cache: &Path,
 ) -> Result<ModelReport>
@@ -191,37 +192,15 @@ where
             if D != 2 {
                 bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
             }
-            let shape_like = eval::lasa::Shape {
-                name: SHAPES
-                    .iter()
-                    .copied()
-                    .find(|s| *s == data.name)
-                    .unwrap_or("skill"),
-                dt: data.dt,
-                demos: data
-                    .demos
-                    .iter()
-                    .map(|t| eval::lasa::Demonstration {
-                        trajectory: t.clone(),
-                        accelerations: fields::Samples::new(t.dim()).expect("dimension ≥ 1"),
-                    })
-                    .collect(),
+            let [shape] = shapes else {
+                bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
             };
-            let train = ncds::TrainConfig {
-                epochs: args.epochs,
-                ..Default::default()
-            };
-            let key = eval::skill::cache_key(&shape_like, &train);
-            let model_dir = cache.join("ncds").join(format!("{}-{key}", data.name));
-            let b = bar(args.epochs as u64, format!("ncds {}", data.name), "epochs");
-            let (w, prov, hit) =
-                eval::skill::train_or_load(&shape_like, &train, &model_dir, &mut |e, l| {
-                    b.set_position(e as u64 + 1);
-                    b.set_message(format!("loss {l:.3e}"));
-                })?;
-            b.finish_and_clear();
+            // The NCDS as avoid and bench-lasa train it (same cache), read back at dimension D.
+            let (_, model_dir, hit) =
+                crate::avoid::trained_skill(shape, ModelArg::Ncds, args.epochs, cache)?;
+            let (w, meta) = eval::model_file::load(&model_dir)?;
             copy_model_files(&model_dir, &dir)?;
-            (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), prov, hit)
+            (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), meta.provenance, hit)
         }
     };
     let (report, rollouts) =
@@ -320,10 +299,10 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
             SkillData::side_by_side(&shapes)?
         };
         let report = match data.dim() {
-            2 => run_one::<2>(&data, &args, &cache)?,
-            4 => run_one::<4>(&data, &args, &cache)?,
-            6 => run_one::<6>(&data, &args, &cache)?,
-            8 => run_one::<8>(&data, &args, &cache)?,
+            2 => run_one::<2>(&data, &shapes, &args, &cache)?,
+            4 => run_one::<4>(&data, &shapes, &args, &cache)?,
+            6 => run_one::<6>(&data, &shapes, &args, &cache)?,
+            8 => run_one::<8>(&data, &shapes, &args, &cache)?,
             d => bail!(
                 "{} shapes side by side give dimension {d}: use 1 to 4",
                 names.len()
