@@ -748,3 +748,53 @@ pub fn reports_markdown(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(name: &str, n: usize, offset: f64) -> Trajectory {
+        let times = (0..n).map(|i| i as f64).collect();
+        let states = (0..n).flat_map(|i| [i as f64 + offset, 0.0]).collect();
+        Trajectory::new(times, Samples::from_flat(2, states).unwrap()).unwrap_or_else(|e| {
+            panic!("{name}: {e}");
+        })
+    }
+
+    #[test]
+    fn comparison_reads_either_summary_and_refuses_anything_else() {
+        let ncds = r#"[{"shape":"Sine","cache_hit":true,"train_seconds":1.0,"epochs":10,
+            "final_loss":0.1,"final_components":[0.1,0.0,0.0],"loss_every_10_epochs":[0.1],
+            "extent":{"lo":[0.0,0.0],"hi":[1.0,1.0],"size":1.0},"reproductions":[],
+            "mean_dtw_rel":0.126,"max_end_rel":0.0,"demo_spread":0.02,
+            "reproduces_within_spread":false,
+            "audit":{"grid_per_axis":2,"grid_max":0.0,"grid_mean":0.0,
+                     "grid_fraction_non_negative":0.0,"rollout_max":0.0,
+                     "rollout_fraction_non_negative":0.0,"pair_rate_min":0.0,
+                     "pair_rate_mean":0.0,"pair_max_growth":1.0,"claimed_rate":1.0},
+            "velocity_eval_us":1.0}]"#;
+        let (model, m) = comparison_from_json(ncds).unwrap();
+        assert_eq!(model, "ncds");
+        assert_eq!(m.get("Sine"), Some(&0.126));
+        let err = comparison_from_json("{\"not\": \"a summary\"}").unwrap_err();
+        assert!(format!("{err:#}").contains("summary.json"), "{err:#}");
+    }
+
+    #[test]
+    fn side_by_side_concatenates_coordinates_and_refuses_unequal_lengths() {
+        let shape = |name: &'static str, n: usize, offset: f64| Shape {
+            name,
+            dt: 1.0,
+            demos: vec![crate::lasa::Demonstration {
+                trajectory: line(name, n, offset),
+                accelerations: Samples::new(2).unwrap(),
+            }],
+        };
+        let joined = SkillData::side_by_side(&[shape("A", 3, 0.0), shape("B", 3, 10.0)]).unwrap();
+        assert_eq!(joined.name, "A+B");
+        assert_eq!(joined.dim(), 4);
+        assert_eq!(joined.demos[0].states().get(2), &[2.0, 0.0, 12.0, 0.0]);
+        let err = SkillData::side_by_side(&[shape("A", 3, 0.0), shape("B", 4, 0.0)]).unwrap_err();
+        assert!(err.to_string().contains("has 4 samples"), "{err}");
+    }
+}
