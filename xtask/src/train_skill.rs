@@ -41,6 +41,9 @@ pub(crate) struct FlowArgs {
     /// Weight of the time-to-goal loss (0: off).
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().time_weight)]
     pub time_weight: f64,
+    /// Weight of the state-space path loss (0: off).
+    #[arg(long, default_value_t = skill_flow::TrainConfig::default().state_path_weight)]
+    pub state_path_weight: f64,
     /// Samples per demonstration.
     #[arg(long, default_value_t = skill_flow::TrainConfig::default().samples_per_demo)]
     pub samples_per_demo: usize,
@@ -67,6 +70,7 @@ impl FlowArgs {
             path_weight: self.path_weight,
             slow_fraction: self.slow,
             time_weight: self.time_weight,
+            state_path_weight: self.state_path_weight,
             samples_per_demo: self.samples_per_demo,
             seed: self.flow_seed,
             ..Default::default()

@@ -439,3 +439,101 @@ fn the_trainers_velocity_is_the_inference_velocity() {
         }
     }
 }
+
+#[test]
+fn the_trainers_inverse_is_the_closed_form_inverse() {
+    // The state-space path loss maps latent points back with candle; inference with
+    // `CouplingMap::state`. Same function, two implementations.
+    for (seed, dim) in [(3u64, 2usize), (4, 7)] {
+        let norm = Normalisation {
+            goal: vec![0.0; dim],
+            scale: 1.0,
+            time_scale: 1.0,
+        };
+        let arch = Architecture {
+            layers: 5,
+            hidden: 9,
+            head_std: 0.5,
+            ..Architecture::default()
+        };
+        let latent = LatentField {
+            rate: 1.0,
+            speed: 1.5,
+            core: 0.1,
+        };
+        let w = FlowWeights::initial(dim, &arch, latent, norm, seed).unwrap();
+        let latents: Vec<f64> = (0..15 * dim)
+            .map(|i| (i as f64 * 0.53).cos() * 1.2)
+            .collect();
+        let reference = crate::train::reference_states(&w, &latents).unwrap();
+        for (y, r) in latents.chunks(dim).zip(reference.chunks(dim)) {
+            let x = match dim {
+                2 => crate::CouplingMap::<2>::new(&w)
+                    .unwrap()
+                    .state(&Vector::<2>::from_column_slice(y))
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+                _ => crate::CouplingMap::<7>::new(&w)
+                    .unwrap()
+                    .state(&Vector::<7>::from_column_slice(y))
+                    .unwrap()
+                    .as_slice()
+                    .to_vec(),
+            };
+            for (a, b) in x.iter().zip(r) {
+                assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{x:?} vs {r:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_state_path_loss_counts_samples_beyond_the_start_as_off_the_path() {
+    // One demonstration along the x axis, out from x = 1 to x = 3 and back to the goal at 0.
+    // With φ the identity every sample lies on its start's ray, so the angular path loss is
+    // 0; the reproduction from the start runs only over [0, 1], so the state-space loss is
+    // the mean squared distance of the samples beyond x = 1 from the start.
+    let n = 61;
+    let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.1).collect();
+    let states: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            let s = i as f64 / (n - 1) as f64;
+            let x = if s < 0.25 {
+                1.0 + 8.0 * s
+            } else {
+                3.0 * (1.0 - s) / 0.75
+            };
+            [x, 0.0]
+        })
+        .collect();
+    let demo = Trajectory::new(times, fields::Samples::from_flat(2, states).unwrap()).unwrap();
+    let config = TrainConfig {
+        arch: Architecture {
+            layers: 2,
+            hidden: 4,
+            ..Architecture::default()
+        },
+        steps: 1,
+        samples_per_demo: 31,
+        state_path_weight: 1.0,
+        double_precision: true,
+        ..TrainConfig::default()
+    };
+    let set = crate::TrainingSet::new(std::slice::from_ref(&demo), 31, 0.2).unwrap();
+    let start = set.states[0];
+    let expected = set
+        .states
+        .chunks(2)
+        .map(|x| (x[0] - x[0].clamp(0.0, start)).powi(2) + x[1] * x[1])
+        .sum::<f64>()
+        / set.len() as f64;
+    assert!(
+        expected > 0.05,
+        "the test needs samples beyond the start: {expected}"
+    );
+    let (_, report) = crate::train(&[demo], &config, &mut |_, _| {}).unwrap();
+    let [_, angular, state] = report.final_components;
+    assert!(angular.abs() < 1e-12, "angular path loss {angular}");
+    assert!((state - expected).abs() < 1e-12, "{state} vs {expected}");
+}

@@ -18,8 +18,9 @@ use crate::model::{CouplingLayer, FlowWeights, LatentField, MAX_HIDDEN, Normalis
 /// Changes whenever the trainer's arithmetic changes (its settings are in [`TrainConfig`]):
 /// caches of trained models include it in their key. 2: the path loss relative to each
 /// sample's own latent radius; the slow start out of the velocity loss. 3: the final braking
-/// out of it too. 4: the braking latent field (cruise speed and braking radius learned).
-pub const TRAINER_REVISION: u32 = 4;
+/// out of it too. 4: the braking latent field (cruise speed and braking radius learned). 5: the
+/// state-space path loss.
+pub const TRAINER_REVISION: u32 = 5;
 
 /// The path loss divides by `‖y‖² + PATH_SOFTENING ‖y₀‖²`.
 const PATH_SOFTENING: f64 = 1e-2;
@@ -87,6 +88,11 @@ pub struct TrainConfig {
     /// cruise speed times its demonstration's remaining time, relative to the squared mean of
     /// those targets (decision 0018).
     pub time_weight: f64,
+    /// Weight of the state-space path loss (0: off): each sample against the point of its
+    /// demonstration's reproduced path that the latent ray maps back to, `Φ⁻¹` of the sample's
+    /// latent state projected onto the ray of its start, in squared normalised units
+    /// (decision 0018).
+    pub state_path_weight: f64,
     /// Seed of the masks and the initial weights.
     pub seed: u64,
     /// Train in f64 instead of f32.
@@ -109,6 +115,7 @@ impl Default for TrainConfig {
             initial_speed: 1.5,
             initial_core: 0.1,
             time_weight: 0.0,
+            state_path_weight: 0.0,
             seed: 0,
             double_precision: false,
         }
@@ -120,8 +127,8 @@ impl Default for TrainConfig {
 pub struct TrainReport {
     /// Total loss at every step.
     pub loss_history: Vec<f64>,
-    /// Last step's velocity and path losses.
-    pub final_components: [f64; 2],
+    /// Last step's velocity, path and state-space path losses (0 where off).
+    pub final_components: [f64; 3],
     /// Training samples.
     pub samples: usize,
 }
@@ -402,7 +409,7 @@ impl Model {
 
     /// The normalised velocity `J_Φ⁻¹ g(Φ(x) − Φ(0))` of a batch `x` `(N, D)`, as training
     /// computes it.
-    fn velocity(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+    fn velocity(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
         let (_, dim) = x.dims2()?;
         let cols: Vec<Tensor> = (0..dim)
             .map(|c| x.narrow(1, c, 1))
@@ -412,7 +419,8 @@ impl Model {
             .collect::<candle_core::Result<_>>()?;
         let (z, saved) = self.forward(cols, true)?;
         let (origin, _) = self.forward(zero, false)?;
-        let y = Tensor::cat(&z, 1)?.broadcast_sub(&Tensor::cat(&origin, 1)?)?;
+        let origin = Tensor::cat(&origin, 1)?;
+        let y = Tensor::cat(&z, 1)?.broadcast_sub(&origin)?;
         // g = −(v₀ / (‖y‖ + r_c) + λ) y.
         let mut k = self
             .log_rate
@@ -429,7 +437,47 @@ impl Model {
         let g_cols: Vec<Tensor> = (0..dim)
             .map(|c| g.narrow(1, c, 1))
             .collect::<candle_core::Result<_>>()?;
-        Ok((Tensor::cat(&self.inverse_tangent(g_cols, &saved)?, 1)?, y))
+        Ok((
+            Tensor::cat(&self.inverse_tangent(g_cols, &saved)?, 1)?,
+            y,
+            origin,
+        ))
+    }
+
+    /// `Φ⁻¹` of a batch `(N, D)`: each layer's closed-form inverse, last layer first.
+    fn inverse(&self, z: &Tensor) -> candle_core::Result<Tensor> {
+        let dim = z.dim(1)?;
+        let mut z: Vec<Tensor> = (0..dim)
+            .map(|c| z.narrow(1, c, 1))
+            .collect::<candle_core::Result<_>>()?;
+        for l in self.layers.iter().rev() {
+            let za = cat_cols(&z, &l.fixed)?;
+            let zb = cat_cols(&z, &l.moved)?;
+            let [_, _, e, t] = self.conditioner(l, &za)?;
+            let back = ((zb - t)? / e)?;
+            for (j, &b) in l.moved.iter().enumerate() {
+                z[b] = back.narrow(1, j, 1)?;
+            }
+        }
+        Tensor::cat(&z, 1)
+    }
+
+    /// A layer's conditioner at its fixed coordinates `za`: the hidden units `h`, the
+    /// squashed log-scales `th`, the scales `e = exp(s_max th)` and the shifts `t`.
+    fn conditioner(&self, l: &LayerVars, za: &Tensor) -> candle_core::Result<[Tensor; 4]> {
+        let h = za
+            .matmul(&l.w1.as_tensor().t()?)?
+            .broadcast_add(l.b1.as_tensor())?
+            .tanh()?;
+        let th = h
+            .matmul(&l.ws.as_tensor().t()?)?
+            .broadcast_add(l.bs.as_tensor())?
+            .tanh()?;
+        let e = (&th * self.s_max)?.exp()?;
+        let t = h
+            .matmul(&l.wt.as_tensor().t()?)?
+            .broadcast_add(l.bt.as_tensor())?;
+        Ok([h, th, e, t])
     }
 
     /// `Φ` of a batch given as columns `(N, 1)`, with what the tangent pass needs.
@@ -442,18 +490,7 @@ impl Model {
         for l in &self.layers {
             let za = cat_cols(&z, &l.fixed)?;
             let zb = cat_cols(&z, &l.moved)?;
-            let h = za
-                .matmul(&l.w1.as_tensor().t()?)?
-                .broadcast_add(l.b1.as_tensor())?
-                .tanh()?;
-            let th = h
-                .matmul(&l.ws.as_tensor().t()?)?
-                .broadcast_add(l.bs.as_tensor())?
-                .tanh()?;
-            let e = (&th * self.s_max)?.exp()?;
-            let t = h
-                .matmul(&l.wt.as_tensor().t()?)?
-                .broadcast_add(l.bt.as_tensor())?;
+            let [h, th, e, t] = self.conditioner(l, &za)?;
             let out = ((&zb * &e)? + t)?;
             for (j, &b) in l.moved.iter().enumerate() {
                 z[b] = out.narrow(1, j, 1)?;
@@ -511,13 +548,14 @@ pub fn train(
         && config.huber_delta > 0.0
         && config.path_weight >= 0.0
         && config.time_weight >= 0.0
+        && config.state_path_weight >= 0.0
         && config.initial_rate > 0.0
         && config.initial_speed >= 0.0
         && config.initial_core > 0.0
         && config.arch.s_max > 0.0)
     {
         return bad(
-            "learning rates, huber_delta, initial_rate and s_max must be positive; path_weight non-negative"
+            "learning rates, huber_delta, initial_rate and s_max must be positive; the loss weights non-negative"
                 .into(),
         );
     }
@@ -578,7 +616,7 @@ pub fn train(
         },
     )?;
     let mut history = Vec::with_capacity(config.steps);
-    let mut components = [f64::NAN; 2];
+    let mut components = [0.0; 3];
     for step in 0..config.steps {
         let progress_frac = step as f64 / (config.steps.max(2) - 1) as f64;
         let lr = config.final_learning_rate
@@ -586,9 +624,10 @@ pub fn train(
                 * (config.learning_rate - config.final_learning_rate)
                 * (1.0 + (std::f64::consts::PI * progress_frac).cos());
         opt.set_learning_rate(lr);
-        let (f, y) = model.velocity(&x)?;
+        let (f, y, origin) = model.velocity(&x)?;
         let vel_loss = huber(&(f - &v)?, config.huber_delta, &mask, count)?;
-        let total = if config.path_weight > 0.0 {
+        let mut total = vel_loss.clone();
+        if config.path_weight > 0.0 || config.state_path_weight > 0.0 {
             // Each sample's latent state against the ray from the origin through its
             // demonstration's start: the squared distance to the ray (the part across it,
             // and the part behind the origin) relative to the sample's own squared radius
@@ -603,16 +642,27 @@ pub fn train(
                 r0.index_select(&demo_idx, 0)?,
             );
             let along = (&y * &u)?.sum_keepdim(1)?;
-            let across = (&y - u.broadcast_mul(&along)?)?.sqr()?.sum_keepdim(1)?;
-            let behind = along.neg()?.relu()?.sqr()?;
-            let radius = (y.sqr()?.sum_keepdim(1)? + (r0 * PATH_SOFTENING)?)?;
-            let path_loss = ((across + behind)? / radius)?.mean_all()?;
-            components[1] = path_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
-            (&vel_loss + (path_loss * config.path_weight)?)?
-        } else {
-            components[1] = 0.0;
-            vel_loss.clone()
-        };
+            if config.path_weight > 0.0 {
+                let across = (&y - u.broadcast_mul(&along)?)?.sqr()?.sum_keepdim(1)?;
+                let behind = along.neg()?.relu()?.sqr()?;
+                let radius = (y.sqr()?.sum_keepdim(1)? + (&r0 * PATH_SOFTENING)?)?;
+                let path_loss = ((across + behind)? / radius)?.mean_all()?;
+                components[1] = path_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+                total = (total + (path_loss * config.path_weight)?)?;
+            }
+            if config.state_path_weight > 0.0 {
+                // The reproduction from a demonstration's start runs along Φ⁻¹ of the
+                // segment from its latent start to the goal: the sample against the point
+                // of that segment its latent state projects to (clamped to the segment, so
+                // that a sample mapped beyond the start counts as off the path).
+                let on_segment = along.relu()?.minimum(&r0.sqrt()?)?;
+                let on_ray = u.broadcast_mul(&on_segment)?.broadcast_add(&origin)?;
+                let back = model.inverse(&on_ray)?;
+                let state_loss = (&x - back)?.sqr()?.sum_keepdim(1)?.mean_all()?;
+                components[2] = state_loss.to_dtype(DType::F64)?.to_scalar::<f64>()?;
+                total = (total + (state_loss * config.state_path_weight)?)?;
+            }
+        }
         let total = match (&model.log_speed, config.time_weight > 0.0) {
             (Some(log_speed), true) => {
                 let target = remaining.broadcast_mul(&log_speed.as_tensor().exp()?)?;
@@ -672,4 +722,25 @@ pub fn reference_velocities(
     let model = Model::new(weights, DType::F64, &dev)?;
     let x = Tensor::from_slice(states, (states.len() / weights.dim, weights.dim), &dev)?;
     Ok(model.velocity(&x)?.0.flatten_all()?.to_vec1()?)
+}
+
+/// `Φ⁻¹(y + Φ(0))` of latent states `y` (flat, `dim` per state) as the trainer's state-space
+/// path loss computes it (candle, f64), for tests against [`crate::CouplingMap::state`].
+#[cfg(test)]
+pub(crate) fn reference_states(
+    weights: &FlowWeights,
+    latents: &[f64],
+) -> Result<Vec<f64>, FlowSkillError> {
+    let dev = Device::Cpu;
+    let model = Model::new(weights, DType::F64, &dev)?;
+    let dim = weights.dim;
+    let zero: Vec<Tensor> = (0..dim)
+        .map(|_| Tensor::zeros((1, 1), DType::F64, &dev))
+        .collect::<candle_core::Result<_>>()?;
+    let origin = Tensor::cat(&model.forward(zero, false)?.0, 1)?;
+    let y = Tensor::from_slice(latents, (latents.len() / dim, dim), &dev)?;
+    Ok(model
+        .inverse(&y.broadcast_add(&origin)?)?
+        .flatten_all()?
+        .to_vec1()?)
 }
