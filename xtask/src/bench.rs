@@ -8,6 +8,7 @@ use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
 use eval::bench::{self, Job, Shard, TABLE_II, Variant};
 use eval::lasa::LasaDataset;
 use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
+use eval::skill_model::SkillKind;
 
 /// Options of `bench-lasa`.
 #[derive(clap::Args)]
@@ -53,10 +54,10 @@ pub struct BenchArgs {
     /// Skill training epochs (NCDS).
     #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
-    /// The skill model every method bends: `ncds` (the paper's; the committed studies) or
-    /// `flow` (contractive by construction in its own metric; decision 0018). Recorded in
-    /// OUT/skill.txt; a run into a directory of the other skill's runs is refused.
-    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Ncds)]
+    /// The skill model every method bends: `flow` (contractive by construction in its own
+    /// metric and following its demonstrations; decision 0018) or `ncds` (the paper's).
+    /// Recorded in OUT/skill.txt; a run into a directory of the other skill's runs is refused.
+    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Flow)]
     pub skill: crate::train_skill::ModelArg,
     /// Model cache.
     #[arg(long, default_value = "data/cache")]
@@ -231,7 +232,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             .context("setting up the thread pool")?;
     }
     if !a.merge {
-        let skill_name = eval::skill_model::SkillKind::from(a.skill).name();
+        let skill_name = SkillKind::from(a.skill).name();
         let marker = a.out.join("skill.txt");
         match std::fs::read_to_string(&marker) {
             Ok(held) if held.trim() != skill_name => bail!(
@@ -340,32 +341,94 @@ fn skipped(dir: &std::path::Path) -> Result<BTreeMap<String, String>> {
     Ok(out)
 }
 
-/// Where the committed benchmark results and their rendering live.
-pub const COMMITTED_RESULTS: &str = "docs/benchmarks/lasa-results.json";
-/// See [`COMMITTED_RESULTS`].
-pub const COMMITTED_TABLES: &str = "docs/benchmarks/lasa.md";
-/// The committed groups of the many-shape run (every rollout of 30 shapes would be ≈ 40 MB).
-pub const COMMITTED_GROUPS: &str = "docs/benchmarks/lasa-all-groups.json";
-/// See [`COMMITTED_GROUPS`].
-pub const COMMITTED_ALL_TABLES: &str = "docs/benchmarks/lasa-all.md";
+/// Where one skill's committed LASA study lives: the results of the Sine grid and the groups
+/// of the many-shape run (every rollout of 30 shapes would be ≈ 40 MB), and their renderings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Committed {
+    /// The skill every method bent.
+    pub skill: SkillKind,
+    /// The Sine grid's results (`cargo xtask tables --from DIR`).
+    pub results: &'static str,
+    /// Their rendering.
+    pub tables: &'static str,
+    /// The many-shape run's groups (`cargo xtask tables --from-all DIR`).
+    pub groups: &'static str,
+    /// Their rendering.
+    pub all_tables: &'static str,
+}
 
-/// `docs/benchmarks/lasa.md` as rendered from a set of results.
-pub fn render_doc(results: &[bench::JobResult]) -> String {
+/// The committed study of `skill`: the NCDS's under the original names, the flow skill's
+/// beside them.
+pub fn committed(skill: SkillKind) -> Committed {
+    match skill {
+        SkillKind::Ncds => Committed {
+            skill,
+            results: "docs/benchmarks/lasa-results.json",
+            tables: "docs/benchmarks/lasa.md",
+            groups: "docs/benchmarks/lasa-all-groups.json",
+            all_tables: "docs/benchmarks/lasa-all.md",
+        },
+        SkillKind::Flow => Committed {
+            skill,
+            results: "docs/benchmarks/lasa-flow-results.json",
+            tables: "docs/benchmarks/lasa-flow.md",
+            groups: "docs/benchmarks/lasa-flow-all-groups.json",
+            all_tables: "docs/benchmarks/lasa-flow-all.md",
+        },
+    }
+}
+
+/// The sentence each rendering opens with: which skill every method bends.
+fn skill_sentence(skill: SkillKind) -> &'static str {
+    match skill {
+        SkillKind::Flow => {
+            "The skill every method bends: the flow skill of `crates/skill-flow` \
+             (contractive by construction in its own metric, decision 0018; its reproductions: \
+             `docs/benchmarks/skill-flow-lasa.md`), `bench-lasa --skill flow`, the default."
+        }
+        SkillKind::Ncds => {
+            "The skill every method bends: the paper's NCDS (`crates/ncds`; its \
+             reproductions: `docs/benchmarks/ncds-lasa.md`), `bench-lasa --skill ncds`."
+        }
+    }
+}
+
+/// The skill of a bench-lasa output directory, from its `skill.txt` (directories written
+/// before the flow skill existed have none: theirs is the NCDS).
+fn skill_of(dir: &std::path::Path) -> Result<SkillKind> {
+    let path = dir.join("skill.txt");
+    match std::fs::read_to_string(&path) {
+        Ok(text) => match text.trim() {
+            "flow" => Ok(SkillKind::Flow),
+            "ncds" => Ok(SkillKind::Ncds),
+            other => bail!("{}: unknown skill {other:?} (flow, ncds)", path.display()),
+        },
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(SkillKind::Ncds),
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+    }
+}
+
+/// The Sine study's tables as rendered from a set of results.
+pub fn render_doc(at: &Committed, results: &[bench::JobResult]) -> String {
     format!(
-        "# Benchmarks: the LASA study\n\n\
-         Rendered by `cargo xtask tables` from `{COMMITTED_RESULTS}` (written by `cargo xtask \
+        "# Benchmarks: the LASA study ({} skill)\n\n\
+         Rendered by `cargo xtask tables` from `{}` (written by `cargo xtask \
          bench-lasa --out DIR` and copied with `cargo xtask tables --from DIR`); do not edit by \
-         hand. Placements, jobs, the speed limit and the units: \
+         hand. {} Placements, jobs, the speed limit and the units: \
          `docs/decisions/0012-lasa-benchmark.md`; what agrees with the paper and what does \
          not: `docs/benchmarks/lasa-findings.md`; the paper's Tables III and IV (time per step \
          and per flow solver): `docs/benchmarks/timing.md` (`cargo xtask bench-timing`); the \
-         same study over every LASA shape: `{COMMITTED_ALL_TABLES}`.\n\n{}",
+         same study over every LASA shape: `{}`.\n\n{}",
+        at.skill.name(),
+        at.results,
+        skill_sentence(at.skill),
+        at.all_tables,
         bench::tables_markdown(results)
     )
 }
 
-/// `docs/benchmarks/lasa-all.md` as rendered from the groups of a many-shape run.
-pub fn render_all_doc(set: &GroupSet) -> String {
+/// The many-shape tables as rendered from the groups of a many-shape run.
+pub fn render_all_doc(at: &Committed, set: &GroupSet) -> String {
     let groups = &set.groups;
     let skipped = if set.skipped.is_empty() {
         String::new()
@@ -385,15 +448,19 @@ pub fn render_all_doc(set: &GroupSet) -> String {
         .max()
         .unwrap_or(0);
     format!(
-        "# Benchmarks: the LASA study over every shape\n\n\
-         Rendered by `cargo xtask tables` from `{COMMITTED_GROUPS}` (the sums of each group of \
+        "# Benchmarks: the LASA study over every shape ({} skill)\n\n\
+         Rendered by `cargo xtask tables` from `{}` (the sums of each group of \
          rollouts: shape × obstacle × method × field × solver × gain, written by `cargo xtask \
          bench-lasa --shapes all --out DIR` as `DIR/groups.json` and copied with `cargo xtask \
-         tables --from-all DIR`); do not edit by hand. Up to {placements} placements per \
+         tables --from-all DIR`); do not edit by hand. {} Up to {placements} placements per \
          obstacle and shape; the choices are those of the Sine study \
-         (`{COMMITTED_TABLES}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
+         (`{}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
          `docs/benchmarks/lasa-findings.md`. The paper's values (in parentheses) are its Sine \
          figures, for scale only.\n\n{skipped}{}",
+        at.skill.name(),
+        at.groups,
+        skill_sentence(at.skill),
+        at.tables,
         bench::tables_from_groups(groups)
     )
 }
@@ -424,49 +491,61 @@ fn write_or_check(path: &std::path::Path, doc: &str, check: bool, what: usize) -
     Ok(())
 }
 
-/// `cargo xtask tables [--from DIR] [--from-all DIR] [--check]`.
+/// `cargo xtask tables [--from DIR] [--from-all DIR] [--check]`: `--from` and `--from-all`
+/// replace the committed results of the skill the directory's runs bent (its `skill.txt`);
+/// then every skill's committed study that exists is rendered (or checked).
 pub fn tables(
     root: &std::path::Path,
     from: Option<PathBuf>,
     from_all: Option<PathBuf>,
     check: bool,
 ) -> Result<()> {
-    let results_path = root.join(COMMITTED_RESULTS);
-    let groups_path = root.join(COMMITTED_GROUPS);
-    if let Some(dir) = from {
-        let results = bench::collect_results(&dir)?;
+    let collect = |dir: &std::path::Path| -> Result<(Committed, Vec<bench::JobResult>)> {
+        let results = bench::collect_results(dir)?;
         if results.is_empty() {
             bail!("no results under {}", dir.join("runs").display());
         }
-        crate::write(&results_path, &serde_json::to_string(&results)?)?;
+        Ok((committed(skill_of(dir)?), results))
+    };
+    if let Some(dir) = from {
+        let (at, results) = collect(&dir)?;
+        crate::write(&root.join(at.results), &serde_json::to_string(&results)?)?;
     }
     if let Some(dir) = from_all {
-        let results = bench::collect_results(&dir)?;
-        if results.is_empty() {
-            bail!("no results under {}", dir.join("runs").display());
-        }
+        let (at, results) = collect(&dir)?;
         let set = GroupSet {
             groups: bench::group_results(&results),
             skipped: skipped(&dir)?,
         };
-        crate::write(&groups_path, &serde_json::to_string_pretty(&set)?)?;
+        crate::write(&root.join(at.groups), &serde_json::to_string_pretty(&set)?)?;
     }
-    let results: Vec<bench::JobResult> = read_json(&results_path)?;
-    write_or_check(
-        &root.join(COMMITTED_TABLES),
-        &render_doc(&results),
-        check,
-        results.len(),
-    )?;
-    if groups_path.exists() {
-        let set: GroupSet = read_json(&groups_path)?;
-        let count = set.groups.iter().map(|g| g.sums.count).sum();
-        write_or_check(
-            &root.join(COMMITTED_ALL_TABLES),
-            &render_all_doc(&set),
-            check,
-            count,
-        )?;
+    let mut rendered = 0;
+    for at in [SkillKind::Flow, SkillKind::Ncds].map(committed) {
+        let results_path = root.join(at.results);
+        if results_path.exists() {
+            let results: Vec<bench::JobResult> = read_json(&results_path)?;
+            let doc = render_doc(&at, &results);
+            write_or_check(&root.join(at.tables), &doc, check, results.len())?;
+            rendered += 1;
+        }
+        let groups_path = root.join(at.groups);
+        if groups_path.exists() {
+            let set: GroupSet = read_json(&groups_path)?;
+            let count = set.groups.iter().map(|g| g.sums.count).sum();
+            write_or_check(
+                &root.join(at.all_tables),
+                &render_all_doc(&at, &set),
+                check,
+                count,
+            )?;
+            rendered += 1;
+        }
+    }
+    if rendered == 0 {
+        bail!(
+            "no committed results under {}: run `cargo xtask bench-lasa` and `cargo xtask tables --from results/bench-lasa`",
+            root.join("docs/benchmarks").display()
+        );
     }
     Ok(())
 }
@@ -474,6 +553,29 @@ pub fn tables(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A results directory names its skill in skill.txt; none means the NCDS (directories
+    /// from before the flow skill); anything else is an error naming the file. The two
+    /// skills' committed studies never share a file.
+    #[test]
+    fn a_results_directory_names_its_skill_and_each_skill_has_its_own_files() {
+        let dir = std::env::temp_dir().join(format!("sdt-skill-of-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(skill_of(&dir).unwrap(), SkillKind::Ncds);
+        std::fs::write(dir.join("skill.txt"), "flow\n").unwrap();
+        assert_eq!(skill_of(&dir).unwrap(), SkillKind::Flow);
+        std::fs::write(dir.join("skill.txt"), "ncds").unwrap();
+        assert_eq!(skill_of(&dir).unwrap(), SkillKind::Ncds);
+        std::fs::write(dir.join("skill.txt"), "gmm\n").unwrap();
+        let e = skill_of(&dir).unwrap_err().to_string();
+        assert!(e.contains("skill.txt") && e.contains("gmm"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        let (f, n) = (committed(SkillKind::Flow), committed(SkillKind::Ncds));
+        let files = |c: Committed| [c.results, c.tables, c.groups, c.all_tables];
+        for a in files(f) {
+            assert!(!files(n).contains(&a), "{a} is shared");
+        }
+    }
 
     /// With another solver than Convex, the six flow rows (each with and without the swept
     /// factor) run on the exact field with it, and nothing else does.

@@ -159,9 +159,9 @@ enum Cmd {
         #[command(flatten)]
         args: timing::TimingArgs,
     },
-    /// Render docs/benchmarks/lasa.md from the committed results (docs/benchmarks/lasa-results.json)
-    /// and docs/benchmarks/lasa-all.md from the committed groups of the many-shape run
-    /// (docs/benchmarks/lasa-all-groups.json).
+    /// Render each skill's committed LASA study: docs/benchmarks/lasa-flow.md and
+    /// lasa-flow-all.md (the flow skill) and lasa.md and lasa-all.md (the NCDS) from the
+    /// committed results and many-shape groups beside them.
     Tables {
         /// First replace the committed results with those of a bench-lasa output directory.
         #[arg(long, value_name = "DIR")]
@@ -226,9 +226,9 @@ enum Cmd {
         /// Skill training epochs (NCDS).
         #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
         epochs: usize,
-        /// The skill model: `ncds` (the paper's) or `flow` (contractive by construction in
-        /// its own metric; decision 0018).
-        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Ncds)]
+        /// The skill model: `flow` (contractive by construction in its own metric and
+        /// following its demonstrations; decision 0018) or `ncds` (the paper's).
+        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Flow)]
         skill: train_skill::ModelArg,
         /// Cache of trained skills and fitted fields.
         #[arg(long, default_value = "data/cache")]

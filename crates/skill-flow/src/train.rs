@@ -88,7 +88,7 @@ pub struct TrainConfig {
     /// cruise speed times its demonstration's remaining time, relative to the squared mean of
     /// those targets (decision 0018).
     pub time_weight: f64,
-    /// Weight of the state-space path loss (0: off): each sample against the point of its
+    /// Weight of the state-space path loss (0: off; default 10): each sample against the point of its
     /// demonstration's reproduced path that the latent ray maps back to, `Φ⁻¹` of the sample's
     /// latent state projected onto the ray of its start, in squared normalised units
     /// (decision 0018).
@@ -115,7 +115,7 @@ impl Default for TrainConfig {
             initial_speed: 1.5,
             initial_core: 0.1,
             time_weight: 0.0,
-            state_path_weight: 0.0,
+            state_path_weight: 10.0,
             seed: 0,
             double_precision: false,
         }
