@@ -1,4 +1,5 @@
-//! `cargo xtask avoid` end to end on Sine with a barely trained skill: the three outputs exist
+//! `cargo xtask avoid` end to end on Sine with a barely trained skill (an NCDS of 2 epochs: the
+//! default flow skill would train for a minute): the three outputs exist
 //! and agree with each other, the second run reuses the cached skill, and bad options fail with
 //! a message naming them.
 
@@ -30,6 +31,8 @@ fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
         "rk4",
         "--flow-steps",
         "4",
+        "--skill",
+        "ncds",
         "--epochs",
         "2",
         "--cache",
@@ -91,7 +94,15 @@ fn bad_options_are_named_in_the_error() {
         (vec!["--support", "0.05,2"], "support"),
         (vec!["--method", "dt-hm", "--sdf", "bp"], "dt-hm"),
     ] {
-        let mut args = vec!["avoid", "--epochs", "1", "--out", out.to_str().unwrap()];
+        let mut args = vec![
+            "avoid",
+            "--skill",
+            "ncds",
+            "--epochs",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
         args.extend(bad);
         args.extend(["--cache", tmp.path().to_str().unwrap()]);
         let o = xtask(&args);
