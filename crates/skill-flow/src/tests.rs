@@ -392,44 +392,47 @@ fn training_rejects_bad_data_and_settings() {
     ));
 }
 
-#[test]
-fn the_trainers_velocity_is_the_inference_velocity() {
-    // Training computes J_Φ⁻¹ g by a tangent pass through the inverse layers; inference by an
-    // LU solve with the forward Jacobian. Same function, two computations.
+/// Small random weights of dimension `dim` around the origin (goal 0, scale 1).
+fn small_weights(dim: usize, seed: u64) -> FlowWeights {
+    let norm = Normalisation {
+        goal: vec![0.0; dim],
+        scale: 1.0,
+        time_scale: 1.0,
+    };
+    let arch = Architecture {
+        layers: 5,
+        hidden: 9,
+        head_std: 0.5,
+        ..Architecture::default()
+    };
+    let latent = LatentField {
+        rate: 1.7,
+        speed: 0.8,
+        core: 0.3,
+    };
+    FlowWeights::initial(dim, &arch, latent, norm, seed).unwrap()
+}
+
+/// Checks, in 2-D and 7-D, that the trainer's batch computation `trainer` (candle) of a map
+/// of points (flat, `dim` per point) agrees with the inference path `inference2` /
+/// `inference7` point by point.
+fn trainer_agrees_with_inference(
+    trainer: impl Fn(&FlowWeights, &[f64]) -> Vec<f64>,
+    inference2: impl Fn(&FlowWeights, &Vector<2>) -> Vector<2>,
+    inference7: impl Fn(&FlowWeights, &Vector<7>) -> Vector<7>,
+) {
     for (seed, dim) in [(1u64, 2usize), (2, 7)] {
-        let norm = Normalisation {
-            goal: vec![0.0; dim],
-            scale: 1.0,
-            time_scale: 1.0,
-        };
-        let arch = Architecture {
-            layers: 5,
-            hidden: 9,
-            head_std: 0.5,
-            ..Architecture::default()
-        };
-        let latent = LatentField {
-            rate: 1.7,
-            speed: 0.8,
-            core: 0.3,
-        };
-        let w = FlowWeights::initial(dim, &arch, latent, norm, seed).unwrap();
-        let states: Vec<f64> = (0..20 * dim)
+        let w = small_weights(dim, seed);
+        let points: Vec<f64> = (0..20 * dim)
             .map(|i| (i as f64 * 0.37).sin() * 1.5)
             .collect();
-        let reference = crate::reference_velocities(&w, &states).unwrap();
-        for (x, r) in states.chunks(dim).zip(reference.chunks(dim)) {
+        let reference = trainer(&w, &points);
+        for (x, r) in points.chunks(dim).zip(reference.chunks(dim)) {
             let v = match dim {
-                2 => FlowSkill::<2>::new(&w)
-                    .unwrap()
-                    .velocity(&Vector::<2>::from_column_slice(x))
-                    .unwrap()
+                2 => inference2(&w, &Vector::<2>::from_column_slice(x))
                     .as_slice()
                     .to_vec(),
-                _ => FlowSkill::<7>::new(&w)
-                    .unwrap()
-                    .velocity(&Vector::<7>::from_column_slice(x))
-                    .unwrap()
+                _ => inference7(&w, &Vector::<7>::from_column_slice(x))
                     .as_slice()
                     .to_vec(),
             };
@@ -441,51 +444,25 @@ fn the_trainers_velocity_is_the_inference_velocity() {
 }
 
 #[test]
+fn the_trainers_velocity_is_the_inference_velocity() {
+    // Training computes J_Φ⁻¹ g by a tangent pass through the inverse layers; inference by an
+    // LU solve with the forward Jacobian. Same function, two computations.
+    trainer_agrees_with_inference(
+        |w, x| crate::reference_velocities(w, x).unwrap(),
+        |w, x| FlowSkill::<2>::new(w).unwrap().velocity(x).unwrap(),
+        |w, x| FlowSkill::<7>::new(w).unwrap().velocity(x).unwrap(),
+    );
+}
+
+#[test]
 fn the_trainers_inverse_is_the_closed_form_inverse() {
     // The state-space path loss maps latent points back with candle; inference with
     // `CouplingMap::state`. Same function, two implementations.
-    for (seed, dim) in [(3u64, 2usize), (4, 7)] {
-        let norm = Normalisation {
-            goal: vec![0.0; dim],
-            scale: 1.0,
-            time_scale: 1.0,
-        };
-        let arch = Architecture {
-            layers: 5,
-            hidden: 9,
-            head_std: 0.5,
-            ..Architecture::default()
-        };
-        let latent = LatentField {
-            rate: 1.0,
-            speed: 1.5,
-            core: 0.1,
-        };
-        let w = FlowWeights::initial(dim, &arch, latent, norm, seed).unwrap();
-        let latents: Vec<f64> = (0..15 * dim)
-            .map(|i| (i as f64 * 0.53).cos() * 1.2)
-            .collect();
-        let reference = crate::train::reference_states(&w, &latents).unwrap();
-        for (y, r) in latents.chunks(dim).zip(reference.chunks(dim)) {
-            let x = match dim {
-                2 => crate::CouplingMap::<2>::new(&w)
-                    .unwrap()
-                    .state(&Vector::<2>::from_column_slice(y))
-                    .unwrap()
-                    .as_slice()
-                    .to_vec(),
-                _ => crate::CouplingMap::<7>::new(&w)
-                    .unwrap()
-                    .state(&Vector::<7>::from_column_slice(y))
-                    .unwrap()
-                    .as_slice()
-                    .to_vec(),
-            };
-            for (a, b) in x.iter().zip(r) {
-                assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{x:?} vs {r:?}");
-            }
-        }
-    }
+    trainer_agrees_with_inference(
+        |w, y| crate::train::reference_states(w, y).unwrap(),
+        |w, y| crate::CouplingMap::<2>::new(w).unwrap().state(y).unwrap(),
+        |w, y| crate::CouplingMap::<7>::new(w).unwrap().state(y).unwrap(),
+    );
 }
 
 #[test]
