@@ -1,5 +1,5 @@
-//! The committed LASA tables (docs/benchmarks/lasa.md) are a fresh rendering of the committed
-//! results: `cargo xtask tables --check` passes, and the numbers in the file are the means of
+//! The committed LASA tables (docs/benchmarks/lasa*.md, both skills) are a fresh rendering of
+//! the committed results: `cargo xtask tables --check` passes, and the numbers in the file are the means of
 //! the committed results recomputed here from the JSON alone.
 
 use std::path::Path;
@@ -68,8 +68,23 @@ fn a_table_cell_is_the_mean_of_the_committed_results() {
 
 #[test]
 fn a_cell_of_the_many_shape_tables_is_the_mean_of_the_committed_groups() {
-    let text =
-        std::fs::read_to_string(root().join("docs/benchmarks/lasa-all-groups.json")).unwrap();
+    // Both skills' committed many-shape studies (the flow skill's and the NCDS's).
+    for (groups, doc) in [
+        (
+            "docs/benchmarks/lasa-flow-all-groups.json",
+            "docs/benchmarks/lasa-flow-all.md",
+        ),
+        (
+            "docs/benchmarks/lasa-all-groups.json",
+            "docs/benchmarks/lasa-all.md",
+        ),
+    ] {
+        many_shape_cell_is_the_mean_of_its_groups(groups, doc);
+    }
+}
+
+fn many_shape_cell_is_the_mean_of_its_groups(groups: &str, doc: &str) {
+    let text = std::fs::read_to_string(root().join(groups)).unwrap();
     let set: serde_json::Value = serde_json::from_str(&text).unwrap();
     // MM on GP, single obstacles: rollouts, mean VM and the collision-free share, by hand.
     let (mut n, mut errors, mut vm, mut free) = (0u64, 0u64, 0.0, 0u64);
@@ -87,8 +102,8 @@ fn a_cell_of_the_many_shape_tables_is_the_mean_of_the_committed_groups() {
             free += s["collision_free"].as_u64().unwrap();
         }
     }
-    assert!(n > 0);
-    let doc = std::fs::read_to_string(root().join("docs/benchmarks/lasa-all.md")).unwrap();
+    assert!(n > 0, "{groups}");
+    let doc = std::fs::read_to_string(root().join(doc)).unwrap();
     let row = doc.lines().find(|l| l.starts_with("| MM | gp |")).unwrap();
     assert!(row.starts_with(&format!("| MM | gp | {n} |")), "{row}");
     assert!(
