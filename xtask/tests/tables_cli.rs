@@ -24,7 +24,23 @@ fn the_committed_tables_are_up_to_date() {
 
 #[test]
 fn a_table_cell_is_the_mean_of_the_committed_results() {
-    let text = std::fs::read_to_string(root().join("docs/benchmarks/lasa-results.json")).unwrap();
+    // Both skills' committed Sine studies (the flow skill's and the NCDS's).
+    for (results, doc) in [
+        (
+            "docs/benchmarks/lasa-flow-results.json",
+            "docs/benchmarks/lasa-flow.md",
+        ),
+        (
+            "docs/benchmarks/lasa-results.json",
+            "docs/benchmarks/lasa.md",
+        ),
+    ] {
+        sine_cell_is_the_mean_of_its_results(results, doc);
+    }
+}
+
+fn sine_cell_is_the_mean_of_its_results(results: &str, doc: &str) {
+    let text = std::fs::read_to_string(root().join(results)).unwrap();
     let results: serde_json::Value = serde_json::from_str(&text).unwrap();
     // SDDC_inv on GP with the default gain: mean VM and the success rate, by hand.
     let (mut n, mut vm, mut ok) = (0usize, 0.0, 0usize);
@@ -47,7 +63,7 @@ fn a_table_cell_is_the_mean_of_the_committed_results() {
         }
     }
     assert!(n > 0);
-    let doc = std::fs::read_to_string(root().join("docs/benchmarks/lasa.md")).unwrap();
+    let doc = std::fs::read_to_string(root().join(doc)).unwrap();
     let row = doc
         .lines()
         .find(|l| l.starts_with("| SDDC_inv | gp |"))
