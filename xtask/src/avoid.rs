@@ -87,6 +87,9 @@ pub(crate) fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
         .with_prefix(prefix)
 }
 
+/// `--at` must lie within this many extents of the middle of the shape's demonstrations.
+const AT_RANGE: f64 = 10.0;
+
 /// The shape's skill of kind `model` with the default training settings (and `epochs` for
 /// the NCDS), trained once into `cache/ncds` or `cache/skill-flow` (with a progress bar) or
 /// loaded from there: the model, its directory and whether it came from the cache.
@@ -201,7 +204,29 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     // The scenario.
     let ext = eval::skill::extent(&shape);
     let center = match &a.at {
-        Some(v) if v.len() == 2 => [v[0], v[1]],
+        Some(v) if v.len() == 2 => {
+            // The scene: an obstacle farther than this from the demonstrations never meets
+            // the skill, and its coordinates would only lose the scene frame's digits.
+            let mid = [0.5 * (ext.lo[0] + ext.hi[0]), 0.5 * (ext.lo[1] + ext.hi[1])];
+            let off = (v[0] - mid[0]).hypot(v[1] - mid[1]);
+            if off.is_nan() || off > AT_RANGE * ext.size {
+                let num = |x: f64| {
+                    if x.abs() < 1e6 {
+                        format!("{x}")
+                    } else {
+                        format!("{x:e}")
+                    }
+                };
+                bail!(
+                    "--at {},{} is {off:.3e} from the middle of {}'s demonstrations, more than {AT_RANGE} × their extent ({:.3}): place the obstacle in the scene",
+                    num(v[0]),
+                    num(v[1]),
+                    shape.name,
+                    ext.size
+                );
+            }
+            [v[0], v[1]]
+        }
         Some(v) => bail!("--at takes two numbers X,Y (got {})", v.len()),
         // Replaced by the midpoint of the skill's path once the skill is known.
         None => [0.0, 0.0],

@@ -32,7 +32,9 @@ pub fn fit_sdf(
     let obstacles: Vec<ObstacleKind> = if shape.eq_ignore_ascii_case("all") {
         ALL_OBSTACLES.to_vec()
     } else {
-        vec![sdf_fit::obstacle(shape)?]
+        vec![ObstacleKind::parse(shape).ok_or_else(|| {
+            anyhow::anyhow!("unknown obstacle `{shape}` (circle, box, triangle, arc or all)")
+        })?]
     };
     let bp = SdfSpec::Bp(BpSettings {
         n,
@@ -113,12 +115,23 @@ fn spec_is_default(kinds: &[SdfSpec]) -> bool {
     })
 }
 
-fn model_dir(model: &Path) -> PathBuf {
+/// The model directory `--model` names: a directory written by fit-sdf, or the `model.json`
+/// in one; anything else (another file name, a path that does not exist) is an error, never
+/// a silent fallback to the file's directory.
+fn model_dir(model: &Path) -> Result<PathBuf> {
     if model.is_dir() {
-        model.to_path_buf()
-    } else {
-        model.parent().map(Path::to_path_buf).unwrap_or_default()
+        return Ok(model.to_path_buf());
     }
+    if model.file_name().is_some_and(|n| n == "model.json") && model.is_file() {
+        return Ok(model.parent().map(Path::to_path_buf).unwrap_or_default());
+    }
+    if model.exists() {
+        bail!(
+            "--model {}: not a model directory or its model.json (fit-sdf writes DIR/model.json and DIR/model.safetensors)",
+            model.display()
+        );
+    }
+    bail!("--model {}: no such file or directory", model.display())
 }
 
 fn query<const D: usize>(field: &impl DistanceField<D>, flat: &[f64]) -> (Vec<f64>, Vec<f64>) {
@@ -134,7 +147,7 @@ fn query<const D: usize>(field: &impl DistanceField<D>, flat: &[f64]) -> (Vec<f6
 
 /// Runs `sdf-query`.
 pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
-    let dir = model_dir(model);
+    let dir = model_dir(model)?;
     let (field, _) = eval::sdf_file::load(&dir)
         .with_context(|| format!("loading the model in {}", dir.display()))?;
     let text =

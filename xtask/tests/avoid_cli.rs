@@ -90,7 +90,14 @@ fn bad_options_are_named_in_the_error() {
     let out = tmp.path().join("out");
     for (bad, needle) in [
         (vec!["--at", "1"], "--at"),
+        // Far outside the scene (was: "is the goal inside the obstacle?").
+        (vec!["--at", "1e300,0"], "more than 10 × their extent"),
         (vec!["--obstacle", "hexagon"], "hexagon"),
+        // `all` is fit-sdf's; avoid's list of choices does not offer it.
+        (
+            vec!["--obstacle", "all"],
+            "unknown obstacle `all` (circle, box, triangle or arc)",
+        ),
         (vec!["--support", "0.05,2"], "support"),
         (vec!["--method", "dt-hm", "--sdf", "bp"], "dt-hm"),
     ] {

@@ -107,4 +107,26 @@ fn fit_query_and_cache() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("3-D points but the model is 2-D"));
+
+    // A --model that names another file in the directory, or nothing at all, is refused (it
+    // used to load the directory's model.json and answer).
+    std::fs::write(&points, "x0,x1\n0,0\n").unwrap();
+    std::fs::write(dir.join("mlp.json"), "{}").unwrap();
+    for (model, needle) in [
+        (
+            dir.join("mlp.json"),
+            "not a model directory or its model.json",
+        ),
+        (dir.join("absent.json"), "no such file or directory"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(["sdf-query", "--model", model.to_str().unwrap(), "--points"])
+            .arg(&points)
+            .args(["--out", values.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{}", model.display());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{}: {err}", model.display());
+    }
 }

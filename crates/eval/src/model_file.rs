@@ -204,7 +204,7 @@ impl TensorFile {
         Ok(self.parse()?.names().len())
     }
 
-    /// The f64 tensor `name`, which must have exactly `shape`.
+    /// The f64 tensor `name`, which must have exactly `shape` and finite entries.
     pub(crate) fn read(&self, name: &str, shape: &[usize]) -> Result<Vec<f64>, ModelFileError> {
         let st = self.parse()?;
         let t = st
@@ -225,10 +225,23 @@ impl TensorFile {
                 ),
             ));
         }
-        Ok(t.data()
+        let values: Vec<f64> = t
+            .data()
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
-            .collect())
+            .collect();
+        // Every model's weights are finite: say which entry of which tensor is not, here, in
+        // the file that holds it.
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(invalid(
+                &self.path,
+                format!(
+                    "tensor `{name}` entry {i} is {}, not a finite number",
+                    values[i]
+                ),
+            ));
+        }
+        Ok(values)
     }
 
     /// The file's path.

@@ -390,7 +390,27 @@ pub fn parse_query(panda: &Panda, text: &str) -> Result<QueryInput> {
         .enumerate()
         .map(|(i, p)| {
             let x = numbers(p, &format!("points[{i}]"), 3)?;
-            Ok(Point3::new(x[0], x[1], x[2]))
+            let x = Point3::new(x[0], x[1], x[2]);
+            // The distance without overflow (the squares of 1e155 would be infinite).
+            let m = x.coords.amax();
+            let r = if m > 0.0 { m * (x.coords / m).norm() } else { 0.0 };
+            if r > kinematics_panda::QUERY_RANGE {
+                let num = |v: f64| {
+                    if v.abs() < 1e6 {
+                        format!("{v}")
+                    } else {
+                        format!("{v:e}")
+                    }
+                };
+                bail!(
+                    "points[{i}] = [{}, {}, {}] is {r:.3e} m from the base: the robot field answers within {} m of it",
+                    num(x[0]),
+                    num(x[1]),
+                    num(x[2]),
+                    kinematics_panda::QUERY_RANGE
+                );
+            }
+            Ok(x)
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(QueryInput { configs, points })

@@ -235,10 +235,10 @@ pub fn summary_markdown(reports: &[SdfFitReport]) -> String {
     s
 }
 
-/// The canonical obstacle named `kind`, for error messages that list the choices.
+/// The canonical obstacle named `name`, with an error that lists the four choices.
 pub fn obstacle(name: &str) -> Result<ObstacleKind> {
     ObstacleKind::parse(name)
-        .ok_or_else(|| anyhow!("unknown obstacle `{name}` (circle, box, triangle, arc or all)"))
+        .ok_or_else(|| anyhow!("unknown obstacle `{name}` (circle, box, triangle or arc)"))
 }
 
 /// Training grid points per axis (400 × 400 = 160 000, as in the paper).

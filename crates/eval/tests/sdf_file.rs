@@ -144,6 +144,26 @@ fn bad_files_give_clear_errors() {
     let dir = saved();
     std::fs::remove_file(dir.path().join("model.json")).unwrap();
     assert!(message(dir.path()).contains("model.json"));
+
+    // A NaN weight is blamed on the tensor file, with the entry (it was reported as "expected
+    // 36 finite weights, found 36" against model.json).
+    let dir = saved();
+    let mut w: Vec<f64> = (0..36).map(|i| (i as f64 * 0.37).sin()).collect();
+    w[5] = f64::NAN;
+    let bytes: Vec<u8> = w.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let view =
+        safetensors::tensor::TensorView::new(safetensors::Dtype::F64, vec![6, 6], &bytes).unwrap();
+    let tensors = vec![("weights".to_string(), view)];
+    std::fs::write(
+        st_path(&dir),
+        safetensors::serialize(tensors, None).unwrap(),
+    )
+    .unwrap();
+    let m = message(dir.path());
+    assert!(
+        m.contains("model.safetensors") && m.contains("tensor `weights` entry 5 is NaN"),
+        "{m}"
+    );
 }
 
 fn st_path(dir: &tempfile::TempDir) -> std::path::PathBuf {

@@ -31,8 +31,8 @@ pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{
     Attached, BOUND_FLOPS, CLOUD_BLOCK, CloudWork, JOINT_GRADIENT_FLOPS, LinkFit, LinkSdf,
-    ROTATE_FLOPS, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf, SPHERE_FLOPS,
-    TRANSFORM_FLOPS, fit_link, link_box, link_samples, surface_samples,
+    QUERY_RANGE, ROTATE_FLOPS, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf,
+    SPHERE_FLOPS, TRANSFORM_FLOPS, fit_link, link_box, link_samples, surface_samples,
 };
 pub use robot::{
     ARM_JOINTS, CollisionMesh, Jacobian, LinkId, MAX_LINKS, PANDA_URDF, Panda, Pose, Poses,

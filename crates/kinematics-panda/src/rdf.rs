@@ -73,6 +73,12 @@ pub struct LinkFit {
     pub samples: usize,
 }
 
+/// The domain of the robot field's queries: points within this distance (m) of the base
+/// (the Panda reaches 0.855 m). [`RobotSdf::query`] answers points beyond it, and non-finite
+/// points, with `Γ = +∞` and zero gradients (their squared distances would overflow or lose
+/// every digit); `panda-query` refuses them.
+pub const QUERY_RANGE: f64 = 100.0;
+
 /// The robot distance field: one Bernstein field per link with a collision mesh.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSdf {
@@ -495,7 +501,8 @@ impl RobotSdf {
 
     /// `Γ_R(x, q)` at the configuration whose `poses` are given, with `∇_x` and the analytic
     /// `∇_q`: for the closest link `k`, `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for every joint
-    /// `i` that moves `k` (the point seen from the link moves opposite to the link).
+    /// `i` that moves `k` (the point seen from the link moves opposite to the link). Outside
+    /// [`QUERY_RANGE`] (or at a non-finite `x`): `Γ = +∞`, zero gradients, the first link.
     pub fn query(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfQuery {
         self.query_with(panda, poses, x, &mut ())
     }
@@ -508,9 +515,23 @@ impl RobotSdf {
         x: &Point3<f64>,
         tally: &mut T,
     ) -> RdfQuery {
-        let (distance, grad_x, link, attached) = self
-            .closest_link(poses, x, f64::INFINITY, None, tally)
-            .expect("an unbounded search always finds a link");
+        let far = RdfQuery {
+            distance: f64::INFINITY,
+            link: self.links[0].link,
+            attached: None,
+            grad_x: Vector3::zeros(),
+            grad_q: Vector::<ARM_JOINTS>::zeros(),
+        };
+        // `norm() <= QUERY_RANGE` is false for NaN too.
+        if !(x.coords.iter().all(|c| c.is_finite()) && x.coords.norm() <= QUERY_RANGE) {
+            return far;
+        }
+        // Within the range every bound is finite, so the unbounded search finds a link.
+        let Some((distance, grad_x, link, attached)) =
+            self.closest_link(poses, x, f64::INFINITY, None, tally)
+        else {
+            return far;
+        };
         let mut grad_q = Vector::<ARM_JOINTS>::zeros();
         for i in 0..ARM_JOINTS {
             if panda.moves(i, link) {
@@ -545,6 +566,12 @@ impl RobotSdf {
     /// `j` moves joint `i`'s frame) and 0 otherwise; `∇²_q Γ = Aᵀ ∇²_y Γ A + Σ ∂_y Γ ∂²y`.
     pub fn query_with_hessian(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfJet {
         let query = self.query(panda, poses, x);
+        if query.distance == f64::INFINITY {
+            return RdfJet {
+                query,
+                hess_q: Matrix::<ARM_JOINTS>::zeros(),
+            };
+        }
         let (frame, (_, g_y, h_y)) = match query.attached {
             Some(k) => {
                 let a = &self.attached[k];

@@ -343,6 +343,36 @@ mod rdf {
     }
 
     #[test]
+    fn points_outside_the_query_range_are_infinitely_far_with_zero_gradients() {
+        // Beyond ~1e154 m the squared distances overflow: the search found no link and
+        // panicked. Now every point outside the range, and every non-finite one, has the
+        // documented answer, and a point just inside it a finite one.
+        let (p, _, rdf) = fitted();
+        let poses = p.forward_kinematics(&ready());
+        for x in [
+            Point3::new(1e155, 0.0, 0.0),
+            Point3::new(0.0, -1e300, 1e300),
+            Point3::new(crate::QUERY_RANGE * 1.01, 0.0, 0.0),
+            Point3::new(f64::NAN, 0.0, 0.0),
+            Point3::new(0.0, f64::INFINITY, 0.0),
+        ] {
+            let jet = rdf.query_with_hessian(p, &poses, &x);
+            assert_eq!(jet.query.distance, f64::INFINITY, "{x}");
+            assert_eq!(jet.query.grad_x, nalgebra::Vector3::zeros(), "{x}");
+            assert!(jet.query.grad_q.iter().all(|g| *g == 0.0), "{x}");
+            assert!(jet.hess_q.iter().all(|h| *h == 0.0), "{x}");
+        }
+        let inside = Point3::new(crate::QUERY_RANGE * 0.99, 0.0, 0.0);
+        let q = rdf.query(p, &poses, &inside);
+        assert!(
+            q.distance.is_finite() && q.distance > 90.0,
+            "{}",
+            q.distance
+        );
+        assert!((q.grad_x.norm() - 1.0).abs() < 1e-3, "{}", q.grad_x.norm());
+    }
+
+    #[test]
     fn the_fitted_field_follows_the_meshes_near_the_surface() {
         let (p, meshes, rdf) = fitted();
         let poses = p.forward_kinematics(&ready());
