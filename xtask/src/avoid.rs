@@ -116,11 +116,14 @@ pub(crate) fn trained_skill(
     let key = eval::skill::cache_key(shape, &train);
     let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
     let b = bar(epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, _, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
+    let (weights, prov, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
         b.set_position(e as u64 + 1);
         b.set_message(format!("loss {l:.3e}"));
     })?;
     b.finish_and_clear();
+    if !hit {
+        crate::train_skill::warn_if_replaced(&prov, &dir);
+    }
     Ok((Skill::Ncds(ncds::Ncds::<2>::new(&weights)?), dir, hit))
 }
 
@@ -210,17 +213,10 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
             let mid = [0.5 * (ext.lo[0] + ext.hi[0]), 0.5 * (ext.lo[1] + ext.hi[1])];
             let off = (v[0] - mid[0]).hypot(v[1] - mid[1]);
             if off.is_nan() || off > AT_RANGE * ext.size {
-                let num = |x: f64| {
-                    if x.abs() < 1e6 {
-                        format!("{x}")
-                    } else {
-                        format!("{x:e}")
-                    }
-                };
                 bail!(
                     "--at {},{} is {off:.3e} from the middle of {}'s demonstrations, more than {AT_RANGE} × their extent ({:.3}): place the obstacle in the scene",
-                    num(v[0]),
-                    num(v[1]),
+                    eval::report::fmt(v[0]),
+                    eval::report::fmt(v[1]),
                     shape.name,
                     ext.size
                 );

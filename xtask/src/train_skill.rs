@@ -162,7 +162,21 @@ where
             b.set_message(format!("loss {l:.3e}"));
         })?;
     b.finish_and_clear();
+    if !hit {
+        warn_if_replaced(&prov, &dir);
+    }
     Ok((skill_flow::FlowSkill::<D>::new(&weights)?, prov, dir, hit))
+}
+
+/// Says so on stderr when the model just trained replaced a cached one under the same key
+/// that could not be read.
+pub(crate) fn warn_if_replaced(prov: &BTreeMap<String, String>, dir: &Path) {
+    if let Some(why) = prov.get(eval::skill_model::REPLACED_UNREADABLE) {
+        eprintln!(
+            "warning: the cached model in {} could not be read ({why}); retrained it",
+            dir.display()
+        );
+    }
 }
 
 /// A field of dimension `D = 2` seen as a `VectorField<2>` (for the figure).

@@ -140,7 +140,7 @@ fn panda_query_answers_with_the_kinematics_and_the_meshes() {
         (r#"{"points": []}"#, "configs"),
         (
             r#"{"configs": [], "points": [[0, 0, 0.5], [1e155, 0, 0]]}"#,
-            "points[1] = [1e155, 0, 0] is 1.000e155 m from the base: the robot field answers within 100 m",
+            "points[1] = [1.000e155, 0, 0] is 1.000e155 m from the base: the robot field answers within 100 m",
         ),
     ] {
         let f = tmp.path().join("bad.json");

@@ -91,6 +91,26 @@ fn a_tiny_flow_skill_is_trained_scored_audited_and_cached() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(again["mean_dtw_fraction"], report["mean_dtw_fraction"]);
     assert_eq!(again["cache_hit"], true);
+    // A cached model that no longer reads is retrained, and the run says so (it used to
+    // retrain silently); the next run is a plain cache hit again.
+    let cached_dir = std::fs::read_dir(cache.join("skill-flow"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::write(cached_dir.join("model.safetensors"), b"not tensors").unwrap();
+    let third = xtask(&args);
+    assert!(third.status.success());
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert!(
+        err.contains("could not be read") && err.contains("retrained it"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&third.stdout).contains("trained"));
+    let fourth = xtask(&args);
+    assert!(String::from_utf8_lossy(&fourth.stdout).contains("cached"));
+    assert!(!String::from_utf8_lossy(&fourth.stderr).contains("could not be read"));
 }
 
 #[test]

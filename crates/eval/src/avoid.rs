@@ -776,8 +776,12 @@ pub fn run_with(
             }
         },
     };
+    let mut scenario = config.scenario_metadata(shape.name);
+    // What the scenario knows only here: the control period and the skill bent.
+    scenario.insert("dt".into(), shape.dt.to_string());
+    scenario.insert("skill".into(), skill.kind().name().into());
     let mut log = RolloutLog {
-        scenario: config.scenario_metadata(shape.name),
+        scenario,
         rollouts: Vec::new(),
     };
     let mut pairs = Vec::new();

@@ -395,18 +395,11 @@ pub fn parse_query(panda: &Panda, text: &str) -> Result<QueryInput> {
             let m = x.coords.amax();
             let r = if m > 0.0 { m * (x.coords / m).norm() } else { 0.0 };
             if r > kinematics_panda::QUERY_RANGE {
-                let num = |v: f64| {
-                    if v.abs() < 1e6 {
-                        format!("{v}")
-                    } else {
-                        format!("{v:e}")
-                    }
-                };
                 bail!(
                     "points[{i}] = [{}, {}, {}] is {r:.3e} m from the base: the robot field answers within {} m of it",
-                    num(x[0]),
-                    num(x[1]),
-                    num(x[2]),
+                    crate::report::fmt(x[0]),
+                    crate::report::fmt(x[1]),
+                    crate::report::fmt(x[2]),
                     kinematics_panda::QUERY_RANGE
                 );
             }

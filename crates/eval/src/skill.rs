@@ -244,33 +244,39 @@ pub fn train_or_load(
     dir: &Path,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<(ncds::NcdsWeights, BTreeMap<String, String>, bool)> {
+    use crate::skill_model::{Cached, look_up};
     let key = cache_key(shape, train);
-    let cached = crate::model_file::load_meta(dir)
-        .ok()
-        .filter(|m| m.provenance.get("cache_key") == Some(&key))
-        .and_then(|_| crate::model_file::load(dir).ok());
-    Ok(match cached {
-        Some((w, meta)) => (w, meta.provenance, true),
-        None => {
-            let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
-            let start = Instant::now();
-            let (w, rep) = ncds::train(&demos, train, progress)
-                .with_context(|| format!("training {}", shape.name))?;
-            let secs = start.elapsed().as_secs_f64();
-            let mut prov = crate::skill_model::training_provenance(
-                &key,
-                shape.name,
-                &format!("{train:?}"),
-                secs,
-                &rep.loss_history,
-                &format!("{:?}", rep.final_components),
-                "epochs",
-            );
-            prov.insert("epochs".into(), rep.loss_history.len().to_string());
-            crate::model_file::save(dir, &w, prov.clone())?;
-            (w, prov, false)
-        }
-    })
+    let cached = look_up(
+        dir,
+        &key,
+        |d| crate::model_file::load_meta(d).map(|m| m.provenance),
+        |d| crate::model_file::load(d).map(|(w, m)| (w, m.provenance)),
+    );
+    let unreadable = match cached {
+        Cached::Hit(w, prov) => return Ok((w, prov, true)),
+        Cached::Absent => None,
+        Cached::Unreadable(why) => Some(why),
+    };
+    let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
+    let start = Instant::now();
+    let (w, rep) =
+        ncds::train(&demos, train, progress).with_context(|| format!("training {}", shape.name))?;
+    let secs = start.elapsed().as_secs_f64();
+    let mut prov = crate::skill_model::training_provenance(
+        &key,
+        shape.name,
+        &format!("{train:?}"),
+        secs,
+        &rep.loss_history,
+        &format!("{:?}", rep.final_components),
+        "epochs",
+    );
+    prov.insert("epochs".into(), rep.loss_history.len().to_string());
+    if let Some(why) = unreadable {
+        prov.insert(crate::skill_model::REPLACED_UNREADABLE.into(), why);
+    }
+    crate::model_file::save(dir, &w, prov.clone())?;
+    Ok((w, prov, false))
 }
 
 /// Trains (or loads from `dir` when the cache key matches) and evaluates a skill; writes the

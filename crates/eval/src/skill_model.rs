@@ -261,6 +261,41 @@ pub fn training_provenance(
     prov
 }
 
+/// The provenance key a retrained model records when the cached one under its key could not
+/// be read (the reason as its value), so that the command line can say so.
+pub const REPLACED_UNREADABLE: &str = "replaced_unreadable_cache";
+
+/// What a model cache directory holds for a cache key.
+pub(crate) enum Cached<W> {
+    /// A readable model with this key, and its provenance.
+    Hit(W, BTreeMap<String, String>),
+    /// Nothing there, or a model of another key (stale: retrained over).
+    Absent,
+    /// Files that claim this key, or cannot be told apart, but do not load: why.
+    Unreadable(String),
+}
+
+/// Looks `key` up in `dir` with a model kind's `meta` (the provenance only) and `load` (the
+/// whole model) readers.
+pub(crate) fn look_up<W>(
+    dir: &Path,
+    key: &str,
+    meta: impl Fn(&Path) -> Result<BTreeMap<String, String>, crate::model_file::ModelFileError>,
+    load: impl Fn(&Path) -> Result<(W, BTreeMap<String, String>), crate::model_file::ModelFileError>,
+) -> Cached<W> {
+    if !dir.join("model.json").exists() {
+        return Cached::Absent;
+    }
+    match meta(dir) {
+        Ok(prov) if prov.get("cache_key").map(String::as_str) != Some(key) => Cached::Absent,
+        Ok(_) => match load(dir) {
+            Ok((w, prov)) => Cached::Hit(w, prov),
+            Err(e) => Cached::Unreadable(e.to_string()),
+        },
+        Err(e) => Cached::Unreadable(e.to_string()),
+    }
+}
+
 /// The trained flow weights: loaded from `dir` when its cache key matches, else trained and
 /// saved there. Returns the weights, their provenance and whether they came from the cache.
 pub fn train_or_load_flow(
@@ -270,13 +305,16 @@ pub fn train_or_load_flow(
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<(FlowWeights, BTreeMap<String, String>, bool)> {
     let key = flow_cache_key(data, config);
-    let cached = crate::flow_file::load_meta(dir)
-        .ok()
-        .filter(|m| m.provenance.get("cache_key") == Some(&key))
-        .and_then(|_| crate::flow_file::load(dir).ok());
-    if let Some((w, meta)) = cached {
-        return Ok((w, meta.provenance, true));
-    }
+    let unreadable = match look_up(
+        dir,
+        &key,
+        |d| crate::flow_file::load_meta(d).map(|m| m.provenance),
+        |d| crate::flow_file::load(d).map(|(w, m)| (w, m.provenance)),
+    ) {
+        Cached::Hit(w, prov) => return Ok((w, prov, true)),
+        Cached::Absent => None,
+        Cached::Unreadable(why) => Some(why),
+    };
     let start = Instant::now();
     let (w, rep) = skill_flow::train(&data.demos, config, progress)
         .with_context(|| format!("training the flow skill of {}", data.name))?;
@@ -291,6 +329,9 @@ pub fn train_or_load_flow(
         "steps",
     );
     prov.insert("steps".into(), rep.loss_history.len().to_string());
+    if let Some(why) = unreadable {
+        prov.insert(REPLACED_UNREADABLE.into(), why);
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     crate::flow_file::save(dir, &w, prov.clone())?;
     Ok((w, prov, false))

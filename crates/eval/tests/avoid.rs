@@ -139,6 +139,9 @@ fn the_metrics_can_be_recomputed_from_the_mcap_log() {
     let back = eval::mcap_log::decode(&eval::mcap_log::encode(&log).unwrap()).unwrap();
     assert_eq!(back.scenario["method"], "sddc");
     assert_eq!(back.scenario["obstacle_center"], "[-5.0,0.0]");
+    // docs/mcap.md's keys that only the run knows: the control period and the skill.
+    assert_eq!(back.scenario["dt"], "0.01");
+    assert_eq!(back.scenario["skill"], "ncds");
     for (p, rollout) in r.pairs.iter().zip(&back.rollouts) {
         let again = avoid::pair_metrics(
             p.demo,
