@@ -64,8 +64,8 @@ enum Cmd {
         /// Only these shapes (case-insensitive; repeat the flag); all 30 by default.
         #[arg(long = "shape", value_name = "NAME")]
         shapes: Vec<String>,
-        /// Directory for lasa_summary.md and lasa_summary.json.
-        #[arg(long, default_value = "results")]
+        /// Directory for lasa_summary.md and lasa_summary.json (`--out-dir` is an alias).
+        #[arg(long = "out", alias = "out-dir", default_value = "results")]
         out_dir: PathBuf,
         /// Curvature speed floor, as a fraction of the mean speed (see docs/decisions).
         #[arg(long, default_value_t = metrics::CurvatureConfig::default().min_speed_fraction)]
@@ -262,8 +262,8 @@ enum Cmd {
         /// Input JSON.
         #[arg(long)]
         input: PathBuf,
-        /// Output JSON.
-        #[arg(long)]
+        /// Output JSON (`--output` is an alias).
+        #[arg(long = "out", alias = "output")]
         output: PathBuf,
         /// Bernstein basis functions per axis of the RDF (fitted once into the cache).
         #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().n)]

@@ -81,12 +81,27 @@ fn panda_query_answers_with_the_kinematics_and_the_meshes() {
             cache.to_str().unwrap(),
             "--input",
             input.to_str().unwrap(),
-            "--output",
+            "--out",
             output.to_str().unwrap(),
         ])
     };
     let o = run(&input);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The old name of --out is kept as an alias, and writes the same answer.
+    let first = std::fs::read_to_string(&output).unwrap();
+    let alias = xtask(&[
+        "panda-query",
+        "--n",
+        "4",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        output.to_str().unwrap(),
+    ]);
+    assert!(alias.status.success());
+    assert_eq!(std::fs::read_to_string(&output).unwrap(), first);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&output).unwrap()).unwrap();
     let panda = Panda::new();
