@@ -345,7 +345,7 @@ fn print_audit(r: &eval::method_audit::MethodAudit) {
 
 fn print_summary(r: &avoid::AvoidReport) {
     println!(
-        "| demo | D_min | collision-free | reached goal | stalled | final offset [% ext] | DTWD | VM [rad] | flagged [%] | steps |"
+        "| demo | D_min [dataset units, mm] | collision-free | reached goal | stalled | final offset [% ext] | DTWD [dataset units, mm] | VM [rad] | flagged [%] | steps |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for p in &r.pairs {

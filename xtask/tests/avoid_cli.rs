@@ -51,6 +51,15 @@ fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     let pairs = metrics["pairs"].as_array().unwrap();
     assert_eq!(pairs.len(), 7);
+    assert!(
+        metrics["units"]
+            .as_str()
+            .unwrap()
+            .starts_with("dataset units (LASA: mm)"),
+        "{}",
+        metrics["units"]
+    );
+    assert!(String::from_utf8_lossy(&first.stdout).contains("D_min [dataset units, mm]"));
     assert_eq!(
         metrics["config"]["center"],
         serde_json::json!([-27.2, -2.8])

@@ -626,11 +626,19 @@ pub struct PairMetrics {
     pub flow_evaluations: f64,
 }
 
+/// What [`AvoidReport::units`] says: the scenario reports in the dataset's own units, where
+/// `bench-lasa`'s tables use the scene frame (decision 0009).
+pub const REPORT_UNITS: &str =
+    "dataset units (LASA: mm) for D_min, DTWD and DTW; the scene frame's are bench-lasa's";
+
 /// A whole scenario's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AvoidReport {
     /// LASA shape.
     pub shape: String,
+    /// The units of the pairs' distances (D_min, DTWD, DTW): [`REPORT_UNITS`].
+    #[serde(default)]
+    pub units: String,
     /// Scenario settings.
     pub config: AvoidConfig,
     /// The scene frame.
@@ -891,6 +899,7 @@ pub fn run_with(
     let n = pairs.len().max(1) as f64;
     let report = AvoidReport {
         shape: shape.name.to_string(),
+        units: REPORT_UNITS.into(),
         config: config.clone(),
         frame,
         extent: ext,
