@@ -254,6 +254,13 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         Some(v) => bail!("--support takes two numbers START,END (got {})", v.len()),
     };
     config.validate()?;
+    // A bad --out fails here, before the training and the rollouts.
+    eval::files::check_output_dir(&a.out).with_context(|| {
+        format!(
+            "--out {}: not a directory this run can write into",
+            a.out.display()
+        )
+    })?;
     // The skill, trained once per shape and settings.
     let (skill, skill_dir, hit) = trained_skill(&shape, a.skill, a.epochs, &a.cache)?;
     eprintln!(
@@ -297,13 +304,16 @@ fn write_outputs(
     report: &avoid::AvoidReport,
     log: &eval::mcap_log::RolloutLog,
 ) -> Result<()> {
-    eval::mcap_log::write(&out.join("rollouts.mcap"), log)?;
-    crate::write(
-        &out.join("metrics.json"),
-        &serde_json::to_string_pretty(report)?,
-    )?;
-    avoid::figure(&out.join("field.svg"), shape, skill, learned, report, log)
-        .context("drawing field.svg")?;
+    // All three or none: a failing figure leaves the previous run's files as they were.
+    eval::files::write_together(out, |stage| -> Result<()> {
+        eval::mcap_log::write(&stage.join("rollouts.mcap"), log)?;
+        crate::write(
+            &stage.join("metrics.json"),
+            &serde_json::to_string_pretty(report)?,
+        )?;
+        avoid::figure(&stage.join("field.svg"), shape, skill, learned, report, log)
+            .context("drawing field.svg")
+    })?;
     eprintln!(
         "wrote {}/{{rollouts.mcap, metrics.json, field.svg}}",
         out.display()

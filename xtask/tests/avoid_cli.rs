@@ -126,4 +126,24 @@ fn bad_options_are_named_in_the_error() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
     }
+    // An --out that is a file fails before the skill is trained.
+    let taken = tmp.path().join("taken");
+    std::fs::write(&taken, b"x").unwrap();
+    let o = xtask(&[
+        "avoid",
+        "--skill",
+        "ncds",
+        "--epochs",
+        "1",
+        "--cache",
+        tmp.path().to_str().unwrap(),
+        "--out",
+        taken.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("not a directory this run can write into") && !err.contains("skill Sine"),
+        "{err}"
+    );
 }

@@ -27,6 +27,42 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Writes a command's outputs into `out` together or not at all: `produce` writes them into a
+/// fresh staging directory inside `out`, and only when it succeeds are they renamed into `out`
+/// (each rename atomic). When it fails, `out` keeps what it held before and the staging
+/// directory is removed. Returns the paths written.
+pub fn write_together<E: From<std::io::Error>>(
+    out: &Path,
+    produce: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<Vec<std::path::PathBuf>, E> {
+    std::fs::create_dir_all(out)?;
+    let staging = tempfile::Builder::new()
+        .prefix(".sdt-staging-")
+        .tempdir_in(out)?;
+    produce(staging.path())?;
+    let mut written = Vec::new();
+    for entry in std::fs::read_dir(staging.path())? {
+        let from = entry?.path();
+        if let Some(name) = from.file_name() {
+            let to = out.join(name);
+            std::fs::rename(&from, &to)?;
+            written.push(to);
+        }
+    }
+    written.sort();
+    Ok(written)
+}
+
+/// Checks before any computing that `out` is, or can be made, a directory this process can
+/// write files into (creating it if needed), so that a bad `--out` fails first, not last.
+pub fn check_output_dir(out: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(out)?;
+    tempfile::Builder::new()
+        .prefix(".sdt-probe-")
+        .tempfile_in(out)
+        .map(drop)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -43,6 +79,54 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("out.json")]);
+    }
+
+    #[test]
+    fn outputs_appear_together_or_not_at_all() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        write_atomic(&out.join("a.json"), b"old").unwrap();
+        // A failure after the first file: nothing of the new set appears, the old file stays.
+        let failed = write_together(&out, |stage| {
+            write_atomic(&stage.join("a.json"), b"new")?;
+            write_atomic(&stage.join("b.svg"), b"new")?;
+            Err(std::io::Error::other("the figure failed"))
+        });
+        assert!(failed.is_err());
+        let names = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(&out), vec!["a.json"]);
+        assert_eq!(std::fs::read(out.join("a.json")).unwrap(), b"old");
+        // A success: both appear, replacing the old one, and no staging directory is left.
+        let written = write_together(&out, |stage| {
+            write_atomic(&stage.join("a.json"), b"new")?;
+            write_atomic(&stage.join("b.svg"), b"new")
+        })
+        .unwrap();
+        assert_eq!(written, vec![out.join("a.json"), out.join("b.svg")]);
+        assert_eq!(names(&out), vec!["a.json", "b.svg"]);
+        assert_eq!(std::fs::read(out.join("a.json")).unwrap(), b"new");
+    }
+
+    #[test]
+    fn a_file_in_the_way_of_the_output_directory_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("taken");
+        std::fs::write(&file, b"x").unwrap();
+        assert!(check_output_dir(&file).is_err());
+        assert!(check_output_dir(&dir.path().join("new/nested")).is_ok());
+        assert_eq!(
+            std::fs::read_dir(dir.path().join("new/nested"))
+                .unwrap()
+                .count(),
+            0
+        );
     }
 
     #[cfg(unix)]
