@@ -2,13 +2,13 @@
 
 use std::path::Path;
 
+use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use eval::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
 use eval::lasa::LasaDataset;
 use eval::obstacles::ObstacleKind;
 use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
-use indicatif::{ProgressBar, ProgressStyle};
 
 /// Modulation on the command line.
 #[derive(Clone, Copy, ValueEnum)]
@@ -75,18 +75,6 @@ pub struct AvoidArgs {
     pub out: std::path::PathBuf,
 }
 
-/// A progress bar `PREFIX [bar] pos/len UNIT msg [elapsed<eta]`.
-pub(crate) fn bar(len: u64, prefix: String, unit: &str) -> ProgressBar {
-    ProgressBar::new(len)
-        .with_style(
-            ProgressStyle::with_template(&format!(
-                "{{prefix:>24}} {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} [{{elapsed}}<{{eta}}]"
-            ))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        )
-        .with_prefix(prefix)
-}
-
 /// `--at` must lie within this many extents of the middle of the shape's demonstrations.
 const AT_RANGE: f64 = 10.0;
 
@@ -115,7 +103,7 @@ pub(crate) fn trained_skill(
     };
     let key = eval::skill::cache_key(shape, &train);
     let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
-    let b = bar(epochs as u64, format!("skill {}", shape.name), "epochs");
+    let b = Progress::new(epochs as u64, format!("skill {}", shape.name), "epochs");
     let (weights, prov, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
         b.set_position(e as u64 + 1);
         b.set_message(format!("loss {l:.3e}"));
@@ -166,7 +154,7 @@ pub(crate) fn learned_field(
             } else {
                 SdfSpec::Mlp(MlpSettings::default())
             };
-            let b = bar(
+            let b = Progress::new(
                 MlpSettings::default().train.epochs as u64,
                 format!("{} {}", obstacle.name(), kind.name()),
                 "epochs",

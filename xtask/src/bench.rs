@@ -276,7 +276,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
                 a.support_rows,
             );
             let mine = (0..jobs.len()).filter(|k| shard.owns(*k)).count();
-            let b = crate::avoid::bar(
+            let b = crate::progress::Progress::new(
                 mine as u64,
                 format!("{} ({} jobs)", shape.name, jobs.len()),
                 "runs",

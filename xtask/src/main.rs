@@ -17,12 +17,12 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use eval::lasa::{LasaDataset, SHAPES};
 use eval::trajectory_csv::{self, TrajectoryFile};
-use indicatif::{ProgressBar, ProgressStyle};
 
 mod avoid;
 mod bench;
 mod cost_model;
 mod panda;
+mod progress;
 mod sdf;
 mod timing;
 mod train_skill;
@@ -501,10 +501,7 @@ fn main() -> Result<()> {
                     .collect::<Result<_, _>>()?
             };
             let cfg = metrics::CurvatureConfig { min_speed_fraction };
-            let bar = ProgressBar::new(names.len() as u64).with_style(
-                ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
-            );
+            let bar = progress::Progress::new(names.len() as u64, "summary", "shapes");
             let mut rows = Vec::with_capacity(names.len());
             for name in names {
                 bar.set_message(name);
@@ -594,13 +591,11 @@ fn main() -> Result<()> {
             for (k, name) in names.iter().enumerate() {
                 let shape = data.load(name)?;
                 let dir = out.join(shape.name);
-                let bar = ProgressBar::new(epochs as u64).with_style(
-                    ProgressStyle::with_template(
-                        "{prefix:>18} {bar:30} {pos}/{len} epochs {msg} [{elapsed}<{eta}]",
-                    )
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                let bar = progress::Progress::new(
+                    epochs as u64,
+                    format!("{} ({}/{})", shape.name, k + 1, names.len()),
+                    "epochs",
                 );
-                bar.set_prefix(format!("{} ({}/{})", shape.name, k + 1, names.len()));
                 // The shared cache's copy serves when DIR has no model of this key; a model
                 // trained here goes to the cache too.
                 let key = eval::skill::cache_key(&shape, &config.train);

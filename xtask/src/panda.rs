@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
+use crate::progress::Progress;
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use kinematics_panda::{Panda, RdfConfig, RobotMeshes};
 
 /// Fits (or loads) the RDF with `config`, writes `out/{report.json, contours.svg, model/}` and
@@ -11,10 +11,7 @@ use kinematics_panda::{Panda, RdfConfig, RobotMeshes};
 pub fn fit_panda(config: &RdfConfig, cache: &Path, out: &Path) -> Result<()> {
     let panda = Panda::new();
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
-    let bar = ProgressBar::new(meshes.links().len() as u64).with_style(
-        ProgressStyle::with_template("fitting links {bar:30} {pos}/{len} [{elapsed}<{eta}]")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = Progress::new(meshes.links().len() as u64, "fitting links", "links");
     let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
         bar.set_position(done as u64)
     })?;
@@ -69,7 +66,16 @@ pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path
     let query = eval::panda::parse_query(&panda, &text)
         .with_context(|| format!("in {}", input.display()))?;
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
-    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |_, _| {})?;
+    // The first query fits the field (minutes): say so while it runs.
+    let bar = Progress::new(
+        meshes.links().len() as u64,
+        "robot field (cached after the first fit)",
+        "links",
+    );
+    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
     if !report.cached {
         eprintln!("fitted the RDF (n = {}) into the cache", report.n);
     }

@@ -2,12 +2,12 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use eval::sdf_file::LoadedSdf;
 use eval::sdf_fit::{self, BpSettings, MlpSettings, SdfFitReport, SdfSpec};
 use fields::{DistanceField, Vector};
-use indicatif::{ProgressBar, ProgressStyle};
 
 /// The kinds of learned field `fit-sdf` knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -46,10 +46,7 @@ pub fn fit_sdf(
         KindArg::Mlp => vec![mlp],
         KindArg::All => vec![bp, mlp],
     };
-    let bar = ProgressBar::new((obstacles.len() * kinds.len()) as u64).with_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = Progress::new((obstacles.len() * kinds.len()) as u64, "fit-sdf", "fields");
     let mut reports: Vec<SdfFitReport> = Vec::new();
     for &obstacle in &obstacles {
         for spec in &kinds {

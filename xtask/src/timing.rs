@@ -278,7 +278,7 @@ fn lasa_cells(
     }
     let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1 + cost_paths.len())
         + usize::from(iv) * 2 * solvers.len() * learned.len();
-    let bar = crate::avoid::bar((rounds * per_round) as u64, "cells".into(), "cells");
+    let bar = crate::progress::Progress::new((rounds * per_round) as u64, "cells", "cells");
     let cell = |field: &eval::avoid::CanonicalSdf,
                 method: Method,
                 kind: SdfKind,
@@ -423,7 +423,7 @@ fn robot_cells(
     } else {
         RdfConfig::default()
     };
-    let b = crate::avoid::bar(meshes.links().len() as u64, "robot field".into(), "links");
+    let b = crate::progress::Progress::new(meshes.links().len() as u64, "robot field", "links");
     let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, &config, &a.cache, |done, _| {
         b.set_position(done as u64)
     })?;

@@ -10,7 +10,7 @@ use eval::skill_model::{EvalConfig, ModelReport, Skill, SkillData, SkillKind};
 use fields::{Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
-use crate::avoid::bar;
+use crate::progress::Progress;
 use crate::write;
 
 /// The flow skill's training settings on the command line.
@@ -155,7 +155,7 @@ where
     let dir = cache
         .join("skill-flow")
         .join(format!("{}-{}", data.name, &key[..16]));
-    let b = bar(config.steps as u64, format!("flow {}", data.name), "steps");
+    let b = Progress::new(config.steps as u64, format!("flow {}", data.name), "steps");
     let (weights, prov, hit) =
         eval::skill_model::train_or_load_flow(data, config, &dir, &mut |s, l| {
             b.set_position(s as u64 + 1);

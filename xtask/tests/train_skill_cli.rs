@@ -100,13 +100,21 @@ fn a_tiny_flow_skill_is_trained_scored_audited_and_cached() {
         .unwrap()
         .path();
     std::fs::write(cached_dir.join("model.safetensors"), b"not tensors").unwrap();
-    let third = xtask(&args);
+    // (With stderr not a terminal, progress comes as plain lines; every update with
+    // SDT_PROGRESS_EVERY=0, the last one at the end.)
+    let third = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(&args)
+        .env("SDT_PROGRESS_EVERY", "0")
+        .output()
+        .unwrap();
     assert!(third.status.success());
     let err = String::from_utf8_lossy(&third.stderr);
     assert!(
         err.contains("could not be read") && err.contains("retrained it"),
         "{err}"
     );
+    assert!(err.contains("flow Sine: 1/20 steps"), "{err}");
+    assert!(err.contains("flow Sine: 20/20 steps loss"), "{err}");
     assert!(String::from_utf8_lossy(&third.stdout).contains("trained"));
     let fourth = xtask(&args);
     assert!(String::from_utf8_lossy(&fourth.stdout).contains("cached"));
