@@ -222,6 +222,16 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         MethodArg::Arpf => Method::Arpf,
         MethodArg::Dt | MethodArg::DtHm => Method::Dt,
     };
+    if let Some(size) = a.size
+        && size > ext.size
+    {
+        bail!(
+            "--size {} is larger than {}'s extent ({:.3}): the obstacle would cover the whole scene",
+            eval::report::fmt(size),
+            shape.name,
+            ext.size
+        );
+    }
     let mut config = AvoidConfig::new(obstacle, center, a.size.unwrap_or(0.2 * ext.size), method);
     config.swept = a.swept;
     config.friction = a.friction;

@@ -101,6 +101,11 @@ fn bad_options_are_named_in_the_error() {
         (vec!["--at", "1"], "--at"),
         // Far outside the scene (was: "is the goal inside the obstacle?").
         (vec!["--at", "1e300,0"], "more than 10 × their extent"),
+        // Parameters that used to pass without a word.
+        (vec!["--size", "1e6"], "larger than Sine's extent"),
+        (vec!["--s-grad", "1e6"], "must be at most 1 scene units"),
+        (vec!["--t-save", "100"], "must be at most 1 scene units"),
+        (vec!["--flow-steps", "100000"], "1 to 1000 steps"),
         (vec!["--obstacle", "hexagon"], "hexagon"),
         // `all` is fit-sdf's; avoid's list of choices does not offer it.
         (

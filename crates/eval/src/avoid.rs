@@ -32,6 +32,12 @@ use crate::obstacles::{ObstacleKind, SIZE};
 use crate::sdf_fit::FittedSdf;
 use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
 
+/// The largest `s_grad` and `t_save` a scenario accepts (scene units, a tenth of the scene).
+pub const MAX_BARRIER_PARAMETER: f64 = 1.0;
+
+/// The most steps a multi-step flow solver may take per control step.
+pub const MAX_FLOW_STEPS: usize = 1000;
+
 /// Size of every shape's bounding box (larger side) in scene units.
 pub const SCENE_EXTENT: f64 = 10.0;
 
@@ -246,6 +252,13 @@ impl AvoidConfig {
                 self.t_save
             );
         }
+        if self.s_grad > MAX_BARRIER_PARAMETER || self.t_save > MAX_BARRIER_PARAMETER {
+            bail!(
+                "s_grad {} and t_save {} must be at most {MAX_BARRIER_PARAMETER} scene units (a tenth of the scene; the paper's values are 0.05–0.2 and 0.1): larger ones move the whole scene, the goal with it",
+                self.s_grad,
+                self.t_save
+            );
+        }
         if let Some([start, end]) = self.support
             && !(start >= self.t_save && end > start && end.is_finite())
         {
@@ -259,8 +272,11 @@ impl AvoidConfig {
         {
             bail!("friction β must be positive (got {beta})");
         }
-        if self.flow_steps == 0 {
-            bail!("the flow needs at least one step");
+        if self.flow_steps == 0 || self.flow_steps > MAX_FLOW_STEPS {
+            bail!(
+                "the flow needs 1 to {MAX_FLOW_STEPS} steps (got {}; 10 is the benchmark's)",
+                self.flow_steps
+            );
         }
         if self.only_demo == Some(0) {
             bail!("demonstrations are numbered from 1");
