@@ -353,6 +353,19 @@ fn print_audit(r: &eval::method_audit::MethodAudit) {
 
 fn print_summary(r: &avoid::AvoidReport) {
     println!(
+        "{} {} at ({}, {}), size {} (dataset units){}",
+        r.shape,
+        r.config.obstacle.name(),
+        eval::report::fmt(r.config.center[0]),
+        eval::report::fmt(r.config.center[1]),
+        eval::report::fmt(r.config.size),
+        if r.config.extra.is_empty() {
+            String::new()
+        } else {
+            format!(", and {} more", r.config.extra.len())
+        }
+    );
+    println!(
         "| demo | D_min [dataset units, mm] | collision-free | reached goal | stalled | final offset [% ext] | DTWD [dataset units, mm] | VM [rad] | flagged [%] | steps |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");

@@ -60,6 +60,11 @@ fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
         metrics["units"]
     );
     assert!(String::from_utf8_lossy(&first.stdout).contains("D_min [dataset units, mm]"));
+    assert!(
+        String::from_utf8_lossy(&first.stdout).contains("Sine circle at (-27.20, -2.800), size"),
+        "{}",
+        String::from_utf8_lossy(&first.stdout)
+    );
     assert_eq!(
         metrics["config"]["center"],
         serde_json::json!([-27.2, -2.8])
@@ -106,6 +111,8 @@ fn bad_options_are_named_in_the_error() {
         (vec!["--s-grad", "1e6"], "must be at most 1 scene units"),
         (vec!["--t-save", "100"], "must be at most 1 scene units"),
         (vec!["--flow-steps", "100000"], "1 to 1000 steps"),
+        // On the goal: refused for SDDC as for SDC (SDDC used to exit 0 and stall).
+        (vec!["--method", "sddc", "--at", "0,0"], "reaches the goal"),
         (vec!["--obstacle", "hexagon"], "hexagon"),
         // `all` is fit-sdf's; avoid's list of choices does not offer it.
         (

@@ -782,6 +782,20 @@ pub fn run_with(
     let field = scenario_field(in_scene, learned, config, speed)?;
     let truth_canonical = CanonicalSdf::Exact(config.obstacle.shape());
     let truth = place(&truth_canonical, config, &frame);
+    // Every method alike: an obstacle that reaches the goal (within t_save of it, where the
+    // barrier is infinite) leaves no collision-free way to it. SDC's flow used to refuse it
+    // and SDDC, MM and ARPF to stall in front of it without a word.
+    let at_goal = truth.distance(&Vector::<2>::zeros());
+    if at_goal <= config.t_save {
+        bail!(
+            "the obstacle at {:?} (size {}) reaches the goal {:?}: its distance there is {} scene units, at most t_save = {}; place it elsewhere",
+            config.center,
+            crate::report::fmt(config.size),
+            [goal.x, goal.y],
+            crate::report::fmt(at_goal),
+            config.t_save
+        );
+    }
     let controller = scenario_controller(shape, field, config, &frame);
     let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
     let shared =

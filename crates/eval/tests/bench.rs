@@ -472,7 +472,8 @@ fn bad_shards_are_errors() {
 
 #[test]
 fn a_scenario_that_cannot_run_is_a_recorded_failure() {
-    // The obstacle on the goal: SDC has no ψ⁻¹(goal). The run goes on and says why.
+    // The obstacle on the goal: no method can reach it (SDC has no ψ⁻¹(goal)). The run goes
+    // on and says why.
     let placement = Placement {
         obstacle: ObstacleKind::Circle,
         index: 0,
@@ -491,7 +492,7 @@ fn a_scenario_that_cannot_run_is_a_recorded_failure() {
     assert_eq!(sdc.job.variant, TABLE_II[2]);
     assert!(sdc.metrics.is_none() && !sdc.success());
     assert!(
-        sdc.error.as_deref().unwrap().contains("inverting the flow"),
+        sdc.error.as_deref().unwrap().contains("reaches the goal"),
         "{sdc:?}"
     );
     let a = bench::aggregate(results.iter().filter(|r| r.job.variant == TABLE_II[2])).unwrap();
