@@ -131,6 +131,25 @@ fn model_dir(model: &Path) -> Result<PathBuf> {
     bail!("--model {}: no such file or directory", model.display())
 }
 
+/// `sdf-query` answers within this many half-sizes of a model's box (or input scale) from
+/// its centre.
+const QUERY_REACH: f64 = 10.0;
+
+/// The centre and the largest half-width of the box `[lower, upper]`.
+fn box_of(lower: &[f64], upper: &[f64]) -> (Vec<f64>, f64) {
+    let centre = lower
+        .iter()
+        .zip(upper)
+        .map(|(l, u)| 0.5 * (l + u))
+        .collect();
+    let half = lower
+        .iter()
+        .zip(upper)
+        .map(|(l, u)| 0.5 * (u - l))
+        .fold(0.0, f64::max);
+    (centre, half)
+}
+
 fn query<const D: usize>(field: &impl DistanceField<D>, flat: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut values = Vec::with_capacity(flat.len() / D);
     let mut gradients = Vec::with_capacity(flat.len());
@@ -156,6 +175,30 @@ pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
             points.display(),
             field.dim()
         );
+    }
+    // The query domain: the model's own box (Bernstein) or its input normalisation (network),
+    // grown QUERY_REACH times about its centre. Farther points get no answer: a Bernstein
+    // field's squared distances overflow near 1e154, and a network's value there is whatever
+    // its last layer extrapolates.
+    let (centre, half): (Vec<f64>, f64) = match &field {
+        LoadedSdf::Bernstein2(f) => box_of(f.lower().as_slice(), f.upper().as_slice()),
+        LoadedSdf::Bernstein3(f) => box_of(f.lower().as_slice(), f.upper().as_slice()),
+        LoadedSdf::Mlp2(f) => (f.weights().offset.clone(), f.weights().scale),
+        LoadedSdf::Mlp3(f) => (f.weights().offset.clone(), f.weights().scale),
+    };
+    let reach = QUERY_REACH * half;
+    for (i, p) in flat.chunks_exact(dim).enumerate() {
+        if p.iter().zip(&centre).any(|(x, c)| (x - c).abs() > reach) {
+            let shown: Vec<String> = p.iter().map(|v| eval::report::fmt(*v)).collect();
+            bail!(
+                "{} line {}: point ({}) is outside the model's query domain, {} of {:?} on every axis ({QUERY_REACH} × its half-size)",
+                points.display(),
+                i + 2,
+                shown.join(", "),
+                eval::report::fmt(reach),
+                centre
+            );
+        }
     }
     let (values, gradients) = match &field {
         LoadedSdf::Bernstein2(f) => query(f, &flat),

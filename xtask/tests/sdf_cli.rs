@@ -108,6 +108,23 @@ fn fit_query_and_cache() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("3-D points but the model is 2-D"));
 
+    // A point far outside the model's domain gets no answer (it used to get `inf` with a
+    // zero gradient); the box is [-0.7, 0.7]², so the domain reaches 7 from the centre.
+    std::fs::write(&points, "x0,x1\n0,0\n1e300,0\n").unwrap();
+    let far = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["sdf-query", "--model", dir.to_str().unwrap(), "--points"])
+        .arg(&points)
+        .args(["--out", values.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!far.status.success());
+    let err = String::from_utf8_lossy(&far.stderr);
+    assert!(
+        err.contains(
+            "line 3: point (1.000e300, 0) is outside the model's query domain, 7.000 of [0.0, 0.0]"
+        ),
+        "{err}"
+    );
     // A --model that names another file in the directory, or nothing at all, is refused (it
     // used to load the directory's model.json and answer).
     std::fs::write(&points, "x0,x1\n0,0\n").unwrap();
