@@ -165,8 +165,43 @@ pub fn write(path: &Path, log: &RolloutLog) -> Result<()> {
     write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
+/// A record or a decompressed chunk may be at most this many times the file's size (and at
+/// least 1 MiB): more is a damaged length field.
+pub const MAX_CHUNK_EXPANSION: u64 = 1024;
+
+/// Reads the whole file once with every guard the `mcap` reader has: each chunk decompressed
+/// whole within the size limit and its CRC checked before any record in it is parsed. The
+/// crate's `MessageStream` sets no size limit and parses a chunk's records as it decompresses
+/// them, so a damaged length inside a chunk made it reserve exabytes and abort the process
+/// (found by `tests/fuzz_parsers.rs`); after this pass the chunks are known intact.
+fn validate(bytes: &[u8]) -> Result<()> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let limit = (bytes.len() as u64)
+        .saturating_mul(MAX_CHUNK_EXPANSION)
+        .max(1 << 20);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_record_length_limit(usize::try_from(limit).unwrap_or(usize::MAX))
+            .with_prevalidate_chunk_crcs(true),
+    );
+    let mut rest = bytes;
+    while let Some(event) = reader.next_event() {
+        match event.context("the MCAP file is damaged")? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { .. } => {}
+        }
+    }
+    Ok(())
+}
+
 /// Decodes MCAP bytes written by [`encode`] (or by any writer following docs/mcap.md).
 pub fn decode(bytes: &[u8]) -> Result<RolloutLog> {
+    validate(bytes)?;
     let summary = mcap::Summary::read(bytes)
         .context("reading the MCAP summary")?
         .ok_or_else(|| anyhow!("the MCAP file has no summary section (not written by sdt?)"))?;
