@@ -14,6 +14,12 @@ use crate::error::PandaError;
 use crate::geometry::{LinkMesh, RobotMeshes};
 use crate::robot::{ARM_JOINTS, LinkId, Panda, Pose, Poses};
 
+mod fit;
+pub use fit::*;
+
+mod work;
+pub use work::*;
+
 /// How each link's field is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RdfConfig {
@@ -279,100 +285,6 @@ pub struct RdfQuery {
     pub grad_x: Vector3<f64>,
     /// `∇_q Γ_R` (per rad).
     pub grad_q: Vector<ARM_JOINTS>,
-}
-
-/// Area-weighted random points on a mesh's surface (link coordinates) with their outward unit
-/// normals.
-pub fn surface_samples(
-    mesh: &LinkMesh,
-    count: usize,
-    rng: &mut ChaCha8Rng,
-) -> Vec<(Point3<f64>, Vector3<f64>)> {
-    let tris: Vec<[Point3<f64>; 3]> = mesh.triangles().collect();
-    let mut cumulative = Vec::with_capacity(tris.len());
-    let mut total = 0.0;
-    for [a, b, c] in &tris {
-        total += 0.5 * (b - a).cross(&(c - a)).norm();
-        cumulative.push(total);
-    }
-    (0..count)
-        .map(|_| {
-            let r = rng.random_range(0.0..total);
-            let k = cumulative.partition_point(|&c| c < r).min(tris.len() - 1);
-            let [a, b, c] = tris[k];
-            let (mut u, mut v) = (rng.random::<f64>(), rng.random::<f64>());
-            if u + v > 1.0 {
-                (u, v) = (1.0 - u, 1.0 - v);
-            }
-            let n = (b - a).cross(&(c - a)).normalize();
-            (a + u * (b - a) + v * (c - a), n)
-        })
-        .collect()
-}
-
-/// Box–Muller standard normal.
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
-/// The fitting box of a link mesh: its bounds grown by `margin`.
-pub fn link_box(mesh: &LinkMesh, margin: f64) -> (Vector<3>, Vector<3>) {
-    let (lo, hi) = mesh.local_bounds();
-    let m = Vector3::repeat(margin);
-    (lo.coords - m, hi.coords + m)
-}
-
-/// Seeded sample points of a link's fitting box, link coordinates: `near_samples` surface
-/// points moved along their normal by `N(0, near_sigma)` and `uniform_samples` uniform points,
-/// all inside the box. `stream` separates independent sets (0 = the fit's own samples).
-pub fn link_samples(mesh: &LinkMesh, config: &RdfConfig, stream: u64) -> Vec<Vector<3>> {
-    let (lower, upper) = link_box(mesh, config.margin);
-    let seed = config.seed
-        ^ (mesh.link.0 as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut points = Vec::with_capacity(config.near_samples + config.uniform_samples);
-    for (p, n) in surface_samples(mesh, config.near_samples, &mut rng) {
-        let x = p + n * (config.near_sigma * normal(&mut rng));
-        points.push(
-            x.coords
-                .zip_zip_map(&lower, &upper, |v, l, u| v.clamp(l, u)),
-        );
-    }
-    for _ in 0..config.uniform_samples {
-        points.push(Vector3::from_fn(|i, _| {
-            rng.random_range(lower[i]..upper[i])
-        }));
-    }
-    points
-}
-
-/// Fits one link's field to the exact mesh distance at its seeded samples.
-pub fn fit_link(mesh: &LinkMesh, config: &RdfConfig) -> Result<(LinkSdf, LinkFit), PandaError> {
-    let (lower, upper) = link_box(mesh, config.margin);
-    let points = link_samples(mesh, config, 0);
-    let distances: Vec<f64> = points
-        .iter()
-        .map(|x| mesh.signed_distance_local(&Point3::from(*x)))
-        .collect();
-    let mut fit = FitConfig::new(config.n, lower, upper);
-    fit.surface_weight = config.surface_weight;
-    fit.surface_band = config.surface_band;
-    let (field, stats) = sdf_bp::fit(&fit, &points, &distances, None)
-        .map_err(|e| PandaError::Fit(format!("link {}: {e}", mesh.link.0)))?;
-    Ok((
-        LinkSdf {
-            link: mesh.link,
-            field,
-        },
-        LinkFit {
-            link: mesh.link,
-            stats,
-            samples: points.len(),
-        },
-    ))
 }
 
 impl RobotSdf {
@@ -729,119 +641,6 @@ impl RobotSdf {
             best.0,
             self.query_with(panda, poses, &points[best.0], tally),
         ))
-    }
-}
-
-/// Arithmetic of moving a base-frame point into a link's frame
-/// (`Isometry3::inverse_transform_point`, unit quaternion), by [`fields::FlopCount`]'s
-/// convention: `x − t` (3), then the rotation by the conjugate as `nalgebra` writes it,
-/// `t = 2 (v × p)` (6 + 3 + 3), `v × t` (9) and `s t + (v × t) + p` (9).
-pub const TRANSFORM_FLOPS: u64 = 33;
-
-/// Arithmetic of rotating a link-frame gradient back to the base frame (unit quaternion times
-/// vector, as in [`TRANSFORM_FLOPS`] without the offset).
-pub const ROTATE_FLOPS: u64 = 30;
-
-/// Arithmetic of one link's lower bound at a link-frame point: the offset from the box (3), its
-/// norm (5 and the square root, 1), the nearest box point's cell coordinates (6) and the cell's
-/// minimum added (1).
-pub const BOUND_FLOPS: u64 = 16;
-
-/// Arithmetic of one link's sphere bound at a base-frame point: the offset from the centre
-/// (3), its norm (5 and the square root, 1), the radius and the floor (2).
-pub const SPHERE_FLOPS: u64 = 11;
-
-/// Arithmetic of one joint's term of `∇_q Γ`: `x − o` (3), `z × (x − o)` (9), the dot product
-/// with `∇_x Γ` (5).
-pub const JOINT_GRADIENT_FLOPS: u64 = 17;
-
-/// The work of one cloud search ([`RobotSdf::cloud_query_counted`]), counted as it ran.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct CloudWork {
-    /// Link bounds computed (each a transform and [`BOUND_FLOPS`]).
-    pub bounds: u64,
-    /// Sphere bounds computed ([`SPHERE_FLOPS`] each).
-    pub spheres: u64,
-    /// Sphere centres moved to the base frame, once per link and search ([`TRANSFORM_FLOPS`]
-    /// each: a point transform).
-    pub sphere_centres: u64,
-    /// Link fields evaluated, per link (in the order of [`RobotSdf::links`]): a transform, the
-    /// Bernstein field's value and gradient and the gradient's rotation.
-    pub evaluations: [u64; crate::robot::MAX_LINKS],
-    /// Attached objects' fields evaluated (of unknown cost: not in `arithmetic`).
-    pub attached: u64,
-    /// Joint terms of the chosen point's `∇_q Γ` ([`JOINT_GRADIENT_FLOPS`] each).
-    pub joints: u64,
-    /// All of it in [`fields::FlopCount`]'s convention, each Bernstein field counted inside
-    /// its box ([`BernsteinSdf::flops`]; outside it adds a few operations): a lower bound.
-    pub arithmetic: u64,
-}
-
-impl CloudWork {
-    /// Link fields evaluated in all.
-    pub fn link_evaluations(&self) -> u64 {
-        self.evaluations.iter().sum()
-    }
-
-    /// The count as a [`fields::FlopCount`] (attached objects' fields as library calls).
-    pub fn flops(&self) -> fields::FlopCount {
-        fields::FlopCount {
-            arithmetic: self.arithmetic,
-            library_calls: self.attached,
-        }
-    }
-}
-
-/// What a search tells as it goes: the bounds it computes and the fields it evaluates.
-trait Tally {
-    /// `n` link bounds computed.
-    fn bounds(&mut self, n: usize);
-    /// `n` sphere bounds computed.
-    fn spheres(&mut self, n: usize);
-    /// `n` sphere centres moved to the base frame.
-    fn sphere_centres(&mut self, n: usize);
-    /// Link `k`'s field evaluated.
-    fn link(&mut self, k: usize);
-    /// An attached object's field evaluated.
-    fn attached(&mut self);
-    /// One joint term of `∇_q Γ` computed.
-    fn joint(&mut self);
-}
-
-/// No tally: the searches' plain entry points (compiled away).
-impl Tally for () {
-    #[inline(always)]
-    fn bounds(&mut self, _: usize) {}
-    #[inline(always)]
-    fn spheres(&mut self, _: usize) {}
-    #[inline(always)]
-    fn sphere_centres(&mut self, _: usize) {}
-    #[inline(always)]
-    fn link(&mut self, _: usize) {}
-    #[inline(always)]
-    fn attached(&mut self) {}
-    #[inline(always)]
-    fn joint(&mut self) {}
-}
-
-impl Tally for CloudWork {
-    fn bounds(&mut self, n: usize) {
-        self.bounds += n as u64;
-    }
-    fn spheres(&mut self, n: usize) {
-        self.spheres += n as u64;
-    }
-    fn sphere_centres(&mut self, n: usize) {
-        self.sphere_centres += n as u64;
-    }
-    fn link(&mut self, k: usize) {
-        self.evaluations[k] += 1;
-    }
-    fn attached(&mut self) {
-        self.attached += 1;
-    }
-    fn joint(&mut self) {
-        self.joints += 1;
     }
 }
 
