@@ -72,7 +72,7 @@ fn panda_query_answers_with_the_kinematics_and_the_meshes() {
             "points": [[0.4, 0.0, 0.3], [0.1, 0.2, 0.6], [0.0, 0.0, 1.5]]}"#,
     )
     .unwrap();
-    let run = |input: &std::path::Path| {
+    let run_as = |input: &std::path::Path, out_flag: &str| {
         xtask(&[
             "panda-query",
             "--n",
@@ -81,25 +81,16 @@ fn panda_query_answers_with_the_kinematics_and_the_meshes() {
             cache.to_str().unwrap(),
             "--input",
             input.to_str().unwrap(),
-            "--out",
+            out_flag,
             output.to_str().unwrap(),
         ])
     };
+    let run = |input: &std::path::Path| run_as(input, "--out");
     let o = run(&input);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // The old name of --out is kept as an alias, and writes the same answer.
     let first = std::fs::read_to_string(&output).unwrap();
-    let alias = xtask(&[
-        "panda-query",
-        "--n",
-        "4",
-        "--cache",
-        cache.to_str().unwrap(),
-        "--input",
-        input.to_str().unwrap(),
-        "--output",
-        output.to_str().unwrap(),
-    ]);
+    let alias = run_as(&input, "--output");
     assert!(alias.status.success());
     assert_eq!(std::fs::read_to_string(&output).unwrap(), first);
     let v: serde_json::Value =

@@ -434,8 +434,10 @@ impl RobotSdf {
             grad_x: Vector3::zeros(),
             grad_q: Vector::<ARM_JOINTS>::zeros(),
         };
-        // `norm() <= QUERY_RANGE` is false for NaN too.
-        if !(x.coords.iter().all(|c| c.is_finite()) && x.coords.norm() <= QUERY_RANGE) {
+        // The comparison is false for NaN and for squares that overflow to +∞ too.
+        if !(x.coords.iter().all(|c| c.is_finite())
+            && x.coords.norm_squared() <= QUERY_RANGE * QUERY_RANGE)
+        {
             return far;
         }
         // Within the range every bound is finite, so the unbounded search finds a link.
