@@ -1,5 +1,6 @@
-//! Workspace tidiness, run by `cargo test`: the crate layering of `design.md`, no I/O in the
-//! compute crates, serialisation kept to the I/O layer, crate docs, and no tracked LASA data.
+//! Workspace tidiness, run by `cargo test`: the crate layering of `ARCHITECTURE.md`, no I/O in the
+//! compute crates (read as tokens), serialisation kept to the I/O layer, crate docs, no tracked
+//! LASA data, every cited document present, and no source file longer than 800 lines.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -146,16 +147,189 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// A Rust source reduced to its code tokens: comments, string and character literals are
+/// dropped, identifiers and `::` kept whole, every other character a token of its own.
+fn code_tokens(text: &str) -> Vec<(usize, String)> {
+    let chars: Vec<char> = text.chars().collect();
+    let mut tokens = Vec::new();
+    let (mut i, mut line) = (0, 1);
+    let at = |i: usize| chars.get(i).copied().unwrap_or('\0');
+    while i < chars.len() {
+        let c = chars[i];
+        if c == '\n' {
+            line += 1;
+            i += 1;
+        } else if c == '/' && at(i + 1) == '/' {
+            while i < chars.len() && chars[i] != '\n' {
+                i += 1;
+            }
+        } else if c == '/' && at(i + 1) == '*' {
+            let mut depth = 0;
+            loop {
+                if i >= chars.len() {
+                    break;
+                }
+                if chars[i] == '/' && at(i + 1) == '*' {
+                    depth += 1;
+                    i += 2;
+                } else if chars[i] == '*' && at(i + 1) == '/' {
+                    depth -= 1;
+                    i += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                } else {
+                    line += usize::from(chars[i] == '\n');
+                    i += 1;
+                }
+            }
+        } else if c == 'r' && (at(i + 1) == '"' || (at(i + 1) == '#' && at(i + 2) != '[')) {
+            // a raw string: r"…", r#"…"#
+            let mut j = i + 1;
+            let mut hashes = 0;
+            while at(j) == '#' {
+                hashes += 1;
+                j += 1;
+            }
+            j += 1;
+            while j < chars.len() {
+                if chars[j] == '"' && (0..hashes).all(|h| at(j + 1 + h) == '#') {
+                    j += 1 + hashes;
+                    break;
+                }
+                line += usize::from(chars[j] == '\n');
+                j += 1;
+            }
+            i = j;
+        } else if c == '"' {
+            i += 1;
+            while i < chars.len() && chars[i] != '"' {
+                if chars[i] == '\\' {
+                    i += 1;
+                }
+                line += usize::from(at(i) == '\n');
+                i += 1;
+            }
+            i += 1;
+        } else if c == '\'' && (at(i + 2) == '\'' || at(i + 1) == '\\') {
+            // a character literal ('a', '\n'); a lifetime has no closing quote
+            i += 2;
+            while i < chars.len() && chars[i] != '\'' {
+                i += 1;
+            }
+            i += 1;
+        } else if c.is_alphanumeric() || c == '_' {
+            let start = i;
+            while i < chars.len() && (chars[i].is_alphanumeric() || chars[i] == '_') {
+                i += 1;
+            }
+            tokens.push((line, chars[start..i].iter().collect()));
+        } else if c == ':' && at(i + 1) == ':' {
+            tokens.push((line, "::".into()));
+            i += 2;
+        } else {
+            if !c.is_whitespace() {
+                tokens.push((line, c.to_string()));
+            }
+            i += 1;
+        }
+    }
+    tokens
+}
+
+/// The `std` paths a file uses (`std::fs::…`, `use std::{fs, io::{self, stdin}}`, `::std::env`),
+/// groups expanded, each with its line.
+fn std_modules_used(text: &str) -> Vec<(usize, String)> {
+    let tokens = code_tokens(text);
+    let mut used = Vec::new();
+    for i in 0..tokens.len() {
+        if tokens[i].1 == "std" && tokens.get(i + 1).is_some_and(|t| t.1 == "::") {
+            paths_at(&tokens, i + 2, "", &mut used);
+        }
+    }
+    used
+}
+
+/// The path starting at token `i` (after `prefix`), with a trailing `{…}` group expanded into
+/// one path per item; returns the index after the path.
+fn paths_at(
+    tokens: &[(usize, String)],
+    mut i: usize,
+    prefix: &str,
+    out: &mut Vec<(usize, String)>,
+) -> usize {
+    let tok = |i: usize| tokens.get(i).map_or("", |t| t.1.as_str());
+    let line = tokens.get(i).map_or(0, |t| t.0);
+    let mut path = prefix.to_string();
+    loop {
+        if tok(i) == "{" {
+            i += 1;
+            while i < tokens.len() && tok(i) != "}" {
+                i = paths_at(tokens, i, &path, out);
+                while tok(i) == "," {
+                    i += 1;
+                }
+            }
+            return i + 1;
+        }
+        path.push_str(tok(i));
+        i += 1;
+        if tok(i) != "::" {
+            break;
+        }
+        path.push_str("::");
+        i += 1;
+    }
+    // `as name` renames an item; skip it
+    if tok(i) == "as" {
+        i += 2;
+    }
+    out.push((line, path));
+    i
+}
+
+/// Whether a `std` path reaches files, the environment, the clock, the network, processes or
+/// standard input.
+fn is_io(path: &str) -> bool {
+    let first = path.split("::").next().unwrap_or("");
+    matches!(first, "fs" | "env" | "time" | "net" | "process")
+        || path.starts_with("io::stdin")
+        || path.starts_with("io::Stdin")
+}
+
+#[test]
+fn the_io_scan_reads_tokens() {
+    let text = "use std::{collections::BTreeMap, fs, io::{self, stdin}};\n\
+                // std::fs in a comment\n\
+                let s = \"std::env in a string\";\n\
+                let t = ::std::time::Instant::now();\n\
+                let c = '\"'; let p = std::path::Path::new(\"x\");\n";
+    let io: Vec<(usize, String)> = std_modules_used(text)
+        .into_iter()
+        .filter(|(_, p)| is_io(p))
+        .collect();
+    let expect = |v: &[(usize, &str)]| -> Vec<(usize, String)> {
+        v.iter().map(|(l, p)| (*l, p.to_string())).collect()
+    };
+    assert_eq!(
+        io,
+        expect(&[(1, "fs"), (1, "io::stdin"), (4, "time::Instant::now")])
+    );
+    assert_eq!(
+        std_modules_used(text),
+        expect(&[
+            (1, "collections::BTreeMap"),
+            (1, "fs"),
+            (1, "io::self"),
+            (1, "io::stdin"),
+            (4, "time::Instant::now"),
+            (5, "path::Path::new"),
+        ])
+    );
+}
+
 #[test]
 fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
-    let forbidden = [
-        "std::fs",
-        "std::env",
-        "std::time",
-        "std::net",
-        "std::process",
-        "std::io::stdin",
-    ];
     let mut problems = Vec::new();
     let crates: BTreeSet<String> = packages().into_iter().map(|p| p.name).collect();
     for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 2)) {
@@ -167,12 +341,9 @@ fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
         );
         for f in files {
             let text = std::fs::read_to_string(&f).unwrap();
-            for (i, line) in text.lines().enumerate() {
-                let code = line.split("//").next().unwrap_or("");
-                for pat in forbidden {
-                    if code.contains(pat) {
-                        problems.push(format!("{}:{}: uses {pat}", f.display(), i + 1));
-                    }
+            for (line, path) in std_modules_used(&text) {
+                if is_io(&path) {
+                    problems.push(format!("{}:{line}: uses std::{path}", f.display()));
                 }
             }
         }
@@ -227,4 +398,129 @@ fn no_lasa_data_is_tracked() {
         tracked.is_empty(),
         "LASA's licence forbids redistribution; untrack {tracked:?}"
     );
+}
+
+/// The workspace's own text files: Rust sources and Markdown outside `target/` and `.git/`.
+fn text_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        if path.is_dir() {
+            if !name.starts_with('.') && name != "target" && name != "cache" {
+                text_files(&path, out);
+            }
+        } else if path.extension().is_some_and(|e| e == "rs" || e == "md") {
+            out.push(path);
+        }
+    }
+}
+
+/// The citations in a text: `docs/…` paths, `decision NNNN` and `docs/method.md §N`.
+fn citations(text: &str) -> Vec<String> {
+    let mut cited = Vec::new();
+    let is_path = |c: char| c.is_ascii_alphanumeric() || "_-./".contains(c);
+    for (start, _) in text.match_indices("docs/") {
+        if text[..start].ends_with(|c: char| c.is_ascii_alphanumeric() || c == '/') {
+            continue; // part of a longer path, e.g. `../shared/docs/`
+        }
+        let path: String = text[start..].chars().take_while(|&c| is_path(c)).collect();
+        let path = path.trim_end_matches(['.', '/']).to_string();
+        let after = &text[start + path.len()..];
+        if path.ends_with("method.md")
+            && let Some(rest) = after.strip_prefix(" §")
+        {
+            let section: String = rest.chars().take_while(char::is_ascii_digit).collect();
+            if !section.is_empty() {
+                cited.push(format!("{path} §{section}"));
+            }
+        }
+        cited.push(path);
+    }
+    for word in ["decision ", "Decision ", "decisions "] {
+        for (start, _) in text.match_indices(word) {
+            let number: String = text[start + word.len()..]
+                .chars()
+                .take_while(char::is_ascii_digit)
+                .collect();
+            if number.len() == 4 {
+                cited.push(format!("decision {number}"));
+            }
+        }
+    }
+    cited
+}
+
+#[test]
+fn every_cited_document_exists() {
+    let mut files = Vec::new();
+    text_files(&root(), &mut files);
+    let decisions: Vec<String> = std::fs::read_dir(root().join("docs/decisions"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let method = std::fs::read_to_string(root().join("docs/method.md")).unwrap();
+    let mut missing = Vec::new();
+    let mut count = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for cited in citations(&text) {
+            count += 1;
+            let found = if let Some(n) = cited.strip_prefix("decision ") {
+                decisions.iter().any(|d| d.starts_with(&format!("{n}-")))
+            } else if let Some((_, section)) = cited.split_once(" §") {
+                method.contains(&format!("\n## {section}. "))
+            } else {
+                root().join(&cited).exists()
+            };
+            if !found {
+                missing.push(format!(
+                    "{}: cites {cited}",
+                    f.strip_prefix(root()).unwrap().display()
+                ));
+            }
+        }
+    }
+    assert!(
+        count > 100,
+        "only {count} citations found: is the scan broken?"
+    );
+    assert!(
+        missing.is_empty(),
+        "cited but not in the repository:\n{}",
+        missing.join("\n")
+    );
+}
+
+#[test]
+fn citations_are_read_as_written() {
+    let text = "see docs/method.md §3, decision 0008 and docs/benchmarks/lasa.md. \
+                Not ../shared/docs/design.md nor decision 12.";
+    assert_eq!(
+        citations(text),
+        [
+            "docs/method.md §3",
+            "docs/method.md",
+            "docs/benchmarks/lasa.md",
+            "decision 0008"
+        ]
+    );
+}
+
+/// The longest a source file may grow before it is split along its seams.
+const MAX_LINES: usize = 800;
+
+#[test]
+fn no_source_file_is_longer_than_800_lines() {
+    let mut files = Vec::new();
+    text_files(&root(), &mut files);
+    let long: Vec<String> = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "rs"))
+        .filter_map(|f| {
+            let n = std::fs::read_to_string(f).unwrap().lines().count();
+            (n > MAX_LINES)
+                .then(|| format!("{} ({n} lines)", f.strip_prefix(root()).unwrap().display()))
+        })
+        .collect();
+    assert!(long.is_empty(), "split these along their seams: {long:?}");
 }

@@ -1,4 +1,4 @@
-//! `cargo xtask bench-lasa`: the paper's LASA study (method.md §6) over every method and field.
+//! `cargo xtask bench-lasa`: the paper's LASA study (docs/method.md §6) over every method and field.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

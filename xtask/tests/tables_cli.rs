@@ -1,6 +1,7 @@
-//! The committed LASA tables (docs/benchmarks/lasa*.md, both skills) are a fresh rendering of
-//! the committed results: `cargo xtask tables --check` passes, and the numbers in the file are the means of
-//! the committed results recomputed here from the JSON alone.
+//! The committed LASA tables of both skills (`docs/benchmarks/lasa.md`, `lasa-all.md`,
+//! `lasa-flow.md`, `lasa-flow-all.md`) are a fresh rendering of the committed results:
+//! `cargo xtask tables --check` passes, and the numbers in the file are the means of the
+//! committed results recomputed here from the JSON alone.
 
 use std::path::Path;
 use std::process::Command;

@@ -1,4 +1,4 @@
-//! The repulsive potential field (method.md (37)-(38)).
+//! The repulsive potential field (docs/method.md (37)-(38)).
 
 use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 

@@ -1,10 +1,10 @@
-//! The diffeomorphic transform with the natural-gradient pullback (Zhi et al., method.md (36)).
+//! The diffeomorphic transform with the natural-gradient pullback (Zhi et al., docs/method.md (36)).
 
 use diffeo_flow::{Barrier, SdfFlow, solve_velocity};
 use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
-/// `ẏ = G_ψ(y)⁻¹ f_c(ψ(y))`, `G_ψ = J_ψᵀ J_ψ`, as printed in method.md (36), over the same
+/// `ẏ = G_ψ(y)⁻¹ f_c(ψ(y))`, `G_ψ = J_ψᵀ J_ψ`, as printed in docs/method.md (36), over the same
 /// flow ψ as SDC (any solver and barrier of `diffeo-flow`).
 ///
 /// As printed this is not SDC's `J_ψ⁻¹ f_c(ψ(y))` even where `J_ψ` is orthogonal: there

@@ -1,5 +1,5 @@
 //! The Hilbert map (Ramos and Ott; the occupancy model of the original diffeomorphic transform,
-//! method.md §2): occupancy probability by logistic regression on Gaussian radial basis
+//! docs/method.md §2): occupancy probability by logistic regression on Gaussian radial basis
 //! features with fixed centres on a grid, fitted by iteratively reweighted least squares.
 
 use faer::linalg::solvers::Solve;

@@ -1,4 +1,4 @@
-//! The methods the SDF diffeomorphic transform is compared with (method.md §4), each driven by
+//! The methods the SDF diffeomorphic transform is compared with (docs/method.md §4), each driven by
 //! the same distance fields (`fields::ConfigDistanceField`) and base skills as SDC/SDDC and each
 //! a `fields::VectorField`, so runners and metrics treat every method alike.
 //!

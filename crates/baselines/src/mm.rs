@@ -1,4 +1,4 @@
-//! The modulation matrix (Huber et al.; method.md (34)).
+//! The modulation matrix (Huber et al.; docs/method.md (34)).
 
 use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 

@@ -191,7 +191,7 @@ fn dt_solves_the_natural_gradient_system_over_a_real_flow() {
 fn arpf_breaks_contraction_next_to_a_curved_obstacle() {
     // J = J_c − V''nnᵀ − V'∇²Γ; for the circle ∇²Γ = (I − nnᵀ)/r and V' < 0 inside the
     // potential's reach, so the tangential eigenvalue of the symmetric part is −1 + |V'|/r,
-    // positive once |V'| > r (method.md §4: ARPF can violate contraction). The skill itself
+    // positive once |V'| > r (docs/method.md §4: ARPF can violate contraction). The skill itself
     // contracts at rate 1 everywhere.
     let arpf = Arpf::new(skill(), circle());
     for (u, expect_positive) in [(0.01, true), (0.9, false)] {

@@ -1,4 +1,4 @@
-//! Barrier functions `b(q) > 0` that scale the generator `V = −b ∇Γ` (method.md §3, (19)).
+//! Barrier functions `b(q) > 0` that scale the generator `V = −b ∇Γ` (docs/method.md §3, (19)).
 
 use fields::{FieldError, Matrix, Vector, VectorField};
 
@@ -82,7 +82,7 @@ impl<const N: usize> Barrier<N> for InverseBarrier {
 
 /// A barrier multiplied by a smooth cutoff `χ(Γ)`: 1 up to `start`, 0 from `end` on, with the
 /// quintic smoothstep between (C², decreasing), so the flow leaves the field untouched beyond
-/// `end` and SDC keeps the skill's goal there (method.md §3, fact 3).
+/// `end` and SDC keeps the skill's goal there (docs/method.md §3, fact 3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompactSupport<B> {
     /// The barrier being cut off.
@@ -131,7 +131,7 @@ impl<const N: usize, B: Barrier<N>> Barrier<N> for CompactSupport<B> {
     }
 }
 
-/// The product of two barriers, `b = b₁ b₂` (method.md §3: `b = b_inv · b_swept`), defined where
+/// The product of two barriers, `b = b₁ b₂` (docs/method.md §3: `b = b_inv · b_swept`), defined where
 /// both factors are.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Product<A, B>(pub A, pub B);

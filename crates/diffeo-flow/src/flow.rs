@@ -160,7 +160,7 @@ where
     /// `ψ(y)` and `J_ψ(y)`.
     ///
     /// Fails with `NonFiniteInput` for a non-finite `y`, `InsideObstacle` if `y` is at or inside
-    /// the barrier, and `BarrierReached` if a solver stage lands there (method.md §3, fact 1).
+    /// the barrier, and `BarrierReached` if a solver stage lands there (docs/method.md §3, fact 1).
     pub fn flow(&self, y: &Vector<N>) -> Result<FlowResult<N>, FieldError> {
         self.flow_with(y, self.solver)
     }

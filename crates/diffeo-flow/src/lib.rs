@@ -1,4 +1,4 @@
-//! The SDF diffeomorphic transform (method.md §3): a barrier-weighted flow of a distance
+//! The SDF diffeomorphic transform (docs/method.md §3): a barrier-weighted flow of a distance
 //! field's gradient is a diffeomorphism `ψ` that bends a contractive skill around obstacles.
 //!
 //! [`SdfFlow`] integrates `V = −b ∇Γ` ([`Barrier`]s: inverse (19), with an optional compact

@@ -329,7 +329,7 @@ fn modulated_rollouts_go_around_the_circle_and_converge() {
 fn the_convex_map_folds_in_a_shell_beyond_the_barrier() {
     // r' = r − s/(r − R − t) reaches 0 at r* = (0.6 + √(0.36 + 0.4)) / 2 ≈ 0.736: the tangential
     // stretch r'/r of J_ψ changes sign there, so the Convex map is a diffeomorphism only on
-    // r > r* (method.md §3, fact 2's "thin shell"); SDDC started on the symmetry axis drifts into
+    // r > r* (docs/method.md §3, fact 2's "thin shell"); SDDC started on the symmetry axis drifts into
     // that shell and stalls at the barrier (measured: (−0.601, 0.0004) after 6000 steps).
     let f = flow(FlowSolver::Convex);
     let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;

@@ -1,4 +1,4 @@
-//! The LASA benchmark (method.md §6): seeded obstacle placements on a skill's own paths, the
+//! The LASA benchmark (docs/method.md §6): seeded obstacle placements on a skill's own paths, the
 //! grid of methods × distance fields × solvers × barrier gains over them, a resumable and
 //! shardable runner, and the paper's tables with its values beside ours.
 //!

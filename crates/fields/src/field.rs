@@ -184,7 +184,7 @@ impl<const D: usize, F: DistanceFieldHessian<D>> DistanceFieldHessian<D> for Uni
 }
 
 /// The distance between a robot at configuration `q` and its surroundings, with derivatives
-/// with respect to `q` (method.md §3: the flow of the SDF diffeomorphic transform runs in
+/// with respect to `q` (docs/method.md §3: the flow of the SDF diffeomorphic transform runs in
 /// configuration space).
 ///
 /// The 2-D point robot is the scene's field evaluated at the point ([`PointRobot`]); an

@@ -1,4 +1,4 @@
-//! The robot distance field (method.md §2, (15)): one 3-D Bernstein SDF per link, fitted in the
+//! The robot distance field (docs/method.md §2, (15)): one 3-D Bernstein SDF per link, fitted in the
 //! link frame to the exact mesh distance, composed as `Γ_R(x, q) = min_k Γ_k(link_from_base(q) x)`
 //! with analytic gradients with respect to the point and the joints.
 

@@ -1,4 +1,4 @@
-//! The contraction audit (method.md §5, not in the paper): does the *implemented* field
+//! The contraction audit (docs/method.md §5, not in the paper): does the *implemented* field
 //! contract? It reports the largest eigenvalue of the symmetric part of the field's Jacobian
 //! on a grid and along rollouts, and how fast pairs of nearby rollouts approach each other.
 

@@ -1,4 +1,4 @@
-//! The training loss of method.md §1 and its exact gradient as one candle operation.
+//! The training loss of docs/method.md §1 and its exact gradient as one candle operation.
 //!
 //! Composed of candle's own tensor operations, one epoch cost ≈ 0.25–0.55 s, most of it in the
 //! fixed cost of each operation and in zeroed buffers, not in arithmetic. This operation takes
@@ -126,7 +126,7 @@ struct Stash {
 /// velocity `v`, the group index as a number), the flat parameters `θ` (per layer the
 /// row-major weight, then the bias) and `ε` of shape `(D)`; output of shape `(groups)`: each
 /// group's mean of `|f(x) − v|²` with `f(x) = −(Σ_k w_k G(t_k x)ᵀ G(t_k x) x + ε ⊙ x)`
-/// (method.md §1). An empty group's mean is 0 with a zero gradient.
+/// (docs/method.md §1). An empty group's mean is 0 with a zero gradient.
 pub(crate) struct FusedLoss {
     arch: Architecture,
     groups: usize,

@@ -1,7 +1,7 @@
 //! Neural contractive dynamical systems (NCDS): skills learned from demonstrations as vector
 //! fields whose model Jacobian `Ĵ(q) = −(G_θ(q)ᵀ G_θ(q) + diag(ε))` is negative definite by
 //! construction, with the velocity recovered by a line integral of `Ĵ` from the goal
-//! (method.md §1, paper eqs. 9-14).
+//! (docs/method.md §1, paper eqs. 9-14).
 //!
 //! Training runs on `candle` (CPU) and produces plain [`NcdsWeights`]; inference is a
 //! hand-written, allocation-free evaluation of the same network ([`Ncds`]), with an exact

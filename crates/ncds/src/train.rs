@@ -1,4 +1,4 @@
-//! Training with `candle` (CPU): the losses of method.md §1 in velocity space with normalised
+//! Training with `candle` (CPU): the losses of docs/method.md §1 in velocity space with normalised
 //! time (one time unit = one mean demonstration step, so the loss equals the paper's one-step
 //! displacement loss), Adam with step decay, seeded mini-batches.
 

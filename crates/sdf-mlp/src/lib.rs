@@ -2,7 +2,7 @@
 //! trained with `candle` on distance and gradient samples, evaluated on a hand-written path.
 //!
 //! Training ([`train`]) minimises `10·L_SDF + 0.1·L_grad + 0.01·L_eik + 0.01·L_tension`
-//! (method.md §2), with the input gradient and Hessian carried through the forward pass by
+//! (docs/method.md §2), with the input gradient and Hessian carried through the forward pass by
 //! tangent propagation. Inference ([`MlpSdf`]) computes value, gradient and Hessian by the same
 //! forward-mode rule on stack arrays, with no allocation and no training graph.
 //!

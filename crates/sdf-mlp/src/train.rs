@@ -1,4 +1,4 @@
-//! Training with `candle` (CPU): the four losses of method.md §2 on a forward pass that carries
+//! Training with `candle` (CPU): the four losses of docs/method.md §2 on a forward pass that carries
 //! the input gradient and Hessian along with the value (explicit tangent propagation, so no
 //! double backward is needed).
 

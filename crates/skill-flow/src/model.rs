@@ -566,7 +566,7 @@ impl LatentField {
 
 /// A skill contractive by construction: `f(x) = J_φ(x)⁻¹ g(φ(x))` with the latent field `g`
 /// of [`LatentField`]. It contracts at rate `λ` in the metric `M(x) = J_φ(x)ᵀ J_φ(x)`
-/// (docs/decisions/0018), and its Jacobian `Df = J_φ⁻¹ (Dg J_φ − J̇_φ[f])` is exact.
+/// (decision 0018), and its Jacobian `Df = J_φ⁻¹ (Dg J_φ − J̇_φ[f])` is exact.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlowSkill<const D: usize> {
     map: CouplingMap<D>,
