@@ -13,15 +13,16 @@ fn root() -> PathBuf {
         .to_path_buf()
 }
 
-/// The layer of each workspace crate: 0 `fields`, 1 the pure compute crates, 2 `eval`,
-/// 3 the command line and the workspace tests.
+/// The layer of each workspace crate: 0 `fields`, 1 the pure compute crates, 2 the sans-io
+/// formats, 3 `eval`, 4 the command line and the workspace tests.
 fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
         "ncds" | "skill-flow" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow"
         | "baselines" | "metrics" => Some(1),
-        "eval" => Some(2),
-        "xtask" | "tests" => Some(3),
+        "formats" => Some(2),
+        "eval" => Some(3),
+        "xtask" | "tests" => Some(4),
         _ => None,
     }
 }
@@ -113,7 +114,7 @@ fn crate_edges_follow_the_layering() {
                     continue;
                 };
                 let allowed = dl < l
-                    || l == 3
+                    || l == 4
                     || ALLOWED_SAME_LAYER.contains(&(p.name.as_str(), dep.as_str()));
                 if !allowed {
                     problems.push(format!(
@@ -332,7 +333,7 @@ fn the_io_scan_reads_tokens() {
 fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     let mut problems = Vec::new();
     let crates: BTreeSet<String> = packages().into_iter().map(|p| p.name).collect();
-    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 2)) {
+    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 3)) {
         let mut files = Vec::new();
         rust_files(&root().join("crates").join(name).join("src"), &mut files);
         assert!(
@@ -350,7 +351,7 @@ fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     }
     assert!(
         problems.is_empty(),
-        "I/O below eval:\n{}",
+        "I/O below eval (the compute crates and the sans-io formats):\n{}",
         problems.join("\n")
     );
 }

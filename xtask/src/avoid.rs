@@ -82,7 +82,7 @@ const AT_RANGE: f64 = 10.0;
 /// the NCDS), trained once into `cache/ncds` or `cache/skill-flow` (with a progress bar) or
 /// loaded from there: the model, its directory and whether it came from the cache.
 pub(crate) fn trained_skill(
-    shape: &eval::lasa::Shape,
+    shape: &formats::lasa::Shape,
     model: crate::train_skill::ModelArg,
     epochs: usize,
     cache: &Path,
@@ -296,15 +296,15 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
 
 fn write_outputs(
     out: &Path,
-    shape: &eval::lasa::Shape,
+    shape: &formats::lasa::Shape,
     skill: &eval::skill_model::Skill<2>,
     learned: &avoid::CanonicalSdf,
     report: &avoid::AvoidReport,
-    log: &eval::mcap_log::RolloutLog,
+    log: &formats::mcap_log::RolloutLog,
 ) -> Result<()> {
     // All three or none: a failing figure leaves the previous run's files as they were.
     eval::files::write_together(out, |stage| -> Result<()> {
-        eval::mcap_log::write(&stage.join("rollouts.mcap"), log)?;
+        eval::files::write_log(&stage.join("rollouts.mcap"), log)?;
         crate::write(
             &stage.join("metrics.json"),
             &serde_json::to_string_pretty(report)?,

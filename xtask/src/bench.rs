@@ -171,7 +171,7 @@ pub fn plan(
 
 /// Every placement of one shape: each obstacle's, then the two-circle scenes if asked for.
 fn shape_placements(
-    shape: &eval::lasa::Shape,
+    shape: &formats::lasa::Shape,
     skill: &eval::skill_model::Skill<2>,
     count: usize,
     seed: u64,
@@ -218,11 +218,11 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         bail!("--placements must be positive");
     }
     let names: Vec<&str> = if a.shapes.len() == 1 && a.shapes[0].eq_ignore_ascii_case("all") {
-        eval::lasa::SHAPES.to_vec()
+        formats::lasa::SHAPES.to_vec()
     } else {
         a.shapes
             .iter()
-            .map(|s| eval::lasa::resolve_name(s))
+            .map(|s| formats::lasa::resolve_name(s))
             .collect::<Result<_, _>>()?
     };
     if let Some(t) = a.threads {

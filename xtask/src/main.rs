@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use eval::lasa::{LasaDataset, SHAPES};
-use eval::trajectory_csv::{self, TrajectoryFile};
+use eval::lasa::LasaDataset;
+use formats::lasa::SHAPES;
+use formats::trajectory_csv::{self, TrajectoryFile};
 
 mod avoid;
 mod bench;
@@ -497,7 +498,7 @@ fn main() -> Result<()> {
             } else {
                 shapes
                     .iter()
-                    .map(|s| eval::lasa::resolve_name(s))
+                    .map(|s| formats::lasa::resolve_name(s))
                     .collect::<Result<_, _>>()?
             };
             let cfg = metrics::CurvatureConfig { min_speed_fraction };
@@ -570,7 +571,7 @@ fn main() -> Result<()> {
             let names: Vec<&str> = if shape.eq_ignore_ascii_case("all") {
                 SHAPES.to_vec()
             } else {
-                vec![eval::lasa::resolve_name(&shape)?]
+                vec![formats::lasa::resolve_name(&shape)?]
             };
             let config = eval::skill::SkillConfig {
                 train: ncds::TrainConfig {
@@ -682,8 +683,8 @@ fn main() -> Result<()> {
             out,
             min_speed_fraction,
         } => {
-            let b = trajectory_csv::read(&base)?;
-            let m = trajectory_csv::read(&modulated)?;
+            let b = eval::files::read_trajectory(&base)?;
+            let m = eval::files::read_trajectory(&modulated)?;
             let cfg = metrics::CurvatureConfig { min_speed_fraction };
             let report = eval::report::score(&b, &m, &cfg).with_context(|| {
                 format!("scoring {} against {}", modulated.display(), base.display())

@@ -168,7 +168,7 @@ pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
         .with_context(|| format!("loading the model in {}", dir.display()))?;
     let text =
         std::fs::read_to_string(points).with_context(|| format!("reading {}", points.display()))?;
-    let (dim, flat) = eval::points_csv::parse(&text, &points.display().to_string())?;
+    let (dim, flat) = formats::points_csv::parse(&text, &points.display().to_string())?;
     if dim != field.dim() {
         bail!(
             "{} has {dim}-D points but the model is {}-D",
@@ -208,7 +208,7 @@ pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
     };
     crate::write(
         out,
-        &eval::points_csv::render(dim, &flat, &values, &gradients),
+        &formats::points_csv::render(dim, &flat, &values, &gradients),
     )?;
     println!("{} points evaluated into {}", values.len(), out.display());
     Ok(())

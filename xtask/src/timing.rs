@@ -187,7 +187,7 @@ struct Recorded {
 /// rounds), with the cost model's own cells when Table III runs; returns how many states the
 /// cells are timed on and the cost model's rows.
 fn lasa_cells(
-    shape: &eval::lasa::Shape,
+    shape: &formats::lasa::Shape,
     a: &TimingArgs,
     kinds: &[SdfKind],
     (passes, rounds): (usize, usize),

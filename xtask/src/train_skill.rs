@@ -5,9 +5,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
-use eval::lasa::{LasaDataset, SHAPES};
+use eval::lasa::LasaDataset;
 use eval::skill_model::{EvalConfig, ModelReport, Skill, SkillData, SkillKind};
 use fields::{Vector, VectorField};
+use formats::lasa::SHAPES;
 use nalgebra::{Const, DimMin};
 
 use crate::progress::Progress;
@@ -191,7 +192,7 @@ impl<const D: usize, F: VectorField<D>> VectorField<2> for Plane<'_, D, F> {
 
 fn run_one<const D: usize>(
     data: &SkillData,
-    shapes: &[eval::lasa::Shape],
+    shapes: &[formats::lasa::Shape],
     args: &TrainSkillArgs,
     cache: &Path,
 ) -> Result<ModelReport>
@@ -301,7 +302,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         vec![
             args.shape
                 .split('+')
-                .map(eval::lasa::resolve_name)
+                .map(formats::lasa::resolve_name)
                 .collect::<Result<_, _>>()?,
         ]
     };

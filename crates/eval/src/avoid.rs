@@ -25,12 +25,12 @@ use fields::{
 use metrics::CurvatureConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::lasa::Shape;
-use crate::mcap_log::{LogStep, LoggedRollout, RolloutLog};
 use crate::method_audit::MethodField;
 use crate::obstacles::{ObstacleKind, SIZE};
 use crate::sdf_fit::FittedSdf;
 use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
+use formats::lasa::Shape;
+use formats::mcap_log::{LogStep, LoggedRollout, RolloutLog};
 
 mod config;
 pub use config::*;

@@ -24,9 +24,9 @@ use crate::avoid::{
     self, AvoidConfig, CanonicalSdf, Method, ObstacleAt, PairMetrics, SCENE_EXTENT, SdfKind,
     SolverKind,
 };
-use crate::lasa::Shape;
 use crate::obstacles::ObstacleKind;
 use crate::skill::extent;
+use formats::lasa::Shape;
 
 mod tables;
 pub use tables::*;
@@ -593,7 +593,7 @@ pub fn run_jobs(
                     };
                     if !result.success() || job.placement.index == 0 {
                         let path = dir.join("logs").join(format!("{}.mcap", job.id()));
-                        crate::mcap_log::write(&path, &log)
+                        crate::files::write_log(&path, &log)
                             .with_context(|| format!("writing the log of job {}", job.id()))?;
                     }
                     // Fig. 6/8/9-style panels: placement 0 of every method, field and obstacle.

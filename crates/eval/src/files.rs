@@ -63,6 +63,31 @@ pub fn check_output_dir(out: &Path) -> std::io::Result<()> {
         .map(drop)
 }
 
+/// Writes a rollout log as an MCAP file, atomically.
+pub fn write_log(path: &Path, log: &formats::mcap_log::RolloutLog) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let bytes = formats::mcap_log::encode(log)?;
+    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reads a rollout log from an MCAP file.
+pub fn read_log(path: &Path) -> anyhow::Result<formats::mcap_log::RolloutLog> {
+    use anyhow::Context;
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    formats::mcap_log::decode(&bytes).with_context(|| format!("decoding {}", path.display()))
+}
+
+/// Reads a trajectory CSV file; errors name the file.
+pub fn read_trajectory(
+    path: &Path,
+) -> Result<formats::trajectory_csv::TrajectoryFile, formats::trajectory_csv::CsvError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        formats::trajectory_csv::CsvError::new(&name, 0, "-", format!("cannot read the file: {e}"))
+    })?;
+    formats::trajectory_csv::parse(&text, &name)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,8 +21,8 @@ use crate::avoid::{
     AvoidConfig, CanonicalSdf, InScene, Method, SCENE_EXTENT, ScenarioField, SceneFrame,
     method_step, scenario_controller, scenario_field,
 };
-use crate::lasa::Shape;
 use crate::skill::{extent, mean_demo_speed, rollout_steps};
+use formats::lasa::Shape;
 
 /// The modulated field of a scenario's method as a plain vector field: no execution
 /// fallbacks (a point where the method is undefined is an error, not a fallback velocity).

@@ -3,7 +3,7 @@
 use metrics::{CurvatureConfig, MetricError};
 use serde::{Deserialize, Serialize};
 
-use crate::trajectory_csv::TrajectoryFile;
+use formats::trajectory_csv::TrajectoryFile;
 
 /// The metrics of one (base, modulated) pair; `None` where an input column is missing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -15,7 +15,7 @@ use ncds::{Ncds, TrainConfig};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::lasa::Shape;
+use formats::lasa::Shape;
 
 /// Settings of a skill run beyond training.
 #[derive(Debug, Clone, PartialEq)]

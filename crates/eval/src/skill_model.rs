@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use skill_flow::{FlowSkill, FlowWeights};
 
-use crate::lasa::Shape;
 use crate::skill::ReproductionScore;
+use formats::lasa::Shape;
 
 mod report;
 pub use report::*;
@@ -705,7 +705,7 @@ mod tests {
         let shape = |name: &'static str, n: usize, offset: f64| Shape {
             name,
             dt: 1.0,
-            demos: vec![crate::lasa::Demonstration {
+            demos: vec![formats::lasa::Demonstration {
                 trajectory: line(name, n, offset),
                 accelerations: Samples::new(2).unwrap(),
             }],

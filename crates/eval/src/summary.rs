@@ -6,8 +6,8 @@
 use metrics::{CurvatureConfig, MetricError};
 use serde::{Deserialize, Serialize};
 
-use crate::lasa::Shape;
 use crate::report::fmt;
+use formats::lasa::Shape;
 
 /// The summary of one shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,7 +52,7 @@ pub fn summarize(shape: &Shape, curvature: &CurvatureConfig) -> Result<ShapeSumm
             found: n,
         });
     }
-    let mean = |f: &dyn Fn(&crate::lasa::Demonstration) -> Result<f64, MetricError>| -> Result<f64, MetricError> {
+    let mean = |f: &dyn Fn(&formats::lasa::Demonstration) -> Result<f64, MetricError>| -> Result<f64, MetricError> {
         let mut s = 0.0;
         for d in &shape.demos {
             s += f(d)?;

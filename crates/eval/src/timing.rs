@@ -19,9 +19,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SdfKind};
 use crate::bench;
-use crate::lasa::Shape;
 use crate::obstacles::ObstacleKind;
 use crate::skill::mean_demo_speed;
+use formats::lasa::Shape;
 
 /// One measured figure: `{"table", "row", "column", "ours_us", "paper_ms", "ratio"}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

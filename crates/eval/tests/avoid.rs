@@ -136,7 +136,7 @@ fn the_metrics_can_be_recomputed_from_the_mcap_log() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let c = config(Method::Sddc, SolverKind::Rk4);
     let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
-    let back = eval::mcap_log::decode(&eval::mcap_log::encode(&log).unwrap()).unwrap();
+    let back = formats::mcap_log::decode(&formats::mcap_log::encode(&log).unwrap()).unwrap();
     assert_eq!(back.scenario["method"], "sddc");
     assert_eq!(back.scenario["obstacle_center"], "[-5.0,0.0]");
     // docs/mcap.md's keys that only the run knows: the control period and the skill.

@@ -80,7 +80,7 @@ proptest! {
 
     #[test]
     fn point_csvs_give_finite_points_or_an_error_naming_the_file(text in csv(&["x0,x1", "x0,x1,x2"])) {
-        match eval::points_csv::parse(&text, "fuzz.csv") {
+        match formats::points_csv::parse(&text, "fuzz.csv") {
             Ok((dim, flat)) => {
                 prop_assert!(dim == 2 || dim == 3);
                 prop_assert!(!flat.is_empty() && flat.len() % dim == 0);
@@ -96,7 +96,7 @@ proptest! {
     fn trajectory_csvs_give_finite_trajectories_or_an_error_naming_the_file(
         text in csv(&["t,x0,x1", "t,x0,x1,fc0,fc1,fm0,fm1,gamma", "t,x0,x1,x2"])
     ) {
-        match eval::trajectory_csv::parse(&text, "fuzz.csv") {
+        match formats::trajectory_csv::parse(&text, "fuzz.csv") {
             Ok(f) => {
                 let t = &f.trajectory;
                 prop_assert!(t.times().iter().all(|v| v.is_finite()));
@@ -178,7 +178,7 @@ fn model_files() -> (Vec<u8>, Vec<u8>) {
 
 /// A valid rollout log.
 fn log_bytes() -> Vec<u8> {
-    let step = |t: f64| eval::mcap_log::LogStep {
+    let step = |t: f64| formats::mcap_log::LogStep {
         rollout: 0,
         t,
         q: vec![t, -t],
@@ -188,14 +188,14 @@ fn log_bytes() -> Vec<u8> {
         gamma_true: Some(0.5),
         flags: Vec::new(),
     };
-    let log = eval::mcap_log::RolloutLog {
+    let log = formats::mcap_log::RolloutLog {
         scenario: BTreeMap::from([("shape".to_string(), "Sine".to_string())]),
-        rollouts: vec![eval::mcap_log::LoggedRollout {
+        rollouts: vec![formats::mcap_log::LoggedRollout {
             base: vec![step(0.0), step(0.1)],
             modulated: vec![step(0.0), step(0.1)],
         }],
     };
-    eval::mcap_log::encode(&log).unwrap()
+    formats::mcap_log::encode(&log).unwrap()
 }
 
 /// `bytes` with up to eight bytes changed and possibly cut short.
@@ -244,7 +244,7 @@ proptest! {
 
     #[test]
     fn damaged_logs_decode_or_give_an_error(bytes in mutated(log_bytes())) {
-        if let Ok(log) = eval::mcap_log::decode(&bytes) {
+        if let Ok(log) = formats::mcap_log::decode(&bytes) {
             for r in &log.rollouts {
                 for s in r.base.iter().chain(&r.modulated) {
                     prop_assert!(s.t.is_finite());
@@ -264,7 +264,7 @@ fn every_single_damaged_byte_of_a_log_decodes_or_gives_an_error() {
         for v in [0x00, 0xff, good[i] ^ 0x80] {
             let mut b = good.clone();
             b[i] = v;
-            if let Ok(log) = eval::mcap_log::decode(&b) {
+            if let Ok(log) = formats::mcap_log::decode(&b) {
                 assert!(
                     log.rollouts
                         .iter()

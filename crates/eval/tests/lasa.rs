@@ -3,7 +3,8 @@
 
 mod common;
 
-use eval::lasa::{LasaDataset, LasaError, SHAPES, parse_shape, resolve_name, verify_wheel};
+use eval::lasa::{LasaDataset, LasaError, verify_wheel};
+use formats::lasa::{LasaFormatError, SHAPES, parse_shape, resolve_name};
 
 #[test]
 fn all_thirty_shapes_load_with_seven_demos_of_a_thousand_points() {
@@ -96,9 +97,11 @@ fn corrupted_and_truncated_files_are_reported_by_name() {
     // Truncated at several places.
     let good = std::fs::read(src.join("Sine.mat")).unwrap();
     for cut in [0, 10, 128, 1000, good.len() / 2, good.len() - 1] {
-        let label = std::path::Path::new("Sine.mat");
-        let err = parse_shape("Sine", &good[..cut], label).unwrap_err();
-        assert!(err.to_string().contains("Sine.mat"), "cut {cut}: {err}");
+        let err = parse_shape("Sine", &good[..cut]).unwrap_err();
+        assert!(
+            matches!(err, LasaFormatError::Malformed { .. }),
+            "cut {cut}: {err}"
+        );
     }
     // A missing file makes the directory unusable, with the file named.
     std::fs::remove_file(dir.path().join("Worm.mat")).unwrap();

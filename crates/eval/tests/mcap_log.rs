@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use eval::mcap_log::{
+use formats::mcap_log::{
     self, BASE_TOPIC, LogStep, LoggedRollout, MODULATED_TOPIC, RolloutLog, SCHEMA_NAME,
 };
 
@@ -52,8 +52,8 @@ fn logs_round_trip_through_a_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run/rollouts.mcap");
     let log = sample_log();
-    mcap_log::write(&path, &log).unwrap();
-    let back = mcap_log::read(&path).unwrap();
+    eval::files::write_log(&path, &log).unwrap();
+    let back = eval::files::read_log(&path).unwrap();
     // Bit-exact floats (serde_json's float_roundtrip parser).
     assert!(
         back == log,

@@ -1,8 +1,8 @@
 //! A synthetic shape and skill for scenario tests that run without LASA: three straight
 //! demonstrations into the origin and an untrained (so nearly linear, contractive) NCDS.
 
-use eval::lasa::{Demonstration, Shape};
 use fields::{Samples, Trajectory, Vector};
+use formats::lasa::{Demonstration, Shape};
 use nalgebra::Vector2;
 use ncds::{Ncds, NcdsWeights, Normalisation};
 

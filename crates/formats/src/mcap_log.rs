@@ -5,13 +5,10 @@
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::Cursor;
-use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use mcap::records::{MessageHeader, Metadata};
 use serde::{Deserialize, Serialize};
-
-use crate::files::write_atomic;
 
 /// Version of the log contract, stored in the `scenario` metadata as `log_format_version`.
 pub const LOG_FORMAT_VERSION: u32 = 1;
@@ -113,7 +110,7 @@ pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
     let mut writer = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
-        .library(concat!("sdt-eval ", env!("CARGO_PKG_VERSION")))
+        .library(concat!("sdt-formats ", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))
         .context("starting the MCAP writer")?;
     let schema = writer.add_schema(SCHEMA_NAME, "jsonschema", STEP_SCHEMA.as_bytes())?;
@@ -157,12 +154,6 @@ pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
     }
     writer.finish().context("finishing the MCAP file")?;
     Ok(writer.into_inner().into_inner())
-}
-
-/// Writes a log atomically to `path`.
-pub fn write(path: &Path, log: &RolloutLog) -> Result<()> {
-    let bytes = encode(log)?;
-    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// A record or a decompressed chunk may be at most this many times the file's size (and at
@@ -254,10 +245,4 @@ pub fn decode(bytes: &[u8]) -> Result<RolloutLog> {
         r.modulated.sort_by(|a, b| a.t.total_cmp(&b.t));
     }
     Ok(RolloutLog { scenario, rollouts })
-}
-
-/// Reads a log from `path`.
-pub fn read(path: &Path) -> Result<RolloutLog> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    decode(&bytes).with_context(|| format!("decoding {}", path.display()))
 }

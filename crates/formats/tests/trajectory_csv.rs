@@ -1,7 +1,7 @@
 //! Trajectory CSVs: parsing, errors that name line and column, and exact round trips.
 
-use eval::trajectory_csv::{TrajectoryFile, parse, render};
 use fields::{Samples, Trajectory};
+use formats::trajectory_csv::{TrajectoryFile, parse, render};
 use proptest::prelude::*;
 
 #[test]

@@ -5,8 +5,6 @@
 //! `fm0 … fm{D−1}` (both or neither, for VM) and `gamma`, the ground-truth signed distance at
 //! each state (for `D_min`). Columns may come in any order; every value must be a finite number.
 
-use std::path::Path;
-
 use fields::{Samples, Trajectory, TrajectoryError};
 
 /// A trajectory read from CSV, with the optional columns it carried.
@@ -83,18 +81,6 @@ fn role(name: &str) -> Option<Role> {
             .or_else(|| indexed("fm").map(Role::Modulated))
             .or_else(|| indexed("x").map(Role::State)),
     }
-}
-
-/// Reads a trajectory CSV file.
-pub fn read(path: &Path) -> Result<TrajectoryFile, CsvError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| CsvError {
-        source_name: name.clone(),
-        line: 0,
-        column: "-".into(),
-        message: format!("cannot read the file: {e}"),
-    })?;
-    parse(&text, &name)
 }
 
 /// Parses trajectory CSV text; `source_name` names it in errors.
