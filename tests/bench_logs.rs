@@ -4,11 +4,11 @@
 
 use std::path::Path;
 
-use eval::avoid::{CanonicalSdf, SdfKind, SolverKind};
 use eval::bench::{self, Job, Shard, TABLE_II};
-use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use fields::{Samples, Trajectory};
 use metrics::CurvatureConfig;
+use scenario::avoid::{CanonicalSdf, SdfKind, SolverKind};
+use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
 #[path = "../crates/eval/tests/common/synthetic.rs"]
 mod synthetic;

@@ -14,15 +14,17 @@ fn root() -> PathBuf {
 }
 
 /// The layer of each workspace crate: 0 `fields`, 1 the pure compute crates, 2 the sans-io
-/// formats, 3 `eval`, 4 the command line and the workspace tests.
+/// formats, 3 the scenario (no files, no clock), 4 `eval`, 5 the command line and the
+/// workspace tests.
 fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
         "ncds" | "skill-flow" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow"
         | "baselines" | "metrics" => Some(1),
         "formats" => Some(2),
-        "eval" => Some(3),
-        "xtask" | "tests" => Some(4),
+        "scenario" => Some(3),
+        "eval" => Some(4),
+        "xtask" | "tests" => Some(5),
         _ => None,
     }
 }
@@ -114,7 +116,7 @@ fn crate_edges_follow_the_layering() {
                     continue;
                 };
                 let allowed = dl < l
-                    || l == 4
+                    || l == 5
                     || ALLOWED_SAME_LAYER.contains(&(p.name.as_str(), dep.as_str()));
                 if !allowed {
                     problems.push(format!(
@@ -333,7 +335,7 @@ fn the_io_scan_reads_tokens() {
 fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     let mut problems = Vec::new();
     let crates: BTreeSet<String> = packages().into_iter().map(|p| p.name).collect();
-    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 3)) {
+    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 4)) {
         let mut files = Vec::new();
         rust_files(&root().join("crates").join(name).join("src"), &mut files);
         assert!(
@@ -351,7 +353,7 @@ fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     }
     assert!(
         problems.is_empty(),
-        "I/O below eval (the compute crates and the sans-io formats):\n{}",
+        "I/O below eval (the compute crates, the formats and the scenario):\n{}",
         problems.join("\n")
     );
 }
@@ -524,4 +526,186 @@ fn no_source_file_is_longer_than_800_lines() {
         })
         .collect();
     assert!(long.is_empty(), "split these along their seams: {long:?}");
+}
+
+/// The top-level module a source file belongs to (`src/a.rs`, `src/a/b.rs` → `a`), `None` for
+/// the crate root.
+fn top_module(src: &Path, file: &Path) -> Option<String> {
+    let rel = file.strip_prefix(src).ok()?;
+    let first = rel
+        .components()
+        .next()?
+        .as_os_str()
+        .to_string_lossy()
+        .into_owned();
+    let name = first.trim_end_matches(".rs").to_string();
+    (name != "lib" && name != "main").then_some(name)
+}
+
+/// The edges `a → b` between the top-level modules of the crate at `src`: a file of module `a`
+/// names `crate::b`.
+fn module_edges(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    let mut edges: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for f in files {
+        let Some(from) = top_module(src, &f) else {
+            continue;
+        };
+        // Unit tests may use any module of their crate: a test of `model` trains one.
+        let rel = f.strip_prefix(src).unwrap();
+        if rel
+            .components()
+            .any(|c| c.as_os_str() == "tests" || c.as_os_str() == "tests.rs")
+        {
+            continue;
+        }
+        let tokens = without_test_modules(code_tokens(&std::fs::read_to_string(&f).unwrap()));
+        let entry = edges.entry(from.clone()).or_default();
+        for w in tokens.windows(3) {
+            if w[0].1 == "crate" && w[1].1 == "::" && w[2].1 != from {
+                let first = w[2].1.chars().next().unwrap_or('A');
+                if first.is_lowercase() {
+                    entry.insert(w[2].1.clone());
+                }
+            }
+        }
+        // `use crate::{a, b::c}` groups
+        for (_, path) in crate_paths(&tokens) {
+            let head = path.split("::").next().unwrap_or("").to_string();
+            if head != from && head.chars().next().is_some_and(char::is_lowercase) {
+                entry.insert(head);
+            }
+        }
+    }
+    edges
+}
+
+/// The tokens outside `#[cfg(test)] mod … { … }` blocks.
+fn without_test_modules(tokens: Vec<(usize, String)>) -> Vec<(usize, String)> {
+    let text = |i: usize| tokens.get(i).map_or("", |t| t.1.as_str());
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < tokens.len() {
+        let is_test_mod = ["#", "[", "cfg", "(", "test", ")", "]", "mod"]
+            .iter()
+            .enumerate()
+            .all(|(k, t)| text(i + k) == *t)
+            && text(i + 9) == "{";
+        if is_test_mod {
+            let mut depth = 0;
+            i += 9;
+            while i < tokens.len() {
+                match text(i) {
+                    "{" => depth += 1,
+                    "}" => depth -= 1,
+                    _ => {}
+                }
+                i += 1;
+                if depth == 0 {
+                    break;
+                }
+            }
+        } else {
+            out.push(tokens[i].clone());
+            i += 1;
+        }
+    }
+    out
+}
+
+/// The paths named through `crate::{…}` groups.
+fn crate_paths(tokens: &[(usize, String)]) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    for i in 0..tokens.len() {
+        if tokens[i].1 == "crate"
+            && tokens.get(i + 1).is_some_and(|t| t.1 == "::")
+            && tokens.get(i + 2).is_some_and(|t| t.1 == "{")
+        {
+            paths_at(tokens, i + 2, "", &mut out);
+        }
+    }
+    out
+}
+
+/// A cycle through `start` in `edges`, if there is one.
+fn cycle_from(edges: &BTreeMap<String, BTreeSet<String>>, start: &str) -> Option<Vec<String>> {
+    fn walk(
+        edges: &BTreeMap<String, BTreeSet<String>>,
+        start: &str,
+        at: &str,
+        path: &mut Vec<String>,
+        seen: &mut BTreeSet<String>,
+    ) -> bool {
+        for next in edges.get(at).into_iter().flatten() {
+            if next == start {
+                path.push(next.clone());
+                return true;
+            }
+            if seen.insert(next.clone()) {
+                path.push(next.clone());
+                if walk(edges, start, next, path, seen) {
+                    return true;
+                }
+                path.pop();
+            }
+        }
+        false
+    }
+    let mut path = vec![start.to_string()];
+    walk(edges, start, start, &mut path, &mut BTreeSet::new()).then_some(path)
+}
+
+#[test]
+fn no_crate_has_an_import_circle_between_its_modules() {
+    let mut circles = BTreeSet::new();
+    for p in packages() {
+        let dir = if p.name == "xtask" || p.name == "tests" {
+            root().join(&p.name)
+        } else {
+            root().join("crates").join(&p.name)
+        };
+        let src = dir.join("src");
+        if !src.is_dir() {
+            continue;
+        }
+        let edges = module_edges(&src);
+        for m in edges.keys() {
+            if let Some(c) = cycle_from(&edges, m) {
+                // one entry per circle, whichever module it is found from
+                let mut key = c[..c.len() - 1].to_vec();
+                let first = key.iter().enumerate().min_by_key(|(_, n)| *n).unwrap().0;
+                key.rotate_left(first);
+                circles.insert(format!("{}: {}", p.name, key.join(" → ")));
+            }
+        }
+    }
+    assert!(
+        circles.is_empty(),
+        "modules that import each other in a circle:\n{}",
+        circles.into_iter().collect::<Vec<_>>().join("\n")
+    );
+}
+
+#[test]
+fn the_circle_check_sees_groups_and_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path();
+    std::fs::write(src.join("a.rs"), "use crate::{b::X, c};\n").unwrap();
+    std::fs::create_dir(src.join("b")).unwrap();
+    std::fs::write(src.join("b.rs"), "mod inner;\n").unwrap();
+    std::fs::write(src.join("b/inner.rs"), "fn f() { crate::c::g(); }\n").unwrap();
+    std::fs::write(
+        src.join("c.rs"),
+        "// crate::a in a comment\nfn g() {}\n#[cfg(test)]\nmod tests { use crate::a; }\n",
+    )
+    .unwrap();
+    let edges = module_edges(src);
+    assert_eq!(cycle_from(&edges, "a"), None);
+    std::fs::write(src.join("c.rs"), "fn g() { crate::a::h() }\n").unwrap();
+    let edges = module_edges(src);
+    assert_eq!(
+        cycle_from(&edges, "a"),
+        Some(vec!["a".to_string(), "b".into(), "c".into(), "a".into()])
+    );
 }

@@ -2,13 +2,14 @@
 
 use std::path::Path;
 
-use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
-use eval::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
 use eval::lasa::LasaDataset;
-use eval::obstacles::ObstacleKind;
 use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
+use scenario::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
+use scenario::obstacles::ObstacleKind;
+
+use crate::progress::Progress;
 
 /// Modulation on the command line.
 #[derive(Clone, Copy, ValueEnum)]
@@ -77,43 +78,6 @@ pub struct AvoidArgs {
 
 /// `--at` must lie within this many extents of the middle of the shape's demonstrations.
 const AT_RANGE: f64 = 10.0;
-
-/// The shape's skill of kind `model` with the default training settings (and `epochs` for
-/// the NCDS), trained once into `cache/ncds` or `cache/skill-flow` (with a progress bar) or
-/// loaded from there: the model, its directory and whether it came from the cache.
-pub(crate) fn trained_skill(
-    shape: &formats::lasa::Shape,
-    model: crate::train_skill::ModelArg,
-    epochs: usize,
-    cache: &Path,
-) -> Result<(eval::skill_model::Skill<2>, std::path::PathBuf, bool)> {
-    use eval::skill_model::Skill;
-    if model == crate::train_skill::ModelArg::Flow {
-        let data = eval::skill_model::SkillData::from_shape(shape);
-        let (s, _, dir, hit) = crate::train_skill::trained_flow::<2>(
-            &data,
-            &skill_flow::TrainConfig::default(),
-            cache,
-        )?;
-        return Ok((Skill::Flow(s), dir, hit));
-    }
-    let train = ncds::TrainConfig {
-        epochs,
-        ..Default::default()
-    };
-    let key = eval::skill::cache_key(shape, &train);
-    let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
-    let b = Progress::new(epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, prov, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
-        b.set_position(e as u64 + 1);
-        b.set_message(format!("loss {l:.3e}"));
-    })?;
-    b.finish_and_clear();
-    if !hit {
-        crate::train_skill::warn_if_replaced(&prov, &dir);
-    }
-    Ok((Skill::Ncds(ncds::Ncds::<2>::new(&weights)?), dir, hit))
-}
 
 /// The canonical field of `obstacle` of `kind`: the exact primitive, a Bernstein or network fit
 /// (cached, with a progress bar) or a Hilbert map (fitted on the spot), with a line saying what
@@ -193,7 +157,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         (_, SdfArg::Hm) => SdfKind::Hm,
     };
     // The scenario.
-    let ext = eval::skill::extent(&shape);
+    let ext = scenario::skill::extent(&shape);
     let center = match &a.at {
         Some(v) if v.len() == 2 => {
             // The scene: an obstacle farther than this from the demonstrations never meets
@@ -203,8 +167,8 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
             if off.is_nan() || off > AT_RANGE * ext.size {
                 bail!(
                     "--at {},{} is {off:.3e} from the middle of {}'s demonstrations, more than {AT_RANGE} × their extent ({:.3}): place the obstacle in the scene",
-                    eval::report::fmt(v[0]),
-                    eval::report::fmt(v[1]),
+                    formats::fmt(v[0]),
+                    formats::fmt(v[1]),
                     shape.name,
                     ext.size
                 );
@@ -227,7 +191,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     {
         bail!(
             "--size {} is larger than {}'s extent ({:.3}): the obstacle would cover the whole scene",
-            eval::report::fmt(size),
+            formats::fmt(size),
             shape.name,
             ext.size
         );
@@ -260,7 +224,8 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         )
     })?;
     // The skill, trained once per shape and settings.
-    let (skill, skill_dir, hit) = trained_skill(&shape, a.skill, a.epochs, &a.cache)?;
+    let (skill, skill_dir, hit) =
+        crate::train_skill::trained_skill(&shape, a.skill, a.epochs, &a.cache)?;
     eprintln!(
         "skill {}: {} ({})",
         shape.name,
@@ -273,16 +238,16 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;
     }
-    let (report, log) = avoid::run(&shape, &skill, &learned, &config)?;
+    let (report, log) = avoid::run(&shape, &skill, &learned, &config, &eval::WallClock::start())?;
     write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
     print_summary(&report);
     if a.audit {
-        let r = eval::method_audit::audit(
+        let r = scenario::method_audit::audit(
             &shape,
             &skill,
             &learned,
             &config,
-            &eval::method_audit::AuditConfig::default(),
+            &scenario::method_audit::AuditConfig::default(),
         )
         .context("auditing the method's contraction")?;
         crate::write(
@@ -297,7 +262,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
 fn write_outputs(
     out: &Path,
     shape: &formats::lasa::Shape,
-    skill: &eval::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     learned: &avoid::CanonicalSdf,
     report: &avoid::AvoidReport,
     log: &formats::mcap_log::RolloutLog,
@@ -309,7 +274,7 @@ fn write_outputs(
             &stage.join("metrics.json"),
             &serde_json::to_string_pretty(report)?,
         )?;
-        avoid::figure(&stage.join("field.svg"), shape, skill, learned, report, log)
+        eval::avoid_figure::figure(&stage.join("field.svg"), shape, skill, learned, report, log)
             .context("drawing field.svg")
     })?;
     eprintln!(
@@ -319,7 +284,7 @@ fn write_outputs(
     Ok(())
 }
 
-fn print_audit(r: &eval::method_audit::MethodAudit) {
+fn print_audit(r: &scenario::method_audit::MethodAudit) {
     let pct = |v: f64| format!("{:.1} %", 100.0 * v);
     println!(
         "audit {} on {} grid points ({} undefined): skill λ ≥ 0 on {}; identity metric: λ ≥ 0 on {}, contraction broken on {} (max λ {:.3} 1/s)",
@@ -356,9 +321,9 @@ fn print_summary(r: &avoid::AvoidReport) {
         "{} {} at ({}, {}), size {} (dataset units){}",
         r.shape,
         r.config.obstacle.name(),
-        eval::report::fmt(r.config.center[0]),
-        eval::report::fmt(r.config.center[1]),
-        eval::report::fmt(r.config.size),
+        formats::fmt(r.config.center[0]),
+        formats::fmt(r.config.center[1]),
+        formats::fmt(r.config.size),
         if r.config.extra.is_empty() {
             String::new()
         } else {

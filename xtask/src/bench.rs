@@ -4,11 +4,11 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
 use eval::bench::{self, Job, Shard, TABLE_II, Variant};
 use eval::lasa::LasaDataset;
-use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
-use eval::skill_model::SkillKind;
+use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
+use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
+use scenario::skill::SkillKind;
 
 /// Options of `bench-lasa`.
 #[derive(clap::Args)]
@@ -172,7 +172,7 @@ pub fn plan(
 /// Every placement of one shape: each obstacle's, then the two-circle scenes if asked for.
 fn shape_placements(
     shape: &formats::lasa::Shape,
-    skill: &eval::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     count: usize,
     seed: u64,
     two_circles: bool,
@@ -249,7 +249,8 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         let fields = fields(&kinds, &cache)?;
         for name in &names {
             let shape = data.load(name)?;
-            let (skill, _, _) = crate::avoid::trained_skill(&shape, a.skill, a.epochs, &cache)?;
+            let (skill, _, _) =
+                crate::train_skill::trained_skill(&shape, a.skill, a.epochs, &cache)?;
             let two_circles = a.two_circles || shape.name.starts_with("Multi_Models");
             let placed = shape_placements(&shape, &skill, count, a.seed, two_circles);
             // Over several shapes one whose skill leaves no room for an obstacle (its paths

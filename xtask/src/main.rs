@@ -612,7 +612,7 @@ fn main() -> Result<()> {
                 write(&dir.join("report.json"), &serde_json::to_string_pretty(r)?)?;
                 write(
                     &dir.join("reproductions.csv"),
-                    &eval::skill::reproductions_csv(&run.rollouts),
+                    &eval::skill_report::reproductions_csv(&run.rollouts),
                 )?;
                 let demos: Vec<&fields::Trajectory> =
                     shape.demos.iter().map(|d| &d.trajectory).collect();
@@ -644,7 +644,7 @@ fn main() -> Result<()> {
                 reports.push(run.report);
             }
             if reports.len() > 1 {
-                let md = eval::skill::summary_markdown(&reports);
+                let md = eval::skill_report::summary_markdown(&reports);
                 write(&out.join("summary.md"), &md)?;
                 write(
                     &out.join("summary.json"),
@@ -669,7 +669,7 @@ fn main() -> Result<()> {
             if reports.is_empty() {
                 bail!("no <shape>/report.json under {}", dir.display());
             }
-            let md = eval::skill::summary_markdown(&reports);
+            let md = eval::skill_report::summary_markdown(&reports);
             write(&dir.join("summary.md"), &md)?;
             write(
                 &dir.join("summary.json"),

@@ -2,12 +2,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
-use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use eval::sdf_file::LoadedSdf;
 use eval::sdf_fit::{self, BpSettings, MlpSettings, SdfFitReport, SdfSpec};
 use fields::{DistanceField, Vector};
+use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
+
+use crate::progress::Progress;
 
 /// The kinds of learned field `fit-sdf` knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -189,13 +190,13 @@ pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
     let reach = QUERY_REACH * half;
     for (i, p) in flat.chunks_exact(dim).enumerate() {
         if p.iter().zip(&centre).any(|(x, c)| (x - c).abs() > reach) {
-            let shown: Vec<String> = p.iter().map(|v| eval::report::fmt(*v)).collect();
+            let shown: Vec<String> = p.iter().map(|v| formats::fmt(*v)).collect();
             bail!(
                 "{} line {}: point ({}) is outside the model's query domain, {} of {:?} on every axis ({QUERY_REACH} × its half-size)",
                 points.display(),
                 i + 2,
                 shown.join(", "),
-                eval::report::fmt(reach),
+                formats::fmt(reach),
                 centre
             );
         }

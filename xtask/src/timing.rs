@@ -5,11 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use diffeo_flow::FlowSolver;
-use eval::avoid::{Method, SdfKind};
 use eval::lasa::LasaDataset;
-use eval::obstacles::ObstacleKind;
 use eval::timing::{self, LasaPath, TimingCell};
 use fields::simd::Isa;
+use scenario::avoid::{Method, SdfKind};
+use scenario::obstacles::ObstacleKind;
 
 use crate::cost_model::{CostRow, cost_model};
 
@@ -196,7 +196,8 @@ fn lasa_cells(
     cells: &mut Vec<TimingCell>,
 ) -> Result<(usize, Vec<CostRow>, Recorded)> {
     let mut recorded = Recorded::default();
-    let (skill, skill_dir, _) = crate::avoid::trained_skill(shape, a.skill, a.epochs, &a.cache)?;
+    let (skill, skill_dir, _) =
+        crate::train_skill::trained_skill(shape, a.skill, a.epochs, &a.cache)?;
     let provenance = match a.skill {
         crate::train_skill::ModelArg::Ncds => {
             eval::model_file::load_meta(&skill_dir).map(|m| m.provenance)
@@ -240,7 +241,7 @@ fn lasa_cells(
         FlowSolver::Rk4 { steps: 10 },
     ];
     // The fitted fields whose arithmetic is counted, with their names in the cost rows.
-    let counted: Vec<(&str, &eval::avoid::CanonicalSdf)> = [
+    let counted: Vec<(&str, &scenario::avoid::CanonicalSdf)> = [
         (SdfKind::Mlp, "MLP"),
         (SdfKind::Bp, "BP"),
         (SdfKind::Hm, "HM"),
@@ -251,8 +252,11 @@ fn lasa_cells(
         Some((name, &field.1))
     })
     .collect();
-    let mut cost_paths: Vec<(String, timing::CostPath, Option<&eval::avoid::CanonicalSdf>)> =
-        Vec::new();
+    let mut cost_paths: Vec<(
+        String,
+        timing::CostPath,
+        Option<&scenario::avoid::CanonicalSdf>,
+    )> = Vec::new();
     if a.skill == crate::train_skill::ModelArg::Ncds {
         cost_paths.push(("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None));
         cost_paths.push((
@@ -279,7 +283,7 @@ fn lasa_cells(
     let per_round = usize::from(iii) * (step_rows.len() * learned.len() + 1 + cost_paths.len())
         + usize::from(iv) * 2 * solvers.len() * learned.len();
     let bar = crate::progress::Progress::new((rounds * per_round) as u64, "cells", "cells");
-    let cell = |field: &eval::avoid::CanonicalSdf,
+    let cell = |field: &scenario::avoid::CanonicalSdf,
                 method: Method,
                 kind: SdfKind,
                 solver: FlowSolver,
@@ -338,7 +342,7 @@ fn lasa_cells(
     bar.finish_and_clear();
     let mut costs = Vec::new();
     let own = |row: &str| ("cost", row.to_string(), "µs".to_string());
-    if let (true, eval::skill_model::Skill::Ncds(skill)) = (iii, &skill) {
+    if let (true, scenario::skill::Skill::Ncds(skill)) = (iii, &skill) {
         let ncds_bytes =
             timing::layer_bytes(skill.weights().layers.iter().map(|l| (l.rows, l.cols)));
         costs.push(CostRow {

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use eval::lasa::LasaDataset;
-use eval::skill_model::{EvalConfig, ModelReport, Skill, SkillData, SkillKind};
 use fields::{Vector, VectorField};
 use formats::lasa::SHAPES;
 use nalgebra::{Const, DimMin};
+use scenario::skill::{EvalConfig, ModelReport, Skill, SkillData, SkillKind};
 
 use crate::progress::Progress;
 use crate::write;
@@ -215,26 +215,31 @@ where
                 bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
             };
             // The NCDS as avoid and bench-lasa train it (same cache), read back at dimension D.
-            let (_, model_dir, hit) =
-                crate::avoid::trained_skill(shape, ModelArg::Ncds, args.epochs, cache)?;
+            let (_, model_dir, hit) = trained_skill(shape, ModelArg::Ncds, args.epochs, cache)?;
             let (w, meta) = eval::model_file::load(&model_dir)?;
             copy_model_files(&model_dir, &dir)?;
             (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), meta.provenance, hit)
         }
     };
-    let (report, rollouts) =
-        eval::skill_model::evaluate::<D>(data, &skill, &EvalConfig::default(), &prov, hit)?;
+    let (report, rollouts) = scenario::skill::evaluate::<D>(
+        data,
+        &skill,
+        &EvalConfig::default(),
+        &prov,
+        hit,
+        &eval::WallClock::start(),
+    )?;
     write(
         &dir.join("report.json"),
         &serde_json::to_string_pretty(&report)?,
     )?;
     write(
         &dir.join("reproductions.csv"),
-        &eval::skill_model::reproductions_csv(&rollouts),
+        &eval::skill_report::reproductions_csv(&rollouts),
     )?;
     if D == 2 {
         let (lo, hi, size) = data.bounds();
-        let ext = eval::skill::Extent {
+        let ext = scenario::skill::Extent {
             lo: [lo[0], lo[1]],
             hi: [hi[0], hi[1]],
             size,
@@ -290,7 +295,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
             let text = std::fs::read_to_string(path)
                 .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
             Some(
-                eval::skill_model::comparison_from_json(&text)
+                eval::skill_report::comparison_from_json(&text)
                     .map_err(|e| anyhow::anyhow!("{}: {e:#}", path.display()))?,
             )
         }
@@ -330,7 +335,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         reports.push(report);
     }
     if reports.len() > 1 {
-        let md = eval::skill_model::reports_markdown(&reports, compare.as_ref());
+        let md = eval::skill_report::reports_markdown(&reports, compare.as_ref());
         write(&args.out.join("summary.md"), &md)?;
         write(
             &args.out.join("summary.json"),
@@ -339,4 +344,38 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         print!("{md}");
     }
     Ok(())
+}
+
+/// The shape's skill of kind `model` with the default training settings (and `epochs` for
+/// the NCDS), trained once into `cache/ncds` or `cache/skill-flow` (with a progress bar) or
+/// loaded from there: the model, its directory and whether it came from the cache.
+pub(crate) fn trained_skill(
+    shape: &formats::lasa::Shape,
+    model: ModelArg,
+    epochs: usize,
+    cache: &Path,
+) -> Result<(scenario::skill::Skill<2>, std::path::PathBuf, bool)> {
+    use scenario::skill::Skill;
+    if model == ModelArg::Flow {
+        let data = scenario::skill::SkillData::from_shape(shape);
+        let (s, _, dir, hit) =
+            trained_flow::<2>(&data, &skill_flow::TrainConfig::default(), cache)?;
+        return Ok((Skill::Flow(s), dir, hit));
+    }
+    let train = ncds::TrainConfig {
+        epochs,
+        ..Default::default()
+    };
+    let key = eval::skill::cache_key(shape, &train);
+    let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
+    let b = Progress::new(epochs as u64, format!("skill {}", shape.name), "epochs");
+    let (weights, prov, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
+        b.set_position(e as u64 + 1);
+        b.set_message(format!("loss {l:.3e}"));
+    })?;
+    b.finish_and_clear();
+    if !hit {
+        warn_if_replaced(&prov, &dir);
+    }
+    Ok((Skill::Ncds(ncds::Ncds::<2>::new(&weights)?), dir, hit))
 }

@@ -5,19 +5,21 @@
 //! one step of every method (SDC, SDDC, DT, MM, ARPF) over every field kind including the
 //! Hilbert map.
 
+use std::hint::black_box;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use diffeo_flow::{
     Controller, ControllerConfig, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
 };
-use eval::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SceneFrame, SolverKind};
-use eval::method_audit::MethodField;
-use eval::obstacles::{ObstacleKind, training_grid};
-use eval::sdf_fit::{BpSettings, FittedSdf, fit_bp, fit_hilbert};
+use eval::sdf_fit::{BpSettings, fit_bp, fit_hilbert};
 use fields::{DistanceFieldHessian, LinearSystem, Placed2, PointRobot, Scaled, VectorField};
 use nalgebra::{Matrix2, Vector2};
 use ncds::{Ncds, NcdsWeights, Normalisation};
+use scenario::avoid::FittedSdf;
+use scenario::avoid::MethodField;
+use scenario::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SceneFrame, SolverKind};
+use scenario::obstacles::{ObstacleKind, training_grid};
 use sdf_mlp::{Activation, MlpSdf, MlpWeights};
-use std::hint::black_box;
 
 fn step<F: DistanceFieldHessian<2>>(c: &mut Criterion, name: &str, field: F) {
     let placed = Placed2::new(Scaled { field, scale: 1.0 }, Vector2::new(0.2, 0.1), 0.3);
@@ -59,7 +61,7 @@ fn bench(c: &mut Criterion) {
         scale: 10.0,
         time_scale: 0.005,
     };
-    let skill = eval::skill_model::Skill::Ncds(
+    let skill = scenario::skill::Skill::Ncds(
         Ncds::<2>::new(&NcdsWeights::initial(2, &[100, 100], 8, 1e-5, norm, 0).expect("valid"))
             .expect("2-D"),
     );

@@ -14,19 +14,18 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use fields::{DistanceField, Vector};
+use formats::lasa::Shape;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-
-use crate::avoid::{
+use scenario::avoid::{
     self, AvoidConfig, CanonicalSdf, Method, ObstacleAt, PairMetrics, SCENE_EXTENT, SdfKind,
     SolverKind,
 };
-use crate::obstacles::ObstacleKind;
-use crate::skill::extent;
-use formats::lasa::Shape;
+use scenario::obstacles::ObstacleKind;
+use scenario::skill::extent;
+use serde::{Deserialize, Serialize};
 
 mod tables;
 pub use tables::*;
@@ -239,7 +238,7 @@ fn placed_obstacle(
     fields::Placed2::new(
         fields::Scaled {
             field: obstacle.shape(),
-            scale: size / crate::obstacles::SIZE,
+            scale: size / scenario::obstacles::SIZE,
         },
         center,
         0.0,
@@ -249,7 +248,7 @@ fn placed_obstacle(
 /// The skill's paths from every demonstration start, the goal and the starts.
 fn paths_goal_starts(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     obstacle: ObstacleKind,
 ) -> Result<(Vec<fields::Trajectory>, Vector<2>, Vec<Vector<2>>)> {
     let probe = AvoidConfig::new(obstacle, [0.0, 0.0], 1.0, Method::Sdc);
@@ -280,7 +279,7 @@ fn paths_goal_starts(
 /// circles' gap is at least [`CLEARANCE`] (a passage, not a wall).
 pub fn two_circle_placements(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     count: usize,
     seed: u64,
 ) -> Result<Vec<Placement>> {
@@ -349,14 +348,14 @@ pub fn two_circle_placements(
 /// the same on the next demonstration's path, and so on).
 pub fn placements(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     obstacle: ObstacleKind,
     count: usize,
     seed: u64,
 ) -> Result<Vec<Placement>> {
     let ext = extent(shape);
     let (paths, goal, starts) = paths_goal_starts(shape, skill, obstacle)?;
-    let kind_index = crate::obstacles::ALL_OBSTACLES
+    let kind_index = scenario::obstacles::ALL_OBSTACLES
         .iter()
         .position(|k| *k == obstacle)
         .unwrap_or(0) as u64;
@@ -536,7 +535,7 @@ pub fn result_path(dir: &Path, job: &Job) -> PathBuf {
 /// depend on the number of threads: every job is independent and deterministic.
 pub fn run_jobs(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     fields: &BTreeMap<(ObstacleKind, SdfKind), CanonicalSdf>,
     jobs: &[Job],
     shard: Shard,
@@ -576,7 +575,14 @@ pub fn run_jobs(
             let shared = skill_rollouts
                 .get_or_init(|| avoid::SkillRollouts::new(shape, skill, &config).ok())
                 .as_ref();
-            let result = match avoid::run_with(shape, skill, learned, &config, shared) {
+            let result = match avoid::run_with(
+                shape,
+                skill,
+                learned,
+                &config,
+                shared,
+                &crate::WallClock::start(),
+            ) {
                 Ok((report, log)) => {
                     let metrics = report
                         .pairs
@@ -599,7 +605,7 @@ pub fn run_jobs(
                     // Fig. 6/8/9-style panels: placement 0 of every method, field and obstacle.
                     if job.placement.index == 0 && job.s_grad.is_none() {
                         let path = dir.join("figures").join(format!("{}.svg", job.id()));
-                        avoid::figure(&path, shape, skill, learned, &report, &log)
+                        crate::avoid_figure::figure(&path, shape, skill, learned, &report, &log)
                             .with_context(|| format!("drawing the figure of job {}", job.id()))?;
                     }
                     result
@@ -608,7 +614,7 @@ pub fn run_jobs(
                     id: job.id(),
                     job: (*job).clone(),
                     s_grad: config.s_grad,
-                    scale: crate::avoid::SceneFrame::new(
+                    scale: scenario::avoid::SceneFrame::new(
                         &fields::ContractiveSystem::attractor(skill),
                         &extent(shape),
                     )

@@ -15,14 +15,12 @@
 //! assert_eq!(sine.demos[0].trajectory.len(), 1000);
 //! ```
 
-pub mod avoid;
+pub mod avoid_figure;
 pub mod bench;
 pub mod files;
 pub mod flow_file;
 pub mod lasa;
-pub mod method_audit;
 pub mod model_file;
-pub mod obstacles;
 pub mod panda;
 pub mod plot;
 pub mod report;
@@ -30,5 +28,23 @@ pub mod sdf_file;
 pub mod sdf_fit;
 pub mod skill;
 pub mod skill_model;
+pub mod skill_report;
 pub mod summary;
 pub mod timing;
+
+/// The wall clock, for the step times a scenario measures ([`scenario::Clock`]).
+#[derive(Debug, Clone, Copy)]
+pub struct WallClock(std::time::Instant);
+
+impl WallClock {
+    /// A clock whose origin is now.
+    pub fn start() -> Self {
+        Self(std::time::Instant::now())
+    }
+}
+
+impl scenario::Clock for WallClock {
+    fn seconds(&self) -> f64 {
+        self.0.elapsed().as_secs_f64()
+    }
+}

@@ -397,9 +397,9 @@ pub fn parse_query(panda: &Panda, text: &str) -> Result<QueryInput> {
             if r > kinematics_panda::QUERY_RANGE {
                 bail!(
                     "points[{i}] = [{}, {}, {}] is {r:.3e} m from the base: the robot field answers within {} m of it",
-                    crate::report::fmt(x[0]),
-                    crate::report::fmt(x[1]),
-                    crate::report::fmt(x[2]),
+                    formats::fmt(x[0]),
+                    formats::fmt(x[1]),
+                    formats::fmt(x[2]),
                     kinematics_panda::QUERY_RANGE
                 );
             }

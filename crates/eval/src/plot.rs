@@ -7,8 +7,7 @@ use fields::{DistanceField, Trajectory, Vector, VectorField};
 use metrics::sdf::{Grid2, level_set};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-
-use crate::skill::{Extent, velocity_or_zero};
+use scenario::skill::{Extent, velocity_or_zero};
 
 /// Streamlines of `field` over the padded extent (gray), demonstrations (black) and
 /// reproductions (blue), written as SVG to `path`.

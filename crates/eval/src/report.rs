@@ -1,9 +1,9 @@
 //! Scoring a modulated trajectory against its base trajectory, as a serialisable report.
 
+use formats::fmt;
+use formats::trajectory_csv::TrajectoryFile;
 use metrics::{CurvatureConfig, MetricError};
 use serde::{Deserialize, Serialize};
-
-use formats::trajectory_csv::TrajectoryFile;
 
 /// The metrics of one (base, modulated) pair; `None` where an input column is missing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,17 +92,5 @@ impl MetricsReport {
             out.push_str(&format!("| {k} | {v} |\n"));
         }
         out
-    }
-}
-
-/// A number for tables: four significant digits, scientific when very small or large.
-pub fn fmt(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 1e5 || v.abs() < 1e-3 {
-        format!("{v:.3e}")
-    } else {
-        let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
-        format!("{v:.digits$}")
     }
 }

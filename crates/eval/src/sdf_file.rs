@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use fields::Vector;
+use scenario::obstacles::ObstacleDescription;
 use sdf_bp::BernsteinSdf;
 use sdf_mlp::{Activation, Dense, MlpSdf, MlpWeights};
 use serde::{Deserialize, Serialize};
@@ -13,7 +14,6 @@ use serde::{Deserialize, Serialize};
 use crate::model_file::{
     ModelFileError, TensorFile, layer_tensors, read_json, read_layers, write_json, write_tensors,
 };
-use crate::obstacles::ObstacleDescription;
 
 /// The format name of distance-field files.
 pub const FORMAT: &str = "sdt-sdf";

@@ -6,16 +6,15 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use fields::{DistanceField, DistanceFieldHessian, Matrix, Shape2};
+use fields::{DistanceField, Shape2};
 use metrics::sdf::{Grid2, sdf_errors, zero_set_hausdorff};
 use nalgebra::Vector2;
-use sdf_bp::{BernsteinSdf, FitConfig};
-use serde::{Deserialize, Serialize};
-
-use crate::obstacles::{
+use scenario::obstacles::{
     BAND_FRACTION, DOMAIN_LOWER, DOMAIN_UPPER, ObstacleDescription, ObstacleKind, SIZE, SdfSamples,
     validation_set,
 };
+use sdf_bp::{BernsteinSdf, FitConfig};
+use serde::{Deserialize, Serialize};
 
 /// Seed of the validation set (independent of every training seed).
 pub const VALIDATION_SEED: u64 = 0x5d7_7a11d;
@@ -339,38 +338,11 @@ impl SdfSpec {
     }
 }
 
-/// A fitted 2-D field of either kind.
-#[derive(Debug, Clone, PartialEq)]
-pub enum FittedSdf {
-    /// Bernstein polynomial.
-    Bp(BernsteinSdf<2>),
-    /// Network.
-    Mlp(sdf_mlp::MlpSdf<2>),
-}
-
-impl DistanceField<2> for FittedSdf {
-    fn distance_and_gradient(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
-        match self {
-            Self::Bp(f) => f.distance_and_gradient(p),
-            Self::Mlp(f) => f.distance_and_gradient(p),
-        }
-    }
-}
-
-impl DistanceFieldHessian<2> for FittedSdf {
-    fn distance_gradient_hessian(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix<2>) {
-        match self {
-            Self::Bp(f) => f.distance_gradient_hessian(p),
-            Self::Mlp(f) => f.distance_gradient_hessian(p),
-        }
-    }
-}
-
 /// Writes a fitted field's model files to `dir`, with the settings of `spec` and their cache
 /// key as provenance.
 pub fn save_fitted(
     dir: &Path,
-    field: &FittedSdf,
+    field: &scenario::avoid::FittedSdf,
     obstacle: ObstacleKind,
     spec: &SdfSpec,
 ) -> Result<()> {
@@ -379,8 +351,12 @@ pub fn save_fitted(
     provenance.insert("cache_key".into(), key);
     let d = Some(obstacle.description());
     match field {
-        FittedSdf::Bp(f) => crate::sdf_file::save_bernstein(dir, f, d, provenance)?,
-        FittedSdf::Mlp(f) => crate::sdf_file::save_mlp(dir, f.weights(), d, provenance)?,
+        scenario::avoid::FittedSdf::Bp(f) => {
+            crate::sdf_file::save_bernstein(dir, f, d, provenance)?
+        }
+        scenario::avoid::FittedSdf::Mlp(f) => {
+            crate::sdf_file::save_mlp(dir, f.weights(), d, provenance)?
+        }
     }
     Ok(())
 }
@@ -393,7 +369,7 @@ pub fn fit_or_load(
     spec: &SdfSpec,
     cache_root: &Path,
     progress: impl FnMut(usize, f64),
-) -> Result<(FittedSdf, SdfFitReport)> {
+) -> Result<(scenario::avoid::FittedSdf, SdfFitReport)> {
     let described = spec.describe();
     let kind = spec.kind();
     let key = cache_key(kind, &described, obstacle);
@@ -408,8 +384,8 @@ pub fn fit_or_load(
         && let Ok(mut report) = serde_json::from_str::<SdfFitReport>(&text)
     {
         let field = match loaded {
-            crate::sdf_file::LoadedSdf::Bernstein2(f) => Some(FittedSdf::Bp(f)),
-            crate::sdf_file::LoadedSdf::Mlp2(f) => Some(FittedSdf::Mlp(f)),
+            crate::sdf_file::LoadedSdf::Bernstein2(f) => Some(scenario::avoid::FittedSdf::Bp(f)),
+            crate::sdf_file::LoadedSdf::Mlp2(f) => Some(scenario::avoid::FittedSdf::Mlp(f)),
             _ => None,
         };
         if let Some(field) = field {
@@ -418,11 +394,11 @@ pub fn fit_or_load(
         }
     }
     let truth = obstacle.shape();
-    let samples = crate::obstacles::training_grid(&truth, GRID_PER_AXIS);
+    let samples = scenario::obstacles::training_grid(&truth, GRID_PER_AXIS);
     let (field, used, seconds, loss_curve) = match spec {
         SdfSpec::Bp(settings) => {
             let (f, used, seconds) = fit_bp(settings, &samples)?;
-            (FittedSdf::Bp(f), used, seconds, Vec::new())
+            (scenario::avoid::FittedSdf::Bp(f), used, seconds, Vec::new())
         }
         SdfSpec::Mlp(settings) => {
             let start = Instant::now();
@@ -439,7 +415,7 @@ pub fn fit_or_load(
             let seconds = start.elapsed().as_secs_f64();
             let f = sdf_mlp::MlpSdf::new(weights).context("trained weights")?;
             (
-                FittedSdf::Mlp(f),
+                scenario::avoid::FittedSdf::Mlp(f),
                 samples.len(),
                 seconds,
                 report.loss_history,
@@ -464,10 +440,6 @@ pub fn fit_or_load(
     Ok((field, report))
 }
 
-/// RBF centres per axis of the benchmark Hilbert maps (a grid over the fitting domain).
-pub const HM_CENTRES_PER_AXIS: usize = 20;
-/// Training grid points per axis of the benchmark Hilbert maps.
-pub const HM_GRID_PER_AXIS: usize = 100;
 /// Held-out grid points per axis for the accuracy of a Hilbert map (offset from the training
 /// grid, so no point is a training point).
 pub const HM_TEST_PER_AXIS: usize = 201;
@@ -495,20 +467,13 @@ pub struct HilbertReport {
     pub hausdorff: f64,
 }
 
-/// Fits the Hilbert map of a benchmark obstacle in its canonical frame (labels from the exact
-/// primitive's sign on a [`HM_GRID_PER_AXIS`]² grid, [`HM_CENTRES_PER_AXIS`]² centres, the
-/// `baselines` defaults otherwise) and measures it. Deterministic, ≈ 1 s: not cached.
+/// Fits the Hilbert map of a benchmark obstacle ([`scenario::obstacles::fit_hilbert_map`])
+/// and measures it: fit time, accuracy on a held-out grid and near the surface, the Hausdorff
+/// distance of its decision boundary. Deterministic, ≈ 1 s: not cached.
 pub fn fit_hilbert(obstacle: ObstacleKind) -> Result<(baselines::HilbertMap<2>, HilbertReport)> {
     let truth = obstacle.shape();
-    let grid = crate::obstacles::training_grid(&truth, HM_GRID_PER_AXIS);
-    let occupied: Vec<bool> = grid.values.iter().map(|v| *v < 0.0).collect();
-    let config = baselines::HilbertConfig {
-        centres_per_axis: HM_CENTRES_PER_AXIS,
-        ..baselines::HilbertConfig::over(Vector2::from(DOMAIN_LOWER), Vector2::from(DOMAIN_UPPER))
-    };
     let start = Instant::now();
-    let (map, fit) = baselines::HilbertMap::fit(&grid.points, &occupied, &config)
-        .with_context(|| format!("fitting the Hilbert map of the {}", obstacle.name()))?;
+    let (map, fit) = scenario::obstacles::fit_hilbert_map(obstacle)?;
     let fit_seconds = start.elapsed().as_secs_f64();
     let right = |pts: &[Vector2<f64>]| {
         let ok = pts
@@ -529,7 +494,7 @@ pub fn fit_hilbert(obstacle: ObstacleKind) -> Result<(baselines::HilbertMap<2>, 
     let report = HilbertReport {
         obstacle,
         centres: map.centres(),
-        training_points: grid.len(),
+        training_points: scenario::obstacles::HM_GRID_PER_AXIS.pow(2),
         iterations: fit.iterations,
         converged: fit.converged,
         fit_seconds,

@@ -7,15 +7,13 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use fields::{
-    ContractiveSystem, IntegrateConfig, OdeSolver, Rk4ThreeEighths, Trajectory, Vector, VectorField,
-};
+use fields::{ContractiveSystem, IntegrateConfig, OdeSolver, Rk4ThreeEighths, Trajectory, Vector};
+use formats::lasa::Shape;
 use metrics::contraction::{self, EigenStats};
 use ncds::{Ncds, TrainConfig};
+use scenario::skill::{Extent, ReproductionScore, demo_spread, extent};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-
-use formats::lasa::Shape;
 
 /// Settings of a skill run beyond training.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,65 +42,6 @@ impl Default for SkillConfig {
     }
 }
 
-/// Bounding box of all demonstrations and its larger side (the shape's extent).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Extent {
-    /// Lower corner.
-    pub lo: [f64; 2],
-    /// Upper corner.
-    pub hi: [f64; 2],
-    /// `max(hi − lo)`.
-    pub size: f64,
-}
-
-/// The extent of a shape's demonstrations.
-pub fn extent(shape: &Shape) -> Extent {
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for d in &shape.demos {
-        for p in d.trajectory.states().iter() {
-            for c in 0..2 {
-                lo[c] = lo[c].min(p[c]);
-                hi[c] = hi[c].max(p[c]);
-            }
-        }
-    }
-    Extent {
-        lo,
-        hi,
-        size: (hi[0] - lo[0]).max(hi[1] - lo[1]),
-    }
-}
-
-/// The mean speed of a shape's demonstrations (dataset units per second).
-pub fn mean_demo_speed(shape: &Shape) -> f64 {
-    shape
-        .demos
-        .iter()
-        .map(|d| {
-            metrics::path_length(d.trajectory.states()).unwrap_or(0.0) / d.trajectory.duration()
-        })
-        .sum::<f64>()
-        / shape.demos.len().max(1) as f64
-}
-
-/// Steps of a rollout that lasts `horizon_factor` × the longest demonstration, at the
-/// demonstrations' mean sample interval.
-pub fn rollout_steps(shape: &Shape, horizon_factor: f64) -> usize {
-    let longest = shape
-        .demos
-        .iter()
-        .map(|d| d.trajectory.duration())
-        .fold(0.0, f64::max);
-    (horizon_factor * longest / shape.dt).ceil() as usize
-}
-
-/// For each demonstration, the per-point DTW distance (relative to the extent) to its nearest
-/// other demonstration: the demonstrations' own spread.
-pub fn demo_spread(shape: &Shape, ext: &Extent) -> Result<Vec<f64>> {
-    let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
-    crate::skill_model::demo_spread_of(&demos, ext.size)
-}
-
 /// Identifies a training run: model format, config and the exact data.
 pub fn cache_key(shape: &Shape, config: &TrainConfig) -> String {
     let mut h = Sha256::new();
@@ -127,21 +66,6 @@ pub fn cache_key(shape: &Shape, config: &TrainConfig) -> String {
         }
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// One reproduction of a demonstration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ReproductionScore {
-    /// Demonstration number (1-based).
-    pub demo: usize,
-    /// Per-point DTW distance to the demonstration, relative to the extent.
-    pub dtw_rel: f64,
-    /// Distance of the rollout's last state from the goal, relative to the extent.
-    pub end_rel: f64,
-    /// Whether the rollout stopped at the speed tolerance (rather than the horizon).
-    pub converged: bool,
-    /// Steps taken.
-    pub steps: usize,
 }
 
 /// The audit of the learned field.
@@ -291,16 +215,17 @@ pub fn run(
     let model = Ncds::<2>::new(&weights)?;
     let ext = extent(shape);
     let spread = demo_spread(shape, &ext)?;
-    let crate::skill_model::Reproduced {
+    let scenario::skill::Reproduced {
         scores,
         rollouts,
         velocity_eval_us,
         config: roll_cfg,
-    } = crate::skill_model::reproduce(
-        &crate::skill_model::SkillData::from_shape(shape),
+    } = scenario::skill::reproduce(
+        &scenario::skill::SkillData::from_shape(shape),
         &model,
         config.horizon_factor,
         config.stop_speed_fraction,
+        &crate::WallClock::start(),
     )?;
     // Audit: grid over the padded box, the rollouts, and pairs of nearby fixed-horizon rollouts.
     let pad = [
@@ -387,114 +312,4 @@ fn parse_triple(s: &str) -> [f64; 3] {
         .filter_map(|x| x.trim().parse().ok())
         .collect();
     [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(f64::NAN))
-}
-
-/// The reproductions as CSV: `demo,t,x0,x1`.
-pub fn reproductions_csv(rollouts: &[Trajectory]) -> String {
-    crate::skill_model::reproductions_csv(rollouts)
-}
-
-/// The field's velocity at a point, for plots (zero where it fails).
-pub fn velocity_or_zero<F: VectorField<2>>(f: &F, p: &Vector<2>) -> Vector<2> {
-    f.velocity(p).unwrap_or_else(|_| Vector::<2>::zeros())
-}
-
-/// A Markdown table of skill reports, with a closing line of totals.
-pub fn summary_markdown(reports: &[SkillReport]) -> String {
-    use crate::report::fmt;
-    let mut out = String::from(
-        "| shape | final loss | repro DTW/pt [% ext] | demo spread [% ext] | within spread | max end [% ext] | grid λmax [1/s] | grid ≥ 0 [%] | rollout ≥ 0 [%] | pair rate min [1/s] | pair growth | train [s] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for r in reports {
-        out.push_str(&format!(
-            "| {} | {} | {:.2} | {:.2} | {} | {:.3} | {} | {:.1} | {:.1} | {} | {:.2} | {:.0} |\n",
-            r.shape,
-            fmt(r.final_loss),
-            100.0 * r.mean_dtw_rel,
-            100.0 * r.demo_spread,
-            if r.reproduces_within_spread {
-                "yes"
-            } else {
-                "no"
-            },
-            100.0 * r.max_end_rel,
-            fmt(r.audit.grid_max),
-            100.0 * r.audit.grid_fraction_non_negative,
-            100.0 * r.audit.rollout_fraction_non_negative,
-            fmt(r.audit.pair_rate_min),
-            r.audit.pair_max_growth,
-            r.train_seconds,
-        ));
-    }
-    let within = reports
-        .iter()
-        .filter(|r| r.reproduces_within_spread)
-        .count();
-    let ends = reports.iter().filter(|r| r.max_end_rel <= 0.005).count();
-    out.push_str(&format!(
-        "\n{within} of {} shapes reproduce within the demonstrations' spread; {ends} end within 0.5 % of the extent from the goal.\n",
-        reports.len()
-    ));
-    if reports.is_empty() {
-        return out;
-    }
-    let grid: Vec<f64> = reports
-        .iter()
-        .map(|r| 100.0 * r.audit.grid_fraction_non_negative)
-        .collect();
-    let contractive: Vec<&str> = reports
-        .iter()
-        .filter(|r| r.audit.grid_fraction_non_negative == 0.0)
-        .map(|r| r.shape.as_str())
-        .collect();
-    out.push_str(&format!(
-        "The share of grid points with a non-negative symmetric-Jacobian eigenvalue is {} % (median {:.1} %); contractive on the whole grid: {}.\n",
-        range_text(&grid, 1),
-        crate::timing::median(&grid),
-        if contractive.is_empty() {
-            "none".to_string()
-        } else {
-            contractive.join(", ")
-        }
-    ));
-    for fraction in [0.05, 0.01] {
-        let epochs: Vec<f64> = reports
-            .iter()
-            .filter_map(|r| epochs_to_within(&r.loss_every_10_epochs, fraction))
-            .map(|e| e as f64)
-            .collect();
-        if !epochs.is_empty() {
-            out.push_str(&format!(
-                "The mean loss per 10 epochs stays within {:.0} % of its final value after {} epochs (median {:.0}; {} shapes).\n",
-                100.0 * fraction,
-                range_text(&epochs, 0),
-                crate::timing::median(&epochs),
-                epochs.len()
-            ));
-        }
-    }
-    out
-}
-
-/// "min–max" of `values` with `decimals` decimals.
-fn range_text(values: &[f64], decimals: usize) -> String {
-    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    format!("{lo:.decimals$}–{hi:.decimals$}")
-}
-
-/// The epochs a run needed: the end of the first 10-epoch window after which every mean loss
-/// (this one included) stays within `fraction` of the final one, from
-/// [`SkillReport::loss_every_10_epochs`]. `None` for an empty history or a final loss that is
-/// not positive and finite.
-pub fn epochs_to_within(loss_every_10: &[f64], fraction: f64) -> Option<usize> {
-    let last = *loss_every_10.last()?;
-    if !(last.is_finite() && last > 0.0) {
-        return None;
-    }
-    let tolerance = fraction * last;
-    let outside = loss_every_10
-        .iter()
-        .rposition(|l| (l - last).abs().is_nan() || (l - last).abs() > tolerance);
-    Some(10 * (outside.map_or(0, |i| i + 1) + 1))
 }

@@ -3,11 +3,10 @@
 //! demonstrations of the same shape against each other (the natural scale of every metric:
 //! a modulation that changes a skill less than a second demonstration does is a small change).
 
+use formats::fmt;
+use formats::lasa::Shape;
 use metrics::{CurvatureConfig, MetricError};
 use serde::{Deserialize, Serialize};
-
-use crate::report::fmt;
-use formats::lasa::Shape;
 
 /// The summary of one shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -14,14 +14,14 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use diffeo_flow::FlowSolver;
 use fields::{Vector, VectorField};
+use formats::lasa::Shape;
 use ncds::Ncds;
+use scenario::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SdfKind};
+use scenario::obstacles::ObstacleKind;
+use scenario::skill::mean_demo_speed;
 use serde::{Deserialize, Serialize};
 
-use crate::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SdfKind};
 use crate::bench;
-use crate::obstacles::ObstacleKind;
-use crate::skill::mean_demo_speed;
-use formats::lasa::Shape;
 
 /// One measured figure: `{"table", "row", "column", "ours_us", "paper_ms", "ratio"}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -175,7 +175,7 @@ pub fn solver_label(solver: FlowSolver) -> String {
 /// The circle placement the LASA cells use: the benchmark's first ([`bench::placements`]).
 pub fn first_circle_placement(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     seed: u64,
 ) -> Result<bench::Placement> {
     bench::placements(shape, skill, ObstacleKind::Circle, 1, seed)?
@@ -189,12 +189,12 @@ pub fn first_circle_placement(
 /// demonstration's start.
 pub fn rollout_states(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     placement: &bench::Placement,
 ) -> Result<Vec<Vector<2>>> {
     let config = cell_config(placement, Method::Sdc, SdfKind::Gp, FlowSolver::Convex);
     let exact = avoid::canonical(SdfKind::Gp, ObstacleKind::Circle, None)?;
-    let (report, log) = avoid::run(shape, skill, &exact, &config)?;
+    let (report, log) = avoid::run(shape, skill, &exact, &config, &scenario::NoClock)?;
     let rollout = log.rollouts.first().context("no rollout")?;
     Ok(rollout
         .modulated
@@ -241,14 +241,14 @@ pub enum LasaPath {
 /// The median time (µs) of `path` for the scenario `config` over `states` (scene frame).
 pub fn lasa_cell_us(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     states: &[Vector<2>],
     path: LasaPath,
     passes: usize,
 ) -> Result<f64> {
-    let ext = crate::skill::extent(shape);
+    let ext = scenario::skill::extent(shape);
     let goal = fields::ContractiveSystem::attractor(skill);
     let frame = avoid::SceneFrame::new(&goal, &ext);
     let in_scene = InScene { skill, frame };
@@ -484,7 +484,7 @@ pub enum CostPath {
 /// run on them mapped to its normalised units, as inside a step).
 pub fn cost_path_us(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     learned: &CanonicalSdf,
     states: &[Vector<2>],
     path: CostPath,
@@ -492,12 +492,12 @@ pub fn cost_path_us(
 ) -> Result<f64> {
     use fields::{DistanceField, DistanceFieldHessian};
     use std::hint::black_box;
-    let ext = crate::skill::extent(shape);
+    let ext = scenario::skill::extent(shape);
     let goal = fields::ContractiveSystem::attractor(skill);
     let frame = avoid::SceneFrame::new(&goal, &ext);
     let ncds = || match skill {
-        crate::skill_model::Skill::Ncds(n) => Ok(n),
-        crate::skill_model::Skill::Flow(_) => Err(anyhow::anyhow!(
+        scenario::skill::Skill::Ncds(n) => Ok(n),
+        scenario::skill::Skill::Flow(_) => Err(anyhow::anyhow!(
             "the NCDS cost paths need an NCDS skill, not a flow skill"
         )),
     };
@@ -534,8 +534,8 @@ pub fn cost_path_us(
 /// inside its box, and the Hilbert map's margin).
 pub fn sdf_flops(learned: &CanonicalSdf, hessian: bool) -> Option<fields::FlopCount> {
     match learned {
-        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(m.flops(hessian)),
-        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(b.flops(hessian)),
+        CanonicalSdf::Fitted(scenario::avoid::FittedSdf::Mlp(m)) => Some(m.flops(hessian)),
+        CanonicalSdf::Fitted(scenario::avoid::FittedSdf::Bp(b)) => Some(b.flops(hessian)),
         CanonicalSdf::Occupancy(h) => Some(h.flops(hessian)),
         CanonicalSdf::Exact(_) => None,
     }
@@ -550,10 +550,10 @@ pub fn layer_bytes(layers: impl Iterator<Item = (usize, usize)>) -> usize {
 /// and the Hilbert map).
 pub fn sdf_weight_bytes(learned: &CanonicalSdf) -> Option<usize> {
     match learned {
-        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Mlp(m)) => Some(layer_bytes(
+        CanonicalSdf::Fitted(scenario::avoid::FittedSdf::Mlp(m)) => Some(layer_bytes(
             m.weights().layers.iter().map(|l| (l.rows, l.cols)),
         )),
-        CanonicalSdf::Fitted(crate::sdf_fit::FittedSdf::Bp(b)) => Some(8 * b.weights().len()),
+        CanonicalSdf::Fitted(scenario::avoid::FittedSdf::Bp(b)) => Some(8 * b.weights().len()),
         CanonicalSdf::Occupancy(h) => Some(h.parameter_bytes()),
         CanonicalSdf::Exact(_) => None,
     }

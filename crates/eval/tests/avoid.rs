@@ -3,10 +3,11 @@
 //! ground truth, the goal kept or moved as the method says, and the metrics recomputed from the
 //! MCAP log.
 
-use eval::avoid::{self, AvoidConfig, CanonicalSdf, Method, SceneFrame, SdfKind, SolverKind};
-use eval::obstacles::ObstacleKind;
 use fields::{VectorField, fd};
 use nalgebra::Vector2;
+use scenario::NoClock;
+use scenario::avoid::{self, AvoidConfig, CanonicalSdf, Method, SceneFrame, SdfKind, SolverKind};
+use scenario::obstacles::ObstacleKind;
 
 #[path = "common/synthetic.rs"]
 mod synthetic;
@@ -32,7 +33,7 @@ fn every_rollout_avoids_the_circle_for_both_methods_and_all_solvers() {
         for solver in [SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4] {
             let mut c = config(method, solver);
             c.support = Some([1.0, 3.0]);
-            let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+            let (r, log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
             let tag = format!("{method:?} {solver:?}");
             assert_eq!(r.frame.scale, 1.0, "extent 10 = scene extent");
             assert!(r.all_collision_free, "{tag}: {:?}", r.pairs);
@@ -71,6 +72,7 @@ fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
         &skill,
         &sdf,
         &config(Method::Sdc, SolverKind::Convex),
+        &NoClock,
     )
     .unwrap();
     // Fixed point ψ(y*) = goal: y* = s/(Γ(y*) − t) along +x, Γ(y*) = 4 + |y*|: |y*| = 0.02547.
@@ -96,6 +98,7 @@ fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
         &skill,
         &sdf,
         &config(Method::Sddc, SolverKind::Convex),
+        &NoClock,
     )
     .unwrap();
     assert!(
@@ -111,9 +114,9 @@ fn the_swept_barrier_avoids_the_obstacle_and_bends_less() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let mut c = config(Method::Sdc, SolverKind::Convex);
     c.support = Some([1.0, 3.0]);
-    let (plain, _) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let (plain, _) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
     c.swept = true;
-    let (swept, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let (swept, log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
     assert!(
         swept.all_collision_free && swept.all_reached_goal,
         "{:?}",
@@ -135,7 +138,7 @@ fn the_swept_barrier_avoids_the_obstacle_and_bends_less() {
 fn the_metrics_can_be_recomputed_from_the_mcap_log() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let c = config(Method::Sddc, SolverKind::Rk4);
-    let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let (r, log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
     let back = formats::mcap_log::decode(&formats::mcap_log::encode(&log).unwrap()).unwrap();
     assert_eq!(back.scenario["method"], "sddc");
     assert_eq!(back.scenario["obstacle_center"], "[-5.0,0.0]");
@@ -192,7 +195,7 @@ fn the_metrics_can_be_recomputed_from_the_mcap_log() {
 #[test]
 fn the_scene_frame_and_the_skill_in_it_are_consistent() {
     let shape = shape();
-    let ext = eval::skill::extent(&shape);
+    let ext = scenario::skill::extent(&shape);
     let goal = Vector2::new(0.5, -0.25);
     let frame = SceneFrame::new(&goal, &ext);
     let x = Vector2::new(-3.0, 0.7);
@@ -217,10 +220,10 @@ fn bad_scenarios_are_errors() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let mut c = config(Method::Sdc, SolverKind::Convex);
     c.size = 0.0;
-    assert!(avoid::run(&shape, &skill, &sdf, &c).is_err());
+    assert!(avoid::run(&shape, &skill, &sdf, &c, &NoClock).is_err());
     let mut c = config(Method::Sdc, SolverKind::Convex);
     c.support = Some([0.05, 2.0]);
-    let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
+    let err = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap_err();
     assert!(format!("{err}").contains("support"), "{err}");
     assert!(avoid::canonical(SdfKind::Bp, ObstacleKind::Arc, None).is_err());
     for (bad, needle) in [
@@ -308,7 +311,7 @@ fn bad_scenarios_are_errors() {
         only_demo: Some(4),
         ..config(Method::Sdc, SolverKind::Convex)
     };
-    let err = avoid::run(&shape, &skill, &sdf, &c).unwrap_err();
+    let err = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap_err();
     assert!(
         format!("{err}").contains("3 demonstrations, not 4"),
         "{err}"
@@ -318,7 +321,7 @@ fn bad_scenarios_are_errors() {
         only_demo: Some(3),
         ..config(Method::Sdc, SolverKind::Convex)
     };
-    let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+    let (r, log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
     assert_eq!((r.pairs.len(), r.pairs[0].demo), (1, 3));
     assert_eq!(log.rollouts.len(), 1);
     assert_eq!(log.rollouts[0].modulated[0].q, vec![-10.0, -1.0]);
@@ -335,8 +338,14 @@ fn bad_scenarios_are_errors() {
 fn the_baselines_run_through_the_same_scenario() {
     let (shape, skill, sdf) = (shape(), skill(), exact());
     for method in [Method::Mm, Method::Dt, Method::Arpf] {
-        let (r, log) =
-            avoid::run(&shape, &skill, &sdf, &config(method, SolverKind::Convex)).unwrap();
+        let (r, log) = avoid::run(
+            &shape,
+            &skill,
+            &sdf,
+            &config(method, SolverKind::Convex),
+            &NoClock,
+        )
+        .unwrap();
         let name = serde_json::to_value(method).unwrap();
         assert_eq!(log.scenario["method"], name.as_str().unwrap());
         assert_eq!(r.pairs.len(), 3);
@@ -375,7 +384,7 @@ fn dt_on_the_hilbert_map_avoids_the_circle() {
     assert!(matches!(hm, CanonicalSdf::Occupancy(_)));
     let mut cfg = config(Method::Dt, SolverKind::Convex);
     cfg.sdf = SdfKind::Hm;
-    let (r, log) = avoid::run(&shape, &skill, &hm, &cfg).unwrap();
+    let (r, log) = avoid::run(&shape, &skill, &hm, &cfg, &NoClock).unwrap();
     assert_eq!(log.scenario["sdf"], "hm");
     assert!(r.all_collision_free, "{:?}", r.pairs);
     assert!(r.all_reached_goal, "{:?}", r.pairs);
@@ -389,7 +398,7 @@ fn dt_on_the_hilbert_map_avoids_the_circle() {
 
 #[test]
 fn the_contraction_audit_shows_what_each_method_keeps() {
-    use eval::method_audit::{AuditConfig, audit};
+    use scenario::method_audit::{AuditConfig, audit};
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let cfg = AuditConfig {
         grid: 16,
@@ -460,7 +469,7 @@ fn two_circles_are_avoided_and_logged_as_their_union() {
         let mut c = AvoidConfig::new(ObstacleKind::Circle, first.0, first.1, method);
         c.extra.push(second);
         c.support = Some([1.0, 3.0]);
-        let (r, log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
+        let (r, log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
         assert!(r.all_collision_free, "{method:?}: {:?}", r.pairs);
         assert!(r.all_reached_goal, "{method:?}: {:?}", r.pairs);
         // The middle rollout passes both: the ground truth logged is the distance to the
@@ -494,8 +503,8 @@ fn a_far_second_obstacle_changes_nothing_for_the_flow_and_little_for_mm() {
             center: [500.0, 500.0],
             size: 2.0,
         });
-        let (a, _) = avoid::run(&shape, &skill, &sdf, &one).unwrap();
-        let (b, _) = avoid::run(&shape, &skill, &sdf, &two).unwrap();
+        let (a, _) = avoid::run(&shape, &skill, &sdf, &one, &NoClock).unwrap();
+        let (b, _) = avoid::run(&shape, &skill, &sdf, &two, &NoClock).unwrap();
         for (p, q) in a.pairs.iter().zip(&b.pairs) {
             match method {
                 // The union's minimum is the near circle's value, bit for bit.
@@ -515,8 +524,9 @@ fn shared_skill_rollouts_give_the_same_scenario_and_are_ignored_when_they_do_not
     let (shape, skill, sdf) = (shape(), skill(), exact());
     let c = config(Method::Sdc, SolverKind::Convex);
     let shared = avoid::SkillRollouts::new(&shape, &skill, &c).unwrap();
-    let (alone, alone_log) = avoid::run(&shape, &skill, &sdf, &c).unwrap();
-    let (with, with_log) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared)).unwrap();
+    let (alone, alone_log) = avoid::run(&shape, &skill, &sdf, &c, &NoClock).unwrap();
+    let (with, with_log) =
+        avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared), &NoClock).unwrap();
     assert_eq!(alone.pairs, with.pairs);
     assert_eq!(alone_log, with_log);
     // The base rollouts in the log are the shared paths, step for step.
@@ -533,7 +543,8 @@ fn shared_skill_rollouts_give_the_same_scenario_and_are_ignored_when_they_do_not
     short.horizon_factor *= 0.25;
     let shared_short = avoid::SkillRollouts::new(&shape, &skill, &short).unwrap();
     assert!(shared_short.path(0).unwrap().len() < shared.path(0).unwrap().len());
-    let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared_short)).unwrap();
+    let (other, _) =
+        avoid::run_with(&shape, &skill, &sdf, &c, Some(&shared_short), &NoClock).unwrap();
     assert_eq!(other.pairs, alone.pairs);
     // Rollouts with the same horizon and stop rule from other starts (the demonstrations
     // shifted sideways: same extent, speed and length) do not fit either.
@@ -553,6 +564,6 @@ fn shared_skill_rollouts_give_the_same_scenario_and_are_ignored_when_they_do_not
         elsewhere.path(0).unwrap()[0].0,
         shared.path(0).unwrap()[0].0
     );
-    let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&elsewhere)).unwrap();
+    let (other, _) = avoid::run_with(&shape, &skill, &sdf, &c, Some(&elsewhere), &NoClock).unwrap();
     assert_eq!(other.pairs, alone.pairs);
 }

@@ -4,13 +4,13 @@
 
 use std::collections::BTreeMap;
 
-use eval::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
 use eval::bench::{
     self, CLEARANCE, Job, JobResult, PATH_WINDOW, Placement, SIZE_FRACTION, SIZE_SPREAD, Shard,
     TABLE_II, Variant,
 };
-use eval::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use fields::{ContractiveSystem, DistanceField, Placed2, Scaled, Vector};
+use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
+use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
 #[path = "common/synthetic.rs"]
 mod synthetic;
@@ -448,7 +448,7 @@ fn a_blocked_slice_falls_back_to_the_whole_window_and_a_stalled_skill_is_named()
         scale: 10.0,
         time_scale: 0.4,
     };
-    let slow = eval::skill_model::Skill::Ncds(
+    let slow = scenario::skill::Skill::Ncds(
         ncds::Ncds::new(&ncds::NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap())
             .unwrap(),
     );

@@ -3,10 +3,10 @@
 //! and a smooth network field, both placed by a rigid motion and a uniform scale.
 
 use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow};
-use eval::obstacles::{ObstacleKind, training_grid};
 use eval::sdf_fit::{BpSettings, fit_bp};
 use fields::{DistanceFieldHessian, Matrix, Placed2, PointRobot, Scaled, Vector, fd};
 use nalgebra::Vector2;
+use scenario::obstacles::{ObstacleKind, training_grid};
 use sdf_mlp::{Activation, MlpSdf, MlpWeights};
 
 const SOLVERS: [FlowSolver; 3] = [

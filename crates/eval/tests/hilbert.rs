@@ -1,9 +1,9 @@
 //! The Hilbert maps of the four benchmark obstacles: held-out accuracy, and DT on one of them.
 
-use eval::obstacles::ALL_OBSTACLES;
 use eval::sdf_fit::fit_hilbert;
 use fields::DistanceField;
 use nalgebra::Vector2;
+use scenario::obstacles::ALL_OBSTACLES;
 
 #[test]
 fn every_benchmark_obstacle_is_classified_on_a_held_out_grid() {

@@ -4,9 +4,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use eval::model_file::ModelFileError;
-use eval::obstacles::ObstacleKind;
 use eval::sdf_file::{LoadedSdf, load, save_bernstein};
 use nalgebra::{Vector2, Vector3};
+use scenario::obstacles::ObstacleKind;
 use sdf_bp::BernsteinSdf;
 
 fn field2() -> BernsteinSdf<2> {

@@ -3,7 +3,8 @@
 mod common;
 
 use eval::lasa::LasaDataset;
-use eval::skill::{SkillConfig, demo_spread, extent, run};
+use eval::skill::{SkillConfig, run};
+use scenario::skill::{demo_spread, extent};
 
 fn tiny() -> SkillConfig {
     SkillConfig {
@@ -77,13 +78,13 @@ fn sine_trains_caches_reports_and_plots() {
     .unwrap();
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.contains("polyline") && text.len() > 10_000);
-    let csv = eval::skill::reproductions_csv(&first.rollouts);
+    let csv = eval::skill_report::reproductions_csv(&first.rollouts);
     assert!(csv.starts_with("demo,t,x0,x1\n1,0,"));
 }
 
 #[test]
 fn epochs_to_within_finds_the_last_window_outside_the_band() {
-    use eval::skill::epochs_to_within;
+    use eval::skill_report::epochs_to_within;
     let history = [10.0, 5.0, 2.0, 1.04, 0.97, 1.0];
     // 5 %: the window at index 2 (2.0) is the last one outside, so windows 3.. (epoch 40) on.
     assert_eq!(epochs_to_within(&history, 0.05), Some(40));
@@ -112,7 +113,7 @@ fn the_summary_states_the_audit_and_epoch_figures_from_the_reports() {
     let mut c = b.clone();
     c.shape = "Z".into();
     c.audit.grid_fraction_non_negative = 0.9;
-    let md = eval::skill::summary_markdown(&[a, b, c]);
+    let md = eval::skill_report::summary_markdown(&[a, b, c]);
     assert!(md.contains("1 of 3 shapes reproduce"), "{md}");
     assert!(md.contains("is 0.0–90.0 % (median 50.0 %)"), "{md}");
     assert!(md.contains("whole grid: X."), "{md}");

@@ -54,7 +54,7 @@ fn sdc_with_the_flow_skill_contracts_in_the_composite_metric() {
             let f = sdc.velocity(&y).unwrap();
             let h = 1e-5 / f.norm().max(1e-9);
             let theta_dot = (theta(&(y + f * h)) - theta(&(y - f * h))) / (2.0 * h);
-            let df = fd::jacobian_of_field(&sdc, &y, 1e-6).unwrap();
+            let df = fd::jacobian_result(|y| sdc.velocity(y), &y, 1e-6).unwrap();
             let mu = generalised_max_eigenvalue(&theta(&y), &theta_dot, &df).unwrap();
             // The generalised Jacobian is the latent field's Dg at φ(ψ(y)) (per second).
             let latent_y = skill.map().forward(&flow.forward(&y).unwrap()).unwrap();

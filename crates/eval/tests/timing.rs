@@ -5,9 +5,9 @@
 mod synthetic;
 
 use diffeo_flow::FlowSolver;
-use eval::avoid::{self, Method, SdfKind};
-use eval::obstacles::ObstacleKind;
 use eval::timing::{self, LasaPath, TimingCell};
+use scenario::avoid::{self, Method, SdfKind};
+use scenario::obstacles::ObstacleKind;
 
 #[test]
 fn the_median_is_the_middle_value() {

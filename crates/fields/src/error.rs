@@ -82,61 +82,6 @@ pub enum GeometryError {
     },
 }
 
-/// A trajectory could not be built from the data handed in.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum TrajectoryError {
-    /// Vectors of dimension zero are not states.
-    #[error("dimension must be at least 1")]
-    ZeroDimension,
-    /// Flat data whose length is not a multiple of the dimension, or a vector of the wrong size.
-    #[error("dimension mismatch: expected {expected}, found {found}")]
-    DimensionMismatch {
-        /// The required dimension (or length).
-        expected: usize,
-        /// What was handed in.
-        found: usize,
-    },
-    /// Times, states and velocities do not have the same number of samples.
-    #[error("length mismatch: {times} times but {samples} {what}")]
-    LengthMismatch {
-        /// Number of time stamps.
-        times: usize,
-        /// Number of samples of the other series.
-        samples: usize,
-        /// Which series.
-        what: &'static str,
-    },
-    /// A value is NaN or infinite.
-    #[error("non-finite {what} at sample {index}")]
-    NonFinite {
-        /// Which series.
-        what: &'static str,
-        /// The sample index.
-        index: usize,
-    },
-    /// Time stamps must increase strictly.
-    #[error("time does not increase at sample {index} ({previous} then {current})")]
-    TimeNotIncreasing {
-        /// The sample index of the offending time.
-        index: usize,
-        /// The time before it.
-        previous: f64,
-        /// The offending time.
-        current: f64,
-    },
-    /// An operation needs more samples than the trajectory has.
-    #[error("{what} needs at least {needed} samples, the trajectory has {found}")]
-    TooShort {
-        /// The operation.
-        what: &'static str,
-        /// Samples needed.
-        needed: usize,
-        /// Samples present.
-        found: usize,
-    },
-}
-
 /// Integrating an ODE failed; where the failure happened inside a rollout, the part integrated
 /// so far is kept.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,8 +1,7 @@
 //! Central finite differences: the independent reference every analytic derivative in the
 //! workspace is tested against, and the fallback Jacobian of fields without an analytic one.
 
-use crate::error::FieldError;
-use crate::field::{Matrix, Vector, VectorField};
+use crate::Vector;
 
 /// A step suited to central differences at `x`: `cbrt(ε)·max(1, ‖x‖∞)` (about 6e-6 near the
 /// origin), which balances truncation and rounding error for first derivatives.
@@ -40,22 +39,20 @@ pub fn jacobian<const D: usize, const M: usize>(
     j
 }
 
-/// Central-difference Jacobian of a vector field, propagating the field's errors.
-pub fn jacobian_of_field<const D: usize, F: VectorField<D> + ?Sized>(
-    field: &F,
+/// Central-difference Jacobian of a function that can fail (a vector field's velocity, say:
+/// `jacobian_result(|y| field.velocity(y), x, h)`), propagating its first error.
+pub fn jacobian_result<const D: usize, const M: usize, E>(
+    f: impl Fn(&Vector<D>) -> Result<nalgebra::SVector<f64, M>, E>,
     x: &Vector<D>,
     h: f64,
-) -> Result<Matrix<D>, FieldError> {
-    let mut j = Matrix::<D>::zeros();
+) -> Result<nalgebra::SMatrix<f64, M, D>, E> {
+    let mut j = nalgebra::SMatrix::<f64, M, D>::zeros();
     for c in 0..D {
         let mut xp = *x;
         let mut xm = *x;
         xp[c] += h;
         xm[c] -= h;
-        j.set_column(
-            c,
-            &((field.velocity(&xp)? - field.velocity(&xm)?) / (2.0 * h)),
-        );
+        j.set_column(c, &((f(&xp)? - f(&xm)?) / (2.0 * h)));
     }
     Ok(j)
 }

@@ -1,15 +1,11 @@
 //! The core traits: distance fields, vector fields, contractive systems, diffeomorphisms and
 //! modulations, plus the two adapters that turn a map or a modulation into a vector field.
 
-use nalgebra::{Const, DimMin, SMatrix, SVector};
+use nalgebra::{Const, DimMin};
 
 use crate::error::FieldError;
 use crate::fd;
-
-/// A state or point of dimension `D`.
-pub type Vector<const D: usize> = SVector<f64, D>;
-/// A `D × D` matrix (Jacobians, Hessians, metrics).
-pub type Matrix<const D: usize> = SMatrix<f64, D, D>;
+use crate::{Matrix, Vector};
 
 /// A signed distance field: negative inside the shape, positive outside.
 ///
@@ -233,9 +229,9 @@ pub trait VectorField<const D: usize> {
     fn velocity(&self, x: &Vector<D>) -> Result<Vector<D>, FieldError>;
 
     /// The Jacobian `∂f/∂x` at `x`. The provided method uses central finite differences
-    /// ([`fd::jacobian_of_field`]); fields with an analytic Jacobian override it.
+    /// ([`fd::jacobian_result`]); fields with an analytic Jacobian override it.
     fn jacobian(&self, x: &Vector<D>) -> Result<Matrix<D>, FieldError> {
-        fd::jacobian_of_field(self, x, fd::default_step(x))
+        fd::jacobian_result(|y| self.velocity(y), x, fd::default_step(x))
     }
 
     /// The velocity and the Jacobian at `x` together. The provided method calls

@@ -35,12 +35,16 @@ mod primitives3d;
 pub mod simd;
 mod trajectory;
 
+/// A state or point of dimension `D`.
+pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
+/// A `D × D` matrix (Jacobians, Hessians, metrics).
+pub type Matrix<const D: usize> = nalgebra::SMatrix<f64, D, D>;
+
 pub use cost::FlopCount;
-pub use error::{FieldError, GeometryError, IntegrationError, TrajectoryError};
+pub use error::{FieldError, GeometryError, IntegrationError};
 pub use field::{
     ConfigDistanceField, ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian,
-    KnownAt, Matrix, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, Vector,
-    VectorField,
+    KnownAt, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, VectorField,
 };
 pub use linear::LinearSystem;
 pub use normalisation::{Normalisation, goal_and_scale};
@@ -49,4 +53,4 @@ pub use ode::{
 };
 pub use primitives2d::{Arc, Circle, Placed2, Rectangle, Shape2, Triangle};
 pub use primitives3d::Cylinder;
-pub use trajectory::{Samples, Trajectory};
+pub use trajectory::{Samples, Trajectory, TrajectoryError};

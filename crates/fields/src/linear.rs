@@ -2,7 +2,8 @@
 //! Jacobian and an exact contraction rate.
 
 use crate::error::{FieldError, GeometryError};
-use crate::field::{ContractiveSystem, Matrix, Vector, VectorField};
+use crate::field::{ContractiveSystem, VectorField};
+use crate::{Matrix, Vector};
 
 /// `ẋ = A (x − x*)` with `A + Aᵀ` negative definite.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +91,7 @@ mod tests {
         let s = LinearSystem::new(a, Vector2::new(1.0, 2.0)).unwrap();
         assert!((s.claimed_rate().unwrap() - 2.0).abs() < 1e-12);
         let x = Vector2::new(0.3, -0.7);
-        let fd = crate::fd::jacobian_of_field(&s, &x, 1e-5).unwrap();
+        let fd = crate::fd::jacobian_result(|y| s.velocity(y), &x, 1e-5).unwrap();
         assert!((fd - s.jacobian(&x).unwrap()).norm() < 1e-8);
         assert_eq!(s.velocity(&s.attractor()).unwrap(), Vector2::zeros());
         assert_eq!(

@@ -1,8 +1,9 @@
 //! Fixed-step explicit solvers (Euler, classic RK4, RK4 3/8 rule) for autonomous fields, kept
 //! separate from the systems they integrate.
 
+use crate::Vector;
 use crate::error::{FieldError, IntegrationError};
-use crate::field::{Vector, VectorField};
+use crate::field::VectorField;
 use crate::trajectory::Trajectory;
 
 /// Settings of a rollout.

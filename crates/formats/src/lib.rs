@@ -17,3 +17,15 @@ pub mod lasa;
 pub mod mcap_log;
 pub mod points_csv;
 pub mod trajectory_csv;
+
+/// A number for tables: four significant digits, scientific when very small or large.
+pub fn fmt(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1e5 || v.abs() < 1e-3 {
+        format!("{v:.3e}")
+    } else {
+        let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+        format!("{v:.digits$}")
+    }
+}

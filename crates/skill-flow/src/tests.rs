@@ -58,7 +58,7 @@ where
     let jac = |p: &Vector<D>| skill.map().jacobian(p).unwrap();
     let h = 1e-5 / f.norm().max(1e-12);
     let jd = (jac(&(x + f * h)) - jac(&(x - f * h))) / (2.0 * h);
-    let df = fd::jacobian_of_field(skill, x, 1e-5).unwrap();
+    let df = fd::jacobian_result(|y| skill.velocity(y), x, 1e-5).unwrap();
     let j = jac(x);
     let g = (jd + j * df) * j.try_inverse().unwrap();
     max_eig(&((g + g.transpose()) * 0.5))
@@ -167,7 +167,7 @@ where
     // velocity-only path bit for bit.
     let (f, df) = skill.velocity_and_jacobian(x).unwrap();
     assert_eq!(f, skill.velocity(x).unwrap());
-    let df_fd = fd::jacobian_of_field(skill, x, 1e-5).unwrap();
+    let df_fd = fd::jacobian_result(|y| skill.velocity(y), x, 1e-5).unwrap();
     assert!(
         (df - df_fd).norm() < 1e-6 * (1.0 + df.norm()),
         "Df {df} vs {df_fd}"

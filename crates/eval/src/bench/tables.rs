@@ -512,7 +512,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         .chain(SUPPORT_ROWS.into_iter().filter(ran))
     {
         let mut line = format!("| {} |", variant.label());
-        for kind in crate::obstacles::ALL_OBSTACLES {
+        for kind in scenario::obstacles::ALL_OBSTACLES {
             let a =
                 aggregate_groups(groups(variant, SdfKind::Gp, None).filter(|g| g.obstacle == kind));
             line.push_str(&match a {

@@ -33,13 +33,13 @@ pub fn shape() -> Shape {
 
 /// An untrained NCDS: `G` starts small, so the field is close to `−(ε / time_scale) x`, a
 /// contraction into the origin at about 3 /s.
-pub fn skill() -> eval::skill_model::Skill<2> {
+pub fn skill() -> scenario::skill::Skill<2> {
     let norm = Normalisation {
         goal: vec![0.0, 0.0],
         scale: 10.0,
         time_scale: 0.0004,
     };
-    eval::skill_model::Skill::Ncds(
+    scenario::skill::Skill::Ncds(
         Ncds::new(&NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap()).unwrap(),
     )
 }

@@ -1,10 +1,10 @@
 //! The inference path against candle's forward pass and autodiff, its Jacobian against finite
 //! differences, and the model invariants.
 
-use super::*;
-
-use crate::train::reference_forward;
 use proptest::prelude::{ProptestConfig, prop_assert, proptest};
+
+use super::*;
+use crate::train::reference_forward;
 
 fn norm2() -> Normalisation {
     Normalisation {
@@ -134,7 +134,7 @@ fn physical_units_and_goal() {
     let expected = m.velocity_normalised(&q) * (40.0 / 0.005);
     assert!((m.velocity(&x).unwrap() - expected).norm() < 1e-9 * expected.norm());
     let j = VectorField::jacobian(&m, &x).unwrap();
-    let fd = fields::fd::jacobian_of_field(&m, &x, 1e-4).unwrap();
+    let fd = fields::fd::jacobian_result(|y| m.velocity(y), &x, 1e-4).unwrap();
     assert!((j - fd).amax() < 1e-5 * j.amax());
     assert!((m.claimed_rate().unwrap() - m.eps().min() / 0.005).abs() < 1e-12);
     assert_eq!(

@@ -15,10 +15,13 @@ use serde::{Deserialize, Serialize};
 
 /// The characteristic size of every canonical obstacle.
 pub const SIZE: f64 = 1.0;
+
 /// Lower corner of the fitting domain.
 pub const DOMAIN_LOWER: [f64; 2] = [-1.0, -1.0];
+
 /// Upper corner of the fitting domain.
 pub const DOMAIN_UPPER: [f64; 2] = [1.0, 1.0];
+
 /// Half-width of the near-surface band, as a fraction of [`SIZE`].
 pub const BAND_FRACTION: f64 = 0.1;
 
@@ -228,6 +231,29 @@ pub fn validation_set(
         }
     }
     s
+}
+
+/// RBF centres per axis of the benchmark Hilbert maps (a grid over the fitting domain).
+pub const HM_CENTRES_PER_AXIS: usize = 20;
+
+/// Training grid points per axis of the benchmark Hilbert maps.
+pub const HM_GRID_PER_AXIS: usize = 100;
+
+/// Fits the Hilbert map of a benchmark obstacle in its canonical frame: labels from the exact
+/// primitive's sign on a [`HM_GRID_PER_AXIS`]² grid, [`HM_CENTRES_PER_AXIS`]² centres, the
+/// `baselines` defaults otherwise. Deterministic.
+pub fn fit_hilbert_map(
+    obstacle: ObstacleKind,
+) -> anyhow::Result<(baselines::HilbertMap<2>, baselines::FitSummary)> {
+    use anyhow::Context;
+    let grid = training_grid(&obstacle.shape(), HM_GRID_PER_AXIS);
+    let occupied: Vec<bool> = grid.values.iter().map(|v| *v < 0.0).collect();
+    let config = baselines::HilbertConfig {
+        centres_per_axis: HM_CENTRES_PER_AXIS,
+        ..baselines::HilbertConfig::over(Vector2::from(DOMAIN_LOWER), Vector2::from(DOMAIN_UPPER))
+    };
+    baselines::HilbertMap::fit(&grid.points, &occupied, &config)
+        .with_context(|| format!("fitting the Hilbert map of the {}", obstacle.name()))
 }
 
 #[cfg(test)]

@@ -10,69 +10,16 @@
 //! rollouts started 1 % of the extent apart give the empirical rate.
 
 use anyhow::{Context, Result};
-use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
-use fields::{
-    ContractiveSystem, FieldError, Matrix, PointRobot, Samples, Trajectory, Vector, VectorField, fd,
-};
+use fields::{ContractiveSystem, FieldError, Matrix, Samples, Trajectory, Vector, VectorField, fd};
+use formats::lasa::Shape;
 use metrics::contraction::{grid, max_symmetric_eigenvalue, pair_convergence};
 use serde::{Deserialize, Serialize};
 
 use crate::avoid::{
-    AvoidConfig, CanonicalSdf, InScene, Method, SCENE_EXTENT, ScenarioField, SceneFrame,
-    method_step, scenario_controller, scenario_field,
+    AvoidConfig, CanonicalSdf, InScene, Method, MethodField, SCENE_EXTENT, SceneFrame, method_step,
+    scenario_controller, scenario_field,
 };
 use crate::skill::{extent, mean_demo_speed, rollout_steps};
-use formats::lasa::Shape;
-
-/// The modulated field of a scenario's method as a plain vector field: no execution
-/// fallbacks (a point where the method is undefined is an error, not a fallback velocity).
-pub struct MethodField<'a, 'b> {
-    /// The scenario's field (skill, distance, flow).
-    pub field: &'b ScenarioField<'a>,
-    /// The method.
-    pub method: Method,
-    /// ARPF's safety distance (the scenario's `t_save`).
-    pub t_safe: f64,
-}
-
-impl VectorField<2> for MethodField<'_, '_> {
-    fn velocity(&self, z: &Vector<2>) -> Result<Vector<2>, FieldError> {
-        self.velocity_over(self.field.base, z)
-    }
-}
-
-impl MethodField<'_, '_> {
-    /// The method's velocity at `z` over `base` in place of the scenario's skill (the same
-    /// skill with its velocity at `z` already known, [`fields::KnownAt`]).
-    pub(crate) fn velocity_over<B: VectorField<2> + Copy>(
-        &self,
-        base: B,
-        z: &Vector<2>,
-    ) -> Result<Vector<2>, FieldError> {
-        let f = self.field;
-        match self.method {
-            Method::Sdc | Method::Sddc => f.velocity(z),
-            // One obstacle: the modulation matrix; several: the weighted product of theirs
-            // (the union's minimum would hand the modulation a kinked distance).
-            Method::Mm => match f.flow.distance.0.parts() {
-                [_] => ModulationMatrix::new(base, &f.flow.distance).velocity(z),
-                parts => {
-                    MultiModulation::new(base, parts.iter().map(PointRobot).collect()).velocity(z)
-                }
-            },
-            Method::Arpf => Arpf {
-                t_safe: self.t_safe,
-                ..Arpf::new(base, &f.flow.distance)
-            }
-            .velocity(z),
-            Method::Dt => NaturalGradientDt {
-                base,
-                flow: f.flow.by_ref(),
-            }
-            .velocity(z),
-        }
-    }
-}
 
 /// Settings of [`audit`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -175,7 +122,7 @@ fn metric_jacobian(
     let flow = &field.field.flow;
     let theta = flow.flow(z)?.jacobian;
     let f = field.velocity(z)?;
-    let df = fd::jacobian_of_field(field, z, h)?;
+    let df = fd::jacobian_result(|y| field.velocity(y), z, h)?;
     let tau = h / f.norm().max(1e-12);
     let ahead = flow.flow(&(z + tau * f))?.jacobian;
     let behind = flow.flow(&(z - tau * f))?.jacobian;
@@ -206,7 +153,7 @@ fn pair_summary(pairs: &[(Vec<Vector<2>>, Vec<Vector<2>>)], dt: f64) -> Result<P
 /// Audits the method of `config` on `shape`'s skill (scene frame; rates in 1/s).
 pub fn audit(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &crate::skill::Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     audit: &AuditConfig,
@@ -233,7 +180,7 @@ pub fn audit(
             undefined += 1;
             continue;
         }
-        let Ok(jm) = fd::jacobian_of_field(&method, &z, audit.step) else {
+        let Ok(jm) = fd::jacobian_result(|y| method.velocity(y), &z, audit.step) else {
             undefined += 1;
             continue;
         };

@@ -1,7 +1,12 @@
 //! The scenario's figure: the modulated field's streamlines in data units, the obstacles, the
 //! rollouts and their speed profiles.
 
-use super::*;
+use anyhow::Result;
+use fields::{DistanceField, FieldError, Vector, VectorField};
+use formats::lasa::Shape;
+use formats::mcap_log::{LogStep, RolloutLog};
+use scenario::avoid::*;
+use scenario::skill::mean_demo_speed;
 
 /// The modulated field in dataset units (for plots): `f_x(x) = scale · f_z(z(x))`.
 pub struct DataView<'a, 'b> {
@@ -35,7 +40,7 @@ impl DistanceField<2> for DataDistance<'_> {
 pub fn figure(
     path: &std::path::Path,
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &scenario::skill::Skill<2>,
     learned: &CanonicalSdf,
     report: &AvoidReport,
     log: &RolloutLog,

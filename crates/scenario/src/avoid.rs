@@ -9,10 +9,9 @@
 //! files is in the dataset's own units.
 
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use baselines::NaturalGradientDt;
+use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
 use diffeo_flow::{
     Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
     Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, Variant,
@@ -22,15 +21,14 @@ use fields::{
     ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
     PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector, VectorField,
 };
+use formats::lasa::Shape;
+use formats::mcap_log::{LogStep, LoggedRollout, RolloutLog};
 use metrics::CurvatureConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::method_audit::MethodField;
+use crate::Clock;
 use crate::obstacles::{ObstacleKind, SIZE};
-use crate::sdf_fit::FittedSdf;
-use crate::skill::{Extent, extent, mean_demo_speed, rollout_steps};
-use formats::lasa::Shape;
-use formats::mcap_log::{LogStep, LoggedRollout, RolloutLog};
+use crate::skill::{Extent, Skill, extent, mean_demo_speed, rollout_steps};
 
 mod config;
 pub use config::*;
@@ -41,8 +39,11 @@ pub use report::*;
 mod pair;
 pub use pair::*;
 
-mod figure;
-pub use figure::*;
+mod field;
+pub use field::*;
+
+mod step;
+pub use step::*;
 
 /// The scene frame: `x = origin + scale · z`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -77,7 +78,7 @@ impl SceneFrame {
 #[derive(Debug, Clone, Copy)]
 pub struct InScene<'a> {
     /// The skill (dataset units).
-    pub skill: &'a crate::skill_model::Skill<2>,
+    pub skill: &'a Skill<2>,
     /// The frame.
     pub frame: SceneFrame,
 }
@@ -120,186 +121,16 @@ impl ContractiveSystem<2> for InScene<'_> {
     }
 }
 
-/// The field an obstacle's distance comes from, in the canonical frame (size 1).
-#[derive(Debug, Clone, PartialEq)]
-pub enum CanonicalSdf {
-    /// The exact primitive.
-    Exact(Shape2),
-    /// A learned fit.
-    Fitted(FittedSdf),
-    /// A Hilbert map's free-space margin `1 − 2p` (not a distance; the original DT's field).
-    Occupancy(baselines::HilbertMap<2>),
-}
-
-impl DistanceField<2> for CanonicalSdf {
-    fn distance_and_gradient(&self, p: &Vector<2>) -> (f64, Vector<2>) {
-        match self {
-            Self::Exact(f) => f.distance_and_gradient(p),
-            Self::Fitted(f) => f.distance_and_gradient(p),
-            Self::Occupancy(f) => f.distance_and_gradient(p),
-        }
-    }
-}
-
-impl DistanceFieldHessian<2> for CanonicalSdf {
-    fn distance_gradient_hessian(&self, p: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
-        match self {
-            Self::Exact(f) => f.distance_gradient_hessian(p),
-            Self::Fitted(f) => f.distance_gradient_hessian(p),
-            Self::Occupancy(f) => f.distance_gradient_hessian(p),
-        }
-    }
-}
-
-/// A canonical field placed in the scene (uniform scale, then translation).
-pub type Placed<'a> = Placed2<Scaled<&'a CanonicalSdf>>;
-
-/// Every obstacle of a scene: the union of the placed fields (one part for one obstacle).
-pub type SceneDistance<'a> = Union<Placed<'a>>;
-
-/// Places a canonical field at one obstacle, in scene units.
-pub fn place_one<'a>(field: &'a CanonicalSdf, at: ObstacleAt, frame: &SceneFrame) -> Placed<'a> {
-    let center = frame.to_scene(&Vector::<2>::from(at.center));
-    Placed2::new(
-        Scaled {
-            field,
-            scale: at.size / frame.scale / SIZE,
-        },
-        center,
-        0.0,
-    )
-}
-
-/// Places a canonical field at every obstacle of the scenario, in scene units.
-pub fn place<'a>(
-    field: &'a CanonicalSdf,
-    config: &AvoidConfig,
-    frame: &SceneFrame,
-) -> SceneDistance<'a> {
-    Union::new(
-        config
-            .obstacles()
-            .map(|at| place_one(field, at, frame))
-            .collect(),
-    )
-    .expect("a scenario has at least one obstacle")
-}
-
-/// The inverse barrier, optionally cut off.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum InverseOrCut {
-    /// `b_inv` (19).
-    Inverse(InverseBarrier),
-    /// `b_inv · χ(Γ)` (fact 3).
-    Cut(CompactSupport<InverseBarrier>),
-}
-
-impl Barrier<2> for InverseOrCut {
-    fn eval(
-        &self,
-        q: &Vector<2>,
-        d: &DistanceJet<2>,
-    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
-        match self {
-            Self::Inverse(b) => b.eval(q, d),
-            Self::Cut(b) => b.eval(q, d),
-        }
-    }
-
-    fn safety_distance(&self) -> f64 {
-        match self {
-            Self::Inverse(b) => Barrier::<2>::safety_distance(b),
-            Self::Cut(b) => Barrier::<2>::safety_distance(b),
-        }
-    }
-}
-
-/// The scenario's barrier: with or without the swept factor.
-#[derive(Debug, Clone, Copy)]
-pub enum ScenarioBarrier<'a> {
-    /// Distance-only barrier.
-    Plain(InverseOrCut),
-    /// Times the swept factor of the skill.
-    Swept(Product<InverseOrCut, Swept<InScene<'a>>>),
-}
-
-impl Barrier<2> for ScenarioBarrier<'_> {
-    fn eval(
-        &self,
-        q: &Vector<2>,
-        d: &DistanceJet<2>,
-    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
-        match self {
-            Self::Plain(b) => b.eval(q, d),
-            Self::Swept(b) => b.eval(q, d),
-        }
-    }
-
-    fn safety_distance(&self) -> f64 {
-        match self {
-            Self::Plain(b) => b.safety_distance(),
-            Self::Swept(b) => b.safety_distance(),
-        }
-    }
-}
-
-/// The modulated field of a scenario, in the scene frame.
-pub type ScenarioField<'a> =
-    Transformed<2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>>;
-
-/// Builds the modulated field of a scenario (scene frame).
-pub fn scenario_field<'a>(
-    skill: InScene<'a>,
-    learned: &'a CanonicalSdf,
-    config: &AvoidConfig,
-    demo_speed: f64,
-) -> Result<ScenarioField<'a>> {
-    config.validate()?;
-    let inverse = InverseBarrier {
-        s_grad: config.s_grad,
-        t_save: config.t_save,
-    };
-    let first = match config.support {
-        None => InverseOrCut::Inverse(inverse),
-        Some([start, end]) => InverseOrCut::Cut(CompactSupport {
-            inner: inverse,
-            start,
-            end,
-        }),
-    };
-    let barrier = if config.swept {
-        ScenarioBarrier::Swept(Product(
-            first,
-            Swept {
-                skill,
-                speed_floor: config.swept_speed_fraction * demo_speed / skill.frame.scale,
-            },
-        ))
-    } else {
-        ScenarioBarrier::Plain(first)
-    };
-    let distance = PointRobot(place(learned, config, &skill.frame));
-    Ok(Transformed {
-        base: skill,
-        flow: SdfFlow::new(distance, barrier, config.solver.solver(config.flow_steps)),
-        // The baselines reuse the field's skill, distance and flow; their variant is unused.
-        variant: match config.method {
-            Method::Sddc => Variant::Sddc,
-            _ => Variant::Sdc,
-        },
-        friction: config.friction.map(|beta| Friction { beta }),
-    })
-}
-
 /// Runs a scenario: rollouts from each demonstration start without the obstacle (the skill,
 /// explicit Euler at the demos' sample interval) and with it (the controller, same step).
 pub fn run(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
+    clock: &dyn Clock,
 ) -> Result<(AvoidReport, RolloutLog)> {
-    run_with(shape, skill, learned, config, None)
+    run_with(shape, skill, learned, config, None, clock)
 }
 
 /// The skill's own rollouts (scene frame, `(state, velocity)` per step) from every
@@ -326,11 +157,7 @@ fn rollout_limits(shape: &Shape, frame: &SceneFrame, config: &AvoidConfig) -> (u
 impl SkillRollouts {
     /// Integrates `skill` from every demonstration's start with `config`'s horizon and stop
     /// rule (explicit Euler at the demonstrations' sample interval, as [`run`] does).
-    pub fn new(
-        shape: &Shape,
-        skill: &crate::skill_model::Skill<2>,
-        config: &AvoidConfig,
-    ) -> Result<Self> {
+    pub fn new(shape: &Shape, skill: &Skill<2>, config: &AvoidConfig) -> Result<Self> {
         let frame = SceneFrame::new(&skill.attractor(), &extent(shape));
         let (max_steps, stop, near) = rollout_limits(shape, &frame, config);
         let in_scene = InScene { skill, frame };
@@ -374,10 +201,11 @@ impl SkillRollouts {
 /// integrated here, as `run` does). They must come from the same skill.
 pub fn run_with(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &Skill<2>,
     learned: &CanonicalSdf,
     config: &AvoidConfig,
     skill_rollouts: Option<&SkillRollouts>,
+    clock: &dyn Clock,
 ) -> Result<(AvoidReport, RolloutLog)> {
     let ext = extent(shape);
     let goal = skill.attractor();
@@ -395,9 +223,9 @@ pub fn run_with(
         bail!(
             "the obstacle at {:?} (size {}) reaches the goal {:?}: its distance there is {} scene units, at most t_save = {}; place it elsewhere",
             config.center,
-            crate::report::fmt(config.size),
+            formats::fmt(config.size),
             [goal.x, goal.y],
-            crate::report::fmt(at_goal),
+            formats::fmt(at_goal),
             config.t_save
         );
     }
@@ -491,10 +319,10 @@ pub fn run_with(
         let mut stats = RolloutStats::default();
         let mut speed_at_end = f64::INFINITY;
         for k in 0..=max_steps {
-            let start = Instant::now();
+            let start = clock.seconds();
             let s = method_step(&controller, config, &z)
                 .with_context(|| format!("controller at step {k} of demo {}", i + 1))?;
-            step_seconds += start.elapsed().as_secs_f64();
+            step_seconds += clock.seconds() - start;
             step_count += 1;
             stats.evaluations += s.flow_evaluations;
             if s.condition.is_finite() {
@@ -556,101 +384,11 @@ pub fn run_with(
     Ok((report, log))
 }
 
-/// The controller of a scenario: the demonstrations' sample interval as its period, the
-/// scenario's speed limit in scene units.
-pub(crate) fn scenario_controller<'a>(
-    shape: &Shape,
-    field: ScenarioField<'a>,
-    config: &AvoidConfig,
-    frame: &SceneFrame,
-) -> Controller<2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>> {
-    Controller {
-        field,
-        config: ControllerConfig {
-            dt: shape.dt,
-            speed_limit: config
-                .speed_limit_factor
-                .map(|f| f * mean_demo_speed(shape) / frame.scale),
-            ..ControllerConfig::default()
-        },
-    }
-}
-
-/// One control step of the scenario's method: the SDT controller for SDC/SDDC; for the
-/// baselines one explicit Euler step of their field with the same defined fallbacks (inside the
-/// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
-/// usable solve: the skill minus its approach).
-pub(crate) fn method_step(
-    controller: &Controller<2, InScene<'_>, PointRobot<SceneDistance<'_>>, ScenarioBarrier<'_>>,
-    config: &AvoidConfig,
-    z: &Vector<2>,
-) -> Result<Step<2>, FieldError> {
-    let field = &controller.field;
-    let dt = controller.config.dt;
-    let mut extra = Flags::default();
-    let pure = MethodField {
-        field,
-        method: config.method,
-        t_safe: config.t_save,
-    };
-    if matches!(config.method, Method::Sdc | Method::Sddc) {
-        return controller.step(z);
-    }
-    // The skill at the state, for the log and the fallbacks, evaluated once: the method reads
-    // it from here too.
-    let known = fields::KnownAt::new(field.base, *z)?;
-    let base = known.value;
-    let result = match config.method {
-        Method::Dt => match pure.velocity_over(known, z) {
-            Err(FieldError::BarrierReached { .. }) => {
-                extra = Flags::FLOW_REACHED_BARRIER;
-                let mut convex = field.flow.by_ref();
-                convex.solver = FlowSolver::Convex;
-                NaturalGradientDt {
-                    base: known,
-                    flow: convex,
-                }
-                .velocity(z)
-            }
-            other => other,
-        },
-        _ => pure.velocity_over(known, z),
-    };
-    let (gamma, g) = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, z);
-    let n = if g.norm() > 1e-12 {
-        g / g.norm()
-    } else {
-        Vector::<2>::zeros()
-    };
-    let (velocity, flags) = match result {
-        Ok(v) => (v, extra),
-        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => {
-            (out_along_normal(base, n), extra.with(Flags::INSIDE_BARRIER))
-        }
-        Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => (
-            away_from_obstacle(base, n),
-            extra.with(Flags::ILL_CONDITIONED),
-        ),
-        Err(e) => return Err(e),
-    };
-    let step = Step {
-        next: z + dt * velocity,
-        velocity,
-        base_velocity: base,
-        gamma,
-        barrier: 0.0,
-        flow_evaluations: 0,
-        condition: f64::INFINITY,
-        flags,
-    };
-    Ok(controller.limit_speed(z, step))
-}
-
 /// The skill's own rollout from a demonstration's start (explicit Euler at the demos' sample
 /// interval, the base rollout of [`run`]), dataset units.
 pub fn skill_rollout(
     shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
+    skill: &Skill<2>,
     demo: usize,
     config: &AvoidConfig,
 ) -> Result<Trajectory> {
@@ -704,30 +442,6 @@ fn skill_alone<F: ContractiveSystem<2>>(
 
 /// The default obstacle centre: half-way (by arc length) along the skill's rollout from
 /// demonstration 1's start, so the obstacle blocks what the skill actually does (decision 0009).
-pub fn default_center(
-    shape: &Shape,
-    skill: &crate::skill_model::Skill<2>,
-    config: &AvoidConfig,
-) -> Result<[f64; 2]> {
+pub fn default_center(shape: &Shape, skill: &Skill<2>, config: &AvoidConfig) -> Result<[f64; 2]> {
     point_along(&skill_rollout(shape, skill, 0, config)?, 0.5)
-}
-
-/// The canonical field of a scenario's SDF kind: the exact primitive for GP, else `fitted`.
-pub fn canonical(
-    kind: SdfKind,
-    obstacle: ObstacleKind,
-    fitted: Option<FittedSdf>,
-) -> Result<CanonicalSdf> {
-    match (kind, fitted) {
-        (SdfKind::Gp, _) => Ok(CanonicalSdf::Exact(obstacle.shape())),
-        (SdfKind::Hm, _) => Ok(CanonicalSdf::Occupancy(
-            crate::sdf_fit::fit_hilbert(obstacle)?.0,
-        )),
-        (_, Some(f)) => Ok(CanonicalSdf::Fitted(f)),
-        (k, None) => bail!(
-            "the {} field of the {} needs a fitted model",
-            k.name(),
-            obstacle.name()
-        ),
-    }
 }

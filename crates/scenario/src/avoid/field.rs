@@ -1,0 +1,222 @@
+//! The distance field of a scenario: the canonical field (exact, fitted or occupancy), placed
+//! in the scene frame by scale and translation, with the barrier of the configured kind.
+
+use super::*;
+
+/// The field an obstacle's distance comes from, in the canonical frame (size 1).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CanonicalSdf {
+    /// The exact primitive.
+    Exact(Shape2),
+    /// A learned fit.
+    Fitted(FittedSdf),
+    /// A Hilbert map's free-space margin `1 − 2p` (not a distance; the original DT's field).
+    Occupancy(baselines::HilbertMap<2>),
+}
+
+impl DistanceField<2> for CanonicalSdf {
+    fn distance_and_gradient(&self, p: &Vector<2>) -> (f64, Vector<2>) {
+        match self {
+            Self::Exact(f) => f.distance_and_gradient(p),
+            Self::Fitted(f) => f.distance_and_gradient(p),
+            Self::Occupancy(f) => f.distance_and_gradient(p),
+        }
+    }
+}
+
+impl DistanceFieldHessian<2> for CanonicalSdf {
+    fn distance_gradient_hessian(&self, p: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
+        match self {
+            Self::Exact(f) => f.distance_gradient_hessian(p),
+            Self::Fitted(f) => f.distance_gradient_hessian(p),
+            Self::Occupancy(f) => f.distance_gradient_hessian(p),
+        }
+    }
+}
+
+/// A canonical field placed in the scene (uniform scale, then translation).
+pub type Placed<'a> = Placed2<Scaled<&'a CanonicalSdf>>;
+
+/// Every obstacle of a scene: the union of the placed fields (one part for one obstacle).
+pub type SceneDistance<'a> = Union<Placed<'a>>;
+
+/// Places a canonical field at one obstacle, in scene units.
+pub fn place_one<'a>(field: &'a CanonicalSdf, at: ObstacleAt, frame: &SceneFrame) -> Placed<'a> {
+    let center = frame.to_scene(&Vector::<2>::from(at.center));
+    Placed2::new(
+        Scaled {
+            field,
+            scale: at.size / frame.scale / SIZE,
+        },
+        center,
+        0.0,
+    )
+}
+
+/// Places a canonical field at every obstacle of the scenario, in scene units.
+pub fn place<'a>(
+    field: &'a CanonicalSdf,
+    config: &AvoidConfig,
+    frame: &SceneFrame,
+) -> SceneDistance<'a> {
+    Union::new(
+        config
+            .obstacles()
+            .map(|at| place_one(field, at, frame))
+            .collect(),
+    )
+    .expect("a scenario has at least one obstacle")
+}
+
+/// The inverse barrier, optionally cut off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InverseOrCut {
+    /// `b_inv` (19).
+    Inverse(InverseBarrier),
+    /// `b_inv · χ(Γ)` (fact 3).
+    Cut(CompactSupport<InverseBarrier>),
+}
+
+impl Barrier<2> for InverseOrCut {
+    fn eval(
+        &self,
+        q: &Vector<2>,
+        d: &DistanceJet<2>,
+    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
+        match self {
+            Self::Inverse(b) => b.eval(q, d),
+            Self::Cut(b) => b.eval(q, d),
+        }
+    }
+
+    fn safety_distance(&self) -> f64 {
+        match self {
+            Self::Inverse(b) => Barrier::<2>::safety_distance(b),
+            Self::Cut(b) => Barrier::<2>::safety_distance(b),
+        }
+    }
+}
+
+/// The scenario's barrier: with or without the swept factor.
+#[derive(Debug, Clone, Copy)]
+pub enum ScenarioBarrier<'a> {
+    /// Distance-only barrier.
+    Plain(InverseOrCut),
+    /// Times the swept factor of the skill.
+    Swept(Product<InverseOrCut, Swept<InScene<'a>>>),
+}
+
+impl Barrier<2> for ScenarioBarrier<'_> {
+    fn eval(
+        &self,
+        q: &Vector<2>,
+        d: &DistanceJet<2>,
+    ) -> Result<Option<(f64, Vector<2>)>, FieldError> {
+        match self {
+            Self::Plain(b) => b.eval(q, d),
+            Self::Swept(b) => b.eval(q, d),
+        }
+    }
+
+    fn safety_distance(&self) -> f64 {
+        match self {
+            Self::Plain(b) => b.safety_distance(),
+            Self::Swept(b) => b.safety_distance(),
+        }
+    }
+}
+
+/// The modulated field of a scenario, in the scene frame.
+pub type ScenarioField<'a> =
+    Transformed<2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>>;
+
+/// Builds the modulated field of a scenario (scene frame).
+pub fn scenario_field<'a>(
+    skill: InScene<'a>,
+    learned: &'a CanonicalSdf,
+    config: &AvoidConfig,
+    demo_speed: f64,
+) -> Result<ScenarioField<'a>> {
+    config.validate()?;
+    let inverse = InverseBarrier {
+        s_grad: config.s_grad,
+        t_save: config.t_save,
+    };
+    let first = match config.support {
+        None => InverseOrCut::Inverse(inverse),
+        Some([start, end]) => InverseOrCut::Cut(CompactSupport {
+            inner: inverse,
+            start,
+            end,
+        }),
+    };
+    let barrier = if config.swept {
+        ScenarioBarrier::Swept(Product(
+            first,
+            Swept {
+                skill,
+                speed_floor: config.swept_speed_fraction * demo_speed / skill.frame.scale,
+            },
+        ))
+    } else {
+        ScenarioBarrier::Plain(first)
+    };
+    let distance = PointRobot(place(learned, config, &skill.frame));
+    Ok(Transformed {
+        base: skill,
+        flow: SdfFlow::new(distance, barrier, config.solver.solver(config.flow_steps)),
+        // The baselines reuse the field's skill, distance and flow; their variant is unused.
+        variant: match config.method {
+            Method::Sddc => Variant::Sddc,
+            _ => Variant::Sdc,
+        },
+        friction: config.friction.map(|beta| Friction { beta }),
+    })
+}
+
+/// The canonical field of a scenario's SDF kind: the exact primitive for GP, else `fitted`.
+pub fn canonical(
+    kind: SdfKind,
+    obstacle: ObstacleKind,
+    fitted: Option<FittedSdf>,
+) -> Result<CanonicalSdf> {
+    match (kind, fitted) {
+        (SdfKind::Gp, _) => Ok(CanonicalSdf::Exact(obstacle.shape())),
+        (SdfKind::Hm, _) => Ok(CanonicalSdf::Occupancy(
+            crate::obstacles::fit_hilbert_map(obstacle)?.0,
+        )),
+        (_, Some(f)) => Ok(CanonicalSdf::Fitted(f)),
+        (k, None) => bail!(
+            "the {} field of the {} needs a fitted model",
+            k.name(),
+            obstacle.name()
+        ),
+    }
+}
+
+/// A fitted 2-D field of either kind (`sdf_fit` in the I/O layer fits or loads them).
+#[derive(Debug, Clone, PartialEq)]
+pub enum FittedSdf {
+    /// Bernstein polynomial.
+    Bp(sdf_bp::BernsteinSdf<2>),
+    /// Network.
+    Mlp(sdf_mlp::MlpSdf<2>),
+}
+
+impl DistanceField<2> for FittedSdf {
+    fn distance_and_gradient(&self, p: &Vector<2>) -> (f64, Vector<2>) {
+        match self {
+            Self::Bp(f) => f.distance_and_gradient(p),
+            Self::Mlp(f) => f.distance_and_gradient(p),
+        }
+    }
+}
+
+impl DistanceFieldHessian<2> for FittedSdf {
+    fn distance_gradient_hessian(&self, p: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
+        match self {
+            Self::Bp(f) => f.distance_gradient_hessian(p),
+            Self::Mlp(f) => f.distance_gradient_hessian(p),
+        }
+    }
+}
