@@ -4,13 +4,14 @@
 
 use std::path::Path;
 
-use eval::bench::{self, Job, Shard, TABLE_II};
+use experiments::bench::{self, Shard};
 use fields::{Samples, Trajectory};
 use metrics::CurvatureConfig;
 use scenario::avoid::{CanonicalSdf, SdfKind, SolverKind};
+use scenario::bench::{Job, TABLE_II};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
-#[path = "../crates/eval/tests/common/synthetic.rs"]
+#[path = "../crates/experiments/tests/common/synthetic.rs"]
 mod synthetic;
 
 /// One logged topic: times, states, skill velocities, executed velocities, true distances.
@@ -63,7 +64,8 @@ fn trajectory(t: &Topic) -> Trajectory {
 #[test]
 fn every_metric_of_the_results_comes_back_from_the_logs() {
     let (shape, skill) = (synthetic::shape(), synthetic::skill());
-    let placements = bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 5).unwrap();
+    let placements =
+        scenario::bench::placements(&shape, &skill, ObstacleKind::Circle, 2, 5).unwrap();
     let fields = ALL_OBSTACLES
         .iter()
         .map(|&k| ((k, SdfKind::Gp), CanonicalSdf::Exact(k.shape())))

@@ -14,8 +14,8 @@ fn root() -> PathBuf {
 }
 
 /// The layer of each workspace crate: 0 `fields`, 1 the pure compute crates, 2 the sans-io
-/// formats, 3 the scenario (no files, no clock), 4 `eval`, 5 the command line and the
-/// workspace tests.
+/// formats, 3 the scenario (no files, no clock), 4 the reports (rendered to strings), 5 `experiments`,
+/// 6 the command line and the workspace tests.
 fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
@@ -23,8 +23,9 @@ fn layer(name: &str) -> Option<u8> {
         | "baselines" | "metrics" => Some(1),
         "formats" => Some(2),
         "scenario" => Some(3),
-        "eval" => Some(4),
-        "xtask" | "tests" => Some(5),
+        "reports" => Some(4),
+        "experiments" => Some(5),
+        "xtask" | "tests" => Some(6),
         _ => None,
     }
 }
@@ -116,7 +117,7 @@ fn crate_edges_follow_the_layering() {
                     continue;
                 };
                 let allowed = dl < l
-                    || l == 5
+                    || l == 6
                     || ALLOWED_SAME_LAYER.contains(&(p.name.as_str(), dep.as_str()));
                 if !allowed {
                     problems.push(format!(
@@ -335,7 +336,7 @@ fn the_io_scan_reads_tokens() {
 fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     let mut problems = Vec::new();
     let crates: BTreeSet<String> = packages().into_iter().map(|p| p.name).collect();
-    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 4)) {
+    for name in crates.iter().filter(|n| layer(n).is_some_and(|l| l < 5)) {
         let mut files = Vec::new();
         rust_files(&root().join("crates").join(name).join("src"), &mut files);
         assert!(
@@ -353,7 +354,7 @@ fn compute_crates_do_no_io_and_read_no_environment_or_clock() {
     }
     assert!(
         problems.is_empty(),
-        "I/O below eval (the compute crates, the formats and the scenario):\n{}",
+        "I/O below experiments (the compute crates, formats, scenario, reports):\n{}",
         problems.join("\n")
     );
 }

@@ -4,14 +4,16 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
-use eval::lasa::LasaDataset;
-use eval::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
+use experiments::lasa::LasaDataset;
+use experiments::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
 use scenario::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
 use scenario::obstacles::ObstacleKind;
 
 use crate::progress::Progress;
 
-/// Modulation on the command line.
+/// Modulation on the command line: `scenario::avoid::Method` plus `dt-hm`, the diffeomorphic
+/// transform on its original field (a method and a field in one name), so not the library
+/// enum itself.
 #[derive(Clone, Copy, ValueEnum)]
 pub enum MethodArg {
     /// Coordinate change (27).
@@ -29,31 +31,6 @@ pub enum MethodArg {
     DtHm,
 }
 
-/// Distance field on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum SdfArg {
-    /// The exact primitive.
-    Gp,
-    /// Bernstein polynomial fit (cached).
-    Bp,
-    /// Neural network fit (cached).
-    Mlp,
-    /// Hilbert map: occupancy by logistic regression on RBF features, used as the margin
-    /// 1 − 2p (fitted on the fly).
-    Hm,
-}
-
-/// Flow solver on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum SolverArg {
-    /// One explicit step.
-    Convex,
-    /// Explicit Euler, --flow-steps steps.
-    Euler,
-    /// Runge–Kutta 4, --flow-steps steps.
-    Rk4,
-}
-
 /// Parsed options of `avoid`.
 pub struct AvoidArgs {
     pub shape: String,
@@ -63,15 +40,15 @@ pub struct AvoidArgs {
     pub method: MethodArg,
     pub swept: bool,
     pub friction: Option<f64>,
-    pub sdf: SdfArg,
-    pub solver: SolverArg,
+    pub sdf: SdfKind,
+    pub solver: SolverKind,
     pub flow_steps: usize,
     pub s_grad: Option<f64>,
     pub t_save: f64,
     pub support: Option<Vec<f64>>,
     pub audit: bool,
     pub epochs: usize,
-    pub skill: crate::train_skill::ModelArg,
+    pub skill: scenario::skill::SkillKind,
     pub cache: std::path::PathBuf,
     pub out: std::path::PathBuf,
 }
@@ -95,7 +72,7 @@ pub(crate) fn learned_field(
             None,
         ),
         SdfKind::Hm => {
-            let (map, r) = eval::sdf_fit::fit_hilbert(obstacle)?;
+            let (map, r) = experiments::sdf_fit::fit_hilbert(obstacle)?;
             (
                 avoid::CanonicalSdf::Occupancy(map),
                 format!(
@@ -123,10 +100,11 @@ pub(crate) fn learned_field(
                 format!("{} {}", obstacle.name(), kind.name()),
                 "epochs",
             );
-            let (field, report) = eval::sdf_fit::fit_or_load(obstacle, &spec, cache, |e, l| {
-                b.set_position(e as u64 + 1);
-                b.set_message(format!("loss {l:.3e}"));
-            })?;
+            let (field, report) =
+                experiments::sdf_fit::fit_or_load(obstacle, &spec, cache, |e, l| {
+                    b.set_position(e as u64 + 1);
+                    b.set_message(format!("loss {l:.3e}"));
+                })?;
             b.finish_and_clear();
             let line = format!(
                 "{} field of the {}: {} (near-band MAE {:.3} % of its size)",
@@ -147,14 +125,11 @@ pub(crate) fn learned_field(
 /// Runs the command.
 pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     let shape = data.load(&a.shape)?;
-    let obstacle = eval::sdf_fit::obstacle(&a.obstacle)?;
+    let obstacle = experiments::sdf_fit::obstacle(&a.obstacle)?;
     let sdf = match (a.method, a.sdf) {
-        (MethodArg::DtHm, SdfArg::Gp | SdfArg::Hm) => SdfKind::Hm,
+        (MethodArg::DtHm, SdfKind::Gp | SdfKind::Hm) => SdfKind::Hm,
         (MethodArg::DtHm, _) => bail!("--method dt-hm runs on the Hilbert map: drop --sdf"),
-        (_, SdfArg::Gp) => SdfKind::Gp,
-        (_, SdfArg::Bp) => SdfKind::Bp,
-        (_, SdfArg::Mlp) => SdfKind::Mlp,
-        (_, SdfArg::Hm) => SdfKind::Hm,
+        (_, kind) => kind,
     };
     // The scenario.
     let ext = scenario::skill::extent(&shape);
@@ -200,11 +175,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     config.swept = a.swept;
     config.friction = a.friction;
     config.sdf = sdf;
-    config.solver = match a.solver {
-        SolverArg::Convex => SolverKind::Convex,
-        SolverArg::Euler => SolverKind::Euler,
-        SolverArg::Rk4 => SolverKind::Rk4,
-    };
+    config.solver = a.solver;
     config.flow_steps = a.flow_steps;
     if let Some(s) = a.s_grad {
         config.s_grad = s;
@@ -217,7 +188,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     };
     config.validate()?;
     // A bad --out fails here, before the training and the rollouts.
-    eval::files::check_output_dir(&a.out).with_context(|| {
+    experiments::files::check_output_dir(&a.out).with_context(|| {
         format!(
             "--out {}: not a directory this run can write into",
             a.out.display()
@@ -238,7 +209,13 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;
     }
-    let (report, log) = avoid::run(&shape, &skill, &learned, &config, &eval::WallClock::start())?;
+    let (report, log) = avoid::run(
+        &shape,
+        &skill,
+        &learned,
+        &config,
+        &experiments::WallClock::start(),
+    )?;
     write_outputs(&a.out, &shape, &skill, &learned, &report, &log)?;
     print_summary(&report);
     if a.audit {
@@ -268,14 +245,15 @@ fn write_outputs(
     log: &formats::mcap_log::RolloutLog,
 ) -> Result<()> {
     // All three or none: a failing figure leaves the previous run's files as they were.
-    eval::files::write_together(out, |stage| -> Result<()> {
-        eval::files::write_log(&stage.join("rollouts.mcap"), log)?;
+    experiments::files::write_together(out, |stage| -> Result<()> {
+        experiments::files::write_log(&stage.join("rollouts.mcap"), log)?;
         crate::write(
             &stage.join("metrics.json"),
             &serde_json::to_string_pretty(report)?,
         )?;
-        eval::avoid_figure::figure(&stage.join("field.svg"), shape, skill, learned, report, log)
-            .context("drawing field.svg")
+        let svg = reports::avoid::figure(shape, skill, learned, report, log)
+            .context("drawing field.svg")?;
+        crate::write(&stage.join("field.svg"), &svg)
     })?;
     eprintln!(
         "wrote {}/{{rollouts.mcap, metrics.json, field.svg}}",

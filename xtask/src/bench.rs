@@ -4,9 +4,10 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use eval::bench::{self, Job, Shard, TABLE_II, Variant};
-use eval::lasa::LasaDataset;
+use experiments::bench::{self, Shard};
+use experiments::lasa::LasaDataset;
 use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
+use scenario::bench::{Job, TABLE_II, Variant};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use scenario::skill::SkillKind;
 
@@ -57,8 +58,8 @@ pub struct BenchArgs {
     /// The skill model every method bends: `flow` (contractive by construction in its own
     /// metric and following its demonstrations; decision 0018) or `ncds` (the paper's).
     /// Recorded in OUT/skill.txt; a run into a directory of the other skill's runs is refused.
-    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Flow)]
-    pub skill: crate::train_skill::ModelArg,
+    #[arg(long, value_enum, default_value_t = scenario::skill::SkillKind::Flow)]
+    pub skill: scenario::skill::SkillKind,
     /// Model cache.
     #[arg(long, default_value = "data/cache")]
     pub cache: PathBuf,
@@ -101,14 +102,14 @@ fn fields(
 /// Table II rows only.
 pub fn plan(
     shape: &str,
-    placements: &[bench::Placement],
+    placements: &[scenario::bench::Placement],
     kinds: &[SdfKind],
     solvers: &[SolverKind],
     quick: bool,
     support_rows: bool,
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
-    let job_with = |p: &bench::Placement,
+    let job_with = |p: &scenario::bench::Placement,
                     variant: Variant,
                     sdf: SdfKind,
                     solver: SolverKind,
@@ -120,9 +121,10 @@ pub fn plan(
         solver,
         s_grad,
     };
-    let job = |p: &bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
-        job_with(p, variant, sdf, SolverKind::Convex, s_grad)
-    };
+    let job =
+        |p: &scenario::bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
+            job_with(p, variant, sdf, SolverKind::Convex, s_grad)
+        };
     for p in placements {
         for &k in kinds {
             if k == SdfKind::Hm {
@@ -139,7 +141,7 @@ pub fn plan(
             }
             // The compact-support rows, on single obstacles.
             if support_rows && p.second.is_none() {
-                for v in bench::SUPPORT_ROWS {
+                for v in scenario::bench::SUPPORT_ROWS {
                     jobs.push(job(p, v, k, None));
                 }
             }
@@ -176,13 +178,17 @@ fn shape_placements(
     count: usize,
     seed: u64,
     two_circles: bool,
-) -> Result<Vec<bench::Placement>> {
+) -> Result<Vec<scenario::bench::Placement>> {
     let mut placements = Vec::new();
     for obstacle in ALL_OBSTACLES {
-        placements.extend(bench::placements(shape, skill, obstacle, count, seed)?);
+        placements.extend(scenario::bench::placements(
+            shape, skill, obstacle, count, seed,
+        )?);
     }
     if two_circles {
-        placements.extend(bench::two_circle_placements(shape, skill, count, seed)?);
+        placements.extend(scenario::bench::two_circle_placements(
+            shape, skill, count, seed,
+        )?);
     }
     Ok(placements)
 }
@@ -211,9 +217,11 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             other => bail!("--solvers: unknown solver {other:?} (convex, euler, rk4)"),
         })
         .collect::<Result<Vec<_>>>()?;
-    let count = a
-        .placements
-        .unwrap_or(if a.quick { 4 } else { bench::PLACEMENTS });
+    let count = a.placements.unwrap_or(if a.quick {
+        4
+    } else {
+        scenario::bench::PLACEMENTS
+    });
     if count == 0 {
         bail!("--placements must be positive");
     }
@@ -232,7 +240,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             .context("setting up the thread pool")?;
     }
     if !a.merge {
-        let skill_name = SkillKind::from(a.skill).name();
+        let skill_name = a.skill.name();
         let marker = a.out.join("skill.txt");
         match std::fs::read_to_string(&marker) {
             Ok(held) if held.trim() != skill_name => bail!(
@@ -295,16 +303,18 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
         &serde_json::to_string_pretty(&results)?,
     )?;
     let set = GroupSet {
-        groups: bench::group_results(&results),
+        groups: reports::tables::group_results(&results),
         skipped: skipped(&a.out)?,
     };
     crate::write(
         &a.out.join("groups.json"),
         &serde_json::to_string_pretty(&set)?,
     )?;
-    let tables = bench::tables_from_groups(&set.groups);
+    let tables = reports::tables::tables_from_groups(&set.groups);
     crate::write(&a.out.join("tables.md"), &tables)?;
-    bench::metrics_figure(&results, &a.out).context("drawing figures/metrics.svg")?;
+    let figure =
+        reports::tables::metrics_figure(&results).context("drawing figures/metrics.svg")?;
+    crate::write(&a.out.join("figures").join("metrics.svg"), &figure)?;
     println!("{tables}");
     eprintln!(
         "wrote {}/{{results.json, groups.json, tables.md, runs/, logs/, figures/}} ({} results)",
@@ -318,8 +328,8 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
 /// many-shape run).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GroupSet {
-    /// See [`bench::group_results`].
-    pub groups: Vec<bench::Group>,
+    /// See [`reports::tables::group_results`].
+    pub groups: Vec<reports::tables::Group>,
     /// Shapes without placements, with the reason.
     pub skipped: BTreeMap<String, String>,
 }
@@ -410,7 +420,7 @@ fn skill_of(dir: &std::path::Path) -> Result<SkillKind> {
 }
 
 /// The Sine study's tables as rendered from a set of results.
-pub fn render_doc(at: &Committed, results: &[bench::JobResult]) -> String {
+pub fn render_doc(at: &Committed, results: &[scenario::bench::JobResult]) -> String {
     format!(
         "# Benchmarks: the LASA study ({} skill)\n\n\
          Rendered by `cargo xtask tables` from `{}` (written by `cargo xtask \
@@ -424,7 +434,7 @@ pub fn render_doc(at: &Committed, results: &[bench::JobResult]) -> String {
         at.results,
         skill_sentence(at.skill),
         at.all_tables,
-        bench::tables_markdown(results)
+        reports::tables::tables_markdown(results)
     )
 }
 
@@ -444,7 +454,9 @@ pub fn render_all_doc(at: &Committed, set: &GroupSet) -> String {
     };
     let placements = groups
         .iter()
-        .filter(|g| g.variant == bench::TABLE_II[0] && g.sdf == SdfKind::Gp && g.s_grad.is_none())
+        .filter(|g| {
+            g.variant == scenario::bench::TABLE_II[0] && g.sdf == SdfKind::Gp && g.s_grad.is_none()
+        })
         .map(|g| g.sums.count)
         .max()
         .unwrap_or(0);
@@ -462,7 +474,7 @@ pub fn render_all_doc(at: &Committed, set: &GroupSet) -> String {
         at.groups,
         skill_sentence(at.skill),
         at.tables,
-        bench::tables_from_groups(groups)
+        reports::tables::tables_from_groups(groups)
     )
 }
 
@@ -501,7 +513,7 @@ pub fn tables(
     from_all: Option<PathBuf>,
     check: bool,
 ) -> Result<()> {
-    let collect = |dir: &std::path::Path| -> Result<(Committed, Vec<bench::JobResult>)> {
+    let collect = |dir: &std::path::Path| -> Result<(Committed, Vec<scenario::bench::JobResult>)> {
         let results = bench::collect_results(dir)?;
         if results.is_empty() {
             bail!("no results under {}", dir.join("runs").display());
@@ -515,7 +527,7 @@ pub fn tables(
     if let Some(dir) = from_all {
         let (at, results) = collect(&dir)?;
         let set = GroupSet {
-            groups: bench::group_results(&results),
+            groups: reports::tables::group_results(&results),
             skipped: skipped(&dir)?,
         };
         crate::write(&root.join(at.groups), &serde_json::to_string_pretty(&set)?)?;
@@ -524,7 +536,7 @@ pub fn tables(
     for at in [SkillKind::Flow, SkillKind::Ncds].map(committed) {
         let results_path = root.join(at.results);
         if results_path.exists() {
-            let results: Vec<bench::JobResult> = read_json(&results_path)?;
+            let results: Vec<scenario::bench::JobResult> = read_json(&results_path)?;
             let doc = render_doc(&at, &results);
             write_or_check(&root.join(at.tables), &doc, check, results.len())?;
             rendered += 1;
@@ -582,7 +594,7 @@ mod tests {
     /// factor) run on the exact field with it, and nothing else does.
     #[test]
     fn other_solvers_run_the_six_flow_rows_on_the_exact_field() {
-        let p = bench::Placement {
+        let p = scenario::bench::Placement {
             obstacle: ObstacleKind::Circle,
             index: 0,
             demo: 1,

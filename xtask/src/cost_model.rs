@@ -2,8 +2,8 @@
 //! measured time, the share of one core's peak it reaches, and the bound that arithmetic puts
 //! on the flow solvers.
 
-use eval::timing::TimingCell;
 use fields::simd::Isa;
+use reports::timing::TimingCell;
 
 /// A row of the cost model: where its time is (table, row, column of a cell) and its counted
 /// arithmetic, exact or (`at_least`) a lower bound.
@@ -103,7 +103,7 @@ pub(crate) fn cost_model(
          `fields::fast`; the Hilbert map calls `exp`), against the measured time. The NCDS and MLP kernels run the copies of the highest level this \
          CPU has, here **{name}**, chosen at run time (`fields::simd`, decisions 0016 and 0017). \
          One core's f64 FMA peak per level (12 chains of vector multiply-adds, \
-         `eval::timing::fma_peak_gflops_at`): {peak_list}. Rates are against the {name} peak. \
+         `experiments::timing::fma_peak_gflops_at`): {peak_list}. Rates are against the {name} peak. \
          Flow rows count the jets alone (≥).\n\n\
          | path | FLOP per call | library calls | weights read | µs | GFLOP/s | of the {name} peak |\n\
          |---|---|---|---|---|---|---|\n"

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use eval::lasa::LasaDataset;
+use experiments::lasa::LasaDataset;
 use formats::lasa::SHAPES;
 use formats::trajectory_csv::{self, TrajectoryFile};
 
@@ -205,10 +205,10 @@ enum Cmd {
         friction: Option<f64>,
         /// Distance field used by the method.
         #[arg(long, value_enum, default_value = "gp")]
-        sdf: avoid::SdfArg,
+        sdf: scenario::avoid::SdfKind,
         /// Flow solver.
         #[arg(long, value_enum, default_value = "convex")]
-        solver: avoid::SolverArg,
+        solver: scenario::avoid::SolverKind,
         /// Steps of the Euler and RK4 flow solvers.
         #[arg(long, default_value_t = 10)]
         flow_steps: usize,
@@ -229,8 +229,8 @@ enum Cmd {
         epochs: usize,
         /// The skill model: `flow` (contractive by construction in its own metric and
         /// following its demonstrations; decision 0018) or `ncds` (the paper's).
-        #[arg(long, value_enum, default_value_t = train_skill::ModelArg::Flow)]
-        skill: train_skill::ModelArg,
+        #[arg(long, value_enum, default_value_t = scenario::skill::SkillKind::Flow)]
+        skill: scenario::skill::SkillKind,
         /// Cache of trained skills and fitted fields.
         #[arg(long, default_value = "data/cache")]
         cache: PathBuf,
@@ -283,17 +283,17 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "all")]
         kind: sdf::KindArg,
         /// Bernstein basis functions per axis.
-        #[arg(long, default_value_t = eval::sdf_fit::BpSettings::default().n)]
+        #[arg(long, default_value_t = experiments::sdf_fit::BpSettings::default().n)]
         n: usize,
         /// Output directory: DIR/<shape>-<kind>/{model.json, model.safetensors, report.json, contours.svg}.
         #[arg(long)]
         out: PathBuf,
         /// Network training epochs (one epoch = 160 000 samples).
-        #[arg(long, default_value_t = eval::sdf_fit::MlpSettings::default().train.epochs)]
+        #[arg(long, default_value_t = experiments::sdf_fit::MlpSettings::default().train.epochs)]
         epochs: usize,
         /// Weight of the tension loss ‖∇²Γ‖² (paper: 0.01, where it vanishes with ReLU; 0 here,
         /// decision 0007).
-        #[arg(long, default_value_t = eval::sdf_fit::MlpSettings::default().train.loss_weights[3])]
+        #[arg(long, default_value_t = experiments::sdf_fit::MlpSettings::default().train.loss_weights[3])]
         tension_weight: f64,
         /// Softplus sharpness β of the network (0 selects ReLU, as in the paper).
         #[arg(long, default_value_t = 100.0)]
@@ -344,7 +344,7 @@ fn lasa(source: &LasaSource) -> Result<LasaDataset> {
         Some(dir) => dir.clone(),
         None => {
             let cache = workspace_root().join("data/cache");
-            eval::lasa::ensure_lasa(&cache)
+            experiments::lasa::ensure_lasa(&cache)
                 .with_context(|| format!("obtaining LASA into {}", cache.display()))?
         }
     };
@@ -355,7 +355,7 @@ fn lasa(source: &LasaSource) -> Result<LasaDataset> {
 /// holds a model of cache key `key` and `to` does not (each file written atomically).
 fn copy_model(from: &Path, to: &Path, key: &str) -> Result<()> {
     let has = |d: &Path| {
-        eval::model_file::load_meta(d)
+        experiments::model_file::load_meta(d)
             .ok()
             .is_some_and(|m| m.provenance.get("cache_key").map(String::as_str) == Some(key))
     };
@@ -366,7 +366,7 @@ fn copy_model(from: &Path, to: &Path, key: &str) -> Result<()> {
 }
 
 pub(crate) fn write(path: &Path, text: &str) -> Result<()> {
-    eval::files::write_atomic(path, text.as_bytes())
+    experiments::files::write_atomic(path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -382,7 +382,7 @@ fn main() -> Result<()> {
             out,
             cache,
         } => {
-            let mut mlp = eval::sdf_fit::MlpSettings::default();
+            let mut mlp = experiments::sdf_fit::MlpSettings::default();
             mlp.train.epochs = epochs;
             mlp.train.loss_weights[3] = tension_weight;
             mlp.train.activation = if beta == 0.0 {
@@ -508,7 +508,7 @@ fn main() -> Result<()> {
                 bar.set_message(name);
                 let shape = data.load(name)?;
                 rows.push(
-                    eval::summary::summarize(&shape, &cfg)
+                    reports::summary::summarize(&shape, &cfg)
                         .with_context(|| format!("summarising {name}"))?,
                 );
                 bar.inc(1);
@@ -516,7 +516,7 @@ fn main() -> Result<()> {
             bar.finish_and_clear();
             let md = format!(
                 "# LASA summary\n\nDTWD/DTW/RFC/MJ of demonstration 2 against demonstration 1 of each shape (curvature speed floor {min_speed_fraction} × mean speed).\n\n{}",
-                eval::summary::to_markdown(&rows)
+                reports::summary::to_markdown(&rows)
             );
             print!("{md}");
             write(&out_dir.join("lasa_summary.md"), &md)?;
@@ -573,7 +573,7 @@ fn main() -> Result<()> {
             } else {
                 vec![formats::lasa::resolve_name(&shape)?]
             };
-            let config = eval::skill::SkillConfig {
+            let config = experiments::skill::SkillConfig {
                 train: ncds::TrainConfig {
                     epochs,
                     seed,
@@ -599,10 +599,10 @@ fn main() -> Result<()> {
                 );
                 // The shared cache's copy serves when DIR has no model of this key; a model
                 // trained here goes to the cache too.
-                let key = eval::skill::cache_key(&shape, &config.train);
+                let key = experiments::skill::cache_key(&shape, &config.train);
                 let shared = cache.join("ncds").join(format!("{}-{key}", shape.name));
                 copy_model(&shared, &dir, &key)?;
-                let run = eval::skill::run(&shape, &config, &dir, &mut |epoch, loss| {
+                let run = experiments::skill::run(&shape, &config, &dir, &mut |epoch, loss| {
                     bar.set_position(epoch as u64 + 1);
                     bar.set_message(format!("loss {loss:.3e}"));
                 })?;
@@ -612,20 +612,22 @@ fn main() -> Result<()> {
                 write(&dir.join("report.json"), &serde_json::to_string_pretty(r)?)?;
                 write(
                     &dir.join("reproductions.csv"),
-                    &eval::skill_report::reproductions_csv(&run.rollouts),
+                    &reports::skill::reproductions_csv(&run.rollouts),
                 )?;
                 let demos: Vec<&fields::Trajectory> =
                     shape.demos.iter().map(|d| &d.trajectory).collect();
-                eval::plot::field_svg(
+                crate::write(
                     &dir.join("field.svg"),
-                    &format!(
-                        "NCDS {}: field (gray), demos (black), reproductions (blue)",
-                        shape.name
-                    ),
-                    &run.model,
-                    &r.extent,
-                    &demos,
-                    &run.rollouts,
+                    &reports::plot::field_svg(
+                        &format!(
+                            "NCDS {}: field (gray), demos (black), reproductions (blue)",
+                            shape.name
+                        ),
+                        &run.model,
+                        &r.extent,
+                        &demos,
+                        &run.rollouts,
+                    )?,
                 )?;
                 println!(
                     "{:<16} {} loss {:.3e} | repro {:.2} % (spread {:.2} %) end {:.3} % | audit: grid λmax {:.3} 1/s, {:.1} % ≥ 0; pairs rate min {:.2} 1/s, growth {:.2} | {:.1} s",
@@ -644,7 +646,7 @@ fn main() -> Result<()> {
                 reports.push(run.report);
             }
             if reports.len() > 1 {
-                let md = eval::skill_report::summary_markdown(&reports);
+                let md = reports::skill::summary_markdown(&reports);
                 write(&out.join("summary.md"), &md)?;
                 write(
                     &out.join("summary.json"),
@@ -654,7 +656,7 @@ fn main() -> Result<()> {
             }
         }
         Cmd::NcdsSummary { dir } => {
-            let mut reports: Vec<eval::skill::SkillReport> = Vec::new();
+            let mut reports: Vec<reports::skill::SkillReport> = Vec::new();
             for name in SHAPES {
                 let path = dir.join(name).join("report.json");
                 if path.is_file() {
@@ -669,7 +671,7 @@ fn main() -> Result<()> {
             if reports.is_empty() {
                 bail!("no <shape>/report.json under {}", dir.display());
             }
-            let md = eval::skill_report::summary_markdown(&reports);
+            let md = reports::skill::summary_markdown(&reports);
             write(&dir.join("summary.md"), &md)?;
             write(
                 &dir.join("summary.json"),
@@ -683,10 +685,10 @@ fn main() -> Result<()> {
             out,
             min_speed_fraction,
         } => {
-            let b = eval::files::read_trajectory(&base)?;
-            let m = eval::files::read_trajectory(&modulated)?;
+            let b = experiments::files::read_trajectory(&base)?;
+            let m = experiments::files::read_trajectory(&modulated)?;
             let cfg = metrics::CurvatureConfig { min_speed_fraction };
-            let report = eval::report::score(&b, &m, &cfg).with_context(|| {
+            let report = reports::metrics::score(&b, &m, &cfg).with_context(|| {
                 format!("scoring {} against {}", modulated.display(), base.display())
             })?;
             print!("{}", report.to_markdown());

@@ -12,21 +12,22 @@ pub fn fit_panda(config: &RdfConfig, cache: &Path, out: &Path) -> Result<()> {
     let panda = Panda::new();
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
     let bar = Progress::new(meshes.links().len() as u64, "fitting links", "links");
-    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
-        bar.set_position(done as u64)
-    })?;
+    let (rdf, report) =
+        experiments::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
+            bar.set_position(done as u64)
+        })?;
     bar.finish_and_clear();
     crate::write(
         &out.join("report.json"),
         &serde_json::to_string_pretty(&report)?,
     )?;
-    eval::panda::save(&out.join("model"), &panda, &rdf, &report.cache_key)?;
-    eval::panda::contours_svg(
+    experiments::panda::save(&out.join("model"), &panda, &rdf, &report.cache_key)?;
+    experiments::panda::contours_svg(
         &out.join("contours.svg"),
         &panda,
         &meshes,
         &rdf,
-        &eval::panda::ready(),
+        &experiments::panda::ready(),
     )?;
     println!(
         "RDF n = {} ({}): whole robot near the surface (|d| < 3 cm) MAE {:.2} mm, RMSE {:.2} mm, max {:.1} mm over {} points; far MAE {:.2} mm",
@@ -63,7 +64,7 @@ pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path
     let panda = Panda::new();
     let text =
         std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
-    let query = eval::panda::parse_query(&panda, &text)
+    let query = experiments::panda::parse_query(&panda, &text)
         .with_context(|| format!("in {}", input.display()))?;
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
     // The first query fits the field (minutes): say so while it runs.
@@ -72,14 +73,15 @@ pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path
         "robot field (cached after the first fit)",
         "links",
     );
-    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
-        bar.set_position(done as u64)
-    })?;
+    let (rdf, report) =
+        experiments::panda::fit_or_load(&panda, &meshes, config, cache, |done, _| {
+            bar.set_position(done as u64)
+        })?;
     bar.finish_and_clear();
     if !report.cached {
         eprintln!("fitted the RDF (n = {}) into the cache", report.n);
     }
-    let answer = eval::panda::answer_query(&panda, &meshes, &rdf, &query);
+    let answer = experiments::panda::answer_query(&panda, &meshes, &rdf, &query);
     crate::write(output, &serde_json::to_string_pretty(&answer)?)?;
     eprintln!(
         "wrote {} ({} configurations × {} points)",

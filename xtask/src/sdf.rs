@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use eval::sdf_file::LoadedSdf;
-use eval::sdf_fit::{self, BpSettings, MlpSettings, SdfFitReport, SdfSpec};
+use experiments::sdf_file::LoadedSdf;
+use experiments::sdf_fit::{self, BpSettings, MlpSettings, SdfFitReport, SdfSpec};
 use fields::{DistanceField, Vector};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
@@ -165,7 +165,7 @@ fn query<const D: usize>(field: &impl DistanceField<D>, flat: &[f64]) -> (Vec<f6
 /// Runs `sdf-query`.
 pub fn sdf_query(model: &Path, points: &Path, out: &Path) -> Result<()> {
     let dir = model_dir(model)?;
-    let (field, _) = eval::sdf_file::load(&dir)
+    let (field, _) = experiments::sdf_file::load(&dir)
         .with_context(|| format!("loading the model in {}", dir.display()))?;
     let text =
         std::fs::read_to_string(points).with_context(|| format!("reading {}", points.display()))?;

@@ -1,13 +1,14 @@
 //! `cargo xtask bench-timing`: the paper's timing tables (III, IV, VI, Fig. 13) measured under
-//! one protocol (`eval::timing`), written as `timing.json` and `timing.md`.
+//! one protocol (`experiments::timing`), written as `timing.json` and `timing.md`.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use diffeo_flow::FlowSolver;
-use eval::lasa::LasaDataset;
-use eval::timing::{self, LasaPath, TimingCell};
+use experiments::lasa::LasaDataset;
+use experiments::timing::{self, LasaPath};
 use fields::simd::Isa;
+use reports::timing::TimingCell;
 use scenario::avoid::{Method, SdfKind};
 use scenario::obstacles::ObstacleKind;
 
@@ -43,8 +44,8 @@ pub struct TimingArgs {
     pub epochs: usize,
     /// The skill the LASA cells bend: `ncds` (the paper's tables time it; the cost model's
     /// NCDS rows need it) or `flow`.
-    #[arg(long, value_enum, default_value_t = crate::train_skill::ModelArg::Ncds)]
-    pub skill: crate::train_skill::ModelArg,
+    #[arg(long, value_enum, default_value_t = scenario::skill::SkillKind::Ncds)]
+    pub skill: scenario::skill::SkillKind,
     /// Seed of the obstacle placement.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -151,7 +152,7 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
         &serde_json::to_string_pretty(&cells)?,
     )?;
     crate::write(&a.out.join("timing.md"), &md)?;
-    print!("{}", timing::markdown(&cells));
+    print!("{}", reports::timing::markdown(&cells));
     if !a.quick {
         let doc = root.join("docs/benchmarks/timing.md");
         crate::write(&doc, &md)?;
@@ -169,7 +170,7 @@ fn in_rounds(
     mut once: impl FnMut() -> Result<Vec<TimingCell>>,
 ) -> Result<()> {
     let measured = (0..rounds).map(|_| once()).collect::<Result<Vec<_>>>()?;
-    cells.extend(timing::combine_rounds(&measured)?);
+    cells.extend(reports::timing::combine_rounds(&measured)?);
     Ok(())
 }
 
@@ -199,11 +200,11 @@ fn lasa_cells(
     let (skill, skill_dir, _) =
         crate::train_skill::trained_skill(shape, a.skill, a.epochs, &a.cache)?;
     let provenance = match a.skill {
-        crate::train_skill::ModelArg::Ncds => {
-            eval::model_file::load_meta(&skill_dir).map(|m| m.provenance)
+        scenario::skill::SkillKind::Ncds => {
+            experiments::model_file::load_meta(&skill_dir).map(|m| m.provenance)
         }
-        crate::train_skill::ModelArg::Flow => {
-            eval::flow_file::load_meta(&skill_dir).map(|m| m.provenance)
+        scenario::skill::SkillKind::Flow => {
+            experiments::flow_file::load_meta(&skill_dir).map(|m| m.provenance)
         }
     };
     recorded.train_seconds = provenance
@@ -257,7 +258,7 @@ fn lasa_cells(
         timing::CostPath,
         Option<&scenario::avoid::CanonicalSdf>,
     )> = Vec::new();
-    if a.skill == crate::train_skill::ModelArg::Ncds {
+    if a.skill == scenario::skill::SkillKind::Ncds {
         cost_paths.push(("NCDS velocity".into(), timing::CostPath::NcdsVelocity, None));
         cost_paths.push((
             "NCDS velocity and Jacobian".into(),
@@ -299,13 +300,13 @@ fn lasa_cells(
             let col = column(*k);
             for (row, method, path) in step_rows.into_iter().filter(|_| iii) {
                 let us = cell(field, method, *k, FlowSolver::Convex, path)?;
-                let paper = timing::paper_table_iii(method, *k);
+                let paper = reports::timing::paper_table_iii(method, *k);
                 round.push(TimingCell::new("III", row, col, us, paper));
             }
             for solver in solvers.into_iter().filter(|_| iv) {
-                let label = timing::solver_label(solver);
+                let label = reports::timing::solver_label(solver);
                 let flow = cell(field, Method::Sdc, *k, solver, LasaPath::Flow)?;
-                let paper = Some(timing::paper_table_iv(solver, *k));
+                let paper = Some(reports::timing::paper_table_iv(solver, *k));
                 round.push(TimingCell::new(
                     "IV",
                     &format!("flow, {label}"),
@@ -321,10 +322,10 @@ fn lasa_cells(
         if let Some((k, field)) = learned.first().filter(|_| iii) {
             // The skill alone does not depend on the field: one cell, in its own column.
             let us = cell(field, Method::Sdc, *k, FlowSolver::Convex, LasaPath::Skill)?;
-            let paper = Some(timing::PAPER_NCDS_MS);
+            let paper = Some(reports::timing::PAPER_NCDS_MS);
             let row = match a.skill {
-                crate::train_skill::ModelArg::Ncds => "NCDS alone",
-                crate::train_skill::ModelArg::Flow => "flow skill alone",
+                scenario::skill::SkillKind::Ncds => "NCDS alone",
+                scenario::skill::SkillKind::Flow => "flow skill alone",
             };
             round.push(TimingCell::new("III", row, "—", us, paper));
         }
@@ -428,9 +429,10 @@ fn robot_cells(
         RdfConfig::default()
     };
     let b = crate::progress::Progress::new(meshes.links().len() as u64, "robot field", "links");
-    let (rdf, report) = eval::panda::fit_or_load(&panda, &meshes, &config, &a.cache, |done, _| {
-        b.set_position(done as u64)
-    })?;
+    let (rdf, report) =
+        experiments::panda::fit_or_load(&panda, &meshes, &config, &a.cache, |done, _| {
+            b.set_position(done as u64)
+        })?;
     b.finish_and_clear();
     println!(
         "robot distance field n = {} ({})",
@@ -560,8 +562,8 @@ fn robot_cells(
             let t_near = scene.sdc_step_us(nearest, solver, scene.configurations.len(), passes)?;
             let (col, paper, rows) = if table == "VI" {
                 (
-                    timing::solver_label(solver),
-                    Some(timing::paper_table_vi(solver)),
+                    reports::timing::solver_label(solver),
+                    Some(reports::timing::paper_table_vi(solver)),
                     [
                         "RDF, every point (exact search)",
                         "RDF, nearest point first",
@@ -616,7 +618,7 @@ fn page(
          median over {passes} passes of the mean time per call on one thread; a pass calls the path once on each of the {states}\n\
          states of the SDC rollout past the benchmark's first circle placement on {shape} (the\n\
          same states for every cell). Cells read `ours (paper, ×paper/ours)`. Criterion benches\n\
-         (`cargo bench -p eval --bench step`, `-p ncds`, `-p diffeo-flow`, `-p kinematics-panda`)\n\
+         (`cargo bench -p experiments --bench step`, `-p ncds`, `-p diffeo-flow`, `-p kinematics-panda`)\n\
          stay the per-function source of truth; their baselines, and how to compare against\n\
          them, are in [`criterion.md`](criterion.md).\n\n\
          Rows: *SDC* is the step the benchmark executes (it also evaluates the skill at the\n\
@@ -643,7 +645,7 @@ fn page(
             format!(" --fields {}", a.fields.join(","))
         },
         cpu_model(),
-        timing::markdown(
+        reports::timing::markdown(
             &cells
                 .iter()
                 .filter(|c| c.table != "cost")

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
-use eval::lasa::LasaDataset;
+use experiments::lasa::LasaDataset;
 use fields::{Vector, VectorField};
 use formats::lasa::SHAPES;
 use nalgebra::{Const, DimMin};
@@ -83,8 +83,8 @@ impl FlowArgs {
 #[derive(clap::Args, Clone, Debug)]
 pub(crate) struct TrainSkillArgs {
     /// `flow` (contractive by construction) or `ncds` (the paper's model).
-    #[arg(long, value_enum, default_value_t = ModelArg::Flow)]
-    pub model: ModelArg,
+    #[arg(long, value_enum, default_value_t = SkillKind::Flow)]
+    pub model: SkillKind,
     /// Shape name (case-insensitive), `all` for the 30 shapes, or shapes joined by `+` side
     /// by side (LASA-4D: `Sine+Angle`; LASA-8D: four shapes).
     #[arg(long)]
@@ -107,31 +107,13 @@ pub(crate) struct TrainSkillArgs {
     pub compare: Option<PathBuf>,
 }
 
-/// The skill model on the command line.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum ModelArg {
-    /// The coupling-flow skill.
-    Flow,
-    /// The NCDS.
-    Ncds,
-}
-
-impl From<ModelArg> for SkillKind {
-    fn from(m: ModelArg) -> Self {
-        match m {
-            ModelArg::Flow => SkillKind::Flow,
-            ModelArg::Ncds => SkillKind::Ncds,
-        }
-    }
-}
-
 /// Copies `model.safetensors` then `model.json` from `from` to `to` (tensors first: the
 /// metadata names the cache key, so a crash in between leaves no model that claims it).
 pub(crate) fn copy_model_files(from: &Path, to: &Path) -> Result<()> {
     for name in ["model.safetensors", "model.json"] {
         let bytes = std::fs::read(from.join(name))
             .map_err(|e| anyhow::anyhow!("reading {}: {e}", from.join(name).display()))?;
-        eval::files::write_atomic(&to.join(name), &bytes)
+        experiments::files::write_atomic(&to.join(name), &bytes)
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", to.join(name).display()))?;
     }
     Ok(())
@@ -152,13 +134,13 @@ pub(crate) fn trained_flow<const D: usize>(
 where
     Const<D>: DimMin<Const<D>, Output = Const<D>>,
 {
-    let key = eval::skill_model::flow_cache_key(data, config);
+    let key = experiments::skill_model::flow_cache_key(data, config);
     let dir = cache
         .join("skill-flow")
         .join(format!("{}-{}", data.name, &key[..16]));
     let b = Progress::new(config.steps as u64, format!("flow {}", data.name), "steps");
     let (weights, prov, hit) =
-        eval::skill_model::train_or_load_flow(data, config, &dir, &mut |s, l| {
+        experiments::skill_model::train_or_load_flow(data, config, &dir, &mut |s, l| {
             b.set_position(s as u64 + 1);
             b.set_message(format!("loss {l:.3e}"));
         })?;
@@ -172,7 +154,7 @@ where
 /// Says so on stderr when the model just trained replaced a cached one under the same key
 /// that could not be read.
 pub(crate) fn warn_if_replaced(prov: &BTreeMap<String, String>, dir: &Path) {
-    if let Some(why) = prov.get(eval::skill_model::REPLACED_UNREADABLE) {
+    if let Some(why) = prov.get(experiments::skill_model::REPLACED_UNREADABLE) {
         eprintln!(
             "warning: the cached model in {} could not be read ({why}); retrained it",
             dir.display()
@@ -202,12 +184,12 @@ where
     let dir = args.out.join(&data.name);
     std::fs::create_dir_all(&dir)?;
     let (skill, prov, hit) = match args.model {
-        ModelArg::Flow => {
+        SkillKind::Flow => {
             let (s, prov, model_dir, hit) = trained_flow::<D>(data, &args.flow.config(), cache)?;
             copy_model_files(&model_dir, &dir)?;
             (Skill::Flow(s), prov, hit)
         }
-        ModelArg::Ncds => {
+        SkillKind::Ncds => {
             if D != 2 {
                 bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
             }
@@ -215,8 +197,8 @@ where
                 bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
             };
             // The NCDS as avoid and bench-lasa train it (same cache), read back at dimension D.
-            let (_, model_dir, hit) = trained_skill(shape, ModelArg::Ncds, args.epochs, cache)?;
-            let (w, meta) = eval::model_file::load(&model_dir)?;
+            let (_, model_dir, hit) = trained_skill(shape, SkillKind::Ncds, args.epochs, cache)?;
+            let (w, meta) = experiments::model_file::load(&model_dir)?;
             copy_model_files(&model_dir, &dir)?;
             (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), meta.provenance, hit)
         }
@@ -227,7 +209,7 @@ where
         &EvalConfig::default(),
         &prov,
         hit,
-        &eval::WallClock::start(),
+        &experiments::WallClock::start(),
     )?;
     write(
         &dir.join("report.json"),
@@ -235,7 +217,7 @@ where
     )?;
     write(
         &dir.join("reproductions.csv"),
-        &eval::skill_report::reproductions_csv(&rollouts),
+        &reports::skill::reproductions_csv(&rollouts),
     )?;
     if D == 2 {
         let (lo, hi, size) = data.bounds();
@@ -245,17 +227,19 @@ where
             size,
         };
         let demos: Vec<&fields::Trajectory> = data.demos.iter().collect();
-        eval::plot::field_svg(
+        crate::write(
             &dir.join("field.svg"),
-            &format!(
-                "{} skill {}: field (gray), demos (black), reproductions (blue)",
-                args.model_name(),
-                data.name
-            ),
-            &Plane::<D, _>(&skill),
-            &ext,
-            &demos,
-            &rollouts,
+            &reports::plot::field_svg(
+                &format!(
+                    "{} skill {}: field (gray), demos (black), reproductions (blue)",
+                    args.model_name(),
+                    data.name
+                ),
+                &Plane::<D, _>(&skill),
+                &ext,
+                &demos,
+                &rollouts,
+            )?,
         )?;
     }
     println!(
@@ -282,7 +266,7 @@ where
 
 impl TrainSkillArgs {
     fn model_name(&self) -> &'static str {
-        SkillKind::from(self.model).name()
+        self.model.name()
     }
 }
 
@@ -295,7 +279,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
             let text = std::fs::read_to_string(path)
                 .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
             Some(
-                eval::skill_report::comparison_from_json(&text)
+                reports::skill::comparison_from_json(&text)
                     .map_err(|e| anyhow::anyhow!("{}: {e:#}", path.display()))?,
             )
         }
@@ -335,7 +319,7 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         reports.push(report);
     }
     if reports.len() > 1 {
-        let md = eval::skill_report::reports_markdown(&reports, compare.as_ref());
+        let md = reports::skill::reports_markdown(&reports, compare.as_ref());
         write(&args.out.join("summary.md"), &md)?;
         write(
             &args.out.join("summary.json"),
@@ -351,12 +335,12 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
 /// loaded from there: the model, its directory and whether it came from the cache.
 pub(crate) fn trained_skill(
     shape: &formats::lasa::Shape,
-    model: ModelArg,
+    model: SkillKind,
     epochs: usize,
     cache: &Path,
 ) -> Result<(scenario::skill::Skill<2>, std::path::PathBuf, bool)> {
     use scenario::skill::Skill;
-    if model == ModelArg::Flow {
+    if model == SkillKind::Flow {
         let data = scenario::skill::SkillData::from_shape(shape);
         let (s, _, dir, hit) =
             trained_flow::<2>(&data, &skill_flow::TrainConfig::default(), cache)?;
@@ -366,13 +350,14 @@ pub(crate) fn trained_skill(
         epochs,
         ..Default::default()
     };
-    let key = eval::skill::cache_key(shape, &train);
+    let key = experiments::skill::cache_key(shape, &train);
     let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
     let b = Progress::new(epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, prov, hit) = eval::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
-        b.set_position(e as u64 + 1);
-        b.set_message(format!("loss {l:.3e}"));
-    })?;
+    let (weights, prov, hit) =
+        experiments::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
+            b.set_position(e as u64 + 1);
+            b.set_message(format!("loss {l:.3e}"));
+        })?;
     b.finish_and_clear();
     if !hit {
         warn_if_replaced(&prov, &dir);

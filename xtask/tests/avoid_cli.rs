@@ -69,7 +69,7 @@ fn avoid_writes_a_log_metrics_and_a_figure_that_agree() {
         metrics["config"]["center"],
         serde_json::json!([-27.2, -2.8])
     );
-    let log = eval::files::read_log(&out.join("rollouts.mcap")).unwrap();
+    let log = experiments::files::read_log(&out.join("rollouts.mcap")).unwrap();
     assert_eq!(log.scenario["shape"], "Sine");
     assert_eq!(log.scenario["solver"], "rk4");
     assert_eq!(log.rollouts.len(), 7);

@@ -71,8 +71,8 @@ fn fit_query_and_cache() {
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     assert_eq!(rows.len(), 5);
-    let (field, _) = eval::sdf_file::load(&dir).unwrap();
-    let eval::sdf_file::LoadedSdf::Bernstein2(field) = field else {
+    let (field, _) = experiments::sdf_file::load(&dir).unwrap();
+    let experiments::sdf_file::LoadedSdf::Bernstein2(field) = field else {
         panic!("expected a 2-D Bernstein field");
     };
     let circle = Circle::new(Vector2::zeros(), 0.5).unwrap();

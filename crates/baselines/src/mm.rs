@@ -35,8 +35,8 @@ impl<F, G> ModulationMatrix<F, G> {
 
     /// `(λ_n, λ_t)` at distance `gamma > 0`, before the tail rule.
     pub fn eigenvalues(&self, gamma: f64) -> (f64, f64) {
-        let gm = (gamma + 1.0).powf(2.0 * self.power);
-        let s = 1.0 / gm.powf(1.0 / self.reactivity);
+        let gm = power(gamma + 1.0, 2.0 * self.power);
+        let s = 1.0 / power(gm, 1.0 / self.reactivity);
         (1.0 - s, 1.0 + s)
     }
 }
@@ -146,7 +146,7 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
             }
             let gn = g.norm();
             normals[i] = if gn < 1e-12 { Vector::zeros() } else { g / gn };
-            gm[i] = (gamma + 1.0).powf(2.0 * self.power);
+            gm[i] = power(gamma + 1.0, 2.0 * self.power);
         }
         let mut excess = [0.0; MAX_OBSTACLES];
         for i in 0..k {
@@ -159,11 +159,26 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
             if n == Vector::<N>::zeros() {
                 continue;
             }
-            let s = w[i] / gm[i].powf(1.0 / self.reactivity);
+            let s = w[i] / power(gm[i], 1.0 / self.reactivity);
             let fn_ = f.dot(&n);
             let ln = if fn_ > 0.0 { 1.0 } else { 1.0 - s };
             f = ln * fn_ * n + (1.0 + s) * (f - fn_ * n);
         }
         Ok(f)
+    }
+}
+
+/// `x^e`, with the defaults' exponents 1 and 2 written out. The compiler turns `powf` with a
+/// constant exponent of 1 or 2 into `x` or `x·x` where it inlines the call and leaves the libm
+/// call where it does not, and the two can differ in the last bit: how a build inlined would
+/// move the benchmark's numbers. Written out, every build computes the same (and `x·x` is
+/// correctly rounded).
+fn power(x: f64, e: f64) -> f64 {
+    if e == 1.0 {
+        x
+    } else if e == 2.0 {
+        x * x
+    } else {
+        x.powf(e)
     }
 }

@@ -15,6 +15,7 @@
 //! ```
 
 pub mod avoid;
+pub mod bench;
 pub mod method_audit;
 pub mod obstacles;
 pub mod skill;

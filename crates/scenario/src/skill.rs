@@ -100,6 +100,7 @@ pub fn velocity_or_zero<F: VectorField<2>>(f: &F, p: &Vector<2>) -> Vector<2> {
 
 /// Which model a skill is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum SkillKind {
     /// The coupling-flow skill of `skill-flow` (contractive by construction in `J_φᵀJ_φ`).

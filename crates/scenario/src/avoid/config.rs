@@ -43,15 +43,17 @@ impl Method {
 
 /// Where the method's distance comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum SdfKind {
     /// The exact primitive ("geometric primitive" in the paper).
     Gp,
-    /// Bernstein polynomial fit.
+    /// Bernstein polynomial fit (cached).
     Bp,
-    /// Neural network fit.
+    /// Neural network fit (cached).
     Mlp,
-    /// Hilbert map (occupancy, the original DT's model; fitted on the fly).
+    /// Hilbert map: occupancy by logistic regression on RBF features, the original DT's model,
+    /// used as the margin 1 − 2p (fitted on the fly).
     Hm,
 }
 
@@ -69,13 +71,14 @@ impl SdfKind {
 
 /// The flow solver family (steps from [`AvoidConfig::flow_steps`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum SolverKind {
     /// One explicit step over the horizon.
     Convex,
-    /// Explicit Euler.
+    /// Explicit Euler, `flow_steps` steps (`--flow-steps`).
     Euler,
-    /// Classical Runge–Kutta.
+    /// Classical Runge–Kutta, `flow_steps` steps (`--flow-steps`).
     Rk4,
 }
 
