@@ -34,12 +34,14 @@ fn read(path: &Path) -> (Topic, Topic) {
     messages.sort_by_key(|m| (m.channel.topic.clone(), m.sequence));
     for m in messages {
         let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        assert_eq!(v["rollout"], 0);
         let topic = match m.channel.topic.as_str() {
             "/rollout/base" => &mut base,
             "/rollout/modulated" => &mut modulated,
+            // Foxglove's scene and transforms (docs/mcap.md): the same states, for a player.
+            "/scene" | "/tf" => continue,
             other => panic!("unexpected topic {other}"),
         };
+        assert_eq!(v["rollout"], 0);
         let nums = |key: &str| -> Vec<f64> {
             v[key]
                 .as_array()

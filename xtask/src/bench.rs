@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use experiments::bench::{self, Shard};
 use experiments::lasa::LasaDataset;
 use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
-use scenario::bench::{Job, TABLE_II, Variant};
+use scenario::bench::{Job, TABLE_II, TableRow};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use scenario::skill::SkillKind;
 
@@ -110,7 +110,7 @@ pub fn plan(
 ) -> Vec<Job> {
     let mut jobs = Vec::new();
     let job_with = |p: &scenario::bench::Placement,
-                    variant: Variant,
+                    variant: TableRow,
                     sdf: SdfKind,
                     solver: SolverKind,
                     s_grad: Option<f64>| Job {
@@ -122,13 +122,13 @@ pub fn plan(
         s_grad,
     };
     let job =
-        |p: &scenario::bench::Placement, variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
+        |p: &scenario::bench::Placement, variant: TableRow, sdf: SdfKind, s_grad: Option<f64>| {
             job_with(p, variant, sdf, SolverKind::Convex, s_grad)
         };
     for p in placements {
         for &k in kinds {
             if k == SdfKind::Hm {
-                let dt = Variant {
+                let dt = TableRow {
                     method: Method::Dt,
                     swept: false,
                     support: false,
@@ -616,7 +616,7 @@ mod tests {
         assert_eq!(convex.len(), 16);
         assert_eq!(all.len(), 16 + 2 * 6);
         for solver in [SolverKind::Euler, SolverKind::Rk4] {
-            let rows: Vec<Variant> = all
+            let rows: Vec<TableRow> = all
                 .iter()
                 .filter(|j| j.solver == solver)
                 .inspect(|j| assert_eq!(j.sdf, SdfKind::Gp))

@@ -40,7 +40,7 @@ impl<F, G> Arpf<F, G> {
 impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N> for Arpf<F, G> {
     fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
         let f = self.base.velocity(q)?;
-        let (gamma, g) = self.distance.distance_and_gradient(q);
+        let (gamma, g) = self.distance.distance_and_grad_q(q);
         if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteOutput { what: "distance" });
         }

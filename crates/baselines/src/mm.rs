@@ -46,7 +46,7 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
 {
     fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
         let f = self.base.velocity(q)?;
-        let (gamma, g) = self.distance.distance_and_gradient(q);
+        let (gamma, g) = self.distance.distance_and_grad_q(q);
         if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteOutput { what: "distance" });
         }
@@ -137,7 +137,7 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
         let mut gm = [0.0; MAX_OBSTACLES];
         let mut normals = [Vector::<N>::zeros(); MAX_OBSTACLES];
         for (i, o) in self.obstacles.iter().enumerate() {
-            let (gamma, g) = o.distance_and_gradient(q);
+            let (gamma, g) = o.distance_and_grad_q(q);
             if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
                 return Err(FieldError::NonFiniteOutput { what: "distance" });
             }

@@ -1,6 +1,4 @@
-use diffeo_flow::{
-    Barrier, DistanceJet, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
-};
+use diffeo_flow::{Barrier, Change, DistanceJet, FlowSolver, InverseBarrier, SdfFlow, Transformed};
 use fields::{
     Circle, ConfigDistanceField, DistanceField, DistanceFieldHessian, FieldError, IntegrateConfig,
     LinearSystem, Matrix, OdeSolver, PointRobot, Rk4, Vector, VectorField, fd,
@@ -99,7 +97,7 @@ proptest! {
     ) {
         let arpf = Arpf { eta: 0.05, ..Arpf::new(skill(), circle()) };
         let q = r * Vector2::new(a.cos(), a.sin());
-        let v_of = |p: &Vector<2>| arpf.potential(circle().distance_and_gradient(p).0).0;
+        let v_of = |p: &Vector<2>| arpf.potential(circle().distance_and_grad_q(p).0).0;
         let grad = fd::gradient(v_of, &q, 1e-7);
         let repulsion = arpf.velocity(&q).unwrap() - skill().velocity(&q).unwrap();
         prop_assert!((repulsion + grad).norm() < 1e-6 * (1.0 + grad.norm()), "{repulsion} vs {grad}");
@@ -122,7 +120,7 @@ fn arpf_is_undefined_inside_its_safety_distance() {
 #[derive(Clone, Copy)]
 struct Plane;
 impl ConfigDistanceField<2> for Plane {
-    fn distance_gradient_hessian(&self, q: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
+    fn distance_grad_hess_q(&self, q: &Vector<2>) -> (f64, Vector<2>, Matrix<2>) {
         (q.x + 2.0, Vector2::new(1.0, 0.0), Matrix::<2>::zeros())
     }
 }
@@ -156,7 +154,7 @@ fn with_an_orthogonal_flow_jacobian_dt_as_printed_is_jacobian_times_sdc() {
     let sdc = Transformed {
         base: skill(),
         flow,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     let (v_dt, v_sdc) = (dt.velocity(&y).unwrap(), sdc.velocity(&y).unwrap());

@@ -1,7 +1,7 @@
 //! The flow alone per solver, and one SDC / SDDC evaluation (circle primitive, linear skill).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant};
+use diffeo_flow::{Change, FlowSolver, InverseBarrier, SdfFlow, Transformed};
 use fields::{Circle, LinearSystem, PointRobot, VectorField};
 use nalgebra::{Matrix2, Vector2};
 use std::hint::black_box;
@@ -20,8 +20,8 @@ fn bench(c: &mut Criterion) {
     let skill = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).expect("stable");
     let flow = SdfFlow::new(scene, InverseBarrier::default(), FlowSolver::Convex);
     for (name, variant) in [
-        ("sdc_convex_circle", Variant::Sdc),
-        ("sddc_convex_circle", Variant::Sddc),
+        ("sdc_convex_circle", Change::Sdc),
+        ("sddc_convex_circle", Change::Sddc),
     ] {
         let field = Transformed {
             base: skill.clone(),

@@ -113,7 +113,7 @@ where
     /// The distance jet at `q`, checked for finiteness.
     #[inline]
     pub fn distance_jet(&self, q: &Vector<N>) -> Result<DistanceJet<N>, FieldError> {
-        let (value, gradient, hessian) = self.distance.distance_gradient_hessian(q);
+        let (value, gradient, hessian) = self.distance.distance_grad_hess_q(q);
         let finite = value.is_finite()
             && gradient.iter().all(|v| v.is_finite())
             && hessian.iter().all(|v| v.is_finite());

@@ -9,7 +9,7 @@
 //! code serves a point robot and an articulated one.
 //!
 //! ```
-//! use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant};
+//! use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow, Transformed, Change};
 //! use fields::{Circle, LinearSystem, PointRobot, VectorField};
 //! use nalgebra::{Matrix2, Vector2};
 //!
@@ -17,7 +17,7 @@
 //! let scene = PointRobot(Circle::new(Vector2::zeros(), 0.5).unwrap());
 //! let flow = SdfFlow::new(scene, InverseBarrier::default(), FlowSolver::Convex);
 //! let skill = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).unwrap();
-//! let sddc = Transformed { base: skill.clone(), flow, variant: Variant::Sddc, friction: None };
+//! let sddc = Transformed { base: skill.clone(), flow, variant: Change::Sddc, friction: None };
 //! // Right in front of the obstacle, heading at it: the modulated velocity is slowed down.
 //! let y = Vector2::new(-0.8, 0.0);
 //! let (fc, fm) = (skill.velocity(&y).unwrap(), sddc.velocity(&y).unwrap());
@@ -34,7 +34,7 @@ pub use controller::{
     Controller, ControllerConfig, Flags, Step, away_from_obstacle, out_along_normal,
 };
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
-pub use modulation::{Evaluation, Friction, Transformed, Variant, solve_velocity};
+pub use modulation::{Change, Evaluation, Friction, Transformed, solve_velocity};
 
 #[cfg(test)]
 mod tests;

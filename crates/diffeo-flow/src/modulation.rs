@@ -62,9 +62,10 @@ where
     }
 }
 
-/// Which modulation (26) or (27).
+/// Which coordinate change: the differential one (26), SDDC, or the coordinate change (27),
+/// SDC.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variant {
+pub enum Change {
     /// SDDC: `ẏ = J_ψ(y)⁻¹ f_c(y)` (keeps the goal).
     Sddc,
     /// SDC: `ẏ = J_ψ(y)⁻¹ f_c(ψ(y))` (a pullback: contracting in the metric `J_ψᵀ J_ψ`).
@@ -79,7 +80,7 @@ pub struct Transformed<const N: usize, F, G, B> {
     /// The flow `ψ`.
     pub flow: SdfFlow<N, G, B>,
     /// SDDC or SDC.
-    pub variant: Variant,
+    pub variant: Change,
     /// Friction, if any.
     pub friction: Option<Friction>,
 }
@@ -139,11 +140,11 @@ where
     ) -> Result<Evaluation<N>, FieldError> {
         let r = self.flow.flow_with(y, solver)?;
         let (base_velocity, base_at_state) = match self.variant {
-            Variant::Sddc => {
+            Change::Sddc => {
                 let f = self.base.velocity(y)?;
                 (f, Some(f))
             }
-            Variant::Sdc => {
+            Change::Sdc => {
                 let at_state = if base_at_state || self.friction.is_some() {
                     Some(self.base.velocity(y)?)
                 } else {

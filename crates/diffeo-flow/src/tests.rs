@@ -6,8 +6,8 @@ use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
 
 use crate::{
-    Barrier, CompactSupport, DistanceJet, FlowSolver, Friction, InverseBarrier, Product, SdfFlow,
-    Swept, Transformed, Variant,
+    Barrier, Change, CompactSupport, DistanceJet, FlowSolver, Friction, InverseBarrier, Product,
+    SdfFlow, Swept, Transformed,
 };
 
 const SOLVERS: [FlowSolver; 3] = [
@@ -29,7 +29,7 @@ fn skill() -> LinearSystem<2> {
 }
 
 fn jet(q: &Vector2<f64>) -> DistanceJet<2> {
-    let (value, gradient, hessian) = circle().distance_gradient_hessian(q);
+    let (value, gradient, hessian) = circle().distance_grad_hess_q(q);
     DistanceJet {
         value,
         gradient,
@@ -138,7 +138,7 @@ fn bad_states_are_typed_errors() {
     let sdc = Transformed {
         base: skill(),
         flow: f,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     assert!(sdc.velocity(&Vector2::new(0.3, 0.1)).is_err());
@@ -152,7 +152,7 @@ fn sdc_trajectories_are_the_inverse_images_of_base_trajectories() {
         let sdc = Transformed {
             base: skill(),
             flow: f,
-            variant: Variant::Sdc,
+            variant: Change::Sdc,
             friction: None,
         };
         // The base path passes the obstacle at a distance (not through ψ's missing point).
@@ -187,7 +187,7 @@ fn sdc_contracts_at_the_base_rate_in_the_pulled_back_metric() {
     let sdc = Transformed {
         base: skill(),
         flow: f,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     let cfg = IntegrateConfig {
@@ -235,12 +235,12 @@ fn sddc_keeps_the_goal_sdc_moves_it_and_compact_support_restores_it() {
     let sddc = Transformed {
         base: skill(),
         flow: flow(FlowSolver::Convex),
-        variant: Variant::Sddc,
+        variant: Change::Sddc,
         friction: None,
     };
     assert!(sddc.velocity(&goal).unwrap().norm() < 1e-15);
     let sdc = Transformed {
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         ..sddc
     };
     let offset = sdc.velocity(&goal).unwrap().norm();
@@ -265,7 +265,7 @@ fn sddc_keeps_the_goal_sdc_moves_it_and_compact_support_restores_it() {
     let sdc_cs = Transformed {
         base: skill(),
         flow: cs,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     assert_eq!(sdc_cs.velocity(&goal).unwrap(), Vector2::zeros());
@@ -285,7 +285,7 @@ fn friction_keeps_base_speed_far_away_and_stops_at_the_surface() {
     let with = Transformed {
         base: skill(),
         flow: f,
-        variant: Variant::Sddc,
+        variant: Change::Sddc,
         friction: Some(fr),
     };
     let q = Vector2::new(-0.75, 0.0);
@@ -297,7 +297,7 @@ fn friction_keeps_base_speed_far_away_and_stops_at_the_surface() {
 fn modulated_rollouts_go_around_the_circle_and_converge() {
     // Fact 2's numbers: SDC and SDDC with the Convex map pass the R = 0.5 circle and converge.
     let skill = LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.0)).unwrap();
-    for variant in [Variant::Sdc, Variant::Sddc] {
+    for variant in [Change::Sdc, Change::Sddc] {
         let m = Transformed {
             base: skill.clone(),
             flow: flow(FlowSolver::Convex),
@@ -344,7 +344,7 @@ fn the_convex_map_folds_in_a_shell_beyond_the_barrier() {
     let sddc = Transformed {
         base: skill(),
         flow: f,
-        variant: Variant::Sddc,
+        variant: Change::Sddc,
         friction: None,
     };
     let cfg = IntegrateConfig {
@@ -369,7 +369,7 @@ mod controller {
 
     fn controller(
         solver: FlowSolver,
-        variant: Variant,
+        variant: Change,
     ) -> Controller<2, LinearSystem<2>, PointRobot<Circle>, InverseBarrier> {
         let field = Transformed {
             base: skill(),
@@ -393,7 +393,7 @@ mod controller {
 
     #[test]
     fn inside_the_barrier_the_step_pushes_out_along_the_gradient() {
-        let c = controller(FlowSolver::Convex, Variant::Sdc);
+        let c = controller(FlowSolver::Convex, Change::Sdc);
         for q in [
             Vector2::new(0.55, 0.1),
             Vector2::new(0.2, -0.1),
@@ -408,12 +408,12 @@ mod controller {
 
     #[test]
     fn the_speed_limit_keeps_the_direction_and_flags_the_step() {
-        let free = controller(FlowSolver::Convex, Variant::Sdc);
+        let free = controller(FlowSolver::Convex, Change::Sdc);
         let q = Vector2::new(-0.7, 0.2);
         let s = free.step(&q).unwrap();
         let speed = s.velocity.norm();
         assert!(!s.flags.contains(Flags::SATURATED));
-        let mut limited = controller(FlowSolver::Convex, Variant::Sdc);
+        let mut limited = controller(FlowSolver::Convex, Change::Sdc);
         limited.config.speed_limit = Some(0.5 * speed);
         let l = limited.step(&q).unwrap();
         assert!(l.flags.contains(Flags::SATURATED));
@@ -428,11 +428,11 @@ mod controller {
 
     #[test]
     fn a_multi_step_flow_that_reaches_the_barrier_falls_back_to_the_convex_map() {
-        let c = controller(FlowSolver::Rk4 { steps: 10 }, Variant::Sddc);
+        let c = controller(FlowSolver::Rk4 { steps: 10 }, Change::Sddc);
         let q = Vector2::new(-0.85, 0.05);
         let s = c.step(&q).unwrap();
         assert!(s.flags.contains(Flags::FLOW_REACHED_BARRIER) && finite(&s));
-        let convex = controller(FlowSolver::Convex, Variant::Sddc)
+        let convex = controller(FlowSolver::Convex, Change::Sddc)
             .step(&q)
             .unwrap();
         assert_eq!(s.velocity, convex.velocity);
@@ -448,7 +448,7 @@ mod controller {
     fn where_the_convex_map_folds_or_nearly_does_the_step_keeps_the_skill_minus_its_approach() {
         // Circle R = 0.5: the Convex map folds for 0.6 < r < r* ≈ 0.736 (det J_ψ < 0).
         let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;
-        for variant in [Variant::Sdc, Variant::Sddc] {
+        for variant in [Change::Sdc, Change::Sddc] {
             let c = controller(FlowSolver::Convex, variant);
             for (r, folded) in [(0.65, true), (0.7, true), (r_star + 1e-5, false)] {
                 for a in [0.3f64, 1.9, 3.5] {
@@ -479,7 +479,7 @@ mod controller {
 
     #[test]
     fn at_the_goal_the_state_is_held() {
-        let c = controller(FlowSolver::Convex, Variant::Sddc);
+        let c = controller(FlowSolver::Convex, Change::Sddc);
         let s = c.step(&Vector2::new(2.0, 0.3)).unwrap();
         assert!(s.flags.contains(Flags::AT_GOAL));
         assert_eq!(s.next, Vector2::new(2.0, 0.3));
@@ -510,7 +510,7 @@ mod controller {
         let field = Transformed {
             base: skill(),
             flow,
-            variant: Variant::Sdc,
+            variant: Change::Sdc,
             friction: None,
         };
         let c = Controller {
@@ -526,7 +526,7 @@ mod controller {
 
     #[test]
     fn at_the_fold_the_step_is_flagged_and_finite() {
-        let c = controller(FlowSolver::Convex, Variant::Sdc);
+        let c = controller(FlowSolver::Convex, Change::Sdc);
         let r_star = (0.6 + (0.36f64 + 0.4).sqrt()) / 2.0;
         let s = c.step(&Vector2::new(-r_star, 0.0)).unwrap();
         assert!(
@@ -554,7 +554,7 @@ mod controller {
                 let field = Transformed {
                     base: &counting,
                     flow: flow(solver),
-                    variant: Variant::Sdc,
+                    variant: Change::Sdc,
                     friction,
                 };
                 let full = Controller {
@@ -593,7 +593,7 @@ mod controller {
     #[test]
     fn controlled_rollouts_stay_finite_and_outside_the_obstacle() {
         for solver in SOLVERS {
-            for variant in [Variant::Sdc, Variant::Sddc] {
+            for variant in [Change::Sdc, Change::Sddc] {
                 let c = controller(solver, variant);
                 for start in [
                     Vector2::new(-2.0, 0.2),
@@ -712,7 +712,7 @@ fn motion_leaving_the_obstacle_is_left_alone_by_the_swept_barrier_only() {
             Transformed {
                 base: skill(),
                 flow: SdfFlow::new(circle(), swept_barrier(), FlowSolver::Convex),
-                variant: Variant::Sdc,
+                variant: Change::Sdc,
                 friction: None,
             }
             .velocity(&y)
@@ -721,7 +721,7 @@ fn motion_leaving_the_obstacle_is_left_alone_by_the_swept_barrier_only() {
             Transformed {
                 base: skill(),
                 flow: flow(FlowSolver::Convex),
-                variant: Variant::Sdc,
+                variant: Change::Sdc,
                 friction: None,
             }
             .velocity(&y)

@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use diffeo_flow::{
-    Controller, ControllerConfig, FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant,
+    Change, Controller, ControllerConfig, FlowSolver, InverseBarrier, SdfFlow, Transformed,
 };
 use experiments::sdf_fit::{BpSettings, fit_bp, fit_hilbert};
 use fields::{DistanceFieldHessian, LinearSystem, Placed2, PointRobot, Scaled, VectorField};
@@ -32,7 +32,7 @@ fn step<F: DistanceFieldHessian<2>>(c: &mut Criterion, name: &str, field: F) {
     let sdc = Transformed {
         base: skill,
         flow,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     let y = Vector2::new(-1.2, 0.4);

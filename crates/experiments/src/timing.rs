@@ -245,7 +245,7 @@ impl<'a> RobotScene<'a> {
             field: diffeo_flow::Transformed {
                 base: &self.skill,
                 flow: diffeo_flow::SdfFlow::new(distance, ROBOT_BARRIER, solver),
-                variant: diffeo_flow::Variant::Sdc,
+                variant: diffeo_flow::Change::Sdc,
                 friction: None,
             },
             config: diffeo_flow::ControllerConfig {

@@ -92,6 +92,29 @@ fn sdc_without_compact_support_moves_the_equilibrium_by_the_predicted_offset() {
     );
     assert!((r.equilibrium_offset_rel - y / 10.0).abs() < 1e-5);
     assert!(r.pairs.iter().all(|p| p.converged && !p.stalled));
+    // The log's outline of the obstacle (a circle of radius 0.5 · size = 1 at (−5, 0), traced on
+    // a 201² grid over ±size: 0.02 apart) lies on the circle, all the way round.
+    let [outline] = &log.outlines[..] else {
+        panic!("one outline expected, got {}", log.outlines.len())
+    };
+    assert!(outline.points.len() > 100);
+    for p in &outline.points {
+        let r = ((p[0] + 5.0).powi(2) + p[1].powi(2)).sqrt();
+        assert!((r - 1.0).abs() < 1e-3, "outline point {p:?} at radius {r}");
+    }
+    let turn: f64 = outline
+        .points
+        .iter()
+        .zip(outline.points.iter().cycle().skip(1))
+        .map(|(a, b)| (b[1] + 0.0).atan2(b[0] + 5.0) - (a[1]).atan2(a[0] + 5.0))
+        .map(|d| {
+            (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+        })
+        .sum();
+    assert!(
+        (turn.abs() - std::f64::consts::TAU).abs() < 1e-6,
+        "winds {turn}"
+    );
     // SDDC keeps the goal with the same barrier.
     let (r2, _) = avoid::run(
         &shape,
@@ -150,7 +173,7 @@ fn the_metrics_can_be_recomputed_from_the_mcap_log() {
             p.demo,
             &rollout.base,
             &rollout.modulated,
-            &avoid::RolloutStats {
+            &avoid::RunOutcome {
                 converged: p.converged,
                 stalled: p.stalled,
                 evaluations: 0,

@@ -9,7 +9,7 @@ use fields::{ContractiveSystem, DistanceField, Placed2, Scaled, Vector};
 use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
 use scenario::bench::{
     CLEARANCE, Job, JobResult, PATH_WINDOW, Placement, SIZE_FRACTION, SIZE_SPREAD, TABLE_II,
-    Variant,
+    TableRow,
 };
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
@@ -18,7 +18,7 @@ mod synthetic;
 use synthetic::{shape, skill};
 
 /// One job on the synthetic shape: GP, Convex, the default gain.
-fn job(placement: &Placement, variant: Variant) -> Job {
+fn job(placement: &Placement, variant: TableRow) -> Job {
     Job {
         shape: "Line".into(),
         placement: *placement,
@@ -230,7 +230,7 @@ fn shards_merge_into_the_single_run_and_runs_resume() {
     assert_eq!(again[7], all[7]);
     // A result file of another job under the same name is not trusted.
     let mut wrong = all[2].clone();
-    wrong.job.variant = Variant {
+    wrong.job.variant = TableRow {
         method: Method::Arpf,
         swept: false,
         support: false,
@@ -412,7 +412,7 @@ fn the_compact_support_rows_cut_the_barrier_and_bend_sdc_less() {
     assert!(!text.contains("support"));
     let dir = tempfile::tempdir().unwrap();
     let results = run_into(dir.path(), &all, Shard::ALL);
-    let mean = |v: Variant| {
+    let mean = |v: TableRow| {
         reports::tables::aggregate(results.iter().filter(|r| r.job.variant == v)).unwrap()
     };
     // Without the support ψ moves the whole plane, and SDC evaluates the skill at ψ(y) along

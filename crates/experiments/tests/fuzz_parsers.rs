@@ -194,6 +194,10 @@ fn log_bytes() -> Vec<u8> {
             base: vec![step(0.0), step(0.1)],
             modulated: vec![step(0.0), step(0.1)],
         }],
+        outlines: vec![formats::mcap_log::Outline {
+            name: "obstacle/0".into(),
+            points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+        }],
     };
     formats::mcap_log::encode(&log).unwrap()
 }

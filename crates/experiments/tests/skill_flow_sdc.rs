@@ -3,7 +3,7 @@
 //! differences of the composite factor and of the SDC field, independent of the models'
 //! own derivatives.
 
-use diffeo_flow::{FlowSolver, InverseBarrier, SdfFlow, Transformed, Variant};
+use diffeo_flow::{Change, FlowSolver, InverseBarrier, SdfFlow, Transformed};
 use fields::{
     Circle, ContractiveSystem, Diffeomorphism, Matrix, PointRobot, Vector, VectorField, fd,
 };
@@ -36,7 +36,7 @@ fn sdc_with_the_flow_skill_contracts_in_the_composite_metric() {
     let sdc = Transformed {
         base: skill.clone(),
         flow,
-        variant: Variant::Sdc,
+        variant: Change::Sdc,
         friction: None,
     };
     let theta = |y: &Vector<2>| -> Matrix<2> {

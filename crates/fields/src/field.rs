@@ -185,13 +185,16 @@ impl<const D: usize, F: DistanceFieldHessian<D>> DistanceFieldHessian<D> for Uni
 ///
 /// The 2-D point robot is the scene's field evaluated at the point ([`PointRobot`]); an
 /// articulated robot gives its distance field against the nearest scene point.
+///
+/// Its methods end in `_q` so that a type that is both a [`DistanceField`] and a
+/// `ConfigDistanceField` never has two methods of one name.
 pub trait ConfigDistanceField<const N: usize> {
     /// `Γ(q)`, `∇_q Γ(q)` and `∇²_q Γ(q)`.
-    fn distance_gradient_hessian(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>);
+    fn distance_grad_hess_q(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>);
 
     /// `Γ(q)` and `∇_q Γ(q)` (override when the Hessian is expensive).
-    fn distance_and_gradient(&self, q: &Vector<N>) -> (f64, Vector<N>) {
-        let (d, g, _) = self.distance_gradient_hessian(q);
+    fn distance_and_grad_q(&self, q: &Vector<N>) -> (f64, Vector<N>) {
+        let (d, g, _) = self.distance_grad_hess_q(q);
         (d, g)
     }
 }
@@ -201,22 +204,22 @@ pub trait ConfigDistanceField<const N: usize> {
 pub struct PointRobot<F>(pub F);
 
 impl<const D: usize, F: DistanceFieldHessian<D>> ConfigDistanceField<D> for PointRobot<F> {
-    fn distance_gradient_hessian(&self, q: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
+    fn distance_grad_hess_q(&self, q: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
         self.0.distance_gradient_hessian(q)
     }
 
-    fn distance_and_gradient(&self, q: &Vector<D>) -> (f64, Vector<D>) {
+    fn distance_and_grad_q(&self, q: &Vector<D>) -> (f64, Vector<D>) {
         self.0.distance_and_gradient(q)
     }
 }
 
 impl<const N: usize, T: ConfigDistanceField<N> + ?Sized> ConfigDistanceField<N> for &T {
-    fn distance_gradient_hessian(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>) {
-        (**self).distance_gradient_hessian(q)
+    fn distance_grad_hess_q(&self, q: &Vector<N>) -> (f64, Vector<N>, Matrix<N>) {
+        (**self).distance_grad_hess_q(q)
     }
 
-    fn distance_and_gradient(&self, q: &Vector<N>) -> (f64, Vector<N>) {
-        (**self).distance_and_gradient(q)
+    fn distance_and_grad_q(&self, q: &Vector<N>) -> (f64, Vector<N>) {
+        (**self).distance_and_grad_q(q)
     }
 }
 

@@ -98,7 +98,7 @@ fn bench(c: &mut Criterion) {
         cloud: &nearest_cloud,
     };
     c.bench_function("rdf_n14_fitted_cloud_1000_nearest_first_jet", |b| {
-        b.iter(|| nearest.distance_gradient_hessian(black_box(&q)))
+        b.iter(|| nearest.distance_grad_hess_q(black_box(&q)))
     });
     c.bench_function("cloud_1000_nearest_to_176_samples", |b| {
         b.iter(|| nearest_cloud.nearest(black_box(&poses)))

@@ -158,7 +158,7 @@ impl NearestFirstDistance<'_> {
 }
 
 impl ConfigDistanceField<ARM_JOINTS> for NearestFirstDistance<'_> {
-    fn distance_gradient_hessian(
+    fn distance_grad_hess_q(
         &self,
         q: &Vector<ARM_JOINTS>,
     ) -> (f64, Vector<ARM_JOINTS>, Matrix<ARM_JOINTS>) {
@@ -170,7 +170,7 @@ impl ConfigDistanceField<ARM_JOINTS> for NearestFirstDistance<'_> {
         (jet.query.distance, jet.query.grad_q, jet.hess_q)
     }
 
-    fn distance_and_gradient(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
+    fn distance_and_grad_q(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
         let poses = self.panda.forward_kinematics(q);
         let (k, _) = self.cloud.nearest(&poses);
         let r = self.rdf.query(self.panda, &poses, &self.cloud.points[k]);

@@ -739,7 +739,7 @@ impl RobotCloudDistance<'_> {
 }
 
 impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
-    fn distance_gradient_hessian(
+    fn distance_grad_hess_q(
         &self,
         q: &Vector<ARM_JOINTS>,
     ) -> (f64, Vector<ARM_JOINTS>, Matrix<ARM_JOINTS>) {
@@ -759,7 +759,7 @@ impl ConfigDistanceField<ARM_JOINTS> for RobotCloudDistance<'_> {
         }
     }
 
-    fn distance_and_gradient(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
+    fn distance_and_grad_q(&self, q: &Vector<ARM_JOINTS>) -> (f64, Vector<ARM_JOINTS>) {
         let poses = self.panda.forward_kinematics(q);
         match self.closest(&poses) {
             Some((_, r)) => (r.distance, r.grad_q),

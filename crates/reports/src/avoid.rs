@@ -2,7 +2,7 @@
 //! rollouts and their speed profiles.
 
 use anyhow::Result;
-use fields::{DistanceField, FieldError, Vector, VectorField};
+use fields::{FieldError, Vector, VectorField};
 use formats::lasa::Shape;
 use formats::mcap_log::{LogStep, RolloutLog};
 use scenario::avoid::*;
@@ -19,19 +19,6 @@ pub struct DataView<'a, 'b> {
 impl VectorField<2> for DataView<'_, '_> {
     fn velocity(&self, x: &Vector<2>) -> Result<Vector<2>, FieldError> {
         Ok(self.field.velocity(&self.frame.to_scene(x))? * self.frame.scale)
-    }
-}
-
-/// A scene-frame distance in dataset units: `Γ_x(x) = scale · Γ_z(z(x))`.
-struct DataDistance<'a> {
-    field: SceneDistance<'a>,
-    frame: SceneFrame,
-}
-
-impl DistanceField<2> for DataDistance<'_> {
-    fn distance_and_gradient(&self, x: &Vector<2>) -> (f64, Vector<2>) {
-        let (v, g) = self.field.distance_and_gradient(&self.frame.to_scene(x));
-        (v * self.frame.scale, g)
     }
 }
 
@@ -60,16 +47,7 @@ pub fn figure(
         upper: Vector::<2>::new(ext.hi[0] + ext.size, ext.hi[1] + ext.size),
         resolution: 600,
     };
-    let level = |f: &CanonicalSdf| {
-        metrics::sdf::level_set(
-            &DataDistance {
-                field: place(f, config, &frame),
-                frame,
-            },
-            &grid,
-            0.0,
-        )
-    };
+    let level = |f: &CanonicalSdf| outlines(f, config, &frame, &grid);
     let obstacle = level(&truth_canonical)?;
     let learned_outline = level(learned)?;
     let mut base = Vec::new();

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use anyhow::Result;
 use scenario::avoid::{Method, SCENE_EXTENT, SdfKind, SolverKind};
-use scenario::bench::{JobResult, SUPPORT_ROWS, TABLE_II, Variant};
+use scenario::bench::{JobResult, SUPPORT_ROWS, TABLE_II, TableRow};
 use scenario::obstacles::ObstacleKind;
 use serde::{Deserialize, Serialize};
 
@@ -155,7 +155,7 @@ pub struct Group {
     /// Obstacle kind.
     pub obstacle: ObstacleKind,
     /// Method and swept factor.
-    pub variant: Variant,
+    pub variant: TableRow,
     /// Distance field.
     pub sdf: SdfKind,
     /// Flow solver.
@@ -184,7 +184,7 @@ pub fn group_results(results: &[JobResult]) -> Vec<Group> {
         String,
         usize,
         ObstacleKind,
-        Variant,
+        TableRow,
         SdfKind,
         SolverKind,
         Option<u64>,
@@ -348,7 +348,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     // The paper's tables are over single obstacles; the two-circle scene has its own.
     let single: Vec<&Group> = groups_in.iter().filter(|g| g.obstacles == 1).collect();
     let all = &single[..];
-    let groups = |variant: Variant, sdf: SdfKind, s_grad: Option<f64>| {
+    let groups = |variant: TableRow, sdf: SdfKind, s_grad: Option<f64>| {
         all.iter().copied().filter(move |g| {
             g.variant == variant
                 && g.sdf == sdf
@@ -379,7 +379,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
     );
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     // One line: label, field, count, the five metrics with the paper's values, the rates.
-    let row_line = |variant: Variant, kind: SdfKind, paper: Option<[f64; 5]>| {
+    let row_line = |variant: TableRow, kind: SdfKind, paper: Option<[f64; 5]>| {
         let ours = aggregate_groups(groups(variant, kind, None));
         let values = ours.as_ref().map(metrics_of);
         let mut line = format!(
@@ -417,7 +417,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         }
     }
     // DT on the Hilbert map (the paper has no such row), where it ran.
-    let dt = Variant {
+    let dt = TableRow {
         method: Method::Dt,
         swept: false,
         support: false,
@@ -512,7 +512,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         "\n## Per obstacle (GP, Convex, default s_grad): success, stuck, at an equilibrium off the goal\n\n",
     );
     md.push_str("| method | circle | box | triangle | arc |\n|---|---|---|---|---|\n");
-    let ran = |v: &Variant| all.iter().any(|g| g.variant == *v && g.sdf == SdfKind::Gp);
+    let ran = |v: &TableRow| all.iter().any(|g| g.variant == *v && g.sdf == SdfKind::Gp);
     for variant in TABLE_II
         .into_iter()
         .chain(SUPPORT_ROWS.into_iter().filter(ran))
@@ -583,7 +583,7 @@ pub fn tables_from_groups(groups_in: &[Group]) -> String {
         md.push_str(&"---|".repeat(TABLE_II.len()));
         md.push('\n');
         for shape in &shapes {
-            let of = |v: Variant| {
+            let of = |v: TableRow| {
                 aggregate_groups(groups(v, SdfKind::Gp, None).filter(|g| g.shape == *shape))
             };
             let n = of(TABLE_II[0]).map_or(0, |a| a.count);

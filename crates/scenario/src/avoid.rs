@@ -13,16 +13,16 @@ use std::collections::BTreeMap;
 use anyhow::{Context, Result, bail};
 use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
 use diffeo_flow::{
-    Barrier, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
-    Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, Variant,
-    away_from_obstacle, out_along_normal,
+    Barrier, Change, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
+    Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, away_from_obstacle,
+    out_along_normal,
 };
 use fields::{
     ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
     PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector, VectorField,
 };
 use formats::lasa::Shape;
-use formats::mcap_log::{LogStep, LoggedRollout, RolloutLog};
+use formats::mcap_log::{LogStep, LoggedRollout, Outline, RolloutLog};
 use metrics::CurvatureConfig;
 use serde::{Deserialize, Serialize};
 
@@ -254,6 +254,7 @@ pub fn run_with(
     let mut log = RolloutLog {
         scenario,
         rollouts: Vec::new(),
+        outlines: log_outlines(config, &frame)?,
     };
     let mut pairs = Vec::new();
     let (mut step_seconds, mut step_count) = (0.0, 0usize);
@@ -310,13 +311,13 @@ pub fn run_with(
         };
         let mut base = Vec::new();
         for (k, (z, fc)) in alone.iter().enumerate() {
-            let gamma = fields::ConfigDistanceField::distance_and_gradient(learned_distance, z).0;
+            let gamma = fields::ConfigDistanceField::distance_and_grad_q(learned_distance, z).0;
             base.push(record(k as f64 * shape.dt, z, fc, fc, gamma, Vec::new()));
         }
         // Modulated rollout.
         let mut modulated = Vec::new();
         let mut z = z0;
-        let mut stats = RolloutStats::default();
+        let mut stats = RunOutcome::default();
         let mut speed_at_end = f64::INFINITY;
         for k in 0..=max_steps {
             let start = clock.seconds();

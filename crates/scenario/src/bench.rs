@@ -39,10 +39,10 @@ pub const SIZE_SPREAD: [f64; 2] = [0.8, 1.2];
 /// placed obstacle.
 pub const CLEARANCE: f64 = 0.05;
 
-/// A method with or without the swept factor (the paper's row labels), and with or without
-/// the compact-support barrier (a row the paper does not have).
+/// A row of the paper's tables: a method with or without the swept factor (the paper's row
+/// labels), and with or without the compact-support barrier (a row the paper does not have).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub struct Variant {
+pub struct TableRow {
     /// The method.
     pub method: Method,
     /// Barrier times the swept factor (SDT and DT only).
@@ -56,7 +56,7 @@ fn is_false(b: &bool) -> bool {
     !*b
 }
 
-impl Variant {
+impl TableRow {
     /// The paper's label, e.g. `SDC_inv,swept`; `,support` for the compact support.
     pub fn label(self) -> String {
         let base = match (self.method, self.swept) {
@@ -79,13 +79,13 @@ impl Variant {
 pub const SUPPORT: [f64; 2] = [1.0, 3.0];
 
 /// Rows beyond the paper's: SDDC and SDC with the compact-support barrier.
-pub const SUPPORT_ROWS: [Variant; 2] = [
-    Variant {
+pub const SUPPORT_ROWS: [TableRow; 2] = [
+    TableRow {
         method: Method::Sddc,
         swept: false,
         support: true,
     },
-    Variant {
+    TableRow {
         method: Method::Sdc,
         swept: false,
         support: true,
@@ -93,43 +93,43 @@ pub const SUPPORT_ROWS: [Variant; 2] = [
 ];
 
 /// The rows of the paper's Table II, in its order.
-pub const TABLE_II: [Variant; 8] = [
-    Variant {
+pub const TABLE_II: [TableRow; 8] = [
+    TableRow {
         method: Method::Sddc,
         swept: false,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Sddc,
         swept: true,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Sdc,
         swept: false,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Sdc,
         swept: true,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Dt,
         swept: false,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Dt,
         swept: true,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Mm,
         swept: false,
         support: false,
     },
-    Variant {
+    TableRow {
         method: Method::Arpf,
         swept: false,
         support: false,
@@ -405,7 +405,7 @@ pub struct Job {
     /// Where the obstacle is.
     pub placement: Placement,
     /// Method and swept factor.
-    pub variant: Variant,
+    pub variant: TableRow,
     /// Distance field.
     pub sdf: SdfKind,
     /// Flow solver (flow methods).

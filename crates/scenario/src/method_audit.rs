@@ -175,7 +175,7 @@ pub fn audit(
     let (mut points, mut undefined, mut skill_non_negative) = (0usize, 0usize, 0usize);
     for z in grid(&(center - half), &(center + half), audit.grid) {
         points += 1;
-        let gamma = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, &z).0;
+        let gamma = fields::ConfigDistanceField::distance_and_grad_q(&field.flow.distance, &z).0;
         if gamma <= config.t_save {
             undefined += 1;
             continue;

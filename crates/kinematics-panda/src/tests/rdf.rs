@@ -205,8 +205,8 @@ fn the_cloud_distance_is_a_configuration_distance_field() {
         parallel: false,
     };
     let q = ready() + Vector::<ARM_JOINTS>::from_fn(|i, _| 0.05 * i as f64);
-    let (v, g, hm) = field.distance_gradient_hessian(&q);
-    let (v2, g2) = field.distance_and_gradient(&q);
+    let (v, g, hm) = field.distance_grad_hess_q(&q);
+    let (v2, g2) = field.distance_and_grad_q(&q);
     assert_eq!((v, g), (v2, g2));
     // The minimum over the points and links, and its gradient by FD.
     let poses = p.forward_kinematics(&q);
@@ -215,7 +215,7 @@ fn the_cloud_distance_is_a_configuration_distance_field() {
         .map(|x| rdf.query(p, &poses, x).distance)
         .collect();
     assert_eq!(v, each.iter().copied().fold(f64::INFINITY, f64::min));
-    let g_fd = fields::fd::gradient(|q| field.distance_and_gradient(q).0, &q, 1e-6);
+    let g_fd = fields::fd::gradient(|q| field.distance_and_grad_q(q).0, &q, 1e-6);
     assert!((g - g_fd).norm() < 1e-6, "{g} vs {g_fd}");
     assert!((hm - hm.transpose()).norm() < 1e-12);
     let empty = crate::RobotCloudDistance {
@@ -224,7 +224,7 @@ fn the_cloud_distance_is_a_configuration_distance_field() {
         points: &[],
         parallel: false,
     };
-    assert_eq!(empty.distance_and_gradient(&q).0, f64::INFINITY);
+    assert_eq!(empty.distance_and_grad_q(&q).0, f64::INFINITY);
 }
 
 fn scene(rng: &mut rand_chacha::ChaCha8Rng, count: usize) -> Vec<Point3<f64>> {
@@ -297,15 +297,15 @@ fn nearest_first_never_reports_less_than_the_exact_minimum() {
         let poses = p.forward_kinematics(q);
         let (k, r) = rdf.cloud_query(p, &poses, cloud.points()).unwrap();
         differ += usize::from(k != field.chosen(q));
-        excess = excess.max(field.distance_and_gradient(q).0 - r.distance);
+        excess = excess.max(field.distance_and_grad_q(q).0 - r.distance);
     }
     assert_eq!(e.other_point, differ);
     assert_eq!(e.max_excess, excess);
     for q in &qs {
-        let (v, g, h) = field.distance_gradient_hessian(q);
-        let (v2, g2) = field.distance_and_gradient(q);
+        let (v, g, h) = field.distance_grad_hess_q(q);
+        let (v2, g2) = field.distance_and_grad_q(q);
         assert_eq!((v, g), (v2, g2));
-        assert!(v >= exact.distance_and_gradient(q).0 - 1e-15);
+        assert!(v >= exact.distance_and_grad_q(q).0 - 1e-15);
         // The field at the chosen point, and its gradient by FD where the choice is
         // stable.
         let k = field.chosen(q);
@@ -334,8 +334,8 @@ fn nearest_first_never_reports_less_than_the_exact_minimum() {
         parallel: false,
     };
     assert_eq!(
-        single.distance_and_gradient(&qs[0]),
-        exact_one.distance_and_gradient(&qs[0])
+        single.distance_and_grad_q(&qs[0]),
+        exact_one.distance_and_grad_q(&qs[0])
     );
     let e1 = single.exactness(&qs);
     assert_eq!((e1.other_point, e1.max_excess), (0, 0.0));

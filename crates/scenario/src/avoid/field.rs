@@ -167,8 +167,8 @@ pub fn scenario_field<'a>(
         flow: SdfFlow::new(distance, barrier, config.solver.solver(config.flow_steps)),
         // The baselines reuse the field's skill, distance and flow; their variant is unused.
         variant: match config.method {
-            Method::Sddc => Variant::Sddc,
-            _ => Variant::Sdc,
+            Method::Sddc => Change::Sddc,
+            _ => Change::Sdc,
         },
         friction: config.friction.map(|beta| Friction { beta }),
     })
@@ -219,4 +219,62 @@ impl DistanceFieldHessian<2> for FittedSdf {
             Self::Mlp(f) => f.distance_gradient_hessian(p),
         }
     }
+}
+
+/// A scene-frame distance in dataset units: `Γ_x(x) = scale · Γ_z(z(x))`.
+pub struct DataDistance<'a> {
+    /// The distance in the scene frame.
+    pub field: SceneDistance<'a>,
+    /// The frame.
+    pub frame: SceneFrame,
+}
+
+impl DistanceField<2> for DataDistance<'_> {
+    fn distance_and_gradient(&self, x: &Vector<2>) -> (f64, Vector<2>) {
+        let (v, g) = self.field.distance_and_gradient(&self.frame.to_scene(x));
+        (v * self.frame.scale, g)
+    }
+}
+
+/// The zero level set of `field` placed as in `config`, in dataset units, traced on `grid`
+/// (dataset units): the obstacles' outlines, as polylines.
+pub fn outlines(
+    field: &CanonicalSdf,
+    config: &AvoidConfig,
+    frame: &SceneFrame,
+    grid: &metrics::sdf::Grid2,
+) -> Result<Vec<Vec<Vector<2>>>> {
+    let data = DataDistance {
+        field: place(field, config, frame),
+        frame: *frame,
+    };
+    Ok(metrics::sdf::level_set(&data, grid, 0.0)?)
+}
+
+/// The true obstacles' outlines for a scenario's log: the zero level set of the exact
+/// primitives, traced on a 201² grid around the obstacles.
+pub fn log_outlines(config: &AvoidConfig, frame: &SceneFrame) -> Result<Vec<Outline>> {
+    let (mut lower, mut upper) = (
+        Vector::<2>::repeat(f64::INFINITY),
+        Vector::<2>::repeat(f64::NEG_INFINITY),
+    );
+    for o in config.obstacles() {
+        let c = Vector::<2>::new(o.center[0], o.center[1]);
+        lower = lower.inf(&(c - Vector::<2>::repeat(o.size)));
+        upper = upper.sup(&(c + Vector::<2>::repeat(o.size)));
+    }
+    let grid = metrics::sdf::Grid2 {
+        lower,
+        upper,
+        resolution: 201,
+    };
+    let truth = CanonicalSdf::Exact(config.obstacle.shape());
+    Ok(outlines(&truth, config, frame, &grid)?
+        .into_iter()
+        .enumerate()
+        .map(|(k, line)| Outline {
+            name: format!("obstacle/{k}"),
+            points: line.iter().map(|p| [p.x, p.y]).collect(),
+        })
+        .collect())
 }

@@ -22,7 +22,7 @@ fn velocities(steps: &[LogStep], modulated: bool) -> Result<Samples> {
 
 /// What a modulated rollout did beyond its logged steps.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct RolloutStats {
+pub struct RunOutcome {
     /// Came to rest at the equilibrium.
     pub converged: bool,
     /// Came to rest elsewhere.
@@ -38,7 +38,7 @@ pub fn pair_metrics(
     demo: usize,
     base: &[LogStep],
     modulated: &[LogStep],
-    stats: &RolloutStats,
+    stats: &RunOutcome,
     goal: &Vector<2>,
     ext: &Extent,
     config: &AvoidConfig,

@@ -63,7 +63,7 @@ pub fn method_step(
         },
         _ => pure.velocity_over(known, z),
     };
-    let (gamma, g) = fields::ConfigDistanceField::distance_and_gradient(&field.flow.distance, z);
+    let (gamma, g) = fields::ConfigDistanceField::distance_and_grad_q(&field.flow.distance, z);
     let n = if g.norm() > 1e-12 {
         g / g.norm()
     } else {
