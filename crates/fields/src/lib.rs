@@ -40,6 +40,31 @@ pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
 /// A `D × D` matrix (Jacobians, Hessians, metrics).
 pub type Matrix<const D: usize> = nalgebra::SMatrix<f64, D, D>;
 
+/// `‖(a, b)‖`: the plain formula where it neither overflows nor underflows (so ordinary points
+/// keep their bits), `hypot` beyond, saturating at `f64::MAX`: a primitive's distance is finite
+/// wherever its point is.
+pub(crate) fn length(a: f64, b: f64) -> f64 {
+    let plain = (a * a + b * b).sqrt();
+    if plain.is_finite() && plain > 1e-150 {
+        plain
+    } else {
+        a.hypot(b).min(f64::MAX)
+    }
+}
+
+/// `(a, b) / ‖(a, b)‖` for the `d` that [`length`] returned: the plain quotient, unless the
+/// length saturated (then from the scaled vector).
+pub(crate) fn unit(a: f64, b: f64, d: f64) -> nalgebra::Vector2<f64> {
+    if d < f64::MAX {
+        nalgebra::Vector2::new(a / d, b / d)
+    } else {
+        let m = a.abs().max(b.abs());
+        let (x, y) = (a / m, b / m);
+        let l = x.hypot(y);
+        nalgebra::Vector2::new(x / l, y / l)
+    }
+}
+
 pub use cost::FlopCount;
 pub use error::{FieldError, GeometryError, IntegrationError};
 pub use field::{

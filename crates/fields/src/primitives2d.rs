@@ -46,11 +46,12 @@ fn require_point(
 /// `s·n`, Hessian `s·(I − n nᵀ)/d`.
 fn point_feature(p: &Vector2<f64>, c: &Vector2<f64>, s: f64) -> (f64, Vector2<f64>, Matrix2<f64>) {
     let v = p - c;
-    let d = v.norm();
-    if d == 0.0 {
+    let d = crate::length(v.x, v.y);
+    // At the feature, or so near that the curvature 1/d overflows: the value of the feature.
+    if d == 0.0 || !(1.0 / d).is_finite() {
         return (0.0, Vector2::zeros(), Matrix2::zeros());
     }
-    let n = v / d;
+    let n = crate::unit(v.x, v.y, d);
     (
         s * d,
         s * n,
@@ -221,7 +222,8 @@ impl Triangle {
             let a = self.vertices[k];
             let e = self.vertices[(k + 1) % 3] - a;
             let t = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
-            let d = (p - (a + e * t)).norm();
+            let q = p - (a + e * t);
+            let d = crate::length(q.x, q.y);
             if d < best.2 {
                 best = (k, t, d);
             }
@@ -378,8 +380,8 @@ impl DistanceField<2> for Arc {
 impl DistanceFieldHessian<2> for Arc {
     fn distance_gradient_hessian(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix2<f64>) {
         let v = p - self.center;
-        let r = v.norm();
-        if r == 0.0 {
+        let r = crate::length(v.x, v.y);
+        if r == 0.0 || !(1.0 / r).is_finite() {
             return (
                 self.radius - self.half_thickness,
                 Vector2::zeros(),
@@ -389,7 +391,7 @@ impl DistanceFieldHessian<2> for Arc {
         let delta = self.relative_angle(&v);
         if delta.abs() <= self.half_aperture {
             let s = sign(r - self.radius);
-            let u = v / r;
+            let u = crate::unit(v.x, v.y, r);
             let h = s * (Matrix2::identity() - u * u.transpose()) / r;
             return ((r - self.radius).abs() - self.half_thickness, s * u, h);
         }

@@ -1,6 +1,6 @@
 //! Exact 3-D primitive distance fields.
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::GeometryError;
 use crate::field::{DistanceField, DistanceFieldHessian};
@@ -48,12 +48,13 @@ impl Cylinder {
 
 impl DistanceFieldHessian<3> for Cylinder {
     fn distance_gradient_hessian(&self, p: &Vector3<f64>) -> (f64, Vector3<f64>, Matrix3<f64>) {
-        let rho = p.xy().norm();
+        let rho = crate::length(p.x, p.y);
         let (dr, dz) = (rho - self.radius, p.z.abs() - self.half_height);
         let sz = if p.z >= 0.0 { 1.0 } else { -1.0 };
         // ∇ρ and ∇²ρ (undefined on the axis: x direction, zero curvature).
-        let (n, curv) = if rho > 0.0 {
-            let n2 = p.xy() / rho;
+        // (On the axis, or so near that 1/ρ overflows.)
+        let (n, curv) = if rho > 0.0 && (1.0 / rho).is_finite() {
+            let n2 = crate::unit(p.x, p.y, rho);
             let mut h = Matrix3::zeros();
             h.fixed_view_mut::<2, 2>(0, 0)
                 .copy_from(&((nalgebra::Matrix2::identity() - n2 * n2.transpose()) / rho));
@@ -64,20 +65,26 @@ impl DistanceFieldHessian<3> for Cylinder {
         let ez = Vector3::new(0.0, 0.0, sz);
         if dr > 0.0 && dz > 0.0 {
             // Nearest point on the rim circle: Γ = ‖(dr, dz)‖ of (ρ, |z|).
-            let l = Vector2::new(dr, dz).norm();
+            let l = crate::length(dr, dz);
             let (ga, gb) = (dr / l, dz / l);
             let l3 = l * l * l;
-            let (gaa, gbb, gab) = (dz * dz / l3, dr * dr / l3, -dr * dz / l3);
+            let (gaa, gbb, gab) =
+                if l3.is_finite() && (dz * dz).is_finite() && (dr * dr).is_finite() {
+                    (dz * dz / l3, dr * dr / l3, -dr * dz / l3)
+                } else {
+                    // Far out the cubes overflow: the same terms from the unit direction.
+                    (gb * gb / l, ga * ga / l, -ga * gb / l)
+                };
             let h = gaa * n * n.transpose()
                 + gab * (n * ez.transpose() + ez * n.transpose())
                 + gbb * ez * ez.transpose()
                 + ga * curv;
-            (l, ga * n + gb * ez, h)
+            (l.min(f64::MAX), ga * n + gb * ez, h)
         } else if dr > dz {
             // The side is nearest (outside beside it, or inside nearer to it than to a cap).
-            (dr, n, curv)
+            (dr.min(f64::MAX), n, curv)
         } else {
-            (dz, ez, Matrix3::zeros())
+            (dz.min(f64::MAX), ez, Matrix3::zeros())
         }
     }
 }

@@ -227,13 +227,22 @@ impl<const D: usize> BernsteinSdf<D> {
                 }
             }
         }
-        let r = outside.norm();
+        let mut r = outside.norm();
         if r == 0.0 {
             return (jet.value, gradient, hessian);
         }
         // Outside: Γ(x) = P(c(x)) + ‖x − c(x)‖ with c the projection onto the box; P's
         // derivatives survive along the axes that are not clamped.
-        let normal = outside / r;
+        let mut normal = outside / r;
+        if !r.is_finite() {
+            // Beyond about 1e154 the squares overflow: the same length, scaled first. It
+            // saturates at f64::MAX only for points within a factor √D of f64::MAX itself.
+            let m = outside.amax();
+            let unit = outside / m;
+            let length = unit.norm();
+            normal = unit / length;
+            r = (m * length).min(f64::MAX);
+        }
         for k in 0..D {
             if outside[k] != 0.0 {
                 gradient[k] = normal[k];
@@ -253,7 +262,7 @@ impl<const D: usize> BernsteinSdf<D> {
                 }
             }
         }
-        (jet.value + r, gradient, hessian)
+        ((jet.value + r).min(f64::MAX), gradient, hessian)
     }
 }
 

@@ -339,3 +339,59 @@ fn cell_minima_equal_each_cell_restricted_on_its_own() {
         }
     }
 }
+
+/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
+fn any_finite() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e3..1e3,
+        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+        Just(f64::MAX),
+        Just(f64::MIN),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    // A query is total: any finite point has a finite value, gradient and Hessian, and far out
+    // the value is the distance to the box (it saturates only at f64::MAX).
+    #[test]
+    fn every_finite_point_has_a_finite_answer(
+        x in any_finite(), y in any_finite(), z in any_finite(),
+    ) {
+        let f2 = wiggly::<2>(5, Vector::<2>::new(-1.0, -0.5), Vector::<2>::new(1.0, 0.5));
+        let p2 = Vector::<2>::new(x, y);
+        let (v, g, h) = f2.distance_gradient_hessian(&p2);
+        prop_assert!(v.is_finite() && g.iter().all(|c| c.is_finite()) && h.iter().all(|c| c.is_finite()),
+            "{p2:?}: {v} {g:?} {h:?}");
+        let far = p2.amax();
+        if far > 1e6 && far < 1e300 {
+            // The distance to the box is within its size of ‖p‖, and the gradient points out.
+            let length = far * (p2 / far).norm();
+            prop_assert!((v - length).abs() <= 2.5 + 1e-9 * far, "{p2:?}: {v}");
+            // Where every axis is clamped the gradient is the unit normal out of the box (along
+            // an axis that is not, the polynomial's slope on the face survives).
+            if p2.iter().all(|c| c.abs() > 1e6) {
+                prop_assert!((g.norm() - 1.0).abs() < 1e-9, "{p2:?}: {g:?}");
+            }
+        }
+        let f3 = wiggly::<3>(3, Vector::<3>::repeat(-1.0), Vector::<3>::repeat(1.0));
+        let p3 = Vector::<3>::new(x, y, z);
+        let (v, g, h) = f3.distance_gradient_hessian(&p3);
+        prop_assert!(v.is_finite() && g.iter().all(|c| c.is_finite()) && h.iter().all(|c| c.is_finite()),
+            "{p3:?}: {v} {g:?} {h:?}");
+    }
+}
+
+#[test]
+fn far_points_keep_their_distance_and_direction() {
+    let f = wiggly::<2>(5, Vector::<2>::new(-1.0, -0.5), Vector::<2>::new(1.0, 0.5));
+    // 1e200: the squares overflow; the scaled length is exact to rounding.
+    let (v, g) = f.distance_and_gradient(&Vector::<2>::new(3e200, 4e200));
+    assert!((v / 5e200 - 1.0).abs() < 1e-12, "{v}");
+    assert!((g - Vector::<2>::new(0.6, 0.8)).norm() < 1e-12, "{g:?}");
+    // At the top of the range the value saturates at f64::MAX, still finite.
+    let (v, g) = f.distance_and_gradient(&Vector::<2>::new(f64::MAX, f64::MAX));
+    assert_eq!(v, f64::MAX);
+    assert!((g - Vector::<2>::repeat(std::f64::consts::FRAC_1_SQRT_2)).norm() < 1e-12);
+}
