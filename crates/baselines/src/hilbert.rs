@@ -286,6 +286,11 @@ impl<const D: usize> HilbertMap<D> {
         for (c, w) in self.centres.iter().zip(&self.weights) {
             let d = x - c;
             let wf = w * (-d.norm_squared() * self.inv_two_l2).exp();
+            if wf == 0.0 {
+                // A centre too far to matter (its feature underflowed): adding its zero terms
+                // would change nothing, except 0 · ∞ = NaN at the edge of the f64 range.
+                continue;
+            }
             z += wf;
             g -= wf * a * d;
         }
@@ -299,6 +304,9 @@ impl<const D: usize> HilbertMap<D> {
         for (c, w) in self.centres.iter().zip(&self.weights) {
             let d = x - c;
             let wf = w * (-d.norm_squared() * self.inv_two_l2).exp();
+            if wf == 0.0 {
+                continue; // as in `logit_and_gradient`
+            }
             z += wf;
             // ∇φ = −φ d/ℓ², ∇²φ = φ (d dᵀ/ℓ⁴ − I/ℓ²).
             g -= wf * a * d;
@@ -527,5 +535,32 @@ mod tests {
         let (m, _, _) = circle_map();
         let (gamma, g) = m.distance_and_gradient(&Vector2::new(40.0, -30.0));
         assert!(gamma.is_finite() && g.norm() == 0.0);
+    }
+
+    /// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
+    fn any_finite() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -10.0..10.0,
+            prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+            Just(f64::MAX),
+            Just(f64::MIN),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1500))]
+
+        // A query is total: any finite point has a finite margin, gradient and Hessian.
+        #[test]
+        fn every_finite_point_has_a_finite_answer(x in any_finite(), y in any_finite()) {
+            static MAP: std::sync::OnceLock<HilbertMap<2>> = std::sync::OnceLock::new();
+            let m = MAP.get_or_init(|| circle_map().0);
+            let p = Vector2::new(x, y);
+            let (v, g, h) = m.distance_gradient_hessian(&p);
+            prop_assert!(
+                v.is_finite() && g.iter().all(|c| c.is_finite()) && h.iter().all(|c| c.is_finite()),
+                "{p:?}: {v} {g:?} {h:?}"
+            );
+        }
     }
 }

@@ -30,7 +30,7 @@ mod model;
 mod train;
 
 pub use error::MlpError;
-pub use model::{Activation, Dense, MAX_WIDTH, MlpSdf, MlpWeights};
+pub use model::{Activation, Dense, INPUT_LIMIT, MAX_WIDTH, MlpSdf, MlpWeights};
 pub use train::{PointJet, TrainConfig, TrainReport, reference_jets, train};
 
 #[cfg(test)]

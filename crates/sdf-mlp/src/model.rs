@@ -252,7 +252,23 @@ impl<const D: usize> MlpSdf<D> {
     /// tangents and the Hessian's `D(D+1)/2` entries are streams through the same layers, and
     /// each layer's weights are loaded once for all of them ([`accumulate_streams`]).
     fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
-        self.evaluate_at::<H>(Isa::current(), x)
+        if x.iter().all(|c| c.abs() <= INPUT_LIMIT) {
+            return self.evaluate_at::<H>(Isa::current(), x);
+        }
+        // Beyond the limit the layers' sums overflow (∞ − ∞): the field is constant along the
+        // clamped axes, the value the network has at the limit.
+        let clamped = x.map(|c| c.clamp(-INPUT_LIMIT, INPUT_LIMIT));
+        let (v, mut g, mut h) = self.evaluate_at::<H>(Isa::current(), &clamped);
+        for k in 0..D {
+            if clamped[k] != x[k] {
+                g[k] = 0.0;
+                for l in 0..D {
+                    h[(k, l)] = 0.0;
+                    h[(l, k)] = 0.0;
+                }
+            }
+        }
+        (v, g, h)
     }
 
     /// Value, gradient and Hessian (zero unless `H`) compiled for `isa` (or the portable
@@ -478,6 +494,11 @@ fn block<const S: usize, const B: usize>(
         o[j..j + B].copy_from_slice(a);
     }
 }
+
+/// The largest input coordinate the network is evaluated at (physical units); farther points
+/// are clamped to it, so that every finite point has a finite answer. No point a robot or a
+/// LASA skill reaches comes near it.
+pub const INPUT_LIMIT: f64 = 1e100;
 
 impl<const D: usize> DistanceField<D> for MlpSdf<D> {
     fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {

@@ -268,3 +268,29 @@ fn the_fast_path_refuses_more_than_three_dimensions() {
         Err(MlpError::InvalidModel(_))
     ));
 }
+
+/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
+fn any_finite() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -10.0..10.0,
+        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+        Just(f64::MAX),
+        Just(f64::MIN),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    // A query is total: any finite point has a finite value, gradient and Hessian.
+    #[test]
+    fn every_finite_point_has_a_finite_answer(x in any_finite(), y in any_finite()) {
+        let field = net::<2>(SMOOTH, 5);
+        let p = Vector2::new(x, y);
+        let (v, g, h) = field.distance_gradient_hessian(&p);
+        prop_assert!(
+            v.is_finite() && g.iter().all(|c| c.is_finite()) && h.iter().all(|c| c.is_finite()),
+            "{p:?}: {v} {g:?} {h:?}"
+        );
+    }
+}

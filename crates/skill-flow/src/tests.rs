@@ -514,3 +514,35 @@ fn the_state_path_loss_counts_samples_beyond_the_start_as_off_the_path() {
     assert!(angular.abs() < 1e-12, "angular path loss {angular}");
     assert!((state - expected).abs() < 1e-12, "{state} vs {expected}");
 }
+
+/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
+fn any_finite() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -10.0..10.0,
+        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+        Just(f64::MAX),
+        Just(f64::MIN),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1500))]
+
+    // A query is total: at any finite state the skill answers with a finite velocity and
+    // Jacobian, or with a typed error, never a NaN or an infinity.
+    #[test]
+    fn every_finite_state_has_a_finite_answer_or_an_error(x in any_finite(), y in any_finite()) {
+        let skill = FlowSkill::<2>::new(&small_weights(2, 3)).unwrap();
+        let p = Vector::<2>::new(x, y);
+        match skill.velocity_and_jacobian(&p) {
+            Ok((v, j)) => prop_assert!(
+                v.iter().chain(j.iter()).all(|c| c.is_finite()),
+                "{p:?}: {v:?} {j:?}"
+            ),
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+        }
+        if let Ok(v) = skill.velocity(&p) {
+            prop_assert!(v.iter().all(|c| c.is_finite()), "{p:?}: {v:?}");
+        }
+    }
+}

@@ -260,3 +260,36 @@ fn every_instruction_set_gives_the_same_bits() {
     check::<3>(&[21, 13, 7], 11);
     check::<7>(&[64, 64], 4);
 }
+
+/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
+fn any_finite() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        -10.0..10.0,
+        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+        Just(f64::MAX),
+        Just(f64::MIN),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1500))]
+
+    // A query is total: at any finite state the model answers with a finite velocity and
+    // Jacobian, or with a typed error, never a NaN or an infinity.
+    #[test]
+    fn every_finite_state_has_a_finite_answer_or_an_error(x in any_finite(), y in any_finite()) {
+        let m = Ncds::<2>::new(&weights(2, &[12, 12], 5, 9)).unwrap();
+        let p = Vector::<2>::new(x, y);
+        match m.velocity_and_jacobian(&p) {
+            Ok((v, j)) => prop_assert!(
+                v.iter().chain(j.iter()).all(|c| c.is_finite()),
+                "{p:?}: {v:?} {j:?}"
+            ),
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+        }
+        if let Ok(v) = m.velocity(&p) {
+            prop_assert!(v.iter().all(|c| c.is_finite()), "{p:?}: {v:?}");
+        }
+    }
+}
