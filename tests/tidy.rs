@@ -498,7 +498,7 @@ fn every_cited_document_exists() {
 #[test]
 fn citations_are_read_as_written() {
     let text = "see docs/method.md §3, decision 0008 and docs/benchmarks/lasa.md. \
-                Not ../shared/docs/design.md nor decision 12.";
+                Not ../shared/docs/method.md nor decision 12.";
     assert_eq!(
         citations(text),
         [

@@ -391,6 +391,7 @@ mod flop_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fields::testing::any_finite;
     use fields::{Circle, fd};
     use nalgebra::Vector2;
     use proptest::prelude::*;
@@ -535,16 +536,6 @@ mod tests {
         let (m, _, _) = circle_map();
         let (gamma, g) = m.distance_and_gradient(&Vector2::new(40.0, -30.0));
         assert!(gamma.is_finite() && g.norm() == 0.0);
-    }
-
-    /// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
-    fn any_finite() -> impl Strategy<Value = f64> {
-        prop_oneof![
-            -10.0..10.0,
-            prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-            Just(f64::MAX),
-            Just(f64::MIN),
-        ]
     }
 
     proptest! {

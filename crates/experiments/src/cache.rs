@@ -6,8 +6,10 @@
 //! [`fit_or_load`] looks the entry up with the kind's own reader; on a miss it fits the value and
 //! writes the entry's files into a staging directory first, then renames them into place with
 //! the file that carries the key last, so an interrupted write never leaves an entry that
-//! passes for finished. An entry that claims the key but does not load is reported
-//! ([`Fetched::replaced`]) and fitted again, never used and never silently dropped.
+//! passes for finished. An entry that claims the key but does not load is never used: it is
+//! fitted again, and why it could not be read goes to the fit and into [`Fetched::replaced`].
+//! The skills record it in their provenance (and the command line says so); the obstacle and
+//! robot fields do not yet.
 
 use std::ffi::OsString;
 use std::path::Path;

@@ -33,6 +33,8 @@ mod ode;
 mod primitives2d;
 mod primitives3d;
 pub mod simd;
+#[cfg(feature = "proptest")]
+pub mod testing;
 mod trajectory;
 
 /// A state or point of dimension `D`.

@@ -10,6 +10,10 @@ use fields::{
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
 
+#[path = "../src/testing.rs"]
+mod testing;
+use testing::any_finite;
+
 fn shapes() -> Vec<(&'static str, Shape2)> {
     vec![
         (
@@ -39,16 +43,6 @@ fn shapes() -> Vec<(&'static str, Shape2)> {
             "arc",
             Shape2::Arc(Arc::new(Vector2::new(0.0, 0.1), 0.45, 0.08, 1.2, 1.9).unwrap()),
         ),
-    ]
-}
-
-/// Any finite `f64`, either sign.
-fn any_finite() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -10.0..10.0,
-        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-        Just(f64::MAX),
-        Just(f64::MIN),
     ]
 }
 

@@ -1,3 +1,4 @@
+use fields::testing::any_finite;
 use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
@@ -338,16 +339,6 @@ fn cell_minima_equal_each_cell_restricted_on_its_own() {
             );
         }
     }
-}
-
-/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
-fn any_finite() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -1e3..1e3,
-        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-        Just(f64::MAX),
-        Just(f64::MIN),
-    ]
 }
 
 proptest! {

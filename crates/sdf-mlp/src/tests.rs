@@ -1,4 +1,5 @@
 use fields::simd::Isa;
+use fields::testing::any_finite;
 use fields::{Circle, DistanceField, DistanceFieldHessian, Vector, fd};
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
@@ -269,16 +270,6 @@ fn the_fast_path_refuses_more_than_three_dimensions() {
     ));
 }
 
-/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
-fn any_finite() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -10.0..10.0,
-        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-        Just(f64::MAX),
-        Just(f64::MIN),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 
@@ -292,5 +283,16 @@ proptest! {
             v.is_finite() && g.iter().all(|c| c.is_finite()) && h.iter().all(|c| c.is_finite()),
             "{p:?}: {v} {g:?} {h:?}"
         );
+        // Beyond the input limit the field is the network's at the clamped point, constant
+        // along the clamped axes.
+        let clamped = p.map(|c| c.clamp(-crate::INPUT_LIMIT, crate::INPUT_LIMIT));
+        if clamped != p {
+            let (cv, cg, _) = field.distance_gradient_hessian(&clamped);
+            prop_assert_eq!(v, cv);
+            for k in 0..2 {
+                let expect = if clamped[k] == p[k] { cg[k] } else { 0.0 };
+                prop_assert_eq!(g[k], expect, "axis {}", k);
+            }
+        }
     }
 }

@@ -1,3 +1,4 @@
+use fields::testing::any_finite;
 use fields::{ContractiveSystem, Diffeomorphism, Matrix, Trajectory, Vector, VectorField, fd};
 use nalgebra::{Const, DimMin, SymmetricEigen};
 use proptest::prelude::*;
@@ -515,16 +516,6 @@ fn the_state_path_loss_counts_samples_beyond_the_start_as_off_the_path() {
     assert!((state - expected).abs() < 1e-12, "{state} vs {expected}");
 }
 
-/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
-fn any_finite() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -10.0..10.0,
-        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-        Just(f64::MAX),
-        Just(f64::MIN),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(1500))]
 
@@ -539,7 +530,8 @@ proptest! {
                 v.iter().chain(j.iter()).all(|c| c.is_finite()),
                 "{p:?}: {v:?} {j:?}"
             ),
-            Err(e) => prop_assert!(!e.to_string().is_empty()),
+            // Refusing is for states far outside the data, never for ordinary ones.
+            Err(e) => prop_assert!(p.amax() > 1e3, "{p:?}: {e}"),
         }
         if let Ok(v) = skill.velocity(&p) {
             prop_assert!(v.iter().all(|c| c.is_finite()), "{p:?}: {v:?}");

@@ -1,6 +1,7 @@
 //! The inference path against candle's forward pass and autodiff, its Jacobian against finite
 //! differences, and the model invariants.
 
+use fields::testing::any_finite;
 use proptest::prelude::{ProptestConfig, prop_assert, proptest};
 
 use super::*;
@@ -261,17 +262,6 @@ fn every_instruction_set_gives_the_same_bits() {
     check::<7>(&[64, 64], 4);
 }
 
-/// Any finite `f64`, from the subnormals to `f64::MAX`, either sign.
-fn any_finite() -> impl proptest::strategy::Strategy<Value = f64> {
-    use proptest::prelude::*;
-    prop_oneof![
-        -10.0..10.0,
-        prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
-        Just(f64::MAX),
-        Just(f64::MIN),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(1500))]
 
@@ -286,7 +276,8 @@ proptest! {
                 v.iter().chain(j.iter()).all(|c| c.is_finite()),
                 "{p:?}: {v:?} {j:?}"
             ),
-            Err(e) => prop_assert!(!e.to_string().is_empty()),
+            // Refusing is for states far outside the data, never for ordinary ones.
+            Err(e) => prop_assert!(p.amax() > 1e3, "{p:?}: {e}"),
         }
         if let Ok(v) = m.velocity(&p) {
             prop_assert!(v.iter().all(|c| c.is_finite()), "{p:?}: {v:?}");
