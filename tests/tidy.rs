@@ -140,12 +140,25 @@ fn crate_edges_follow_the_layering() {
     );
 }
 
+/// The `.rs` files under `dir` (see [`files_with`]).
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    files_with(dir, &["rs"], out);
+}
+
+/// The files under `dir` whose extension is one of `extensions`, skipping hidden directories,
+/// `target/` and the git-ignored `cache/`.
+fn files_with(dir: &Path, extensions: &[&str], out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
         if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
+            if !name.starts_with('.') && name != "target" && name != "cache" {
+                files_with(&path, extensions, out);
+            }
+        } else if path
+            .extension()
+            .is_some_and(|e| extensions.iter().any(|x| e == *x))
+        {
             out.push(path);
         }
     }
@@ -404,19 +417,9 @@ fn no_lasa_data_is_tracked() {
     );
 }
 
-/// The workspace's own text files: Rust sources and Markdown outside `target/` and `.git/`.
+/// The workspace's own text files: Rust sources and Markdown.
 fn text_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let name = path.file_name().unwrap_or_default().to_string_lossy();
-        if path.is_dir() {
-            if !name.starts_with('.') && name != "target" && name != "cache" {
-                text_files(&path, out);
-            }
-        } else if path.extension().is_some_and(|e| e == "rs" || e == "md") {
-            out.push(path);
-        }
-    }
+    files_with(dir, &["rs", "md"], out);
 }
 
 /// The citations in a text: `docs/…` paths, `decision NNNN` and `docs/method.md §N`.
