@@ -20,6 +20,11 @@ pub use fit::*;
 mod work;
 pub use work::*;
 
+mod far;
+
+mod bound;
+use bound::{Bound, Sphere};
+
 /// How each link's field is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RdfConfig {
@@ -80,9 +85,11 @@ pub struct LinkFit {
 }
 
 /// The domain of the robot field's queries: points within this distance (m) of the base
-/// (the Panda reaches 0.855 m). [`RobotSdf::query`] answers points beyond it, and non-finite
-/// points, with `Γ = +∞` and zero gradients (their squared distances would overflow or lose
-/// every digit); `panda-query` refuses them.
+/// (the Panda reaches 0.855 m). Beyond it the fitted fields would be evaluated far outside
+/// their boxes, where squares overflow or lose every digit, so [`RobotSdf::query`] answers a
+/// finite point there with a rigorous lower bound instead, the nearest of the parts' bounding
+/// balls, with that bound's exact derivatives (finite for every finite point); a non-finite
+/// point gets `Γ = +∞` and zero gradients. `panda-query` refuses points beyond the range.
 pub const QUERY_RANGE: f64 = 100.0;
 
 /// The robot distance field: one Bernstein field per link with a collision mesh.
@@ -103,6 +110,9 @@ pub struct Attached {
     pub link: LinkId,
     /// `link_from_object`.
     pub link_from_object: Pose,
+    /// The radius (m) of a ball about the object's origin that contains the object: the far
+    /// answer beyond [`QUERY_RANGE`] bounds the object's distance by it.
+    pub radius: f64,
     /// The object's distance field (object frame).
     pub field: Arc<dyn DistanceFieldHessian<3> + Send + Sync>,
 }
@@ -113,6 +123,7 @@ impl std::fmt::Debug for Attached {
             .field("name", &self.name)
             .field("link", &self.link)
             .field("link_from_object", &self.link_from_object)
+            .field("radius", &self.radius)
             .finish_non_exhaustive()
     }
 }
@@ -123,152 +134,25 @@ impl PartialEq for Attached {
         self.name == other.name
             && self.link == other.link
             && self.link_from_object == other.link_from_object
+            && self.radius == other.radius
             && Arc::ptr_eq(&self.field, &other.field)
     }
 }
 
-/// Cells per axis of a link box's faces in [`Bound`] (the interior has half as many).
-const FACE_CELLS: usize = 8;
-
-/// Cells per axis of a link box's interior in [`Bound`].
-const INTERIOR_CELLS: usize = FACE_CELLS / 2;
-
-/// A rigorous lower bound of one link's field from a grid of cells over its box and its
-/// faces. A Bernstein polynomial lies between the smallest and largest of its coefficients,
-/// and its restriction to a cell has coefficients of its own (de Casteljau subdivision,
-/// `sdf_bp::subdivide`), so each cell stores the smallest of those. Outside the box the field
-/// is `Γ(c) + ‖y − c‖` with `c` the nearest box point, which lies on a face: there the bound is
-/// `‖y − c‖` plus the face cell's minimum (the face's restriction is a 2-D polynomial of the
-/// face's weights); inside, the interior cell's minimum. Cells are `FACE_CELLS²` per face and
-/// `INTERIOR_CELLS³` inside; every minimum is lowered by a rounding allowance. Much tighter
-/// than the smallest weight of the whole box (decision 0010's amendment): the exact cloud
-/// search evaluates a link's field only where this bound is below its best distance.
-#[derive(Debug, Clone, PartialEq)]
-struct Bound {
-    lower: Vector3<f64>,
-    upper: Vector3<f64>,
-    /// `FACE_CELLS / size` per axis: box coordinates to face-cell coordinates.
-    cell_scale: Vector3<f64>,
-    /// Face `2k + side` (axis `k`, `side` 0 at the lower corner), cell `(i, j)` over the other
-    /// two axes in increasing order: `faces[(2k + side)·F² + i·F + j]`.
-    faces: Vec<f64>,
-    /// Interior cell `(i, j, k)`: `interior[(i·I + j)·I + k]`.
-    interior: Vec<f64>,
-    /// The box's centre (link frame) and half its diagonal: its bounding sphere.
-    centre: Point3<f64>,
-    radius: f64,
-    /// The smallest cell minimum, face or interior: a bound of the field on the whole box.
-    floor: f64,
+/// Where a query point lies with respect to [`QUERY_RANGE`].
+enum Reach {
+    Within,
+    Far,
+    NonFinite,
 }
 
-impl Bound {
-    fn of(field: &BernsteinSdf<3>) -> Self {
-        let n = field.n();
-        let w = field.weights();
-        // Rounding allowance: each restricted coefficient is a convex combination of the
-        // weights computed in a few dozen operations.
-        let scale = w.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        let allowance = 1e-12 * scale;
-        let mut faces = Vec::with_capacity(6 * FACE_CELLS * FACE_CELLS);
-        let mut slice = vec![0.0; n * n];
-        for k in 0..3 {
-            let (p, q) = other_axes(k);
-            for at in [0, n - 1] {
-                // The face's restriction: the weights with index `at` along axis k.
-                for i in 0..n {
-                    for j in 0..n {
-                        let mut index = [0; 3];
-                        (index[k], index[p], index[q]) = (at, i, j);
-                        slice[i * n + j] = w[(index[0] * n + index[1]) * n + index[2]];
-                    }
-                }
-                faces.extend(sdf_bp::subdivide::cell_minima(&slice, n, 2, FACE_CELLS));
-            }
-        }
-        let mut interior = sdf_bp::subdivide::cell_minima(w, n, 3, INTERIOR_CELLS);
-        for v in faces.iter_mut().chain(interior.iter_mut()) {
-            *v -= allowance;
-        }
-        let (lower, upper) = (field.lower(), field.upper());
-        let floor = faces
-            .iter()
-            .chain(&interior)
-            .fold(f64::INFINITY, |m, &v| m.min(v));
-        Self {
-            lower,
-            upper,
-            cell_scale: (upper - lower).map(|s| FACE_CELLS as f64 / s),
-            faces,
-            interior,
-            centre: Point3::from((lower + upper) / 2.0),
-            radius: (upper - lower).norm() / 2.0,
-            floor,
-        }
-    }
-
-    /// A lower bound of the field at `y` (link coordinates).
-    #[inline]
-    fn at(&self, y: &Vector3<f64>) -> f64 {
-        let c = y.zip_zip_map(&self.lower, &self.upper, |v, l, u| v.clamp(l, u));
-        let d = (y - c).norm();
-        // Face-cell coordinates of c, each in 0..FACE_CELLS.
-        let u = (c - self.lower).component_mul(&self.cell_scale);
-        let cell: [usize; 3] = std::array::from_fn(|k| (u[k] as usize).min(FACE_CELLS - 1));
-        let floor = if d > 0.0 {
-            // c lies on every face y is clamped to; each face's cell bounds Γ(c).
-            let mut best = f64::NEG_INFINITY;
-            for k in 0..3 {
-                let side = if y[k] < self.lower[k] {
-                    0
-                } else if y[k] > self.upper[k] {
-                    1
-                } else {
-                    continue;
-                };
-                let (p, q) = other_axes(k);
-                let (i, j) = (cell[p], cell[q]);
-                best = best
-                    .max(self.faces[(2 * k + side) * FACE_CELLS * FACE_CELLS + i * FACE_CELLS + j]);
-            }
-            best
-        } else {
-            let [i, j, k] = cell.map(|v| v / (FACE_CELLS / INTERIOR_CELLS));
-            self.interior[(i * INTERIOR_CELLS + j) * INTERIOR_CELLS + k]
-        };
-        d + floor
-    }
-}
-
-/// The two axes other than `k`, in increasing order (a face's cell grid is over them).
-fn other_axes(k: usize) -> (usize, usize) {
-    match k {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    }
-}
-
-/// A link's bounding sphere in the base frame for one configuration, with the floor of its
-/// field: `Γ(x) ≥ max(‖x − centre‖ − radius, 0) + floor`. Outside the box `Γ = P(c) + ‖y − c‖`
-/// with `‖y − c‖ ≥ ‖y − centre‖ − radius` and `P(c) ≥ floor`; inside, `Γ ≥ floor`. Cheaper
-/// than [`Bound::at`] (no change of frame), so the cloud searches try it first.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Sphere {
-    centre: Point3<f64>,
-    radius: f64,
-    floor: f64,
-}
-
-impl Sphere {
-    const NONE: Self = Self {
-        centre: Point3::new(0.0, 0.0, 0.0),
-        radius: 0.0,
-        floor: f64::NEG_INFINITY,
-    };
-
-    #[inline]
-    pub(crate) fn at(&self, x: &Point3<f64>) -> f64 {
-        ((x - self.centre).norm() - self.radius).max(0.0) + self.floor
+fn reach(x: &Point3<f64>) -> Reach {
+    if !x.coords.iter().all(|c| c.is_finite()) {
+        Reach::NonFinite
+    } else if x.coords.norm_squared() <= QUERY_RANGE * QUERY_RANGE {
+        Reach::Within
+    } else {
+        Reach::Far
     }
 }
 
@@ -326,8 +210,16 @@ impl RobotSdf {
     }
 
     /// Attaches an object (it moves with its link and is part of every query from now on).
-    pub fn attach(&mut self, object: Attached) {
+    /// Its bounding radius must be finite and not negative.
+    pub fn attach(&mut self, object: Attached) -> Result<(), PandaError> {
+        if !(object.radius.is_finite() && object.radius >= 0.0) {
+            return Err(PandaError::Fit(format!(
+                "attached object '{}': bounding radius {} is not a finite length",
+                object.name, object.radius
+            )));
+        }
         self.attached.push(object);
+        Ok(())
     }
 
     /// The attached objects.
@@ -413,8 +305,9 @@ impl RobotSdf {
 
     /// `Γ_R(x, q)` at the configuration whose `poses` are given, with `∇_x` and the analytic
     /// `∇_q`: for the closest link `k`, `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for every joint
-    /// `i` that moves `k` (the point seen from the link moves opposite to the link). Outside
-    /// [`QUERY_RANGE`] (or at a non-finite `x`): `Γ = +∞`, zero gradients, the first link.
+    /// `i` that moves `k` (the point seen from the link moves opposite to the link). Beyond
+    /// [`QUERY_RANGE`]: the far lower bound (see there); at a non-finite `x`: `Γ = +∞`, zero
+    /// gradients, the first link.
     pub fn query(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfQuery {
         self.query_with(panda, poses, x, &mut ())
     }
@@ -434,11 +327,10 @@ impl RobotSdf {
             grad_x: Vector3::zeros(),
             grad_q: Vector::<ARM_JOINTS>::zeros(),
         };
-        // The comparison is false for NaN and for squares that overflow to +∞ too.
-        if !(x.coords.iter().all(|c| c.is_finite())
-            && x.coords.norm_squared() <= QUERY_RANGE * QUERY_RANGE)
-        {
-            return far;
+        match reach(x) {
+            Reach::NonFinite => return far,
+            Reach::Far => return self.far(panda, poses, x).query,
+            Reach::Within => {}
         }
         // Within the range every bound is finite, so the unbounded search finds a link.
         let Some((distance, grad_x, link, attached)) =
@@ -479,6 +371,10 @@ impl RobotSdf {
     /// where `∂w_i/∂q_j = (z_j × z_i) × (x − o_i) − z_i × (z_j × (o_i − o_j))` for `j < i` (joint
     /// `j` moves joint `i`'s frame) and 0 otherwise; `∇²_q Γ = Aᵀ ∇²_y Γ A + Σ ∂_y Γ ∂²y`.
     pub fn query_with_hessian(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> RdfJet {
+        match reach(x) {
+            Reach::Far => return self.far(panda, poses, x),
+            Reach::NonFinite | Reach::Within => {}
+        }
         let query = self.query(panda, poses, x);
         if query.distance == f64::INFINITY {
             return RdfJet {

@@ -1,12 +1,12 @@
 //! The robot distance field: fit quality, joint gradients and Hessians against finite
-//! differences, the query domain.
+//! differences.
 
 use super::*;
 use crate::{RdfConfig, RobotMeshes, RobotSdf};
 use std::sync::OnceLock;
 
 /// A small fit (n = 6, 3 000 samples per link) shared by the tests.
-fn fitted() -> &'static (Panda, RobotMeshes, RobotSdf) {
+pub(super) fn fitted() -> &'static (Panda, RobotMeshes, RobotSdf) {
     static FIT: OnceLock<(Panda, RobotMeshes, RobotSdf)> = OnceLock::new();
     FIT.get_or_init(|| {
         let p = Panda::new();
@@ -23,40 +23,10 @@ fn fitted() -> &'static (Panda, RobotMeshes, RobotSdf) {
     })
 }
 
-fn ready() -> Vector<ARM_JOINTS> {
+pub(super) fn ready() -> Vector<ARM_JOINTS> {
     Panda::new()
         .config(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
         .unwrap()
-}
-
-#[test]
-fn points_outside_the_query_range_are_infinitely_far_with_zero_gradients() {
-    // Beyond ~1e154 m the squared distances overflow: the search found no link and
-    // panicked. Now every point outside the range, and every non-finite one, has the
-    // documented answer, and a point just inside it a finite one.
-    let (p, _, rdf) = fitted();
-    let poses = p.forward_kinematics(&ready());
-    for x in [
-        Point3::new(1e155, 0.0, 0.0),
-        Point3::new(0.0, -1e300, 1e300),
-        Point3::new(crate::QUERY_RANGE * 1.01, 0.0, 0.0),
-        Point3::new(f64::NAN, 0.0, 0.0),
-        Point3::new(0.0, f64::INFINITY, 0.0),
-    ] {
-        let jet = rdf.query_with_hessian(p, &poses, &x);
-        assert_eq!(jet.query.distance, f64::INFINITY, "{x}");
-        assert_eq!(jet.query.grad_x, nalgebra::Vector3::zeros(), "{x}");
-        assert!(jet.query.grad_q.iter().all(|g| *g == 0.0), "{x}");
-        assert!(jet.hess_q.iter().all(|h| *h == 0.0), "{x}");
-    }
-    let inside = Point3::new(crate::QUERY_RANGE * 0.99, 0.0, 0.0);
-    let q = rdf.query(p, &poses, &inside);
-    assert!(
-        q.distance.is_finite() && q.distance > 90.0,
-        "{}",
-        q.distance
-    );
-    assert!((q.grad_x.norm() - 1.0).abs() < 1e-3, "{}", q.grad_x.norm());
 }
 
 #[test]
@@ -534,15 +504,18 @@ fn the_counted_search_counts_what_it_evaluates() {
     }
     let calls = Arc::new(AtomicU64::new(0));
     let mut with_object = rdf.clone();
-    with_object.attach(crate::Attached {
-        name: "counting ball".into(),
-        link: rdf.links()[rdf.links().len() - 1].link,
-        link_from_object: crate::Pose::identity(),
-        field: Arc::new(Counting {
-            inner: fields::Cylinder::new(0.02, 0.01).unwrap(),
-            calls: calls.clone(),
-        }),
-    });
+    with_object
+        .attach(crate::Attached {
+            name: "counting ball".into(),
+            link: rdf.links()[rdf.links().len() - 1].link,
+            link_from_object: crate::Pose::identity(),
+            radius: 0.03,
+            field: Arc::new(Counting {
+                inner: fields::Cylinder::new(0.02, 0.01).unwrap(),
+                calls: calls.clone(),
+            }),
+        })
+        .unwrap();
     let (_, _, work) = with_object
         .cloud_query_counted(p, &poses, &cloud[..50])
         .unwrap();
@@ -627,12 +600,15 @@ fn a_grasped_plate_is_part_of_the_robot_with_exact_derivatives() {
     // A plate of radius 12 cm, 1 cm thick, held 12 cm in front of the hand frame.
     let plate = Cylinder::new(0.12, 0.005).unwrap();
     let link_from_object = crate::Pose::translation(0.0, 0.0, 0.12);
-    with_plate.attach(crate::Attached {
-        name: "plate".into(),
-        link: hand,
-        link_from_object,
-        field: Arc::new(plate),
-    });
+    with_plate
+        .attach(crate::Attached {
+            name: "plate".into(),
+            link: hand,
+            link_from_object,
+            radius: 0.121,
+            field: Arc::new(plate),
+        })
+        .unwrap();
     let q = ready();
     let poses = p.forward_kinematics(&q);
     // 2 cm beyond the plate's rim, in the plate's plane.
