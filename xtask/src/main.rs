@@ -46,8 +46,9 @@ struct Cli {
 
 #[derive(clap::Args, Clone)]
 struct LasaSource {
-    /// A local copy of LASA's DataSet directory (the 30 .mat files) instead of the cache.
-    #[arg(long, value_name = "DIR")]
+    /// A local copy of LASA's DataSet directory (the 30 .mat files) instead of the cache
+    /// (or a synthetic one in the same layout, `experiments::lasa::write_synthetic`).
+    #[arg(long, value_name = "DIR", env = "SDT_LASA_DIR")]
     lasa_dir: Option<PathBuf>,
 }
 

@@ -3,13 +3,10 @@
 //! and agree with each other, the second run reuses the cached skill, and bad options fail with
 //! a message naming them.
 
-use std::process::Command;
+mod common;
 
 fn xtask(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .output()
-        .unwrap()
+    common::xtask_command().args(args).output().unwrap()
 }
 
 #[test]

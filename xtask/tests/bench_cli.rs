@@ -1,6 +1,6 @@
 //! `cargo xtask bench-lasa` refuses bad options, naming them, before it trains or fits anything.
 
-use std::process::Command;
+mod common;
 
 #[test]
 fn bad_options_are_named_before_any_work() {
@@ -21,10 +21,7 @@ fn bad_options_are_named_before_any_work() {
             out.to_str().unwrap(),
         ];
         args.extend(bad);
-        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(&args)
-            .output()
-            .unwrap();
+        let o = common::xtask_command().args(&args).output().unwrap();
         assert!(!o.status.success(), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");
@@ -32,7 +29,7 @@ fn bad_options_are_named_before_any_work() {
         assert!(!cache.join("ncds").exists() && !cache.join("sdf").exists());
     }
     // --merge over an empty directory says there is nothing to merge.
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+    let o = common::xtask_command()
         .args(["bench-lasa", "--merge", "--out", out.to_str().unwrap()])
         .output()
         .unwrap();
@@ -50,7 +47,7 @@ fn shards_in_separate_processes_merge_to_the_single_run() {
     let cache = tmp.path().join("cache");
     let dir = |name: &str| tmp.path().join(name);
     let bench = |extra: &[&str]| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+        let mut c = common::xtask_command();
         c.args([
             "bench-lasa",
             "--skill",
@@ -115,7 +112,7 @@ fn shards_in_separate_processes_merge_to_the_single_run() {
     for p in r1.iter().chain(&r2) {
         std::fs::copy(p, merged.join("runs").join(p.file_name().unwrap())).unwrap();
     }
-    ok(Command::new(env!("CARGO_BIN_EXE_xtask"))
+    ok(common::xtask_command()
         .args(["bench-lasa", "--merge", "--out", merged.to_str().unwrap()])
         .output()
         .unwrap());

@@ -2,8 +2,10 @@
 //! has the keys and every Table III/IV cell of the requested fields, the Markdown shows
 //! them, no docs page is written, and bad options are named.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// `bench-timing --quick` with a fresh cache and output under `tmp` and `extra` options; the
 /// run must succeed. Returns the output, the cells of timing.json and timing.md.
@@ -18,10 +20,7 @@ fn quick_run(tmp: &Path, extra: &[&str]) -> (Output, Vec<serde_json::Value>, Str
         out.to_str().unwrap(),
     ];
     args.extend(extra);
-    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(&args)
-        .output()
-        .unwrap();
+    let o = common::xtask_command().args(&args).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let cells =
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
@@ -89,10 +88,7 @@ fn bad_options_are_named() {
             tmp.path().to_str().unwrap(),
         ];
         args.extend(bad);
-        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
-            .args(&args)
-            .output()
-            .unwrap();
+        let o = common::xtask_command().args(&args).output().unwrap();
         assert!(!o.status.success(), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle), "{args:?}: {err}");

@@ -3,13 +3,10 @@
 //! everywhere (by construction, whatever the weights), the second run reuses the cached model,
 //! LASA-4D runs in four dimensions, and bad requests fail with a message naming them.
 
-use std::process::Command;
+mod common;
 
 fn xtask(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_xtask"))
-        .args(args)
-        .output()
-        .unwrap()
+    common::xtask_command().args(args).output().unwrap()
 }
 
 const TINY: [&str; 8] = [
@@ -102,7 +99,7 @@ fn a_tiny_flow_skill_is_trained_scored_audited_and_cached() {
     std::fs::write(cached_dir.join("model.safetensors"), b"not tensors").unwrap();
     // (With stderr not a terminal, progress comes as plain lines; every update with
     // SDT_PROGRESS_EVERY=0, the last one at the end.)
-    let third = Command::new(env!("CARGO_BIN_EXE_xtask"))
+    let third = common::xtask_command()
         .args(&args)
         .env("SDT_PROGRESS_EVERY", "0")
         .output()
