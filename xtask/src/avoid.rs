@@ -1,12 +1,12 @@
 //! `cargo xtask avoid`: one obstacle-avoidance scenario on a LASA skill.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use experiments::lasa::LasaDataset;
 use experiments::sdf_fit::{BpSettings, MlpSettings, SdfSpec};
-use scenario::avoid::{self, AvoidConfig, Method, SdfKind, SolverKind};
+use scenario::avoid::{self, AvoidConfig, Method, SdfKind};
 use scenario::obstacles::ObstacleKind;
 
 use crate::progress::Progress;
@@ -31,26 +31,65 @@ pub enum MethodArg {
     DtHm,
 }
 
-/// Parsed options of `avoid`.
+/// The options of `avoid`.
+#[derive(clap::Args)]
 pub struct AvoidArgs {
+    /// LASA shape (case-insensitive).
+    #[arg(long, default_value = "Sine")]
     pub shape: String,
+    /// circle, box, triangle or arc.
+    #[arg(long, default_value = "circle")]
     pub obstacle: String,
+    /// Obstacle centre X,Y in dataset units (default: half-way along the skill's rollout from
+    /// demo 1's start).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
     pub at: Option<Vec<f64>>,
+    /// Obstacle size in dataset units (longer side of its bounding box, a circle's diameter;
+    /// default 0.2 × the shape's extent, i.e. a circle of radius 0.1 × extent).
+    #[arg(long)]
     pub size: Option<f64>,
+    /// Method: the SDT (sdc, sddc) or a baseline (mm, arpf, dt, dt-hm).
+    #[arg(long, value_enum, default_value = "sdc")]
     pub method: MethodArg,
+    /// Multiply the barrier by the swept factor (20)/(21).
+    #[arg(long)]
     pub swept: bool,
+    /// Friction (28)-(29) with this β (scene units).
+    #[arg(long)]
     pub friction: Option<f64>,
-    pub sdf: SdfKind,
-    pub solver: SolverKind,
+    /// Distance field used by the method.
+    #[arg(long, value_enum, default_value = "gp")]
+    pub sdf: scenario::avoid::SdfKind,
+    /// Flow solver.
+    #[arg(long, value_enum, default_value = "convex")]
+    pub solver: scenario::avoid::SolverKind,
+    /// Steps of the Euler and RK4 flow solvers.
+    #[arg(long, default_value_t = 10)]
     pub flow_steps: usize,
+    /// Barrier gain (scene units; default 0.1 for SDC, 0.05 for SDDC).
+    #[arg(long)]
     pub s_grad: Option<f64>,
+    /// Safety distance t_save (scene units, the shape spans 10).
+    #[arg(long, default_value_t = 0.1)]
     pub t_save: f64,
+    /// Compact support START,END of the barrier (scene units): SDC then keeps the goal.
+    #[arg(long, value_delimiter = ',', num_args = 1)]
     pub support: Option<Vec<f64>>,
+    /// Also audit the method's contraction around the obstacle (DIR/audit.json).
+    #[arg(long)]
     pub audit: bool,
+    /// Skill training epochs (NCDS).
+    #[arg(long, default_value_t = ncds::TrainConfig::default().epochs)]
     pub epochs: usize,
+    /// The skill model: `flow` (contractive by construction in its own metric and
+    /// following its demonstrations; decision 0018) or `ncds` (the paper's).
+    #[arg(long, value_enum, default_value_t = scenario::skill::SkillKind::Flow)]
     pub skill: scenario::skill::SkillKind,
-    pub cache: std::path::PathBuf,
-    pub out: std::path::PathBuf,
+    #[command(flatten)]
+    pub cache: crate::CacheDir,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `--at` must lie within this many extents of the middle of the shape's demonstrations.
@@ -124,6 +163,7 @@ pub(crate) fn learned_field(
 
 /// Runs the command.
 pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
+    let cache = crate::workspace_root().join(&a.cache.dir);
     let shape = data.load(&a.shape)?;
     let obstacle = experiments::sdf_fit::obstacle(&a.obstacle)?;
     let sdf = match (a.method, a.sdf) {
@@ -196,7 +236,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
     })?;
     // The skill, trained once per shape and settings.
     let (skill, skill_dir, hit) =
-        crate::train_skill::trained_skill(&shape, a.skill, a.epochs, &a.cache)?;
+        crate::train_skill::trained_skill(&shape, a.skill, a.epochs, &cache)?;
     eprintln!(
         "skill {}: {} ({})",
         shape.name,
@@ -204,7 +244,7 @@ pub fn run(data: &LasaDataset, a: AvoidArgs) -> Result<()> {
         skill_dir.display()
     );
     // The distance field.
-    let (learned, description, _) = learned_field(obstacle, sdf, &a.cache)?;
+    let (learned, description, _) = learned_field(obstacle, sdf, &cache)?;
     eprintln!("{description}");
     if a.at.is_none() {
         config.center = avoid::default_center(&shape, &skill, &config)?;

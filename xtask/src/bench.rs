@@ -60,9 +60,8 @@ pub struct BenchArgs {
     /// Recorded in OUT/skill.txt; a run into a directory of the other skill's runs is refused.
     #[arg(long, value_enum, default_value_t = scenario::skill::SkillKind::Flow)]
     pub skill: scenario::skill::SkillKind,
-    /// Model cache.
-    #[arg(long, default_value = "data/cache")]
-    pub cache: PathBuf,
+    #[command(flatten)]
+    pub cache: crate::CacheDir,
     /// Output directory.
     #[arg(long, default_value = "results/bench-lasa")]
     pub out: PathBuf,
@@ -253,7 +252,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             Err(_) => crate::write(&marker, &format!("{skill_name}\n"))?,
         }
         println!("skill: {skill_name}");
-        let cache = crate::workspace_root().join(&a.cache);
+        let cache = crate::workspace_root().join(&a.cache.dir);
         let fields = fields(&kinds, &cache)?;
         for name in &names {
             let shape = data.load(name)?;

@@ -49,9 +49,8 @@ pub struct TimingArgs {
     /// Seed of the obstacle placement.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model cache.
-    #[arg(long, default_value = "data/cache")]
-    pub cache: PathBuf,
+    #[command(flatten)]
+    pub cache: crate::CacheDir,
     /// Output directory.
     #[arg(long, default_value = "results/timing")]
     pub out: PathBuf,
@@ -198,7 +197,7 @@ fn lasa_cells(
 ) -> Result<(usize, Vec<CostRow>, Recorded)> {
     let mut recorded = Recorded::default();
     let (skill, skill_dir, _) =
-        crate::train_skill::trained_skill(shape, a.skill, a.epochs, &a.cache)?;
+        crate::train_skill::trained_skill(shape, a.skill, a.epochs, &a.cache.dir)?;
     let provenance = match a.skill {
         scenario::skill::SkillKind::Ncds => {
             experiments::model_file::load_meta(&skill_dir).map(|m| m.provenance)
@@ -213,7 +212,7 @@ fn lasa_cells(
     let mut learned = Vec::new();
     for &k in kinds {
         let (field, line, seconds) =
-            crate::avoid::learned_field(ObstacleKind::Circle, k, &a.cache)?;
+            crate::avoid::learned_field(ObstacleKind::Circle, k, &a.cache.dir)?;
         println!("{line}");
         if k == SdfKind::Mlp {
             recorded.mlp_fit_seconds = seconds;
@@ -430,7 +429,7 @@ fn robot_cells(
     };
     let b = crate::progress::Progress::new(meshes.links().len() as u64, "robot field", "links");
     let (rdf, report) =
-        experiments::panda::fit_or_load(&panda, &meshes, &config, &a.cache, |done, _| {
+        experiments::panda::fit_or_load(&panda, &meshes, &config, &a.cache.dir, |done, _| {
             b.set_position(done as u64)
         })?;
     b.finish_and_clear();

@@ -98,9 +98,8 @@ pub(crate) struct TrainSkillArgs {
     /// reproductions.csv, field.svg}, and DIR/summary.{md,json} for several shapes.
     #[arg(long)]
     pub out: PathBuf,
-    /// Model cache shared with bench-lasa, avoid and bench-timing (relative to the workspace).
-    #[arg(long, default_value = "data/cache")]
-    pub cache: PathBuf,
+    #[command(flatten)]
+    pub cache: crate::CacheDir,
     /// A summary.json of another run (train-skill or train-ncds) whose mean DTW per shape
     /// summary.md shows beside this run's, e.g. docs/benchmarks/ncds-lasa/summary.json.
     #[arg(long)]
@@ -272,7 +271,7 @@ impl TrainSkillArgs {
 
 /// Runs `train-skill`.
 pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Result<()> {
-    let cache = root.join(&args.cache);
+    let cache = root.join(&args.cache.dir);
     // Read the comparison first: a bad file is an error before any training.
     let compare = match &args.compare {
         Some(path) => {

@@ -1,15 +1,14 @@
 //! The repulsive potential field (docs/method.md (37)-(38)).
 
-use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
+use fields::{ConfigDistanceField, FieldError, Modulation, Vector};
 
 /// `q̇ = f_c − ∇V` with `V = ½ η (1/(Γ − t_safe) − 1)²` as printed (37)-(38): the repulsion
 /// grows without bound at `Γ = t_safe`, vanishes at `Γ − t_safe = 1`, and beyond that the
 /// printed potential pulls weakly back toward that distance (bounded by `η`; with the paper's
-/// `η = 1e-4` negligible). Inside `Γ ≤ t_safe`: an `InsideObstacle` error.
+/// `η = 1e-4` negligible). Inside `Γ ≤ t_safe`: an `InsideObstacle` error. A
+/// `fields::Modulation` of the skill's velocity, like [`crate::ModulationMatrix`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Arpf<F, G> {
-    /// The skill.
-    pub base: F,
+pub struct Arpf<G> {
     /// The distance.
     pub distance: G,
     /// Gain `η` (paper: 1e-4).
@@ -18,11 +17,10 @@ pub struct Arpf<F, G> {
     pub t_safe: f64,
 }
 
-impl<F, G> Arpf<F, G> {
+impl<G> Arpf<G> {
     /// With the paper's `η = 1e-4`, `t_safe = 0.1`.
-    pub fn new(base: F, distance: G) -> Self {
+    pub fn new(distance: G) -> Self {
         Self {
-            base,
             distance,
             eta: 1e-4,
             t_safe: 0.1,
@@ -37,9 +35,9 @@ impl<F, G> Arpf<F, G> {
     }
 }
 
-impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N> for Arpf<F, G> {
-    fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
-        let f = self.base.velocity(q)?;
+impl<const N: usize, G: ConfigDistanceField<N>> Modulation<N> for Arpf<G> {
+    fn modulate(&self, q: &Vector<N>, base_velocity: &Vector<N>) -> Result<Vector<N>, FieldError> {
+        let f = *base_velocity;
         let (gamma, g) = self.distance.distance_and_grad_q(q);
         if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteOutput { what: "distance" });

@@ -1,6 +1,6 @@
 //! The modulation matrix (Huber et al.; docs/method.md (34)).
 
-use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
+use fields::{ConfigDistanceField, FieldError, Modulation, Vector};
 
 /// `q̇ = M(q) f_c(q)` with `M = E D E⁻¹`, `E = [n, e₁ … e_{d−1}]` the unit normal `n = ∇Γ/‖∇Γ‖`
 /// (the reference direction taken as the normal, so `E` is orthonormal) and a tangent basis,
@@ -10,10 +10,11 @@ use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 /// No tail effect: when the skill moves away from the obstacle (`f_c · n > 0`) the normal
 /// component is kept (`λ_n = 1`). Where `∇Γ = 0` the normal is undefined and `M = I`. Inside
 /// (`Γ ≤ 0`) the method is undefined: an `InsideObstacle` error.
+///
+/// A `fields::Modulation` of the skill's velocity: `fields::Modulated` makes it a vector
+/// field, `diffeo_flow::ModulatedSkill` a method the execution step drives.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ModulationMatrix<F, G> {
-    /// The skill.
-    pub base: F,
+pub struct ModulationMatrix<G> {
     /// The distance.
     pub distance: G,
     /// Reactivity `ρ` (default 1).
@@ -22,11 +23,10 @@ pub struct ModulationMatrix<F, G> {
     pub power: f64,
 }
 
-impl<F, G> ModulationMatrix<F, G> {
+impl<G> ModulationMatrix<G> {
     /// With `ρ = p = 1`.
-    pub fn new(base: F, distance: G) -> Self {
+    pub fn new(distance: G) -> Self {
         Self {
-            base,
             distance,
             reactivity: 1.0,
             power: 1.0,
@@ -41,11 +41,9 @@ impl<F, G> ModulationMatrix<F, G> {
     }
 }
 
-impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N>
-    for ModulationMatrix<F, G>
-{
-    fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
-        let f = self.base.velocity(q)?;
+impl<const N: usize, G: ConfigDistanceField<N>> Modulation<N> for ModulationMatrix<G> {
+    fn modulate(&self, q: &Vector<N>, base_velocity: &Vector<N>) -> Result<Vector<N>, FieldError> {
+        let f = *base_velocity;
         let (gamma, g) = self.distance.distance_and_grad_q(q);
         if !gamma.is_finite() || g.iter().any(|v| !v.is_finite()) {
             return Err(FieldError::NonFiniteOutput { what: "distance" });
@@ -82,23 +80,20 @@ pub const MAX_OBSTACLES: usize = 16;
 /// With one obstacle it is [`ModulationMatrix`] exactly. The factors apply in the obstacles'
 /// order, each with the no-tail rule on the velocity it receives; where a point touches two
 /// surfaces at once both weights are 1. Inside any obstacle: `InsideObstacle`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MultiModulation<F, G> {
-    /// The skill.
-    pub base: F,
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MultiModulation<'o, G> {
     /// The obstacles' distances (at most [`MAX_OBSTACLES`]).
-    pub obstacles: Vec<G>,
+    pub obstacles: &'o [G],
     /// Reactivity `ρ` (default 1).
     pub reactivity: f64,
     /// Power `p` (default 1).
     pub power: f64,
 }
 
-impl<F, G> MultiModulation<F, G> {
+impl<'o, G> MultiModulation<'o, G> {
     /// With `ρ = p = 1`.
-    pub fn new(base: F, obstacles: Vec<G>) -> Self {
+    pub fn new(obstacles: &'o [G]) -> Self {
         Self {
-            base,
             obstacles,
             reactivity: 1.0,
             power: 1.0,
@@ -121,10 +116,8 @@ impl<F, G> MultiModulation<F, G> {
     }
 }
 
-impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N>
-    for MultiModulation<F, G>
-{
-    fn velocity(&self, q: &Vector<N>) -> Result<Vector<N>, FieldError> {
+impl<const N: usize, G: ConfigDistanceField<N>> Modulation<N> for MultiModulation<'_, G> {
+    fn modulate(&self, q: &Vector<N>, base_velocity: &Vector<N>) -> Result<Vector<N>, FieldError> {
         let k = self.obstacles.len();
         if k > MAX_OBSTACLES {
             return Err(FieldError::TooMany {
@@ -133,7 +126,7 @@ impl<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>> VectorField<N
                 max: MAX_OBSTACLES,
             });
         }
-        let mut f = self.base.velocity(q)?;
+        let mut f = *base_velocity;
         let mut gm = [0.0; MAX_OBSTACLES];
         let mut normals = [Vector::<N>::zeros(); MAX_OBSTACLES];
         for (i, o) in self.obstacles.iter().enumerate() {

@@ -1,7 +1,7 @@
 use diffeo_flow::{Barrier, Change, DistanceJet, FlowSolver, InverseBarrier, SdfFlow, Transformed};
 use fields::{
     Circle, ConfigDistanceField, DistanceField, DistanceFieldHessian, FieldError, IntegrateConfig,
-    LinearSystem, Matrix, OdeSolver, PointRobot, Rk4, Vector, VectorField, fd,
+    LinearSystem, Matrix, Modulated, OdeSolver, PointRobot, Rk4, Vector, VectorField, fd,
 };
 use nalgebra::{Matrix2, Vector2};
 use proptest::prelude::*;
@@ -16,13 +16,22 @@ fn skill() -> LinearSystem<2> {
     LinearSystem::new(-Matrix2::identity(), Vector2::new(2.0, 0.3)).unwrap()
 }
 
+/// The skill under a modulation, as a vector field.
+fn bent<M>(modulation: M) -> Modulated<LinearSystem<2>, M> {
+    Modulated {
+        base: skill(),
+        modulation,
+    }
+}
+
 #[test]
 fn the_modulation_matrix_has_the_analytic_eigenvalues() {
     // p = ρ = 1: Γ_M = (Γ + 1)², λ = 1 ∓ 1/Γ_M. At Γ = 1: 0.75 and 1.25.
-    let mm = ModulationMatrix::new(skill(), circle());
-    let (ln, lt) = mm.eigenvalues(1.0);
+    let m = ModulationMatrix::new(circle());
+    let mm = bent(m);
+    let (ln, lt) = m.eigenvalues(1.0);
     assert!((ln - 0.75).abs() < 1e-15 && (lt - 1.25).abs() < 1e-15);
-    assert_eq!(mm.eigenvalues(0.0), (0.0, 2.0));
+    assert_eq!(m.eigenvalues(0.0), (0.0, 2.0));
     // At q = (−1.5, 0) (Γ = 1, normal (−1, 0)) the skill's velocity (3.5, 0.3) has normal part
     // (3.5, 0) (towards the obstacle: × 0.75) and tangent part (0, 0.3) (× 1.25).
     let v = mm.velocity(&Vector2::new(-1.5, 0.0)).unwrap();
@@ -37,7 +46,7 @@ fn the_modulation_matrix_has_the_analytic_eigenvalues() {
     let mm2 = ModulationMatrix {
         power: 2.0,
         reactivity: 2.0,
-        ..mm.clone()
+        ..m
     };
     assert!((mm2.eigenvalues(1.0).0 - 0.75).abs() < 1e-15);
     assert!(matches!(
@@ -48,7 +57,7 @@ fn the_modulation_matrix_has_the_analytic_eigenvalues() {
 
 #[test]
 fn modulation_matrix_rollouts_never_enter_the_obstacle_from_100_starts() {
-    let mm = ModulationMatrix::new(skill(), circle());
+    let mm = bent(ModulationMatrix::new(circle()));
     let cfg = IntegrateConfig {
         dt: 0.01,
         max_steps: 1500,
@@ -84,9 +93,9 @@ fn a_vanishing_gradient_leaves_the_skill_unchanged() {
         }
     }
     let q = Vector2::new(0.3, 0.4);
-    let mm = ModulationMatrix::new(skill(), PointRobot(Flat));
+    let mm = bent(ModulationMatrix::new(PointRobot(Flat)));
     assert_eq!(mm.velocity(&q).unwrap(), skill().velocity(&q).unwrap());
-    let arpf = Arpf::new(skill(), PointRobot(Flat));
+    let arpf = bent(Arpf::new(PointRobot(Flat)));
     assert_eq!(arpf.velocity(&q).unwrap(), skill().velocity(&q).unwrap());
 }
 
@@ -95,9 +104,9 @@ proptest! {
     fn the_arpf_repulsion_is_minus_the_potential_gradient(
         r in 0.65..2.5f64, a in 0.0..std::f64::consts::TAU
     ) {
-        let arpf = Arpf { eta: 0.05, ..Arpf::new(skill(), circle()) };
+        let arpf = bent(Arpf { eta: 0.05, ..Arpf::new(circle()) });
         let q = r * Vector2::new(a.cos(), a.sin());
-        let v_of = |p: &Vector<2>| arpf.potential(circle().distance_and_grad_q(p).0).0;
+        let v_of = |p: &Vector<2>| arpf.modulation.potential(circle().distance_and_grad_q(p).0).0;
         let grad = fd::gradient(v_of, &q, 1e-7);
         let repulsion = arpf.velocity(&q).unwrap() - skill().velocity(&q).unwrap();
         prop_assert!((repulsion + grad).norm() < 1e-6 * (1.0 + grad.norm()), "{repulsion} vs {grad}");
@@ -106,13 +115,13 @@ proptest! {
 
 #[test]
 fn arpf_is_undefined_inside_its_safety_distance() {
-    let arpf = Arpf::new(skill(), circle());
+    let arpf = bent(Arpf::new(circle()));
     assert!(matches!(
         arpf.velocity(&Vector2::new(0.55, 0.0)),
         Err(FieldError::InsideObstacle { .. })
     ));
     // Zero potential (and force) at Γ − t_safe = 1.
-    assert_eq!(arpf.potential(1.1), (0.0, 0.0));
+    assert_eq!(arpf.modulation.potential(1.1), (0.0, 0.0));
 }
 
 /// A plane `Γ = x₁ + 2`; with the linear barrier `b = Γ` and horizon 2 the Convex map's
@@ -149,7 +158,7 @@ fn with_an_orthogonal_flow_jacobian_dt_as_printed_is_jacobian_times_sdc() {
     assert!((j.transpose() * j - Matrix2::identity()).norm() < 1e-15);
     let dt = NaturalGradientDt {
         base: skill(),
-        flow,
+        map: flow,
     };
     let sdc = Transformed {
         base: skill(),
@@ -172,7 +181,7 @@ fn dt_solves_the_natural_gradient_system_over_a_real_flow() {
     );
     let dt = NaturalGradientDt {
         base: skill(),
-        flow,
+        map: flow,
     };
     let y = Vector2::new(-1.3, 0.4);
     let r = flow.flow(&y).unwrap();
@@ -191,14 +200,14 @@ fn arpf_breaks_contraction_next_to_a_curved_obstacle() {
     // potential's reach, so the tangential eigenvalue of the symmetric part is −1 + |V'|/r,
     // positive once |V'| > r (docs/method.md §4: ARPF can violate contraction). The skill itself
     // contracts at rate 1 everywhere.
-    let arpf = Arpf::new(skill(), circle());
+    let arpf = bent(Arpf::new(circle()));
     for (u, expect_positive) in [(0.01, true), (0.9, false)] {
         let r = 0.5 + 0.1 + u;
         let q = Vector2::new(0.0, r);
         let j = fd::jacobian(|p| arpf.velocity(p).unwrap(), &q, 1e-7);
         let sym = 0.5 * (j + j.transpose());
         let lmax = sym.symmetric_eigen().eigenvalues.max();
-        let (_, dv) = arpf.potential(0.1 + u);
+        let (_, dv) = arpf.modulation.potential(0.1 + u);
         let predicted = -1.0 + dv.abs() / r;
         assert!(
             (lmax - predicted).abs() < 1e-3 * (1.0 + predicted.abs()),
@@ -219,8 +228,8 @@ proptest! {
     ) {
         let q = Vector2::new(x, y);
         prop_assume!(q.norm() > 0.51);
-        let one = ModulationMatrix::new(skill(), circle()).velocity(&q).unwrap();
-        let multi = MultiModulation::new(skill(), vec![circle()]).velocity(&q).unwrap();
+        let one = bent(ModulationMatrix::new(circle())).velocity(&q).unwrap();
+        let multi = bent(MultiModulation::new(&[circle()])).velocity(&q).unwrap();
         prop_assert!((one - multi).norm() <= 1e-14 * (1.0 + one.norm()));
     }
 
@@ -230,7 +239,7 @@ proptest! {
     ) {
         prop_assume!(a + b > 0.0);
         let mut w = [0.0; 2];
-        MultiModulation::<(), ()>::weights(&[a, b], &mut w);
+        MultiModulation::<()>::weights(&[a, b], &mut w);
         prop_assert!((w[0] - b / (a + b)).abs() < 1e-15 && (w[1] - a / (a + b)).abs() < 1e-15);
         prop_assert!((w[0] + w[1] - 1.0).abs() < 1e-15);
     }
@@ -240,19 +249,20 @@ proptest! {
 fn weights_of_three_obstacles() {
     let mut w = [0.0; 3];
     // On obstacle 1's surface: ω = (1, 0, 0) whatever the others.
-    MultiModulation::<(), ()>::weights(&[0.0, 0.7, 3.0], &mut w);
+    MultiModulation::<()>::weights(&[0.0, 0.7, 3.0], &mut w);
     assert_eq!(w, [1.0, 0.0, 0.0]);
     // By the formula: ω_1 = (2/(1+2))·(3/(1+3)) = 0.5.
-    MultiModulation::<(), ()>::weights(&[1.0, 2.0, 3.0], &mut w);
+    MultiModulation::<()>::weights(&[1.0, 2.0, 3.0], &mut w);
     assert!((w[0] - 0.5).abs() < 1e-15, "{w:?}");
     // Two surfaces touched at once: both count fully.
-    MultiModulation::<(), ()>::weights(&[0.0, 0.0, 1.0], &mut w);
+    MultiModulation::<()>::weights(&[0.0, 0.0, 1.0], &mut w);
     assert_eq!(w, [1.0, 1.0, 0.0]);
 }
 
 #[test]
 fn multi_obstacle_rollouts_never_enter_either_circle_from_100_starts() {
-    let mm = MultiModulation::new(skill(), vec![circle(), second_circle()]);
+    let both = [circle(), second_circle()];
+    let mm = bent(MultiModulation::new(&both));
     let cfg = IntegrateConfig {
         dt: 0.01,
         max_steps: 1500,
@@ -287,12 +297,14 @@ fn multi_obstacle_rollouts_never_enter_either_circle_from_100_starts() {
 #[test]
 fn the_multi_obstacle_modulation_refuses_what_it_cannot_hold() {
     let q = Vector2::new(-1.0, -1.0);
-    let many = MultiModulation::new(skill(), vec![circle(); MAX_OBSTACLES + 1]);
+    let too_many = [circle(); MAX_OBSTACLES + 1];
+    let many = bent(MultiModulation::new(&too_many));
     assert!(matches!(
         many.velocity(&q),
         Err(FieldError::TooMany { found: 17, .. })
     ));
-    let two = MultiModulation::new(skill(), vec![circle(), second_circle()]);
+    let both = [circle(), second_circle()];
+    let two = bent(MultiModulation::new(&both));
     assert!(matches!(
         two.velocity(&Vector2::new(1.1, 0.8)),
         Err(FieldError::InsideObstacle { .. })

@@ -5,8 +5,8 @@ use fields::Matrix;
 use fields::{ConfigDistanceField, FieldError, Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
+use crate::avoidance::Avoidance;
 use crate::barrier::Barrier;
-use crate::flow::FlowSolver;
 use crate::modulation::Transformed;
 
 /// Conditions met during a step (a set; allocation-free).
@@ -159,7 +159,7 @@ pub fn out_along_normal<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector
     }
 }
 
-/// The execution step of a transformed skill.
+/// The execution step of a transformed skill (SDC or SDDC): [`execute`] over its field.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Controller<const N: usize, F, G, B> {
     /// The modulated field (SDC or SDDC over its base).
@@ -178,114 +178,145 @@ where
     /// One control step from `q`. Fails only for a non-finite state or a failing base field;
     /// every other case is a finite, flagged step.
     pub fn step(&self, q: &Vector<N>) -> Result<Step<N>, FieldError> {
-        Ok(self.limit_speed(q, self.step_unlimited(q)?))
+        execute(&self.field, &self.config, q)
     }
+}
 
+impl ControllerConfig {
     /// `step` within [`ControllerConfig::speed_limit`]: a faster velocity keeps its direction
     /// at the limit, the next state follows from it, and the step is flagged saturated.
-    pub fn limit_speed(&self, q: &Vector<N>, mut step: Step<N>) -> Step<N> {
-        if let Some(limit) = self.config.speed_limit {
+    pub fn limit_speed<const N: usize>(&self, q: &Vector<N>, mut step: Step<N>) -> Step<N> {
+        if let Some(limit) = self.speed_limit {
             let speed = step.velocity.norm();
             if speed > limit {
                 step.velocity *= limit / speed;
-                step.next = q + self.config.dt * step.velocity;
+                step.next = q + self.dt * step.velocity;
                 step.flags.insert(Flags::SATURATED);
             }
         }
         step
     }
+}
 
-    fn step_unlimited(&self, q: &Vector<N>) -> Result<Step<N>, FieldError> {
-        if q.iter().any(|v| !v.is_finite()) {
-            return Err(FieldError::NonFiniteInput);
+/// The execution step of Algorithm 2 for any method, in any dimension: one explicit Euler
+/// step of the method's velocity, with the same defined answer in every degenerate case
+/// (decision 0008):
+/// - a non-finite state: `NonFiniteInput` (the only error besides a failing skill);
+/// - the flow reached the barrier: the method again with the Convex map, flagged;
+/// - inside the margin (or the Convex map reaches the barrier too): out along `∇Γ` at the
+///   skill's speed, flagged `INSIDE_BARRIER`;
+/// - no usable solve, a folded `J_ψ` or one whose condition number exceeds the limit: the
+///   skill's velocity without its approach to the obstacle, flagged `ILL_CONDITIONED`;
+/// - the skill at rest (for the methods that hold there): no motion, flagged `AT_GOAL`;
+/// - `∇Γ = 0`: flagged `ZERO_GRADIENT` (the fallbacks then use the skill's velocity);
+/// - faster than the speed limit: scaled down to it, flagged `SATURATED`.
+pub fn execute<const N: usize, M: Avoidance<N>>(
+    method: &M,
+    config: &ControllerConfig,
+    q: &Vector<N>,
+) -> Result<Step<N>, FieldError>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    Ok(config.limit_speed(q, execute_unlimited(method, config, q)?))
+}
+
+fn execute_unlimited<const N: usize, M: Avoidance<N>>(
+    method: &M,
+    config: &ControllerConfig,
+    q: &Vector<N>,
+) -> Result<Step<N>, FieldError>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    if q.iter().any(|v| !v.is_finite()) {
+        return Err(FieldError::NonFiniteInput);
+    }
+    let mut flags = Flags::default();
+    let with_base = config.base_at_state;
+    let proposal = match method.propose(q, false, with_base) {
+        Err(FieldError::BarrierReached { .. }) => {
+            flags.insert(Flags::FLOW_REACHED_BARRIER);
+            method.propose(q, true, with_base)
         }
-        let mut flags = Flags::default();
-        let with_base = self.config.base_at_state;
-        let evaluation = match self
-            .field
-            .evaluate_parts(q, self.field.flow.solver, with_base)
-        {
-            Err(FieldError::BarrierReached { .. }) => {
-                flags.insert(Flags::FLOW_REACHED_BARRIER);
-                self.field.evaluate_parts(q, FlowSolver::Convex, with_base)
-            }
-            other => other,
-        };
-        let e = match evaluation {
-            Ok(e) => e,
-            Err(FieldError::InsideObstacle { .. }) => {
-                // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
-                flags.insert(Flags::INSIDE_BARRIER);
-                return self.fallback(q, flags, out_along_normal);
-            }
-            Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
-                // No usable J_ψ⁻¹: keep the skill's velocity minus any approach to the obstacle.
-                flags.insert(Flags::ILL_CONDITIONED);
-                return self.fallback(q, flags, away_from_obstacle);
-            }
-            Err(e) => return Err(e),
-        };
-        if e.distance.gradient.norm() < 1e-12 {
-            flags.insert(Flags::ZERO_GRADIENT);
+        other => other,
+    };
+    let p = match proposal {
+        Ok(p) => p,
+        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => {
+            // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
+            flags.insert(Flags::INSIDE_BARRIER);
+            return fallback(method, config, q, flags, out_along_normal);
         }
-        let base = e.base_at_state.unwrap_or(e.base_velocity);
-        let (velocity, condition) = if base.norm() < self.config.goal_speed {
+        Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
+            // No usable solve: keep the skill's velocity minus any approach to the obstacle.
+            flags.insert(Flags::ILL_CONDITIONED);
+            return fallback(method, config, q, flags, away_from_obstacle);
+        }
+        Err(e) => return Err(e),
+    };
+    if p.gradient.norm() < 1e-12 {
+        flags.insert(Flags::ZERO_GRADIENT);
+    }
+    let (velocity, condition) =
+        if method.holds_at_goal() && p.base_velocity.norm() < config.goal_speed {
             flags.insert(Flags::AT_GOAL);
             (Vector::<N>::zeros(), f64::INFINITY)
-        } else {
-            let condition = condition_1(&e.jacobian);
-            let folded = e.jacobian.determinant() <= 0.0;
-            if folded || condition > self.config.condition_limit {
+        } else if let Some(jacobian) = &p.jacobian {
+            let condition = condition_1(jacobian);
+            let folded = jacobian.determinant() <= 0.0;
+            if folded || condition > config.condition_limit {
                 flags.insert(Flags::ILL_CONDITIONED);
                 if folded {
                     flags.insert(Flags::FOLDED);
                 }
-                let mut step = self.fallback(q, flags, away_from_obstacle)?;
+                let mut step = fallback(method, config, q, flags, away_from_obstacle)?;
                 step.condition = condition;
-                step.barrier = e.barrier;
-                step.flow_evaluations = e.flow_evaluations;
+                step.barrier = p.barrier;
+                step.flow_evaluations = p.flow_evaluations;
                 return Ok(step);
             }
-            (e.velocity, condition)
-        };
-        Ok(Step {
-            next: q + self.config.dt * velocity,
-            velocity,
-            base_velocity: base,
-            gamma: e.distance.value,
-            barrier: e.barrier,
-            flow_evaluations: e.flow_evaluations,
-            condition,
-            flags,
-        })
-    }
-
-    /// A step without the flow: `velocity(base, unit normal)` (the normal is 0 where ∇Γ is).
-    fn fallback(
-        &self,
-        q: &Vector<N>,
-        mut flags: Flags,
-        velocity: impl Fn(Vector<N>, Vector<N>) -> Vector<N>,
-    ) -> Result<Step<N>, FieldError> {
-        let jet = self.field.flow.distance_jet(q)?;
-        let base = self.field.base.velocity(q)?;
-        let gn = jet.gradient.norm();
-        let normal = if gn < 1e-12 {
-            flags.insert(Flags::ZERO_GRADIENT);
-            Vector::<N>::zeros()
+            (p.velocity, condition)
         } else {
-            jet.gradient / gn
+            (p.velocity, f64::INFINITY)
         };
-        let v = velocity(base, normal);
-        Ok(Step {
-            next: q + self.config.dt * v,
-            velocity: v,
-            base_velocity: base,
-            gamma: jet.value,
-            barrier: 0.0,
-            flow_evaluations: 0,
-            condition: f64::INFINITY,
-            flags,
-        })
-    }
+    Ok(Step {
+        next: q + config.dt * velocity,
+        velocity,
+        base_velocity: p.base_velocity,
+        gamma: p.gamma,
+        barrier: p.barrier,
+        flow_evaluations: p.flow_evaluations,
+        condition,
+        flags,
+    })
+}
+
+/// A step without the method: `velocity(base, unit normal)` (the normal is 0 where ∇Γ is).
+fn fallback<const N: usize, M: Avoidance<N>>(
+    method: &M,
+    config: &ControllerConfig,
+    q: &Vector<N>,
+    mut flags: Flags,
+    velocity: impl Fn(Vector<N>, Vector<N>) -> Vector<N>,
+) -> Result<Step<N>, FieldError> {
+    let (base, gamma, gradient) = method.fallback_parts(q)?;
+    let gn = gradient.norm();
+    let normal = if gn < 1e-12 {
+        flags.insert(Flags::ZERO_GRADIENT);
+        Vector::<N>::zeros()
+    } else {
+        gradient / gn
+    };
+    let v = velocity(base, normal);
+    Ok(Step {
+        next: q + config.dt * v,
+        velocity: v,
+        base_velocity: base,
+        gamma,
+        barrier: 0.0,
+        flow_evaluations: 0,
+        condition: f64::INFINITY,
+        flags,
+    })
 }

@@ -24,14 +24,16 @@
 //! assert!(fm.x > 0.0 && fm.x < fc.x);
 //! ```
 
+mod avoidance;
 mod barrier;
 mod controller;
 mod flow;
 mod modulation;
 
+pub use avoidance::{Avoidance, ModulatedSkill, Proposal};
 pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier, Product, Swept};
 pub use controller::{
-    Controller, ControllerConfig, Flags, Step, away_from_obstacle, out_along_normal,
+    Controller, ControllerConfig, Flags, Step, away_from_obstacle, execute, out_along_normal,
 };
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
 pub use modulation::{Change, Evaluation, Friction, Transformed, solve_velocity};

@@ -13,17 +13,19 @@ use std::collections::BTreeMap;
 use anyhow::{Context, Result, bail};
 use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
 use diffeo_flow::{
-    Barrier, Change, CompactSupport, Controller, ControllerConfig, DistanceJet, Flags, FlowSolver,
-    Friction, InverseBarrier, Product, SdfFlow, Step, Swept, Transformed, away_from_obstacle,
-    out_along_normal,
+    Avoidance, Barrier, Change, CompactSupport, Controller, ControllerConfig, DistanceJet,
+    FlowSolver, Friction, InverseBarrier, ModulatedSkill, Product, Proposal, SdfFlow, Step, Swept,
+    Transformed,
 };
 use fields::{
-    ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError, Matrix, Placed2,
-    PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector, VectorField,
+    ConfigDistanceField, ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError,
+    KnownAt, Matrix, Placed2, PointRobot, Samples, Scaled, Shape2, Trajectory, Union, Vector,
+    VectorField,
 };
 use formats::lasa::Shape;
 use formats::mcap_log::{LogStep, LoggedRollout, Outline, RolloutLog};
 use metrics::CurvatureConfig;
+use nalgebra::{Const, DimMin};
 use serde::{Deserialize, Serialize};
 
 use crate::Clock;

@@ -16,8 +16,8 @@ use metrics::contraction::{grid, max_symmetric_eigenvalue, pair_convergence};
 use serde::{Deserialize, Serialize};
 
 use crate::avoid::{
-    AvoidConfig, CanonicalSdf, InScene, Method, MethodField, SCENE_EXTENT, SceneFrame, method_step,
-    scenario_controller, scenario_field,
+    AvoidConfig, CanonicalSdf, InScene, Method, MethodField, SCENE_EXTENT, ScenarioMethod,
+    SceneFrame, method_step, scenario_controller, scenario_field,
 };
 use crate::skill::{extent, mean_demo_speed, rollout_steps};
 
@@ -115,7 +115,7 @@ fn compare(values: &[(f64, f64)]) -> EigenComparison {
 /// The generalised Jacobian `(Θ̇ + Θ Df) Θ⁻¹` of `field` in the metric `ΘᵀΘ`, `Θ = J_ψ`, by
 /// central differences (`Θ̇` along the flow of `field`).
 fn metric_jacobian(
-    field: &MethodField<'_, '_>,
+    field: &ScenarioMethod<'_, '_>,
     z: &Vector<2>,
     h: f64,
 ) -> Result<Matrix<2>, FieldError> {

@@ -23,122 +23,150 @@ pub fn scenario_controller<'a>(
     }
 }
 
-/// One control step of the scenario's method: the SDT controller for SDC/SDDC; for the
-/// baselines one explicit Euler step of their field with the same defined fallbacks (inside the
-/// margin: out along `∇Γ` at the skill's speed; a flow that reaches the barrier: Convex; no
-/// usable solve: the skill minus its approach).
+/// One control step of the scenario's method: [`diffeo_flow::execute`] over [`MethodField`],
+/// the same step and fallbacks for every method (inside the margin: out along `∇Γ` at the
+/// skill's speed; a flow that reaches the barrier: Convex; no usable solve: the skill minus its
+/// approach).
 pub fn method_step(
     controller: &Controller<2, InScene<'_>, PointRobot<SceneDistance<'_>>, ScenarioBarrier<'_>>,
     config: &AvoidConfig,
     z: &Vector<2>,
 ) -> Result<Step<2>, FieldError> {
-    let field = &controller.field;
-    let dt = controller.config.dt;
-    let mut extra = Flags::default();
-    let pure = MethodField {
-        field,
+    let method = MethodField {
+        field: &controller.field,
         method: config.method,
         t_safe: config.t_save,
     };
-    if matches!(config.method, Method::Sdc | Method::Sddc) {
-        return controller.step(z);
-    }
-    // The skill at the state, for the log and the fallbacks, evaluated once: the method reads
-    // it from here too.
-    let known = fields::KnownAt::new(field.base, *z)?;
-    let base = known.value;
-    let result = match config.method {
-        Method::Dt => match pure.velocity_over(known, z) {
-            Err(FieldError::BarrierReached { .. }) => {
-                extra = Flags::FLOW_REACHED_BARRIER;
-                let mut convex = field.flow.by_ref();
-                convex.solver = FlowSolver::Convex;
-                NaturalGradientDt {
-                    base: known,
-                    flow: convex,
-                }
-                .velocity(z)
-            }
-            other => other,
-        },
-        _ => pure.velocity_over(known, z),
-    };
-    let (gamma, g) = fields::ConfigDistanceField::distance_and_grad_q(&field.flow.distance, z);
-    let n = if g.norm() > 1e-12 {
-        g / g.norm()
-    } else {
-        Vector::<2>::zeros()
-    };
-    let (velocity, flags) = match result {
-        Ok(v) => (v, extra),
-        Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => {
-            (out_along_normal(base, n), extra.with(Flags::INSIDE_BARRIER))
-        }
-        Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => (
-            away_from_obstacle(base, n),
-            extra.with(Flags::ILL_CONDITIONED),
-        ),
-        Err(e) => return Err(e),
-    };
-    let step = Step {
-        next: z + dt * velocity,
-        velocity,
-        base_velocity: base,
-        gamma,
-        barrier: 0.0,
-        flow_evaluations: 0,
-        condition: f64::INFINITY,
-        flags,
-    };
-    Ok(controller.limit_speed(z, step))
+    diffeo_flow::execute(&method, &controller.config, z)
 }
 
-/// The modulated field of a scenario's method as a plain vector field: no execution
-/// fallbacks (a point where the method is undefined is an error, not a fallback velocity).
-pub struct MethodField<'a, 'b> {
-    /// The scenario's field (skill, distance, flow).
-    pub field: &'b ScenarioField<'a>,
+/// A distance made of separate obstacles, for the modulation of several (which weighs each).
+pub trait Obstacles<const N: usize>: ConfigDistanceField<N> {
+    /// One obstacle's distance.
+    type Part: ConfigDistanceField<N>;
+    /// The obstacles one by one when there are several; `None` for one (the distance itself).
+    fn parts(&self) -> Option<Vec<Self::Part>>;
+}
+
+impl<'a> Obstacles<2> for PointRobot<SceneDistance<'a>> {
+    type Part = PointRobot<Placed<'a>>;
+    fn parts(&self) -> Option<Vec<Self::Part>> {
+        match self.0.parts() {
+            [_] => None,
+            parts => Some(parts.iter().copied().map(PointRobot).collect()),
+        }
+    }
+}
+
+/// Every method over one skill and one SDF flow, in any dimension: SDC and SDDC are the
+/// flow's transform itself, the baselines are built over its skill, distance and flow. As a
+/// `fields::VectorField` it is the method's plain velocity (a point where the method is
+/// undefined is an error); as a [`diffeo_flow::Avoidance`] it is what the execution step
+/// drives.
+pub struct MethodField<'b, const N: usize, F, G, B> {
+    /// The transform: the skill, the distance and the flow.
+    pub field: &'b Transformed<N, F, G, B>,
     /// The method.
     pub method: Method,
     /// ARPF's safety distance (the scenario's `t_save`).
     pub t_safe: f64,
 }
 
-impl VectorField<2> for MethodField<'_, '_> {
-    fn velocity(&self, z: &Vector<2>) -> Result<Vector<2>, FieldError> {
-        self.velocity_over(self.field.base, z)
+/// The methods over a 2-D scenario's field.
+pub type ScenarioMethod<'b, 'a> =
+    MethodField<'b, 2, InScene<'a>, PointRobot<SceneDistance<'a>>, ScenarioBarrier<'a>>;
+
+/// The per-method dispatch, written once: binds `$m` to the method (a value implementing
+/// `VectorField` and `Avoidance`) over the skill `$base` and evaluates `$body`.
+macro_rules! with_method {
+    ($self:ident, $base:expr, |$m:ident| $body:expr) => {{
+        let f = $self.field;
+        let distance = &f.flow.distance;
+        match $self.method {
+            Method::Sdc | Method::Sddc => {
+                let $m = f;
+                $body
+            }
+            // One obstacle: the modulation matrix; several: the weighted product of theirs
+            // (the union's minimum would hand the modulation a kinked distance).
+            Method::Mm => match distance.parts() {
+                None => {
+                    let $m = ModulatedSkill {
+                        base: $base,
+                        modulation: ModulationMatrix::new(distance),
+                        distance,
+                    };
+                    $body
+                }
+                Some(parts) => {
+                    let $m = ModulatedSkill {
+                        base: $base,
+                        modulation: MultiModulation::new(&parts),
+                        distance,
+                    };
+                    $body
+                }
+            },
+            Method::Arpf => {
+                let $m = ModulatedSkill {
+                    base: $base,
+                    modulation: Arpf {
+                        t_safe: $self.t_safe,
+                        ..Arpf::new(distance)
+                    },
+                    distance,
+                };
+                $body
+            }
+            Method::Dt => {
+                let $m = NaturalGradientDt {
+                    base: $base,
+                    map: f.flow.by_ref(),
+                };
+                $body
+            }
+        }
+    }};
+}
+
+impl<const N: usize, F, G, B> VectorField<N> for MethodField<'_, N, F, G, B>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    F: VectorField<N> + Copy,
+    G: Obstacles<N>,
+    B: Barrier<N> + Copy,
+{
+    fn velocity(&self, z: &Vector<N>) -> Result<Vector<N>, FieldError> {
+        with_method!(self, self.field.base, |m| m.velocity(z))
     }
 }
 
-impl MethodField<'_, '_> {
-    /// The method's velocity at `z` over `base` in place of the scenario's skill (the same
-    /// skill with its velocity at `z` already known, [`fields::KnownAt`]).
-    pub(crate) fn velocity_over<B: VectorField<2> + Copy>(
+impl<const N: usize, F, G, B> Avoidance<N> for MethodField<'_, N, F, G, B>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+    F: VectorField<N> + Copy,
+    G: Obstacles<N>,
+    B: Barrier<N> + Copy,
+{
+    fn propose(
         &self,
-        base: B,
-        z: &Vector<2>,
-    ) -> Result<Vector<2>, FieldError> {
-        let f = self.field;
-        match self.method {
-            Method::Sdc | Method::Sddc => f.velocity(z),
-            // One obstacle: the modulation matrix; several: the weighted product of theirs
-            // (the union's minimum would hand the modulation a kinked distance).
-            Method::Mm => match f.flow.distance.0.parts() {
-                [_] => ModulationMatrix::new(base, &f.flow.distance).velocity(z),
-                parts => {
-                    MultiModulation::new(base, parts.iter().map(PointRobot).collect()).velocity(z)
-                }
-            },
-            Method::Arpf => Arpf {
-                t_safe: self.t_safe,
-                ..Arpf::new(base, &f.flow.distance)
-            }
-            .velocity(z),
-            Method::Dt => NaturalGradientDt {
-                base,
-                flow: f.flow.by_ref(),
-            }
-            .velocity(z),
+        z: &Vector<N>,
+        convex: bool,
+        base_at_state: bool,
+    ) -> Result<Proposal<N>, FieldError> {
+        if matches!(self.method, Method::Sdc | Method::Sddc) {
+            return self.field.propose(z, convex, base_at_state);
         }
+        // The skill at the state, evaluated once: the baseline reads it from here too.
+        let known = KnownAt::new(self.field.base, *z)?;
+        with_method!(self, known, |m| m.propose(z, convex, base_at_state))
+    }
+
+    fn fallback_parts(&self, z: &Vector<N>) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
+        with_method!(self, self.field.base, |m| m.fallback_parts(z))
+    }
+
+    fn holds_at_goal(&self) -> bool {
+        with_method!(self, self.field.base, |m| m.holds_at_goal())
     }
 }
