@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use experiments::bench::{self, Shard};
 use experiments::lasa::LasaDataset;
-use scenario::avoid::{CanonicalSdf, Method, SdfKind, SolverKind};
-use scenario::bench::{Job, TABLE_II, TableRow};
+use reports::lasa_doc::{Committed, GroupSet, committed, render_all_doc, render_doc};
+use scenario::avoid::{CanonicalSdf, SdfKind, SolverKind};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 use scenario::skill::SkillKind;
 
@@ -95,103 +95,6 @@ fn fields(
     Ok(out)
 }
 
-/// The jobs of one shape: every Table II row over every requested field kind (DT alone over
-/// the Hilbert map) and with `support_rows` the compact-support rows, the Table I gains for the SDT rows on GP,
-/// all with the Convex flow; the other solvers' rows on GP; on two-circle placements the
-/// Table II rows only.
-pub fn plan(
-    shape: &str,
-    placements: &[scenario::bench::Placement],
-    kinds: &[SdfKind],
-    solvers: &[SolverKind],
-    quick: bool,
-    support_rows: bool,
-) -> Vec<Job> {
-    let mut jobs = Vec::new();
-    let job_with = |p: &scenario::bench::Placement,
-                    variant: TableRow,
-                    sdf: SdfKind,
-                    solver: SolverKind,
-                    s_grad: Option<f64>| Job {
-        shape: shape.to_string(),
-        placement: *p,
-        variant,
-        sdf,
-        solver,
-        s_grad,
-    };
-    let job =
-        |p: &scenario::bench::Placement, variant: TableRow, sdf: SdfKind, s_grad: Option<f64>| {
-            job_with(p, variant, sdf, SolverKind::Convex, s_grad)
-        };
-    for p in placements {
-        for &k in kinds {
-            if k == SdfKind::Hm {
-                let dt = TableRow {
-                    method: Method::Dt,
-                    swept: false,
-                    support: false,
-                };
-                jobs.push(job(p, dt, k, None));
-                continue;
-            }
-            for v in TABLE_II {
-                jobs.push(job(p, v, k, None));
-            }
-            // The compact-support rows, on single obstacles.
-            if support_rows && p.second.is_none() {
-                for v in scenario::bench::SUPPORT_ROWS {
-                    jobs.push(job(p, v, k, None));
-                }
-            }
-        }
-        // The two-circle scene: the Table II rows only.
-        if p.second.is_some() {
-            continue;
-        }
-        if !quick && kinds.contains(&SdfKind::Gp) {
-            for v in &TABLE_II[..4] {
-                let default: f64 = if v.method == Method::Sddc { 0.05 } else { 0.1 };
-                for s in [0.05, 0.1, 0.2] {
-                    if (s - default).abs() > 1e-12 {
-                        jobs.push(job(p, *v, SdfKind::Gp, Some(s)));
-                    }
-                }
-            }
-        }
-        // Other flow solvers: the six flow rows (SDDC, SDC, DT, each with and without the
-        // swept factor) on the exact field.
-        for &solver in solvers.iter().filter(|s| **s != SolverKind::Convex) {
-            for v in &TABLE_II[..6] {
-                jobs.push(job_with(p, *v, SdfKind::Gp, solver, None));
-            }
-        }
-    }
-    jobs
-}
-
-/// Every placement of one shape: each obstacle's, then the two-circle scenes if asked for.
-fn shape_placements(
-    shape: &formats::lasa::Shape,
-    skill: &scenario::skill::Skill<2>,
-    count: usize,
-    seed: u64,
-    two_circles: bool,
-) -> Result<Vec<scenario::bench::Placement>> {
-    let mut placements = Vec::new();
-    for obstacle in ALL_OBSTACLES {
-        placements.extend(scenario::bench::placements(
-            shape, skill, obstacle, count, seed,
-        )?);
-    }
-    if two_circles {
-        placements.extend(scenario::bench::two_circle_placements(
-            shape, skill, count, seed,
-        )?);
-    }
-    Ok(placements)
-}
-
 /// Runs the command.
 pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     let shard = match &a.shard {
@@ -259,7 +162,8 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
             let (skill, _, _) =
                 crate::train_skill::trained_skill(&shape, a.skill, a.epochs, &cache)?;
             let two_circles = a.two_circles || shape.name.starts_with("Multi_Models");
-            let placed = shape_placements(&shape, &skill, count, a.seed, two_circles);
+            let placed =
+                scenario::bench::shape_placements(&shape, &skill, count, a.seed, two_circles);
             // Over several shapes one whose skill leaves no room for an obstacle (its paths
             // stall next to the starts) is recorded and skipped; alone it is an error.
             let placements = match placed {
@@ -275,7 +179,7 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
                 }
                 Err(e) => return Err(e),
             };
-            let jobs = plan(
+            let jobs = scenario::bench::plan(
                 shape.name,
                 &placements,
                 &kinds,
@@ -323,16 +227,6 @@ pub fn run(data: &LasaDataset, a: BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// The groups of a run and the shapes it skipped (`DIR/groups.json`, and committed for the
-/// many-shape run).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct GroupSet {
-    /// See [`reports::tables::group_results`].
-    pub groups: Vec<reports::tables::Group>,
-    /// Shapes without placements, with the reason.
-    pub skipped: BTreeMap<String, String>,
-}
-
 /// The shapes a run skipped (`DIR/skipped/<shape>.txt`), with their reasons.
 fn skipped(dir: &std::path::Path) -> Result<BTreeMap<String, String>> {
     let mut out = BTreeMap::new();
@@ -351,58 +245,6 @@ fn skipped(dir: &std::path::Path) -> Result<BTreeMap<String, String>> {
     Ok(out)
 }
 
-/// Where one skill's committed LASA study lives: the results of the Sine grid and the groups
-/// of the many-shape run (every rollout of 30 shapes would be ≈ 40 MB), and their renderings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Committed {
-    /// The skill every method bent.
-    pub skill: SkillKind,
-    /// The Sine grid's results (`cargo xtask tables --from DIR`).
-    pub results: &'static str,
-    /// Their rendering.
-    pub tables: &'static str,
-    /// The many-shape run's groups (`cargo xtask tables --from-all DIR`).
-    pub groups: &'static str,
-    /// Their rendering.
-    pub all_tables: &'static str,
-}
-
-/// The committed study of `skill`: the NCDS's under the original names, the flow skill's
-/// beside them.
-pub fn committed(skill: SkillKind) -> Committed {
-    match skill {
-        SkillKind::Ncds => Committed {
-            skill,
-            results: "docs/benchmarks/lasa-results.json",
-            tables: "docs/benchmarks/lasa.md",
-            groups: "docs/benchmarks/lasa-all-groups.json",
-            all_tables: "docs/benchmarks/lasa-all.md",
-        },
-        SkillKind::Flow => Committed {
-            skill,
-            results: "docs/benchmarks/lasa-flow-results.json",
-            tables: "docs/benchmarks/lasa-flow.md",
-            groups: "docs/benchmarks/lasa-flow-all-groups.json",
-            all_tables: "docs/benchmarks/lasa-flow-all.md",
-        },
-    }
-}
-
-/// The sentence each rendering opens with: which skill every method bends.
-fn skill_sentence(skill: SkillKind) -> &'static str {
-    match skill {
-        SkillKind::Flow => {
-            "The skill every method bends: the flow skill of `crates/skill-flow` \
-             (contractive by construction in its own metric, decision 0018; its reproductions: \
-             `docs/benchmarks/skill-flow-lasa.md`), `bench-lasa --skill flow`, the default."
-        }
-        SkillKind::Ncds => {
-            "The skill every method bends: the paper's NCDS (`crates/ncds`; its \
-             reproductions: `docs/benchmarks/ncds-lasa.md`), `bench-lasa --skill ncds`."
-        }
-    }
-}
-
 /// The skill of a bench-lasa output directory, from its `skill.txt` (directories written
 /// before the flow skill existed have none: theirs is the NCDS).
 fn skill_of(dir: &std::path::Path) -> Result<SkillKind> {
@@ -416,65 +258,6 @@ fn skill_of(dir: &std::path::Path) -> Result<SkillKind> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(SkillKind::Ncds),
         Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
     }
-}
-
-/// The Sine study's tables as rendered from a set of results.
-pub fn render_doc(at: &Committed, results: &[scenario::bench::JobResult]) -> String {
-    format!(
-        "# Benchmarks: the LASA study ({} skill)\n\n\
-         Rendered by `cargo xtask tables` from `{}` (written by `cargo xtask \
-         bench-lasa --out DIR` and copied with `cargo xtask tables --from DIR`); do not edit by \
-         hand. {} Placements, jobs, the speed limit and the units: \
-         `docs/decisions/0012-lasa-benchmark.md`; what agrees with the paper and what does \
-         not: `docs/benchmarks/lasa-findings.md`; the paper's Tables III and IV (time per step \
-         and per flow solver): `docs/benchmarks/timing.md` (`cargo xtask bench-timing`); the \
-         same study over every LASA shape: `{}`.\n\n{}",
-        at.skill.name(),
-        at.results,
-        skill_sentence(at.skill),
-        at.all_tables,
-        reports::tables::tables_markdown(results)
-    )
-}
-
-/// The many-shape tables as rendered from the groups of a many-shape run.
-pub fn render_all_doc(at: &Committed, set: &GroupSet) -> String {
-    let groups = &set.groups;
-    let skipped = if set.skipped.is_empty() {
-        String::new()
-    } else {
-        let mut t = String::from("Skipped (no placement possible):");
-        for (shape, reason) in &set.skipped {
-            t.push_str(&format!(" {shape} ({reason});"));
-        }
-        t.pop();
-        t.push_str(".\n\n");
-        t
-    };
-    let placements = groups
-        .iter()
-        .filter(|g| {
-            g.variant == scenario::bench::TABLE_II[0] && g.sdf == SdfKind::Gp && g.s_grad.is_none()
-        })
-        .map(|g| g.sums.count)
-        .max()
-        .unwrap_or(0);
-    format!(
-        "# Benchmarks: the LASA study over every shape ({} skill)\n\n\
-         Rendered by `cargo xtask tables` from `{}` (the sums of each group of \
-         rollouts: shape × obstacle × method × field × solver × gain, written by `cargo xtask \
-         bench-lasa --shapes all --out DIR` as `DIR/groups.json` and copied with `cargo xtask \
-         tables --from-all DIR`); do not edit by hand. {} Up to {placements} placements per \
-         obstacle and shape; the choices are those of the Sine study \
-         (`{}`, `docs/decisions/0012-lasa-benchmark.md`); the reading: \
-         `docs/benchmarks/lasa-findings.md`. The paper's values (in parentheses) are its Sine \
-         figures, for scale only.\n\n{skipped}{}",
-        at.skill.name(),
-        at.groups,
-        skill_sentence(at.skill),
-        at.tables,
-        reports::tables::tables_from_groups(groups)
-    )
 }
 
 /// Reads a committed JSON file.
@@ -567,10 +350,9 @@ mod tests {
     use super::*;
 
     /// A results directory names its skill in skill.txt; none means the NCDS (directories
-    /// from before the flow skill); anything else is an error naming the file. The two
-    /// skills' committed studies never share a file.
+    /// from before the flow skill); anything else is an error naming the file.
     #[test]
-    fn a_results_directory_names_its_skill_and_each_skill_has_its_own_files() {
+    fn a_results_directory_names_its_skill() {
         let dir = std::env::temp_dir().join(format!("sdt-skill-of-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         assert_eq!(skill_of(&dir).unwrap(), SkillKind::Ncds);
@@ -582,47 +364,5 @@ mod tests {
         let e = skill_of(&dir).unwrap_err().to_string();
         assert!(e.contains("skill.txt") && e.contains("gmm"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
-        let (f, n) = (committed(SkillKind::Flow), committed(SkillKind::Ncds));
-        let files = |c: Committed| [c.results, c.tables, c.groups, c.all_tables];
-        for a in files(f) {
-            assert!(!files(n).contains(&a), "{a} is shared");
-        }
-    }
-
-    /// With another solver than Convex, the six flow rows (each with and without the swept
-    /// factor) run on the exact field with it, and nothing else does.
-    #[test]
-    fn other_solvers_run_the_six_flow_rows_on_the_exact_field() {
-        let p = scenario::bench::Placement {
-            obstacle: ObstacleKind::Circle,
-            index: 0,
-            demo: 1,
-            fraction: 0.5,
-            center: [0.0, 0.0],
-            size: 1.0,
-            second: None,
-        };
-        let kinds = [SdfKind::Gp, SdfKind::Bp];
-        let convex = plan("Sine", &[p], &kinds, &[SolverKind::Convex], true, false);
-        let all = plan(
-            "Sine",
-            &[p],
-            &kinds,
-            &[SolverKind::Convex, SolverKind::Euler, SolverKind::Rk4],
-            true,
-            false,
-        );
-        assert_eq!(convex.len(), 16);
-        assert_eq!(all.len(), 16 + 2 * 6);
-        for solver in [SolverKind::Euler, SolverKind::Rk4] {
-            let rows: Vec<TableRow> = all
-                .iter()
-                .filter(|j| j.solver == solver)
-                .inspect(|j| assert_eq!(j.sdf, SdfKind::Gp))
-                .map(|j| j.variant)
-                .collect();
-            assert_eq!(rows, TABLE_II[..6].to_vec());
-            assert_eq!(rows.iter().filter(|v| v.swept).count(), 3);
-        }
     }
 }

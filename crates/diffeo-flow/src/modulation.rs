@@ -40,27 +40,9 @@ impl Friction {
     }
 }
 
-/// `A v = f` by LU (never an explicit inverse): `Singular { what: matrix }` if `A` is singular,
-/// `NonFiniteOutput { what: output }` if `v` is not finite.
-pub fn solve_velocity<const N: usize>(
-    a: &Matrix<N>,
-    f: &Vector<N>,
-    matrix: &'static str,
-    output: &'static str,
-) -> Result<Vector<N>, FieldError>
-where
-    Const<N>: DimMin<Const<N>, Output = Const<N>>,
-{
-    let v = a
-        .lu()
-        .solve(f)
-        .ok_or(FieldError::Singular { what: matrix })?;
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(v)
-    } else {
-        Err(FieldError::NonFiniteOutput { what: output })
-    }
-}
+/// `A v = f` by LU: `fields::solve`, the solve `fields::Pullback` uses too (SDC is the
+/// pullback of its base through the flow; SDDC solves the same system at `f_c(y)`).
+pub use fields::solve as solve_velocity;
 
 /// Which coordinate change: the differential one (26), SDDC, or the coordinate change (27),
 /// SDC.

@@ -747,3 +747,29 @@ fn a_failing_skill_surfaces_through_the_swept_barrier_as_an_error() {
     let r = Barrier::<2>::eval(&sw, &q, &jet(&Vector2::new(1.0, 0.0)));
     assert!(matches!(r, Err(FieldError::NonFiniteInput)), "{r:?}");
 }
+
+proptest! {
+    #[test]
+    fn sdc_is_the_pullback_of_its_base_through_the_flow(
+        x in -2.5..2.5f64, y in -2.5..2.5f64, rk4 in any::<bool>(),
+    ) {
+        let q = Vector2::new(x, y);
+        let solver = if rk4 { FlowSolver::Rk4 { steps: 5 } } else { FlowSolver::Convex };
+        let sdc = Transformed {
+            base: skill(),
+            flow: flow(solver),
+            variant: Change::Sdc,
+            friction: None,
+        };
+        let pullback = fields::Pullback { base: skill(), map: flow(solver) };
+        match (sdc.velocity(&q), pullback.velocity(&q)) {
+            // The same solve of the same system: the same bits.
+            (Ok(a), Ok(b)) => prop_assert_eq!(a, b),
+            (Err(a), Err(b)) => prop_assert_eq!(
+                std::mem::discriminant(&a),
+                std::mem::discriminant(&b)
+            ),
+            (a, b) => prop_assert!(false, "{a:?} vs {b:?}"),
+        }
+    }
+}

@@ -358,6 +358,29 @@ pub trait Diffeomorphism<const D: usize> {
     }
 }
 
+/// `A v = f` by LU (never an explicit inverse), the solve of every pullback and coordinate
+/// change: `Singular { what: matrix }` if `A` is singular, `NonFiniteOutput { what: output }`
+/// if `v` is not finite.
+pub fn solve<const D: usize>(
+    a: &Matrix<D>,
+    f: &Vector<D>,
+    matrix: &'static str,
+    output: &'static str,
+) -> Result<Vector<D>, FieldError>
+where
+    Const<D>: DimMin<Const<D>, Output = Const<D>>,
+{
+    let v = a
+        .lu()
+        .solve(f)
+        .ok_or(FieldError::Singular { what: matrix })?;
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(v)
+    } else {
+        Err(FieldError::NonFiniteOutput { what: output })
+    }
+}
+
 /// The pullback of a base field through a diffeomorphism: `ẏ = J_ψ(y)⁻¹ f(ψ(y))`.
 ///
 /// If `x(t)` solves `ẋ = f(x)` then `y(t) = ψ⁻¹(x(t))` solves the pullback, so the pullback of
@@ -380,16 +403,12 @@ where
         }
         let (x, j) = self.map.forward_with_jacobian(y)?;
         let f = self.base.velocity(&x)?;
-        let v = j.lu().solve(&f).ok_or(FieldError::Singular {
-            what: "the diffeomorphism's Jacobian",
-        })?;
-        if v.iter().all(|c| c.is_finite()) {
-            Ok(v)
-        } else {
-            Err(FieldError::NonFiniteOutput {
-                what: "the pulled-back velocity",
-            })
-        }
+        solve(
+            &j,
+            &f,
+            "the diffeomorphism's Jacobian",
+            "the pulled-back velocity",
+        )
     }
 }
 

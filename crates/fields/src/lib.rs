@@ -71,7 +71,7 @@ pub use cost::FlopCount;
 pub use error::{FieldError, GeometryError, IntegrationError};
 pub use field::{
     ConfigDistanceField, ContractiveSystem, Diffeomorphism, DistanceField, DistanceFieldHessian,
-    KnownAt, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, VectorField,
+    KnownAt, Modulated, Modulation, PointRobot, Pullback, Scaled, Union, VectorField, solve,
 };
 pub use linear::LinearSystem;
 pub use normalisation::{Normalisation, goal_and_scale};

@@ -12,6 +12,7 @@
 //! ```
 
 pub mod avoid;
+pub mod lasa_doc;
 pub mod metrics;
 pub mod plot;
 pub mod skill;

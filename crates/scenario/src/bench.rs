@@ -19,6 +19,9 @@ use crate::avoid::{self, AvoidConfig, Method, ObstacleAt, PairMetrics, SdfKind, 
 use crate::obstacles::ObstacleKind;
 use crate::skill::{Skill, extent};
 
+mod plan;
+pub use plan::{plan, shape_placements};
+
 /// Placements per obstacle in the paper's study.
 pub const PLACEMENTS: usize = 40;
 
