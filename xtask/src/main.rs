@@ -21,7 +21,6 @@ use formats::trajectory_csv::{self, TrajectoryFile};
 
 mod avoid;
 mod bench;
-mod cost_model;
 mod panda;
 mod progress;
 mod sdf;

@@ -12,7 +12,7 @@ use reports::timing::TimingCell;
 use scenario::avoid::{Method, SdfKind};
 use scenario::obstacles::ObstacleKind;
 
-use crate::cost_model::{CostRow, cost_model};
+use reports::cost_model::{CacheSizes, CostRow, cost_model};
 
 /// Options of `bench-timing`.
 #[derive(clap::Args)]
@@ -63,6 +63,14 @@ fn column(k: SdfKind) -> &'static str {
         SdfKind::Bp => "BP",
         SdfKind::Hm => "HM",
     }
+}
+
+/// One cache level's size as the kernel reports it (`/sys/devices/system/cpu/cpu0/cache`),
+/// e.g. "2048K"; `None` where it cannot be read.
+fn cache_size(index: usize) -> Option<String> {
+    let dir = format!("/sys/devices/system/cpu/cpu0/cache/index{index}");
+    let size = std::fs::read_to_string(format!("{dir}/size")).ok()?;
+    Some(size.trim().to_string())
 }
 
 /// This machine's CPU model (from /proc/cpuinfo), or "unknown CPU".
@@ -135,7 +143,16 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
             .filter(|&isa| isa >= Isa::X86V3 && isa.supported())
             .map(|isa| (isa, timing::fma_peak_gflops_at(isa)))
             .collect();
-        md.push_str(&cost_model(&cells, &costs, Isa::current(), &peaks));
+        md.push_str(&cost_model(
+            &cells,
+            &costs,
+            Isa::current(),
+            &peaks,
+            &CacheSizes {
+                l1_data: cache_size(0),
+                l2: cache_size(2),
+            },
+        ));
     }
     if !notes.is_empty() {
         md.push_str(

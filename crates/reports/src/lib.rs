@@ -12,6 +12,7 @@
 //! ```
 
 pub mod avoid;
+pub mod cost_model;
 pub mod lasa_doc;
 pub mod metrics;
 pub mod plot;

@@ -1,20 +1,24 @@
-//! The cost-model page of `bench-timing`: each hot path's counted arithmetic against its
+//! The cost-model section of `bench-timing`'s page: each hot path's counted arithmetic against its
 //! measured time, the share of one core's peak it reaches, and the bound that arithmetic puts
 //! on the flow solvers.
 
+use crate::timing::TimingCell;
 use fields::simd::Isa;
-use reports::timing::TimingCell;
 
 /// A row of the cost model: where its time is (table, row, column of a cell) and its counted
 /// arithmetic, exact or (`at_least`) a lower bound.
-pub(crate) struct CostRow {
-    pub(crate) label: String,
-    pub(crate) cell: (&'static str, String, String),
-    pub(crate) flops: fields::FlopCount,
-    pub(crate) at_least: bool,
+pub struct CostRow {
+    /// What the row counts (e.g. "NCDS velocity, 2 × 100").
+    pub label: String,
+    /// The timing cell that holds its time: (table, row, column).
+    pub cell: (&'static str, String, String),
+    /// Its counted arithmetic per call.
+    pub flops: fields::FlopCount,
+    /// Whether the count is a lower bound (work the count cannot see, e.g. library calls).
+    pub at_least: bool,
     /// Bytes of weights the path reads per call (its working set beside a few kB of
     /// activations).
-    pub(crate) weight_bytes: usize,
+    pub weight_bytes: usize,
 }
 
 /// The measured rate (GFLOP/s) of a cost row.
@@ -26,19 +30,11 @@ fn jet_rate(row: &CostRow, cells: &[TimingCell]) -> Option<f64> {
         .map(|x| row.flops.gflops_at(x.ours_us))
 }
 
-/// One cache level's size as the kernel reports it (`/sys/devices/system/cpu/cpu0/cache`),
-/// e.g. "2048K"; `None` where it cannot be read.
-fn cache_size(index: usize) -> Option<String> {
-    let dir = format!("/sys/devices/system/cpu/cpu0/cache/index{index}");
-    let size = std::fs::read_to_string(format!("{dir}/size")).ok()?;
-    Some(size.trim().to_string())
-}
-
 /// What bounds the cost rows: their working sets against this machine's caches, and the
 /// dependency chains the counts cannot see.
-fn bounds_paragraph(rows: &[CostRow]) -> String {
+fn bounds_paragraph(rows: &[CostRow], caches: &CacheSizes) -> String {
     let largest = rows.iter().map(|r| r.weight_bytes).max().unwrap_or(0);
-    let caches = match (cache_size(0), cache_size(2)) {
+    let caches = match (&caches.l1_data, &caches.l2) {
         (Some(l1), Some(l2)) => format!("one core's L2 cache ({l2}; L1 data {l1})"),
         _ => "one core's L2 cache (size not readable here)".to_string(),
     };
@@ -67,14 +63,26 @@ fn bounds_paragraph(rows: &[CostRow]) -> String {
     )
 }
 
+/// One core's cache sizes as the kernel reports them (e.g. "48K", "2048K"); `None` where
+/// they cannot be read.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CacheSizes {
+    /// The L1 data cache.
+    pub l1_data: Option<String>,
+    /// The L2 cache.
+    pub l2: Option<String>,
+}
+
 /// The cost model: every row's counted arithmetic against its measured time, the rate that
 /// makes and its share of one core's FMA peak at the kernels' level `level` (`peaks`: the
-/// measured peak of every vector level this CPU runs), and what bounds the MLP flow with RK4.
-pub(crate) fn cost_model(
+/// measured peak of every vector level this CPU runs), and what bounds the MLP flow with RK4
+/// (`caches`: this machine's, for the working sets).
+pub fn cost_model(
     cells: &[TimingCell],
     rows: &[CostRow],
     level: Isa,
     peaks: &[(Isa, f64)],
+    caches: &CacheSizes,
 ) -> String {
     let find = |(t, r, c): &(&str, String, String)| {
         cells
@@ -121,7 +129,7 @@ pub(crate) fn cost_model(
             100.0 * rate / peak
         ));
     }
-    out.push_str(&bounds_paragraph(rows));
+    out.push_str(&bounds_paragraph(rows, caches));
     // The RK4 target: the lean step's ratio to Convex cannot fall below what the skill and
     // 40 jets at the peak take against the Convex step as measured.
     let skill = find(&("III", "NCDS alone".into(), "—".into()));
