@@ -11,7 +11,7 @@ use scenario::avoid::{CanonicalSdf, SdfKind, SolverKind};
 use scenario::bench::{Job, TABLE_II};
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
-#[path = "../crates/experiments/tests/common/synthetic.rs"]
+#[path = "../crates/experiments/tests/integration/common/synthetic.rs"]
 mod synthetic;
 
 /// One logged topic: times, states, skill velocities, executed velocities, true distances.

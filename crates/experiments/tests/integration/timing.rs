@@ -1,8 +1,7 @@
 //! The timing protocol of `bench-timing`: medians, pass counts, the paper's figures and ratios,
 //! the rendered tables, and cells measured on a real rollout of the synthetic scenario.
 
-#[path = "common/synthetic.rs"]
-mod synthetic;
+use crate::common::synthetic;
 
 use diffeo_flow::FlowSolver;
 use experiments::timing::{self, LasaPath};

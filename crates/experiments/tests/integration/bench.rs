@@ -13,9 +13,7 @@ use scenario::bench::{
 };
 use scenario::obstacles::{ALL_OBSTACLES, ObstacleKind};
 
-#[path = "common/synthetic.rs"]
-mod synthetic;
-use synthetic::{shape, skill};
+use crate::common::synthetic::{shape, skill};
 
 /// One job on the synthetic shape: GP, Convex, the default gain.
 fn job(placement: &Placement, variant: TableRow) -> Job {
@@ -465,9 +463,15 @@ fn a_blocked_slice_falls_back_to_the_whole_window_and_a_stalled_skill_is_named()
         ncds::Ncds::new(&ncds::NcdsWeights::initial(2, &[8, 8], 8, 1e-3, norm, 3).unwrap())
             .unwrap(),
     );
-    let err = scenario::bench::placements(&synthetic::shape(), &slow, ObstacleKind::Circle, 2, 0)
-        .unwrap_err()
-        .to_string();
+    let err = scenario::bench::placements(
+        &crate::common::synthetic::shape(),
+        &slow,
+        ObstacleKind::Circle,
+        2,
+        0,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         err.contains("paths from the starts are 2–2 % of the extent long"),
         "{err}"

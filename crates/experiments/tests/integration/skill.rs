@@ -1,6 +1,6 @@
 //! The skill pipeline on the synthetic LASA-layout data with a tiny model: files, report, cache, plot.
 
-mod common;
+use crate::common;
 
 use experiments::lasa::LasaDataset;
 use experiments::skill::{SkillConfig, run};

@@ -1,6 +1,8 @@
 //! Shared by the experiments integration tests: a synthetic dataset in LASA's layout (written
 //! once per test binary, no download), and the real dataset for the tests marked `ignore`.
 
+pub mod synthetic;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -19,7 +21,6 @@ pub fn lasa_dir() -> PathBuf {
 
 /// The real LASA directory in the workspace cache, downloaded on first use (only the tests
 /// run with `--ignored` use it).
-#[allow(dead_code)]
 pub fn real_lasa_dir() -> PathBuf {
     let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/cache"));
     experiments::lasa::ensure_lasa(&root).expect("obtaining LASA for the tests")

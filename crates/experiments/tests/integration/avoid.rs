@@ -9,9 +9,7 @@ use scenario::NoClock;
 use scenario::avoid::{self, AvoidConfig, CanonicalSdf, Method, SceneFrame, SdfKind, SolverKind};
 use scenario::obstacles::ObstacleKind;
 
-#[path = "common/synthetic.rs"]
-mod synthetic;
-use synthetic::{shape, skill};
+use crate::common::synthetic::{shape, skill};
 
 fn config(method: Method, solver: SolverKind) -> AvoidConfig {
     let mut c = AvoidConfig::new(ObstacleKind::Circle, [-5.0, 0.0], 2.0, method);

@@ -1,0 +1,17 @@
+//! The experiments crate's integration tests, in one binary (one link of the whole dependency
+//! tree instead of one per file): each module is one former test file.
+
+mod avoid;
+mod bench;
+mod common;
+mod flow_kinds;
+mod fuzz_parsers;
+mod hilbert;
+mod lasa;
+mod mcap_log;
+mod model_file;
+mod panda_fk;
+mod sdf_file;
+mod skill;
+mod skill_flow_sdc;
+mod timing;
