@@ -16,10 +16,17 @@ use diffeo_flow::FlowSolver;
 use fields::{Vector, VectorField};
 use formats::lasa::Shape;
 use ncds::Ncds;
-use reports::timing::median;
+use reports::cost_model::CostRow;
+use reports::timing::{
+    PAPER_NCDS_MS, TimingCell, median, paper_table_iii, paper_table_iv, solver_label,
+};
 use scenario::avoid::{self, AvoidConfig, CanonicalSdf, InScene, Method, SdfKind};
 use scenario::obstacles::ObstacleKind;
+use scenario::skill::Skill;
 use scenario::skill::mean_demo_speed;
+
+mod robot;
+pub use robot::*;
 
 /// The median over `passes` passes of the mean time (µs) of `f` per item; every pass calls
 /// `f` once on each item, in order. One warm-up pass is not counted.
@@ -145,118 +152,6 @@ pub fn lasa_cell_us(
         LasaPath::Skill => median_pass_us(states, passes, |z| {
             let _ = std::hint::black_box(in_scene.velocity(std::hint::black_box(z)));
         }),
-    }
-}
-
-/// The robot's timing scene: a 7-D skill, the configurations steps are timed at and the scene
-/// cloud drawn around them.
-pub struct RobotScene<'a> {
-    /// The robot.
-    pub panda: &'a kinematics_panda::Panda,
-    /// Its collision meshes (ground truth for the cloud's clearance, surface samples).
-    pub meshes: &'a kinematics_panda::RobotMeshes,
-    /// Its distance field.
-    pub rdf: &'a kinematics_panda::RobotSdf,
-    /// The joint-space skill (an NCDS of the default size; the cost of a step does not depend
-    /// on its weights).
-    pub skill: Ncds<7>,
-    /// Configurations the steps are timed at.
-    pub configurations: Vec<Vector<7>>,
-}
-
-/// Barrier of the robot scenes: `s_grad` 0.05 m, `t_save` 0.02 m.
-pub const ROBOT_BARRIER: diffeo_flow::InverseBarrier = diffeo_flow::InverseBarrier {
-    s_grad: 0.05,
-    t_save: 0.02,
-};
-
-/// Clearance (m, exact mesh distance) every scene point keeps from the robot at every timed
-/// configuration, so each step runs the method rather than its inside-the-margin fallback.
-pub const CLOUD_CLEARANCE: f64 = 0.05;
-
-impl<'a> RobotScene<'a> {
-    /// `count` configurations on the straight joint-space line from the ready pose to a second
-    /// pose (shoulder and elbow moved by 0.4 rad, wrist by 0.3), and an untrained NCDS
-    /// (2 × 100 tanh, 8 nodes) converging to the ready pose.
-    pub fn new(
-        panda: &'a kinematics_panda::Panda,
-        meshes: &'a kinematics_panda::RobotMeshes,
-        rdf: &'a kinematics_panda::RobotSdf,
-        count: usize,
-    ) -> Result<Self> {
-        let ready = crate::panda::ready();
-        let offset = Vector::<7>::from_column_slice(&[0.4, 0.4, 0.0, 0.4, 0.0, 0.3, 0.0]);
-        let configurations = (0..count.max(1))
-            .map(|k| ready + offset * (k as f64 / count.max(2).saturating_sub(1) as f64))
-            .collect();
-        let norm = ncds::Normalisation {
-            goal: ready.as_slice().to_vec(),
-            scale: 1.0,
-            time_scale: 1.0,
-        };
-        let weights = ncds::NcdsWeights::initial(7, &[100, 100], 8, 1e-3, norm, 0)?;
-        Ok(Self {
-            panda,
-            meshes,
-            rdf,
-            skill: Ncds::<7>::new(&weights)?,
-            configurations,
-        })
-    }
-
-    /// `count` seeded scene points, uniform in the box `[0.1, 1.0] × [−0.6, 0.6] × [0, 1.0]` m
-    /// in front of the robot, each at least [`CLOUD_CLEARANCE`] from it at every timed
-    /// configuration.
-    pub fn cloud(&self, count: usize, seed: u64) -> Vec<nalgebra::Point3<f64>> {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let poses: Vec<_> = self
-            .configurations
-            .iter()
-            .map(|q| self.panda.forward_kinematics(q))
-            .collect();
-        let mut out = Vec::with_capacity(count);
-        while out.len() < count {
-            let x = nalgebra::Point3::new(
-                rng.random_range(0.1..1.0),
-                rng.random_range(-0.6..0.6),
-                rng.random_range(0.0..1.0),
-            );
-            if poses
-                .iter()
-                .all(|p| self.meshes.distance(p, &x).0 > CLOUD_CLEARANCE)
-            {
-                out.push(x);
-            }
-        }
-        out
-    }
-
-    /// The median time (µs) of one lean SDC control step against `distance` with `solver`
-    /// over the first `configurations` timed configurations.
-    pub fn sdc_step_us<G: fields::ConfigDistanceField<7> + Copy>(
-        &self,
-        distance: G,
-        solver: FlowSolver,
-        configurations: usize,
-        passes: usize,
-    ) -> Result<f64> {
-        let controller = diffeo_flow::Controller {
-            field: diffeo_flow::Transformed {
-                base: &self.skill,
-                flow: diffeo_flow::SdfFlow::new(distance, ROBOT_BARRIER, solver),
-                variant: diffeo_flow::Change::Sdc,
-                friction: None,
-            },
-            config: diffeo_flow::ControllerConfig {
-                base_at_state: false,
-                ..diffeo_flow::ControllerConfig::default()
-            },
-        };
-        let n = configurations.clamp(1, self.configurations.len());
-        median_pass_us(&self.configurations[..n], passes, |q| {
-            let _ = std::hint::black_box(controller.step(std::hint::black_box(q)));
-        })
     }
 }
 
@@ -400,4 +295,233 @@ fn peak_body<const WIDTH: usize>() -> f64 {
         best = best.max((iters * CHAINS * WIDTH * 2) as f64 / seconds / 1e9);
     }
     best
+}
+
+/// What the LASA tables' cells (III, IV and the cost model's) are measured on: the skill and
+/// fields prepared by the caller (trained, fitted or loaded), the placement and the states of
+/// the rollout past it.
+pub struct LasaCells<'a> {
+    /// The shape.
+    pub shape: &'a Shape,
+    /// The skill every method bends.
+    pub skill: &'a Skill<2>,
+    /// The circle's fields, one per column.
+    pub learned: &'a [(SdfKind, CanonicalSdf)],
+    /// The circle's placement ([`first_circle_placement`]).
+    pub placement: &'a scenario::bench::Placement,
+    /// The states the cells are timed on ([`rollout_states`]).
+    pub states: &'a [Vector<2>],
+    /// Passes over the states per cell and round.
+    pub passes: usize,
+    /// Rounds (each cell is the median of its rounds).
+    pub rounds: usize,
+    /// Measure Table III (steps per method and field, the skill alone, the cost model's own
+    /// cells).
+    pub table_iii: bool,
+    /// Measure Table IV (flows and lean SDC steps per solver and field).
+    pub table_iv: bool,
+}
+
+/// Measures the LASA cells of `c` in rounds, one round after the other; `progress(done,
+/// total)` after each cell. Returns the cells (each the median of its rounds) and the cost
+/// model's rows for them.
+pub fn measure_lasa_cells(
+    c: &LasaCells<'_>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(Vec<TimingCell>, Vec<CostRow>)> {
+    let step_rows: [(&str, Method, LasaPath); 6] = [
+        ("SDC", Method::Sdc, LasaPath::Step),
+        ("SDC, lean", Method::Sdc, LasaPath::LeanStep),
+        ("SDDC", Method::Sddc, LasaPath::Step),
+        ("DT", Method::Dt, LasaPath::Step),
+        ("MM", Method::Mm, LasaPath::Step),
+        ("ARPF", Method::Arpf, LasaPath::Step),
+    ];
+    let solvers = [
+        FlowSolver::Convex,
+        FlowSolver::Euler { steps: 10 },
+        FlowSolver::Rk4 { steps: 10 },
+    ];
+    // The fitted fields whose arithmetic is counted, with their names in the cost rows.
+    let counted: Vec<(&str, &CanonicalSdf)> = [
+        (SdfKind::Mlp, "MLP"),
+        (SdfKind::Bp, "BP"),
+        (SdfKind::Hm, "HM"),
+    ]
+    .into_iter()
+    .filter_map(|(kind, name)| {
+        let field = c.learned.iter().find(|(k, _)| *k == kind)?;
+        Some((name, &field.1))
+    })
+    .collect();
+    let mut cost_paths: Vec<(String, CostPath, Option<&CanonicalSdf>)> = Vec::new();
+    if matches!(c.skill, Skill::Ncds(_)) {
+        cost_paths.push(("NCDS velocity".into(), CostPath::NcdsVelocity, None));
+        cost_paths.push((
+            "NCDS velocity and Jacobian".into(),
+            CostPath::NcdsVelocityJacobian,
+            None,
+        ));
+    }
+    for &(name, field) in &counted {
+        cost_paths.push((
+            format!("{name} SDF: value, gradient"),
+            CostPath::SdfGradient,
+            Some(field),
+        ));
+        cost_paths.push((
+            format!("{name} SDF: value, gradient, Hessian"),
+            CostPath::SdfHessian,
+            Some(field),
+        ));
+    }
+    if !c.table_iii {
+        cost_paths.clear();
+    }
+    let per_round = usize::from(c.table_iii)
+        * (step_rows.len() * c.learned.len() + 1 + cost_paths.len())
+        + usize::from(c.table_iv) * 2 * solvers.len() * c.learned.len();
+    let total = (c.rounds * per_round) as u64;
+    let done = std::cell::Cell::new(0u64);
+    let progress = std::cell::RefCell::new(progress);
+    let tick = || {
+        done.set(done.get() + 1);
+        (progress.borrow_mut())(done.get(), total);
+    };
+    let cell = |field: &CanonicalSdf,
+                method: Method,
+                kind: SdfKind,
+                solver: FlowSolver,
+                path: LasaPath| {
+        tick();
+        let config = cell_config(c.placement, method, kind, solver);
+        lasa_cell_us(c.shape, c.skill, field, &config, c.states, path, c.passes)
+            .with_context(|| format!("{method:?} {path:?} on {}", column(kind)))
+    };
+    let mut cells = Vec::new();
+    in_rounds(c.rounds, &mut cells, || {
+        let mut round = Vec::with_capacity(per_round);
+        for (k, field) in c.learned {
+            let col = column(*k);
+            for (row, method, path) in step_rows.into_iter().filter(|_| c.table_iii) {
+                let us = cell(field, method, *k, FlowSolver::Convex, path)?;
+                let paper = paper_table_iii(method, *k);
+                round.push(TimingCell::new("III", row, col, us, paper));
+            }
+            for solver in solvers.into_iter().filter(|_| c.table_iv) {
+                let label = solver_label(solver);
+                let flow = cell(field, Method::Sdc, *k, solver, LasaPath::Flow)?;
+                let paper = Some(paper_table_iv(solver, *k));
+                round.push(TimingCell::new(
+                    "IV",
+                    &format!("flow, {label}"),
+                    col,
+                    flow,
+                    paper,
+                ));
+                let step = cell(field, Method::Sdc, *k, solver, LasaPath::LeanStep)?;
+                let row = format!("SDC step (lean), {label}");
+                round.push(TimingCell::new("IV", &row, col, step, None));
+            }
+        }
+        if let Some((k, field)) = c.learned.first().filter(|_| c.table_iii) {
+            // The skill alone does not depend on the field: one cell, in its own column.
+            let us = cell(field, Method::Sdc, *k, FlowSolver::Convex, LasaPath::Skill)?;
+            let paper = Some(PAPER_NCDS_MS);
+            let row = match c.skill {
+                Skill::Ncds(_) => "NCDS alone",
+                Skill::Flow(_) => "flow skill alone",
+            };
+            round.push(TimingCell::new("III", row, "—", us, paper));
+        }
+        for (row, path, field) in &cost_paths {
+            let field = field
+                .or(c.learned.first().map(|(_, f)| f))
+                .context("no field")?;
+            tick();
+            let us = cost_path_us(c.shape, c.skill, field, c.states, *path, c.passes)
+                .with_context(|| format!("cost model: {row}"))?;
+            round.push(TimingCell::new("cost", row, "µs", us, None));
+        }
+        Ok(round)
+    })?;
+    let mut costs = Vec::new();
+    let own = |row: &str| ("cost", row.to_string(), "µs".to_string());
+    if let (true, Skill::Ncds(skill)) = (c.table_iii, c.skill) {
+        let ncds_bytes = layer_bytes(skill.weights().layers.iter().map(|l| (l.rows, l.cols)));
+        costs.push(CostRow {
+            label: "NCDS velocity (D = 2, 2 × 100, 8 nodes)".into(),
+            cell: own("NCDS velocity"),
+            flops: skill.flops_velocity(),
+            at_least: false,
+            weight_bytes: ncds_bytes,
+        });
+        costs.push(CostRow {
+            label: "NCDS velocity and Jacobian".into(),
+            cell: own("NCDS velocity and Jacobian"),
+            flops: skill.flops_velocity_and_jacobian(),
+            at_least: false,
+            weight_bytes: ncds_bytes,
+        });
+    }
+    for &(name, field) in &counted {
+        let (plain, hess) = (
+            sdf_flops(field, false).with_context(|| format!("{name} count"))?,
+            sdf_flops(field, true).with_context(|| format!("{name} count"))?,
+        );
+        let bytes = sdf_weight_bytes(field).with_context(|| format!("{name} weights"))?;
+        if c.table_iii {
+            costs.push(CostRow {
+                label: format!("{name} SDF: value, gradient"),
+                cell: own(&format!("{name} SDF: value, gradient")),
+                flops: plain,
+                at_least: false,
+                weight_bytes: bytes,
+            });
+            costs.push(CostRow {
+                label: format!("{name} SDF: value, gradient, Hessian (one jet)"),
+                cell: own(&format!("{name} SDF: value, gradient, Hessian")),
+                flops: hess,
+                at_least: false,
+                weight_bytes: bytes,
+            });
+        }
+        if c.table_iv {
+            for (solver, jets) in [("Convex", 1), ("Euler-10", 10), ("RK4-10", 40)] {
+                costs.push(CostRow {
+                    label: format!(
+                        "{name} flow ψ, J_ψ, {solver} ({jets} jet{})",
+                        if jets == 1 { "" } else { "s" }
+                    ),
+                    cell: ("IV", format!("flow, {solver}"), name.into()),
+                    flops: hess * jets,
+                    at_least: true,
+                    weight_bytes: bytes,
+                });
+            }
+        }
+    }
+    Ok((cells, costs))
+}
+
+/// Measures the cells `once` lists `rounds` times, one round after the other, and appends
+/// each cell's median over the rounds.
+pub fn in_rounds(
+    rounds: usize,
+    cells: &mut Vec<TimingCell>,
+    mut once: impl FnMut() -> Result<Vec<TimingCell>>,
+) -> Result<()> {
+    let measured = (0..rounds).map(|_| once()).collect::<Result<Vec<_>>>()?;
+    cells.extend(reports::timing::combine_rounds(&measured)?);
+    Ok(())
+}
+
+/// The column of a field kind in the timing tables.
+pub fn column(k: SdfKind) -> &'static str {
+    match k {
+        SdfKind::Gp => "GP",
+        SdfKind::Mlp => "MLP",
+        SdfKind::Bp => "BP",
+        SdfKind::Hm => "HM",
+    }
 }

@@ -6,6 +6,9 @@ use diffeo_flow::FlowSolver;
 use scenario::avoid::{Method, SdfKind};
 use serde::{Deserialize, Serialize};
 
+mod page;
+pub use page::{PageRun, Recorded, page, targets};
+
 /// One measured figure: `{"table", "row", "column", "ours_us", "paper_ms", "ratio"}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TimingCell {
