@@ -1,6 +1,8 @@
 //! The diffeomorphic transform with the natural-gradient pullback (Zhi et al., docs/method.md (36)).
 
-use diffeo_flow::{Avoidance, Barrier, FlowSolver, Proposal, SdfFlow, solve_velocity};
+use diffeo_flow::{
+    Avoidance, Barrier, FlowSolver, Proposal, SdfFlow, skill_and_distance, solve_velocity,
+};
 use fields::{ConfigDistanceField, Diffeomorphism, FieldError, Vector, VectorField};
 use nalgebra::{Const, DimMin};
 
@@ -67,21 +69,16 @@ where
         } else {
             self.velocity(q)?
         };
-        let (gamma, gradient) = self.map.distance.distance_and_grad_q(q);
-        Ok(Proposal {
+        Ok(Proposal::without_flow(
             velocity,
             base_velocity,
-            gamma,
-            gradient,
-            barrier: 0.0,
-            flow_evaluations: 0,
-            jacobian: None,
-        })
+            &self.map.distance,
+            q,
+        ))
     }
 
     fn fallback_parts(&self, q: &Vector<N>) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
-        let (gamma, gradient) = self.map.distance.distance_and_grad_q(q);
-        Ok((self.base.velocity(q)?, gamma, gradient))
+        skill_and_distance(&self.base, &self.map.distance, q)
     }
 
     fn holds_at_goal(&self) -> bool {

@@ -30,6 +30,40 @@ pub struct Proposal<const N: usize> {
     pub jacobian: Option<Matrix<N>>,
 }
 
+impl<const N: usize> Proposal<N> {
+    /// The proposal of a method with neither a barrier nor a flow to report (a modulation,
+    /// or a method that keeps them to itself): its velocity, the skill's velocity and the
+    /// distance at `q`.
+    pub fn without_flow<G: ConfigDistanceField<N>>(
+        velocity: Vector<N>,
+        base_velocity: Vector<N>,
+        distance: &G,
+        q: &Vector<N>,
+    ) -> Self {
+        let (gamma, gradient) = distance.distance_and_grad_q(q);
+        Self {
+            velocity,
+            base_velocity,
+            gamma,
+            gradient,
+            barrier: 0.0,
+            flow_evaluations: 0,
+            jacobian: None,
+        }
+    }
+}
+
+/// [`Avoidance::fallback_parts`] of a method over the skill `base` and `distance`: the skill's
+/// velocity at `q` with `Γ(q)` and `∇Γ(q)`.
+pub fn skill_and_distance<const N: usize, F: VectorField<N>, G: ConfigDistanceField<N>>(
+    base: &F,
+    distance: &G,
+    q: &Vector<N>,
+) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
+    let (gamma, gradient) = distance.distance_and_grad_q(q);
+    Ok((base.velocity(q)?, gamma, gradient))
+}
+
 /// A way of bending a skill around obstacles that the execution step can drive.
 ///
 /// Errors are the method's own: `InsideObstacle` (undefined at the state),
@@ -148,21 +182,16 @@ where
     ) -> Result<Proposal<N>, FieldError> {
         let base_velocity = self.base.velocity(q)?;
         let velocity = self.modulation.modulate(q, &base_velocity)?;
-        let (gamma, gradient) = self.distance.distance_and_grad_q(q);
-        Ok(Proposal {
+        Ok(Proposal::without_flow(
             velocity,
             base_velocity,
-            gamma,
-            gradient,
-            barrier: 0.0,
-            flow_evaluations: 0,
-            jacobian: None,
-        })
+            &self.distance,
+            q,
+        ))
     }
 
     fn fallback_parts(&self, q: &Vector<N>) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
-        let (gamma, gradient) = self.distance.distance_and_grad_q(q);
-        Ok((self.base.velocity(q)?, gamma, gradient))
+        skill_and_distance(&self.base, &self.distance, q)
     }
 
     fn holds_at_goal(&self) -> bool {

@@ -30,7 +30,7 @@ mod controller;
 mod flow;
 mod modulation;
 
-pub use avoidance::{Avoidance, ModulatedSkill, Proposal};
+pub use avoidance::{Avoidance, ModulatedSkill, Proposal, skill_and_distance};
 pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier, Product, Swept};
 pub use controller::{
     Controller, ControllerConfig, Flags, Step, away_from_obstacle, execute, out_along_normal,

@@ -166,6 +166,12 @@ fn bench(c: &mut Criterion) {
             c.bench_function(&format!("method_step_{label}_{name}"), |b| {
                 b.iter(|| f.velocity(black_box(&at)))
             });
+            // The same method through the one execution step (its checks and the log's
+            // values; no fallback is taken at this point).
+            let config = ControllerConfig::default();
+            c.bench_function(&format!("execute_{label}_{name}"), |b| {
+                b.iter(|| diffeo_flow::execute(&f, &config, black_box(&at)))
+            });
         }
     }
 }

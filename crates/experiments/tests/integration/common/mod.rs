@@ -3,21 +3,10 @@
 
 pub mod synthetic;
 
-use std::path::PathBuf;
-use std::sync::OnceLock;
+mod lasa_fixture;
+pub use lasa_fixture::lasa_dir;
 
-/// The synthetic LASA directory of this test binary (`experiments::lasa::write_synthetic`,
-/// 1000 samples per demonstration like the real files).
-pub fn lasa_dir() -> PathBuf {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-            .join(format!("lasa-synthetic-{}", env!("CARGO_CRATE_NAME")));
-        experiments::lasa::write_synthetic(&dir, 1000).expect("writing the synthetic LASA");
-        dir
-    })
-    .clone()
-}
+use std::path::PathBuf;
 
 /// The real LASA directory in the workspace cache, downloaded on first use (only the tests
 /// run with `--ignored` use it).
