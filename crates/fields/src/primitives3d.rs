@@ -5,6 +5,9 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::GeometryError;
 use crate::field::{DistanceField, DistanceFieldHessian};
 
+mod solids;
+pub use solids::{Capsule, Cuboid, Sphere};
+
 /// A solid cylinder along the `z` axis of its frame, centred at the origin, with `radius` and
 /// half height `half_height` (a plate is a flat one: radius ≫ half height).
 ///
@@ -66,7 +69,9 @@ impl DistanceFieldHessian<3> for Cylinder {
         if dr > 0.0 && dz > 0.0 {
             // Nearest point on the rim circle: Γ = ‖(dr, dz)‖ of (ρ, |z|).
             let l = crate::length(dr, dz);
-            let (ga, gb) = (dr / l, dz / l);
+            // Unit even where the length saturated (dividing by it would not be).
+            let u = crate::unit(dr, dz, l);
+            let (ga, gb) = (u.x, u.y);
             let l3 = l * l * l;
             let (gaa, gbb, gab) =
                 if l3.is_finite() && (dz * dz).is_finite() && (dr * dr).is_finite() {

@@ -4,8 +4,8 @@
 //! checked up to `f64::MAX` itself, where the value saturates.
 
 use fields::{
-    Arc, Circle, Cylinder, DistanceField, DistanceFieldHessian, Placed2, Rectangle, Shape2,
-    Triangle,
+    Arc, Capsule, Circle, Cuboid, Cylinder, DistanceFieldHessian, Placed2, Rectangle, Shape2,
+    Sphere, Triangle,
 };
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
@@ -95,10 +95,17 @@ proptest! {
                 }
             }
         }
-        let cylinder = Cylinder::new(0.3, 0.5).unwrap();
         let q = Vector3::new(x, y, z);
-        let (v, g, h) = cylinder.distance_gradient_hessian(&q);
-        prop_assert!(finite(v, &g, &h), "cylinder at {q:?}: {v} {g:?} {h:?}");
-        prop_assert!(cylinder.distance(&q).is_finite());
+        let solids: [(&str, &dyn DistanceFieldHessian<3>); 4] = [
+            ("cylinder", &Cylinder::new(0.3, 0.5).unwrap()),
+            ("sphere", &Sphere::new(0.3).unwrap()),
+            ("box", &Cuboid::new(Vector3::new(0.3, 0.2, 0.1)).unwrap()),
+            ("capsule", &Capsule::new(0.05, 0.2).unwrap()),
+        ];
+        for (name, solid) in solids {
+            let (v, g, h) = solid.distance_gradient_hessian(&q);
+            prop_assert!(finite(v, &g, &h), "{name} at {q:?}: {v} {g:?} {h:?}");
+            prop_assert!((g.norm() - 1.0).abs() < 1e-9, "{name} at {q:?}: {g:?}");
+        }
     }
 }
