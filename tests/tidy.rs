@@ -20,7 +20,7 @@ fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
         "ncds" | "skill-flow" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow"
-        | "baselines" | "metrics" => Some(1),
+        | "baselines" | "metrics" | "scene" => Some(1),
         "formats" => Some(2),
         "scenario" => Some(3),
         "reports" => Some(4),
@@ -84,6 +84,9 @@ fn packages() -> Vec<Package> {
                 .as_array()
                 .unwrap()
                 .iter()
+                // An optional `serde` (derives behind a feature, the format's code elsewhere)
+                // is no I/O of a compute crate: such edges are left out here.
+                .filter(|d| !(d["name"] == "serde" && d["optional"] == true))
                 .map(|d| {
                     (
                         d["name"].as_str().unwrap().to_string(),

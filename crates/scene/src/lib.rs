@@ -1,0 +1,40 @@
+//! Scenes for the robot study: solid primitives (boxes, cylinders, capsules, spheres) grouped
+//! into named bodies, some articulated (a door on a hinge, racks on slides), read from a
+//! documented, versioned description (`docs/scene-format.md`; `formats::scene` reads and
+//! writes its JSON) and validated with errors that name the body and part at fault.
+//!
+//! [`Scene::posed`] places every body at a state of the joints and gives the scene's exact
+//! signed distance, with gradient and Hessian, as a `fields::DistanceFieldHessian<3>` (and
+//! each body's apart); [`kitchen`] is the default kitchen with its dishwasher, in the Panda's
+//! base frame.
+//!
+//! ```
+//! use fields::DistanceField;
+//! use nalgebra::Vector3;
+//! use scene::{Scene, SceneState, kitchen};
+//!
+//! let scene = Scene::from_spec(kitchen::kitchen()).unwrap();
+//! // In front of the closed door, 10 cm out: 10 cm from the scene (the door's panel).
+//! let p = Vector3::new(kitchen::FRONT_X - kitchen::DOOR[1] - 0.10, kitchen::DISHWASHER_Y + 0.25, 0.0);
+//! let closed = scene.posed(&SceneState::new()).unwrap();
+//! assert!((closed.distance(&p) - 0.10).abs() < 1e-9);
+//! // With the door open the same point is farther from everything.
+//! let open = SceneState::from([("door".to_string(), kitchen::DOOR_MAX)]);
+//! assert!(scene.posed(&open).unwrap().distance(&p) > 0.10);
+//! // A door cannot open beyond its limit.
+//! assert!(scene.posed(&SceneState::from([("door".to_string(), 2.0)])).is_err());
+//! ```
+
+mod error;
+mod format;
+pub mod kitchen;
+mod scene;
+
+pub use error::SceneError;
+pub use format::{BodySpec, FORMAT_VERSION, JointSpec, PartSpec, PoseSpec, SceneSpec, ShapeSpec};
+pub use scene::{
+    Body, Jet, Joint, JointRange, Part, PosedPart, PosedScene, Scene, SceneState, Solid,
+};
+
+#[cfg(test)]
+mod tests;

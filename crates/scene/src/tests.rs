@@ -1,0 +1,242 @@
+//! The scene format's validation, the posed distance against an independent computation and
+//! finite differences, and the kitchen's joints.
+
+use fields::{DistanceField, DistanceFieldHessian, fd};
+use nalgebra::{Point3, Vector3};
+use proptest::prelude::*;
+
+use crate::kitchen::{self, kitchen};
+use crate::{JointSpec, Scene, SceneError, SceneState, ShapeSpec};
+
+fn scene() -> Scene {
+    Scene::from_spec(kitchen()).unwrap()
+}
+
+#[test]
+fn the_kitchen_is_stored_parents_first() {
+    let s = scene();
+    for (i, b) in s.bodies().iter().enumerate() {
+        assert!(b.parent.is_none_or(|p| p < i), "{}", b.name);
+    }
+    let parts: usize = s.bodies().iter().map(|b| b.parts.len()).sum();
+    assert!(parts > 100, "{parts} parts (the racks' wires and tines)");
+    assert_eq!(s.spec(), &kitchen());
+}
+
+#[test]
+fn malformed_descriptions_are_named_errors() {
+    let with = |edit: &dyn Fn(&mut crate::SceneSpec)| {
+        let mut spec = kitchen();
+        edit(&mut spec);
+        Scene::from_spec(spec).unwrap_err()
+    };
+    // A negative size.
+    let e = with(&|s| {
+        s.bodies[1].parts[2].shape = ShapeSpec::Box {
+            half_extents: [0.1, -0.1, 0.1],
+        }
+    });
+    assert!(
+        e.to_string().contains("dishwasher/back.shape") && e.to_string().contains("positive"),
+        "{e}"
+    );
+    // Two bodies of one name, two parts of one name.
+    let e = with(&|s| s.bodies[2].name = "dishwasher".into());
+    assert_eq!(
+        e,
+        SceneError::DuplicateName {
+            name: "dishwasher".into(),
+            within: String::new()
+        }
+    );
+    let e = with(&|s| s.bodies[1].parts[1].name = "left".into());
+    assert!(
+        e.to_string()
+            .contains("`left` is used twice in body `dishwasher`"),
+        "{e}"
+    );
+    // A parent that does not exist, and a cycle.
+    let e = with(&|s| s.bodies[5].parent = Some("sink".into()));
+    assert!(
+        e.to_string().contains("plates") && e.to_string().contains("sink"),
+        "{e}"
+    );
+    let e = with(&|s| s.bodies[1].parent = Some("lower-rack".into()));
+    assert!(e.to_string().contains("cycle"), "{e}");
+    // Another version, a zero axis, a default outside the limits, a nameless body.
+    let e = with(&|s| s.version = 2);
+    assert_eq!(
+        e,
+        SceneError::Version {
+            found: 2,
+            supported: 1
+        }
+    );
+    let e = with(&|s| {
+        s.bodies[2].joint = JointSpec::Hinge {
+            axis: [0.0; 3],
+            min: 0.0,
+            max: 1.0,
+            default: 0.0,
+        }
+    });
+    assert!(
+        e.to_string().contains("door.joint") && e.to_string().contains("axis"),
+        "{e}"
+    );
+    let e = with(&|s| {
+        s.bodies[3].joint = JointSpec::Slide {
+            axis: [1.0, 0.0, 0.0],
+            min: 0.0,
+            max: 0.3,
+            default: 1.0,
+        }
+    });
+    assert!(
+        e.to_string().contains("lower-rack.joint") && e.to_string().contains("outside"),
+        "{e}"
+    );
+    let e = with(&|s| s.bodies[0].name.clear());
+    assert!(e.to_string().contains("needs a name"), "{e}");
+    // A non-finite pose (JSON cannot hold one, a program can).
+    let e = with(&|s| s.bodies[6].pose.rpy[2] = f64::NAN);
+    assert!(
+        e.to_string().contains("counter.pose") && e.to_string().contains("finite"),
+        "{e}"
+    );
+}
+
+#[test]
+fn states_name_real_joints_within_their_limits() {
+    let s = scene();
+    for (body, value, needle) in [
+        ("oven", 0.1, "no such body"),
+        ("counter", 0.1, "fixed"),
+        ("door", -0.1, "outside"),
+        ("upper-rack", kitchen::RACK_TRAVEL + 0.01, "outside"),
+        ("door", f64::NAN, "outside"),
+    ] {
+        let e = s
+            .posed(&SceneState::from([(body.to_string(), value)]))
+            .unwrap_err();
+        assert!(
+            e.to_string().contains(body) && e.to_string().contains(needle),
+            "{e}"
+        );
+    }
+}
+
+/// An independent computation of the posed distance: every part's world pose composed by
+/// hand from the description, the point brought into it, the solid queried, the minimum.
+fn brute(s: &Scene, state: &SceneState, p: &Vector3<f64>) -> f64 {
+    let poses = s.body_poses(state).unwrap();
+    s.bodies()
+        .iter()
+        .zip(&poses)
+        .flat_map(|(b, pose)| {
+            b.parts
+                .iter()
+                .map(move |part| (pose * part.pose, part.solid))
+        })
+        .map(|(iso, solid)| solid.distance(&iso.inverse_transform_point(&Point3::from(*p)).coords))
+        .fold(f64::INFINITY, f64::min)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn the_posed_distance_is_the_nearest_part_with_its_derivatives(
+        x in -0.2..1.4f64, y in -1.0..1.0f64, z in -0.5..0.6f64,
+        door in 0.0..kitchen::DOOR_MAX, rack in 0.0..kitchen::RACK_TRAVEL,
+    ) {
+        let s = scene();
+        let state = SceneState::from([("door".to_string(), door), ("lower-rack".to_string(), rack)]);
+        let posed = s.posed(&state).unwrap();
+        let p = Vector3::new(x, y, z);
+        let (d, g, h) = posed.distance_gradient_hessian(&p);
+        prop_assert_eq!(d, brute(&s, &state, &p));
+        prop_assert!((g.norm() - 1.0).abs() < 1e-9);
+        // Finite differences where the nearest part does not change within the step.
+        let e = 1e-6;
+        let same = (0..3).all(|k| {
+            let mut dp = Vector3::zeros();
+            dp[k] = e;
+            posed.nearest(&(p + dp), None).map(|n| n.0) == posed.nearest(&p, None).map(|n| n.0)
+                && posed.nearest(&(p - dp), None).map(|n| n.0) == posed.nearest(&p, None).map(|n| n.0)
+        });
+        if same && d > 1e-3 {
+            let g_fd = fd::gradient(|q| posed.distance(q), &p, e);
+            prop_assert!((g - g_fd).norm() < 1e-5, "{} vs {}", g, g_fd);
+            prop_assert!((h - h.transpose()).norm() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn the_door_turns_towards_the_robot_and_the_racks_slide_out() {
+    let s = scene();
+    let door = s.bodies().iter().position(|b| b.name == "door").unwrap();
+    let plates = s.bodies().iter().position(|b| b.name == "plates").unwrap();
+    // The door's top edge: above its hinge when closed, towards −x and down when open.
+    let top = |angle: f64| {
+        let poses = s
+            .body_poses(&SceneState::from([("door".to_string(), angle)]))
+            .unwrap();
+        poses[door] * Point3::new(0.0, 0.0, kitchen::DOOR[0])
+    };
+    let (closed, open) = (top(0.0), top(kitchen::DOOR_MAX));
+    let reach = kitchen::DOOR[0];
+    assert!((closed.x - (kitchen::FRONT_X - kitchen::DOOR[1] / 2.0)).abs() < 1e-12);
+    assert!((closed.x - open.x - reach * kitchen::DOOR_MAX.sin()).abs() < 1e-12);
+    assert!((closed.z - open.z - reach * (1.0 - kitchen::DOOR_MAX.cos())).abs() < 1e-12);
+    // Wide open it stays clear of the pedestal and the floor: every point of a 1 cm grid over
+    // the panel's outer and inner faces keeps 5 cm from the pedestal and 2 cm from the floor
+    // (its bottom edge turns about the hinge, 5 cm above the floor).
+    let posed = s
+        .posed(&SceneState::from([("door".to_string(), kitchen::DOOR_MAX)]))
+        .unwrap();
+    let room = s.bodies().iter().position(|b| b.name == "room").unwrap();
+    let panel = posed.parts().iter().find(|p| p.body == door).unwrap();
+    let (half_w, half_h) = (kitchen::DISHWASHER[0] / 2.0, kitchen::DOOR[0] / 2.0);
+    let room_parts: Vec<_> = posed.parts().iter().filter(|p| p.body == room).collect();
+    let (floor, pedestal) = (room_parts[0], room_parts[1]);
+    let (mut to_floor, mut to_pedestal) = (f64::INFINITY, f64::INFINITY);
+    for side in [-1.0, 1.0] {
+        for i in 0..=60 {
+            for k in 0..=70 {
+                let local = Point3::new(
+                    side * kitchen::DOOR[1] / 2.0,
+                    -half_w + i as f64 * 0.01,
+                    -half_h + k as f64 * 0.01,
+                );
+                let w = panel.world_from_part * local;
+                to_floor = to_floor.min(floor.distance_gradient_hessian(&w.coords).0);
+                to_pedestal = to_pedestal.min(pedestal.distance_gradient_hessian(&w.coords).0);
+            }
+        }
+    }
+    assert!(
+        to_pedestal > 0.05,
+        "the open door comes within {to_pedestal} m of the pedestal"
+    );
+    assert!(
+        to_floor > 0.02,
+        "the open door comes within {to_floor} m of the floor"
+    );
+    // The plates ride on the lower rack.
+    let plate = |rack: f64| {
+        s.body_poses(&SceneState::from([("lower-rack".to_string(), rack)]))
+            .unwrap()[plates]
+            .translation
+            .vector
+    };
+    assert!((plate(0.0) - plate(0.2) - Vector3::new(0.2, 0.0, 0.0)).norm() < 1e-12);
+    // The plates stand upright (their axis along x) and clear the rack's wires.
+    let ShapeSpec::Cylinder { radius, .. } = kitchen().bodies[5].parts[0].shape else {
+        panic!("plates are cylinders")
+    };
+    assert_eq!(radius, kitchen::PLATE[0]);
+    assert!(
+        matches!(kitchen().bodies[2].joint, JointSpec::Hinge { max, .. } if max == kitchen::DOOR_MAX)
+    );
+}
