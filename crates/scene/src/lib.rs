@@ -6,7 +6,7 @@
 //! [`Scene::posed`] places every body at a state of the joints and gives the scene's exact
 //! signed distance, with gradient and Hessian, as a `fields::DistanceFieldHessian<3>` (and
 //! each body's apart); [`kitchen`] is the default kitchen with its dishwasher, in the Panda's
-//! base frame.
+//! base frame. [`PosedScene::cast_ray`] casts rays against it exactly (parry).
 //!
 //! ```
 //! use fields::DistanceField;
@@ -28,6 +28,7 @@
 mod error;
 mod format;
 pub mod kitchen;
+mod ray;
 mod scene;
 
 pub use error::SceneError;

@@ -240,3 +240,98 @@ fn the_door_turns_towards_the_robot_and_the_racks_slide_out() {
         matches!(kitchen().bodies[2].joint, JointSpec::Hinge { max, .. } if max == kitchen::DOOR_MAX)
     );
 }
+
+#[test]
+fn rays_hit_each_primitive_where_the_geometry_says() {
+    use crate::Solid;
+    use fields::{Capsule, Cuboid, Cylinder, Sphere};
+    let x = Vector3::x();
+    let cases: [(Solid, Vector3<f64>, Vector3<f64>, Option<f64>); 7] = [
+        // A box face 0.3 from the origin's side, from 1 m away.
+        (
+            Solid::Box(Cuboid::new(Vector3::new(0.3, 0.2, 0.1)).unwrap()),
+            Vector3::new(-1.3, 0.0, 0.0),
+            x,
+            Some(1.0),
+        ),
+        // A sphere along a chord: t = 2 − √(0.25 − 0.09) = 1.6.
+        (
+            Solid::Sphere(Sphere::new(0.5).unwrap()),
+            Vector3::new(-2.0, 0.3, 0.0),
+            x,
+            Some(1.6),
+        ),
+        // The cylinder (along z) from the side and from above its top.
+        (
+            Solid::Cylinder(Cylinder::new(0.1, 0.02).unwrap()),
+            Vector3::new(-1.0, 0.0, 0.01),
+            x,
+            Some(0.9),
+        ),
+        (
+            Solid::Cylinder(Cylinder::new(0.1, 0.02).unwrap()),
+            Vector3::new(0.05, 0.0, 1.0),
+            -Vector3::z(),
+            Some(0.98),
+        ),
+        // The capsule's round end along its axis: t = 1 − (0.2 + 0.05).
+        (
+            Solid::Capsule(Capsule::new(0.05, 0.2).unwrap()),
+            Vector3::new(0.0, 0.0, 1.0),
+            -Vector3::z(),
+            Some(0.75),
+        ),
+        // Past the capsule's side, and from inside the box.
+        (
+            Solid::Capsule(Capsule::new(0.05, 0.2).unwrap()),
+            Vector3::new(-1.0, 0.06, 0.0),
+            x,
+            None,
+        ),
+        (
+            Solid::Box(Cuboid::new(Vector3::new(0.3, 0.2, 0.1)).unwrap()),
+            Vector3::zeros(),
+            x,
+            Some(0.0),
+        ),
+    ];
+    for (i, (solid, o, d, expect)) in cases.into_iter().enumerate() {
+        let t = solid.cast_ray(&o, &d, 10.0);
+        match (t, expect) {
+            (Some(t), Some(e)) => assert!((t - e).abs() < 1e-12, "case {i}: {t} vs {e}"),
+            (t, e) => assert_eq!(t.is_some(), e.is_some(), "case {i}: {t:?} vs {e:?}"),
+        }
+        // The hit point lies on the surface (the distance is 0 there).
+        if let Some(t) = t.filter(|t| *t > 0.0) {
+            assert!(solid.distance(&(o + t * d)).abs() < 1e-12, "case {i}");
+        }
+    }
+}
+
+#[test]
+fn a_ray_into_the_dishwasher_meets_the_door_or_what_lies_behind_it() {
+    let s = scene();
+    let y = kitchen::DISHWASHER_Y + 0.2;
+    let origin = Vector3::new(0.0, y, -0.1);
+    let dir = nalgebra::Unit::new_normalize(Vector3::x());
+    let closed = s.posed(&SceneState::new()).unwrap();
+    let (t, k) = closed.cast_ray(&origin, &dir, 3.0).unwrap();
+    // The closed door's outer face.
+    assert!(
+        (t - (kitchen::FRONT_X - kitchen::DOOR[1])).abs() < 1e-12,
+        "{t}"
+    );
+    assert_eq!(s.bodies()[closed.parts()[k].body].name, "door");
+    // Open, the ray passes over the door and goes in, to the tub's back wall (the racks at
+    // this height are below it).
+    let open = s
+        .posed(&SceneState::from([("door".to_string(), kitchen::DOOR_MAX)]))
+        .unwrap();
+    let (t_open, k_open) = open.cast_ray(&origin, &dir, 3.0).unwrap();
+    assert!(t_open > t + 0.3, "{t_open}");
+    let hit = origin + t_open * dir.into_inner();
+    assert!(open.distance(&hit).abs() < 1e-12);
+    assert_ne!(s.bodies()[open.parts()[k_open].body].name, "door");
+    // Nothing in the other direction within 1 m.
+    assert!(closed.cast_ray(&origin, &-dir, 1.0).is_none());
+}

@@ -1,0 +1,75 @@
+//! Rays against a posed scene, by parry's exact ray casts against each primitive (what the
+//! simulated depth camera will see).
+
+use nalgebra::{Point3, Unit, Vector3};
+use parry3d_f64::math::Vector as PVec;
+use parry3d_f64::query::{Ray, RayCast};
+use parry3d_f64::shape;
+
+use crate::scene::{PosedScene, Solid};
+
+/// parry's cylinders stand along y, ours along z: this rotation (−90° about x) takes ours to
+/// theirs.
+fn z_to_y(v: &Vector3<f64>) -> PVec {
+    PVec::new(v.x, v.z, -v.y)
+}
+
+impl Solid {
+    /// The first `t ∈ [0, max]` at which `origin + t · dir` (solid frame, `dir` unit) meets the
+    /// solid; 0 for an origin inside it.
+    pub fn cast_ray(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
+        let plain = |o: &Vector3<f64>, d: &Vector3<f64>| {
+            Ray::new(PVec::new(o.x, o.y, o.z), PVec::new(d.x, d.y, d.z))
+        };
+        match self {
+            Self::Box(b) => {
+                let h = b.half_extents();
+                shape::Cuboid::new(PVec::new(h.x, h.y, h.z)).cast_local_ray(
+                    &plain(origin, dir),
+                    max,
+                    true,
+                )
+            }
+            Self::Sphere(s) => {
+                shape::Ball::new(s.radius()).cast_local_ray(&plain(origin, dir), max, true)
+            }
+            Self::Capsule(c) => shape::Capsule::new_z(c.half_length(), c.radius()).cast_local_ray(
+                &plain(origin, dir),
+                max,
+                true,
+            ),
+            Self::Cylinder(c) => shape::Cylinder::new(c.half_height(), c.radius()).cast_local_ray(
+                &Ray::new(z_to_y(origin), z_to_y(dir)),
+                max,
+                true,
+            ),
+        }
+    }
+}
+
+impl PosedScene {
+    /// The first hit of the ray from `origin` along `dir` within `max` (world frame, metres):
+    /// the distance along the ray and the index of the part hit (in [`PosedScene::parts`]).
+    /// An origin inside a solid hits it at 0.
+    pub fn cast_ray(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+    ) -> Option<(f64, usize)> {
+        let mut best: Option<(f64, usize)> = None;
+        for (k, part) in self.parts().iter().enumerate() {
+            let limit = best.map_or(max, |b| b.0);
+            let o = part
+                .world_from_part
+                .inverse_transform_point(&Point3::from(*origin));
+            let d = part.world_from_part.inverse_transform_vector(dir);
+            if let Some(t) = part.solid.cast_ray(&o.coords, &d, limit)
+                && best.is_none_or(|b| t < b.0)
+            {
+                best = Some((t, k));
+            }
+        }
+        best
+    }
+}
