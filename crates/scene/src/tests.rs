@@ -246,7 +246,9 @@ fn rays_hit_each_primitive_where_the_geometry_says() {
     use crate::Solid;
     use fields::{Capsule, Cuboid, Cylinder, Sphere};
     let x = Vector3::x();
-    let cases: [(Solid, Vector3<f64>, Vector3<f64>, Option<f64>); 7] = [
+    // (solid, origin, direction, expected hit).
+    type Case = (Solid, Vector3<f64>, Vector3<f64>, Option<f64>);
+    let cases: [Case; 7] = [
         // A box face 0.3 from the origin's side, from 1 m away.
         (
             Solid::Box(Cuboid::new(Vector3::new(0.3, 0.2, 0.1)).unwrap()),
