@@ -299,3 +299,52 @@ pub fn kitchen() -> SceneSpec {
         ],
     }
 }
+
+/// How much each cup of a stack rises above the one below (cups nest).
+pub const CUP_STACK_STEP: f64 = 0.03;
+
+/// A stack of `levels` nested cups standing at `at` (the bottom cup's base centre), as a body
+/// named `name` mounted on the world: the placeable obstacle of the robot study.
+pub fn stacked_cups(name: &str, at: [f64; 3], levels: usize) -> BodySpec {
+    BodySpec {
+        name: name.into(),
+        parent: None,
+        pose: PoseSpec::at(at[0], at[1], at[2]),
+        joint: JointSpec::Fixed,
+        parts: (0..levels)
+            .map(|k| {
+                part(
+                    format!("cup-{k}"),
+                    ShapeSpec::Cylinder {
+                        radius: CUP[0],
+                        half_height: CUP[1],
+                    },
+                    PoseSpec::at(0.0, 0.0, CUP[1] + k as f64 * CUP_STACK_STEP),
+                )
+            })
+            .collect(),
+    }
+}
+
+/// `count` seeded positions, uniform in the rectangle `x ∈ [x0, x1]`, `y ∈ [y0, y1]` at
+/// height `z` (e.g. stacks of cups on the counter or in the robot's way); the same seed gives
+/// the same positions.
+pub fn seeded_positions(
+    seed: u64,
+    count: usize,
+    x: [f64; 2],
+    y: [f64; 2],
+    z: f64,
+) -> Vec<[f64; 3]> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| {
+            [
+                x[0] + (x[1] - x[0]) * rng.random::<f64>(),
+                y[0] + (y[1] - y[0]) * rng.random::<f64>(),
+                z,
+            ]
+        })
+        .collect()
+}

@@ -337,3 +337,37 @@ fn a_ray_into_the_dishwasher_meets_the_door_or_what_lies_behind_it() {
     // Nothing in the other direction within 1 m.
     assert!(closed.cast_ray(&origin, &-dir, 1.0).is_none());
 }
+
+#[test]
+fn stacked_cups_are_a_seeded_placeable_obstacle() {
+    let a = kitchen::seeded_positions(7, 40, [0.3, 0.6], [-0.2, 0.2], 0.0);
+    assert_eq!(
+        a,
+        kitchen::seeded_positions(7, 40, [0.3, 0.6], [-0.2, 0.2], 0.0)
+    );
+    assert_ne!(
+        a,
+        kitchen::seeded_positions(8, 40, [0.3, 0.6], [-0.2, 0.2], 0.0)
+    );
+    assert!(
+        a.iter()
+            .all(|p| (0.3..=0.6).contains(&p[0]) && (-0.2..=0.2).contains(&p[1]))
+    );
+    let mut spec = kitchen();
+    spec.bodies.push(kitchen::stacked_cups("stack", a[0], 3));
+    let s = Scene::from_spec(spec).unwrap();
+    let posed = s.posed(&SceneState::new()).unwrap();
+    // The stack's top is its base plus two steps and a cup's height.
+    let top = a[0][2] + 2.0 * kitchen::CUP_STACK_STEP + 2.0 * kitchen::CUP[1];
+    let above = Vector3::new(a[0][0], a[0][1], top + 0.1);
+    let stack = s.bodies().iter().position(|b| b.name == "stack").unwrap();
+    assert!((posed.body_distance(stack, &above).0 - 0.1).abs() < 1e-12);
+    // Two stacks of one name are refused like any other duplicate.
+    let mut twice = kitchen();
+    twice.bodies.push(kitchen::stacked_cups("stack", a[0], 2));
+    twice.bodies.push(kitchen::stacked_cups("stack", a[1], 2));
+    assert!(matches!(
+        Scene::from_spec(twice),
+        Err(SceneError::DuplicateName { .. })
+    ));
+}
