@@ -63,6 +63,9 @@ pub enum PandaError {
     /// A point cloud without points.
     #[error("the point cloud is empty")]
     EmptyCloud,
+    /// Inverse kinematics found no configuration within the limits for the target.
+    #[error("unreachable: {0}")]
+    Unreachable(String),
     /// A point cloud with a NaN or infinite coordinate.
     #[error("point {index} of the cloud is not finite")]
     NonFinitePoint {

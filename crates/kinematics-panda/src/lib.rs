@@ -22,12 +22,14 @@
 
 mod error;
 mod geometry;
+mod ik;
 mod nearest;
 mod rdf;
 mod robot;
 
 pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
+pub use ik::{IkConfig, IkSolution, orientation};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{
     Attached, BOUND_FLOPS, CLOUD_BLOCK, CloudWork, JOINT_GRADIENT_FLOPS, LinkFit, LinkSdf,

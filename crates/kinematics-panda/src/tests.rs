@@ -169,4 +169,5 @@ fn only_the_joints_before_a_link_move_it() {
 
 mod far;
 mod geometry;
+mod ik;
 mod rdf;
