@@ -9,18 +9,20 @@ use crate::format::{
     BodySpec, FORMAT_VERSION, JointSpec, PartSpec, PoseSpec, SceneSpec, ShapeSpec,
 };
 
-/// The floor's height (the robot's base stands on a pedestal this far above it).
-pub const FLOOR_Z: f64 = -0.45;
+/// The floor's height (the robot's base stands on a low pedestal, this far above it).
+pub const FLOOR_Z: f64 = -0.10;
 /// The dishwasher's front face (the door's plane when closed) along x.
-pub const FRONT_X: f64 = 0.55;
+pub const FRONT_X: f64 = 0.45;
 /// The dishwasher's centre along y (beside the robot, so the open door clears the pedestal).
-pub const DISHWASHER_Y: f64 = -0.50;
+pub const DISHWASHER_Y: f64 = -0.45;
 /// Width (y), depth (x) and height (z) of the dishwasher.
 pub const DISHWASHER: [f64; 3] = [0.60, 0.55, 0.82];
 /// Wall thickness of the tub.
 pub const WALL: f64 = 0.02;
 /// The door: height, thickness; it turns about its bottom edge up to [`DOOR_MAX`].
 pub const DOOR: [f64; 2] = [0.70, 0.03];
+/// The height of the door's hinge above the floor (the kick plate below the door).
+pub const HINGE_HEIGHT: f64 = 0.10;
 /// The door's largest opening angle (75°).
 pub const DOOR_MAX: f64 = 75.0 * std::f64::consts::PI / 180.0;
 /// How far each rack slides out.
@@ -36,7 +38,7 @@ pub const PLATE: [f64; 2] = [0.11, 0.005];
 /// A cup: radius and half height.
 pub const CUP: [f64; 2] = [0.04, 0.05];
 /// The counter top: its near edge along x, its y span and its height above the floor.
-pub const COUNTER: [f64; 4] = [0.30, 0.25, 1.00, 0.75];
+pub const COUNTER: [f64; 4] = [0.30, 0.25, 1.00, 0.50];
 
 fn part(name: impl Into<String>, shape: ShapeSpec, pose: PoseSpec) -> PartSpec {
     PartSpec {
@@ -166,7 +168,7 @@ pub fn kitchen() -> SceneSpec {
     let door = BodySpec {
         name: "door".into(),
         parent: None,
-        pose: PoseSpec::at(x0 - DOOR[1] / 2.0, y0, z0 + 0.05),
+        pose: PoseSpec::at(x0 - DOOR[1] / 2.0, y0, z0 + HINGE_HEIGHT),
         joint: JointSpec::Hinge {
             axis: [0.0, -1.0, 0.0],
             min: 0.0,
@@ -347,4 +349,106 @@ pub fn seeded_positions(
             ]
         })
         .collect()
+}
+
+/// A pose the robot study's skills must reach: where the gripper's TCP goes, along which
+/// approach axis (the TCP's z) and with its x axis near `x_hint` (the fingers close along the
+/// TCP's y), at a state of the kitchen's joints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyPose {
+    /// What the pose is for.
+    pub name: &'static str,
+    /// The kitchen's joints at that moment.
+    pub state: crate::SceneState,
+    /// The TCP's position (base frame).
+    pub position: nalgebra::Vector3<f64>,
+    /// The TCP's z axis.
+    pub approach: nalgebra::Vector3<f64>,
+    /// Where the TCP's x axis should point (made orthogonal to the approach).
+    pub x_hint: nalgebra::Vector3<f64>,
+}
+
+/// The six skills' key poses in the default kitchen (decision 0019): the handle with the door
+/// closed and wide open (approached along the door's inward normal, the fingers closing across
+/// the bar), a plate's top rim in the pulled-out lower rack and above the counter (from above,
+/// the fingers across the plate), a cup on the counter (from the front, at half its height) and
+/// above the pulled-out upper rack (from above).
+pub fn key_poses() -> Vec<KeyPose> {
+    use nalgebra::Vector3;
+    let scene = crate::Scene::from_spec(kitchen()).expect("the default kitchen is valid");
+    let at = |state: &crate::SceneState, body: &str, local: Vector3<f64>| {
+        let poses = scene.body_poses(state).expect("a state within the limits");
+        let k = scene
+            .bodies()
+            .iter()
+            .position(|b| b.name == body)
+            .expect("a body of the kitchen");
+        (poses[k] * nalgebra::Point3::from(local)).coords
+    };
+    let door_state = |angle: f64| crate::SceneState::from([("door".to_string(), angle)]);
+    // The handle's centre in the door's frame, and the door's inward normal there.
+    let handle = Vector3::new(-DOOR[1] / 2.0 - 0.035, 0.0, DOOR[0] - 0.06);
+    let inward = |angle: f64| {
+        let poses = scene
+            .body_poses(&door_state(angle))
+            .expect("within the limits");
+        let k = scene
+            .bodies()
+            .iter()
+            .position(|b| b.name == "door")
+            .expect("a door");
+        poses[k].rotation * Vector3::x()
+    };
+    let down = -Vector3::z();
+    let rack_out = |rack: &str| crate::SceneState::from([(rack.to_string(), RACK_TRAVEL)]);
+    let plate_rim = Vector3::new(0.02, 0.0, 2.0 * PLATE[0] + 0.01);
+    let counter_top = FLOOR_Z + COUNTER[3];
+    vec![
+        KeyPose {
+            name: "handle, door closed",
+            state: door_state(0.0),
+            position: at(&door_state(0.0), "door", handle),
+            approach: inward(0.0),
+            x_hint: Vector3::y(),
+        },
+        KeyPose {
+            name: "handle, door open",
+            state: door_state(DOOR_MAX),
+            position: at(&door_state(DOOR_MAX), "door", handle),
+            approach: inward(DOOR_MAX),
+            x_hint: Vector3::y(),
+        },
+        KeyPose {
+            name: "plate in the pulled-out lower rack",
+            state: rack_out("lower-rack"),
+            position: at(&rack_out("lower-rack"), "lower-rack", plate_rim),
+            approach: down,
+            x_hint: Vector3::y(),
+        },
+        KeyPose {
+            name: "plate above the counter",
+            state: crate::SceneState::new(),
+            position: Vector3::new(COUNTER[0] + 0.1, 0.30, counter_top + 2.0 * PLATE[0] + 0.02),
+            approach: down,
+            x_hint: Vector3::y(),
+        },
+        KeyPose {
+            name: "cup on the counter",
+            state: crate::SceneState::new(),
+            position: Vector3::new(0.45, 0.40, counter_top + CUP[1]),
+            approach: Vector3::x(),
+            x_hint: Vector3::z(),
+        },
+        KeyPose {
+            name: "cup above the pulled-out upper rack",
+            state: rack_out("upper-rack"),
+            position: at(
+                &rack_out("upper-rack"),
+                "upper-rack",
+                Vector3::new(0.0, 0.0, TINE_HEIGHT + 2.0 * CUP[1] + 0.02),
+            ),
+            approach: down,
+            x_hint: Vector3::y(),
+        },
+    ]
 }

@@ -15,7 +15,8 @@
 //!
 //! let scene = Scene::from_spec(kitchen::kitchen()).unwrap();
 //! // In front of the closed door, 10 cm out: 10 cm from the scene (the door's panel).
-//! let p = Vector3::new(kitchen::FRONT_X - kitchen::DOOR[1] - 0.10, kitchen::DISHWASHER_Y + 0.25, 0.0);
+//! let (x, y) = (kitchen::FRONT_X - kitchen::DOOR[1] - 0.10, kitchen::DISHWASHER_Y + 0.25);
+//! let p = Vector3::new(x, y, kitchen::FLOOR_Z + 0.5);
 //! let closed = scene.posed(&SceneState::new()).unwrap();
 //! assert!((closed.distance(&p) - 0.10).abs() < 1e-9);
 //! // With the door open the same point is farther from everything.

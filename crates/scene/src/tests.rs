@@ -314,7 +314,8 @@ fn rays_hit_each_primitive_where_the_geometry_says() {
 fn a_ray_into_the_dishwasher_meets_the_door_or_what_lies_behind_it() {
     let s = scene();
     let y = kitchen::DISHWASHER_Y + 0.2;
-    let origin = Vector3::new(0.0, y, -0.1);
+    // Between the racks: above the lower rack's plates, below the upper rack.
+    let origin = Vector3::new(0.0, y, kitchen::FLOOR_Z + 0.30);
     let dir = nalgebra::Unit::new_normalize(Vector3::x());
     let closed = s.posed(&SceneState::new()).unwrap();
     let (t, k) = closed.cast_ray(&origin, &dir, 3.0).unwrap();

@@ -7,6 +7,7 @@ mod common;
 mod flow_kinds;
 mod fuzz_parsers;
 mod hilbert;
+mod kitchen_reach;
 mod lasa;
 mod mcap_log;
 mod model_file;
