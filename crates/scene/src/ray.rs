@@ -6,7 +6,7 @@ use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::{Ray, RayCast};
 use parry3d_f64::shape;
 
-use crate::scene::{PosedScene, Solid};
+use crate::scene::{PosedPart, PosedScene, Solid};
 
 /// parry's cylinders stand along y, ours along z: this rotation (−90° about x) takes ours to
 /// theirs.
@@ -47,11 +47,45 @@ impl Solid {
     }
 }
 
+impl PosedPart {
+    /// The first `t ∈ [0, max]` at which the world ray meets the part.
+    fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
+        let o = self
+            .world_from_part
+            .inverse_transform_point(&Point3::from(*origin));
+        let d = self.world_from_part.inverse_transform_vector(dir);
+        self.solid.cast_ray(&o.coords, &d, max)
+    }
+}
+
 impl PosedScene {
     /// The first hit of the ray from `origin` along `dir` within `max` (world frame, metres):
     /// the distance along the ray and the index of the part hit (in [`PosedScene::parts`]).
-    /// An origin inside a solid hits it at 0.
+    /// An origin inside a solid hits it at 0. The parts' bounding-volume hierarchy prunes
+    /// those whose boxes the ray misses or meets beyond the best hit so far.
     pub fn cast_ray(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+    ) -> Option<(f64, usize)> {
+        if self.parts().is_empty() {
+            return None;
+        }
+        let ray = Ray::new(
+            PVec::new(origin.x, origin.y, origin.z),
+            PVec::new(dir.x, dir.y, dir.z),
+        );
+        self.bvh()
+            .cast_ray(&ray, max, |leaf, best| {
+                self.parts()[leaf as usize].cast(origin, dir, best)
+            })
+            .map(|(leaf, t)| (t, leaf as usize))
+    }
+
+    /// [`PosedScene::cast_ray`] by trying every part in turn: the reference the hierarchy is
+    /// tested against.
+    pub fn cast_ray_each(
         &self,
         origin: &Vector3<f64>,
         dir: &Unit<Vector3<f64>>,
@@ -60,11 +94,7 @@ impl PosedScene {
         let mut best: Option<(f64, usize)> = None;
         for (k, part) in self.parts().iter().enumerate() {
             let limit = best.map_or(max, |b| b.0);
-            let o = part
-                .world_from_part
-                .inverse_transform_point(&Point3::from(*origin));
-            let d = part.world_from_part.inverse_transform_vector(dir);
-            if let Some(t) = part.solid.cast_ray(&o.coords, &d, limit)
+            if let Some(t) = part.cast(origin, dir, limit)
                 && best.is_none_or(|b| t < b.0)
             {
                 best = Some((t, k));

@@ -6,6 +6,10 @@ use std::collections::BTreeMap;
 use fields::{Capsule, Cuboid, Cylinder, DistanceField, DistanceFieldHessian, Sphere};
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::math::Vector as PVec;
+use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
+
 use crate::error::SceneError;
 use crate::format::{FORMAT_VERSION, JointSpec, PoseSpec, SceneSpec, ShapeSpec};
 
@@ -360,7 +364,7 @@ impl Scene {
                 })
             })
             .collect();
-        Ok(PosedScene { parts })
+        Ok(PosedScene::new(parts))
     }
 }
 
@@ -392,13 +396,24 @@ impl PosedPart {
 
 /// A scene at one state of its joints: the exact signed distance of the union of its solids
 /// (the minimum over parts; where two parts are equally near, the first), with the gradient
-/// and Hessian of the nearest part.
-#[derive(Debug, Clone, PartialEq)]
+/// and Hessian of the nearest part, and a bounding-volume hierarchy of the parts for rays.
+#[derive(Debug, Clone)]
 pub struct PosedScene {
     parts: Vec<PosedPart>,
+    bvh: parry3d_f64::partitioning::Bvh,
 }
 
 impl PosedScene {
+    /// The scene of these placed parts.
+    pub fn new(parts: Vec<PosedPart>) -> Self {
+        let bvh = hierarchy(&parts);
+        Self { parts, bvh }
+    }
+
+    pub(crate) fn bvh(&self) -> &parry3d_f64::partitioning::Bvh {
+        &self.bvh
+    }
+
     /// Every placed part.
     pub fn parts(&self) -> &[PosedPart] {
         &self.parts
@@ -426,6 +441,37 @@ impl PosedScene {
         self.nearest(p, Some(body))
             .map_or((f64::INFINITY, Vector3::zeros()), |(_, (d, g, _))| (d, g))
     }
+}
+
+impl Solid {
+    /// Half the extents of the solid's bounding box in its own frame.
+    fn local_half_extents(&self) -> Vector3<f64> {
+        match self {
+            Self::Box(b) => b.half_extents(),
+            Self::Sphere(s) => Vector3::repeat(s.radius()),
+            Self::Capsule(c) => Vector3::new(c.radius(), c.radius(), c.half_length() + c.radius()),
+            Self::Cylinder(c) => Vector3::new(c.radius(), c.radius(), c.half_height()),
+        }
+    }
+}
+
+impl PosedPart {
+    /// The part's bounding box in the world: its local box turned (`|R| h`) and moved.
+    fn world_aabb(&self) -> Aabb {
+        let r = self.world_from_part.rotation.to_rotation_matrix();
+        let half = r.matrix().abs() * self.solid.local_half_extents();
+        let c = self.world_from_part.translation.vector;
+        Aabb::new(
+            PVec::new(c.x - half.x, c.y - half.y, c.z - half.z),
+            PVec::new(c.x + half.x, c.y + half.y, c.z + half.z),
+        )
+    }
+}
+
+/// A bounding-volume hierarchy (parry's) over the parts' world boxes.
+fn hierarchy(parts: &[PosedPart]) -> Bvh {
+    let boxes: Vec<Aabb> = parts.iter().map(PosedPart::world_aabb).collect();
+    Bvh::from_leaves(BvhBuildStrategy::default(), &boxes)
 }
 
 impl DistanceFieldHessian<3> for PosedScene {

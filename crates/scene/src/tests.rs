@@ -372,3 +372,28 @@ fn stacked_cups_are_a_seeded_placeable_obstacle() {
         Err(SceneError::DuplicateName { .. })
     ));
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    #[test]
+    fn the_hierarchy_finds_the_same_first_hit_as_every_part_in_turn(
+        x in -0.2..1.2f64, y in -1.0..0.8f64, z in -0.05..0.8f64,
+        theta in 0.0..std::f64::consts::PI, phi in 0.0..std::f64::consts::TAU,
+        door in 0.0..kitchen::DOOR_MAX, rack in 0.0..kitchen::RACK_TRAVEL,
+    ) {
+        let s = scene();
+        let state = SceneState::from([("door".to_string(), door), ("lower-rack".to_string(), rack)]);
+        let posed = s.posed(&state).unwrap();
+        let o = Vector3::new(x, y, z);
+        let d = nalgebra::Unit::new_normalize(Vector3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        ));
+        let (fast, each) = (posed.cast_ray(&o, &d, 3.0), posed.cast_ray_each(&o, &d, 3.0));
+        prop_assert_eq!(fast.is_some(), each.is_some());
+        if let (Some(a), Some(b)) = (fast, each) {
+            prop_assert!((a.0 - b.0).abs() < 1e-12, "{a:?} vs {b:?}");
+        }
+    }
+}
