@@ -79,5 +79,5 @@ pub use ode::{
     Euler, FixedStep, IntegrateConfig, OdeSolver, Rk4, Rk4ThreeEighths, Rollout, RolloutStats,
 };
 pub use primitives2d::{Arc, Circle, Placed2, Rectangle, Shape2, Triangle};
-pub use primitives3d::{Capsule, Cuboid, Cylinder, Sphere};
+pub use primitives3d::{Capsule, Cuboid, Cylinder, Sphere, length_and_unit};
 pub use trajectory::{Samples, Trajectory, TrajectoryError};

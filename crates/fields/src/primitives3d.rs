@@ -6,7 +6,7 @@ use crate::error::GeometryError;
 use crate::field::{DistanceField, DistanceFieldHessian};
 
 mod solids;
-pub use solids::{Capsule, Cuboid, Sphere};
+pub use solids::{Capsule, Cuboid, Sphere, length_and_unit};
 
 /// A solid cylinder along the `z` axis of its frame, centred at the origin, with `radius` and
 /// half height `half_height` (a plate is a flat one: radius ≫ half height).

@@ -15,7 +15,7 @@ use baselines::{Arpf, ModulationMatrix, MultiModulation, NaturalGradientDt};
 use diffeo_flow::{
     Avoidance, Barrier, Change, CompactSupport, Controller, ControllerConfig, DistanceJet,
     FlowSolver, Friction, InverseBarrier, ModulatedSkill, Product, Proposal, SdfFlow, Step, Swept,
-    Transformed,
+    Transformed, skill_and_distance,
 };
 use fields::{
     ConfigDistanceField, ContractiveSystem, DistanceField, DistanceFieldHessian, FieldError,

@@ -8,8 +8,8 @@ use crate::field::{DistanceField, DistanceFieldHessian};
 
 /// `‖v‖` and `v / ‖v‖`: the plain formulas where the squares neither overflow nor underflow,
 /// else from `v` scaled by its largest component, the length saturating at `f64::MAX`. The
-/// zero vector has length 0 and the `x` direction.
-fn length_and_unit(v: &Vector3<f64>) -> (f64, Vector3<f64>) {
+/// zero vector has length 0 and the `x` direction. Finite for every finite `v`.
+pub fn length_and_unit(v: &Vector3<f64>) -> (f64, Vector3<f64>) {
     let plain = v.norm();
     if plain.is_finite() && plain > 1e-150 {
         return (plain, v / plain);

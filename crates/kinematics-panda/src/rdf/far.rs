@@ -1,28 +1,11 @@
 //! The robot field's answer to points beyond [`QUERY_RANGE`](super::QUERY_RANGE): a rigorous,
 //! finite lower bound with the exact derivatives of that bound (decision 0010, "Far points").
 
-use fields::{Matrix, Vector};
+use fields::{Matrix, Vector, length_and_unit};
 use nalgebra::{Point3, Vector3};
 
 use super::{RdfJet, RdfQuery, RobotSdf};
 use crate::robot::{ARM_JOINTS, LinkId, Panda, Poses};
-
-/// `‖v‖` and `v / ‖v‖` for any finite `v`: the plain formulas where the squares neither overflow
-/// nor underflow, else from `v` scaled by its largest component, the length saturating at
-/// `f64::MAX`. The zero vector has length 0 and unit 0.
-fn length_and_unit(v: &Vector3<f64>) -> (f64, Vector3<f64>) {
-    let plain = v.norm();
-    if plain.is_finite() && plain > 1e-150 {
-        return (plain, v / plain);
-    }
-    let m = v.amax();
-    if m == 0.0 {
-        return (0.0, Vector3::zeros());
-    }
-    let s = v / m;
-    let l = s.norm();
-    ((m * l).min(f64::MAX), s / l)
-}
 
 /// A ball in the base frame that bounds one part of the robot from below:
 /// `Γ_part(x) ≥ ‖x − centre‖ − radius + floor`.

@@ -163,10 +163,15 @@ where
     }
 
     fn fallback_parts(&self, z: &Vector<N>) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
-        with_method!(self, self.field.base, |m| m.fallback_parts(z))
+        // The baselines' fallbacks all read the skill and the distance; building the method
+        // (for several obstacles, their parts) would only be thrown away.
+        match self.method {
+            Method::Sdc | Method::Sddc => self.field.fallback_parts(z),
+            _ => skill_and_distance(&self.field.base, &self.field.flow.distance, z),
+        }
     }
 
     fn holds_at_goal(&self) -> bool {
-        with_method!(self, self.field.base, |m| m.holds_at_goal())
+        matches!(self.method, Method::Sdc | Method::Sddc)
     }
 }
