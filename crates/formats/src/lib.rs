@@ -16,6 +16,7 @@
 pub mod lasa;
 pub mod mcap_log;
 pub mod points_csv;
+pub mod scan_log;
 pub mod scene;
 pub mod trajectory_csv;
 

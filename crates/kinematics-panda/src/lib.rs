@@ -22,6 +22,7 @@
 
 mod error;
 mod geometry;
+mod hulls;
 mod ik;
 mod nearest;
 mod rdf;
@@ -29,6 +30,7 @@ mod robot;
 
 pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
+pub use hulls::{Clearance, Held, Obstacles, Piece, PosedRobot, RobotHulls, parry_pose};
 pub use ik::{IkConfig, IkSolution, orientation};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{

@@ -169,5 +169,6 @@ fn only_the_joints_before_a_link_move_it() {
 
 mod far;
 mod geometry;
+mod hulls;
 mod ik;
 mod rdf;

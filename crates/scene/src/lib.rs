@@ -26,12 +26,18 @@
 //! assert!(scene.posed(&SceneState::from([("door".to_string(), 2.0)])).is_err());
 //! ```
 
+mod camera;
+mod cloud;
 mod error;
 mod format;
 pub mod kitchen;
 mod ray;
 mod scene;
 
+pub use camera::{
+    CameraError, DepthCamera, DepthImage, DepthNoise, Intrinsics, NOTHING, RayTarget,
+};
+pub use cloud::{CloudMap, MergeCounts, NearestPoints, VOXEL};
 pub use error::SceneError;
 pub use format::{BodySpec, FORMAT_VERSION, JointSpec, PartSpec, PoseSpec, SceneSpec, ShapeSpec};
 pub use scene::{

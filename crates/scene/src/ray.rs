@@ -1,10 +1,10 @@
 //! Rays against a posed scene, by parry's exact ray casts against each primitive (what the
 //! simulated depth camera will see).
 
-use nalgebra::{Point3, Unit, Vector3};
-use parry3d_f64::math::Vector as PVec;
+use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
+use parry3d_f64::math::{Pose as PPose, Rotation, Vector as PVec};
 use parry3d_f64::query::{Ray, RayCast};
-use parry3d_f64::shape;
+use parry3d_f64::shape::{self, SharedShape};
 
 use crate::scene::{PosedPart, PosedScene, Solid};
 
@@ -47,7 +47,49 @@ impl Solid {
     }
 }
 
+/// parry's pose of an isometry.
+fn parry_pose(pose: &Isometry3<f64>) -> PPose {
+    let t = pose.translation.vector;
+    let r = pose.rotation.quaternion().coords;
+    PPose::from_parts(
+        PVec::new(t.x, t.y, t.z),
+        Rotation::from_xyzw(r.x, r.y, r.z, r.w),
+    )
+}
+
 impl PosedPart {
+    /// The part as a parry shape with its world pose, for exact distance and contact queries
+    /// (a cylinder's pose includes the turn from our z axis to parry's y axis).
+    pub fn parry_shape(&self) -> (PPose, SharedShape) {
+        let at = |pose: &Isometry3<f64>| parry_pose(pose);
+        match self.solid {
+            Solid::Box(b) => {
+                let h = b.half_extents();
+                (
+                    at(&self.world_from_part),
+                    SharedShape::cuboid(h.x, h.y, h.z),
+                )
+            }
+            Solid::Sphere(s) => (at(&self.world_from_part), SharedShape::ball(s.radius())),
+            Solid::Capsule(c) => (
+                at(&self.world_from_part),
+                SharedShape::capsule_z(c.half_length(), c.radius()),
+            ),
+            Solid::Cylinder(c) => {
+                // parry's y axis to ours, z: +90° about x.
+                let turn = UnitQuaternion::from_axis_angle(
+                    &Vector3::x_axis(),
+                    std::f64::consts::FRAC_PI_2,
+                );
+                let pose = self.world_from_part * Isometry3::from_parts(Default::default(), turn);
+                (
+                    at(&pose),
+                    SharedShape::cylinder(c.half_height(), c.radius()),
+                )
+            }
+        }
+    }
+
     /// The first `t ∈ [0, max]` at which the world ray meets the part.
     fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
         let o = self
@@ -59,6 +101,12 @@ impl PosedPart {
 }
 
 impl PosedScene {
+    /// Every part as a parry shape with its world pose ([`PosedPart::parry_shape`]), in
+    /// [`PosedScene::parts`] order.
+    pub fn parry_shapes(&self) -> Vec<(PPose, SharedShape)> {
+        self.parts().iter().map(PosedPart::parry_shape).collect()
+    }
+
     /// The first hit of the ray from `origin` along `dir` within `max` (world frame, metres):
     /// the distance along the ray and the index of the part hit (in [`PosedScene::parts`]).
     /// An origin inside a solid hits it at 0. The parts' bounding-volume hierarchy prunes

@@ -1,0 +1,89 @@
+//! The perception loop's steps on one core, in the open kitchen with the hand over the door:
+//! a wrist-camera frame (212 × 120 and 848 × 480, D435 noise, the robot's own links in the
+//! image), the robot filter and merge of a 212 × 120 frame, building the k-d tree, one
+//! nearest-point query, and one ground-truth distance `Γ_true(q)`.
+//!
+//! Run on one thread to measure one core: `RAYON_NUM_THREADS=1 cargo bench -p workcell`.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes, RobotSdf};
+use nalgebra::Point3;
+use scene::{CloudMap, DepthCamera, Intrinsics, Scene, SceneState, VOXEL, kitchen};
+use workcell::{RobotFilter, SceneTruth, WristCamera, merge_frame};
+
+fn bench(c: &mut Criterion) {
+    let panda = Panda::new();
+    let meshes = RobotMeshes::new(&panda).expect("the meshes");
+    let hulls = RobotHulls::new(&meshes).expect("the hulls");
+    // The robot field at the paper's degree (n = 14) with fewer samples: its query cost is
+    // that of the full fit.
+    let config = RdfConfig {
+        near_samples: 6_000,
+        uniform_samples: 2_000,
+        ..RdfConfig::default()
+    };
+    let (rdf, _) = RobotSdf::fit(&meshes, &config, |_, _| {}).expect("the fit");
+    let scene = Scene::from_spec(kitchen::kitchen()).expect("the kitchen");
+    let posed = scene
+        .posed(&SceneState::from([("door".to_string(), kitchen::DOOR_MAX)]))
+        .expect("the open door");
+    let q = panda
+        .config(&[-0.8, 0.2, 0.0, -1.9, 0.0, 2.1, 0.0])
+        .expect("within the limits");
+    let poses = panda.forward_kinematics(&q);
+    let robot = hulls.posed(&poses);
+    let full = WristCamera::d435(&panda, 1).expect("the hand");
+    let small = WristCamera {
+        camera: DepthCamera {
+            intrinsics: Intrinsics::d435().decimated(4).expect("212 × 120"),
+            ..full.camera
+        },
+        ..full.clone()
+    };
+    c.bench_function("frame_212x120", |b| {
+        b.iter(|| black_box(small.render(&poses, &posed, &robot, 0).expect("a frame")))
+    });
+    c.bench_function("frame_848x480", |b| {
+        b.iter(|| black_box(full.render(&poses, &posed, &robot, 0).expect("a frame")))
+    });
+    let image = small.render(&poses, &posed, &robot, 0).expect("a frame");
+    let points = image.points(&small.world_from_camera(&poses));
+    let filter = RobotFilter::new(&rdf, &panda, &poses, 0.015).expect("a margin");
+    c.bench_function("filter_and_merge_212x120", |b| {
+        b.iter(|| {
+            let mut map = CloudMap::new(VOXEL).expect("a voxel");
+            black_box(merge_frame(&mut map, &points, &filter, &robot));
+        })
+    });
+    let mut map = CloudMap::new(VOXEL).expect("a voxel");
+    merge_frame(&mut map, &points, &filter, &robot);
+    c.bench_function("kd_tree_build", |b| b.iter(|| black_box(map.tree())));
+    let tree = map.tree().expect("points");
+    let x = Point3::new(0.4, -0.4, 0.3);
+    c.bench_function("nearest_point", |b| {
+        b.iter(|| black_box(tree.nearest(black_box(&x))))
+    });
+    let base = panda.link("panda_link0").expect("the base");
+    let truth = SceneTruth::new(&scene, &posed, &[base]).expect("the truth");
+    c.bench_function("gamma_true", |b| {
+        b.iter(|| {
+            let robot = hulls.posed(black_box(&poses));
+            black_box(truth.clearance(&robot))
+        })
+    });
+    println!(
+        "212 × 120: {} valid pixels, {} in the map ({} robot points)",
+        image.valid(),
+        map.len(),
+        image
+            .seen
+            .iter()
+            .filter(|s| **s == workcell::SEEN_ROBOT)
+            .count()
+    );
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
