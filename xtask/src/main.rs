@@ -23,6 +23,7 @@ mod avoid;
 mod bench;
 mod panda;
 mod progress;
+mod scan;
 mod sdf;
 mod timing;
 mod train_skill;
@@ -208,6 +209,14 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Scan the kitchen with the wrist camera from seeded views along a sweep; writes
+    /// DIR/{scene.json, cloud.csv, scan.mcap, scene.svg, report.json}.
+    Scene {
+        #[command(flatten)]
+        args: scan::SceneArgs,
+        #[command(flatten)]
+        cache: CacheDir,
+    },
     /// Link poses, learned and exact robot distances with gradients for configurations and
     /// points in IN.json ({"configs": [[q1..q7], ...], "points": [[x, y, z], ...]}).
     PandaQuery {
@@ -375,6 +384,7 @@ fn main() -> Result<()> {
             &workspace_root().join(&cache.dir),
             &out,
         )?,
+        Cmd::Scene { args, cache } => scan::run(&args, &cache.dir)?,
         Cmd::PandaQuery {
             input,
             output,

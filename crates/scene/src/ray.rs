@@ -90,6 +90,35 @@ impl PosedPart {
         }
     }
 
+    /// The part's surface as world-frame triangles (round solids with `segments` around), for
+    /// pictures.
+    pub fn triangles(&self, segments: u32) -> Vec<[Vector3<f64>; 3]> {
+        let (pose, shape) = self.parry_shape();
+        let segments = segments.max(3);
+        let (vertices, indices) = if let Some(b) = shape.as_cuboid() {
+            b.to_trimesh()
+        } else if let Some(b) = shape.as_ball() {
+            b.to_trimesh(segments, segments / 2)
+        } else if let Some(c) = shape.as_cylinder() {
+            c.to_trimesh(segments)
+        } else if let Some(c) = shape.as_capsule() {
+            c.to_trimesh(segments, segments / 2)
+        } else {
+            return Vec::new();
+        };
+        let world: Vec<Vector3<f64>> = vertices
+            .iter()
+            .map(|v| {
+                let w = pose.transform_point(*v);
+                Vector3::new(w.x, w.y, w.z)
+            })
+            .collect();
+        indices
+            .iter()
+            .map(|t| t.map(|i| world[i as usize]))
+            .collect()
+    }
+
     /// The first `t ∈ [0, max]` at which the world ray meets the part.
     fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
         let o = self

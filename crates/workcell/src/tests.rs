@@ -204,3 +204,25 @@ fn the_filter_removes_the_robot_beyond_its_margin() {
     assert!(RobotFilter::new(rdf(), &c.panda, &poses, -0.01).is_err());
     assert!(RobotFilter::new(rdf(), &c.panda, &poses, f64::NAN).is_err());
 }
+
+#[test]
+fn the_kitchen_sweep_looks_at_the_dishwasher_from_reachable_poses() {
+    let c = cell();
+    let camera = WristCamera::d435(&c.panda, 0).unwrap();
+    let sweep = crate::Sweep::kitchen(3);
+    let views = sweep.views(&c.panda, &camera, 8);
+    assert!(views.len() >= 6, "{} of 8 views reached", views.len());
+    for v in &views {
+        // The camera is where the forward kinematics put it, and looks at the target to
+        // within the jitter of the aim.
+        let fk = camera.world_from_camera(&c.panda.forward_kinematics(&v.q));
+        assert!((fk.translation.vector - v.world_from_camera.translation.vector).norm() < 1e-12);
+        let look = v.world_from_camera.rotation * nalgebra::Vector3::z();
+        let to_target = (sweep.target - v.world_from_camera.translation.vector).normalize();
+        assert!(look.angle(&to_target) < 0.2, "{}", look.angle(&to_target));
+        let robot = c.hulls.posed(&c.panda.forward_kinematics(&v.q));
+        assert!(truth(&c.open).clearance(&robot).unwrap().distance > 0.0);
+    }
+    // The same seed gives the same views.
+    assert_eq!(views, sweep.views(&c.panda, &camera, 8));
+}

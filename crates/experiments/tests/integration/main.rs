@@ -12,6 +12,7 @@ mod lasa;
 mod mcap_log;
 mod model_file;
 mod panda_fk;
+mod scan;
 mod sdf_file;
 mod skill;
 mod skill_flow_sdc;
