@@ -71,3 +71,66 @@ fn five_of_the_six_key_poses_are_reachable_with_margin() {
     assert_eq!(report.len(), 1, "unreachable:\n{}", report.join("\n"));
     assert!(report[0].starts_with("handle, door open"), "{}", report[0]);
 }
+
+/// The best ground-truth clearance (m) of the robot, the handle aside, over inverse-kinematics
+/// solutions of the closed-door grasp turned with the door to `degrees`, from 60 seeded
+/// starts; `None` when no start finds one.
+fn grasp_turned_with_the_door(degrees: f64) -> Option<f64> {
+    use kinematics_panda::{Piece, RobotHulls, RobotMeshes};
+    let panda = Panda::new();
+    let hulls = RobotHulls::new(&RobotMeshes::new(&panda).unwrap()).unwrap();
+    let tcp = panda.link("panda_hand_tcp").unwrap();
+    let base = panda.link("panda_link0").unwrap();
+    let config = IkConfig {
+        limit_margin: 0.1,
+        ..IkConfig::default()
+    };
+    let scene = scene::Scene::from_spec(scene::kitchen::kitchen()).unwrap();
+    let door = scene
+        .bodies()
+        .iter()
+        .position(|b| b.name == "door")
+        .unwrap();
+    let closed = scene::kitchen::key_poses().into_iter().next().unwrap();
+    let state = scene::SceneState::from([("door".to_string(), degrees.to_radians())]);
+    let turned = scene.body_poses(&state).unwrap()[door]
+        * scene.body_poses(&closed.state).unwrap()[door].inverse();
+    let grasp = Pose::from_parts(
+        Translation3::from(closed.position),
+        orientation(&closed.approach, &closed.x_hint).unwrap(),
+    );
+    let target = turned * grasp;
+    let posed = scene.posed(&state).unwrap();
+    let truth = workcell::SceneTruth::new(&scene, &posed, &[base]).unwrap();
+    let handle = truth.find("door", "handle").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+    (0..60)
+        .filter_map(|_| {
+            let q0 = nalgebra::SVector::<f64, 7>::from_fn(|i, _| {
+                let [lo, hi] = panda.limits()[i];
+                rng.random_range(lo + 0.2..hi - 0.2)
+            });
+            let s = panda.inverse_kinematics(tcp, &target, &q0, &config).ok()?;
+            let robot = hulls.posed(&panda.forward_kinematics(&s.q));
+            let skip = |p: Piece, k: usize| k == handle || p == Piece::Link(base);
+            Some(robot.clearance(truth.obstacles(), skip).unwrap().distance)
+        })
+        .reduce(f64::max)
+}
+
+#[test]
+fn holding_the_handle_the_door_opens_clear_of_the_kitchen_only_to_about_25_degrees() {
+    // Measured (decision 0019): the closed-door grasp, turned with the door about its hinge,
+    // has a configuration with more than 1 cm of clearance (by the exact robot-scene
+    // distance) up to 25°; from 35° every configuration found meets the door or the floor.
+    for degrees in [0.0, 10.0, 20.0, 25.0] {
+        let best = grasp_turned_with_the_door(degrees).unwrap();
+        assert!(best > 0.01, "at {degrees}°: {best} m");
+    }
+    for degrees in [35.0, 45.0, 60.0, 75.0] {
+        assert!(
+            grasp_turned_with_the_door(degrees).is_none_or(|best| best < 0.0),
+            "at {degrees}°"
+        );
+    }
+}
