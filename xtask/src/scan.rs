@@ -112,8 +112,8 @@ pub fn run(args: &SceneArgs, cache: &Path) -> Result<()> {
         r.nearest_us
     );
     println!(
-        "robot points: {}; kept at margin 0: {}, at {} cm: {}",
-        r.robot_points, r.robot_kept[0], args.margin_cm, r.robot_kept[1]
+        "robot points: {}; kept at margin 0: {}, at {} cm: {}; points removed beyond the margin (by the exact distance): {}",
+        r.robot_points, r.robot_kept[0], args.margin_cm, r.robot_kept[1], r.wrongly_removed
     );
     eprintln!(
         "wrote {}/{{scene.json, cloud.csv, scan.mcap, scene.svg, report.json}}",

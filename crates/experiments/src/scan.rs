@@ -66,6 +66,8 @@ pub struct FrameReport {
     pub robot_kept: usize,
     /// Kept points within the chosen margin of the robot by the exact distance.
     pub within_margin: usize,
+    /// Removed points beyond the chosen margin of the robot by the exact distance.
+    pub wrongly_removed: usize,
     /// Voxels new to the map.
     pub new_cells: usize,
     /// Points in the map after the frame.
@@ -99,6 +101,8 @@ pub struct ScanReport {
     pub robot_points: usize,
     /// Of those kept at margin 0 and at the chosen margin.
     pub robot_kept: [usize; 2],
+    /// Points removed beyond the chosen margin of the robot (exact distance), over all frames.
+    pub wrongly_removed: usize,
 }
 
 /// A finished scan.
@@ -227,10 +231,10 @@ pub fn scan(
         let render_ms = start.elapsed().as_secs_f64() * 1e3;
         let points = image.points(&view.world_from_camera);
         // Leaks at margin 0, counted on a map that is thrown away.
-        let at_zero = RobotFilter::new(rdf, &panda, &poses, 0.0)?;
+        let at_zero = RobotFilter::new(rdf, &panda, &poses, &robot, 0.0)?;
         let mut scratch = CloudMap::new(VOXEL).context("the voxel size")?;
         let zero = merge_frame(&mut scratch, &points, &at_zero, &robot);
-        let filter = RobotFilter::new(rdf, &panda, &poses, options.margin)?;
+        let filter = RobotFilter::new(rdf, &panda, &poses, &robot, options.margin)?;
         let start = Instant::now();
         let counts = merge_frame(&mut map, &points, &filter, &robot);
         let filter_merge_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -246,6 +250,7 @@ pub fn scan(
             robot_kept_at_zero: zero.robot_kept,
             robot_kept: counts.robot_kept,
             within_margin: counts.within_margin,
+            wrongly_removed: counts.wrongly_removed,
             new_cells: counts.merge.new_cells,
             map_points: map.len(),
             render_ms,
@@ -306,6 +311,7 @@ pub fn scan(
         frames.iter().map(|f| f.robot_kept_at_zero).sum(),
         frames.iter().map(|f| f.robot_kept).sum(),
     ];
+    let wrongly_removed = frames.iter().map(|f| f.wrongly_removed).sum();
     let mut described = BTreeMap::new();
     described.insert(
         "door".into(),
@@ -351,6 +357,7 @@ pub fn scan(
             nearest_us,
             robot_points,
             robot_kept,
+            wrongly_removed,
         },
         cloud,
         log,

@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
     });
     let image = small.render(&poses, &posed, &robot, 0).expect("a frame");
     let points = image.points(&small.world_from_camera(&poses));
-    let filter = RobotFilter::new(&rdf, &panda, &poses, 0.015).expect("a margin");
+    let filter = RobotFilter::new(&rdf, &panda, &poses, &robot, 0.015).expect("a margin");
     c.bench_function("filter_and_merge_212x120", |b| {
         b.iter(|| {
             let mut map = CloudMap::new(VOXEL).expect("a voxel");

@@ -3,41 +3,64 @@
 
 use kinematics_panda::{Panda, PosedRobot, Poses, RobotSdf};
 use nalgebra::Point3;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use parry3d_f64::math::Vector as PVec;
 use scene::{CloudMap, MergeCounts};
 
 use crate::error::WorkcellError;
 use crate::wrist::SEEN_ROBOT;
 
+/// How far beyond the margin a point must be from every piece's box to be kept without asking
+/// the learned field (m). There the exact distance exceeds the margin by this much, and the
+/// field, whose error within 3 cm of the surface is at most 18 mm and which overestimates
+/// beyond (`docs/benchmarks/panda-rdf.md`), keeps the point too.
+pub const BOX_SLACK: f64 = 0.03;
+
 /// Keeps a point when the learned robot field (with its attached objects) is beyond `margin`.
-#[derive(Debug, Clone, Copy)]
+/// Points far from every piece's box are kept at once (see [`BOX_SLACK`]): most of a frame is
+/// the scene, and the field costs microseconds a point.
+#[derive(Debug, Clone)]
 pub struct RobotFilter<'a> {
     rdf: &'a RobotSdf,
     panda: &'a Panda,
     poses: &'a Poses,
     margin: f64,
+    boxes: Vec<Aabb>,
 }
 
 impl<'a> RobotFilter<'a> {
-    /// The filter at the robot's `poses`; `margin` (m) finite and non-negative.
+    /// The filter at the robot's `poses` (`robot` the same configuration's pieces, for their
+    /// boxes); `margin` (m) finite and non-negative.
     pub fn new(
         rdf: &'a RobotSdf,
         panda: &'a Panda,
         poses: &'a Poses,
+        robot: &PosedRobot,
         margin: f64,
     ) -> Result<Self, WorkcellError> {
         if !(margin.is_finite() && margin >= 0.0) {
             return Err(WorkcellError::Margin(margin));
         }
+        let grow = margin + BOX_SLACK;
+        let boxes = robot.boxes().map(|(_, b)| b.loosened(grow)).collect();
         Ok(Self {
             rdf,
             panda,
             poses,
             margin,
+            boxes,
         })
     }
 
-    /// Whether `p` is kept: `Γ_R(p) > margin`.
+    /// Whether `p` is kept: `Γ_R(p) > margin`, asked of the field only near a piece's box.
     pub fn keep(&self, p: &Point3<f64>) -> bool {
+        let q = PVec::new(p.x, p.y, p.z);
+        let near = self.boxes.iter().any(|b| b.contains_local_point(q));
+        !near || self.learned_keep(p)
+    }
+
+    /// Whether the learned field alone keeps `p` (no box test).
+    pub fn learned_keep(&self, p: &Point3<f64>) -> bool {
         self.rdf.query(self.panda, self.poses, p).distance > self.margin
     }
 }
@@ -53,6 +76,9 @@ pub struct FrameCounts {
     pub robot_kept: usize,
     /// Kept points closer to the robot than the margin by the exact distance (to the hulls).
     pub within_margin: usize,
+    /// Removed points farther from the robot than the margin by the exact distance: scene
+    /// points lost to the field's error.
+    pub wrongly_removed: usize,
     /// The merge.
     pub merge: MergeCounts,
 }
@@ -73,9 +99,12 @@ pub fn merge_frame(
     for ((p, seen), k) in points.iter().zip(&kept) {
         let robot = *seen == SEEN_ROBOT;
         counts.robot_points += usize::from(robot);
+        let exact = truth.point_distance(p).0;
         if *k {
             counts.robot_kept += usize::from(robot);
-            counts.within_margin += usize::from(truth.point_distance(p).0 < filter.margin);
+            counts.within_margin += usize::from(exact < filter.margin);
+        } else {
+            counts.wrongly_removed += usize::from(exact >= filter.margin);
         }
     }
     counts.merge = map.merge(

@@ -185,7 +185,7 @@ fn the_filter_removes_the_robot_beyond_its_margin() {
     let points = image.points(&camera.world_from_camera(&poses));
     let mut leaks = Vec::new();
     for margin in [0.0, 0.015] {
-        let filter = RobotFilter::new(rdf(), &c.panda, &poses, margin).unwrap();
+        let filter = RobotFilter::new(rdf(), &c.panda, &poses, &robot, margin).unwrap();
         let mut map = CloudMap::new(VOXEL).unwrap();
         let counts = merge_frame(&mut map, &points, &filter, &robot);
         assert_eq!(counts.points, points.len());
@@ -199,10 +199,20 @@ fn the_filter_removes_the_robot_beyond_its_margin() {
             }
         }
         leaks.push(counts.robot_kept);
+        // The box shortcut keeps only points far from the robot by the exact distance, and
+        // removes no more than the field alone.
+        for (p, _) in &points {
+            if filter.keep(p) && !filter.learned_keep(p) {
+                assert!(robot.point_distance(p).0 > margin + crate::BOX_SLACK);
+            }
+            if !filter.keep(p) {
+                assert!(!filter.learned_keep(p));
+            }
+        }
     }
     println!("robot points kept at margins 0 and 1.5 cm: {leaks:?}");
-    assert!(RobotFilter::new(rdf(), &c.panda, &poses, -0.01).is_err());
-    assert!(RobotFilter::new(rdf(), &c.panda, &poses, f64::NAN).is_err());
+    assert!(RobotFilter::new(rdf(), &c.panda, &poses, &robot, -0.01).is_err());
+    assert!(RobotFilter::new(rdf(), &c.panda, &poses, &robot, f64::NAN).is_err());
 }
 
 #[test]
