@@ -14,7 +14,9 @@ use kinematics_panda::{ARM_JOINTS, Panda, Pose, RobotHulls, RobotMeshes, RobotSd
 use nalgebra::Point3;
 use scene::{CloudMap, DepthCamera, Intrinsics, PosedScene, Scene, SceneState, Solid, VOXEL};
 use serde::Serialize;
-use workcell::{RobotFilter, SceneTruth, Sweep, WristCamera, merge_frame};
+use workcell::{
+    RobotFilter, SceneTruth, Sweep, WristCamera, audit_frame, filter_and_merge, merge_frame,
+};
 
 /// What to scan and how.
 #[derive(Debug, Clone, PartialEq)]
@@ -236,8 +238,9 @@ pub fn scan(
         let zero = merge_frame(&mut scratch, &points, &at_zero, &robot);
         let filter = RobotFilter::new(rdf, &panda, &poses, &robot, options.margin)?;
         let start = Instant::now();
-        let counts = merge_frame(&mut map, &points, &filter, &robot);
+        let (kept, merge) = filter_and_merge(&mut map, &points, &filter);
         let filter_merge_ms = start.elapsed().as_secs_f64() * 1e3;
+        let counts = audit_frame(&points, &kept, &robot, options.margin, merge);
         let gamma_true = truth
             .clearance(&robot)
             .map_or(f64::INFINITY, |c| c.distance);

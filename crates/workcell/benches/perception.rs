@@ -11,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes, RobotSdf};
 use nalgebra::Point3;
 use scene::{CloudMap, DepthCamera, Intrinsics, Scene, SceneState, VOXEL, kitchen};
-use workcell::{RobotFilter, SceneTruth, WristCamera, merge_frame};
+use workcell::{RobotFilter, SceneTruth, WristCamera, filter_and_merge, merge_frame};
 
 fn bench(c: &mut Criterion) {
     let panda = Panda::new();
@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("filter_and_merge_212x120", |b| {
         b.iter(|| {
             let mut map = CloudMap::new(VOXEL).expect("a voxel");
-            black_box(merge_frame(&mut map, &points, &filter, &robot));
+            black_box(filter_and_merge(&mut map, &points, &filter));
         })
     });
     let mut map = CloudMap::new(VOXEL).expect("a voxel");

@@ -32,7 +32,9 @@ mod truth;
 mod wrist;
 
 pub use error::WorkcellError;
-pub use perception::{BOX_SLACK, FrameCounts, RobotFilter, merge_frame};
+pub use perception::{
+    BOX_SLACK, FrameCounts, RobotFilter, audit_frame, filter_and_merge, merge_frame,
+};
 pub use sweep::{Sweep, View};
 pub use truth::SceneTruth;
 pub use wrist::{SEEN_ROBOT, SEEN_SCENE, WristCamera, default_mount};

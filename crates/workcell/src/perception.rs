@@ -83,31 +83,15 @@ pub struct FrameCounts {
     pub merge: MergeCounts,
 }
 
-/// Filters `points` (world frame, with what each saw) with `filter` and merges them into
-/// `map`; counts the leaks against the exact robot `truth`.
-pub fn merge_frame(
+/// Filters `points` (world frame) with `filter` and merges the kept ones into `map`: the
+/// pipeline's step as it runs on the robot. Returns which points were kept, and the merge.
+pub fn filter_and_merge(
     map: &mut CloudMap,
     points: &[(Point3<f64>, u8)],
     filter: &RobotFilter,
-    truth: &PosedRobot,
-) -> FrameCounts {
-    let mut counts = FrameCounts {
-        points: points.len(),
-        ..FrameCounts::default()
-    };
+) -> (Vec<bool>, MergeCounts) {
     let kept: Vec<bool> = points.iter().map(|(p, _)| filter.keep(p)).collect();
-    for ((p, seen), k) in points.iter().zip(&kept) {
-        let robot = *seen == SEEN_ROBOT;
-        counts.robot_points += usize::from(robot);
-        let exact = truth.point_distance(p).0;
-        if *k {
-            counts.robot_kept += usize::from(robot);
-            counts.within_margin += usize::from(exact < filter.margin);
-        } else {
-            counts.wrongly_removed += usize::from(exact >= filter.margin);
-        }
-    }
-    counts.merge = map.merge(
+    let mut merge = map.merge(
         points
             .iter()
             .zip(&kept)
@@ -115,7 +99,46 @@ pub fn merge_frame(
             .map(|((p, _), _)| *p),
         |_| true,
     );
-    counts.merge.offered = points.len();
-    counts.merge.filtered = kept.iter().filter(|k| !**k).count();
+    merge.offered = points.len();
+    merge.filtered = kept.iter().filter(|k| !**k).count();
+    (kept, merge)
+}
+
+/// What the filter did to a frame, judged by what each point saw and by the exact distance to
+/// the robot `truth` at `margin` (only a simulation knows these).
+pub fn audit_frame(
+    points: &[(Point3<f64>, u8)],
+    kept: &[bool],
+    truth: &PosedRobot,
+    margin: f64,
+    merge: MergeCounts,
+) -> FrameCounts {
+    let mut counts = FrameCounts {
+        points: points.len(),
+        merge,
+        ..FrameCounts::default()
+    };
+    for ((p, seen), k) in points.iter().zip(kept) {
+        let robot = *seen == SEEN_ROBOT;
+        counts.robot_points += usize::from(robot);
+        let exact = truth.point_distance(p).0;
+        if *k {
+            counts.robot_kept += usize::from(robot);
+            counts.within_margin += usize::from(exact < margin);
+        } else {
+            counts.wrongly_removed += usize::from(exact >= margin);
+        }
+    }
     counts
+}
+
+/// [`filter_and_merge`] then [`audit_frame`].
+pub fn merge_frame(
+    map: &mut CloudMap,
+    points: &[(Point3<f64>, u8)],
+    filter: &RobotFilter,
+    truth: &PosedRobot,
+) -> FrameCounts {
+    let (kept, merge) = filter_and_merge(map, points, filter);
+    audit_frame(points, &kept, truth, filter.margin, merge)
 }
