@@ -222,6 +222,7 @@ pub fn scan(
         ..camera.camera
     };
     let views = Sweep::kitchen(options.seed).views(&panda, &camera, options.poses);
+    let self_view = camera.self_view(&panda, &hulls)?;
     let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
     let mut frames = Vec::new();
     let mut log_frames = Vec::new();
@@ -229,7 +230,8 @@ pub fn scan(
         let poses = panda.forward_kinematics(&view.q);
         let robot = hulls.posed(&poses);
         let start = Instant::now();
-        let image = camera.render(&poses, &posed, &robot, k as u64)?;
+        let image =
+            camera.render_with_self(&panda, &poses, &posed, &robot, &self_view, k as u64)?;
         let render_ms = start.elapsed().as_secs_f64() * 1e3;
         let points = image.points(&view.world_from_camera);
         // Leaks at margin 0, counted on a map that is thrown away.

@@ -333,9 +333,20 @@ impl PosedRobot<'_> {
         dir: &Unit<Vector3<f64>>,
         max: f64,
     ) -> Option<(f64, Vector3<f64>, Piece)> {
+        self.cast_ray_among(origin, dir, max, |_| true)
+    }
+
+    /// [`PosedRobot::cast_ray`] against the pieces `among` accepts.
+    pub fn cast_ray_among(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+        among: impl Fn(Piece) -> bool,
+    ) -> Option<(f64, Vector3<f64>, Piece)> {
         let ray = Ray::new(pvec(origin), pvec(dir));
         let mut best: Option<(f64, Vector3<f64>, Piece)> = None;
-        for p in &self.pieces {
+        for p in self.pieces.iter().filter(|p| among(p.piece)) {
             let limit = best.map_or(max, |b| b.0);
             if p.aabb.cast_local_ray(&ray, limit, true).is_none() {
                 continue;

@@ -236,7 +236,57 @@ impl DepthCamera {
         targets: &[&dyn RayTarget],
         frame: u64,
     ) -> Result<DepthImage, CameraError> {
+        self.render_with(world_from_camera, targets, None, frame)
+    }
+
+    /// What the camera sees of `targets` that never move relative to it (the hand it is
+    /// mounted on, the fingers): each pixel's first hit in the camera frame, cast once from
+    /// `world_from_camera` at any pose where they are placed. A frame rendered with it
+    /// ([`DepthCamera::render_with`]) gets those hits for free.
+    pub fn fixed_image(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        targets: &[&dyn RayTarget],
+        label: u8,
+    ) -> Result<FixedImage, CameraError> {
         self.check()?;
+        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
+        let origin = world_from_camera.translation.vector;
+        let inverse = world_from_camera.rotation.inverse();
+        let hits = (0..w * h)
+            .map(|i| {
+                let ray = self.intrinsics.ray(i % w, i / w);
+                let dir = Unit::new_normalize(world_from_camera.rotation * ray);
+                let max_t = self.max_depth * ray.norm();
+                targets
+                    .iter()
+                    .filter_map(|t| t.first_hit(&origin, &dir, max_t))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(t, n)| (t, inverse * n))
+            })
+            .collect();
+        Ok(FixedImage {
+            intrinsics: self.intrinsics,
+            hits,
+            label,
+        })
+    }
+
+    /// [`DepthCamera::render`] with the hits of a [`FixedImage`] (of this camera) among the
+    /// targets, seen as its `label`.
+    pub fn render_with(
+        &self,
+        world_from_camera: &Isometry3<f64>,
+        targets: &[&dyn RayTarget],
+        fixed: Option<&FixedImage>,
+        frame: u64,
+    ) -> Result<DepthImage, CameraError> {
+        self.check()?;
+        if fixed.is_some_and(|f| f.intrinsics != self.intrinsics) {
+            return Err(CameraError::Parameter(
+                "the fixed image was taken with other intrinsics".into(),
+            ));
+        }
         let finite = world_from_camera
             .translation
             .vector
@@ -258,7 +308,16 @@ impl DepthCamera {
             .zip(seen.par_chunks_mut(w))
             .enumerate()
             .for_each(|(v, (row, row_seen))| {
-                self.render_row(world_from_camera, targets, frame, v, row, row_seen);
+                let fixed_row = fixed.map(|f| (&f.hits[v * w..(v + 1) * w], f.label));
+                self.render_row(
+                    world_from_camera,
+                    targets,
+                    fixed_row,
+                    frame,
+                    v,
+                    row,
+                    row_seen,
+                );
             });
         Ok(DepthImage {
             intrinsics: self.intrinsics,
@@ -267,10 +326,12 @@ impl DepthCamera {
         })
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn render_row(
         &self,
         world_from_camera: &Isometry3<f64>,
         targets: &[&dyn RayTarget],
+        fixed: Option<(&[FixedHit], u8)>,
         frame: u64,
         v: usize,
         row: &mut [f64],
@@ -289,7 +350,11 @@ impl DepthCamera {
             let dir = Unit::new_normalize(world_from_camera.rotation * ray);
             // A hit at depth z lies at distance z · |ray| along the unit direction.
             let max_t = self.max_depth * ray.norm();
-            let mut best: Option<(f64, Vector3<f64>, usize)> = None;
+            let mut best: Option<(f64, Vector3<f64>, usize)> = fixed.and_then(|(hits, label)| {
+                hits[u].and_then(|(t, n)| {
+                    (t <= max_t).then(|| (t, world_from_camera.rotation * n, usize::from(label)))
+                })
+            });
             for (k, target) in targets.iter().enumerate() {
                 let limit = best.map_or(max_t, |b| b.0);
                 if let Some((t, n)) = target.first_hit(&origin, &dir, limit)
@@ -329,6 +394,25 @@ impl DepthCamera {
             *d = z_out;
             *s = u8::try_from(k).unwrap_or(NOTHING - 1);
         }
+    }
+}
+
+/// The first hit of every pixel on what is rigid with the camera, in the camera frame
+/// ([`DepthCamera::fixed_image`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedImage {
+    intrinsics: Intrinsics,
+    hits: Vec<FixedHit>,
+    label: u8,
+}
+
+/// One pixel of a [`FixedImage`]: the distance along its ray and the normal (camera frame).
+type FixedHit = Option<(f64, Vector3<f64>)>;
+
+impl FixedImage {
+    /// Pixels that see something of it.
+    pub fn covered(&self) -> usize {
+        self.hits.iter().filter(|h| h.is_some()).count()
     }
 }
 

@@ -35,7 +35,7 @@ mod ray;
 mod scene;
 
 pub use camera::{
-    CameraError, DepthCamera, DepthImage, DepthNoise, Intrinsics, NOTHING, RayTarget,
+    CameraError, DepthCamera, DepthImage, DepthNoise, FixedImage, Intrinsics, NOTHING, RayTarget,
 };
 pub use cloud::{CloudMap, MergeCounts, NearestPoints, VOXEL};
 pub use error::SceneError;

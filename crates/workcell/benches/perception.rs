@@ -1,6 +1,6 @@
 //! The perception loop's steps on one core, in the open kitchen with the hand over the door:
 //! a wrist-camera frame (212 × 120 and 848 × 480, D435 noise, the robot's own links in the
-//! image), the robot filter and merge of a 212 × 120 frame, building the k-d tree, one
+//! image; casting every piece, and with the hand's self view cast once), the robot filter and merge of a 212 × 120 frame, building the k-d tree, one
 //! nearest-point query, and one ground-truth distance `Γ_true(q)`.
 //!
 //! Run on one thread to measure one core: `RAYON_NUM_THREADS=1 cargo bench -p workcell`.
@@ -47,6 +47,26 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("frame_848x480", |b| {
         b.iter(|| black_box(full.render(&poses, &posed, &robot, 0).expect("a frame")))
+    });
+    // What the camera sees of the hand and fingers is the same in every frame: cast once.
+    let small_self = small.self_view(&panda, &hulls).expect("the self view");
+    let full_self = full.self_view(&panda, &hulls).expect("the self view");
+    c.bench_function("frame_212x120_self_view", |b| {
+        b.iter(|| {
+            black_box(
+                small
+                    .render_with_self(&panda, &poses, &posed, &robot, &small_self, 0)
+                    .expect("a frame"),
+            )
+        })
+    });
+    c.bench_function("frame_848x480_self_view", |b| {
+        b.iter(|| {
+            black_box(
+                full.render_with_self(&panda, &poses, &posed, &robot, &full_self, 0)
+                    .expect("a frame"),
+            )
+        })
     });
     let image = small.render(&poses, &posed, &robot, 0).expect("a frame");
     let points = image.points(&small.world_from_camera(&poses));

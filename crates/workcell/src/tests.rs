@@ -236,3 +236,43 @@ fn the_kitchen_sweep_looks_at_the_dishwasher_from_reachable_poses() {
     // The same seed gives the same views.
     assert_eq!(views, sweep.views(&c.panda, &camera, 8));
 }
+
+#[test]
+fn the_self_view_gives_the_same_frames_as_casting_every_piece() {
+    let c = cell();
+    let camera = WristCamera {
+        camera: DepthCamera {
+            intrinsics: Intrinsics::d435().decimated(4).unwrap(),
+            ..DepthCamera::d435(4)
+        },
+        ..WristCamera::d435(&c.panda, 4).unwrap()
+    };
+    let view = camera.self_view(&c.panda, &c.hulls).unwrap();
+    // The last link, the hand and both fingers; some of the image sees them.
+    assert_eq!(view.rigid().len(), 4, "{:?}", view.rigid());
+    assert!(view.covered() > 100, "{}", view.covered());
+    for values in [
+        [-0.8, 0.2, 0.0, -1.9, 0.0, 2.1, 0.0],
+        [-0.6, 0.5, 0.2, -1.7, 0.1, 2.2, 0.3],
+    ] {
+        let poses = c.panda.forward_kinematics(&q(values));
+        let robot = c.hulls.posed(&poses);
+        let every = camera.render(&poses, &c.open, &robot, 7).unwrap();
+        let fast = camera
+            .render_with_self(&c.panda, &poses, &c.open, &robot, &view, 7)
+            .unwrap();
+        assert_eq!(every.seen, fast.seen);
+        for (a, b) in every.depth.iter().zip(&fast.depth) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+    }
+    let mut other = c.panda.clone();
+    other.set_finger_opening(0.01).unwrap();
+    let poses = other.forward_kinematics(&over_the_door());
+    let robot = c.hulls.posed(&poses);
+    assert!(
+        camera
+            .render_with_self(&other, &poses, &c.open, &robot, &view, 0)
+            .is_err()
+    );
+}

@@ -1,8 +1,11 @@
 //! The depth camera on the Panda's hand, seeing the scene and the robot's own pieces.
 
-use kinematics_panda::{LinkId, Panda, Pose, PosedRobot, Poses};
+use fields::Vector;
+use kinematics_panda::{
+    ARM_JOINTS, IkConfig, LinkId, Panda, Piece, Pose, PosedRobot, Poses, RobotHulls,
+};
 use nalgebra::{Translation3, UnitQuaternion};
-use scene::{DepthCamera, DepthImage, PosedScene, RayTarget};
+use scene::{DepthCamera, DepthImage, FixedImage, PosedScene, RayTarget};
 
 use crate::error::WorkcellError;
 
@@ -62,5 +65,100 @@ impl WristCamera {
         Ok(self
             .camera
             .render(&self.world_from_camera(poses), &targets, frame)?)
+    }
+}
+
+/// What the wrist camera sees of the robot's pieces that are rigid with it (the last link, the
+/// hand, the fingers at their opening, what the hand holds): the same in every frame, so cast
+/// once ([`WristCamera::self_view`]) instead of per frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelfView {
+    image: FixedImage,
+    rigid: Vec<Piece>,
+    finger_opening: f64,
+}
+
+impl SelfView {
+    /// The pieces rigid with the camera.
+    pub fn rigid(&self) -> &[Piece] {
+        &self.rigid
+    }
+
+    /// Pixels that see one of them.
+    pub fn covered(&self) -> usize {
+        self.image.covered()
+    }
+}
+
+impl WristCamera {
+    /// The camera's view of the pieces rigid with its link (moved by the same arm joints),
+    /// cast at the rest posture with `panda`'s finger opening.
+    pub fn self_view(&self, panda: &Panda, hulls: &RobotHulls) -> Result<SelfView, WorkcellError> {
+        let rigid_link =
+            |l: LinkId| (0..ARM_JOINTS).all(|i| panda.moves(i, l) == panda.moves(i, self.link));
+        let mut rigid: Vec<Piece> = hulls
+            .links()
+            .iter()
+            .filter(|(l, _)| rigid_link(*l))
+            .map(|(l, _)| Piece::Link(*l))
+            .collect();
+        rigid.extend(
+            hulls
+                .held()
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| rigid_link(h.link))
+                .map(|(k, _)| Piece::Held(k)),
+        );
+        let rest = Vector::<ARM_JOINTS>::from_column_slice(&IkConfig::default().rest);
+        let poses = panda.forward_kinematics(&rest);
+        let robot = hulls.posed(&poses);
+        let target = |o: &_, d: &_, max: f64| {
+            robot
+                .cast_ray_among(o, d, max, |p| rigid.contains(&p))
+                .map(|(t, n, _)| (t, n))
+        };
+        let image = self.camera.fixed_image(
+            &self.world_from_camera(&poses),
+            &[&target as &dyn RayTarget],
+            SEEN_ROBOT,
+        )?;
+        Ok(SelfView {
+            image,
+            rigid,
+            finger_opening: panda.finger_opening(),
+        })
+    }
+
+    /// [`WristCamera::render`] with the rigid pieces taken from `view`: the same image, cast
+    /// against the moving pieces only. `panda` must have the opening `view` was cast with.
+    pub fn render_with_self(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        scene: &PosedScene,
+        robot: &PosedRobot,
+        view: &SelfView,
+        frame: u64,
+    ) -> Result<DepthImage, WorkcellError> {
+        if panda.finger_opening() != view.finger_opening {
+            return Err(WorkcellError::Mismatch(format!(
+                "the self view was cast with the fingers {} m open, the robot has {} m",
+                view.finger_opening,
+                panda.finger_opening()
+            )));
+        }
+        let moving = |o: &_, d: &_, max: f64| {
+            robot
+                .cast_ray_among(o, d, max, |p| !view.rigid.contains(&p))
+                .map(|(t, n, _)| (t, n))
+        };
+        let targets: [&dyn RayTarget; 2] = [scene, &moving];
+        Ok(self.camera.render_with(
+            &self.world_from_camera(poses),
+            &targets,
+            Some(&view.image),
+            frame,
+        )?)
     }
 }
