@@ -425,3 +425,60 @@ pub fn cloud_points(message: &[u8]) -> Result<Vec<[f32; 3]>> {
         })
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log() -> ScanLog {
+        ScanLog {
+            metadata: BTreeMap::new(),
+            entities: vec![Entity {
+                id: "scene/box".into(),
+                frame: WORLD.into(),
+                color: [1.0, 0.0, 0.0, 1.0],
+                primitives: vec![Primitive::Cube {
+                    pose: Pose::at([0.1, 0.2, 0.3]),
+                    size: [1.0, 2.0, 3.0],
+                }],
+            }],
+            frames: vec![ScanFrame {
+                t: 0.5,
+                transforms: vec![],
+                points: vec![[1.0, -2.0, 0.25], [0.5, 0.0, 3.0]],
+                merged: vec![[1.0, -2.0, 0.25]],
+            }],
+        }
+    }
+
+    #[test]
+    fn clouds_read_back_and_bad_logs_are_refused() {
+        let bytes = encode_scan(&log()).unwrap();
+        let clouds: Vec<Vec<[f32; 3]>> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .filter(|m| m.channel.topic == POINTS_TOPIC)
+            .map(|m| cloud_points(&m.data).unwrap())
+            .collect();
+        assert_eq!(clouds, vec![vec![[1.0, -2.0, 0.25], [0.5, 0.0, 3.0]]]);
+        assert!(cloud_points(br#"{"point_stride": 16, "data": ""}"#).is_err());
+        assert!(cloud_points(br#"{"point_stride": 12, "data": "AAAA"}"#).is_err());
+        let mut twice = log();
+        twice.entities.push(twice.entities[0].clone());
+        assert!(encode_scan(&twice).is_err());
+        let mut nan = log();
+        nan.frames[0].points[0][1] = f64::NAN;
+        assert!(encode_scan(&nan).is_err());
+        let mut back = log();
+        back.frames.push(ScanFrame {
+            t: 0.1,
+            ..back.frames[0].clone()
+        });
+        assert!(encode_scan(&back).is_err());
+        let mut ragged = log();
+        ragged.entities[0].primitives = vec![Primitive::Triangles {
+            points: vec![[0.0; 3]; 4],
+        }];
+        assert!(encode_scan(&ragged).is_err());
+    }
+}
