@@ -254,14 +254,52 @@ fn check_step(s: &LogStep, rollout: usize, topic: &str) -> Result<()> {
     Ok(())
 }
 
-/// Encodes a log as MCAP bytes (zstd-compressed chunks, indexed, with the schema and metadata).
-pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
-    let mut writer = mcap::WriteOptions::new()
+/// An MCAP writer into memory.
+pub(crate) type JsonWriter = mcap::Writer<Cursor<Vec<u8>>>;
+
+/// A writer as every sdt log is written: zstd chunks, summary and indexes, no profile, the
+/// library named `sdt-formats <version>`.
+pub(crate) fn json_writer() -> Result<JsonWriter> {
+    mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
         .library(concat!("sdt-formats ", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))
-        .context("starting the MCAP writer")?;
+        .context("starting the MCAP writer")
+}
+
+/// Numbers the messages of a file in the order written, each published when logged.
+#[derive(Debug, Default)]
+pub(crate) struct Sequenced {
+    next: u32,
+}
+
+impl Sequenced {
+    /// Writes one message on `channel` at `time` (ns).
+    pub(crate) fn write(
+        &mut self,
+        writer: &mut JsonWriter,
+        channel: u16,
+        time: u64,
+        data: &[u8],
+    ) -> Result<()> {
+        writer.write_to_known_channel(
+            &MessageHeader {
+                channel_id: channel,
+                sequence: self.next,
+                log_time: time,
+                publish_time: time,
+            },
+            data,
+        )?;
+        self.next = self.next.wrapping_add(1);
+        Ok(())
+    }
+}
+
+/// Encodes a log as MCAP bytes (zstd-compressed chunks, indexed, with the schema and metadata).
+pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
+    let mut writer = json_writer()?;
     let schema = writer.add_schema(SCHEMA_NAME, "jsonschema", STEP_SCHEMA.as_bytes())?;
     let none = BTreeMap::new();
     let base = writer.add_channel(schema, BASE_TOPIC, "json", &none)?;
@@ -297,23 +335,9 @@ pub fn encode(log: &RolloutLog) -> Result<Vec<u8>> {
     } else {
         None
     };
-    let mut sequence = 0u32;
-    let mut write = |writer: &mut mcap::Writer<Cursor<Vec<u8>>>,
-                     channel: u16,
-                     time: u64,
-                     data: &[u8]|
-     -> Result<()> {
-        writer.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channel,
-                sequence,
-                log_time: time,
-                publish_time: time,
-            },
-            data,
-        )?;
-        sequence = sequence.wrapping_add(1);
-        Ok(())
+    let mut sequenced = Sequenced::default();
+    let mut write = |writer: &mut JsonWriter, channel: u16, time: u64, data: &[u8]| {
+        sequenced.write(writer, channel, time, data)
     };
     if let Some(o) = log
         .outlines

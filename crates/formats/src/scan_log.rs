@@ -4,14 +4,13 @@
 //! clouds (`foxglove.PointCloud`), all in Foxglove's JSON encoding.
 
 use std::collections::BTreeMap;
-use std::io::Cursor;
 
 use anyhow::{Context, Result, bail};
 use base64::Engine;
-use mcap::records::{MessageHeader, Metadata};
+use mcap::records::Metadata;
 use serde_json::{Value, json};
 
-use crate::mcap_log::FRAME_TRANSFORMS_SCHEMA;
+use crate::mcap_log::{FRAME_TRANSFORMS_SCHEMA, JsonWriter, Sequenced, json_writer};
 
 /// Version of the scan-log contract.
 pub const SCAN_LOG_VERSION: u32 = 1;
@@ -320,12 +319,7 @@ fn check(log: &ScanLog) -> Result<()> {
 /// then per frame `/tf`, `/camera/points` and `/cloud/merged` at the frame's time.
 pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
     check(log)?;
-    let mut writer = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .profile("")
-        .library(concat!("sdt-formats ", env!("CARGO_PKG_VERSION")))
-        .create(Cursor::new(Vec::new()))
-        .context("starting the MCAP writer")?;
+    let mut writer = json_writer()?;
     let none = BTreeMap::new();
     let scene_schema = writer.add_schema(
         "foxglove.SceneUpdate",
@@ -352,23 +346,9 @@ pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
         name: SCAN_METADATA.into(),
         metadata,
     })?;
-    let mut sequence = 0u32;
-    let mut write = |writer: &mut mcap::Writer<Cursor<Vec<u8>>>,
-                     channel: u16,
-                     time: u64,
-                     message: &Value|
-     -> Result<()> {
-        writer.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channel,
-                sequence,
-                log_time: time,
-                publish_time: time,
-            },
-            &serde_json::to_vec(message)?,
-        )?;
-        sequence = sequence.wrapping_add(1);
-        Ok(())
+    let mut sequenced = Sequenced::default();
+    let mut write = |writer: &mut JsonWriter, channel: u16, time: u64, message: &Value| {
+        sequenced.write(writer, channel, time, &serde_json::to_vec(message)?)
     };
     let entities: Vec<Value> = log.entities.iter().map(entity).collect();
     write(
