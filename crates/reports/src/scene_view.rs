@@ -32,8 +32,8 @@ impl View {
 }
 
 /// Top and side views of `posed` (its parts' surfaces, shaded), the `cloud` (blue) and the
-/// `cameras` (red), base frame, metres; `title` above. The axes span the scene's parts and
-/// the points.
+/// `cameras` (red), base frame, metres; `title` above. The axes frame the cloud and the
+/// cameras with 25 cm around them, at equal scales; an error when both are empty.
 pub fn scene_svg(
     title: &str,
     posed: &PosedScene,
@@ -42,22 +42,21 @@ pub fn scene_svg(
 ) -> Result<String> {
     let triangles: Vec<[Vector3<f64>; 3]> =
         posed.parts().iter().flat_map(|p| p.triangles(12)).collect();
+    // The axes frame what was seen: the cloud and the cameras, 25 cm around, with equal
+    // scales on both axes (a floor or a wall as large as the room would shrink the rest).
     let mut lo = Vector3::repeat(f64::INFINITY);
     let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    for p in triangles
-        .iter()
-        .flatten()
-        .copied()
-        .chain(cloud.iter().chain(cameras).map(|p| p.coords))
-    {
-        lo = lo.inf(&p);
-        hi = hi.sup(&p);
+    for p in cloud.iter().chain(cameras) {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
     }
     if !lo.iter().chain(hi.iter()).all(|v| v.is_finite()) {
-        return Err(anyhow!("nothing to draw, or a non-finite point"));
+        return Err(anyhow!("no points to frame, or a non-finite one"));
     }
-    let pad = 0.05;
-    let (lo, hi) = (lo.add_scalar(-pad), hi.add_scalar(pad));
+    let pad = 0.25;
+    let centre = (lo + hi) / 2.0;
+    let half = ((hi - lo) / 2.0).max() + pad;
+    let (lo, hi) = (centre.add_scalar(-half), centre.add_scalar(half));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1280, 660)).into_drawing_area();
@@ -89,8 +88,21 @@ pub fn scene_svg(
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
             let shade = RGBColor(90, 90, 90).mix(0.12).filled();
+            // Triangles whose projected box misses the frame are left out of the file.
+            let inside = |t: &&[Vector3<f64>; 3]| {
+                let (a, b): (Vec<f64>, Vec<f64>) = t.iter().map(|p| view.project(p)).unzip();
+                let (a_lo, a_hi) = (
+                    a.iter().copied().fold(f64::INFINITY, f64::min),
+                    a.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                );
+                let (b_lo, b_hi) = (
+                    b.iter().copied().fold(f64::INFINITY, f64::min),
+                    b.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                );
+                a_hi >= lo.x && a_lo <= hi.x && b_hi >= y_lo && b_lo <= y_hi
+            };
             chart
-                .draw_series(triangles.iter().map(|t| {
+                .draw_series(triangles.iter().filter(inside).map(|t| {
                     Polygon::new(t.iter().map(|p| view.project(p)).collect::<Vec<_>>(), shade)
                 }))
                 .map_err(|e| anyhow!("{e}"))?;
