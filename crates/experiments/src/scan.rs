@@ -15,7 +15,7 @@ use nalgebra::Point3;
 use scene::{CloudMap, DepthCamera, Intrinsics, PosedScene, Scene, SceneState, Solid, VOXEL};
 use serde::Serialize;
 use workcell::{
-    RobotFilter, SceneTruth, Sweep, WristCamera, audit_frame, filter_and_merge, merge_frame,
+    RobotFilter, SEEN_ROBOT, SceneTruth, Sweep, WristCamera, audit_frame, filter_and_merge,
 };
 
 /// What to scan and how.
@@ -234,10 +234,12 @@ pub fn scan(
             camera.render_with_self(&panda, &poses, &posed, &robot, &self_view, k as u64)?;
         let render_ms = start.elapsed().as_secs_f64() * 1e3;
         let points = image.points(&view.world_from_camera);
-        // Leaks at margin 0, counted on a map that is thrown away.
+        // Leaks at margin 0: the robot's points that filter would keep.
         let at_zero = RobotFilter::new(rdf, &panda, &poses, &robot, 0.0)?;
-        let mut scratch = CloudMap::new(VOXEL).context("the voxel size")?;
-        let zero = merge_frame(&mut scratch, &points, &at_zero, &robot);
+        let robot_kept_at_zero = points
+            .iter()
+            .filter(|(p, seen)| *seen == SEEN_ROBOT && at_zero.keep(p))
+            .count();
         let filter = RobotFilter::new(rdf, &panda, &poses, &robot, options.margin)?;
         let start = Instant::now();
         let (kept, merge) = filter_and_merge(&mut map, &points, &filter);
@@ -252,7 +254,7 @@ pub fn scan(
             gamma_true,
             points: counts.points,
             robot_points: counts.robot_points,
-            robot_kept_at_zero: zero.robot_kept,
+            robot_kept_at_zero,
             robot_kept: counts.robot_kept,
             within_margin: counts.within_margin,
             wrongly_removed: counts.wrongly_removed,

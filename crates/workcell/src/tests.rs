@@ -98,6 +98,16 @@ fn ground_truth_is_the_nearest_pair_of_moving_piece_and_part() {
         .map(|one| one.distance)
         .fold(f64::INFINITY, f64::min);
     assert_eq!(least, hit.distance);
+    // A posed scene of another scene is refused.
+    let one_part = Scene::from_spec(scene::SceneSpec {
+        version: scene::FORMAT_VERSION,
+        bodies: vec![c.scene.spec().bodies[0].clone()],
+    })
+    .unwrap();
+    assert!(matches!(
+        SceneTruth::new(&one_part, &c.open, &[base]),
+        Err(WorkcellError::Mismatch(_))
+    ));
     // An unknown part is an error.
     assert!(matches!(
         t.find("room", "roof"),
@@ -266,6 +276,14 @@ fn the_self_view_gives_the_same_frames_as_casting_every_piece() {
             assert!((a - b).abs() < 1e-9, "{a} vs {b}");
         }
     }
+    // A fixed image of another camera is refused.
+    let poses = c.panda.forward_kinematics(&over_the_door());
+    let robot = c.hulls.posed(&poses);
+    let full = WristCamera::d435(&c.panda, 4).unwrap();
+    assert!(
+        full.render_with_self(&c.panda, &poses, &c.open, &robot, &view, 0)
+            .is_err()
+    );
     let mut other = c.panda.clone();
     other.set_finger_opening(0.01).unwrap();
     let poses = other.forward_kinematics(&over_the_door());

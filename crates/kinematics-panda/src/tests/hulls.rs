@@ -215,10 +215,13 @@ fn a_held_plate_is_part_of_the_robot_and_a_bad_one_is_refused() {
             name: "two balls".into(),
             link: hand,
             link_from_object,
-            shape: concave
+            shape: concave.clone()
         })
         .is_err()
     );
+    // So are non-convex obstacles.
+    let at = parry_pose(&nalgebra::Isometry3::identity());
+    assert!(Obstacles::new([(at, concave)]).is_err());
     bad.release();
     assert!(bad.held().is_empty());
 }
