@@ -66,17 +66,28 @@ impl std::fmt::Debug for Held {
     }
 }
 
+/// A hull's boundary as triangles, in its link's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HullFaces {
+    /// The hull's vertices.
+    pub vertices: Vec<Vector3<f64>>,
+    /// Triangles, as indices into `vertices`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
 /// The robot's convex pieces: one hull per link with a collision mesh, and the held objects.
 #[derive(Debug, Clone)]
 pub struct RobotHulls {
     links: Vec<(LinkId, ConvexPolyhedron)>,
+    /// Each hull's boundary as triangles.
+    faces: Vec<HullFaces>,
     held: Vec<Held>,
 }
 
 impl RobotHulls {
     /// The convex hulls of `meshes`' links.
     pub fn new(meshes: &RobotMeshes) -> Result<Self, PandaError> {
-        let links = meshes
+        let links: Vec<(LinkId, ConvexPolyhedron)> = meshes
             .links()
             .iter()
             .map(|m| {
@@ -85,8 +96,19 @@ impl RobotHulls {
                     .ok_or_else(|| PandaError::Mesh(format!("link {} has no hull", m.link.0)))
             })
             .collect::<Result<_, _>>()?;
+        let faces = links
+            .iter()
+            .map(|(_, hull)| {
+                let (vertices, triangles) = hull.to_trimesh();
+                HullFaces {
+                    vertices: vertices.into_iter().map(nvec).collect(),
+                    triangles,
+                }
+            })
+            .collect();
         Ok(Self {
             links,
+            faces,
             held: Vec::new(),
         })
     }
@@ -146,15 +168,18 @@ impl RobotHulls {
                 piece: Piece::Link(*link),
                 aabb: hull.compute_aabb(&pose),
                 pose,
+                world: *poses.get(*link),
                 shape: Shaped::Hull(k),
             });
         }
         for (k, h) in self.held.iter().enumerate() {
-            let pose = parry_pose(&(poses.get(h.link) * h.link_from_object));
+            let world = poses.get(h.link) * h.link_from_object;
+            let pose = parry_pose(&world);
             pieces.push(Placed {
                 piece: Piece::Held(k),
                 aabb: h.shape.compute_aabb(&pose),
                 pose,
+                world,
                 shape: Shaped::Held(k),
             });
         }
@@ -175,6 +200,8 @@ enum Shaped {
 struct Placed {
     piece: Piece,
     pose: PPose,
+    /// The same pose in nalgebra's terms.
+    world: Pose,
     aabb: Aabb,
     shape: Shaped,
 }
@@ -264,6 +291,54 @@ impl PosedRobot<'_> {
     /// The base-frame bounding box of every piece.
     pub fn boxes(&self) -> impl Iterator<Item = (Piece, Aabb)> + '_ {
         self.pieces.iter().map(|p| (p.piece, p.aabb))
+    }
+
+    /// How many pieces there are (links with hulls, then held objects): the indices of
+    /// [`PosedRobot::piece`] and [`PosedRobot::cast_ray_piece`], in [`PosedRobot::boxes`]
+    /// order.
+    pub fn len(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// Whether there are no pieces.
+    pub fn is_empty(&self) -> bool {
+        self.pieces.is_empty()
+    }
+
+    /// Piece `i` with the corners of its base-frame bounding box (`min`, `max`).
+    pub fn piece(&self, i: usize) -> (Piece, Vector3<f64>, Vector3<f64>) {
+        let p = &self.pieces[i];
+        (p.piece, nvec(p.aabb.mins), nvec(p.aabb.maxs))
+    }
+
+    /// Piece `i`'s pose (`base_from_piece`: its link's, or the held object's).
+    pub fn piece_pose(&self, i: usize) -> &Pose {
+        &self.pieces[i].world
+    }
+
+    /// Piece `i`'s boundary as triangles when it is a link's hull, in its frame
+    /// ([`PosedRobot::piece_pose`]); `None` for a held object.
+    pub fn hull_faces(&self, i: usize) -> Option<&HullFaces> {
+        match self.pieces[i].shape {
+            Shaped::Hull(k) => Some(&self.hulls.faces[k]),
+            Shaped::Held(_) => None,
+        }
+    }
+
+    /// The first hit of a base-frame ray on piece `i` within `max`: the distance along the
+    /// ray and the outward unit normal there.
+    pub fn cast_ray_piece(
+        &self,
+        i: usize,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let p = &self.pieces[i];
+        let ray = Ray::new(pvec(origin), pvec(dir));
+        self.shape(p.shape)
+            .cast_ray_and_get_normal(&p.pose, &ray, max, true)
+            .map(|hit| (hit.time_of_impact, nvec(hit.normal)))
     }
 
     /// `Γ_true`: the smallest signed distance between a robot piece and an obstacle, over the

@@ -35,7 +35,8 @@ mod ray;
 mod scene;
 
 pub use camera::{
-    CameraError, DepthCamera, DepthImage, DepthNoise, FixedImage, Intrinsics, NOTHING, RayTarget,
+    CameraError, ConvexFaces, DepthCamera, DepthImage, DepthNoise, FixedImage, Intrinsics, NOTHING,
+    PieceBounds, RayTarget, TILE,
 };
 pub use cloud::{CloudMap, MergeCounts, NearestPoints, VOXEL};
 pub use error::SceneError;

@@ -3,46 +3,134 @@
 
 use nalgebra::{Isometry3, Point3, Unit, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose as PPose, Rotation, Vector as PVec};
-use parry3d_f64::query::{Ray, RayCast};
-use parry3d_f64::shape::{self, SharedShape};
+use parry3d_f64::query::Ray;
+use parry3d_f64::shape::SharedShape;
 
 use crate::scene::{PosedPart, PosedScene, Solid};
 
-/// parry's cylinders stand along y, ours along z: this rotation (−90° about x) takes ours to
-/// theirs.
-fn z_to_y(v: &Vector3<f64>) -> PVec {
-    PVec::new(v.x, v.z, -v.y)
+/// The interval of `t` over which `o + t·d` lies in the slab `|x| ≤ h` of one axis, with the
+/// outward normal's sign at its entry; `None` when the line misses it.
+fn slab(o: f64, d: f64, h: f64) -> Option<(f64, f64, f64)> {
+    if d == 0.0 {
+        return (o.abs() <= h).then_some((f64::NEG_INFINITY, f64::INFINITY, 0.0));
+    }
+    let (a, b) = ((-h - o) / d, (h - o) / d);
+    // Entering through the face the ray moves away from: −h when it moves up.
+    Some(if a < b { (a, b, -1.0) } else { (b, a, 1.0) })
+}
+
+/// The interval of `t` over which `o + t·d` lies within `r` of the z axis, with the entry
+/// point's outward normal; `None` when the line misses it.
+fn round_wall(o: &Vector3<f64>, d: &Vector3<f64>, r: f64) -> Option<(f64, f64, Vector3<f64>)> {
+    let a = d.x * d.x + d.y * d.y;
+    let b = o.x * d.x + o.y * d.y;
+    let c = o.x * o.x + o.y * o.y - r * r;
+    if a == 0.0 {
+        return (c <= 0.0).then_some((f64::NEG_INFINITY, f64::INFINITY, Vector3::zeros()));
+    }
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    // The roots (−b ± √disc) / a, without cancellation: q / a and c / q.
+    let q = -(b + b.signum() * disc.sqrt());
+    let (t1, t2) = if q == 0.0 {
+        (0.0, 0.0)
+    } else {
+        let (u, v) = (q / a, c / q);
+        (u.min(v), u.max(v))
+    };
+    let at = o + d * t1;
+    Some((t1, t2, Vector3::new(at.x / r, at.y / r, 0.0)))
+}
+
+/// The first hit of `o + t·d` (`d` unit) on a ball of radius `r` at `centre`, in `[0, max]`.
+fn ball(o: &Vector3<f64>, d: &Vector3<f64>, centre: &Vector3<f64>, r: f64, max: f64) -> Hit {
+    let rel = o - centre;
+    let c = rel.norm_squared() - r * r;
+    if c <= 0.0 {
+        return Some((0.0, -d));
+    }
+    let b = rel.dot(d);
+    let disc = b * b - c;
+    if b >= 0.0 || disc < 0.0 {
+        return None;
+    }
+    // The nearer root −b − √disc, as c / (−b + √disc).
+    let t = c / (-b + disc.sqrt());
+    (t <= max).then(|| (t, (rel + d * t) / r))
+}
+
+/// A hit: the distance along the ray and the outward unit normal there.
+type Hit = Option<(f64, Vector3<f64>)>;
+
+/// The first `t ∈ [0, max]` in the intersection of the intervals (each with its entry normal),
+/// 0 with normal `−d` when the origin lies inside.
+fn enter(intervals: &[Option<(f64, f64, Vector3<f64>)>], d: &Vector3<f64>, max: f64) -> Hit {
+    if intervals.iter().any(Option::is_none) {
+        return None;
+    }
+    let (mut t_in, mut t_out, mut normal) = (f64::NEG_INFINITY, f64::INFINITY, -d);
+    for (a, b, n) in intervals.iter().copied().flatten() {
+        if a > t_in {
+            (t_in, normal) = (a, n);
+        }
+        t_out = t_out.min(b);
+    }
+    if t_in > t_out || t_out < 0.0 {
+        return None;
+    }
+    if t_in <= 0.0 {
+        return Some((0.0, -d));
+    }
+    (t_in <= max).then_some((t_in, normal))
 }
 
 impl Solid {
     /// The first `t ∈ [0, max]` at which `origin + t · dir` (solid frame, `dir` unit) meets the
     /// solid; 0 for an origin inside it.
     pub fn cast_ray(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
-        let plain = |o: &Vector3<f64>, d: &Vector3<f64>| {
-            Ray::new(PVec::new(o.x, o.y, o.z), PVec::new(d.x, d.y, d.z))
+        self.cast_ray_and_normal(origin, dir, max).map(|h| h.0)
+    }
+
+    /// [`Solid::cast_ray`] with the outward unit normal at the hit (solid frame); `−dir` for
+    /// an origin inside. Exact: a box is three slabs, a cylinder a slab and a round wall, both
+    /// entered where the last of their intervals begins; a capsule is the union of its
+    /// cylinder and its two end balls, entered at the first of them.
+    pub fn cast_ray_and_normal(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let (o, d) = (origin, dir);
+        let axis = |i: usize, h: f64| {
+            slab(o[i], d[i], h).map(|(a, b, sign)| {
+                let mut n = Vector3::zeros();
+                n[i] = sign;
+                (a, b, n)
+            })
         };
         match self {
             Self::Box(b) => {
                 let h = b.half_extents();
-                shape::Cuboid::new(PVec::new(h.x, h.y, h.z)).cast_local_ray(
-                    &plain(origin, dir),
-                    max,
-                    true,
-                )
+                enter(&[axis(0, h.x), axis(1, h.y), axis(2, h.z)], d, max)
             }
-            Self::Sphere(s) => {
-                shape::Ball::new(s.radius()).cast_local_ray(&plain(origin, dir), max, true)
+            Self::Sphere(s) => ball(o, d, &Vector3::zeros(), s.radius(), max),
+            Self::Cylinder(c) => enter(
+                &[axis(2, c.half_height()), round_wall(o, d, c.radius())],
+                d,
+                max,
+            ),
+            Self::Capsule(c) => {
+                let (r, l) = (c.radius(), c.half_length());
+                let wall = enter(&[axis(2, l), round_wall(o, d, r)], d, max);
+                let end = |z: f64| ball(o, d, &Vector3::new(0.0, 0.0, z), r, max);
+                [wall, end(l), end(-l)]
+                    .into_iter()
+                    .flatten()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
             }
-            Self::Capsule(c) => shape::Capsule::new_z(c.half_length(), c.radius()).cast_local_ray(
-                &plain(origin, dir),
-                max,
-                true,
-            ),
-            Self::Cylinder(c) => shape::Cylinder::new(c.half_height(), c.radius()).cast_local_ray(
-                &Ray::new(z_to_y(origin), z_to_y(dir)),
-                max,
-                true,
-            ),
         }
     }
 }
@@ -120,12 +208,24 @@ impl PosedPart {
     }
 
     /// The first `t ∈ [0, max]` at which the world ray meets the part.
-    fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
+    pub(crate) fn cast(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
+        self.cast_with_normal(origin, dir, max).map(|h| h.0)
+    }
+
+    /// [`PosedPart::cast`] with the outward unit normal there (world frame).
+    pub(crate) fn cast_with_normal(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
         let o = self
             .world_from_part
             .inverse_transform_point(&Point3::from(*origin));
         let d = self.world_from_part.inverse_transform_vector(dir);
-        self.solid.cast_ray(&o.coords, &d, max)
+        self.solid
+            .cast_ray_and_normal(&o.coords, &d, max)
+            .map(|(t, n)| (t, self.world_from_part.rotation * n))
     }
 }
 

@@ -445,7 +445,7 @@ impl PosedScene {
 
 impl Solid {
     /// Half the extents of the solid's bounding box in its own frame.
-    fn local_half_extents(&self) -> Vector3<f64> {
+    pub(crate) fn local_half_extents(&self) -> Vector3<f64> {
         match self {
             Self::Box(b) => b.half_extents(),
             Self::Sphere(s) => Vector3::repeat(s.radius()),

@@ -397,3 +397,77 @@ proptest! {
         }
     }
 }
+
+/// parry's ray cast against the solid (an independent computation: GJK for the cylinder).
+fn parry_cast(solid: &crate::Solid, o: &Vector3<f64>, d: &Vector3<f64>, max: f64) -> Option<f64> {
+    use crate::Solid;
+    use parry3d_f64::math::Vector as V;
+    use parry3d_f64::query::{Ray, RayCast};
+    use parry3d_f64::shape;
+    let ray =
+        |o: &Vector3<f64>, d: &Vector3<f64>| Ray::new(V::new(o.x, o.y, o.z), V::new(d.x, d.y, d.z));
+    match solid {
+        Solid::Box(b) => {
+            let h = b.half_extents();
+            shape::Cuboid::new(V::new(h.x, h.y, h.z)).cast_local_ray(&ray(o, d), max, true)
+        }
+        Solid::Sphere(s) => shape::Ball::new(s.radius()).cast_local_ray(&ray(o, d), max, true),
+        Solid::Capsule(c) => {
+            shape::Capsule::new_z(c.half_length(), c.radius()).cast_local_ray(&ray(o, d), max, true)
+        }
+        // parry's cylinder stands along y: turn ours (z) onto it.
+        Solid::Cylinder(c) => {
+            let turn = |v: &Vector3<f64>| Vector3::new(v.x, v.z, -v.y);
+            shape::Cylinder::new(c.half_height(), c.radius()).cast_local_ray(
+                &ray(&turn(o), &turn(d)),
+                max,
+                true,
+            )
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+    /// The closed-form ray casts agree with parry's (GJK for the cylinder) on random solids
+    /// and rays, and each hit lies on the surface with the outward normal there.
+    #[test]
+    fn closed_form_ray_casts_agree_with_parry(
+        kind in 0..4usize,
+        a in 0.01..0.5f64, b in 0.01..0.5f64, c in 0.01..0.5f64,
+        o in prop::array::uniform3(-1.0..1.0f64),
+        theta in 0.0..std::f64::consts::PI, phi in 0.0..std::f64::consts::TAU,
+    ) {
+        use crate::Solid;
+        use fields::{Capsule, Cuboid, Cylinder, Sphere};
+        let solid = match kind {
+            0 => Solid::Box(Cuboid::new(Vector3::new(a, b, c)).unwrap()),
+            1 => Solid::Sphere(Sphere::new(a).unwrap()),
+            2 => Solid::Cylinder(Cylinder::new(a, b).unwrap()),
+            _ => Solid::Capsule(Capsule::new(a, b).unwrap()),
+        };
+        let o = Vector3::from(o);
+        let d = Vector3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+        let ours = solid.cast_ray_and_normal(&o, &d, 3.0);
+        let theirs = parry_cast(&solid, &o, &d, 3.0);
+        match (ours, theirs) {
+            (Some((t, n)), Some(t_p)) => {
+                prop_assert!((t - t_p).abs() < 1e-7, "{t} vs parry's {t_p}");
+                if t > 0.0 {
+                    let at = o + d * t;
+                    prop_assert!(solid.distance(&at).abs() < 1e-12);
+                    prop_assert!((n.norm() - 1.0).abs() < 1e-12);
+                    // The normal faces the ray, and points out: a step along it leaves.
+                    prop_assert!(n.dot(&d) <= 1e-12);
+                    prop_assert!(solid.distance(&(at + n * 1e-6)) > 0.0);
+                } else {
+                    prop_assert!(solid.distance(&o) <= 1e-12);
+                }
+            }
+            (None, None) => {}
+            // One sees a graze the other does not: the ray then passes within a hair.
+            (Some((t, _)), None) => prop_assert!(solid.distance(&(o + d * t)).abs() < 1e-9),
+            (None, Some(t_p)) => prop_assert!(solid.distance(&(o + d * t_p)) < 1e-6, "parry {t_p}"),
+        }
+    }
+}

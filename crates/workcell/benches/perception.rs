@@ -10,7 +10,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes, RobotSdf};
 use nalgebra::Point3;
-use scene::{CloudMap, DepthCamera, Intrinsics, Scene, SceneState, VOXEL, kitchen};
+use scene::{CloudMap, DepthCamera, Intrinsics, RayTarget, Scene, SceneState, VOXEL, kitchen};
 use workcell::{RobotFilter, SceneTruth, WristCamera, filter_and_merge, merge_frame};
 
 fn bench(c: &mut Criterion) {
@@ -68,6 +68,20 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    // The scene alone: what the robot's moving links add is the rest.
+    for (name, camera) in [("212x120", &small), ("848x480", &full)] {
+        let pose = camera.world_from_camera(&poses);
+        c.bench_function(&format!("frame_{name}_scene_only"), |b| {
+            b.iter(|| {
+                black_box(
+                    camera
+                        .camera
+                        .render(&pose, &[&posed as &dyn RayTarget], 0)
+                        .expect("a frame"),
+                )
+            })
+        });
+    }
     let image = small.render(&poses, &posed, &robot, 0).expect("a frame");
     let points = image.points(&small.world_from_camera(&poses));
     let filter = RobotFilter::new(&rdf, &panda, &poses, &robot, 0.015).expect("a margin");

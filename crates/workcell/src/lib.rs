@@ -37,7 +37,7 @@ pub use perception::{
 };
 pub use sweep::{Sweep, View};
 pub use truth::SceneTruth;
-pub use wrist::{SEEN_ROBOT, SEEN_SCENE, SelfView, WristCamera, default_mount};
+pub use wrist::{RobotTarget, SEEN_ROBOT, SEEN_SCENE, SelfView, WristCamera, default_mount};
 
 #[cfg(test)]
 mod tests;

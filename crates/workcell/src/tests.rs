@@ -294,3 +294,70 @@ fn the_self_view_gives_the_same_frames_as_casting_every_piece() {
             .is_err()
     );
 }
+
+#[test]
+fn rasterised_hulls_are_what_rays_cast_at_the_hulls_see() {
+    use crate::RobotTarget;
+    use nalgebra::{Isometry3, Vector3};
+    use scene::RayTarget;
+    let c = cell();
+    let camera = small_camera(&c.panda);
+    let ready = q([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
+    let up = Vector3::new(0.0, 0.0, -1.0);
+    let mut views = Vec::new();
+    for config in [
+        over_the_door(),
+        ready,
+        q([-0.6, 0.5, 0.2, -1.7, 0.1, 2.2, 0.3]),
+    ] {
+        // The wrist camera (link 7 reaches behind its plane, so its faces are clipped) and a
+        // camera outside the robot that sees the whole arm.
+        let poses = c.panda.forward_kinematics(&config);
+        views.push((config, camera.world_from_camera(&poses)));
+        let eye = Point3::new(1.1, 0.4, 0.7);
+        views.push((
+            config,
+            Isometry3::face_towards(&eye, &Point3::new(0.2, 0.0, 0.4), &up),
+        ));
+    }
+    let mut robot_pixels = 0;
+    for (config, pose) in views {
+        let robot = c.hulls.posed(&c.panda.forward_kinematics(&config));
+        let (raster, rays) = camera.robot_layers(&pose, &robot, |_| true).unwrap();
+        assert_eq!(rays.pieces(), 0, "every hull is rasterised");
+        let fast = camera
+            .camera
+            .render_with(&pose, &[], &[&raster], 0)
+            .unwrap();
+        let all = RobotTarget::new(&robot, |_| true);
+        let cast = camera
+            .camera
+            .render(&pose, &[&all as &dyn RayTarget], 0)
+            .unwrap();
+        let mut differ = 0;
+        for (k, (a, b)) in fast.depth.iter().zip(&cast.depth).enumerate() {
+            if *a > 0.0 && *b > 0.0 {
+                assert!((a - b).abs() < 1e-9, "pixel {k}: {a} vs {b}");
+                robot_pixels += 1;
+            } else if (*a > 0.0) != (*b > 0.0) {
+                differ += 1;
+            }
+        }
+        // Only a pixel whose ray grazes a hull's edge may be seen by one and not the other.
+        println!("{differ} pixels differ");
+        assert!(differ <= 3, "{differ} pixels differ");
+    }
+    println!("{robot_pixels} robot pixels compared");
+    assert!(robot_pixels > 5_000, "{robot_pixels} robot pixels compared");
+    // A camera inside a hull cannot rasterise it; cast as a ray, it sees nothing valid.
+    let poses = c.panda.forward_kinematics(&over_the_door());
+    let robot = c.hulls.posed(&poses);
+    let inside = Isometry3::translation(0.0, 0.0, 0.1);
+    let (_, rays) = camera.robot_layers(&inside, &robot, |_| true).unwrap();
+    assert_eq!(rays.pieces(), 1);
+    let image = camera
+        .camera
+        .render_with(&inside, &[&rays], &[], 0)
+        .unwrap();
+    assert_eq!(image.valid(), 0);
+}

@@ -2,10 +2,11 @@
 
 use fields::Vector;
 use kinematics_panda::{
-    ARM_JOINTS, IkConfig, LinkId, Panda, Piece, Pose, PosedRobot, Poses, RobotHulls,
+    ARM_JOINTS, HullFaces, IkConfig, LinkId, Panda, Piece, Pose, PosedRobot, Poses, RobotHulls,
 };
+use nalgebra::{Point3, Unit, Vector3};
 use nalgebra::{Translation3, UnitQuaternion};
-use scene::{DepthCamera, DepthImage, FixedImage, PosedScene, RayTarget};
+use scene::{ConvexFaces, DepthCamera, DepthImage, FixedImage, PieceBounds, PosedScene, RayTarget};
 
 use crate::error::WorkcellError;
 
@@ -59,12 +60,110 @@ impl WristCamera {
         robot: &PosedRobot,
         frame: u64,
     ) -> Result<DepthImage, WorkcellError> {
-        let robot_target =
-            |o: &_, d: &_, max: f64| robot.cast_ray(o, d, max).map(|(t, n, _)| (t, n));
-        let targets: [&dyn RayTarget; 2] = [scene, &robot_target];
+        let world_from_camera = self.world_from_camera(poses);
+        let (raster, rays) = self.robot_layers(&world_from_camera, robot, |_| true)?;
+        let targets: [&dyn RayTarget; 2] = [scene, &rays];
         Ok(self
             .camera
-            .render(&self.world_from_camera(poses), &targets, frame)?)
+            .render_with(&world_from_camera, &targets, &[&raster], frame)?)
+    }
+
+    /// The robot's pieces that `among` accepts as the camera sees them from
+    /// `world_from_camera`: the link hulls rasterised ([`DepthCamera::convex_image`], exact
+    /// for convex pieces), and the rest (held objects, a hull the camera is inside) as a
+    /// target for rays.
+    pub(crate) fn robot_layers<'r, 'h>(
+        &self,
+        world_from_camera: &Pose,
+        robot: &'r PosedRobot<'h>,
+        among: impl Fn(Piece) -> bool,
+    ) -> Result<(FixedImage, RobotTarget<'r, 'h>), WorkcellError> {
+        let camera_from_world = world_from_camera.inverse();
+        // (piece, its vertices in the camera frame, its triangles)
+        let mut hulls: Vec<(usize, Vec<Vector3<f64>>, &HullFaces)> = Vec::new();
+        let mut rays = Vec::new();
+        for i in (0..robot.len()).filter(|i| among(robot.piece(*i).0)) {
+            match robot.hull_faces(i) {
+                Some(faces) => {
+                    let camera_from_piece = camera_from_world * robot.piece_pose(i);
+                    let seen = faces
+                        .vertices
+                        .iter()
+                        .map(|v| (camera_from_piece * Point3::from(*v)).coords)
+                        .collect();
+                    hulls.push((i, seen, faces));
+                }
+                None => rays.push(i),
+            }
+        }
+        let faces: Vec<ConvexFaces<'_>> = hulls
+            .iter()
+            .map(|(_, vertices, faces)| ConvexFaces {
+                vertices,
+                triangles: &faces.triangles,
+            })
+            .collect();
+        let (raster, behind) = self.camera.convex_image(&faces, SEEN_ROBOT)?;
+        rays.extend(behind.into_iter().map(|k| hulls[k].0));
+        rays.sort_unstable();
+        Ok((raster, RobotTarget::of(robot, rays)))
+    }
+}
+
+/// Some of the robot's pieces as a camera's target: one piece each, in its base-frame box, so
+/// a camera casts a pixel's ray only at the pieces whose boxes its tile of the image sees.
+#[derive(Debug, Clone)]
+pub struct RobotTarget<'r, 'h> {
+    robot: &'r PosedRobot<'h>,
+    chosen: Vec<(usize, Piece)>,
+}
+
+impl<'r, 'h> RobotTarget<'r, 'h> {
+    /// The pieces of `robot` that `among` accepts.
+    pub fn new(robot: &'r PosedRobot<'h>, among: impl Fn(Piece) -> bool) -> Self {
+        let chosen = (0..robot.len()).filter(|i| among(robot.piece(*i).0));
+        Self::of(robot, chosen.collect())
+    }
+
+    /// The pieces of `robot` of these indices.
+    fn of(robot: &'r PosedRobot<'h>, indices: Vec<usize>) -> Self {
+        let chosen = indices.into_iter().map(|i| (i, robot.piece(i).0)).collect();
+        Self { robot, chosen }
+    }
+}
+
+impl RayTarget for RobotTarget<'_, '_> {
+    fn first_hit(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        self.robot
+            .cast_ray_among(origin, dir, max, |p| {
+                self.chosen.iter().any(|(_, c)| *c == p)
+            })
+            .map(|(t, n, _)| (t, n))
+    }
+
+    fn pieces(&self) -> usize {
+        self.chosen.len()
+    }
+
+    fn piece_bounds(&self, k: usize) -> Option<PieceBounds> {
+        let (_, min, max) = self.robot.piece(self.chosen[k].0);
+        Some(PieceBounds::aligned(&min, &max))
+    }
+
+    fn piece_hit(
+        &self,
+        k: usize,
+        origin: &Vector3<f64>,
+        dir: &Unit<Vector3<f64>>,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        self.robot
+            .cast_ray_piece(self.chosen[k].0, origin, dir, max)
     }
 }
 
@@ -73,7 +172,8 @@ impl WristCamera {
 /// once ([`WristCamera::self_view`]) instead of per frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SelfView {
-    image: FixedImage,
+    /// The rigid hulls rasterised, and the rigid pieces cast as rays.
+    images: [FixedImage; 2],
     rigid: Vec<Piece>,
     finger_opening: f64,
 }
@@ -86,7 +186,8 @@ impl SelfView {
 
     /// Pixels that see one of them.
     pub fn covered(&self) -> usize {
-        self.image.covered()
+        let [a, b] = &self.images;
+        a.covered() + b.covered()
     }
 }
 
@@ -113,18 +214,14 @@ impl WristCamera {
         let rest = Vector::<ARM_JOINTS>::from_column_slice(&IkConfig::default().rest);
         let poses = panda.forward_kinematics(&rest);
         let robot = hulls.posed(&poses);
-        let target = |o: &_, d: &_, max: f64| {
-            robot
-                .cast_ray_among(o, d, max, |p| rigid.contains(&p))
-                .map(|(t, n, _)| (t, n))
-        };
-        let image = self.camera.fixed_image(
-            &self.world_from_camera(&poses),
-            &[&target as &dyn RayTarget],
-            SEEN_ROBOT,
-        )?;
+        let world_from_camera = self.world_from_camera(&poses);
+        let (raster, rays) =
+            self.robot_layers(&world_from_camera, &robot, |p| rigid.contains(&p))?;
+        let cast =
+            self.camera
+                .fixed_image(&world_from_camera, &[&rays as &dyn RayTarget], SEEN_ROBOT)?;
         Ok(SelfView {
-            image,
+            images: [raster, cast],
             rigid,
             finger_opening: panda.finger_opening(),
         })
@@ -148,16 +245,15 @@ impl WristCamera {
                 panda.finger_opening()
             )));
         }
-        let moving = |o: &_, d: &_, max: f64| {
-            robot
-                .cast_ray_among(o, d, max, |p| !view.rigid.contains(&p))
-                .map(|(t, n, _)| (t, n))
-        };
-        let targets: [&dyn RayTarget; 2] = [scene, &moving];
+        let world_from_camera = self.world_from_camera(poses);
+        let (raster, rays) =
+            self.robot_layers(&world_from_camera, robot, |p| !view.rigid.contains(&p))?;
+        let targets: [&dyn RayTarget; 2] = [scene, &rays];
+        let [rigid_raster, rigid_cast] = &view.images;
         Ok(self.camera.render_with(
-            &self.world_from_camera(poses),
+            &world_from_camera,
             &targets,
-            Some(&view.image),
+            &[rigid_raster, rigid_cast, &raster],
             frame,
         )?)
     }
