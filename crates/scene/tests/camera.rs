@@ -340,3 +340,37 @@ fn parts_as_parry_shapes_have_the_parts_distances() {
         }
     }
 }
+
+#[test]
+fn frames_cast_by_tiles_are_the_frames_of_every_ray_through_the_hierarchy() {
+    let posed = Scene::from_spec(kitchen::kitchen())
+        .unwrap()
+        .posed(&SceneState::from([
+            ("door".to_string(), kitchen::DOOR_MAX),
+            ("lower-rack".to_string(), kitchen::RACK_TRAVEL),
+        ]))
+        .unwrap();
+    // The same scene as one piece without a box: every ray goes through the hierarchy.
+    let whole =
+        |o: &Vector3<f64>, d: &nalgebra::Unit<Vector3<f64>>, max: f64| posed.first_hit(o, d, max);
+    let cam = DepthCamera {
+        intrinsics: Intrinsics::d435().decimated(4).unwrap(),
+        ..DepthCamera::d435(9)
+    };
+    // Above the base looking at the dishwasher; over the rack looking down; low, looking
+    // along the floor (boxes reaching behind the camera); from inside the tub.
+    let views = [
+        looking_along_x(Vector3::new(0.0, -0.45, 0.6)) * Isometry3::rotation(Vector3::x() * -0.6),
+        looking_along_x(Vector3::new(0.3, -0.45, 0.5)) * Isometry3::rotation(Vector3::x() * -1.4),
+        looking_along_x(Vector3::new(-0.3, -0.3, kitchen::FLOOR_Z + 0.05)),
+        looking_along_x(Vector3::new(0.75, -0.45, 0.3)) * Isometry3::rotation(Vector3::y() * 2.5),
+    ];
+    let mut seen = 0;
+    for pose in views {
+        let tiles = cam.render(&pose, &[&posed as &dyn RayTarget], 4).unwrap();
+        let rays = cam.render(&pose, &[&whole as &dyn RayTarget], 4).unwrap();
+        assert_eq!(tiles, rays);
+        seen += tiles.valid();
+    }
+    assert!(seen > 40_000, "{seen} valid pixels");
+}
