@@ -25,6 +25,13 @@ pub const DOOR: [f64; 2] = [0.70, 0.03];
 pub const HINGE_HEIGHT: f64 = 0.10;
 /// The door's largest opening angle (75°).
 pub const DOOR_MAX: f64 = 75.0 * std::f64::consts::PI / 180.0;
+/// The door's angle at which OPEN DOOR lets go of the handle (25°): holding the handle, the
+/// door opens clear of the kitchen only to about there (decision 0019).
+pub const DOOR_LET_GO: f64 = 25.0 * std::f64::consts::PI / 180.0;
+/// Where OPEN DOOR pushes the door on from [`DOOR_LET_GO`] to [`DOOR_MAX`]: a point of the
+/// door's inner face, `[along the door from the hinge, across it]` (m, door frame), with the
+/// TCP this far off the face.
+pub const DOOR_PUSH: [f64; 3] = [0.55, 0.10, 0.015];
 /// How far each rack slides out.
 pub const RACK_TRAVEL: f64 = 0.35;
 /// Heights of the lower and upper rack's floors above the dishwasher's floor.
@@ -366,13 +373,24 @@ pub struct KeyPose {
     pub approach: nalgebra::Vector3<f64>,
     /// Where the TCP's x axis should point (made orthogonal to the approach).
     pub x_hint: nalgebra::Vector3<f64>,
+    /// The part the hand touches there (`body`, `part`): what it grasps or pushes, left out
+    /// of its clearance.
+    pub touches: Option<(&'static str, &'static str)>,
 }
 
-/// The six skills' key poses in the default kitchen (decision 0019): the handle with the door
-/// closed and wide open (approached along the door's inward normal, the fingers closing across
-/// the bar), a plate's top rim in the pulled-out lower rack and above the counter (from above,
-/// the fingers across the plate), a cup on the counter (from the front, at half its height) and
-/// above the pulled-out upper rack (from above).
+/// The six skills' key poses in the default kitchen (decision 0019):
+/// - the handle with the door closed, and held as the door turns to [`DOOR_LET_GO`]
+///   (approached along the door's inward normal, the fingers closing across the bar);
+/// - the door's inner face at [`DOOR_PUSH`] with the door open at [`DOOR_MAX`] (approached
+///   into the face): OPEN DOOR lets go at 25° and pushes the door on, because holding the
+///   handle the door opens clear of the kitchen only to about 25°;
+/// - the top rim of the plate nearest the front of the pulled-out lower rack, and a plate
+///   above the counter (from above, the fingers across the plate);
+/// - a cup on the counter (from the front and 15° from above, three quarters up its height)
+///   and above the pulled-out upper rack (from above, the fingers closing across the rack).
+///
+/// A rack slides out only through the open door, so the racks' poses have the door at
+/// [`DOOR_MAX`].
 pub fn key_poses() -> Vec<KeyPose> {
     use nalgebra::Vector3;
     let scene = crate::Scene::from_spec(kitchen()).expect("the default kitchen is valid");
@@ -400,9 +418,17 @@ pub fn key_poses() -> Vec<KeyPose> {
         poses[k].rotation * Vector3::x()
     };
     let down = -Vector3::z();
-    let rack_out = |rack: &str| crate::SceneState::from([(rack.to_string(), RACK_TRAVEL)]);
-    let plate_rim = Vector3::new(0.02, 0.0, 2.0 * PLATE[0] + 0.01);
+    // A rack slides out only through the open door.
+    let rack_out = |rack: &str| {
+        crate::SceneState::from([
+            (rack.to_string(), RACK_TRAVEL),
+            ("door".to_string(), DOOR_MAX),
+        ])
+    };
+    let plate_rim = Vector3::new(-0.06, 0.0, 2.0 * PLATE[0] + 0.01);
     let counter_top = FLOOR_Z + COUNTER[3];
+    let [along, across, off] = DOOR_PUSH;
+    let push = Vector3::new(DOOR[1] / 2.0 + off, across, along);
     vec![
         KeyPose {
             name: "handle, door closed",
@@ -410,13 +436,23 @@ pub fn key_poses() -> Vec<KeyPose> {
             position: at(&door_state(0.0), "door", handle),
             approach: inward(0.0),
             x_hint: Vector3::y(),
+            touches: Some(("door", "handle")),
         },
         KeyPose {
-            name: "handle, door open",
-            state: door_state(DOOR_MAX),
-            position: at(&door_state(DOOR_MAX), "door", handle),
-            approach: inward(DOOR_MAX),
+            name: "handle, door at 25° (let go)",
+            state: door_state(DOOR_LET_GO),
+            position: at(&door_state(DOOR_LET_GO), "door", handle),
+            approach: inward(DOOR_LET_GO),
             x_hint: Vector3::y(),
+            touches: Some(("door", "handle")),
+        },
+        KeyPose {
+            name: "door's inner face, door open (push)",
+            state: door_state(DOOR_MAX),
+            position: at(&door_state(DOOR_MAX), "door", push),
+            approach: -inward(DOOR_MAX),
+            x_hint: Vector3::y(),
+            touches: Some(("door", "panel")),
         },
         KeyPose {
             name: "plate in the pulled-out lower rack",
@@ -424,6 +460,7 @@ pub fn key_poses() -> Vec<KeyPose> {
             position: at(&rack_out("lower-rack"), "lower-rack", plate_rim),
             approach: down,
             x_hint: Vector3::y(),
+            touches: Some(("plates", "plate-0")),
         },
         KeyPose {
             name: "plate above the counter",
@@ -431,13 +468,15 @@ pub fn key_poses() -> Vec<KeyPose> {
             position: Vector3::new(COUNTER[0] + 0.1, 0.30, counter_top + 2.0 * PLATE[0] + 0.02),
             approach: down,
             x_hint: Vector3::y(),
+            touches: None,
         },
         KeyPose {
             name: "cup on the counter",
             state: crate::SceneState::new(),
-            position: Vector3::new(0.45, 0.40, counter_top + CUP[1]),
-            approach: Vector3::x(),
+            position: Vector3::new(0.45, 0.40, counter_top + 1.5 * CUP[1]),
+            approach: Vector3::new(1.0, 0.0, -0.27),
             x_hint: Vector3::z(),
+            touches: Some(("cups", "cup-0")),
         },
         KeyPose {
             name: "cup above the pulled-out upper rack",
@@ -448,7 +487,8 @@ pub fn key_poses() -> Vec<KeyPose> {
                 Vector3::new(0.0, 0.0, TINE_HEIGHT + 2.0 * CUP[1] + 0.02),
             ),
             approach: down,
-            x_hint: Vector3::y(),
+            x_hint: Vector3::x(),
+            touches: None,
         },
     ]
 }
