@@ -31,19 +31,23 @@ mod cloud;
 mod error;
 mod format;
 pub mod kitchen;
+mod raster;
 mod ray;
+mod render;
 mod scene;
+mod tiles;
 
 pub use camera::{
-    CameraError, ConvexFaces, DepthCamera, DepthImage, DepthNoise, FixedImage, Intrinsics, NOTHING,
-    PieceBounds, RayTarget, TILE,
+    CameraError, DepthCamera, DepthImage, DepthNoise, Intrinsics, NOTHING, PieceBounds, RayTarget,
 };
 pub use cloud::{CloudMap, MergeCounts, NearestPoints, VOXEL};
 pub use error::SceneError;
 pub use format::{BodySpec, FORMAT_VERSION, JointSpec, PartSpec, PoseSpec, SceneSpec, ShapeSpec};
+pub use raster::{ConvexFaces, FixedImage};
 pub use scene::{
     Body, Jet, Joint, JointRange, Part, PosedPart, PosedScene, Scene, SceneState, Solid,
 };
+pub use tiles::TILE;
 
 #[cfg(test)]
 mod tests;
