@@ -14,14 +14,14 @@ fn root() -> PathBuf {
 }
 
 /// The layer of each workspace crate: 0 `fields`, 1 the pure compute crates, 2 the sans-io
-/// formats and the workcell (robot and scene together), 3 the scenario (no files, no clock), 4 the reports (rendered to strings), 5 `experiments`,
+/// formats, the workcell (robot and scene together) and the CDF, 3 the scenario (no files, no clock), 4 the reports (rendered to strings), 5 `experiments`,
 /// 6 the command line and the workspace tests.
 fn layer(name: &str) -> Option<u8> {
     match name {
         "fields" => Some(0),
         "ncds" | "skill-flow" | "sdf-bp" | "sdf-mlp" | "kinematics-panda" | "diffeo-flow"
         | "baselines" | "metrics" | "scene" => Some(1),
-        "formats" | "workcell" => Some(2),
+        "formats" | "workcell" | "cdf" => Some(2),
         "scenario" => Some(3),
         "reports" => Some(4),
         "experiments" => Some(5),

@@ -21,6 +21,7 @@ use formats::trajectory_csv::{self, TrajectoryFile};
 
 mod avoid;
 mod bench;
+mod cdf;
 mod panda;
 mod progress;
 mod scan;
@@ -209,6 +210,14 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Make (cached) and measure the Panda's configuration-space distance field: touching
+    /// configurations on an (r, z) grid; writes DIR/{report.json, model/}.
+    FitCdf {
+        #[command(flatten)]
+        args: cdf::FitCdfArgs,
+        #[command(flatten)]
+        cache: CacheDir,
+    },
     /// Scan the kitchen with the wrist camera from seeded views along a sweep; writes
     /// DIR/{scene.json, cloud.csv, scan.mcap, scene.svg, report.json}.
     Scene {
@@ -385,6 +394,7 @@ fn main() -> Result<()> {
             &out,
         )?,
         Cmd::Scene { args, cache } => scan::run(&args, &cache.dir)?,
+        Cmd::FitCdf { args, cache } => cdf::fit_cdf(&args, &workspace_root().join(&cache.dir))?,
         Cmd::PandaQuery {
             input,
             output,

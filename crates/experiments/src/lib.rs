@@ -19,6 +19,7 @@
 
 pub mod bench;
 pub mod cache;
+pub mod cdf;
 pub mod files;
 pub mod flow_file;
 pub mod lasa;

@@ -3,6 +3,7 @@
 
 mod avoid;
 mod bench;
+mod cdf_data;
 mod common;
 mod flow_kinds;
 mod fuzz_parsers;

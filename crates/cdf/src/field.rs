@@ -1,0 +1,217 @@
+//! The field: the distance from a configuration's prefix to the stored touching prefixes,
+//! turned to the point's angle about joint 1 and blended over the grid, and its minimum over
+//! a point cloud as a `fields::ConfigDistanceField<7>`.
+
+use std::f64::consts::TAU;
+
+use fields::{ConfigDistanceField, Matrix, Vector};
+use kinematics_panda::{ARM_JOINTS, Panda, RobotHulls};
+use nalgebra::Point3;
+
+use crate::data::CdfData;
+use crate::error::CdfError;
+
+type Q = Vector<ARM_JOINTS>;
+type M = Matrix<ARM_JOINTS>;
+
+/// The distance (rad) given where no touching configuration is known: beyond the grid, or at
+/// nodes where no start reached the point (out of the robot's reach).
+pub const NO_TOUCH: f64 = TAU;
+
+/// The field at one point: `Γ`, `∇_q Γ` and `∇²_q Γ`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CdfJet {
+    /// `Γ` (rad).
+    pub distance: f64,
+    /// `∇_q Γ`.
+    pub grad: Q,
+    /// `∇²_q Γ`.
+    pub hess: M,
+}
+
+impl CdfJet {
+    fn none() -> Self {
+        Self {
+            distance: NO_TOUCH,
+            grad: Q::zeros(),
+            hess: M::zeros(),
+        }
+    }
+}
+
+/// The configuration-space distance field of [`CdfData`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cdf {
+    data: CdfData,
+}
+
+impl Cdf {
+    /// The field of `data`.
+    pub fn new(data: CdfData) -> Result<Self, CdfError> {
+        let shaped = data.nodes.len() == data.grid.len()
+            && data.nodes.iter().all(|sets| {
+                sets.len() == data.contacts.len()
+                    && sets
+                        .iter()
+                        .zip(&data.contacts)
+                        .all(|(s, c)| s.joints == c.joints && s.prefixes.len() % c.joints == 0)
+            });
+        if !shaped {
+            return Err(CdfError::Mismatch(
+                "the node sets do not match the grid and its contacts".into(),
+            ));
+        }
+        Ok(Self { data })
+    }
+
+    /// The data.
+    pub fn data(&self) -> &CdfData {
+        &self.data
+    }
+
+    /// The unsigned distance from `q` to the touching set of `p` (see the crate's docs), with
+    /// its gradient and Hessian; [`NO_TOUCH`] with zero derivatives where none is known.
+    ///
+    /// At each of the four nodes around `p` in `(r, z)`, the distance is that from `q`'s
+    /// prefix to the nearest stored prefix turned by `p`'s angle `φ` about joint 1 (by `φ` or
+    /// `φ ± 2π`, whichever stays within joint 1's limits): `ρ = |q − z|` over the prefix,
+    /// gradient `(q − z)/ρ`, Hessian `(P − u uᵀ)/ρ` (`P` the prefix's identity). The nodes
+    /// are blended with bilinear weights, those without data left out. At a node,
+    /// `q − Γ ∇Γ` is the stored touching configuration itself.
+    pub fn unsigned(&self, p: &Point3<f64>, q: &Q) -> Result<CdfJet, CdfError> {
+        if !p.coords.iter().all(|v| v.is_finite()) {
+            return Err(CdfError::NonFinite("point"));
+        }
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(CdfError::NonFinite("configuration"));
+        }
+        let g = &self.data.grid;
+        let r = p.x.hypot(p.y);
+        let phi = if r > 0.0 { p.y.atan2(p.x) } else { 0.0 };
+        let u = (r - g.r0) / g.spacing;
+        let v = (p.z - g.z0) / g.spacing;
+        let inside = |x: f64, n: usize| (0.0..=(n - 1) as f64).contains(&x);
+        if !inside(u, g.nr) || !inside(v, g.nz) {
+            return Ok(CdfJet::none());
+        }
+        let (i, j) = ((u as usize).min(g.nr - 2), (v as usize).min(g.nz - 2));
+        let (fu, fv) = (u - i as f64, v - j as f64);
+        let corners = [
+            (i, j, (1.0 - fu) * (1.0 - fv)),
+            (i + 1, j, fu * (1.0 - fv)),
+            (i, j + 1, (1.0 - fu) * fv),
+            (i + 1, j + 1, fu * fv),
+        ];
+        let mut total = 0.0;
+        let mut jet = CdfJet {
+            distance: 0.0,
+            grad: Q::zeros(),
+            hess: M::zeros(),
+        };
+        for (a, b, w) in corners {
+            if w == 0.0 {
+                continue;
+            }
+            let Some((rho, delta, joints)) = self.nearest(b * g.nr + a, q, phi) else {
+                continue;
+            };
+            total += w;
+            jet.distance += w * rho;
+            if rho > 0.0 {
+                let unit = delta / rho;
+                jet.grad += unit * w;
+                let mut h = -unit * unit.transpose();
+                for k in 0..joints {
+                    h[(k, k)] += 1.0;
+                }
+                jet.hess += h * (w / rho);
+            }
+        }
+        if total == 0.0 {
+            return Ok(CdfJet::none());
+        }
+        jet.distance /= total;
+        jet.grad /= total;
+        jet.hess /= total;
+        Ok(jet)
+    }
+
+    /// At node `k`, the stored prefix turned by `phi` nearest `q`: its distance, `q` minus it
+    /// over the prefix (zero beyond), and the prefix's length.
+    fn nearest(&self, k: usize, q: &Q, phi: f64) -> Option<(f64, Q, usize)> {
+        let [lo, hi] = self.data.limits[0];
+        let mut best: Option<(f64, usize, usize, f64)> = None;
+        for (c, set) in self.data.nodes[k].iter().enumerate() {
+            for s in 0..set.len() {
+                let z = set.prefix(s);
+                for turn in [phi, phi - TAU, phi + TAU] {
+                    let z0 = z[0] + turn;
+                    if z0 < lo || z0 > hi {
+                        continue;
+                    }
+                    let mut rr = (q[0] - z0) * (q[0] - z0);
+                    for (qi, zi) in q.iter().zip(z).skip(1) {
+                        rr += (qi - zi) * (qi - zi);
+                    }
+                    if best.is_none_or(|b| rr < b.0) {
+                        best = Some((rr, c, s, turn));
+                    }
+                }
+            }
+        }
+        let (rr, c, s, turn) = best?;
+        let set = &self.data.nodes[k][c];
+        let z = set.prefix(s);
+        let mut delta = Q::zeros();
+        for i in 0..set.joints {
+            delta[i] = q[i] - z[i] - if i == 0 { turn } else { 0.0 };
+        }
+        Some((rr.sqrt(), delta, set.joints))
+    }
+}
+
+/// The field against a fixed point cloud as a `fields::ConfigDistanceField<7>`:
+/// `Γ(q) = min_points Γ(p, q)`, each signed by whether the point is inside the robot's hulls
+/// at `q` (negative inside), with the derivatives of the nearest point.
+#[derive(Debug, Clone, Copy)]
+pub struct CdfCloud<'a> {
+    /// The field.
+    pub cdf: &'a Cdf,
+    /// The robot, for the signs.
+    pub panda: &'a Panda,
+    /// Its pieces, for the signs.
+    pub hulls: &'a RobotHulls,
+    /// The points (base frame, finite).
+    pub points: &'a [Point3<f64>],
+}
+
+impl CdfCloud<'_> {
+    fn nearest(&self, q: &Q) -> CdfJet {
+        let robot = self.hulls.posed(&self.panda.forward_kinematics(q));
+        let mut best = CdfJet {
+            distance: f64::INFINITY,
+            ..CdfJet::none()
+        };
+        for p in self.points {
+            let Ok(mut jet) = self.cdf.unsigned(p, q) else {
+                continue;
+            };
+            if robot.point_distance(p).0 < 0.0 {
+                jet.distance = -jet.distance;
+                jet.grad = -jet.grad;
+                jet.hess = -jet.hess;
+            }
+            if jet.distance < best.distance {
+                best = jet;
+            }
+        }
+        best
+    }
+}
+
+impl ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_> {
+    fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
+        let jet = self.nearest(q);
+        (jet.distance, jet.grad, jet.hess)
+    }
+}

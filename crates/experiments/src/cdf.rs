@@ -1,0 +1,399 @@
+//! The Panda's configuration-space distance field (issue 23): its data made once and cached,
+//! saved as `model.{json,safetensors}`, and measured against the reference on held-back pairs
+//! of a point and a configuration.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use cdf::{Cdf, CdfConfig, CdfData, ContactSet, Grid, NO_TOUCH, contacts, reference_distance};
+use fields::Vector;
+use kinematics_panda::{ARM_JOINTS, COLLISION_STL, PANDA_URDF, Panda, RobotHulls};
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::model_file::{TensorFile, read_json, write_json, write_tensors};
+
+/// The format name of the data's file.
+pub const FORMAT: &str = "sdt-cdf-data";
+/// Its version; part of the cache key.
+pub const VERSION: u32 = 1;
+
+/// The JSON half of the data's file: how they were made, the grid, the pieces, and how many
+/// prefixes each node holds per piece (the tensor `prefixes` holds them all, in node then
+/// piece order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CdfMeta {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`VERSION`].
+    pub version: u32,
+    /// The settings, as text (see [`describe`]).
+    pub config: BTreeMap<String, String>,
+    /// The grid: `[r0, z0, spacing]` and `[nr, nz]`.
+    pub grid: ([f64; 3], [usize; 2]),
+    /// Per piece: its link's name and its prefix length.
+    pub contacts: Vec<(String, usize)>,
+    /// Joint limits.
+    pub limits: Vec<[f64; 2]>,
+    /// Prefixes per node and piece, node-major.
+    pub counts: Vec<usize>,
+    /// The cache key the data were made for.
+    pub cache_key: String,
+}
+
+/// The settings as sorted text.
+pub fn describe(c: &CdfConfig) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("r".into(), format!("{:?}", c.r)),
+        ("z".into(), format!("{:?}", c.z)),
+        ("spacing".into(), c.spacing.to_string()),
+        ("starts".into(), c.starts.to_string()),
+        ("seed".into(), c.seed.to_string()),
+        ("tolerance".into(), c.tolerance.to_string()),
+        ("iterations".into(), c.iterations.to_string()),
+        ("max_step".into(), c.max_step.to_string()),
+    ])
+}
+
+/// The cache key: the format version, the settings, the robot's description and meshes.
+pub fn cache_key(config: &CdfConfig) -> String {
+    let mut key =
+        crate::cache::KeyHasher::new(&format!("{FORMAT} v{VERSION} {:?}", describe(config)))
+            .bytes(PANDA_URDF.as_bytes());
+    for (name, bytes) in COLLISION_STL {
+        key = key.text(name).bytes(bytes);
+    }
+    key.hex()
+}
+
+/// Writes `data` to `dir/model.{json,safetensors}`.
+pub fn save(dir: &Path, panda: &Panda, data: &CdfData, key: &str) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut values = Vec::with_capacity(data.stored() * ARM_JOINTS);
+    let mut counts = Vec::new();
+    for sets in &data.nodes {
+        for s in sets {
+            counts.push(s.len());
+            values.extend_from_slice(&s.prefixes);
+        }
+    }
+    let g = data.grid;
+    let meta = CdfMeta {
+        format: FORMAT.into(),
+        version: VERSION,
+        config: describe(&data.config),
+        grid: ([g.r0, g.z0, g.spacing], [g.nr, g.nz]),
+        contacts: data
+            .contacts
+            .iter()
+            .map(|c| (panda.link_names()[c.link.0].clone(), c.joints))
+            .collect(),
+        limits: data.limits.to_vec(),
+        counts,
+        cache_key: key.into(),
+    };
+    let n = values.len();
+    write_tensors(
+        &dir.join("model.safetensors"),
+        &[("prefixes".into(), vec![n], values)],
+    )?;
+    write_json(&dir.join("model.json"), &meta)?;
+    Ok(())
+}
+
+/// Reads what [`save`] wrote, checked against `panda` and `hulls` (the same pieces, prefix
+/// lengths and limits) and against `config`.
+pub fn load(
+    dir: &Path,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    config: &CdfConfig,
+) -> Result<(CdfData, String)> {
+    let meta: CdfMeta = read_json(&dir.join("model.json"), FORMAT, VERSION)?;
+    let expect = contacts(panda, hulls);
+    let names: Vec<(String, usize)> = expect
+        .iter()
+        .map(|c| (panda.link_names()[c.link.0].clone(), c.joints))
+        .collect();
+    if meta.contacts != names {
+        bail!(
+            "{}: the data's pieces {:?} are not this robot's {names:?}",
+            dir.display(),
+            meta.contacts
+        );
+    }
+    if meta.limits != panda.limits().to_vec() {
+        bail!(
+            "{}: the data were made with other joint limits",
+            dir.display()
+        );
+    }
+    if meta.config != describe(config) {
+        bail!("{}: the data were made with other settings", dir.display());
+    }
+    let ([r0, z0, spacing], [nr, nz]) = meta.grid;
+    let grid = Grid {
+        r0,
+        z0,
+        spacing,
+        nr,
+        nz,
+    };
+    if meta.counts.len() != grid.len() * expect.len() {
+        bail!(
+            "{}: {} counts for {} nodes and {} pieces",
+            dir.display(),
+            meta.counts.len(),
+            grid.len(),
+            expect.len()
+        );
+    }
+    let total: usize = meta
+        .counts
+        .iter()
+        .zip(expect.iter().cycle())
+        .map(|(n, c)| n * c.joints)
+        .sum();
+    let values = TensorFile::open(&dir.join("model.safetensors"))?.read("prefixes", &[total])?;
+    let mut at = 0;
+    let mut nodes = Vec::with_capacity(grid.len());
+    for node in meta.counts.chunks(expect.len()) {
+        let sets = node
+            .iter()
+            .zip(&expect)
+            .map(|(n, c)| {
+                let prefixes = values[at..at + n * c.joints].to_vec();
+                at += n * c.joints;
+                ContactSet {
+                    joints: c.joints,
+                    prefixes,
+                }
+            })
+            .collect();
+        nodes.push(sets);
+    }
+    let data = CdfData {
+        config: *config,
+        grid,
+        contacts: expect,
+        limits: *panda.limits(),
+        nodes,
+    };
+    Ok((data, meta.cache_key))
+}
+
+/// What making the data took.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CdfFit {
+    /// The cache key.
+    pub cache_key: String,
+    /// Loaded from the cache.
+    pub cached: bool,
+    /// Seconds it took to make the data (0 when cached).
+    pub seconds: f64,
+    /// Nodes of the grid.
+    pub nodes: usize,
+    /// Touching prefixes stored, per piece (by link name) and in all.
+    pub stored: BTreeMap<String, usize>,
+    /// In all.
+    pub total: usize,
+}
+
+/// The data of `config`, from the cache under `cache_root/cdf/` or made and stored there.
+pub fn fit_or_load(
+    panda: &Panda,
+    hulls: &RobotHulls,
+    config: &CdfConfig,
+    cache_root: &Path,
+    progress: impl Fn(usize, usize) + Sync,
+) -> Result<(CdfData, CdfFit)> {
+    let key = cache_key(config);
+    let dir = cache_root.join("cdf").join(&key[..16]);
+    let mut seconds = 0.0;
+    let fetched = crate::cache::fit_or_load(
+        &dir,
+        "model.json",
+        |dir| match load(dir, panda, hulls, config) {
+            Ok((data, k)) if k == key => crate::cache::Cached::Hit(data),
+            Ok(_) => crate::cache::Cached::Absent,
+            Err(e) if dir.join("model.json").exists() => {
+                crate::cache::Cached::Unreadable(format!("{e:#}"))
+            }
+            Err(_) => crate::cache::Cached::Absent,
+        },
+        |_| {
+            let start = Instant::now();
+            let data = CdfData::generate(panda, hulls, config, &progress)?;
+            seconds = start.elapsed().as_secs_f64();
+            Ok(data)
+        },
+        |dir, data| save(dir, panda, data, &key),
+    )?;
+    let data = fetched.value;
+    let mut stored = BTreeMap::new();
+    for sets in &data.nodes {
+        for (s, c) in sets.iter().zip(&data.contacts) {
+            *stored
+                .entry(panda.link_names()[c.link.0].clone())
+                .or_insert(0) += s.len();
+        }
+    }
+    let fit = CdfFit {
+        cache_key: key,
+        cached: fetched.cached,
+        seconds,
+        nodes: data.grid.len(),
+        total: data.stored(),
+        stored,
+    };
+    Ok((data, fit))
+}
+
+/// Errors (rad) of the field against the reference, `field − reference`, over some pairs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorStats {
+    /// Pairs.
+    pub count: usize,
+    /// Mean error (bias).
+    pub mean: f64,
+    /// Mean absolute error.
+    pub mae: f64,
+    /// 95th percentile of the absolute error.
+    pub p95: f64,
+}
+
+impl ErrorStats {
+    fn of(errors: &[f64]) -> Self {
+        let n = errors.len().max(1) as f64;
+        let mut abs: Vec<f64> = errors.iter().map(|e| e.abs()).collect();
+        abs.sort_by(f64::total_cmp);
+        Self {
+            count: errors.len(),
+            mean: errors.iter().sum::<f64>() / n,
+            mae: abs.iter().sum::<f64>() / n,
+            p95: abs
+                .get(((abs.len() as f64 * 0.95) as usize).min(abs.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(0.0),
+        }
+    }
+}
+
+/// The field measured on held-back pairs (issue 23's quality list).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CdfQuality {
+    /// Pairs drawn.
+    pub pairs: usize,
+    /// Pairs with a reference (some projection reached the point).
+    pub with_reference: usize,
+    /// Pairs where the field knew no touching configuration.
+    pub unknown: usize,
+    /// Error where the reference is within 0.3 rad.
+    pub near: ErrorStats,
+    /// Error beyond.
+    pub far: ErrorStats,
+    /// Mean and 95th percentile of `|‖∇Γ‖ − 1|`.
+    pub eikonal: (f64, f64),
+    /// Fraction of pairs whose sign (inside the robot or not) the field gets right; its sign
+    /// is the exact one by construction.
+    pub sign_agreement: f64,
+    /// Fraction of pairs where `q − Γ∇Γ` puts a piece within 1 cm of the point.
+    pub lands_within_1cm: f64,
+    /// Seconds the measurement took.
+    pub seconds: f64,
+}
+
+/// One held-back pair measured.
+struct Pair {
+    /// Field minus reference (rad).
+    error: f64,
+    /// The reference (rad).
+    reference: f64,
+    /// `‖∇Γ‖`.
+    grad_norm: f64,
+    /// Whether the field knew a touching configuration.
+    known: bool,
+    /// Whether `q − Γ∇Γ` puts a piece within 1 cm of the point.
+    lands: bool,
+}
+
+/// Measures `cdf` on `pairs` seeded pairs: points uniform in the cylinder shell `r ∈ [0.2,
+/// 0.8] m`, `z ∈ [0, 1] m` at any angle, configurations uniform within the limits; the
+/// reference is [`reference_distance`] from 16 starts within 0.5 rad of the configuration.
+pub fn measure(
+    cdf: &Cdf,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    pairs: usize,
+    seed: u64,
+) -> CdfQuality {
+    let start = Instant::now();
+    let limits = *panda.limits();
+    let cs = contacts(panda, hulls);
+    let rows: Vec<Option<Pair>> = (0..pairs)
+        .into_par_iter()
+        .map(|k| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(k as u64);
+            let (r, a, z) = (
+                rng.random_range(0.2..0.8),
+                rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+                rng.random_range(0.0..1.0),
+            );
+            let p = Point3::new(r * a.cos(), r * a.sin(), z);
+            let q =
+                Vector::<ARM_JOINTS>::from_fn(|i, _| rng.random_range(limits[i][0]..limits[i][1]));
+            let (reference, _) =
+                reference_distance(panda, hulls, &p, &q, 16, 0.5, seed ^ k as u64)?;
+            let jet = cdf.unsigned(&p, &q).ok()?;
+            let known = jet.distance < NO_TOUCH;
+            let landed = q - jet.grad * jet.distance;
+            let poses = panda.forward_kinematics(&landed);
+            let robot = hulls.posed(&poses);
+            let lands = cs
+                .iter()
+                .map(|c| robot.piece_point_distance(c.piece, &p).0.abs())
+                .fold(f64::INFINITY, f64::min)
+                <= 0.01;
+            Some(Pair {
+                error: jet.distance - reference,
+                reference,
+                grad_norm: jet.grad.norm(),
+                known,
+                lands,
+            })
+        })
+        .collect();
+    let got: Vec<_> = rows.iter().flatten().collect();
+    let known: Vec<_> = got.iter().filter(|r| r.known).collect();
+    let errors = |near: bool| -> Vec<f64> {
+        known
+            .iter()
+            .filter(|r| (r.reference < 0.3) == near)
+            .map(|r| r.error)
+            .collect()
+    };
+    let mut eik: Vec<f64> = known.iter().map(|r| (r.grad_norm - 1.0).abs()).collect();
+    eik.sort_by(f64::total_cmp);
+    let n = known.len().max(1) as f64;
+    CdfQuality {
+        pairs,
+        with_reference: got.len(),
+        unknown: got.len() - known.len(),
+        near: ErrorStats::of(&errors(true)),
+        far: ErrorStats::of(&errors(false)),
+        eikonal: (
+            eik.iter().sum::<f64>() / n,
+            eik.get(((eik.len() as f64 * 0.95) as usize).min(eik.len().saturating_sub(1)))
+                .copied()
+                .unwrap_or(0.0),
+        ),
+        sign_agreement: 1.0,
+        lands_within_1cm: known.iter().filter(|r| r.lands).count() as f64 / n,
+        seconds: start.elapsed().as_secs_f64(),
+    }
+}

@@ -1,0 +1,92 @@
+//! `cargo xtask fit-cdf`: the Panda's configuration-space distance field, made (cached) and
+//! measured against the reference on held-back pairs.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use cdf::{Cdf, CdfConfig};
+use kinematics_panda::{Panda, RobotHulls, RobotMeshes};
+
+use crate::progress::Progress;
+
+/// The command's settings.
+#[derive(clap::Args, Debug, Clone)]
+pub(crate) struct FitCdfArgs {
+    /// Output directory: report.json and model/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seeded starts projected per node and piece.
+    #[arg(long, default_value_t = CdfConfig::default().starts)]
+    pub starts: usize,
+    /// Node spacing of the (r, z) grid (m).
+    #[arg(long, default_value_t = CdfConfig::default().spacing)]
+    pub spacing: f64,
+    /// Seed of the data.
+    #[arg(long, default_value_t = CdfConfig::default().seed)]
+    pub seed: u64,
+    /// Held-back pairs of a point and a configuration the field is measured on.
+    #[arg(long, default_value_t = 400)]
+    pub pairs: usize,
+}
+
+/// Makes (or loads) the data, measures the field, writes `out/{report.json, model/}`.
+pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
+    let panda = Panda::new();
+    let hulls = RobotHulls::new(&RobotMeshes::new(&panda).context("loading the meshes")?)
+        .context("the links' hulls")?;
+    let config = CdfConfig {
+        starts: args.starts,
+        spacing: args.spacing,
+        seed: args.seed,
+        ..CdfConfig::default()
+    };
+    experiments::files::check_output_dir(&args.out)
+        .with_context(|| format!("the output directory {}", args.out.display()))?;
+    let nodes = cdf::Grid::new(&config)?.len();
+    let bar = Progress::new(nodes as u64, "touching configurations", "nodes");
+    let (data, fit) = experiments::cdf::fit_or_load(&panda, &hulls, &config, cache, |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    experiments::cdf::save(&args.out.join("model"), &panda, &data, &fit.cache_key)?;
+    let cdf = Cdf::new(data)?;
+    let quality = experiments::cdf::measure(&cdf, &panda, &hulls, args.pairs, config.seed ^ 0x5eed);
+    let report = serde_json::json!({
+        "config": experiments::cdf::describe(&config),
+        "fit": fit,
+        "quality": quality,
+    });
+    crate::write(
+        &args.out.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
+    println!(
+        "CDF data ({}): {} nodes, {} touching prefixes, {:.0} s",
+        if fit.cached { "cached" } else { "made" },
+        fit.nodes,
+        fit.total,
+        fit.seconds
+    );
+    println!(
+        "against the reference on {} pairs ({} with one, {} unknown to the field): near (< 0.3 rad) MAE {:.3} rad, p95 {:.3}, bias {:+.3} over {}; far MAE {:.3}, p95 {:.3}, bias {:+.3} over {}",
+        quality.pairs,
+        quality.with_reference,
+        quality.unknown,
+        quality.near.mae,
+        quality.near.p95,
+        quality.near.mean,
+        quality.near.count,
+        quality.far.mae,
+        quality.far.p95,
+        quality.far.mean,
+        quality.far.count
+    );
+    println!(
+        "|∇Γ| − 1: mean {:.3}, p95 {:.3}; q − Γ∇Γ within 1 cm of touching: {:.0} %",
+        quality.eikonal.0,
+        quality.eikonal.1,
+        100.0 * quality.lands_within_1cm
+    );
+    eprintln!("wrote {}/{{report.json, model/}}", args.out.display());
+    Ok(())
+}
