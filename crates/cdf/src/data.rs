@@ -183,9 +183,13 @@ impl CdfData {
         // A prefix at which a piece it alone moves holds the point inside touches nothing
         // from outside, whatever the rest of the joints: it is not on the touching set.
         let on_the_boundary = |q: &Vector<ARM_JOINTS>, c: &Contact, p: &Point3<f64>| {
-            let robot = hulls.posed(&panda.forward_kinematics(q));
+            let poses = panda.forward_kinematics(q);
             moved_by.iter().enumerate().all(|(i, joints)| {
-                *joints > c.joints || robot.piece_point_distance(i, p).0 >= -config.tolerance
+                *joints > c.joints
+                    || hulls
+                        .piece_point_distance(i, &hulls.piece_pose(i, &poses), p)
+                        .0
+                        >= -config.tolerance
             })
         };
         let done = AtomicUsize::new(0);

@@ -61,9 +61,8 @@ fn small_data() -> &'static CdfData {
 fn distance(c: usize, q: &Q, p: &Point3<f64>) -> (f64, Option<Q>) {
     let r = robot();
     let poses = r.panda.forward_kinematics(q);
-    let posed = r.hulls.posed(&poses);
     let contact = contacts(&r.panda, &r.hulls)[c];
-    piece_distance(&r.panda, &posed, &poses, &contact, p)
+    piece_distance(&r.panda, &r.hulls, &poses, &contact, p)
 }
 
 #[test]

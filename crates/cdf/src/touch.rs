@@ -2,17 +2,17 @@
 //! gradient in the joints, and the projection of a configuration onto the set where it is 0.
 
 use fields::Vector;
-use kinematics_panda::{ARM_JOINTS, LinkId, Panda, PosedRobot, RobotHulls};
+use kinematics_panda::{ARM_JOINTS, LinkId, Panda, RobotHulls};
 use nalgebra::Point3;
 
 type Q = Vector<ARM_JOINTS>;
 
-/// A piece of the robot that can touch a point: its index among a [`PosedRobot`]'s pieces,
+/// A piece of the robot that can touch a point: its index among a `PosedRobot`'s pieces,
 /// the link that carries it, and how many arm joints move it (always the first ones: the arm
 /// is a chain).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Contact {
-    /// Index in [`PosedRobot::piece`] order (the link hulls, then the held objects).
+    /// Index in `PosedRobot::piece` order (the link hulls, then the held objects).
     pub piece: usize,
     /// The carrying link.
     pub link: LinkId,
@@ -45,12 +45,13 @@ pub fn contacts(panda: &Panda, hulls: &RobotHulls) -> Vec<Contact> {
 /// surface).
 pub fn piece_distance(
     panda: &Panda,
-    robot: &PosedRobot,
+    hulls: &RobotHulls,
     poses: &kinematics_panda::Poses,
     contact: &Contact,
     p: &Point3<f64>,
 ) -> (f64, Option<Q>) {
-    let (d, c) = robot.piece_point_distance(contact.piece, p);
+    let pose = hulls.piece_pose(contact.piece, poses);
+    let (d, c) = hulls.piece_point_distance(contact.piece, &pose, p);
     if d == 0.0 || !d.is_finite() {
         return (d, None);
     }
@@ -82,8 +83,7 @@ pub fn project_to_touching(
     }
     for _ in 0..=iterations {
         let poses = panda.forward_kinematics(&q);
-        let robot = hulls.posed(&poses);
-        let (d, grad) = piece_distance(panda, &robot, &poses, contact, p);
+        let (d, grad) = piece_distance(panda, hulls, &poses, contact, p);
         if d.abs() <= tolerance {
             return Some(q);
         }

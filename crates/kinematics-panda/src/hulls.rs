@@ -159,6 +159,34 @@ impl RobotHulls {
         self.held.clear();
     }
 
+    /// The signed distance from a base-frame point to piece `i` (in [`PosedRobot`]'s order:
+    /// the link hulls, then the held objects) placed at `base_from_piece`, and the nearest
+    /// point of its surface; without placing the other pieces.
+    pub fn piece_point_distance(
+        &self,
+        i: usize,
+        base_from_piece: &Pose,
+        x: &Point3<f64>,
+    ) -> (f64, Point3<f64>) {
+        let shape: &dyn Shape = match i.checked_sub(self.links.len()) {
+            None => &self.links[i].1,
+            Some(k) => &*self.held[k].shape,
+        };
+        let q = PVec::new(x.x, x.y, x.z);
+        let proj = shape.project_point(&parry_pose(base_from_piece), q, false);
+        let d = (proj.point - q).length();
+        let c = Point3::new(proj.point.x, proj.point.y, proj.point.z);
+        (if proj.is_inside { -d } else { d }, c)
+    }
+
+    /// The pose of piece `i` at the robot's `poses`.
+    pub fn piece_pose(&self, i: usize, poses: &Poses) -> Pose {
+        match i.checked_sub(self.links.len()) {
+            None => *poses.get(self.links[i].0),
+            Some(k) => poses.get(self.held[k].link) * self.held[k].link_from_object,
+        }
+    }
+
     /// The pieces placed at `poses`.
     pub fn posed(&self, poses: &Poses) -> PosedRobot<'_> {
         let mut pieces = Vec::with_capacity(self.links.len() + self.held.len());

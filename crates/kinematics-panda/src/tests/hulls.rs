@@ -225,3 +225,25 @@ fn a_held_plate_is_part_of_the_robot_and_a_bad_one_is_refused() {
     bad.release();
     assert!(bad.held().is_empty());
 }
+
+#[test]
+fn one_piece_placed_alone_is_the_piece_of_the_placed_robot() {
+    let (panda, _, mut hulls) = robot();
+    hulls
+        .hold(crate::Held {
+            name: "ball".into(),
+            link: panda.link("panda_hand").unwrap(),
+            link_from_object: crate::Pose::translation(0.0, 0.0, 0.15),
+            shape: parry3d_f64::shape::SharedShape::ball(0.04),
+        })
+        .unwrap();
+    let poses = panda.forward_kinematics(&ready());
+    let placed = hulls.posed(&poses);
+    for i in 0..placed.len() {
+        assert_eq!(hulls.piece_pose(i, &poses), *placed.piece_pose(i));
+        for x in [Point3::new(0.4, 0.1, 0.5), Point3::new(0.0, 0.0, 0.3)] {
+            let alone = hulls.piece_point_distance(i, &hulls.piece_pose(i, &poses), &x);
+            assert_eq!(alone, placed.piece_point_distance(i, &x));
+        }
+    }
+}
