@@ -342,12 +342,7 @@ impl PosedRobot<'_> {
     /// The signed distance from a base-frame point to piece `i` (negative inside it) and the
     /// nearest point of its surface.
     pub fn piece_point_distance(&self, i: usize, x: &Point3<f64>) -> (f64, Point3<f64>) {
-        let p = &self.pieces[i];
-        let q = PVec::new(x.x, x.y, x.z);
-        let proj = self.shape(p.shape).project_point(&p.pose, q, false);
-        let d = (proj.point - q).length();
-        let c = Point3::new(proj.point.x, proj.point.y, proj.point.z);
-        (if proj.is_inside { -d } else { d }, c)
+        self.hulls.piece_point_distance(i, &self.pieces[i].world, x)
     }
 
     /// Piece `i`'s pose (`base_from_piece`: its link's, or the held object's).
