@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use cdf::{Cdf, CdfConfig};
+use cdf::{Cdf, CdfConfig, Estimate};
 use kinematics_panda::{Panda, RobotHulls, RobotMeshes};
 
 use crate::progress::Progress;
@@ -27,6 +27,9 @@ pub(crate) struct FitCdfArgs {
     /// Held-back pairs of a point and a configuration the field is measured on.
     #[arg(long, default_value_t = 400)]
     pub pairs: usize,
+    /// How far along the tangent plane (rad) the trusted-plane estimate trusts it.
+    #[arg(long, default_value_t = 0.5)]
+    pub trust: f64,
 }
 
 /// Makes (or loads) the data, measures the field, writes `out/{report.json, model/}`.
@@ -49,12 +52,30 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
     })?;
     bar.finish_and_clear();
     experiments::cdf::save(&args.out.join("model"), &panda, &data, &fit.cache_key)?;
-    let cdf = Cdf::new(data)?;
-    let quality = experiments::cdf::measure(&cdf, &panda, &hulls, args.pairs, config.seed ^ 0x5eed);
+    let point = Cdf::new(data)?;
+    let seed = config.seed ^ 0x5eed;
+    let measured: Vec<(String, experiments::cdf::CdfQuality)> = [
+        ("point".to_string(), Estimate::Point),
+        ("plane".to_string(), Estimate::Plane),
+        (
+            format!("trusted-{}", args.trust),
+            Estimate::Trusted(args.trust),
+        ),
+    ]
+    .into_iter()
+    .map(|(name, estimate)| {
+        let field = point.clone().with_estimate(estimate);
+        (
+            name,
+            experiments::cdf::measure(&field, &panda, &hulls, args.pairs, seed),
+        )
+    })
+    .collect();
     let report = serde_json::json!({
         "config": experiments::cdf::describe(&config),
+        "trust": args.trust,
         "fit": fit,
-        "quality": quality,
+        "quality": measured.iter().cloned().collect::<std::collections::BTreeMap<_, _>>(),
     });
     crate::write(
         &args.out.join("report.json"),
@@ -67,26 +88,25 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
         fit.total,
         fit.seconds
     );
-    println!(
-        "against the reference on {} pairs ({} with one, {} unknown to the field): near (< 0.3 rad) MAE {:.3} rad, p95 {:.3}, bias {:+.3} over {}; far MAE {:.3}, p95 {:.3}, bias {:+.3} over {}",
-        quality.pairs,
-        quality.with_reference,
-        quality.unknown,
-        quality.near.mae,
-        quality.near.p95,
-        quality.near.mean,
-        quality.near.count,
-        quality.far.mae,
-        quality.far.p95,
-        quality.far.mean,
-        quality.far.count
-    );
-    println!(
-        "|∇Γ| − 1: mean {:.3}, p95 {:.3}; q − Γ∇Γ within 1 cm of touching: {:.0} %",
-        quality.eikonal.0,
-        quality.eikonal.1,
-        100.0 * quality.lands_within_1cm
-    );
+    for (name, q) in &measured {
+        println!(
+            "{name}: {} pairs ({} with a reference, {} unknown to the field): near (< 0.3 rad) MAE {:.3} rad, p95 {:.3}, bias {:+.3} over {}; far MAE {:.3}, p95 {:.3}, bias {:+.3} over {}; |∇Γ| − 1 mean {:.3}, p95 {:.3}; q − Γ∇Γ within 1 cm of touching {:.0} %",
+            q.pairs,
+            q.with_reference,
+            q.unknown,
+            q.near.mae,
+            q.near.p95,
+            q.near.mean,
+            q.near.count,
+            q.far.mae,
+            q.far.p95,
+            q.far.mean,
+            q.far.count,
+            q.eikonal.0,
+            q.eikonal.1,
+            100.0 * q.lands_within_1cm
+        );
+    }
     eprintln!("wrote {}/{{report.json, model/}}", args.out.display());
     Ok(())
 }

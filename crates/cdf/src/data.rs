@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::CdfError;
-use crate::touch::{Contact, contacts, project_to_touching};
+use crate::touch::{Contact, contacts, piece_distance, project_to_touching};
 
 /// How the data are made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,6 +122,9 @@ pub struct ContactSet {
     pub joints: usize,
     /// The prefixes, one after the other.
     pub prefixes: Vec<f64>,
+    /// At each prefix, the touching set's unit normal in the prefix's joints (the direction
+    /// in which the piece moves away from the point: `∇_q d / |∇_q d|`), laid out the same.
+    pub normals: Vec<f64>,
 }
 
 impl ContactSet {
@@ -138,6 +141,11 @@ impl ContactSet {
     /// Prefix `k`.
     pub fn prefix(&self, k: usize) -> &[f64] {
         &self.prefixes[k * self.joints..(k + 1) * self.joints]
+    }
+
+    /// The normal at prefix `k`.
+    pub fn normal(&self, k: usize) -> &[f64] {
+        &self.normals[k * self.joints..(k + 1) * self.joints]
     }
 }
 
@@ -203,6 +211,7 @@ impl CdfData {
                     .iter()
                     .map(|c| {
                         let mut prefixes = Vec::new();
+                        let mut normals = Vec::new();
                         for _ in 0..config.starts {
                             let mut q0 = rest;
                             for i in 0..c.joints {
@@ -219,13 +228,23 @@ impl CdfData {
                                 config.iterations,
                                 config.max_step,
                             ) && on_the_boundary(&q, c, &p)
+                                && let (_, Some(g)) = piece_distance(
+                                    panda,
+                                    hulls,
+                                    &panda.forward_kinematics(&q),
+                                    c,
+                                    &p,
+                                )
+                                && g.norm() > 1e-9
                             {
                                 prefixes.extend(q.iter().take(c.joints));
+                                normals.extend((g / g.norm()).iter().take(c.joints));
                             }
                         }
                         ContactSet {
                             joints: c.joints,
                             prefixes,
+                            normals,
                         }
                     })
                     .collect();

@@ -39,10 +39,26 @@ impl CdfJet {
     }
 }
 
+/// How a node's distance is read off its nearest stored touching prefix `z`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Estimate {
+    /// `|q − z|`: exact on the stored set, an overestimate everywhere else.
+    #[default]
+    Point,
+    /// `|ν · (q − z)|`, the distance to the touching set's tangent plane at `z` (`ν` its
+    /// stored normal): right to first order near `z`, with gradient `±ν` and no curvature.
+    Plane,
+    /// The plane's distance `s = ν · (q − z)` while `q`'s offset along the plane,
+    /// `t = |q − z − s ν|`, is within `trust` (rad); beyond, `√(s² + (t − trust)²)`, which
+    /// grows back towards `|q − z|`: the plane is trusted only near `z`.
+    Trusted(f64),
+}
+
 /// The configuration-space distance field of [`CdfData`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cdf {
     data: CdfData,
+    estimate: Estimate,
 }
 
 impl Cdf {
@@ -51,17 +67,31 @@ impl Cdf {
         let shaped = data.nodes.len() == data.grid.len()
             && data.nodes.iter().all(|sets| {
                 sets.len() == data.contacts.len()
-                    && sets
-                        .iter()
-                        .zip(&data.contacts)
-                        .all(|(s, c)| s.joints == c.joints && s.prefixes.len() % c.joints == 0)
+                    && sets.iter().zip(&data.contacts).all(|(s, c)| {
+                        s.joints == c.joints
+                            && s.prefixes.len() % c.joints == 0
+                            && s.normals.len() == s.prefixes.len()
+                    })
             });
         if !shaped {
             return Err(CdfError::Mismatch(
                 "the node sets do not match the grid and its contacts".into(),
             ));
         }
-        Ok(Self { data })
+        Ok(Self {
+            data,
+            estimate: Estimate::Point,
+        })
+    }
+
+    /// The same field read with `estimate`.
+    pub fn with_estimate(self, estimate: Estimate) -> Self {
+        Self { estimate, ..self }
+    }
+
+    /// How it reads a node's distance.
+    pub fn estimate(&self) -> Estimate {
+        self.estimate
     }
 
     /// The data.
@@ -77,7 +107,10 @@ impl Cdf {
     /// `φ ± 2π`, whichever stays within joint 1's limits): `ρ = |q − z|` over the prefix,
     /// gradient `(q − z)/ρ`, Hessian `(P − u uᵀ)/ρ` (`P` the prefix's identity). The nodes
     /// are blended with bilinear weights, those without data left out. At a node,
-    /// `q − Γ ∇Γ` is the stored touching configuration itself.
+    /// `q − Γ ∇Γ` is the stored touching configuration itself. With [`Estimate::Plane`] a
+    /// node's distance is instead that to the tangent plane of the touching set at the
+    /// nearest prefix, `|ν · (q − z)|`, with gradient `±ν` and a zero Hessian; `q − Γ ∇Γ`
+    /// then lands on that plane.
     pub fn unsigned(&self, p: &Point3<f64>, q: &Q) -> Result<CdfJet, CdfError> {
         if !p.coords.iter().all(|v| v.is_finite()) {
             return Err(CdfError::NonFinite("point"));
@@ -112,10 +145,22 @@ impl Cdf {
             if w == 0.0 {
                 continue;
             }
-            let Some((rho, delta, joints)) = self.nearest(b * g.nr + a, q, phi) else {
+            let Some((rho, delta, joints, normal)) = self.nearest(b * g.nr + a, q, phi) else {
                 continue;
             };
             total += w;
+            let trust = match self.estimate {
+                Estimate::Point => None,
+                Estimate::Plane => Some(f64::INFINITY),
+                Estimate::Trusted(t) => Some(t),
+            };
+            if let Some(trust) = trust {
+                let (value, grad, hess) = trusted_plane(&delta, &normal, joints, trust);
+                jet.distance += w * value;
+                jet.grad += grad * w;
+                jet.hess += hess * w;
+                continue;
+            }
             jet.distance += w * rho;
             if rho > 0.0 {
                 let unit = delta / rho;
@@ -137,8 +182,8 @@ impl Cdf {
     }
 
     /// At node `k`, the stored prefix turned by `phi` nearest `q`: its distance, `q` minus it
-    /// over the prefix (zero beyond), and the prefix's length.
-    fn nearest(&self, k: usize, q: &Q, phi: f64) -> Option<(f64, Q, usize)> {
+    /// over the prefix (zero beyond), the prefix's length and its normal (zero beyond).
+    fn nearest(&self, k: usize, q: &Q, phi: f64) -> Option<(f64, Q, usize, Q)> {
         let [lo, hi] = self.data.limits[0];
         let mut best: Option<(f64, usize, usize, f64)> = None;
         for (c, set) in self.data.nodes[k].iter().enumerate() {
@@ -162,12 +207,39 @@ impl Cdf {
         let (rr, c, s, turn) = best?;
         let set = &self.data.nodes[k][c];
         let z = set.prefix(s);
-        let mut delta = Q::zeros();
+        let (mut delta, mut normal) = (Q::zeros(), Q::zeros());
         for i in 0..set.joints {
             delta[i] = q[i] - z[i] - if i == 0 { turn } else { 0.0 };
+            normal[i] = set.normal(s)[i];
         }
-        Some((rr.sqrt(), delta, set.joints))
+        Some((rr.sqrt(), delta, set.joints, normal))
     }
+}
+
+/// [`Estimate::Trusted`]'s distance at the offset `delta` from a stored prefix with unit
+/// normal `normal` (both zero beyond the prefix's `joints`), with gradient and Hessian.
+fn trusted_plane(delta: &Q, normal: &Q, joints: usize, trust: f64) -> (f64, Q, M) {
+    let s = normal.dot(delta);
+    let along = delta - normal * s;
+    let t = along.norm();
+    let side = if s < 0.0 { -1.0 } else { 1.0 };
+    if t <= trust {
+        return (s.abs(), normal * side, M::zeros());
+    }
+    let u = t - trust;
+    let value = (s * s + u * u).sqrt();
+    let b = along / t;
+    let grad = (normal * s + b * u) / value;
+    // ∇²√(s² + u²) = (∇s∇sᵀ + ∇u∇uᵀ + u∇²u)/Γ − ∇Γ∇Γᵀ/Γ, with ∇s = ν, ∇u = b and
+    // ∇²u = (P − ννᵀ − bbᵀ)/t on the prefix.
+    let mut flat = -normal * normal.transpose() - b * b.transpose();
+    for k in 0..joints {
+        flat[(k, k)] += 1.0;
+    }
+    let hess = (normal * normal.transpose() + b * b.transpose() + flat * (u / t)
+        - grad * grad.transpose())
+        / value;
+    (value, grad, hess)
 }
 
 /// The field against a fixed point cloud as a `fields::ConfigDistanceField<7>`:

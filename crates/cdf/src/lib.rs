@@ -36,7 +36,7 @@ mod touch;
 
 pub use data::{CdfConfig, CdfData, ContactSet, Grid};
 pub use error::CdfError;
-pub use field::{Cdf, CdfCloud, CdfJet, NO_TOUCH};
+pub use field::{Cdf, CdfCloud, CdfJet, Estimate, NO_TOUCH};
 pub use touch::{Contact, contacts, piece_distance, project_to_touching, reference_distance};
 
 #[cfg(test)]

@@ -290,7 +290,20 @@ fn at_a_node_the_field_is_the_nearest_stored_touching_prefix_and_lands_on_it() {
 
 #[test]
 fn the_gradient_and_hessian_are_the_finite_differences_of_the_field() {
-    let cdf = Cdf::new(small_data().clone()).unwrap();
+    // Each estimate; a small trust so that the plane's distance grows back beyond it.
+    for estimate in [
+        crate::Estimate::Point,
+        crate::Estimate::Plane,
+        crate::Estimate::Trusted(0.05),
+    ] {
+        let cdf = Cdf::new(small_data().clone())
+            .unwrap()
+            .with_estimate(estimate);
+        finite_differences(&cdf);
+    }
+}
+
+fn finite_differences(cdf: &Cdf) {
     // Between the nodes, so four of them are blended.
     let p = Point3::new(0.47 * f64::cos(0.3), 0.47 * f64::sin(0.3), 0.38);
     for qc in [ready(), q([0.5, 0.2, -0.3, -2.1, 0.4, 2.0, 0.1])] {
@@ -393,4 +406,56 @@ fn the_reference_lands_on_a_configuration_touching_the_point() {
         // Both are distances to touching configurations; the field's are a few stored ones.
         assert!(d > 0.0 && field > 0.0);
     }
+}
+
+#[test]
+fn the_stored_normals_and_the_tangent_plane_estimate_are_right_to_first_order() {
+    let data = small_data();
+    let point = Cdf::new(data.clone()).unwrap();
+    let plane = point.clone().with_estimate(crate::Estimate::Plane);
+    let node = 4;
+    let p = data.grid.point(node);
+    let mut checked = 0;
+    for (c, set) in data.nodes[node].iter().enumerate() {
+        if set.is_empty() {
+            continue;
+        }
+        // Every stored normal is a unit vector.
+        for s in 0..set.len() {
+            let n: f64 = set.normal(s).iter().map(|v| v * v).sum();
+            assert!((n - 1.0).abs() < 1e-9);
+        }
+        // Step 0.02 rad off the first stored configuration along its normal.
+        let mut z = ready();
+        for i in 0..set.joints {
+            z[i] = set.prefix(0)[i];
+        }
+        let eps = 0.02;
+        let mut qc = z;
+        for i in 0..set.joints {
+            qc[i] += eps * set.normal(0)[i];
+        }
+        let (_, g) = distance(c, &z, &p);
+        let slope = g.unwrap().norm();
+        let (d, _) = distance(c, &qc, &p);
+        // The piece moves away by ε |∇d| to first order: the normal is the right one.
+        assert!(
+            (d - eps * slope).abs() < 0.1 * eps * slope,
+            "{d} vs {}",
+            eps * slope
+        );
+        let (a, b) = (
+            point.unsigned(&p, &qc).unwrap(),
+            plane.unsigned(&p, &qc).unwrap(),
+        );
+        assert!(a.distance <= eps + 1e-12 && b.distance <= a.distance + 1e-12);
+        assert!((b.grad.norm() - 1.0).abs() < 1e-9);
+        assert_eq!(b.hess, nalgebra::SMatrix::<f64, 7, 7>::zeros());
+        // Its landing is on the tangent plane: the piece is far nearer the point there.
+        let landed = qc - b.grad * b.distance;
+        let (d_landed, _) = distance(c, &landed, &p);
+        assert!(d_landed.abs() < 0.1 * d.abs(), "{d_landed} after {d}");
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked} pieces checked");
 }

@@ -20,11 +20,11 @@ use crate::model_file::{TensorFile, read_json, write_json, write_tensors};
 /// The format name of the data's file.
 pub const FORMAT: &str = "sdt-cdf-data";
 /// Its version; part of the cache key.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// The JSON half of the data's file: how they were made, the grid, the pieces, and how many
 /// prefixes each node holds per piece (the tensor `prefixes` holds them all, in node then
-/// piece order).
+/// piece order, and `normals` the touching set's normal at each, laid out the same).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CdfMeta {
     /// Always [`FORMAT`].
@@ -74,11 +74,13 @@ pub fn cache_key(config: &CdfConfig) -> String {
 pub fn save(dir: &Path, panda: &Panda, data: &CdfData, key: &str) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut values = Vec::with_capacity(data.stored() * ARM_JOINTS);
+    let mut normals = Vec::with_capacity(data.stored() * ARM_JOINTS);
     let mut counts = Vec::new();
     for sets in &data.nodes {
         for s in sets {
             counts.push(s.len());
             values.extend_from_slice(&s.prefixes);
+            normals.extend_from_slice(&s.normals);
         }
     }
     let g = data.grid;
@@ -99,7 +101,10 @@ pub fn save(dir: &Path, panda: &Panda, data: &CdfData, key: &str) -> Result<()> 
     let n = values.len();
     write_tensors(
         &dir.join("model.safetensors"),
-        &[("prefixes".into(), vec![n], values)],
+        &[
+            ("prefixes".into(), vec![n], values),
+            ("normals".into(), vec![n], normals),
+        ],
     )?;
     write_json(&dir.join("model.json"), &meta)?;
     Ok(())
@@ -158,7 +163,9 @@ pub fn load(
         .zip(expect.iter().cycle())
         .map(|(n, c)| n * c.joints)
         .sum();
-    let values = TensorFile::open(&dir.join("model.safetensors"))?.read("prefixes", &[total])?;
+    let tensors = TensorFile::open(&dir.join("model.safetensors"))?;
+    let values = tensors.read("prefixes", &[total])?;
+    let normal_values = tensors.read("normals", &[total])?;
     let mut at = 0;
     let mut nodes = Vec::with_capacity(grid.len());
     for node in meta.counts.chunks(expect.len()) {
@@ -167,10 +174,12 @@ pub fn load(
             .zip(&expect)
             .map(|(n, c)| {
                 let prefixes = values[at..at + n * c.joints].to_vec();
+                let normals = normal_values[at..at + n * c.joints].to_vec();
                 at += n * c.joints;
                 ContactSet {
                     joints: c.joints,
                     prefixes,
+                    normals,
                 }
             })
             .collect();
@@ -322,8 +331,11 @@ struct Pair {
 }
 
 /// Measures `cdf` on `pairs` seeded pairs: points uniform in the cylinder shell `r ∈ [0.2,
-/// 0.8] m`, `z ∈ [0, 1] m` at any angle, configurations uniform within the limits; the
-/// reference is [`reference_distance`] from 16 starts within 0.5 rad of the configuration.
+/// 0.8] m`, `z ∈ [0, 1] m` at any angle; configurations uniform within the limits for the
+/// even pairs, and for the odd ones near the touching set (a uniform configuration projected
+/// onto a random piece's touching set, then moved up to 0.3 rad along a random direction of
+/// its prefix), since uniform ones rarely bring the robot near a point. The reference is
+/// [`reference_distance`] from 16 starts within 0.5 rad of the configuration.
 pub fn measure(
     cdf: &Cdf,
     panda: &Panda,
@@ -345,8 +357,21 @@ pub fn measure(
                 rng.random_range(0.0..1.0),
             );
             let p = Point3::new(r * a.cos(), r * a.sin(), z);
-            let q =
+            let mut q =
                 Vector::<ARM_JOINTS>::from_fn(|i, _| rng.random_range(limits[i][0]..limits[i][1]));
+            if k % 2 == 1 {
+                let c = &cs[rng.random_range(0..cs.len())];
+                let t = cdf::project_to_touching(panda, hulls, c, &p, &q, 1e-4, 40, 0.3)?;
+                let mut dir = Vector::<ARM_JOINTS>::zeros();
+                for i in 0..c.joints {
+                    dir[i] = rng.sample::<f64, _>(rand_distr::StandardNormal);
+                }
+                let step = rng.random_range(0.0..0.3) / dir.norm().max(1e-12);
+                q = t + dir * step;
+                for i in 0..ARM_JOINTS {
+                    q[i] = q[i].clamp(limits[i][0], limits[i][1]);
+                }
+            }
             let (reference, _) =
                 reference_distance(panda, hulls, &p, &q, 16, 0.5, seed ^ k as u64)?;
             let jet = cdf.unsigned(&p, &q).ok()?;
