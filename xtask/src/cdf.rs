@@ -52,6 +52,17 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
     })?;
     bar.finish_and_clear();
     experiments::cdf::save(&args.out.join("model"), &panda, &data, &fit.cache_key)?;
+    // What a held object costs: the kitchen's plate in the hand, its sets alone.
+    let mut holding = hulls.clone();
+    holding.hold(kinematics_panda::held_plate(&panda)?)?;
+    let start = std::time::Instant::now();
+    let with_plate = data.holding(&panda, &holding, |_, _| {})?;
+    let plate_seconds = start.elapsed().as_secs_f64();
+    let plate_stored: usize = with_plate
+        .nodes
+        .iter()
+        .map(|sets| sets.last().map_or(0, |s| s.len()))
+        .sum();
     let point = Cdf::new(data)?;
     let seed = config.seed ^ 0x5eed;
     let measured: Vec<(String, experiments::cdf::CdfQuality)> = [
@@ -75,6 +86,7 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
         "config": experiments::cdf::describe(&config),
         "trust": args.trust,
         "fit": fit,
+        "plate": {"seconds": plate_seconds, "stored": plate_stored},
         "quality": measured.iter().cloned().collect::<std::collections::BTreeMap<_, _>>(),
     });
     crate::write(
@@ -87,6 +99,9 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
         fit.nodes,
         fit.total,
         fit.seconds
+    );
+    println!(
+        "holding the plate: its {plate_stored} touching prefixes made, the hand's re-checked, in {plate_seconds:.1} s"
     );
     for (name, q) in &measured {
         println!(

@@ -167,8 +167,9 @@ pub struct CdfData {
 impl CdfData {
     /// Projects `config.starts` seeded starts per node and piece onto the piece's touching
     /// set ([`project_to_touching`]), keeping those that get there with no piece the prefix
-    /// alone moves (the base among them) holding the point inside. Nodes run in parallel,
-    /// each with its own random stream, so the data do not depend on the number of threads.
+    /// alone moves (the base among them) holding the point inside. Nodes run in parallel;
+    /// each node and piece draws from its own random stream, so the data do not depend on the
+    /// number of threads, and one piece's set does not depend on the others.
     /// `progress(done, total)` counts nodes.
     pub fn generate(
         panda: &Panda,
@@ -178,75 +179,13 @@ impl CdfData {
     ) -> Result<Self, CdfError> {
         let grid = Grid::new(config)?;
         let contacts = contacts(panda, hulls);
-        let limits = *panda.limits();
-        let rest = Vector::<ARM_JOINTS>::from_column_slice(&IkConfig::default().rest);
-        // Every piece's prefix length, the base's 0 among them.
-        let moved_by: Vec<usize> = hulls
-            .links()
-            .iter()
-            .map(|(l, _)| *l)
-            .chain(hulls.held().iter().map(|h| h.link))
-            .map(|l| (0..ARM_JOINTS).filter(|i| panda.moves(*i, l)).count())
-            .collect();
-        // A prefix at which a piece it alone moves holds the point inside touches nothing
-        // from outside, whatever the rest of the joints: it is not on the touching set.
-        let on_the_boundary = |q: &Vector<ARM_JOINTS>, c: &Contact, p: &Point3<f64>| {
-            let poses = panda.forward_kinematics(q);
-            moved_by.iter().enumerate().all(|(i, joints)| {
-                *joints > c.joints
-                    || hulls
-                        .piece_point_distance(i, &hulls.piece_pose(i, &poses), p)
-                        .0
-                        >= -config.tolerance
-            })
-        };
+        let maker = Maker::new(panda, hulls, config);
         let done = AtomicUsize::new(0);
         let nodes = (0..grid.len())
             .into_par_iter()
             .map(|k| {
-                let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-                rng.set_stream(k as u64);
-                let p = grid.point(k);
-                let sets = contacts
-                    .iter()
-                    .map(|c| {
-                        let mut prefixes = Vec::new();
-                        let mut normals = Vec::new();
-                        for _ in 0..config.starts {
-                            let mut q0 = rest;
-                            for i in 0..c.joints {
-                                let [lo, hi] = limits[i];
-                                q0[i] = rng.random_range(lo + 0.05..hi - 0.05);
-                            }
-                            if let Some(q) = project_to_touching(
-                                panda,
-                                hulls,
-                                c,
-                                &p,
-                                &q0,
-                                config.tolerance,
-                                config.iterations,
-                                config.max_step,
-                            ) && on_the_boundary(&q, c, &p)
-                                && let (_, Some(g)) = piece_distance(
-                                    panda,
-                                    hulls,
-                                    &panda.forward_kinematics(&q),
-                                    c,
-                                    &p,
-                                )
-                                && g.norm() > 1e-9
-                            {
-                                prefixes.extend(q.iter().take(c.joints));
-                                normals.extend((g / g.norm()).iter().take(c.joints));
-                            }
-                        }
-                        ContactSet {
-                            joints: c.joints,
-                            prefixes,
-                            normals,
-                        }
-                    })
+                let sets = (0..contacts.len())
+                    .map(|j| maker.set(&grid, k, j, &contacts[j]))
                     .collect();
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, grid.len());
                 sets
@@ -256,13 +195,167 @@ impl CdfData {
             config: *config,
             grid,
             contacts,
-            limits,
+            limits: *panda.limits(),
             nodes,
+        })
+    }
+
+    /// The data of the robot holding more objects: `hulls` must have these data's pieces
+    /// first, in order (it holds what they held, and more). Only the new pieces' sets are
+    /// made; the others are kept, less the configurations at which a new piece moved by
+    /// their prefix holds the point inside. The result is what [`CdfData::generate`] makes
+    /// for `hulls`, for about the cost of the new pieces alone.
+    pub fn holding(
+        &self,
+        panda: &Panda,
+        hulls: &RobotHulls,
+        progress: impl Fn(usize, usize) + Sync,
+    ) -> Result<Self, CdfError> {
+        let contacts = contacts(panda, hulls);
+        let old = self.contacts.len();
+        if contacts.len() < old
+            || contacts[..old] != self.contacts[..]
+            || self.limits != *panda.limits()
+        {
+            return Err(CdfError::Mismatch(
+                "the robot does not carry these data's pieces first".into(),
+            ));
+        }
+        let maker = Maker::new(panda, hulls, &self.config);
+        let done = AtomicUsize::new(0);
+        let nodes = self
+            .nodes
+            .par_iter()
+            .enumerate()
+            .map(|(k, kept)| {
+                let p = self.grid.point(k);
+                let sets = (0..contacts.len())
+                    .map(|j| match kept.get(j) {
+                        Some(set) => maker.still_on_the_boundary(set, &contacts[j], &p),
+                        None => maker.set(&self.grid, k, j, &contacts[j]),
+                    })
+                    .collect();
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1, self.grid.len());
+                sets
+            })
+            .collect();
+        Ok(Self {
+            contacts,
+            nodes,
+            ..self.clone()
         })
     }
 
     /// How many touching prefixes are stored in all.
     pub fn stored(&self) -> usize {
         self.nodes.iter().flatten().map(ContactSet::len).sum()
+    }
+}
+
+/// What making the sets needs: the robot, its pieces' prefix lengths and the settings.
+struct Maker<'a> {
+    panda: &'a Panda,
+    hulls: &'a RobotHulls,
+    config: &'a CdfConfig,
+    rest: Vector<ARM_JOINTS>,
+    /// Every piece's prefix length, the base's 0 among them.
+    moved_by: Vec<usize>,
+}
+
+impl<'a> Maker<'a> {
+    fn new(panda: &'a Panda, hulls: &'a RobotHulls, config: &'a CdfConfig) -> Self {
+        let moved_by = hulls
+            .links()
+            .iter()
+            .map(|(l, _)| *l)
+            .chain(hulls.held().iter().map(|h| h.link))
+            .map(|l| (0..ARM_JOINTS).filter(|i| panda.moves(*i, l)).count())
+            .collect();
+        Self {
+            panda,
+            hulls,
+            config,
+            rest: Vector::<ARM_JOINTS>::from_column_slice(&IkConfig::default().rest),
+            moved_by,
+        }
+    }
+
+    /// Whether no piece that `c`'s prefix alone moves holds `p` inside at `q`: a prefix at
+    /// which one does touches nothing from outside, whatever the other joints do.
+    fn on_the_boundary(&self, q: &Vector<ARM_JOINTS>, c: &Contact, p: &Point3<f64>) -> bool {
+        let poses = self.panda.forward_kinematics(q);
+        self.moved_by.iter().enumerate().all(|(i, joints)| {
+            *joints > c.joints
+                || self
+                    .hulls
+                    .piece_point_distance(i, &self.hulls.piece_pose(i, &poses), p)
+                    .0
+                    >= -self.config.tolerance
+        })
+    }
+
+    /// The set of piece `j` (`c`) at node `k`, from its own stream of starts.
+    fn set(&self, grid: &Grid, k: usize, j: usize, c: &Contact) -> ContactSet {
+        let config = self.config;
+        let limits = self.panda.limits();
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream((k * 64 + j) as u64);
+        let p = grid.point(k);
+        let mut prefixes = Vec::new();
+        let mut normals = Vec::new();
+        for _ in 0..config.starts {
+            let mut q0 = self.rest;
+            for i in 0..c.joints {
+                let [lo, hi] = limits[i];
+                q0[i] = rng.random_range(lo + 0.05..hi - 0.05);
+            }
+            if let Some(q) = project_to_touching(
+                self.panda,
+                self.hulls,
+                c,
+                &p,
+                &q0,
+                config.tolerance,
+                config.iterations,
+                config.max_step,
+            ) && self.on_the_boundary(&q, c, &p)
+                && let (_, Some(g)) = piece_distance(
+                    self.panda,
+                    self.hulls,
+                    &self.panda.forward_kinematics(&q),
+                    c,
+                    &p,
+                )
+                && g.norm() > 1e-9
+            {
+                prefixes.extend(q.iter().take(c.joints));
+                normals.extend((g / g.norm()).iter().take(c.joints));
+            }
+        }
+        ContactSet {
+            joints: c.joints,
+            prefixes,
+            normals,
+        }
+    }
+
+    /// `set` (of piece `c` at `p`) less the prefixes no longer on the boundary.
+    fn still_on_the_boundary(&self, set: &ContactSet, c: &Contact, p: &Point3<f64>) -> ContactSet {
+        let mut kept = ContactSet {
+            joints: set.joints,
+            prefixes: Vec::new(),
+            normals: Vec::new(),
+        };
+        for s in 0..set.len() {
+            let mut q = self.rest;
+            for (i, v) in set.prefix(s).iter().enumerate() {
+                q[i] = *v;
+            }
+            if self.on_the_boundary(&q, c, p) {
+                kept.prefixes.extend_from_slice(set.prefix(s));
+                kept.normals.extend_from_slice(set.normal(s));
+            }
+        }
+        kept
     }
 }

@@ -459,3 +459,36 @@ fn the_stored_normals_and_the_tangent_plane_estimate_are_right_to_first_order() 
     }
     assert!(checked >= 4, "{checked} pieces checked");
 }
+
+#[test]
+fn holding_an_object_makes_only_its_sets_and_gives_the_data_of_the_robot_holding_it() {
+    let r = robot();
+    let config = CdfConfig {
+        starts: 4,
+        ..small()
+    };
+    let bare = CdfData::generate(&r.panda, &r.hulls, &config, |_, _| {}).unwrap();
+    let mut held = r.hulls.clone();
+    held.hold(kinematics_panda::Held {
+        name: "plate".into(),
+        link: r.panda.link("panda_hand").unwrap(),
+        link_from_object: kinematics_panda::Pose::translation(0.0, 0.0, 0.12),
+        shape: parry3d_f64::shape::SharedShape::cylinder(0.005, 0.11),
+    })
+    .unwrap();
+    let full = CdfData::generate(&r.panda, &held, &config, |_, _| {}).unwrap();
+    let extended = bare.holding(&r.panda, &held, |_, _| {}).unwrap();
+    assert_eq!(extended, full);
+    assert_eq!(full.contacts.len(), bare.contacts.len() + 1);
+    // The plate's own sets are there, and the hand's lost the configurations at which the
+    // plate holds the point.
+    let plate: usize = full.nodes.iter().map(|n| n[10].len()).sum();
+    assert!(plate > 0, "the plate touches no node");
+    let hand = |d: &CdfData| d.nodes.iter().map(|n| n[7].len()).sum::<usize>();
+    assert!(hand(&full) <= hand(&bare));
+    // Another robot's data are refused.
+    assert!(matches!(
+        full.holding(&r.panda, &r.hulls, |_, _| {}),
+        Err(CdfError::Mismatch(_))
+    ));
+}

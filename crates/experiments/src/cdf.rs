@@ -20,7 +20,7 @@ use crate::model_file::{TensorFile, read_json, write_json, write_tensors};
 /// The format name of the data's file.
 pub const FORMAT: &str = "sdt-cdf-data";
 /// Its version; part of the cache key.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// The JSON half of the data's file: how they were made, the grid, the pieces, and how many
 /// prefixes each node holds per piece (the tensor `prefixes` holds them all, in node then

@@ -75,6 +75,27 @@ pub struct HullFaces {
     pub triangles: Vec<[u32; 3]>,
 }
 
+/// The plate the robot study carries (the kitchen's, `scene::kitchen::PLATE`: radius 11 cm,
+/// 1 cm thick), held by its rim between the fingers: its axis along the hand's y (the
+/// fingers close across it) and its centre a radius beyond the TCP along the approach, less
+/// the 1 cm of rim the fingers hold.
+pub fn held_plate(panda: &crate::Panda) -> Result<Held, PandaError> {
+    let hand = panda.link("panda_hand")?;
+    let tcp = panda.link("panda_hand_tcp")?;
+    let at = panda.forward_kinematics(&nalgebra::SVector::<f64, 7>::zeros());
+    let hand_from_tcp = at.get(hand).inverse() * at.get(tcp);
+    Ok(Held {
+        name: "plate".into(),
+        link: hand,
+        link_from_object: hand_from_tcp * Pose::translation(0.0, 0.0, PLATE[0] - 0.01),
+        // parry's cylinders stand along y: the hand's y, as wanted.
+        shape: SharedShape::cylinder(PLATE[1], PLATE[0]),
+    })
+}
+
+/// The carried plate: radius and half thickness (m).
+pub const PLATE: [f64; 2] = [0.11, 0.005];
+
 /// The robot's convex pieces: one hull per link with a collision mesh, and the held objects.
 #[derive(Debug, Clone)]
 pub struct RobotHulls {

@@ -30,7 +30,10 @@ mod robot;
 
 pub use error::PandaError;
 pub use geometry::{COLLISION_STL, LinkMesh, RobotMeshes};
-pub use hulls::{Clearance, Held, HullFaces, Obstacles, Piece, PosedRobot, RobotHulls, parry_pose};
+pub use hulls::{
+    Clearance, Held, HullFaces, Obstacles, PLATE, Piece, PosedRobot, RobotHulls, held_plate,
+    parry_pose,
+};
 pub use ik::{IkConfig, IkSolution, orientation};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{

@@ -247,3 +247,29 @@ fn one_piece_placed_alone_is_the_piece_of_the_placed_robot() {
         }
     }
 }
+
+#[test]
+fn the_held_plate_hangs_from_the_fingers_by_its_rim() {
+    let (panda, _, mut hulls) = robot();
+    hulls.hold(crate::held_plate(&panda).unwrap()).unwrap();
+    let poses = panda.forward_kinematics(&ready());
+    let placed = hulls.posed(&poses);
+    let tcp_pose = poses.get(panda.link("panda_hand_tcp").unwrap());
+    let (approach, across) = (
+        tcp_pose.rotation * nalgebra::Vector3::z(),
+        tcp_pose.rotation * nalgebra::Vector3::y(),
+    );
+    let plate = placed.len() - 1;
+    // 1 mm off the plate's middle plane (exactly on it, parry's cylinder projects an inside
+    // point onto its side even when a face is nearer): at the TCP, 1 cm inside the rim, the
+    // nearest face is 4 mm away; at the centre too.
+    let tcp = Point3::from(tcp_pose.translation.vector) + across * 0.001;
+    let (d, _) = placed.piece_point_distance(plate, &tcp);
+    assert!((d + crate::PLATE[1] - 0.001).abs() < 1e-9, "{d}");
+    let centre = tcp + approach * (crate::PLATE[0] - 0.01);
+    let (d, _) = placed.piece_point_distance(plate, &centre);
+    assert!((d + crate::PLATE[1] - 0.001).abs() < 1e-9, "{d}");
+    // The rim, a radius along the approach from the centre, is on the surface.
+    let rim = centre + approach * crate::PLATE[0];
+    assert!(placed.piece_point_distance(plate, &rim).0.abs() < 1e-9);
+}
