@@ -11,7 +11,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::CdfError;
-use crate::touch::{Contact, contacts, piece_distance, project_to_touching};
+use crate::touch::{
+    Contact, contacts, piece_distance, piece_links, prefix_length, project_to_touching,
+};
 
 /// How the data are made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,12 +266,8 @@ struct Maker<'a> {
 
 impl<'a> Maker<'a> {
     fn new(panda: &'a Panda, hulls: &'a RobotHulls, config: &'a CdfConfig) -> Self {
-        let moved_by = hulls
-            .links()
-            .iter()
-            .map(|(l, _)| *l)
-            .chain(hulls.held().iter().map(|h| h.link))
-            .map(|l| (0..ARM_JOINTS).filter(|i| panda.moves(*i, l)).count())
+        let moved_by = piece_links(hulls)
+            .map(|l| prefix_length(panda, l))
             .collect();
         Self {
             panda,

@@ -375,11 +375,33 @@ fn the_cloud_field_is_the_signed_minimum_over_its_points() {
     // A blend of unit gradients: never longer than 1.
     println!("Γ = {d} rad, |∇Γ| = {}", g.norm());
     assert!(g.norm() <= 1.0 + 1e-12);
-    // A point inside a piece is negative.
-    let inside = points.iter().position(|p| posed.point_distance(p).0 < 0.0);
-    if let Some(k) = inside {
-        assert!(each[k] < 0.0);
+    // A point inside a piece is negative: the middle node's point, with the robot at a
+    // stored touching configuration moved 5 mrad against its normal, into the point (one
+    // where the piece goes at least 1 mm deep: some contacts only graze an edge of a hull).
+    let data = small_data();
+    let node = data.grid.point(4);
+    let into = data.nodes[4]
+        .iter()
+        .zip(&data.contacts)
+        .flat_map(|(set, c)| (0..set.len()).map(move |s| (set, c, s)))
+        .find_map(|(set, c, s)| {
+            let mut qq = ready();
+            for i in 0..set.joints {
+                qq[i] = set.prefix(s)[i] - 0.005 * set.normal(s)[i];
+            }
+            let pose = r
+                .hulls
+                .piece_pose(c.piece, &r.panda.forward_kinematics(&qq));
+            (r.hulls.piece_point_distance(c.piece, &pose, &node).0 < -0.001).then_some(qq)
+        })
+        .expect("a stored configuration that moves into the point");
+    let one = [node];
+    let (d_into, _, _) = CdfCloud {
+        points: &one,
+        ..cloud
     }
+    .distance_grad_hess_q(&into);
+    assert!(d_into < 0.0, "{d_into}");
     let none: Vec<Point3<f64>> = Vec::new();
     let empty = CdfCloud {
         points: &none,

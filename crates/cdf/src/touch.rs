@@ -23,13 +23,10 @@ pub struct Contact {
 /// Every piece of `hulls` that some arm joint moves (the base is left out: no configuration
 /// moves it, so a point on it touches the robot at every configuration).
 pub fn contacts(panda: &Panda, hulls: &RobotHulls) -> Vec<Contact> {
-    let links = hulls.links().iter().map(|(l, _)| *l);
-    let held = hulls.held().iter().map(|h| h.link);
-    links
-        .chain(held)
+    piece_links(hulls)
         .enumerate()
         .filter_map(|(piece, link)| {
-            let joints = (0..ARM_JOINTS).filter(|i| panda.moves(*i, link)).count();
+            let joints = prefix_length(panda, link);
             (joints > 0).then_some(Contact {
                 piece,
                 link,
@@ -37,6 +34,18 @@ pub fn contacts(panda: &Panda, hulls: &RobotHulls) -> Vec<Contact> {
             })
         })
         .collect()
+}
+
+/// The link carrying each piece, in `PosedRobot` order (the link hulls, then the held
+/// objects).
+pub(crate) fn piece_links(hulls: &RobotHulls) -> impl Iterator<Item = LinkId> + '_ {
+    let links = hulls.links().iter().map(|(l, _)| *l);
+    links.chain(hulls.held().iter().map(|h| h.link))
+}
+
+/// How many arm joints move `link` (always the first ones: the arm is a chain).
+pub(crate) fn prefix_length(panda: &Panda, link: LinkId) -> usize {
+    (0..ARM_JOINTS).filter(|i| panda.moves(*i, link)).count()
 }
 
 /// The signed distance (m) from `p` to the contact's piece at the robot's pose, and its

@@ -275,19 +275,22 @@ pub struct ErrorStats {
     pub p95: f64,
 }
 
+/// The mean and the 95th percentile of `values` (0 for none).
+fn mean_and_p95(mut values: Vec<f64>) -> (f64, f64) {
+    values.sort_by(f64::total_cmp);
+    let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+    let at = ((values.len() as f64 * 0.95) as usize).min(values.len().saturating_sub(1));
+    (mean, values.get(at).copied().unwrap_or(0.0))
+}
+
 impl ErrorStats {
     fn of(errors: &[f64]) -> Self {
-        let n = errors.len().max(1) as f64;
-        let mut abs: Vec<f64> = errors.iter().map(|e| e.abs()).collect();
-        abs.sort_by(f64::total_cmp);
+        let (mae, p95) = mean_and_p95(errors.iter().map(|e| e.abs()).collect());
         Self {
             count: errors.len(),
-            mean: errors.iter().sum::<f64>() / n,
-            mae: abs.iter().sum::<f64>() / n,
-            p95: abs
-                .get(((abs.len() as f64 * 0.95) as usize).min(abs.len().saturating_sub(1)))
-                .copied()
-                .unwrap_or(0.0),
+            mean: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+            mae,
+            p95,
         }
     }
 }
@@ -305,11 +308,9 @@ pub struct CdfQuality {
     pub near: ErrorStats,
     /// Error beyond.
     pub far: ErrorStats,
-    /// Mean and 95th percentile of `|‖∇Γ‖ − 1|`.
+    /// Mean and 95th percentile of `|‖∇Γ‖ − 1|`. (The sign is not measured: `CdfCloud`
+    /// takes it from the exact distance, so it agrees by construction.)
     pub eikonal: (f64, f64),
-    /// Fraction of pairs whose sign (inside the robot or not) the field gets right; its sign
-    /// is the exact one by construction.
-    pub sign_agreement: f64,
     /// Fraction of pairs where `q − Γ∇Γ` puts a piece within 1 cm of the point.
     pub lands_within_1cm: f64,
     /// Seconds the measurement took.
@@ -402,8 +403,7 @@ pub fn measure(
             .map(|r| r.error)
             .collect()
     };
-    let mut eik: Vec<f64> = known.iter().map(|r| (r.grad_norm - 1.0).abs()).collect();
-    eik.sort_by(f64::total_cmp);
+    let eikonal = mean_and_p95(known.iter().map(|r| (r.grad_norm - 1.0).abs()).collect());
     let n = known.len().max(1) as f64;
     CdfQuality {
         pairs,
@@ -411,13 +411,7 @@ pub fn measure(
         unknown: got.len() - known.len(),
         near: ErrorStats::of(&errors(true)),
         far: ErrorStats::of(&errors(false)),
-        eikonal: (
-            eik.iter().sum::<f64>() / n,
-            eik.get(((eik.len() as f64 * 0.95) as usize).min(eik.len().saturating_sub(1)))
-                .copied()
-                .unwrap_or(0.0),
-        ),
-        sign_agreement: 1.0,
+        eikonal,
         lands_within_1cm: known.iter().filter(|r| r.lands).count() as f64 / n,
         seconds: start.elapsed().as_secs_f64(),
     }

@@ -440,14 +440,11 @@ impl PosedRobot<'_> {
     pub fn point_distance(&self, x: &Point3<f64>) -> (f64, Piece) {
         let q = PVec::new(x.x, x.y, x.z);
         let mut best = (f64::INFINITY, Piece::Held(usize::MAX));
-        for p in &self.pieces {
+        for (i, p) in self.pieces.iter().enumerate() {
             if p.aabb.distance_to_local_point(q, true) > best.0.max(0.0) {
                 continue;
             }
-            let shape = self.shape(p.shape);
-            let proj = shape.project_point(&p.pose, q, false);
-            let d = (proj.point - q).length();
-            let d = if proj.is_inside { -d } else { d };
+            let (d, _) = self.piece_point_distance(i, x);
             if d < best.0 {
                 best = (d, p.piece);
             }
@@ -476,17 +473,20 @@ impl PosedRobot<'_> {
     ) -> Option<(f64, Vector3<f64>, Piece)> {
         let ray = Ray::new(pvec(origin), pvec(dir));
         let mut best: Option<(f64, Vector3<f64>, Piece)> = None;
-        for p in self.pieces.iter().filter(|p| among(p.piece)) {
+        for (i, p) in self
+            .pieces
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| among(p.piece))
+        {
             let limit = best.map_or(max, |b| b.0);
             if p.aabb.cast_local_ray(&ray, limit, true).is_none() {
                 continue;
             }
-            if let Some(hit) = self
-                .shape(p.shape)
-                .cast_ray_and_get_normal(&p.pose, &ray, limit, true)
-                && best.is_none_or(|b| hit.time_of_impact < b.0)
+            if let Some((t, n)) = self.cast_ray_piece(i, origin, dir, limit)
+                && best.is_none_or(|b| t < b.0)
             {
-                best = Some((hit.time_of_impact, nvec(hit.normal), p.piece));
+                best = Some((t, n, p.piece));
             }
         }
         best

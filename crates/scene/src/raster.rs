@@ -169,13 +169,18 @@ impl FixedImage {
             if offset > -1e-12 {
                 continue;
             }
-            let polygon = clip_in_front(&tri.map(|k| p.vertices[k as usize]), eps);
+            let (corners, count) = clip_in_front(&tri.map(|k| p.vertices[k as usize]), eps);
+            let polygon = &corners[..count];
             if polygon.len() < 3 {
                 continue;
             }
-            let projected: Vec<(f64, f64)> = polygon.iter().map(pixel).collect();
+            let mut projected = [(0.0, 0.0); 4];
+            for (to, from) in projected.iter_mut().zip(polygon) {
+                *to = pixel(from);
+            }
+            let projected = &projected[..count];
             let mut normal = None;
-            self.fill(&projected, |image, u, v| {
+            self.fill(projected, |image, u, v| {
                 let ray = i.ray(u, v);
                 let depth = offset / n.dot(&ray);
                 let t = depth * ray.norm();
@@ -246,13 +251,19 @@ impl FixedImage {
 
 /// The part of a triangle (camera frame) at depth `z ≥ eps`, as a convex polygon; each point
 /// where an edge crosses the plane is computed from the edge's end points in one order, so
-/// the faces sharing the edge meet there exactly.
-fn clip_in_front(triangle: &[Vector3<f64>; 3], eps: f64) -> Vec<Vector3<f64>> {
-    let mut out = Vec::with_capacity(4);
+/// the faces sharing the edge meet there exactly. At most 4 corners: the array and how many
+/// are used, so the per-face work of a frame allocates nothing.
+fn clip_in_front(triangle: &[Vector3<f64>; 3], eps: f64) -> ([Vector3<f64>; 4], usize) {
+    let mut out = [Vector3::zeros(); 4];
+    let mut count = 0;
+    let mut push = |x: Vector3<f64>| {
+        out[count] = x;
+        count += 1;
+    };
     for k in 0..3 {
         let (a, b) = (triangle[k], triangle[(k + 1) % 3]);
         if a.z >= eps {
-            out.push(a);
+            push(a);
         }
         if (a.z >= eps) != (b.z >= eps) {
             let (p, q) = if (a.x, a.y, a.z) <= (b.x, b.y, b.z) {
@@ -263,8 +274,8 @@ fn clip_in_front(triangle: &[Vector3<f64>; 3], eps: f64) -> Vec<Vector3<f64>> {
             let s = (eps - p.z) / (q.z - p.z);
             let mut x = p + (q - p) * s;
             x.z = eps;
-            out.push(x);
+            push(x);
         }
     }
-    out
+    (out, count)
 }

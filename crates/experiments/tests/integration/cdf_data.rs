@@ -62,8 +62,10 @@ fn the_measurement_reports_finite_errors_on_held_back_pairs() {
     let q = experiments::cdf::measure(&field, &panda, &hulls, 12, 4);
     assert_eq!(q.pairs, 12);
     assert!(q.with_reference > 0);
-    // The tiny grid covers few of the pairs' points: most are unknown to it.
-    assert!(q.unknown <= q.with_reference);
+    // The tiny grid (r 0.45–0.55 m, z 0.35–0.45 m) covers few of the pairs' points: some
+    // are unknown to it, and every known pair is counted near or far.
+    assert!(q.unknown > 0, "{q:?}");
+    assert_eq!(q.near.count + q.far.count, q.with_reference - q.unknown);
     for v in [q.near.mae, q.far.mae, q.eikonal.0, q.lands_within_1cm] {
         assert!(v.is_finite());
     }
