@@ -25,13 +25,20 @@
 //! assert!(field.distance(&Vector2::new(0.9, 0.9)) > 0.0);
 //! ```
 
+mod along;
 mod error;
 mod model;
 mod train;
 
+pub use along::{AlongJet, MAX_ALONG, MlpAlong};
+/// The precision of a training graph ([`TrainConfig::dtype`]), re-exported so that users need
+/// not depend on `candle` to choose it.
+pub use candle_core::DType;
 pub use error::MlpError;
 pub use model::{Activation, Dense, INPUT_LIMIT, MAX_WIDTH, MlpSdf, MlpWeights};
-pub use train::{PointJet, TrainConfig, TrainReport, reference_jets, train};
+pub use train::{
+    PointJet, TrainConfig, TrainReport, reference_jets, reference_jets_along, train, train_along,
+};
 
 #[cfg(test)]
 mod tests;

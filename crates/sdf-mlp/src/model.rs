@@ -199,19 +199,7 @@ impl<const D: usize> MlpSdf<D> {
                 "the fast path evaluates dimensions up to 3, not {D}"
             )));
         }
-        let columns = weights
-            .layers
-            .iter()
-            .map(|l| {
-                let mut t = vec![0.0; l.rows * l.cols];
-                for j in 0..l.rows {
-                    for i in 0..l.cols {
-                        t[i * l.rows + j] = l.weight[j * l.cols + i];
-                    }
-                }
-                t
-            })
-            .collect();
+        let columns = input_major(&weights);
         Ok(Self { weights, columns })
     }
 
@@ -363,8 +351,58 @@ impl<const D: usize> MlpSdf<D> {
     }
 }
 
+/// Each layer's weights transposed, input-major (`W[:, i]` contiguous).
+pub(crate) fn input_major(weights: &MlpWeights) -> Vec<Vec<f64>> {
+    weights
+        .layers
+        .iter()
+        .map(|l| {
+            let mut t = vec![0.0; l.rows * l.cols];
+            for j in 0..l.rows {
+                for i in 0..l.cols {
+                    t[i * l.rows + j] = l.weight[j * l.cols + i];
+                }
+            }
+            t
+        })
+        .collect()
+}
+
 /// The most streams one evaluation carries: `D ≤ 3` with the Hessian (1 + 3 + 6).
 const MAX_STREAMS: usize = 10;
+
+/// The stream counts [`accumulate_streams`] has kernels for, largest first.
+pub(crate) const STREAM_GROUPS: [usize; 6] = [10, 6, 4, 3, 2, 1];
+
+/// [`accumulate_streams`] for any number of streams (`inp.len()`), in groups of the sizes it
+/// has kernels for: each stream's sums are those a single group would give.
+pub(crate) fn accumulate_many(
+    isa: Isa,
+    columns: &[f64],
+    rows: usize,
+    cols: usize,
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
+) {
+    let mut start = 0;
+    while start < inp.len() {
+        let left = inp.len() - start;
+        let group = STREAM_GROUPS
+            .into_iter()
+            .find(|&g| g <= left)
+            .expect("1 is a group");
+        accumulate_streams(
+            isa,
+            columns,
+            rows,
+            cols,
+            group,
+            &inp[start..start + group],
+            &mut out[start..start + group],
+        );
+        start += group;
+    }
+}
 
 /// `out[s][..rows] += W · inp[s][..cols]` for the first `streams` streams, with input-major
 /// `columns` (`W[:, i]` contiguous, `rows` long). Outputs go in blocks whose accumulators for
@@ -373,14 +411,14 @@ const MAX_STREAMS: usize = 10;
 /// each output's sum runs over the inputs in order, as a single stream would. At
 /// instruction-set level `isa`, never inlined (as `ncds`'s layer kernel).
 #[inline(never)]
-fn accumulate_streams(
+pub(crate) fn accumulate_streams(
     isa: Isa,
     columns: &[f64],
     rows: usize,
     cols: usize,
     streams: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     fields::with_isa!(
         isa,
@@ -399,8 +437,8 @@ fn accumulate_streams_v4(
     rows: usize,
     cols: usize,
     streams: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     accumulate_streams_body::<2>(columns, rows, cols, streams, inp, out)
 }
@@ -413,8 +451,8 @@ fn accumulate_streams_v3(
     rows: usize,
     cols: usize,
     streams: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     accumulate_streams_body::<1>(columns, rows, cols, streams, inp, out)
 }
@@ -427,8 +465,8 @@ fn accumulate_streams_body<const WIDE: usize>(
     rows: usize,
     cols: usize,
     streams: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     match (streams, WIDE) {
         (1, 1) => blocks::<1, 16>(columns, rows, cols, inp, out),
@@ -443,7 +481,7 @@ fn accumulate_streams_body<const WIDE: usize>(
         (4, _) => blocks::<4, 16>(columns, rows, cols, inp, out),
         (6, _) => blocks::<6, 16>(columns, rows, cols, inp, out),
         (10, _) => blocks::<10, 8>(columns, rows, cols, inp, out),
-        (n, _) => unreachable!("{n} streams: D ≤ 3 is checked on construction"),
+        (n, _) => unreachable!("{n} streams: callers pass 1, 2, 3, 4, 6 or 10 ({STREAM_GROUPS:?})"),
     }
 }
 
@@ -452,8 +490,8 @@ fn blocks<const S: usize, const B: usize>(
     columns: &[f64],
     rows: usize,
     cols: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     let mut j = 0;
     while j + B <= rows {
@@ -472,8 +510,8 @@ fn block<const S: usize, const B: usize>(
     rows: usize,
     cols: usize,
     j: usize,
-    inp: &[[f64; MAX_WIDTH]; MAX_STREAMS],
-    out: &mut [[f64; MAX_WIDTH]; MAX_STREAMS],
+    inp: &[[f64; MAX_WIDTH]],
+    out: &mut [[f64; MAX_WIDTH]],
 ) {
     let mut acc = [[0.0; B]; S];
     for (a, o) in acc.iter_mut().zip(out.iter()) {

@@ -296,3 +296,128 @@ proptest! {
         }
     }
 }
+
+/// A 10-input network differentiated along seven of its inputs (the CDF's shape): the fast
+/// path agrees with the training graph's forward pass, its derivatives with central
+/// differences, and the batched values are the jet's bits.
+#[test]
+fn along_some_inputs_agrees_with_the_graph_and_finite_differences() {
+    let along = [2, 4, 5, 6, 7, 8, 9];
+    let offset = (0..10).map(|k| 0.05 * k as f64).collect();
+    let weights = MlpWeights::initial(10, &[32, 24, 16], SMOOTH, offset, 1.0, 11).unwrap();
+    let field = crate::MlpAlong::<10>::new(weights.clone(), &along).unwrap();
+    let points: Vec<Vector<10>> = (0..30)
+        .map(|i| Vector::<10>::from_fn(|k, _| ((i * (k + 3)) as f64 * 0.5171).sin() * 1.2))
+        .collect();
+    let reference = crate::reference_jets_along(&weights, &points, Some(&along)).unwrap();
+    let mut values = vec![0.0; points.len()];
+    field.values(&points, &mut values);
+    for ((p, (v, g, h)), batched) in points.iter().zip(&reference).zip(&values) {
+        let jet = field.jet(p, true);
+        assert_eq!(
+            jet.value.to_bits(),
+            batched.to_bits(),
+            "batched value at {p:?}"
+        );
+        assert_eq!(jet.value.to_bits(), field.jet(p, false).value.to_bits());
+        assert!((jet.value - v).abs() <= 1e-10, "value at {p:?}");
+        let mut idx = 0;
+        for (k, gk) in g.iter().enumerate() {
+            assert!((jet.grad[k] - gk).abs() <= 1e-10, "gradient at {p:?}");
+            for l in k..along.len() {
+                assert!((jet.hess[k][l] - h[idx]).abs() <= 1e-10, "Hessian at {p:?}");
+                assert_eq!(jet.hess[k][l], jet.hess[l][k]);
+                idx += 1;
+            }
+        }
+        // Central differences along each chosen input, of the value and of the gradient.
+        let eps = 1e-5;
+        for (k, &i) in along.iter().enumerate() {
+            let mut up = *p;
+            let mut down = *p;
+            up[i] += eps;
+            down[i] -= eps;
+            let (ju, jd) = (field.jet(&up, true), field.jet(&down, true));
+            let fd = (ju.value - jd.value) / (2.0 * eps);
+            assert!(
+                (fd - jet.grad[k]).abs() <= 1e-6,
+                "∂/∂x{i}: {fd} vs {}",
+                jet.grad[k]
+            );
+            for l in 0..along.len() {
+                let fd = (ju.grad[l] - jd.grad[l]) / (2.0 * eps);
+                assert!((fd - jet.hess[l][k]).abs() <= 1e-5, "∂²/∂x{i}: {fd}");
+            }
+        }
+    }
+    let bad = |along: &[usize]| crate::MlpAlong::<10>::new(weights.clone(), along).is_err();
+    assert!(bad(&[]) && bad(&[1, 1]) && bad(&[10]) && bad(&[0, 1, 2, 3, 4, 5, 6, 7]));
+    assert!(crate::MlpAlong::<9>::new(weights.clone(), &[0]).is_err());
+}
+
+/// `train_along` fits a field that is a distance in its second input only,
+/// `f(a, b) = |b − sin a|`: the gradient it learns along `b` has the target's sign, and its
+/// error falls well below the target's spread.
+#[test]
+fn training_along_one_input_learns_a_distance_in_it() {
+    let points: Vec<Vector2<f64>> = (0..1600)
+        .map(|i| Vector2::new((i % 40) as f64 / 13.0 - 1.5, (i / 40) as f64 / 13.0 - 1.5))
+        .collect();
+    let target = |p: &Vector2<f64>| (p.y - p.x.sin()).abs();
+    let values: Vec<f64> = points.iter().map(target).collect();
+    let grads: Vec<f64> = points.iter().map(|p| (p.y - p.x.sin()).signum()).collect();
+    let config = TrainConfig {
+        hidden: vec![32, 32],
+        activation: Activation::Softplus { beta: 10.0 },
+        epochs: 150,
+        batch_size: 400,
+        learning_rate: 5e-3,
+        clamp: 5.0,
+        loss_weights: [10.0, 0.1, 0.01, 0.0],
+        seed: 3,
+        ..TrainConfig::default()
+    };
+    let (weights, report) = crate::train_along(
+        &points,
+        &values,
+        &grads,
+        &[1],
+        Vector2::zeros(),
+        1.0,
+        &config,
+        |_, _| {},
+    )
+    .unwrap();
+    assert!(report.loss_history.last() < report.loss_history.first());
+    let field = crate::MlpAlong::<2>::new(weights, &[1]).unwrap();
+    let mut error = 0.0;
+    let mut signs = 0;
+    for (p, v) in points.iter().zip(&values) {
+        let jet = field.jet(p, false);
+        error += (jet.value - v).abs() / points.len() as f64;
+        let away = (p.y - p.x.sin()).abs() > 0.2;
+        if away && jet.grad[0].signum() != (p.y - p.x.sin()).signum() {
+            signs += 1;
+        }
+    }
+    let spread = values.iter().sum::<f64>() / values.len() as f64;
+    assert!(
+        error < 0.15 * spread,
+        "mean error {error} against mean value {spread}"
+    );
+    assert!(
+        signs < 16,
+        "{signs} gradients of the wrong sign away from the zero set"
+    );
+    let bad = crate::train_along(
+        &points,
+        &values,
+        &grads,
+        &[2],
+        Vector2::zeros(),
+        1.0,
+        &config,
+        |_, _| {},
+    );
+    assert!(matches!(bad, Err(MlpError::InvalidConfig(_))));
+}

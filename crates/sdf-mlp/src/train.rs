@@ -110,14 +110,24 @@ impl Net {
         })
     }
 
-    /// Forward pass with tangents: every stream goes through each layer's weights in one
-    /// matrix product (streams stacked along the batch axis).
-    fn forward(&self, u: &Tensor, with_hessian: bool) -> candle_core::Result<Jet> {
-        let (b, d) = u.dims2()?;
-        let eye = Tensor::eye(d, u.dtype(), u.device())?;
+    /// Forward pass with tangents along the inputs `along` (all of them when `None`): every
+    /// stream goes through each layer's weights in one matrix product (streams stacked along
+    /// the batch axis).
+    fn forward(
+        &self,
+        u: &Tensor,
+        along: Option<&[usize]>,
+        with_hessian: bool,
+    ) -> candle_core::Result<Jet> {
+        let (b, dim) = u.dims2()?;
+        let all: Vec<usize> = (0..dim).collect();
+        let along = along.unwrap_or(&all);
+        let d = along.len();
+        let eye = Tensor::eye(dim, u.dtype(), u.device())?;
         let mut value = u.clone();
-        let mut grads: Vec<Tensor> = (0..d)
-            .map(|k| eye.narrow(0, k, 1)?.broadcast_as((b, d))?.contiguous())
+        let mut grads: Vec<Tensor> = along
+            .iter()
+            .map(|&k| eye.narrow(0, k, 1)?.broadcast_as((b, dim))?.contiguous())
             .collect::<candle_core::Result<_>>()?;
         let pairs: Vec<(usize, usize)> = (0..d).flat_map(|k| (k..d).map(move |l| (k, l))).collect();
         let smooth = matches!(self.activation, Activation::Softplus { .. });
@@ -274,21 +284,52 @@ pub fn train<const D: usize>(
     offset: Vector<D>,
     scale: f64,
     config: &TrainConfig,
+    progress: impl FnMut(usize, f64),
+) -> Result<(MlpWeights, TrainReport), MlpError> {
+    let along: Vec<usize> = (0..D).collect();
+    let flat: Vec<f64> = gradients.iter().flat_map(|g| g.iter().copied()).collect();
+    train_along(
+        points, values, &flat, &along, offset, scale, config, progress,
+    )
+}
+
+/// [`train`] for a field that is a distance along some of its inputs only: the gradient,
+/// Eikonal and tension losses are taken over the inputs `along` (distinct, below `D`), and
+/// `gradients` holds, per sample, the target's derivatives along them (`along.len()` values
+/// each, in `along`'s order). The configuration-space distance field is one: a distance in
+/// the joints, not in the point it is asked about.
+#[allow(clippy::too_many_arguments)]
+pub fn train_along<const D: usize>(
+    points: &[Vector<D>],
+    values: &[f64],
+    gradients: &[f64],
+    along: &[usize],
+    offset: Vector<D>,
+    scale: f64,
+    config: &TrainConfig,
     mut progress: impl FnMut(usize, f64),
 ) -> Result<(MlpWeights, TrainReport), MlpError> {
+    let t = along.len();
+    let distinct = along
+        .iter()
+        .enumerate()
+        .all(|(i, &k)| k < D && !along[..i].contains(&k));
+    if t == 0 || !distinct {
+        return Err(MlpError::InvalidConfig(format!(
+            "the derivative inputs {along:?} must be distinct, non-empty and below {D}"
+        )));
+    }
     check_config(config)?;
     let n = points.len();
-    if n == 0 || values.len() != n || gradients.len() != n {
+    if n == 0 || values.len() != n || gradients.len() != n * t {
         return Err(MlpError::InvalidData(format!(
-            "{n} points, {} values, {} gradients (need equal, non-zero counts)",
+            "{n} points, {} values, {} gradient entries (need equal, non-zero counts, {t} entries a point)",
             values.len(),
             gradients.len()
         )));
     }
-    let finite = points
-        .iter()
-        .chain(gradients)
-        .all(|p| p.iter().all(|v| v.is_finite()))
+    let finite = points.iter().all(|p| p.iter().all(|v| v.is_finite()))
+        && gradients.iter().all(|v| v.is_finite())
         && values.iter().all(|v| v.is_finite());
     if !finite {
         return Err(MlpError::InvalidData("a sample is not finite".into()));
@@ -356,12 +397,12 @@ pub fn train<const D: usize>(
                 };
                 ub.extend(points[i].iter().zip(&offset).map(|(x, c)| (x - c) / scale));
                 db.push(values[i] / scale);
-                gb.extend(gradients[i].iter());
+                gb.extend_from_slice(&gradients[i * t..(i + 1) * t]);
             }
             let u = tensor(&ub, &[batch, D])?;
             let d = tensor(&db, &[batch, 1])?;
-            let g = tensor(&gb, &[batch, D])?;
-            let jet = net.forward(&u, w[3] > 0.0)?;
+            let g = tensor(&gb, &[batch, t])?;
+            let jet = net.forward(&u, Some(along), w[3] > 0.0)?;
             let terms = losses(&jet, &d, &g, config.clamp / scale)?;
             let mut total = terms[0].affine(w[0], 0.0)?;
             for (t, wk) in terms.iter().zip(w).skip(1) {
@@ -415,6 +456,16 @@ pub fn reference_jets<const D: usize>(
     weights: &MlpWeights,
     points: &[Vector<D>],
 ) -> Result<Vec<PointJet>, MlpError> {
+    reference_jets_along(weights, points, None)
+}
+
+/// [`reference_jets`] with the derivatives along the inputs `along` only (all when `None`):
+/// gradient in `along`'s order, Hessian upper-triangular over them.
+pub fn reference_jets_along<const D: usize>(
+    weights: &MlpWeights,
+    points: &[Vector<D>],
+    along: Option<&[usize]>,
+) -> Result<Vec<PointJet>, MlpError> {
     weights.validate()?;
     let dev = Device::Cpu;
     let net = Net::from_weights(weights, DType::F64, &dev)?;
@@ -424,7 +475,7 @@ pub fn reference_jets<const D: usize>(
         .flat_map(|p| (0..D).map(move |k| (p[k] - weights.offset[k]) / s))
         .collect();
     let u = Tensor::from_slice(&flat, (points.len(), D), &dev)?;
-    let jet = net.forward(&u, true)?;
+    let jet = net.forward(&u, along, true)?;
     let col = |t: &Tensor| -> candle_core::Result<Vec<f64>> { t.flatten_all()?.to_vec1::<f64>() };
     let value = col(&jet.value)?;
     let grads: Vec<Vec<f64>> = jet
