@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use cdf::{Cdf, CdfConfig, Estimate};
+use cdf::{Cdf, CdfConfig, DistillConfig, Estimate};
 use kinematics_panda::{Panda, RobotHulls, RobotMeshes};
 
 use crate::progress::Progress;
@@ -12,7 +12,8 @@ use crate::progress::Progress;
 /// The command's settings.
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct FitCdfArgs {
-    /// Output directory: report.json and model/.
+    /// Output directory: report.json, model/ (the data), network/ (the distilled field) and
+    /// levels.svg, levels-zero.svg (its level sets at one point over joints 2 and 4).
     #[arg(long)]
     pub out: PathBuf,
     /// Seeded starts projected per node and piece.
@@ -30,6 +31,18 @@ pub(crate) struct FitCdfArgs {
     /// How far along the tangent plane (rad) the trusted-plane estimate trusts it.
     #[arg(long, default_value_t = 0.5)]
     pub trust: f64,
+    /// Samples the network is distilled from (0: no network).
+    #[arg(long, default_value_t = DistillConfig::default().samples)]
+    pub samples: usize,
+    /// Training epochs of the network.
+    #[arg(long, default_value_t = DistillConfig::default().train.epochs)]
+    pub epochs: usize,
+    /// Hidden widths of the network, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = DistillConfig::default().train.hidden)]
+    pub hidden: Vec<usize>,
+    /// The teacher's estimate: `point`, `plane` or `trusted` (the trusted plane, `--trust`).
+    #[arg(long, default_value = "trusted")]
+    pub teacher: String,
 }
 
 /// Makes (or loads) the data, measures the field, writes `out/{report.json, model/}`.
@@ -65,28 +78,91 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
         .sum();
     let point = Cdf::new(data)?;
     let seed = config.seed ^ 0x5eed;
-    let measured: Vec<(String, experiments::cdf::CdfQuality)> = [
+    let start = std::time::Instant::now();
+    let held = experiments::cdf::held_back(&panda, &hulls, args.pairs, seed);
+    let reference_seconds = start.elapsed().as_secs_f64();
+    let estimates = [
         ("point".to_string(), Estimate::Point),
         ("plane".to_string(), Estimate::Plane),
         (
             format!("trusted-{}", args.trust),
             Estimate::Trusted(args.trust),
         ),
-    ]
-    .into_iter()
-    .map(|(name, estimate)| {
-        let field = point.clone().with_estimate(estimate);
-        (
-            name,
-            experiments::cdf::measure(&field, &panda, &hulls, args.pairs, seed),
-        )
-    })
-    .collect();
+    ];
+    let mut measured: Vec<(String, experiments::cdf::CdfQuality)> = estimates
+        .iter()
+        .map(|(name, estimate)| {
+            let field = point.clone().with_estimate(*estimate);
+            (
+                name.clone(),
+                experiments::cdf::measure(&field, &panda, &hulls, &held, args.pairs),
+            )
+        })
+        .collect();
+    let mut network = None;
+    if args.samples > 0 {
+        let teacher = match args.teacher.as_str() {
+            "point" => Estimate::Point,
+            "plane" => Estimate::Plane,
+            "trusted" => Estimate::Trusted(args.trust),
+            other => anyhow::bail!("--teacher {other}: expected point, plane or trusted"),
+        };
+        let defaults = DistillConfig::default();
+        let distill = DistillConfig {
+            samples: args.samples,
+            train: sdf_mlp::TrainConfig {
+                epochs: args.epochs,
+                hidden: args.hidden.clone(),
+                ..defaults.train.clone()
+            },
+            ..defaults
+        };
+        let bar = Progress::new(args.epochs as u64, "distilling the network", "epochs");
+        let (net, net_fit) = experiments::cdf::distill_or_load(
+            &point.clone().with_estimate(teacher),
+            &fit.cache_key,
+            &panda,
+            &hulls,
+            &distill,
+            cache,
+            |epoch, loss| {
+                bar.set_position(epoch as u64 + 1);
+                bar.set_message(format!("loss {loss:.4}"));
+            },
+        )?;
+        bar.finish_and_clear();
+        experiments::sdf_file::save_mlp(
+            &args.out.join("network"),
+            net.weights(),
+            None,
+            experiments::cdf::describe_distill(&distill, teacher),
+        )?;
+        // The level sets for one point in front of the robot over the shoulder and the elbow.
+        experiments::cdf::level_sets_svg(
+            &args.out,
+            "levels",
+            &point.clone().with_estimate(teacher),
+            &net,
+            &panda,
+            &hulls,
+            &nalgebra::Point3::new(0.45, 0.1, 0.35),
+            &experiments::panda::ready(),
+            (1, 3),
+        )?;
+        let quality = experiments::cdf::measure(&net, &panda, &hulls, &held, args.pairs);
+        measured.push(("network".into(), quality));
+        network = Some((
+            net_fit,
+            experiments::cdf::describe_distill(&distill, teacher),
+        ));
+    }
     let report = serde_json::json!({
         "config": experiments::cdf::describe(&config),
         "trust": args.trust,
         "fit": fit,
         "plate": {"seconds": plate_seconds, "stored": plate_stored},
+        "reference_seconds": reference_seconds,
+        "network": network.as_ref().map(|(fit, settings)| serde_json::json!({"fit": fit, "settings": settings})),
         "quality": measured.iter().cloned().collect::<std::collections::BTreeMap<_, _>>(),
     });
     crate::write(
@@ -103,9 +179,21 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
     println!(
         "holding the plate: its {plate_stored} touching prefixes made, the hand's re-checked, in {plate_seconds:.1} s"
     );
+    if let Some((f, _)) = &network {
+        println!(
+            "network ({}): {} samples ({} near the touching set, {} inside), labelled in {:.1} s, trained in {:.0} s, final loss {:.4}",
+            if f.cached { "cached" } else { "distilled" },
+            f.samples,
+            f.near_samples,
+            f.inside_samples,
+            f.label_seconds,
+            f.train_seconds,
+            f.loss_history.last().copied().unwrap_or(f64::NAN)
+        );
+    }
     for (name, q) in &measured {
         println!(
-            "{name}: {} pairs ({} with a reference, {} unknown to the field): near (< 0.3 rad) MAE {:.3} rad, p95 {:.3}, bias {:+.3} over {}; far MAE {:.3}, p95 {:.3}, bias {:+.3} over {}; |∇Γ| − 1 mean {:.3}, p95 {:.3}; q − Γ∇Γ within 1 cm of touching {:.0} %",
+            "{name}: {} pairs ({} with a reference, {} unknown to the field): near (< 0.3 rad) MAE {:.3} rad, p95 {:.3}, bias {:+.3} over {}; far MAE {:.3}, p95 {:.3}, bias {:+.3} over {}; |∇Γ| − 1 mean {:.3}, p95 {:.3}; q − Γ∇Γ within 1 cm of touching {:.0} %{}",
             q.pairs,
             q.with_reference,
             q.unknown,
@@ -119,9 +207,71 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
             q.far.count,
             q.eikonal.0,
             q.eikonal.1,
-            100.0 * q.lands_within_1cm
+            100.0 * q.lands_within_1cm,
+            q.sign_agrees.map_or(String::new(), |s| format!(
+                "; sign agrees {:.1} %",
+                100.0 * s
+            ))
         );
     }
-    eprintln!("wrote {}/{{report.json, model/}}", args.out.display());
+    eprintln!(
+        "wrote {}/{{report.json, model/, network/}}",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Answers `input` (configurations and points) with the configuration-space distance field:
+/// `field` is `cdf` (the default data read with the trusted plane at 0.5 rad) or `cdf-net`
+/// (the network `fit-cdf` distils by default), both made once into the cache.
+pub(crate) fn panda_query(field: &str, cache: &Path, input: &Path, output: &Path) -> Result<()> {
+    let panda = Panda::new();
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let query = experiments::panda::parse_query(&panda, &text)
+        .with_context(|| format!("in {}", input.display()))?;
+    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    let hulls = RobotHulls::new(&meshes).context("the links' hulls")?;
+    let config = CdfConfig::default();
+    let bar = Progress::new(
+        cdf::Grid::new(&config)?.len() as u64,
+        "touching configurations (cached after the first time)",
+        "nodes",
+    );
+    let (data, fit) = experiments::cdf::fit_or_load(&panda, &hulls, &config, cache, |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let teacher = Cdf::new(data)?.with_estimate(Estimate::Trusted(0.5));
+    let answer = match field {
+        "cdf" => experiments::cdf::answer_query(&teacher, &panda, &meshes, &hulls, &query),
+        "cdf-net" => {
+            let distill = DistillConfig::default();
+            let bar = Progress::new(
+                distill.train.epochs as u64,
+                "distilling the network (cached after the first time)",
+                "epochs",
+            );
+            let (net, _) = experiments::cdf::distill_or_load(
+                &teacher,
+                &fit.cache_key,
+                &panda,
+                &hulls,
+                &distill,
+                cache,
+                |epoch, _| bar.set_position(epoch as u64 + 1),
+            )?;
+            bar.finish_and_clear();
+            experiments::cdf::answer_query(&net, &panda, &meshes, &hulls, &query)
+        }
+        other => anyhow::bail!("--field {other}: expected rdf, cdf or cdf-net"),
+    };
+    crate::write(output, &serde_json::to_string_pretty(&answer)?)?;
+    eprintln!(
+        "wrote {} ({} configurations × {} points, field {field})",
+        output.display(),
+        query.configs.len(),
+        query.points.len()
+    );
     Ok(())
 }

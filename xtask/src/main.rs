@@ -238,6 +238,11 @@ enum Cmd {
         /// Bernstein basis functions per axis of the RDF (fitted once into the cache).
         #[arg(long, default_value_t = kinematics_panda::RdfConfig::default().n)]
         n: usize,
+        /// The field that answers: `rdf` (the robot distance field, m), `cdf` (the
+        /// configuration-space distance field read with the trusted plane, rad) or `cdf-net`
+        /// (the network distilled from it, trained once into the cache: minutes).
+        #[arg(long, default_value = "rdf")]
+        field: String,
         #[command(flatten)]
         cache: CacheDir,
     },
@@ -398,8 +403,18 @@ fn main() -> Result<()> {
         Cmd::PandaQuery {
             input,
             output,
+            field,
+            cache,
+            ..
+        } if field != "rdf" => {
+            cdf::panda_query(&field, &workspace_root().join(&cache.dir), &input, &output)?
+        }
+        Cmd::PandaQuery {
+            input,
+            output,
             n,
             cache,
+            ..
         } => panda::panda_query(
             &kinematics_panda::RdfConfig {
                 n,

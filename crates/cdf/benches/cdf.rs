@@ -1,17 +1,20 @@
 //! The field's query costs: one point with its gradient and Hessian, and the minimum over a
 //! cloud of 1 000 points (the sign by the robot's hulls included), with the default 32 starts
-//! per node and piece on a grid around the points.
+//! per node and piece on a grid around the points; the same for the distilled network of the
+//! default architecture (its cost does not depend on the trained values, so untrained
+//! weights stand in, and the bench needs no training).
 //!
 //! Run on one thread: `RAYON_NUM_THREADS=1 cargo bench -p cdf`.
 
 use std::hint::black_box;
 
-use cdf::{Cdf, CdfCloud, CdfConfig, CdfData};
+use cdf::{Cdf, CdfCloud, CdfConfig, CdfData, CdfNet, DistillConfig, FEATURES, PointConfigField};
 use criterion::{Criterion, criterion_group, criterion_main};
 use fields::ConfigDistanceField;
 use kinematics_panda::{Panda, RobotHulls, RobotMeshes};
 use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
+use sdf_mlp::MlpWeights;
 
 fn bench(c: &mut Criterion) {
     let panda = Panda::new();
@@ -23,6 +26,7 @@ fn bench(c: &mut Criterion) {
     };
     let data = CdfData::generate(&panda, &hulls, &config, |_, _| {}).expect("the data");
     println!("{} touching prefixes stored", data.stored());
+    let grid = data.grid;
     let cdf = Cdf::new(data).expect("the field");
     let q = panda
         .config(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
@@ -50,6 +54,32 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("cdf_cloud_1000", |b| {
         b.iter(|| black_box(cloud.distance_grad_hess_q(black_box(&q))))
+    });
+    let train = DistillConfig::default().train;
+    let weights = MlpWeights::initial(
+        FEATURES,
+        &train.hidden,
+        train.activation,
+        vec![0.0; FEATURES],
+        1.0,
+        7,
+    )
+    .expect("the network's shape");
+    let net = CdfNet::new(weights, grid).expect("the network");
+    c.bench_function("cdf_net_point", |b| {
+        b.iter(|| black_box(net.jet(black_box(&p), &q, true).expect("finite")))
+    });
+    c.bench_function("cdf_net_point_gradient", |b| {
+        b.iter(|| black_box(net.jet(black_box(&p), &q, false).expect("finite")))
+    });
+    let net_cloud = CdfCloud {
+        cdf: &net,
+        panda: &panda,
+        hulls: &hulls,
+        points: &points,
+    };
+    c.bench_function("cdf_net_cloud_1000", |b| {
+        b.iter(|| black_box(net_cloud.distance_grad_hess_q(black_box(&q))))
     });
 }
 

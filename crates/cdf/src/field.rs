@@ -10,6 +10,7 @@ use nalgebra::Point3;
 
 use crate::data::CdfData;
 use crate::error::CdfError;
+use crate::net::PointConfigField;
 
 type Q = Vector<ARM_JOINTS>;
 type M = Matrix<ARM_JOINTS>;
@@ -30,7 +31,8 @@ pub struct CdfJet {
 }
 
 impl CdfJet {
-    fn none() -> Self {
+    /// Nothing known: [`NO_TOUCH`] with zero derivatives.
+    pub(crate) fn none() -> Self {
         Self {
             distance: NO_TOUCH,
             grad: Q::zeros(),
@@ -242,13 +244,15 @@ fn trusted_plane(delta: &Q, normal: &Q, joints: usize, trust: f64) -> (f64, Q, M
     (value, grad, hess)
 }
 
-/// The field against a fixed point cloud as a `fields::ConfigDistanceField<7>`:
-/// `Γ(q) = min_points Γ(p, q)`, each signed by whether the point is inside the robot's hulls
-/// at `q` (negative inside), with the derivatives of the nearest point.
-#[derive(Debug, Clone, Copy)]
-pub struct CdfCloud<'a> {
+/// A field against a fixed point cloud as a `fields::ConfigDistanceField<7>`:
+/// `Γ(q) = min_points Γ(p, q)`, with the derivatives of the nearest point. An unsigned field
+/// ([`Cdf`]) is signed point by point by whether the point is inside the robot's hulls at `q`
+/// (negative inside); a signed one ([`crate::CdfNet`]) is asked for all the values first,
+/// in batches, and for its derivatives at the nearest point only.
+#[derive(Debug)]
+pub struct CdfCloud<'a, F: PointConfigField = Cdf> {
     /// The field.
-    pub cdf: &'a Cdf,
+    pub cdf: &'a F,
     /// The robot, for the signs.
     pub panda: &'a Panda,
     /// Its pieces, for the signs.
@@ -257,15 +261,43 @@ pub struct CdfCloud<'a> {
     pub points: &'a [Point3<f64>],
 }
 
-impl CdfCloud<'_> {
-    fn nearest(&self, q: &Q) -> CdfJet {
-        let robot = self.hulls.posed(&self.panda.forward_kinematics(q));
+impl<F: PointConfigField> Clone for CdfCloud<'_, F> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<F: PointConfigField> Copy for CdfCloud<'_, F> {}
+
+/// Points whose values a signed cloud asks for at a time.
+const CLOUD_BATCH: usize = 64;
+
+impl<F: PointConfigField> CdfCloud<'_, F> {
+    fn nearest(&self, q: &Q, hessian: bool) -> CdfJet {
         let mut best = CdfJet {
             distance: f64::INFINITY,
             ..CdfJet::none()
         };
+        if self.cdf.is_signed() {
+            let mut values = [0.0; CLOUD_BATCH];
+            let mut at = None;
+            for (c, chunk) in self.points.chunks(CLOUD_BATCH).enumerate() {
+                let out = &mut values[..chunk.len()];
+                self.cdf.values(chunk, q, out);
+                for (k, v) in out.iter().enumerate() {
+                    if *v < best.distance {
+                        best.distance = *v;
+                        at = Some(c * CLOUD_BATCH + k);
+                    }
+                }
+            }
+            return at
+                .and_then(|k| self.cdf.jet(&self.points[k], q, hessian).ok())
+                .unwrap_or(best);
+        }
+        let robot = self.hulls.posed(&self.panda.forward_kinematics(q));
         for p in self.points {
-            let Ok(mut jet) = self.cdf.unsigned(p, q) else {
+            let Ok(mut jet) = self.cdf.jet(p, q, hessian) else {
                 continue;
             };
             if robot.point_distance(p).0 < 0.0 {
@@ -281,9 +313,68 @@ impl CdfCloud<'_> {
     }
 }
 
-impl ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_> {
+impl<F: PointConfigField> ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_, F> {
     fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
-        let jet = self.nearest(q);
+        let jet = self.nearest(q, true);
         (jet.distance, jet.grad, jet.hess)
+    }
+
+    fn distance_and_grad_q(&self, q: &Q) -> (f64, Q) {
+        let jet = self.nearest(q, false);
+        (jet.distance, jet.grad)
+    }
+}
+
+/// "Nearest point first" (the paper's Fig. 13 curve "CDF nearest point") as a
+/// `fields::ConfigDistanceField<7>`: the scene point nearest (Euclidean) to the robot's surface
+/// samples is found in the cloud's k-d tree, and the field is asked there only, signed by the
+/// hulls when it is unsigned. An approximation of [`CdfCloud`]'s minimum where another point
+/// has the smaller configuration-space distance.
+#[derive(Debug)]
+pub struct CdfNearestFirst<'a, F: PointConfigField = Cdf> {
+    /// The field.
+    pub cdf: &'a F,
+    /// The robot.
+    pub panda: &'a Panda,
+    /// Its pieces, for the signs of an unsigned field.
+    pub hulls: &'a RobotHulls,
+    /// The scene cloud with the robot's surface samples.
+    pub cloud: &'a kinematics_panda::NearestFirstCloud,
+}
+
+impl<F: PointConfigField> Clone for CdfNearestFirst<'_, F> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<F: PointConfigField> Copy for CdfNearestFirst<'_, F> {}
+
+impl<F: PointConfigField> CdfNearestFirst<'_, F> {
+    fn jet(&self, q: &Q, hessian: bool) -> CdfJet {
+        let poses = self.panda.forward_kinematics(q);
+        let (k, _) = self.cloud.nearest(&poses);
+        let p = &self.cloud.points()[k];
+        let Ok(mut jet) = self.cdf.jet(p, q, hessian) else {
+            return CdfJet::none();
+        };
+        if !self.cdf.is_signed() && self.hulls.posed(&poses).point_distance(p).0 < 0.0 {
+            jet.distance = -jet.distance;
+            jet.grad = -jet.grad;
+            jet.hess = -jet.hess;
+        }
+        jet
+    }
+}
+
+impl<F: PointConfigField> ConfigDistanceField<ARM_JOINTS> for CdfNearestFirst<'_, F> {
+    fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
+        let jet = self.jet(q, true);
+        (jet.distance, jet.grad, jet.hess)
+    }
+
+    fn distance_and_grad_q(&self, q: &Q) -> (f64, Q) {
+        let jet = self.jet(q, false);
+        (jet.distance, jet.grad)
     }
 }

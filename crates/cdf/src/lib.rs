@@ -32,12 +32,18 @@
 mod data;
 mod error;
 mod field;
+mod net;
 mod touch;
 
 pub use data::{CdfConfig, CdfData, ContactSet, Grid};
 pub use error::CdfError;
-pub use field::{Cdf, CdfCloud, CdfJet, Estimate, NO_TOUCH};
+pub use field::{Cdf, CdfCloud, CdfJet, CdfNearestFirst, Estimate, NO_TOUCH};
+pub use net::{
+    CdfNet, DistillConfig, DistillReport, FEATURE_PER_METRE, FEATURES, PointConfigField, distill,
+};
 pub use touch::{Contact, contacts, piece_distance, project_to_touching, reference_distance};
 
+#[cfg(test)]
+mod net_tests;
 #[cfg(test)]
 mod tests;

@@ -16,12 +16,12 @@ use crate::{
 
 type Q = Vector<ARM_JOINTS>;
 
-struct Robot {
-    panda: Panda,
-    hulls: RobotHulls,
+pub(crate) struct Robot {
+    pub(crate) panda: Panda,
+    pub(crate) hulls: RobotHulls,
 }
 
-fn robot() -> &'static Robot {
+pub(crate) fn robot() -> &'static Robot {
     static R: OnceLock<Robot> = OnceLock::new();
     R.get_or_init(|| {
         let panda = Panda::new();
@@ -34,7 +34,7 @@ fn q(values: [f64; ARM_JOINTS]) -> Q {
     robot().panda.config(&values).unwrap()
 }
 
-fn ready() -> Q {
+pub(crate) fn ready() -> Q {
     q([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 }
 
@@ -49,7 +49,7 @@ fn small() -> CdfConfig {
     }
 }
 
-fn small_data() -> &'static CdfData {
+pub(crate) fn small_data() -> &'static CdfData {
     static D: OnceLock<CdfData> = OnceLock::new();
     D.get_or_init(|| {
         let r = robot();

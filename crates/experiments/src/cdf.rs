@@ -7,7 +7,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use cdf::{Cdf, CdfConfig, CdfData, ContactSet, Grid, NO_TOUCH, contacts, reference_distance};
+use cdf::{
+    Cdf, CdfConfig, CdfData, CdfNet, ContactSet, DistillConfig, Estimate, Grid, NO_TOUCH,
+    PointConfigField, contacts, distill, reference_distance,
+};
 use fields::Vector;
 use kinematics_panda::{ARM_JOINTS, COLLISION_STL, PANDA_URDF, Panda, RobotHulls};
 use nalgebra::Point3;
@@ -304,52 +307,48 @@ pub struct CdfQuality {
     pub with_reference: usize,
     /// Pairs where the field knew no touching configuration.
     pub unknown: usize,
-    /// Error where the reference is within 0.3 rad.
+    /// Error of `|Γ|` where the reference is within 0.3 rad.
     pub near: ErrorStats,
-    /// Error beyond.
+    /// Error of `|Γ|` beyond.
     pub far: ErrorStats,
-    /// Mean and 95th percentile of `|‖∇Γ‖ − 1|`. (The sign is not measured: `CdfCloud`
-    /// takes it from the exact distance, so it agrees by construction.)
+    /// Mean and 95th percentile of `|‖∇Γ‖ − 1|`.
     pub eikonal: (f64, f64),
+    /// For a signed field, the fraction of pairs where the sign of `Γ` is that of the exact
+    /// distance (negative inside the robot); `None` for an unsigned field, which `CdfCloud`
+    /// signs from the exact distance itself.
+    pub sign_agrees: Option<f64>,
     /// Fraction of pairs where `q − Γ∇Γ` puts a piece within 1 cm of the point.
     pub lands_within_1cm: f64,
-    /// Seconds the measurement took.
+    /// Seconds asking the field (and checking where it lands) took.
     pub seconds: f64,
 }
 
-/// One held-back pair measured.
-struct Pair {
-    /// Field minus reference (rad).
-    error: f64,
-    /// The reference (rad).
-    reference: f64,
-    /// `‖∇Γ‖`.
-    grad_norm: f64,
-    /// Whether the field knew a touching configuration.
-    known: bool,
-    /// Whether `q − Γ∇Γ` puts a piece within 1 cm of the point.
-    lands: bool,
+/// A held-back pair of a point and a configuration with its reference distance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldBack {
+    /// The point (base frame).
+    pub p: Point3<f64>,
+    /// The configuration.
+    pub q: Vector<ARM_JOINTS>,
+    /// [`reference_distance`] (rad, ≥ 0).
+    pub reference: f64,
+    /// Whether the point is inside the robot at `q` (by the exact distance).
+    pub inside: bool,
 }
 
-/// Measures `cdf` on `pairs` seeded pairs: points uniform in the cylinder shell `r ∈ [0.2,
-/// 0.8] m`, `z ∈ [0, 1] m` at any angle; configurations uniform within the limits for the
-/// even pairs, and for the odd ones near the touching set (a uniform configuration projected
-/// onto a random piece's touching set, then moved up to 0.3 rad along a random direction of
-/// its prefix), since uniform ones rarely bring the robot near a point. The reference is
-/// [`reference_distance`] from 16 starts within 0.5 rad of the configuration.
-pub fn measure(
-    cdf: &Cdf,
-    panda: &Panda,
-    hulls: &RobotHulls,
-    pairs: usize,
-    seed: u64,
-) -> CdfQuality {
-    let start = Instant::now();
+/// Draws `pairs` seeded pairs and finds their references: points uniform in the cylinder
+/// shell `r ∈ [0.2, 0.8] m`, `z ∈ [0, 1] m` at any angle; configurations uniform within the
+/// limits for the even pairs, and for the odd ones near the touching set (a uniform
+/// configuration projected onto a random piece's touching set, then moved up to 0.3 rad
+/// along a random direction of its prefix), since uniform ones rarely bring the robot near a
+/// point. The reference is [`reference_distance`] from 16 starts within 0.5 rad of the
+/// configuration; pairs no projection reaches are left out.
+pub fn held_back(panda: &Panda, hulls: &RobotHulls, pairs: usize, seed: u64) -> Vec<HeldBack> {
     let limits = *panda.limits();
     let cs = contacts(panda, hulls);
-    let rows: Vec<Option<Pair>> = (0..pairs)
+    (0..pairs)
         .into_par_iter()
-        .map(|k| {
+        .filter_map(|k| {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(k as u64);
             let (r, a, z) = (
@@ -375,21 +374,69 @@ pub fn measure(
             }
             let (reference, _) =
                 reference_distance(panda, hulls, &p, &q, 16, 0.5, seed ^ k as u64)?;
-            let jet = cdf.unsigned(&p, &q).ok()?;
-            let known = jet.distance < NO_TOUCH;
-            let landed = q - jet.grad * jet.distance;
+            let inside = hulls
+                .posed(&panda.forward_kinematics(&q))
+                .point_distance(&p)
+                .0
+                < 0.0;
+            Some(HeldBack {
+                p,
+                q,
+                reference,
+                inside,
+            })
+        })
+        .collect()
+}
+
+/// One held-back pair measured.
+struct Pair {
+    /// `|Γ|` minus the reference (rad).
+    error: f64,
+    /// The reference (rad).
+    reference: f64,
+    /// `‖∇Γ‖`.
+    grad_norm: f64,
+    /// Whether the field knew a touching configuration.
+    known: bool,
+    /// Whether the sign of `Γ` is the exact distance's (`Γ = 0` counts as either).
+    sign_agrees: bool,
+    /// Whether `q − Γ∇Γ` puts a piece within 1 cm of the point.
+    lands: bool,
+}
+
+/// Measures `field` on the pairs `held` (of `drawn` drawn, see [`held_back`]): the error of
+/// `|Γ|` against the reference near the zero set and far, the Eikonal error, the sign
+/// against the exact distance (for a signed field), and whether `q − Γ∇Γ` lands within 1 cm
+/// of touching the point.
+pub fn measure<F: PointConfigField>(
+    field: &F,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    held: &[HeldBack],
+    drawn: usize,
+) -> CdfQuality {
+    let start = Instant::now();
+    let cs = contacts(panda, hulls);
+    let rows: Vec<Option<Pair>> = held
+        .par_iter()
+        .map(|h| {
+            let jet = field.jet(&h.p, &h.q, false).ok()?;
+            let known = jet.distance.abs() < NO_TOUCH;
+            let landed = h.q - jet.grad * jet.distance;
             let poses = panda.forward_kinematics(&landed);
             let robot = hulls.posed(&poses);
             let lands = cs
                 .iter()
-                .map(|c| robot.piece_point_distance(c.piece, &p).0.abs())
+                .map(|c| robot.piece_point_distance(c.piece, &h.p).0.abs())
                 .fold(f64::INFINITY, f64::min)
                 <= 0.01;
             Some(Pair {
-                error: jet.distance - reference,
-                reference,
+                error: jet.distance.abs() - h.reference,
+                reference: h.reference,
                 grad_norm: jet.grad.norm(),
                 known,
+                sign_agrees: jet.distance == 0.0 || (jet.distance < 0.0) == h.inside,
                 lands,
             })
         })
@@ -406,13 +453,302 @@ pub fn measure(
     let eikonal = mean_and_p95(known.iter().map(|r| (r.grad_norm - 1.0).abs()).collect());
     let n = known.len().max(1) as f64;
     CdfQuality {
-        pairs,
+        pairs: drawn,
         with_reference: got.len(),
         unknown: got.len() - known.len(),
         near: ErrorStats::of(&errors(true)),
         far: ErrorStats::of(&errors(false)),
         eikonal,
+        sign_agrees: field
+            .is_signed()
+            .then(|| known.iter().filter(|r| r.sign_agrees).count() as f64 / n),
         lands_within_1cm: known.iter().filter(|r| r.lands).count() as f64 / n,
         seconds: start.elapsed().as_secs_f64(),
     }
+}
+
+/// The distilled network's settings as sorted text (with the teacher's estimate).
+pub fn describe_distill(config: &DistillConfig, teacher: Estimate) -> BTreeMap<String, String> {
+    let t = &config.train;
+    BTreeMap::from([
+        ("teacher".into(), format!("{teacher:?}")),
+        ("samples".into(), config.samples.to_string()),
+        ("near_fraction".into(), config.near_fraction.to_string()),
+        ("noise".into(), config.noise.to_string()),
+        ("seed".into(), config.seed.to_string()),
+        ("hidden".into(), format!("{:?}", t.hidden)),
+        ("activation".into(), format!("{:?}", t.activation)),
+        ("epochs".into(), t.epochs.to_string()),
+        ("batch_size".into(), t.batch_size.to_string()),
+        (
+            "learning_rate".into(),
+            format!("{} → {}", t.learning_rate, t.final_learning_rate),
+        ),
+        ("clamp".into(), t.clamp.to_string()),
+        ("loss_weights".into(), format!("{:?}", t.loss_weights)),
+        (
+            "batch_near".into(),
+            format!("{} within {}", t.near_fraction, t.band),
+        ),
+        ("train_seed".into(), t.seed.to_string()),
+        ("dtype".into(), format!("{:?}", t.dtype)),
+    ])
+}
+
+/// What distilling the network took (as recorded when it was trained, also when cached).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CdfNetFit {
+    /// The cache key (the teacher's data key, the teacher's estimate and the settings).
+    pub cache_key: String,
+    /// Loaded from the cache.
+    pub cached: bool,
+    /// Samples labelled.
+    pub samples: usize,
+    /// Of which near the touching set, and inside the robot.
+    pub near_samples: usize,
+    /// Of which inside the robot.
+    pub inside_samples: usize,
+    /// Seconds labelling took.
+    pub label_seconds: f64,
+    /// Seconds training took.
+    pub train_seconds: f64,
+    /// Mean loss per epoch.
+    pub loss_history: Vec<f64>,
+}
+
+/// The network distilled from `teacher` (whose data have the cache key `data_key`), from the
+/// cache under `cache_root/cdf-net/` or distilled and stored there (`model.{json,safetensors}`
+/// in the network-field format, with what training took in its provenance).
+#[allow(clippy::too_many_arguments)]
+pub fn distill_or_load(
+    teacher: &Cdf,
+    data_key: &str,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    config: &DistillConfig,
+    cache_root: &Path,
+    progress: impl FnMut(usize, f64),
+) -> Result<(CdfNet, CdfNetFit)> {
+    let settings = describe_distill(config, teacher.estimate());
+    let key = crate::cache::KeyHasher::new(&format!("sdt-cdf-net v1 {settings:?}"))
+        .text(data_key)
+        .hex();
+    let dir = cache_root.join("cdf-net").join(&key[..16]);
+    let grid = teacher.data().grid;
+    let read = |dir: &Path| -> Result<(CdfNet, CdfNetFit)> {
+        let (weights, meta) = crate::sdf_file::load_mlp_weights(dir)?;
+        let text = |name: &str| -> Result<&String> {
+            meta.provenance
+                .get(name)
+                .with_context(|| format!("{}: no `{name}` in its provenance", dir.display()))
+        };
+        let fit: CdfNetFit = serde_json::from_str(text("fit")?)
+            .with_context(|| format!("{}: its training record", dir.display()))?;
+        if text("cache_key")? != &key {
+            bail!("{}: made for another key", dir.display());
+        }
+        Ok((
+            CdfNet::new(weights, grid)?,
+            CdfNetFit {
+                cached: true,
+                ..fit
+            },
+        ))
+    };
+    let fetched = crate::cache::fit_or_load(
+        &dir,
+        "model.json",
+        |dir| match read(dir) {
+            Ok(hit) => crate::cache::Cached::Hit(hit),
+            Err(e) if dir.join("model.json").exists() => {
+                crate::cache::Cached::Unreadable(format!("{e:#}"))
+            }
+            Err(_) => crate::cache::Cached::Absent,
+        },
+        |_| {
+            let (net, report) = distill(teacher, panda, hulls, config, progress)?;
+            let fit = CdfNetFit {
+                cache_key: key.clone(),
+                cached: false,
+                samples: report.samples,
+                near_samples: report.near_samples,
+                inside_samples: report.inside_samples,
+                label_seconds: report.label_seconds,
+                train_seconds: report.train_seconds,
+                loss_history: report.train.loss_history,
+            };
+            Ok((net, fit))
+        },
+        |dir, (net, fit)| {
+            let mut provenance = settings.clone();
+            provenance.insert("cache_key".into(), key.clone());
+            provenance.insert("fit".into(), serde_json::to_string(fit)?);
+            crate::sdf_file::save_mlp(dir, net.weights(), None, provenance)?;
+            Ok(())
+        },
+    )?;
+    Ok(fetched.value)
+}
+
+/// The answer of `panda-query --field cdf|cdf-net` (format in the README): per configuration
+/// every link's pose, and per point `{"cdf", "exact", "grad_q"}`: the field's signed distance
+/// (rad; an unsigned field signed by whether the point is inside the robot's hulls), the
+/// exact mesh distance (m) and `∇_q Γ`; `"cdf"` is `null` where the field knows no touching
+/// configuration (the point beyond the robot's reach or its grid).
+pub fn answer_query<F: PointConfigField>(
+    field: &F,
+    panda: &Panda,
+    meshes: &kinematics_panda::RobotMeshes,
+    hulls: &RobotHulls,
+    input: &crate::panda::QueryInput,
+) -> serde_json::Value {
+    let configs: Vec<serde_json::Value> = input
+        .configs
+        .iter()
+        .map(|q| {
+            let poses = panda.forward_kinematics(q);
+            let robot = hulls.posed(&poses);
+            let points: Vec<serde_json::Value> = input
+                .points
+                .iter()
+                .map(|x| {
+                    let (exact, _) = meshes.distance(&poses, x);
+                    let jet = field.jet(x, q, false).ok().filter(|j| j.distance.abs() < NO_TOUCH);
+                    let jet = jet.map(|mut j| {
+                        if !field.is_signed() && robot.point_distance(x).0 < 0.0 {
+                            j.distance = -j.distance;
+                            j.grad = -j.grad;
+                        }
+                        j
+                    });
+                    serde_json::json!({
+                        "cdf": jet.map(|j| j.distance),
+                        "exact": exact,
+                        "grad_q": jet.map_or(vec![0.0; ARM_JOINTS], |j| j.grad.as_slice().to_vec()),
+                    })
+                })
+                .collect();
+            serde_json::json!({ "link_poses": crate::panda::link_poses(panda, &poses), "points": points })
+        })
+        .collect();
+    serde_json::json!({ "configs": configs })
+}
+
+/// A field at one point over two joints of a configuration, as a 2-D field for contouring:
+/// `Γ(p, q)` signed (an unsigned field by the hulls), [`NO_TOUCH`] where unknown.
+struct JointSlice<'a, F> {
+    field: &'a F,
+    panda: &'a Panda,
+    hulls: &'a RobotHulls,
+    p: Point3<f64>,
+    q: Vector<ARM_JOINTS>,
+    joints: (usize, usize),
+    /// The exact distance (m) instead of the field.
+    exact: bool,
+}
+
+impl<F: PointConfigField> fields::DistanceField<2> for JointSlice<'_, F> {
+    fn distance_and_gradient(&self, x: &nalgebra::Vector2<f64>) -> (f64, nalgebra::Vector2<f64>) {
+        let mut q = self.q;
+        q[self.joints.0] = x.x;
+        q[self.joints.1] = x.y;
+        let d = || {
+            self.hulls
+                .posed(&self.panda.forward_kinematics(&q))
+                .point_distance(&self.p)
+                .0
+        };
+        let value = if self.exact {
+            d()
+        } else {
+            let v = self
+                .field
+                .jet(&self.p, &q, false)
+                .map_or(NO_TOUCH, |j| j.distance);
+            if !self.field.is_signed() && v.abs() < NO_TOUCH && d() < 0.0 {
+                -v
+            } else {
+                v
+            }
+        };
+        // Contours need values only.
+        (value, nalgebra::Vector2::zeros())
+    }
+}
+
+/// Writes two figures of the level sets of the distilled `net` (red) at the point `p` over
+/// the joints `joints` (0-based) of `q`, the rest of `q` fixed: `name.svg` against the
+/// `teacher` (black) at 0, 0.25, 0.5, 1 and 1.5 rad, and `name-zero.svg`, its zero level
+/// against the exact touching set (black: where the hulls' distance to `p` is zero).
+#[allow(clippy::too_many_arguments)]
+pub fn level_sets_svg<T: PointConfigField>(
+    dir: &Path,
+    name: &str,
+    teacher: &T,
+    net: &CdfNet,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    p: &Point3<f64>,
+    q: &Vector<ARM_JOINTS>,
+    joints: (usize, usize),
+) -> Result<()> {
+    let limits = panda.limits();
+    let grid = metrics::sdf::Grid2 {
+        lower: nalgebra::Vector2::new(limits[joints.0][0], limits[joints.1][0]),
+        upper: nalgebra::Vector2::new(limits[joints.0][1], limits[joints.1][1]),
+        resolution: 121,
+    };
+    let slice = |exact| JointSlice {
+        field: net,
+        panda,
+        hulls,
+        p: *p,
+        q: *q,
+        joints,
+        exact,
+    };
+    let taught = JointSlice {
+        field: teacher,
+        panda,
+        hulls,
+        p: *p,
+        q: *q,
+        joints,
+        exact: false,
+    };
+    let axes = (
+        format!("q{} [rad]", joints.0 + 1),
+        format!("q{} [rad]", joints.1 + 1),
+    );
+    let at = format!("p = ({:.2}, {:.2}, {:.2}) m", p.x, p.y, p.z);
+    let figures = [
+        (
+            format!("{name}.svg"),
+            reports::plot::contours_svg(
+                &format!("CDF at {at} (red: network, black: its teacher), 0–1.5 rad"),
+                &slice(false),
+                &taught,
+                &grid,
+                &[0.0, 0.25, 0.5, 1.0, 1.5],
+                Some((&axes.0, &axes.1)),
+            )?,
+        ),
+        (
+            format!("{name}-zero.svg"),
+            reports::plot::contours_svg(
+                &format!("CDF = 0 at {at} (red: network, black: the robot touches p)"),
+                &slice(false),
+                &slice(true),
+                &grid,
+                &[0.0],
+                Some((&axes.0, &axes.1)),
+            )?,
+        ),
+    ];
+    for (file, svg) in figures {
+        let path = dir.join(file);
+        crate::files::write_atomic(&path, svg.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
 }

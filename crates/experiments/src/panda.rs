@@ -424,6 +424,26 @@ pub fn parse_query(panda: &Panda, text: &str) -> Result<QueryInput> {
     Ok(QueryInput { configs, points })
 }
 
+/// Every link's pose (4 × 4 row-major, base frame) by link name.
+pub fn link_poses(
+    panda: &Panda,
+    poses: &kinematics_panda::Poses,
+) -> serde_json::Map<String, serde_json::Value> {
+    panda
+        .link_names()
+        .iter()
+        .zip(poses.all())
+        .map(|(name, pose)| {
+            let h = pose.to_homogeneous();
+            let rows: Vec<f64> = (0..4)
+                .flat_map(|r| (0..4).map(move |c| (r, c)))
+                .map(|(r, c)| h[(r, c)])
+                .collect();
+            (name.clone(), serde_json::json!(rows))
+        })
+        .collect()
+}
+
 /// The answer of `panda-query` (format in the README): per configuration every link's pose
 /// (4 × 4 row-major, base frame) and per point the learned and exact distance, the closest
 /// link of the learned field, `∇_q` and `∇_x`.
@@ -438,19 +458,7 @@ pub fn answer_query(
         .iter()
         .map(|q| {
             let poses = panda.forward_kinematics(q);
-            let link_poses: serde_json::Map<String, serde_json::Value> = panda
-                .link_names()
-                .iter()
-                .zip(poses.all())
-                .map(|(name, pose)| {
-                    let h = pose.to_homogeneous();
-                    let rows: Vec<f64> = (0..4)
-                        .flat_map(|r| (0..4).map(move |c| (r, c)))
-                        .map(|(r, c)| h[(r, c)])
-                        .collect();
-                    (name.clone(), serde_json::json!(rows))
-                })
-                .collect();
+            let link_poses = link_poses(panda, &poses);
             let points: Vec<serde_json::Value> = input
                 .points
                 .iter()

@@ -226,6 +226,20 @@ fn mlp_weights(
     Ok(weights)
 }
 
+/// Reads a network's weights of any input dimension from `dir` (a field over other inputs
+/// than a point's, such as the configuration-space distance field's features), with the same
+/// checks as [`load`].
+pub fn load_mlp_weights(dir: &Path) -> Result<(MlpWeights, SdfMeta), ModelFileError> {
+    let json = dir.join("model.json");
+    let meta = load_meta(dir)?;
+    let SdfModelKind::Mlp(m) = &meta.model else {
+        return Err(invalid(&json, "the model is not a network"));
+    };
+    let file = TensorFile::open(&dir.join("model.safetensors"))?;
+    let weights = mlp_weights(&file, m, meta.dim, &json)?;
+    Ok((weights, meta))
+}
+
 /// Reads the description only.
 pub fn load_meta(dir: &Path) -> Result<SdfMeta, ModelFileError> {
     read_json(&dir.join("model.json"), FORMAT, VERSION)

@@ -59,8 +59,12 @@ fn the_measurement_reports_finite_errors_on_held_back_pairs() {
     let hulls = RobotHulls::new(&RobotMeshes::new(&panda).unwrap()).unwrap();
     let data = cdf::CdfData::generate(&panda, &hulls, &tiny(), |_, _| {}).unwrap();
     let field = Cdf::new(data).unwrap();
-    let q = experiments::cdf::measure(&field, &panda, &hulls, 12, 4);
+    let held = experiments::cdf::held_back(&panda, &hulls, 12, 4);
+    let q = experiments::cdf::measure(&field, &panda, &hulls, &held, 12);
     assert_eq!(q.pairs, 12);
+    assert_eq!(q.with_reference, held.len());
+    // The exact-by-construction field is unsigned: the cloud signs it.
+    assert_eq!(q.sign_agrees, None);
     assert!(q.with_reference > 0);
     // The tiny grid (r 0.45–0.55 m, z 0.35–0.45 m) covers few of the pairs' points: some
     // are unknown to it, and every known pair is counted near or far.
@@ -70,7 +74,9 @@ fn the_measurement_reports_finite_errors_on_held_back_pairs() {
         assert!(v.is_finite());
     }
     // Same seed, same numbers.
-    let again = experiments::cdf::measure(&field, &panda, &hulls, 12, 4);
+    let held_again = experiments::cdf::held_back(&panda, &hulls, 12, 4);
+    assert_eq!(held, held_again);
+    let again = experiments::cdf::measure(&field, &panda, &hulls, &held_again, 12);
     assert_eq!(
         (q.near, q.far, q.unknown),
         (again.near, again.far, again.unknown)
