@@ -215,7 +215,7 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
         );
     }
     eprintln!(
-        "wrote {}/{{report.json, model/, network/}}",
+        "wrote {}/{{report.json, model/, network/, levels.svg, levels-zero.svg}}",
         args.out.display()
     );
     Ok(())

@@ -48,6 +48,12 @@ pub struct TimingArgs {
     /// Seed of the obstacle placement.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Also time the configuration-space distance field in Table VI and Fig. 13: its
+    /// distilled network (every point and nearest point first) and its stored sets (every
+    /// point, up to 1000 points). The data and the network are made once (≈ 7 min, as
+    /// `fit-cdf` makes them) and cached.
+    #[arg(long)]
+    pub cdf: bool,
     #[command(flatten)]
     pub cache: crate::CacheDir,
     /// Output directory.
@@ -290,6 +296,11 @@ fn robot_cells(
         report.n,
         if report.cached { "cached" } else { "fitted" }
     );
+    let made = if a.cdf {
+        Some(cdf_fields(&panda, &meshes, &a.cache.dir)?)
+    } else {
+        None
+    };
     let (measured, notes, costs) = timing::measure_robot_cells(
         &timing::RobotCells {
             panda: &panda,
@@ -301,9 +312,51 @@ fn robot_cells(
             table_vi: vi,
             fig13,
             seed: a.seed,
+            cdf: made
+                .as_ref()
+                .map(|(stored, net, hulls)| timing::CdfFields { stored, net, hulls }),
         },
         &mut |line| println!("{line}"),
     )?;
     cells.extend(measured);
     Ok((notes, costs))
+}
+
+/// The configuration-space distance fields `fit-cdf` makes by default (the stored sets read
+/// with the trusted plane at 0.5 rad, and the network distilled from them), from the cache
+/// or made into it.
+fn cdf_fields(
+    panda: &kinematics_panda::Panda,
+    meshes: &kinematics_panda::RobotMeshes,
+    cache: &Path,
+) -> Result<(cdf::Cdf, cdf::CdfNet, kinematics_panda::RobotHulls)> {
+    let hulls = kinematics_panda::RobotHulls::new(meshes).context("the links' hulls")?;
+    let config = cdf::CdfConfig::default();
+    let b = crate::progress::Progress::new(
+        cdf::Grid::new(&config)?.len() as u64,
+        "CDF touching configurations (cached)",
+        "nodes",
+    );
+    let (data, fit) = experiments::cdf::fit_or_load(panda, &hulls, &config, cache, |done, _| {
+        b.set_position(done as u64)
+    })?;
+    b.finish_and_clear();
+    let stored = cdf::Cdf::new(data)?.with_estimate(cdf::Estimate::Trusted(0.5));
+    let distill = cdf::DistillConfig::default();
+    let b = crate::progress::Progress::new(
+        distill.train.epochs as u64,
+        "CDF network (cached after the first time)",
+        "epochs",
+    );
+    let (net, _) = experiments::cdf::distill_or_load(
+        &stored,
+        &fit.cache_key,
+        panda,
+        &hulls,
+        &distill,
+        cache,
+        |epoch, _| b.set_position(epoch as u64 + 1),
+    )?;
+    b.finish_and_clear();
+    Ok((stored, net, hulls))
 }

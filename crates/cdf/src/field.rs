@@ -220,7 +220,7 @@ impl Cdf {
 
 /// [`Estimate::Trusted`]'s distance at the offset `delta` from a stored prefix with unit
 /// normal `normal` (both zero beyond the prefix's `joints`), with gradient and Hessian.
-fn trusted_plane(delta: &Q, normal: &Q, joints: usize, trust: f64) -> (f64, Q, M) {
+pub(crate) fn trusted_plane(delta: &Q, normal: &Q, joints: usize, trust: f64) -> (f64, Q, M) {
     let s = normal.dot(delta);
     let along = delta - normal * s;
     let t = along.norm();

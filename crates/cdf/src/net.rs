@@ -14,7 +14,7 @@ use sdf_mlp::{Activation, MlpAlong, MlpWeights, TrainConfig, TrainReport, train_
 
 use crate::data::Grid;
 use crate::error::CdfError;
-use crate::field::{Cdf, CdfJet, NO_TOUCH};
+use crate::field::{Cdf, CdfJet, Estimate, NO_TOUCH, trusted_plane};
 
 type Q = Vector<ARM_JOINTS>;
 
@@ -360,6 +360,8 @@ pub(crate) fn sample(
     let p = Point3::new(r * phi.cos(), r * phi.sin(), z);
     let mut q = Q::from_fn(|k, _| rng.random_range(limits[k][0]..limits[k][1]));
     let mut is_near = false;
+    // For a near sample, the touching configuration it was moved from, with its normal.
+    let mut origin: Option<(Q, Q, usize)> = None;
     if near {
         let node = (j + usize::from(fv > 0.5)) * g.nr + i + usize::from(fu > 0.5);
         let sets = &data.nodes[node];
@@ -389,15 +391,46 @@ pub(crate) fn sample(
             if let Some(z0) = turned {
                 q[0] = z0;
                 q.as_mut_slice()[1..set.joints].copy_from_slice(&z[1..]);
+                let (mut touching, mut normal) = (Q::zeros(), Q::zeros());
                 for k in 0..set.joints {
+                    touching[k] = q[k];
+                    normal[k] = set.normal(pick)[k];
                     let step: f64 = rng.sample(rand_distr::StandardNormal);
                     q[k] = (q[k] + noise * step).clamp(limits[k][0], limits[k][1]);
                 }
+                origin = Some((touching, normal, set.joints));
                 is_near = true;
             }
         }
     }
-    let jet = teacher.unsigned(&p, &q)?;
+    let mut jet = teacher.unsigned(&p, &q)?;
+    // A near sample knows a touching configuration of its own, at the point's nearest node:
+    // read the teacher's way from it too, and keep the nearer (the teacher's nearest stored
+    // configuration is often another, farther one).
+    if let Some((touching, normal, joints)) = origin {
+        let mut delta = Q::zeros();
+        for k in 0..joints {
+            delta[k] = q[k] - touching[k];
+        }
+        let (value, grad) = match teacher.estimate() {
+            Estimate::Point => {
+                let rho = delta.norm();
+                (rho, if rho > 0.0 { delta / rho } else { Q::zeros() })
+            }
+            Estimate::Plane => {
+                let (v, g, _) = trusted_plane(&delta, &normal, joints, f64::INFINITY);
+                (v, g)
+            }
+            Estimate::Trusted(t) => {
+                let (v, g, _) = trusted_plane(&delta, &normal, joints, t);
+                (v, g)
+            }
+        };
+        if value < jet.distance {
+            jet.distance = value;
+            jet.grad = grad;
+        }
+    }
     let robot = hulls.posed(&panda.forward_kinematics(&q));
     let sign = if robot.point_distance(&p).0 < 0.0 {
         -1.0

@@ -221,7 +221,8 @@ fn a_tiny_distillation_learns_its_signed_labels_and_repeats() {
     let history = &report.train.loss_history;
     assert!(history.last().unwrap() < &(0.5 * history[0]), "{history:?}");
     // The first near samples again (the same seed and streams as the training set): their
-    // labels are the teacher's distance signed by the hulls, and the network has learned
+    // labels are signed by the hulls, no farther than the teacher's distance (nearer where
+    // the touching configuration they were drawn from reads nearer), and the network has learned
     // them better than the best constant does (their median; a wrong feature or sign would
     // leave it far worse). Both are clamped as the loss clamps them. At this size the margin
     // is small (0.87 of the median's error): the tiny grid's teacher is a few hundred cones in
@@ -244,7 +245,7 @@ fn a_tiny_distillation_learns_its_signed_labels_and_repeats() {
             .unwrap()
         })
         .collect();
-    let mut inside = 0;
+    let (mut inside, mut nearer) = (0, 0);
     for s in &again {
         let u = teacher.unsigned(&s.p, &s.q).unwrap();
         let poses = r.panda.forward_kinematics(&s.q);
@@ -254,10 +255,43 @@ fn a_tiny_distillation_learns_its_signed_labels_and_repeats() {
         } else {
             1.0
         };
-        assert_eq!((s.value, s.grad), (sign * u.distance, u.grad * sign));
+        assert_eq!(s.value.signum(), sign);
+        assert!(
+            s.value.abs() <= u.distance,
+            "{} against {}",
+            s.value,
+            u.distance
+        );
+        if s.value.abs() < u.distance {
+            nearer += 1;
+            assert!((s.grad.norm() - 1.0).abs() < 1e-9);
+        } else {
+            assert_eq!((s.value, s.grad), (sign * u.distance, u.grad * sign));
+        }
         assert_eq!(Some(s.x), net.features(&s.p, &s.q));
     }
     assert!(inside > 0, "some near samples are inside the robot");
+    assert!(
+        nearer > 0 && nearer < 400,
+        "{nearer} of 400 read nearer from their own origin"
+    );
+    // A uniform sample is labelled with the teacher's distance itself.
+    for k in 0..20u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+        rng.set_stream(k);
+        let s = sample(
+            &teacher,
+            &r.panda,
+            &r.hulls,
+            &shape,
+            false,
+            config.noise,
+            &mut rng,
+        )
+        .unwrap();
+        let u = teacher.unsigned(&s.p, &s.q).unwrap();
+        assert_eq!(s.value.abs(), u.distance);
+    }
     let mut targets: Vec<f64> = again.iter().map(|s| c(s.value)).collect();
     targets.sort_by(f64::total_cmp);
     let median = targets[targets.len() / 2];

@@ -530,7 +530,7 @@ pub fn distill_or_load(
     progress: impl FnMut(usize, f64),
 ) -> Result<(CdfNet, CdfNetFit)> {
     let settings = describe_distill(config, teacher.estimate());
-    let key = crate::cache::KeyHasher::new(&format!("sdt-cdf-net v1 {settings:?}"))
+    let key = crate::cache::KeyHasher::new(&format!("sdt-cdf-net v2 {settings:?}"))
         .text(data_key)
         .hex();
     let dir = cache_root.join("cdf-net").join(&key[..16]);

@@ -32,6 +32,34 @@ pub const ROBOT_BARRIER: diffeo_flow::InverseBarrier = diffeo_flow::InverseBarri
     t_save: 0.02,
 };
 
+/// Barrier of the configuration-space distance field's steps: the robot field's numbers read
+/// in radians (`s_grad` 0.05 rad, `t_save` 0.02 rad).
+pub const CDF_BARRIER: diffeo_flow::InverseBarrier = diffeo_flow::InverseBarrier {
+    s_grad: 0.05,
+    t_save: 0.02,
+};
+
+/// Table VI's CDF row in the paper (ms per SDC step against 1000 points).
+pub fn paper_table_vi_cdf(solver: FlowSolver) -> f64 {
+    match solver {
+        FlowSolver::Convex => 2.4,
+        FlowSolver::Euler { .. } => 4.5,
+        FlowSolver::Rk4 { .. } => 9.3,
+    }
+}
+
+/// The configuration-space distance fields timed beside the robot field: the
+/// exact-by-construction one (stored sets) and the distilled network.
+#[derive(Clone, Copy)]
+pub struct CdfFields<'a> {
+    /// The stored sets, read as the caller chose.
+    pub stored: &'a cdf::Cdf,
+    /// The network.
+    pub net: &'a cdf::CdfNet,
+    /// The robot's hulls (the stored sets' signs).
+    pub hulls: &'a kinematics_panda::RobotHulls,
+}
+
 /// Clearance (m, exact mesh distance) every scene point keeps from the robot at every timed
 /// configuration, so each step runs the method rather than its inside-the-margin fallback.
 pub const CLOUD_CLEARANCE: f64 = 0.05;
@@ -103,10 +131,23 @@ impl<'a> RobotScene<'a> {
         configurations: usize,
         passes: usize,
     ) -> Result<f64> {
+        self.sdc_step_with_us(distance, ROBOT_BARRIER, solver, configurations, passes)
+    }
+
+    /// [`RobotScene::sdc_step_us`] with another barrier (the configuration-space field's is
+    /// in radians).
+    pub fn sdc_step_with_us<G: fields::ConfigDistanceField<7> + Copy>(
+        &self,
+        distance: G,
+        barrier: diffeo_flow::InverseBarrier,
+        solver: FlowSolver,
+        configurations: usize,
+        passes: usize,
+    ) -> Result<f64> {
         let controller = diffeo_flow::Controller {
             field: diffeo_flow::Transformed {
                 base: &self.skill,
-                flow: diffeo_flow::SdfFlow::new(distance, ROBOT_BARRIER, solver),
+                flow: diffeo_flow::SdfFlow::new(distance, barrier, solver),
                 variant: diffeo_flow::Change::Sdc,
                 friction: None,
             },
@@ -149,6 +190,8 @@ pub struct RobotCells<'a> {
     pub fig13: bool,
     /// Seed of the clouds and the surface samples.
     pub seed: u64,
+    /// Also time the configuration-space distance fields.
+    pub cdf: Option<CdfFields<'a>>,
 }
 
 /// Measures the robot's cells of `c`: the lean SDC step against scene clouds, every point (the
@@ -202,6 +245,28 @@ pub fn measure_robot_cells(
         );
         note(&line);
         notes.push(line);
+        if let Some(f) = c.cdf {
+            use fields::ConfigDistanceField;
+            let every = cdf::CdfCloud {
+                cdf: f.net,
+                panda,
+                hulls: f.hulls,
+                points: cloud.points(),
+            };
+            let gammas: Vec<f64> = scene
+                .configurations
+                .iter()
+                .map(|q| every.distance_and_grad_q(q).0)
+                .collect();
+            let line = format!(
+                "{n} points: the CDF network's Γ at the timed configurations {:.3} to {:.3} rad (barrier t_save {} rad: below it a step takes the fallback)",
+                gammas.iter().copied().fold(f64::INFINITY, f64::min),
+                gammas.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                CDF_BARRIER.t_save
+            );
+            note(&line);
+            notes.push(line);
+        }
         clouds.push((n, cloud));
     }
     // The exact search's counted work at the configurations its steps are timed at.
@@ -296,6 +361,56 @@ pub fn measure_robot_cells(
             };
             round.push(TimingCell::new(table, rows[0], &col, t_all, paper));
             round.push(TimingCell::new(table, rows[1], &col, t_near, paper));
+            if let Some(f) = c.cdf {
+                let paper = (table == "VI").then(|| paper_table_vi_cdf(solver));
+                let every = cdf::CdfCloud {
+                    cdf: f.net,
+                    panda,
+                    hulls: f.hulls,
+                    points: cloud.points(),
+                };
+                let first = cdf::CdfNearestFirst {
+                    cdf: f.net,
+                    panda,
+                    hulls: f.hulls,
+                    cloud,
+                };
+                let t_every =
+                    scene.sdc_step_with_us(every, CDF_BARRIER, solver, configs, passes)?;
+                let t_first =
+                    scene.sdc_step_with_us(first, CDF_BARRIER, solver, configs, passes)?;
+                round.push(TimingCell::new(
+                    table,
+                    "CDF network, every point",
+                    &col,
+                    t_every,
+                    paper,
+                ));
+                round.push(TimingCell::new(
+                    table,
+                    "CDF network, nearest point first",
+                    &col,
+                    t_first,
+                    paper,
+                ));
+                // The stored sets try every prefix of four nodes per point: up to 1000 points.
+                if n <= 1000 {
+                    let stored = cdf::CdfCloud {
+                        cdf: f.stored,
+                        panda,
+                        hulls: f.hulls,
+                        points: cloud.points(),
+                    };
+                    let t = scene.sdc_step_with_us(stored, CDF_BARRIER, solver, configs, passes)?;
+                    round.push(TimingCell::new(
+                        table,
+                        "CDF stored sets, every point",
+                        &col,
+                        t,
+                        paper,
+                    ));
+                }
+            }
             if table == "Fig13" && n >= 1000 {
                 // The batch path: the same exact search over blocks of the cloud on every core.
                 let par = RobotCloudDistance {
