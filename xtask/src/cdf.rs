@@ -221,9 +221,59 @@ pub(crate) fn fit_cdf(args: &FitCdfArgs, cache: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The stored sets `fit-cdf` makes by default, read with the trusted plane at 0.5 rad, from
+/// the cache or made into it, with the data's cache key.
+pub(crate) fn default_stored(
+    panda: &Panda,
+    hulls: &RobotHulls,
+    cache: &Path,
+) -> Result<(Cdf, String)> {
+    let config = CdfConfig::default();
+    let bar = Progress::new(
+        cdf::Grid::new(&config)?.len() as u64,
+        "CDF touching configurations (cached after the first time)",
+        "nodes",
+    );
+    let (data, fit) = experiments::cdf::fit_or_load(panda, hulls, &config, cache, |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    Ok((
+        Cdf::new(data)?.with_estimate(Estimate::Trusted(0.5)),
+        fit.cache_key,
+    ))
+}
+
+/// The network `fit-cdf` distils by default from `stored` (whose data have the key
+/// `data_key`), from the cache or distilled into it (minutes).
+pub(crate) fn default_net(
+    stored: &Cdf,
+    data_key: &str,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    cache: &Path,
+) -> Result<cdf::CdfNet> {
+    let distill = DistillConfig::default();
+    let bar = Progress::new(
+        distill.train.epochs as u64,
+        "CDF network (cached after the first time)",
+        "epochs",
+    );
+    let (net, _) = experiments::cdf::distill_or_load(
+        stored,
+        data_key,
+        panda,
+        hulls,
+        &distill,
+        cache,
+        |epoch, _| bar.set_position(epoch as u64 + 1),
+    )?;
+    bar.finish_and_clear();
+    Ok(net)
+}
+
 /// Answers `input` (configurations and points) with the configuration-space distance field:
-/// `field` is `cdf` (the default data read with the trusted plane at 0.5 rad) or `cdf-net`
-/// (the network `fit-cdf` distils by default), both made once into the cache.
+/// `field` is `cdf` ([`default_stored`]) or `cdf-net` ([`default_net`]).
 pub(crate) fn panda_query(field: &str, cache: &Path, input: &Path, output: &Path) -> Result<()> {
     let panda = Panda::new();
     let text =
@@ -232,36 +282,11 @@ pub(crate) fn panda_query(field: &str, cache: &Path, input: &Path, output: &Path
         .with_context(|| format!("in {}", input.display()))?;
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
     let hulls = RobotHulls::new(&meshes).context("the links' hulls")?;
-    let config = CdfConfig::default();
-    let bar = Progress::new(
-        cdf::Grid::new(&config)?.len() as u64,
-        "touching configurations (cached after the first time)",
-        "nodes",
-    );
-    let (data, fit) = experiments::cdf::fit_or_load(&panda, &hulls, &config, cache, |done, _| {
-        bar.set_position(done as u64)
-    })?;
-    bar.finish_and_clear();
-    let teacher = Cdf::new(data)?.with_estimate(Estimate::Trusted(0.5));
+    let (stored, key) = default_stored(&panda, &hulls, cache)?;
     let answer = match field {
-        "cdf" => experiments::cdf::answer_query(&teacher, &panda, &meshes, &hulls, &query),
+        "cdf" => experiments::cdf::answer_query(&stored, &panda, &meshes, &hulls, &query),
         "cdf-net" => {
-            let distill = DistillConfig::default();
-            let bar = Progress::new(
-                distill.train.epochs as u64,
-                "distilling the network (cached after the first time)",
-                "epochs",
-            );
-            let (net, _) = experiments::cdf::distill_or_load(
-                &teacher,
-                &fit.cache_key,
-                &panda,
-                &hulls,
-                &distill,
-                cache,
-                |epoch, _| bar.set_position(epoch as u64 + 1),
-            )?;
-            bar.finish_and_clear();
+            let net = default_net(&stored, &key, &panda, &hulls, cache)?;
             experiments::cdf::answer_query(&net, &panda, &meshes, &hulls, &query)
         }
         other => anyhow::bail!("--field {other}: expected rdf, cdf or cdf-net"),

@@ -322,41 +322,15 @@ fn robot_cells(
     Ok((notes, costs))
 }
 
-/// The configuration-space distance fields `fit-cdf` makes by default (the stored sets read
-/// with the trusted plane at 0.5 rad, and the network distilled from them), from the cache
-/// or made into it.
+/// The configuration-space distance fields `fit-cdf` makes by default (the stored sets and
+/// the network distilled from them), from the cache or made into it.
 fn cdf_fields(
     panda: &kinematics_panda::Panda,
     meshes: &kinematics_panda::RobotMeshes,
     cache: &Path,
 ) -> Result<(cdf::Cdf, cdf::CdfNet, kinematics_panda::RobotHulls)> {
     let hulls = kinematics_panda::RobotHulls::new(meshes).context("the links' hulls")?;
-    let config = cdf::CdfConfig::default();
-    let b = crate::progress::Progress::new(
-        cdf::Grid::new(&config)?.len() as u64,
-        "CDF touching configurations (cached)",
-        "nodes",
-    );
-    let (data, fit) = experiments::cdf::fit_or_load(panda, &hulls, &config, cache, |done, _| {
-        b.set_position(done as u64)
-    })?;
-    b.finish_and_clear();
-    let stored = cdf::Cdf::new(data)?.with_estimate(cdf::Estimate::Trusted(0.5));
-    let distill = cdf::DistillConfig::default();
-    let b = crate::progress::Progress::new(
-        distill.train.epochs as u64,
-        "CDF network (cached after the first time)",
-        "epochs",
-    );
-    let (net, _) = experiments::cdf::distill_or_load(
-        &stored,
-        &fit.cache_key,
-        panda,
-        &hulls,
-        &distill,
-        cache,
-        |epoch, _| b.set_position(epoch as u64 + 1),
-    )?;
-    b.finish_and_clear();
+    let (stored, key) = crate::cdf::default_stored(panda, &hulls, cache)?;
+    let net = crate::cdf::default_net(&stored, &key, panda, &hulls, cache)?;
     Ok((stored, net, hulls))
 }

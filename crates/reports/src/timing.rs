@@ -200,6 +200,8 @@ fn cell_text(c: &TimingCell) -> String {
         format!("{:.3} µs", c.ours_us)
     };
     match (c.paper_ms, c.ratio) {
+        // Below 1 (ours slower), two decimals: ×0 would say nothing.
+        (Some(p), Some(r)) if r < 1.0 => format!("{ours} ({p} ms, ×{r:.2})"),
         (Some(p), Some(r)) => format!("{ours} ({p} ms, ×{r:.0})"),
         _ => ours,
     }
@@ -211,5 +213,22 @@ pub fn paper_table_vi(solver: FlowSolver) -> f64 {
         FlowSolver::Convex => 20.9,
         FlowSolver::Euler { .. } => 41.1,
         FlowSolver::Rk4 { .. } => 91.2,
+    }
+}
+
+#[cfg(test)]
+mod cell_tests {
+    use super::{TimingCell, cell_text};
+
+    #[test]
+    fn a_cell_reads_ours_the_papers_and_their_ratio_with_decimals_when_ours_is_slower() {
+        let faster = TimingCell::new("VI", "row", "Convex", 200.0, Some(20.9));
+        assert_eq!(cell_text(&faster), "200 µs (20.9 ms, ×104)");
+        let slower = TimingCell::new("VI", "row", "Convex", 13_768.0, Some(2.4));
+        assert_eq!(cell_text(&slower), "13768 µs (2.4 ms, ×0.17)");
+        assert_eq!(
+            cell_text(&TimingCell::new("13", "r", "c", 2.5, None)),
+            "2.5 µs"
+        );
     }
 }
