@@ -10,7 +10,6 @@ use nalgebra::Point3;
 
 use crate::data::CdfData;
 use crate::error::CdfError;
-use crate::net::PointConfigField;
 
 type Q = Vector<ARM_JOINTS>;
 type M = Matrix<ARM_JOINTS>;
@@ -242,6 +241,37 @@ pub(crate) fn trusted_plane(delta: &Q, normal: &Q, joints: usize, trust: f64) ->
         - grad * grad.transpose())
         / value;
     (value, grad, hess)
+}
+
+/// A configuration-space distance field asked about one point at a time: what
+/// [`CdfCloud`] takes the minimum of.
+pub trait PointConfigField: Sync {
+    /// Whether [`PointConfigField::jet`] is signed (negative where the point is inside the
+    /// robot); an unsigned field is signed by the cloud from the exact distance.
+    fn is_signed(&self) -> bool;
+
+    /// `Γ(p, q)` with `∇_q Γ` and, if `hessian`, `∇²_q Γ` (zero otherwise); [`NO_TOUCH`] with
+    /// zero derivatives where nothing is known.
+    fn jet(&self, p: &Point3<f64>, q: &Q, hessian: bool) -> Result<CdfJet, CdfError>;
+
+    /// `Γ(pᵢ, q)` alone for many points (`out` as long as `points`; [`NO_TOUCH`] where a
+    /// point is not finite). The default asks [`PointConfigField::jet`] point by point.
+    fn values(&self, points: &[Point3<f64>], q: &Q, out: &mut [f64]) {
+        assert_eq!(points.len(), out.len(), "one output per point");
+        for (p, v) in points.iter().zip(out.iter_mut()) {
+            *v = self.jet(p, q, false).map_or(NO_TOUCH, |j| j.distance);
+        }
+    }
+}
+
+impl PointConfigField for Cdf {
+    fn is_signed(&self) -> bool {
+        false
+    }
+
+    fn jet(&self, p: &Point3<f64>, q: &Q, _hessian: bool) -> Result<CdfJet, CdfError> {
+        self.unsigned(p, q)
+    }
 }
 
 /// A field against a fixed point cloud as a `fields::ConfigDistanceField<7>`:

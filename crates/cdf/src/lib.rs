@@ -37,9 +37,10 @@ mod touch;
 
 pub use data::{CdfConfig, CdfData, ContactSet, Grid};
 pub use error::CdfError;
-pub use field::{Cdf, CdfCloud, CdfJet, CdfNearestFirst, Estimate, NO_TOUCH};
+pub use field::{Cdf, CdfCloud, CdfJet, CdfNearestFirst, Estimate, NO_TOUCH, PointConfigField};
 pub use net::{
-    CdfNet, DistillConfig, DistillReport, FEATURE_PER_METRE, FEATURES, PointConfigField, distill,
+    CdfNet, DistillConfig, DistillSamples, FEATURE_PER_METRE, FEATURES, distill,
+    distillation_samples, train_distilled,
 };
 pub use touch::{Contact, contacts, piece_distance, project_to_touching, reference_distance};
 

@@ -2,8 +2,6 @@
 //! softplus MLP of ten features of the point and the configuration, differentiated along the
 //! joints only, and the trait both fields answer through.
 
-use std::time::Instant;
-
 use fields::Vector;
 use kinematics_panda::{ARM_JOINTS, Panda, RobotHulls};
 use nalgebra::Point3;
@@ -14,7 +12,7 @@ use sdf_mlp::{Activation, MlpAlong, MlpWeights, TrainConfig, TrainReport, train_
 
 use crate::data::Grid;
 use crate::error::CdfError;
-use crate::field::{Cdf, CdfJet, Estimate, NO_TOUCH, trusted_plane};
+use crate::field::{Cdf, CdfJet, Estimate, NO_TOUCH, PointConfigField, trusted_plane};
 
 type Q = Vector<ARM_JOINTS>;
 
@@ -32,37 +30,6 @@ const JOINT_FEATURES: [usize; ARM_JOINTS] = [2, 4, 5, 6, 7, 8, 9];
 
 /// Points a batched query turns into features at a time (on the stack).
 const BATCH: usize = 64;
-
-/// A configuration-space distance field asked about one point at a time: what
-/// [`crate::CdfCloud`] takes the minimum of.
-pub trait PointConfigField: Sync {
-    /// Whether [`PointConfigField::jet`] is signed (negative where the point is inside the
-    /// robot); an unsigned field is signed by the cloud from the exact distance.
-    fn is_signed(&self) -> bool;
-
-    /// `Γ(p, q)` with `∇_q Γ` and, if `hessian`, `∇²_q Γ` (zero otherwise); [`NO_TOUCH`] with
-    /// zero derivatives where nothing is known.
-    fn jet(&self, p: &Point3<f64>, q: &Q, hessian: bool) -> Result<CdfJet, CdfError>;
-
-    /// `Γ(pᵢ, q)` alone for many points (`out` as long as `points`; [`NO_TOUCH`] where a
-    /// point is not finite). The default asks [`PointConfigField::jet`] point by point.
-    fn values(&self, points: &[Point3<f64>], q: &Q, out: &mut [f64]) {
-        assert_eq!(points.len(), out.len(), "one output per point");
-        for (p, v) in points.iter().zip(out.iter_mut()) {
-            *v = self.jet(p, q, false).map_or(NO_TOUCH, |j| j.distance);
-        }
-    }
-}
-
-impl PointConfigField for Cdf {
-    fn is_signed(&self) -> bool {
-        false
-    }
-
-    fn jet(&self, p: &Point3<f64>, q: &Q, _hessian: bool) -> Result<CdfJet, CdfError> {
-        self.unsigned(p, q)
-    }
-}
 
 /// The distilled field: a softplus network of the [`FEATURES`] of a point and a
 /// configuration, trained on the signed distance of a [`Cdf`] (its distance, negative where
@@ -213,21 +180,19 @@ impl Default for DistillConfig {
     }
 }
 
-/// What distilling took and how training went.
+/// The labelled samples of a distillation, ready to train on.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DistillReport {
-    /// Samples drawn.
-    pub samples: usize,
-    /// Of which near the touching set.
-    pub near_samples: usize,
-    /// Of which inside the robot (negative targets).
-    pub inside_samples: usize,
-    /// Seconds labelling the samples took.
-    pub label_seconds: f64,
-    /// Seconds training took.
-    pub train_seconds: f64,
-    /// The training's own report.
-    pub train: TrainReport,
+pub struct DistillSamples {
+    /// The features of each sample.
+    pub features: Vec<Vector<FEATURES>>,
+    /// The signed targets (rad).
+    pub values: Vec<f64>,
+    /// Their joint gradients, seven per sample.
+    pub grads: Vec<f64>,
+    /// Samples near the touching set.
+    pub near: usize,
+    /// Samples inside the robot (negative targets).
+    pub inside: usize,
 }
 
 /// One labelled sample: the features, the signed target and its joint gradient.
@@ -243,35 +208,30 @@ pub(crate) struct Sample {
     pub(crate) near: bool,
 }
 
-/// Distils `teacher` into a [`CdfNet`]: `config.samples` seeded pairs of a point (uniform
-/// over the teacher's grid in `(r, z)`, at a uniform angle) and a configuration, labelled
-/// with the teacher's distance and gradient, signed by the exact distance of `hulls` at the
-/// configuration (negative inside), then a network trained on them with
-/// [`sdf_mlp::train_along`] (gradient and Eikonal losses along the joints).
-/// `progress(epoch, loss)` after each epoch.
+/// Distils `teacher` into a [`CdfNet`]: [`distillation_samples`], then
+/// [`train_distilled`] on them, with the training's report.
 pub fn distill(
     teacher: &Cdf,
     panda: &Panda,
     hulls: &RobotHulls,
     config: &DistillConfig,
     progress: impl FnMut(usize, f64),
-) -> Result<(CdfNet, DistillReport), CdfError> {
-    if config.samples == 0
-        || !(0.0..=1.0).contains(&config.near_fraction)
-        || !(config.noise.is_finite() && config.noise >= 0.0)
-    {
-        return Err(CdfError::Config(format!(
-            "distillation needs samples > 0, near_fraction in [0, 1] and noise ≥ 0 (got {}, {}, {})",
-            config.samples, config.near_fraction, config.noise
-        )));
-    }
-    if !matches!(config.train.activation, Activation::Softplus { .. }) {
-        return Err(CdfError::Config(
-            "the distilled field must be smooth: use a softplus activation".into(),
-        ));
-    }
-    let data = teacher.data();
-    let grid = data.grid;
+) -> Result<(CdfNet, TrainReport), CdfError> {
+    let samples = distillation_samples(teacher, panda, hulls, config)?;
+    train_distilled(teacher, &samples, config, progress)
+}
+
+/// `config.samples` seeded pairs of a point (uniform over the teacher's grid in `(r, z)`, at
+/// a uniform angle) and a configuration, labelled with the teacher's distance and gradient,
+/// signed by the exact distance of `hulls` at the configuration (negative inside). Each
+/// sample draws from its own stream, so the set does not depend on the thread count.
+pub fn distillation_samples(
+    teacher: &Cdf,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    config: &DistillConfig,
+) -> Result<DistillSamples, CdfError> {
+    check(config)?;
     let shape = CdfNet::new(
         MlpWeights::initial(
             FEATURES,
@@ -282,9 +242,8 @@ pub fn distill(
             0,
         )
         .map_err(|e| CdfError::Config(e.to_string()))?,
-        grid,
+        teacher.data().grid,
     )?;
-    let start = Instant::now();
     let near_count = (config.near_fraction * config.samples as f64).round() as usize;
     let samples: Vec<Sample> = (0..config.samples)
         .into_par_iter()
@@ -302,24 +261,41 @@ pub fn distill(
             )
         })
         .collect::<Result<_, _>>()?;
-    let label_seconds = start.elapsed().as_secs_f64();
-    let xs: Vec<Vector<FEATURES>> = samples.iter().map(|s| s.x).collect();
-    let values: Vec<f64> = samples.iter().map(|s| s.value).collect();
-    let grads: Vec<f64> = samples
-        .iter()
-        .flat_map(|s| s.grad.iter().copied())
-        .collect();
+    Ok(DistillSamples {
+        features: samples.iter().map(|s| s.x).collect(),
+        values: samples.iter().map(|s| s.value).collect(),
+        grads: samples
+            .iter()
+            .flat_map(|s| s.grad.iter().copied())
+            .collect(),
+        near: samples.iter().filter(|s| s.near).count(),
+        inside: samples.iter().filter(|s| s.value < 0.0).count(),
+    })
+}
+
+/// Trains the network on `samples` with [`sdf_mlp::train_along`] (gradient and Eikonal
+/// losses along the joints), over `teacher`'s grid, inputs centred on the grid and the joint
+/// ranges. `progress(epoch, loss)` after each epoch.
+pub fn train_distilled(
+    teacher: &Cdf,
+    samples: &DistillSamples,
+    config: &DistillConfig,
+    progress: impl FnMut(usize, f64),
+) -> Result<(CdfNet, TrainReport), CdfError> {
+    check(config)?;
+    let data = teacher.data();
+    let grid = data.grid;
     let mut offset = Vector::<FEATURES>::zeros();
-    offset[0] = FEATURE_PER_METRE * 0.5 * (grid.r0 + grid.r0 + grid.spacing * (grid.nr - 1) as f64);
-    offset[1] = FEATURE_PER_METRE * 0.5 * (grid.z0 + grid.z0 + grid.spacing * (grid.nz - 1) as f64);
+    let middle = |x0: f64, n: usize| x0 + 0.5 * grid.spacing * (n - 1) as f64;
+    offset[0] = FEATURE_PER_METRE * middle(grid.r0, grid.nr);
+    offset[1] = FEATURE_PER_METRE * middle(grid.z0, grid.nz);
     for i in 1..ARM_JOINTS {
         offset[3 + i] = 0.5 * (data.limits[i][0] + data.limits[i][1]);
     }
-    let start = Instant::now();
-    let (weights, train) = train_along(
-        &xs,
-        &values,
-        &grads,
+    let (weights, report) = train_along(
+        &samples.features,
+        &samples.values,
+        &samples.grads,
         &JOINT_FEATURES,
         offset,
         1.0,
@@ -327,15 +303,26 @@ pub fn distill(
         progress,
     )
     .map_err(|e| CdfError::Config(format!("training the network: {e}")))?;
-    let report = DistillReport {
-        samples: samples.len(),
-        near_samples: samples.iter().filter(|s| s.near).count(),
-        inside_samples: samples.iter().filter(|s| s.value < 0.0).count(),
-        label_seconds,
-        train_seconds: start.elapsed().as_secs_f64(),
-        train,
-    };
     Ok((CdfNet::new(weights, grid)?, report))
+}
+
+/// The settings' domain: samples, a near fraction in `[0, 1]`, noise ≥ 0, softplus.
+fn check(config: &DistillConfig) -> Result<(), CdfError> {
+    if config.samples == 0
+        || !(0.0..=1.0).contains(&config.near_fraction)
+        || !(config.noise.is_finite() && config.noise >= 0.0)
+    {
+        return Err(CdfError::Config(format!(
+            "distillation needs samples > 0, near_fraction in [0, 1] and noise ≥ 0 (got {}, {}, {})",
+            config.samples, config.near_fraction, config.noise
+        )));
+    }
+    if !matches!(config.train.activation, Activation::Softplus { .. }) {
+        return Err(CdfError::Config(
+            "the distilled field must be smooth: use a softplus activation".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// One labelled sample (see [`distill`]); a near sample falls back to a uniform

@@ -13,7 +13,7 @@ use crate::net::sample;
 use crate::tests::{ready, robot, small_data};
 use crate::{
     Cdf, CdfCloud, CdfError, CdfNearestFirst, CdfNet, DistillConfig, FEATURES, NO_TOUCH,
-    PointConfigField, distill,
+    PointConfigField, distill, distillation_samples, train_distilled,
 };
 
 type Q = Vector<ARM_JOINTS>;
@@ -215,10 +215,12 @@ fn a_tiny_distillation_learns_its_signed_labels_and_repeats() {
         },
         ..DistillConfig::default()
     };
-    let (net, report) = distill(&teacher, &r.panda, &r.hulls, &config, |_, _| {}).unwrap();
-    assert_eq!(report.samples, 20_000);
-    assert!(report.near_samples > 5000, "{report:?}");
-    let history = &report.train.loss_history;
+    let samples = distillation_samples(&teacher, &r.panda, &r.hulls, &config).unwrap();
+    assert_eq!(samples.values.len(), 20_000);
+    assert_eq!(samples.grads.len(), 7 * 20_000);
+    assert!(samples.near > 5000, "{} near", samples.near);
+    let (net, report) = train_distilled(&teacher, &samples, &config, |_, _| {}).unwrap();
+    let history = &report.loss_history;
     assert!(history.last().unwrap() < &(0.5 * history[0]), "{history:?}");
     // The first near samples again (the same seed and streams as the training set): their
     // labels are signed by the hulls, no farther than the teacher's distance (nearer where

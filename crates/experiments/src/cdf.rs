@@ -9,7 +9,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use cdf::{
     Cdf, CdfConfig, CdfData, CdfNet, ContactSet, DistillConfig, Estimate, Grid, NO_TOUCH,
-    PointConfigField, contacts, distill, reference_distance,
+    PointConfigField, contacts, distillation_samples, reference_distance, train_distilled,
 };
 use fields::Vector;
 use kinematics_panda::{ARM_JOINTS, COLLISION_STL, PANDA_URDF, Panda, RobotHulls};
@@ -566,16 +566,20 @@ pub fn distill_or_load(
             Err(_) => crate::cache::Cached::Absent,
         },
         |_| {
-            let (net, report) = distill(teacher, panda, hulls, config, progress)?;
+            let start = Instant::now();
+            let samples = distillation_samples(teacher, panda, hulls, config)?;
+            let label_seconds = start.elapsed().as_secs_f64();
+            let start = Instant::now();
+            let (net, report) = train_distilled(teacher, &samples, config, progress)?;
             let fit = CdfNetFit {
                 cache_key: key.clone(),
                 cached: false,
-                samples: report.samples,
-                near_samples: report.near_samples,
-                inside_samples: report.inside_samples,
-                label_seconds: report.label_seconds,
-                train_seconds: report.train_seconds,
-                loss_history: report.train.loss_history,
+                samples: samples.values.len(),
+                near_samples: samples.near,
+                inside_samples: samples.inside,
+                label_seconds,
+                train_seconds: start.elapsed().as_secs_f64(),
+                loss_history: report.loss_history,
             };
             Ok((net, fit))
         },
