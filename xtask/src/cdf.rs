@@ -275,12 +275,10 @@ pub(crate) fn default_net(
 /// Answers `input` (configurations and points) with the configuration-space distance field:
 /// `field` is `cdf` ([`default_stored`]) or `cdf-net` ([`default_net`]).
 pub(crate) fn panda_query(field: &str, cache: &Path, input: &Path, output: &Path) -> Result<()> {
-    let panda = Panda::new();
-    let text =
-        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
-    let query = experiments::panda::parse_query(&panda, &text)
-        .with_context(|| format!("in {}", input.display()))?;
-    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    if !["cdf", "cdf-net"].contains(&field) {
+        anyhow::bail!("--field {field}: expected rdf, cdf or cdf-net");
+    }
+    let (panda, query, meshes) = crate::panda::read_query(input)?;
     let hulls = RobotHulls::new(&meshes).context("the links' hulls")?;
     let (stored, key) = default_stored(&panda, &hulls, cache)?;
     let answer = match field {
@@ -289,7 +287,7 @@ pub(crate) fn panda_query(field: &str, cache: &Path, input: &Path, output: &Path
             let net = default_net(&stored, &key, &panda, &hulls, cache)?;
             experiments::cdf::answer_query(&net, &panda, &meshes, &hulls, &query)
         }
-        other => anyhow::bail!("--field {other}: expected rdf, cdf or cdf-net"),
+        _ => unreachable!("the field was checked above"),
     };
     crate::write(output, &serde_json::to_string_pretty(&answer)?)?;
     eprintln!(

@@ -61,12 +61,7 @@ pub fn fit_panda(config: &RdfConfig, cache: &Path, out: &Path) -> Result<()> {
 
 /// Answers `input` (configurations and points) with the RDF of `config` (fitted once, cached).
 pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path) -> Result<()> {
-    let panda = Panda::new();
-    let text =
-        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
-    let query = experiments::panda::parse_query(&panda, &text)
-        .with_context(|| format!("in {}", input.display()))?;
-    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    let (panda, query, meshes) = read_query(input)?;
     // The first query fits the field (minutes): say so while it runs.
     let bar = Progress::new(
         meshes.links().len() as u64,
@@ -90,4 +85,18 @@ pub fn panda_query(config: &RdfConfig, cache: &Path, input: &Path, output: &Path
         query.points.len()
     );
     Ok(())
+}
+
+/// The robot, the query in `input` (checked against its limits) and its meshes: what every
+/// `panda-query` field starts from.
+pub(crate) fn read_query(
+    input: &Path,
+) -> Result<(Panda, experiments::panda::QueryInput, RobotMeshes)> {
+    let panda = Panda::new();
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let query = experiments::panda::parse_query(&panda, &text)
+        .with_context(|| format!("in {}", input.display()))?;
+    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    Ok((panda, query, meshes))
 }

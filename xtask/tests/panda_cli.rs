@@ -157,3 +157,33 @@ fn panda_query_answers_with_the_kinematics_and_the_meshes() {
         assert!(err.contains(needle), "{bad}: {err}");
     }
 }
+
+#[test]
+fn panda_query_refuses_an_unknown_field_before_making_anything() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = tmp.path().join("in.json");
+    std::fs::write(
+        &input,
+        r#"{"configs": [[0, -0.785, 0, -2.356, 0, 1.571, 0.785]], "points": [[0.5, 0, 0.4]]}"#,
+    )
+    .unwrap();
+    let cache = tmp.path().join("cache");
+    let o = xtask(&[
+        "panda-query",
+        "--field",
+        "sdf",
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        tmp.path().join("out.json").to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--field sdf: expected rdf, cdf or cdf-net"),
+        "{err}"
+    );
+    assert!(!cache.exists(), "nothing is made for an unknown field");
+}
