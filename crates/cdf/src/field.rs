@@ -30,6 +30,15 @@ pub struct CdfJet {
 }
 
 impl CdfJet {
+    /// The same jet with the opposite sign (a point inside the robot).
+    pub fn negated(self) -> Self {
+        Self {
+            distance: -self.distance,
+            grad: -self.grad,
+            hess: -self.hess,
+        }
+    }
+
     /// Nothing known: [`NO_TOUCH`] with zero derivatives.
     pub(crate) fn none() -> Self {
         Self {
@@ -331,9 +340,7 @@ impl<F: PointConfigField> CdfCloud<'_, F> {
                 continue;
             };
             if robot.point_distance(p).0 < 0.0 {
-                jet.distance = -jet.distance;
-                jet.grad = -jet.grad;
-                jet.hess = -jet.hess;
+                jet = jet.negated();
             }
             if jet.distance < best.distance {
                 best = jet;
@@ -389,9 +396,7 @@ impl<F: PointConfigField> CdfNearestFirst<'_, F> {
             return CdfJet::none();
         };
         if !self.cdf.is_signed() && self.hulls.posed(&poses).point_distance(p).0 < 0.0 {
-            jet.distance = -jet.distance;
-            jet.grad = -jet.grad;
-            jet.hess = -jet.hess;
+            jet = jet.negated();
         }
         jet
     }

@@ -618,12 +618,12 @@ pub fn answer_query<F: PointConfigField>(
                 .map(|x| {
                     let (exact, _) = meshes.distance(&poses, x);
                     let jet = field.jet(x, q, false).ok().filter(|j| j.distance.abs() < NO_TOUCH);
-                    let jet = jet.map(|mut j| {
+                    let jet = jet.map(|j| {
                         if !field.is_signed() && robot.point_distance(x).0 < 0.0 {
-                            j.distance = -j.distance;
-                            j.grad = -j.grad;
+                            j.negated()
+                        } else {
+                            j
                         }
-                        j
                     });
                     serde_json::json!({
                         "cdf": jet.map(|j| j.distance),
