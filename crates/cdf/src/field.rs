@@ -69,6 +69,34 @@ pub enum Estimate {
 pub struct Cdf {
     data: CdfData,
     estimate: Estimate,
+    /// Per node, every piece's prefixes in the order of their joint-1 values.
+    order: Vec<ByFirstJoint>,
+}
+
+/// A node's stored prefixes, every piece's together, sorted by their first joint: the search
+/// for the nearest walks outward from the query's joint 1 and stops once that joint's
+/// difference alone exceeds the best distance found.
+#[derive(Debug, Clone, PartialEq)]
+struct ByFirstJoint {
+    /// The prefixes' joint-1 values, ascending.
+    first: Vec<f64>,
+    /// Each one's piece and index in the piece's set.
+    at: Vec<(usize, usize)>,
+}
+
+impl ByFirstJoint {
+    fn new(sets: &[crate::data::ContactSet]) -> Self {
+        let mut all: Vec<(f64, usize, usize)> = sets
+            .iter()
+            .enumerate()
+            .flat_map(|(c, set)| (0..set.len()).map(move |s| (set.prefix(s)[0], c, s)))
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self {
+            first: all.iter().map(|a| a.0).collect(),
+            at: all.iter().map(|a| (a.1, a.2)).collect(),
+        }
+    }
 }
 
 impl Cdf {
@@ -88,9 +116,22 @@ impl Cdf {
                 "the node sets do not match the grid and its contacts".into(),
             ));
         }
+        if !data.nodes.iter().flatten().all(|set| {
+            set.prefixes.iter().all(|v| v.is_finite()) && set.normals.iter().all(|v| v.is_finite())
+        }) {
+            return Err(CdfError::Mismatch(
+                "a stored prefix or normal is not finite".into(),
+            ));
+        }
+        let order = data
+            .nodes
+            .iter()
+            .map(|sets| ByFirstJoint::new(sets))
+            .collect();
         Ok(Self {
             data,
             estimate: Estimate::Point,
+            order,
         })
     }
 
@@ -193,36 +234,66 @@ impl Cdf {
 
     /// At node `k`, the stored prefix turned by `phi` nearest `q`: its distance, `q` minus it
     /// over the prefix (zero beyond), the prefix's length and its normal (zero beyond).
-    fn nearest(&self, k: usize, q: &Q, phi: f64) -> Option<(f64, Q, usize, Q)> {
+    ///
+    /// Exact (the minimum over every stored prefix and every turn within joint 1's limits):
+    /// for each turn, the prefixes whose turned joint 1 is within the limits are a range of
+    /// the node's joint-1 order, walked outward from `q₁`; a direction stops once joint 1's
+    /// squared difference alone reaches the best found, and a prefix's sum stops as soon as
+    /// it does.
+    pub(crate) fn nearest(&self, k: usize, q: &Q, phi: f64) -> Option<(f64, Q, usize, Q)> {
         let [lo, hi] = self.data.limits[0];
-        let mut best: Option<(f64, usize, usize, f64)> = None;
-        for (c, set) in self.data.nodes[k].iter().enumerate() {
-            for s in 0..set.len() {
-                let z = set.prefix(s);
-                for turn in [phi, phi - TAU, phi + TAU] {
-                    let z0 = z[0] + turn;
-                    if z0 < lo || z0 > hi {
-                        continue;
+        let order = &self.order[k];
+        let sets = &self.data.nodes[k];
+        let mut bound = f64::INFINITY;
+        let mut best: Option<(usize, f64)> = None;
+        for turn in [phi, phi - TAU, phi + TAU] {
+            let first = &order.first;
+            let a = first.partition_point(|&z0| z0 + turn < lo);
+            let b = first.partition_point(|&z0| z0 + turn <= hi);
+            if a >= b {
+                continue;
+            }
+            let m = a + first[a..b].partition_point(|&z0| z0 + turn < q[0]);
+            // Whether the walk goes on past prefix `i` (sorted, so the joint-1 term only
+            // grows from here in its direction).
+            let mut visit = |i: usize| {
+                let d0 = q[0] - (first[i] + turn);
+                let mut rr = d0 * d0;
+                if rr >= bound {
+                    return false;
+                }
+                let (c, s) = order.at[i];
+                for (qi, zi) in q.iter().zip(sets[c].prefix(s)).skip(1) {
+                    rr += (qi - zi) * (qi - zi);
+                    if rr >= bound {
+                        return true;
                     }
-                    let mut rr = (q[0] - z0) * (q[0] - z0);
-                    for (qi, zi) in q.iter().zip(z).skip(1) {
-                        rr += (qi - zi) * (qi - zi);
-                    }
-                    if best.is_none_or(|b| rr < b.0) {
-                        best = Some((rr, c, s, turn));
-                    }
+                }
+                bound = rr;
+                best = Some((i, turn));
+                true
+            };
+            for i in (a..m).rev() {
+                if !visit(i) {
+                    break;
+                }
+            }
+            for i in m..b {
+                if !visit(i) {
+                    break;
                 }
             }
         }
-        let (rr, c, s, turn) = best?;
-        let set = &self.data.nodes[k][c];
+        let (i, turn) = best?;
+        let (c, s) = order.at[i];
+        let set = &sets[c];
         let z = set.prefix(s);
         let (mut delta, mut normal) = (Q::zeros(), Q::zeros());
         for i in 0..set.joints {
             delta[i] = q[i] - z[i] - if i == 0 { turn } else { 0.0 };
             normal[i] = set.normal(s)[i];
         }
-        Some((rr.sqrt(), delta, set.joints, normal))
+        Some((bound.sqrt(), delta, set.joints, normal))
     }
 }
 
@@ -339,7 +410,7 @@ impl<F: PointConfigField> CdfCloud<'_, F> {
             let Ok(mut jet) = self.cdf.jet(p, q, hessian) else {
                 continue;
             };
-            if robot.point_distance(p).0 < 0.0 {
+            if robot.contains(p) {
                 jet = jet.negated();
             }
             if jet.distance < best.distance {
@@ -395,7 +466,7 @@ impl<F: PointConfigField> CdfNearestFirst<'_, F> {
         let Ok(mut jet) = self.cdf.jet(p, q, hessian) else {
             return CdfJet::none();
         };
-        if !self.cdf.is_signed() && self.hulls.posed(&poses).point_distance(p).0 < 0.0 {
+        if !self.cdf.is_signed() && self.hulls.posed(&poses).contains(p) {
             jet = jet.negated();
         }
         jet

@@ -419,11 +419,7 @@ pub(crate) fn sample(
         }
     }
     let robot = hulls.posed(&panda.forward_kinematics(&q));
-    let sign = if robot.point_distance(&p).0 < 0.0 {
-        -1.0
-    } else {
-        1.0
-    };
+    let sign = if robot.contains(&p) { -1.0 } else { 1.0 };
     let x = shape
         .features(&p, &q)
         .expect("the point was drawn within the grid");

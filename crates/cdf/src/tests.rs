@@ -254,6 +254,36 @@ fn brute_force(data: &CdfData, k: usize, q: &Q, phi: f64) -> f64 {
     best
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    /// The ordered search of a node's prefixes finds the same minimum as trying every one,
+    /// for configurations anywhere within the limits (joint 1 up to them, where turned
+    /// copies leave the limits) and any angle.
+    #[test]
+    fn the_ordered_search_finds_the_minimum_over_every_stored_prefix(
+        u in proptest::array::uniform7(0.0..=1.0f64), phi in -3.2..3.2f64, node in 0..9usize,
+    ) {
+        let data = small_data();
+        let cdf = fast_field();
+        let mut qc = Q::zeros();
+        for (i, [lo, hi]) in data.limits.iter().enumerate() {
+            qc[i] = lo + u[i] * (hi - lo);
+        }
+        let expect = brute_force(data, node, &qc, phi);
+        let got = cdf.nearest(node, &qc, phi).map_or(f64::INFINITY, |n| n.0);
+        prop_assert!(
+            (got - expect).abs() <= 1e-12 * (1.0 + expect) || got == expect,
+            "{got} vs {expect}"
+        );
+    }
+}
+
+/// The field of [`small_data`], made once.
+fn fast_field() -> &'static Cdf {
+    static F: OnceLock<Cdf> = OnceLock::new();
+    F.get_or_init(|| Cdf::new(small_data().clone()).unwrap())
+}
+
 #[test]
 fn at_a_node_the_field_is_the_nearest_stored_touching_prefix_and_lands_on_it() {
     let r = robot();

@@ -374,11 +374,7 @@ pub fn held_back(panda: &Panda, hulls: &RobotHulls, pairs: usize, seed: u64) -> 
             }
             let (reference, _) =
                 reference_distance(panda, hulls, &p, &q, 16, 0.5, seed ^ k as u64)?;
-            let inside = hulls
-                .posed(&panda.forward_kinematics(&q))
-                .point_distance(&p)
-                .0
-                < 0.0;
+            let inside = hulls.posed(&panda.forward_kinematics(&q)).contains(&p);
             Some(HeldBack {
                 p,
                 q,
@@ -619,7 +615,7 @@ pub fn answer_query<F: PointConfigField>(
                     let (exact, _) = meshes.distance(&poses, x);
                     let jet = field.jet(x, q, false).ok().filter(|j| j.distance.abs() < NO_TOUCH);
                     let jet = jet.map(|j| {
-                        if !field.is_signed() && robot.point_distance(x).0 < 0.0 {
+                        if !field.is_signed() && robot.contains(x) {
                             j.negated()
                         } else {
                             j

@@ -452,6 +452,18 @@ impl PosedRobot<'_> {
         best
     }
 
+    /// Whether a base-frame point is inside the robot (inside some piece: the sign of
+    /// [`PosedRobot::point_distance`], `point_distance(x).0 < 0`), asking only the pieces
+    /// whose bounding box holds it: much cheaper than the distance when a cloud's points
+    /// only need their side.
+    pub fn contains(&self, x: &Point3<f64>) -> bool {
+        let q = PVec::new(x.x, x.y, x.z);
+        self.pieces
+            .iter()
+            .enumerate()
+            .any(|(i, p)| p.aabb.contains_local_point(q) && self.piece_point_distance(i, x).0 < 0.0)
+    }
+
     /// The first hit of a base-frame ray on the robot within `max`: the distance along the ray,
     /// the outward unit normal there and the piece.
     pub fn cast_ray(

@@ -115,6 +115,30 @@ proptest! {
         }
         prop_assert_eq!(got.distance, best);
     }
+
+    /// The inside test is the sign of the distance, for points around every piece (many of
+    /// them inside one) and a few far away.
+    #[test]
+    fn inside_is_the_sign_of_the_distance(q in super::within_limits(), seed in 0u64..1000) {
+        let (p, _, hulls) = robot();
+        let poses = p.forward_kinematics(&q);
+        let robot = hulls.posed(&poses);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut inside = 0;
+        for i in 0..robot.len() {
+            let (_, lo, hi) = robot.piece(i);
+            for _ in 0..25 {
+                let x = Point3::from(Vector3::from_fn(|k, _| {
+                    rng.random_range(lo[k] - 0.02..hi[k] + 0.02)
+                }));
+                let expect = robot.point_distance(&x).0 < 0.0;
+                prop_assert_eq!(robot.contains(&x), expect, "{}", x);
+                inside += usize::from(expect);
+            }
+        }
+        prop_assert!(inside > 0);
+        prop_assert!(!robot.contains(&Point3::new(3.0, 0.0, 0.5)));
+    }
 }
 
 #[test]
