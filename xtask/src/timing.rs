@@ -134,16 +134,21 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     let mut md = reports::timing::page(
         &cells,
         &reports::timing::PageRun {
-            fields_flag: if a.fields.join(",") == "gp,mlp,bp,hm" {
-                String::new()
-            } else {
-                format!(" --fields {}", a.fields.join(","))
-            },
+            fields_flag: format!(
+                "{}{}",
+                if a.fields.join(",") == "gp,mlp,bp,hm" {
+                    String::new()
+                } else {
+                    format!(" --fields {}", a.fields.join(","))
+                },
+                if a.cdf { " --cdf" } else { "" }
+            ),
             cpu: cpu_model(),
             passes,
             rounds,
             states,
             shape: shape.name.to_string(),
+            cdf: a.cdf,
         },
     );
     md.push_str(&reports::timing::targets(

@@ -393,7 +393,7 @@ pub fn measure_robot_cells(
                     t_first,
                     paper,
                 ));
-                // The stored sets try every prefix of four nodes per point: up to 1000 points.
+                // The stored sets search four nodes' prefixes per point: up to 1000 points.
                 if n <= 1000 {
                     let stored = cdf::CdfCloud {
                         cdf: f.stored,

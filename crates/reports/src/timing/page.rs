@@ -16,7 +16,7 @@ pub struct Recorded {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PageRun {
     /// The command's flags beyond the defaults that changed what was timed (e.g.
-    /// ` --fields gp`; empty for the defaults).
+    /// ` --fields gp`, ` --cdf`; empty for the defaults).
     pub fields_flag: String,
     /// The CPU model.
     pub cpu: String,
@@ -28,7 +28,18 @@ pub struct PageRun {
     pub states: usize,
     /// The LASA shape.
     pub shape: String,
+    /// Whether Table VI and Fig. 13 carry the configuration-space distance field's rows.
+    pub cdf: bool,
 }
+
+/// What the configuration-space distance field's rows time, for a page that has them.
+const CDF_ROWS: &str = "\n\
+     The CDF rows (`--cdf`): the same step against the same clouds with the configuration-space\n\
+     distance field (barrier s_grad 0.05 rad, t_save 0.02 rad), its distilled network (softplus\n\
+     10-128-96-64-1) at every point (values in batches, the Hessian at the nearest only) and at\n\
+     the nearest point first, and its stored touching sets at every point up to 1000 points\n\
+     (four nodes' prefixes searched per point in joint-1 order, signed by the hulls). The\n\
+     paper's CDF row is its network on a GPU; how it was made here is in [`cdf.md`](cdf.md).\n";
 
 /// The timing page (`docs/benchmarks/timing.md`): the protocol in words, then every table but
 /// the cost model's cells.
@@ -68,9 +79,10 @@ pub fn page(cells: &[TimingCell], run: &PageRun) -> String {
          first* evaluates the field at the cloud point nearest to 16 surface samples per link\n\
          (k-d tree, `kiddo`): an approximation that never reports less than the exact minimum;\n\
          how often it picks another point is printed by the command. The paper's Table VI\n\
-         figures are for its RDF with 1000 points.\n{}",
+         figures are for its RDF with 1000 points.\n{}{}",
         run.fields_flag,
         run.cpu,
+        if run.cdf { CDF_ROWS } else { "" },
         markdown(
             &cells
                 .iter()
