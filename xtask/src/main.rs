@@ -22,6 +22,7 @@ use formats::trajectory_csv::{self, TrajectoryFile};
 mod avoid;
 mod bench;
 mod cdf;
+mod dishwasher;
 mod panda;
 mod progress;
 mod scan;
@@ -218,6 +219,12 @@ enum Cmd {
         #[command(flatten)]
         cache: CacheDir,
     },
+    /// The dishwasher study's demonstrations from the skill scripts (data/dishwasher/skills):
+    /// writes DIR/{<skill>-<k>.csv, report.json, fig16.svg} and prints each skill's checks.
+    DishwasherDemos {
+        #[command(flatten)]
+        args: dishwasher::DemosArgs,
+    },
     /// Scan the kitchen with the wrist camera from seeded views along a sweep; writes
     /// DIR/{scene.json, cloud.csv, scan.mcap, scene.svg, report.json}.
     Scene {
@@ -399,6 +406,7 @@ fn main() -> Result<()> {
             &out,
         )?,
         Cmd::Scene { args, cache } => scan::run(&args, &cache.dir)?,
+        Cmd::DishwasherDemos { args } => dishwasher::demos(&args, &workspace_root())?,
         Cmd::FitCdf { args, cache } => cdf::fit_cdf(&args, &workspace_root().join(&cache.dir))?,
         Cmd::PandaQuery {
             input,

@@ -20,6 +20,7 @@
 pub mod bench;
 pub mod cache;
 pub mod cdf;
+pub mod dishwasher;
 pub mod files;
 pub mod flow_file;
 pub mod lasa;

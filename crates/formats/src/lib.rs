@@ -13,11 +13,13 @@
 //! assert_eq!((bad.line, bad.column.as_str()), (2, "x0"));
 //! ```
 
+pub mod demo_csv;
 pub mod lasa;
 pub mod mcap_log;
 pub mod points_csv;
 pub mod scan_log;
 pub mod scene;
+pub mod skill_script;
 pub mod trajectory_csv;
 
 /// A number for tables: four significant digits, scientific when very small or large.

@@ -46,6 +46,20 @@ impl CsvError {
     }
 }
 
+/// A reader of `text` in the exchange files' dialect with its header row read; an unreadable
+/// header is an error at line 1 of `source_name`.
+pub(crate) fn with_headers<'a>(
+    text: &'a str,
+    source_name: &str,
+) -> Result<(csv::Reader<&'a [u8]>, csv::StringRecord), CsvError> {
+    let mut reader = reader(text);
+    let headers = reader
+        .headers()
+        .map_err(|e| CsvError::new(source_name, 1, "-", format!("cannot read the header: {e}")))?
+        .clone();
+    Ok((reader, headers))
+}
+
 /// The CSV dialect of every exchange file: a header row, fields trimmed, `#` comments.
 pub(crate) fn reader(text: &str) -> csv::Reader<&[u8]> {
     csv::ReaderBuilder::new()
@@ -88,11 +102,7 @@ pub fn parse(text: &str, source_name: &str) -> Result<TrajectoryFile, CsvError> 
     let err = |line: u64, column: &str, message: String| {
         CsvError::new(source_name, line, column, message)
     };
-    let mut reader = reader(text);
-    let headers = reader
-        .headers()
-        .map_err(|e| err(1, "-", format!("cannot read the header: {e}")))?
-        .clone();
+    let (mut reader, headers) = with_headers(text, source_name)?;
     let mut roles = Vec::with_capacity(headers.len());
     for h in headers.iter() {
         let r = role(h).ok_or_else(|| {

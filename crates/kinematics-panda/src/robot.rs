@@ -67,6 +67,7 @@ pub struct Panda {
     joints: Vec<Joint>,
     arm_names: Vec<String>,
     limits: [[f64; 2]; ARM_JOINTS],
+    velocity_limits: [f64; ARM_JOINTS],
     finger_upper: f64,
     finger_opening: f64,
     /// Per link, bit `i` set if arm joint `i` moves it.
@@ -190,6 +191,7 @@ impl Panda {
         let mut joints = Vec::with_capacity(order.len());
         let mut arm_names = Vec::new();
         let mut limits = [[0.0; 2]; ARM_JOINTS];
+        let mut velocity_limits = [0.0; ARM_JOINTS];
         let mut finger_upper = f64::INFINITY;
         for &j in &order {
             let joint = &robot.joints[j];
@@ -210,6 +212,14 @@ impl Panda {
                         )));
                     }
                     limits[i] = [lo, hi];
+                    let speed = joint.limit.velocity;
+                    if !(speed.is_finite() && speed > 0.0) {
+                        return Err(PandaError::Description(format!(
+                            "joint {} has velocity limit {speed}",
+                            joint.name
+                        )));
+                    }
+                    velocity_limits[i] = speed;
                     arm_names.push(joint.name.clone());
                     Motion::Arm {
                         index: i,
@@ -295,6 +305,7 @@ impl Panda {
             joints,
             arm_names,
             limits,
+            velocity_limits,
             finger_upper,
             finger_opening: finger_upper,
             moved_by,
@@ -323,6 +334,12 @@ impl Panda {
     /// `[lower, upper]` of each arm joint (rad), from the URDF.
     pub fn limits(&self) -> &[[f64; 2]; ARM_JOINTS] {
         &self.limits
+    }
+
+    /// The largest speed of each arm joint (rad/s), from the URDF (2.175 for joints 1–4,
+    /// 2.61 for 5–7).
+    pub fn velocity_limits(&self) -> &[f64; ARM_JOINTS] {
+        &self.velocity_limits
     }
 
     /// A link's collision mesh, if it has one.

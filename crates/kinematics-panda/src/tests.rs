@@ -24,6 +24,10 @@ fn the_vendored_urdf_is_the_panda() {
     );
     assert_eq!(p.limits()[3], [-3.0718, -0.0698]);
     assert_eq!(p.limits()[5], [-0.0175, 3.7525]);
+    assert_eq!(
+        p.velocity_limits(),
+        &[2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61]
+    );
     assert_eq!(p.finger_opening(), 0.04);
     // Collision meshes: link0..7, hand, and both fingers via finger.stl.
     let meshes: Vec<_> = p

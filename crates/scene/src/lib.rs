@@ -35,6 +35,7 @@ mod raster;
 mod ray;
 mod render;
 mod scene;
+mod skill;
 mod tiles;
 
 pub use camera::{
@@ -47,6 +48,7 @@ pub use raster::{ConvexFaces, FixedImage};
 pub use scene::{
     Body, Jet, Joint, JointRange, Part, PosedPart, PosedScene, Scene, SceneState, Solid,
 };
+pub use skill::{HeldSpec, PartRef, SKILL_FORMAT_VERSION, SkillScript, Variation, Waypoint};
 pub use tiles::TILE;
 
 #[cfg(test)]

@@ -145,37 +145,38 @@ fn parry_pose(pose: &Isometry3<f64>) -> PPose {
     )
 }
 
-impl PosedPart {
-    /// The part as a parry shape with its world pose, for exact distance and contact queries
-    /// (a cylinder's pose includes the turn from our z axis to parry's y axis).
-    pub fn parry_shape(&self) -> (PPose, SharedShape) {
-        let at = |pose: &Isometry3<f64>| parry_pose(pose);
-        match self.solid {
+impl Solid {
+    /// The solid as a parry shape with its pose in the solid's frame: the identity, but for a
+    /// cylinder the turn from our z axis to parry's y axis (+90° about x).
+    pub fn parry_shape(&self) -> (Isometry3<f64>, SharedShape) {
+        let none = Isometry3::identity();
+        match self {
             Solid::Box(b) => {
                 let h = b.half_extents();
-                (
-                    at(&self.world_from_part),
-                    SharedShape::cuboid(h.x, h.y, h.z),
-                )
+                (none, SharedShape::cuboid(h.x, h.y, h.z))
             }
-            Solid::Sphere(s) => (at(&self.world_from_part), SharedShape::ball(s.radius())),
-            Solid::Capsule(c) => (
-                at(&self.world_from_part),
-                SharedShape::capsule_z(c.half_length(), c.radius()),
-            ),
+            Solid::Sphere(s) => (none, SharedShape::ball(s.radius())),
+            Solid::Capsule(c) => (none, SharedShape::capsule_z(c.half_length(), c.radius())),
             Solid::Cylinder(c) => {
-                // parry's y axis to ours, z: +90° about x.
                 let turn = UnitQuaternion::from_axis_angle(
                     &Vector3::x_axis(),
                     std::f64::consts::FRAC_PI_2,
                 );
-                let pose = self.world_from_part * Isometry3::from_parts(Default::default(), turn);
                 (
-                    at(&pose),
+                    Isometry3::from_parts(Default::default(), turn),
                     SharedShape::cylinder(c.half_height(), c.radius()),
                 )
             }
         }
+    }
+}
+
+impl PosedPart {
+    /// The part as a parry shape with its world pose, for exact distance and contact queries
+    /// (a cylinder's pose includes the turn from our z axis to parry's y axis).
+    pub fn parry_shape(&self) -> (PPose, SharedShape) {
+        let (local, shape) = self.solid.parry_shape();
+        (parry_pose(&(self.world_from_part * local)), shape)
     }
 
     /// The part's surface as world-frame triangles (round solids with `segments` around), for

@@ -128,6 +128,14 @@ fn finite_pose(at: &str, pose: &PoseSpec) -> Result<Isometry3<f64>, SceneError> 
     ))
 }
 
+impl Solid {
+    /// The solid of a primitive's description (e.g. an object the robot holds), checked as
+    /// a scene's parts are: `at` names it in the error.
+    pub fn from_spec(at: &str, shape: &ShapeSpec) -> Result<Self, SceneError> {
+        solid(at, shape)
+    }
+}
+
 fn solid(at: &str, shape: &ShapeSpec) -> Result<Solid, SceneError> {
     let bad = |e: fields::GeometryError| SceneError::Value {
         at: format!("{at}.shape"),

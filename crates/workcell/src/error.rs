@@ -22,6 +22,14 @@ pub enum WorkcellError {
     /// A scene and a posed scene that do not belong together.
     #[error("{0}")]
     Mismatch(String),
+    /// A skill script that cannot be followed: where in it, and why.
+    #[error("skill script, {at}: {problem}")]
+    Script {
+        /// The field, or the demonstration and moment.
+        at: String,
+        /// What is wrong.
+        problem: String,
+    },
     /// A filter margin that is negative or not finite.
     #[error("the filter margin {0} m is not a finite non-negative number")]
     Margin(f64),

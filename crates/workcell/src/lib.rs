@@ -25,12 +25,16 @@
 //! assert!(clearance.distance > 0.05);
 //! ```
 
+mod demos;
 mod error;
 mod perception;
 mod sweep;
 mod truth;
 mod wrist;
 
+pub use demos::{
+    Demo, DemoAudit, audit, demo_ik, demonstrate, goal_spread, held_object, script_scene,
+};
 pub use error::WorkcellError;
 pub use perception::{
     BOX_SLACK, FrameCounts, RobotFilter, audit_frame, filter_and_merge, merge_frame,
@@ -39,5 +43,7 @@ pub use sweep::{Sweep, View};
 pub use truth::SceneTruth;
 pub use wrist::{RobotTarget, SEEN_ROBOT, SEEN_SCENE, SelfView, WristCamera, default_mount};
 
+#[cfg(test)]
+mod demos_tests;
 #[cfg(test)]
 mod tests;

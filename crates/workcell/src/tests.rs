@@ -12,14 +12,15 @@ use crate::{
     RobotFilter, SEEN_ROBOT, SEEN_SCENE, SceneTruth, WorkcellError, WristCamera, merge_frame,
 };
 
-struct Cell {
-    panda: Panda,
-    hulls: RobotHulls,
-    scene: Scene,
+pub(crate) struct Cell {
+    pub(crate) panda: Panda,
+    pub(crate) hulls: RobotHulls,
+    pub(crate) scene: Scene,
     open: PosedScene,
 }
 
-fn cell() -> &'static Cell {
+/// The Panda, its hulls and the default kitchen (with the door open), made once.
+pub(crate) fn cell() -> &'static Cell {
     static CELL: OnceLock<Cell> = OnceLock::new();
     CELL.get_or_init(|| {
         let panda = Panda::new();

@@ -5,6 +5,7 @@ mod avoid;
 mod bench;
 mod cdf_data;
 mod common;
+mod dishwasher_demos;
 mod flow_kinds;
 mod fuzz_parsers;
 mod hilbert;
