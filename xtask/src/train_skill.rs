@@ -86,7 +86,9 @@ pub(crate) struct TrainSkillArgs {
     #[arg(long, value_enum, default_value_t = SkillKind::Flow)]
     pub model: SkillKind,
     /// Shape name (case-insensitive), `all` for the 30 shapes, or shapes joined by `+` side
-    /// by side (LASA-4D: `Sine+Angle`; LASA-8D: four shapes).
+    /// by side (LASA-4D: `Sine+Angle`; LASA-8D: four shapes); or `dishwasher:<skill>` (a
+    /// dishwasher skill learned in joint space from its script's demonstrations, into
+    /// DIR/dishwasher/<skill>/; `dishwasher:all` for the six).
     #[arg(long)]
     pub shape: String,
     #[command(flatten)]
@@ -284,6 +286,9 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         }
         None => None,
     };
+    if let Some(which) = args.shape.strip_prefix("dishwasher:") {
+        return run_dishwasher(which, &args, root, &cache, compare.as_ref());
+    }
     let groups: Vec<Vec<&str>> = if args.shape.eq_ignore_ascii_case("all") {
         SHAPES.iter().map(|s| vec![*s]).collect()
     } else {
@@ -322,6 +327,54 @@ pub(crate) fn run(lasa: &LasaDataset, args: TrainSkillArgs, root: &Path) -> Resu
         write(&args.out.join("summary.md"), &md)?;
         write(
             &args.out.join("summary.json"),
+            &serde_json::to_string_pretty(&reports)?,
+        )?;
+        print!("{md}");
+    }
+    Ok(())
+}
+
+/// `train-skill --shape dishwasher:<skill>`: the skill learned in joint space (7-D) from the
+/// demonstrations of its script (`data/dishwasher/skills/<skill>.json`; `all` for the six).
+fn run_dishwasher(
+    which: &str,
+    args: &TrainSkillArgs,
+    root: &Path,
+    cache: &Path,
+    compare: Option<&(String, BTreeMap<String, f64>)>,
+) -> Result<()> {
+    if args.model == SkillKind::Ncds {
+        bail!(
+            "train-skill --model ncds trains LASA shapes only (2-D); the dishwasher skills take --model flow"
+        );
+    }
+    let panda = kinematics_panda::Panda::new();
+    let hulls = kinematics_panda::RobotHulls::new(&kinematics_panda::RobotMeshes::new(&panda)?)?;
+    let scene = scene::Scene::from_spec(scene::kitchen::kitchen())?;
+    let skills = experiments::dishwasher::demonstrate_named(
+        &root.join(experiments::dishwasher::SKILLS_DIR),
+        which,
+        &panda,
+        &hulls,
+        &scene,
+    )?;
+    let mut reports = Vec::new();
+    for s in &skills {
+        let data = experiments::dishwasher::skill_data(s)?;
+        let mut args = args.clone();
+        // One directory per skill, without the `dishwasher:` prefix.
+        args.out = args.out.join("dishwasher");
+        let data_dir = SkillData {
+            name: s.file.clone(),
+            ..data
+        };
+        reports.push(run_one::<7>(&data_dir, &[], &args, cache)?);
+    }
+    if reports.len() > 1 {
+        let md = reports::skill::reports_markdown(&reports, compare);
+        write(&args.out.join("dishwasher").join("summary.md"), &md)?;
+        write(
+            &args.out.join("dishwasher").join("summary.json"),
             &serde_json::to_string_pretty(&reports)?,
         )?;
         print!("{md}");

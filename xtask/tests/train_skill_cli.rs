@@ -159,3 +159,54 @@ fn lasa_4d_runs_in_four_dimensions_and_bad_requests_are_named() {
         assert!(err.contains(needle), "{shape} {model}: {err}");
     }
 }
+
+#[test]
+fn a_dishwasher_skill_is_learned_in_joint_space_and_bad_names_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let mut args = vec![
+        "train-skill",
+        "--shape",
+        "dishwasher:move-sine",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(TINY);
+    let o = xtask(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = out.join("dishwasher").join("move-sine");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["dim"], 7);
+    assert_eq!(report["audit"]["grid_fraction_violating"], 0.0);
+    assert!(report["mean_dtw_fraction"].as_f64().unwrap().is_finite());
+    let csv = std::fs::read_to_string(dir.join("reproductions.csv")).unwrap();
+    assert!(csv.starts_with("demo,t,x0,x1,x2,x3,x4,x5,x6\n"));
+    let demos: std::collections::BTreeSet<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(demos.len(), 6);
+    for (shape, model, needle) in [
+        ("dishwasher:nope", "flow", "move-sine"),
+        ("dishwasher:move-sine", "ncds", "--model flow"),
+    ] {
+        let o = xtask(&[
+            "train-skill",
+            "--model",
+            model,
+            "--shape",
+            shape,
+            "--cache",
+            cache.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{shape} {model}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{shape} {model}: {err}");
+    }
+}

@@ -187,6 +187,46 @@ pub fn demonstrate_all(
     Ok(done.into_iter().filter_map(Result::ok).collect())
 }
 
+/// A skill's demonstrations as the skill models' training data: the arm's joints (7-D) in
+/// time, named `dishwasher:<file>`.
+pub fn skill_data(skill: &SkillDemos) -> Result<scenario::skill::SkillData> {
+    let demos = skill
+        .demos
+        .iter()
+        .map(|d| fields::Trajectory::from_vectors(d.times.clone(), &d.q))
+        .collect::<Result<Vec<_>, _>>()
+        .with_context(|| format!("the demonstrations of {}", skill.file))?;
+    Ok(scenario::skill::SkillData {
+        name: format!("dishwasher:{}", skill.file),
+        dt: 1.0 / skill.script.rate,
+        demos,
+    })
+}
+
+/// The demonstrations of the scripts of `dir` whose file stem is `which` (`all`: every
+/// one), made and measured; an unknown skill names the ones there are.
+pub fn demonstrate_named(
+    dir: &Path,
+    which: &str,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    scene: &Scene,
+) -> Result<Vec<SkillDemos>> {
+    let mut scripts = read_scripts(dir)?;
+    if which != "all" {
+        let names: Vec<String> = scripts.iter().map(|(f, _)| f.clone()).collect();
+        scripts.retain(|(f, _)| f == which);
+        if scripts.is_empty() {
+            bail!(
+                "no skill script {which:?} in {}: there are {}",
+                dir.display(),
+                names.join(", ")
+            );
+        }
+    }
+    demonstrate_all(panda, hulls, scene, &scripts, &|_| {})
+}
+
 /// A demonstration as its CSV table: the joints, the TCP reached (forward kinematics) and
 /// the kitchen's joints.
 pub fn demo_table(panda: &Panda, demo: &Demo) -> Result<DemoTable> {
