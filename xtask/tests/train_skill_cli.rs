@@ -9,6 +9,24 @@ fn xtask(args: &[&str]) -> std::process::Output {
     common::xtask_command().args(args).output().unwrap()
 }
 
+/// `train-skill --model MODEL --shape SHAPE` fails, and its error says `needle`.
+fn refused(shape: &str, model: &str, cache: &std::path::Path, out: &std::path::Path, needle: &str) {
+    let o = xtask(&[
+        "train-skill",
+        "--model",
+        model,
+        "--shape",
+        shape,
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success(), "{shape} {model}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(needle), "{shape} {model}: {err}");
+}
+
 const TINY: [&str; 8] = [
     "--steps",
     "20",
@@ -143,20 +161,7 @@ fn lasa_4d_runs_in_four_dimensions_and_bad_requests_are_named() {
     assert!(csv.starts_with("demo,t,x0,x1,x2,x3\n"));
     assert!(!dir.join("field.svg").exists());
     for (shape, model, needle) in [("Sine+Nope", "flow", "Nope"), ("Sine+Angle", "ncds", "2-D")] {
-        let o = xtask(&[
-            "train-skill",
-            "--model",
-            model,
-            "--shape",
-            shape,
-            "--cache",
-            cache.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(!o.status.success(), "{shape} {model}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(needle), "{shape} {model}: {err}");
+        refused(shape, model, &cache, &out, needle);
     }
 }
 
@@ -194,19 +199,6 @@ fn a_dishwasher_skill_is_learned_in_joint_space_and_bad_names_are_refused() {
         ("dishwasher:nope", "flow", "move-sine"),
         ("dishwasher:move-sine", "ncds", "--model flow"),
     ] {
-        let o = xtask(&[
-            "train-skill",
-            "--model",
-            model,
-            "--shape",
-            shape,
-            "--cache",
-            cache.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(!o.status.success(), "{shape} {model}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(needle), "{shape} {model}: {err}");
+        refused(shape, model, &cache, &out, needle);
     }
 }
