@@ -191,14 +191,19 @@ where
             (Skill::Flow(s), prov, hit)
         }
         SkillKind::Ncds => {
-            if D != 2 {
-                bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
-            }
-            let [shape] = shapes else {
-                bail!("train-skill --model ncds trains LASA shapes one at a time (2-D)");
+            let (model_dir, hit) = match shapes {
+                // The NCDS as avoid and bench-lasa train it (same cache), read back at
+                // dimension D.
+                [shape] if D == 2 => {
+                    let (_, dir, hit) = trained_skill(shape, SkillKind::Ncds, args.epochs, cache)?;
+                    (dir, hit)
+                }
+                // A skill that is not a LASA shape (a dishwasher skill in joint space).
+                [] => trained_ncds(data, args.epochs, cache)?,
+                _ => bail!(
+                    "train-skill --model ncds trains LASA shapes one at a time (2-D), or a dishwasher skill"
+                ),
             };
-            // The NCDS as avoid and bench-lasa train it (same cache), read back at dimension D.
-            let (_, model_dir, hit) = trained_skill(shape, SkillKind::Ncds, args.epochs, cache)?;
             let (w, meta) = experiments::model_file::load(&model_dir)?;
             copy_model_files(&model_dir, &dir)?;
             (Skill::Ncds(ncds::Ncds::<D>::new(&w)?), meta.provenance, hit)
@@ -343,11 +348,6 @@ fn run_dishwasher(
     cache: &Path,
     compare: Option<&(String, BTreeMap<String, f64>)>,
 ) -> Result<()> {
-    if args.model == SkillKind::Ncds {
-        bail!(
-            "train-skill --model ncds trains LASA shapes only (2-D); the dishwasher skills take --model flow"
-        );
-    }
     let panda = kinematics_panda::Panda::new();
     let hulls = kinematics_panda::RobotHulls::new(&kinematics_panda::RobotMeshes::new(&panda)?)?;
     let scene = scene::Scene::from_spec(scene::kitchen::kitchen())?;
@@ -380,6 +380,29 @@ fn run_dishwasher(
         print!("{md}");
     }
     Ok(())
+}
+
+/// The NCDS of `data` (any dimension) with the default settings and `epochs`, trained once
+/// into `cache/ncds` (with a progress bar) or loaded from there: its directory and whether it
+/// came from the cache.
+fn trained_ncds(data: &SkillData, epochs: usize, cache: &Path) -> Result<(PathBuf, bool)> {
+    let train = ncds::TrainConfig {
+        epochs,
+        ..Default::default()
+    };
+    let key = experiments::skill::data_cache_key(data, &train);
+    let dir = cache.join("ncds").join(format!("{}-{key}", data.name));
+    let b = Progress::new(epochs as u64, format!("skill {}", data.name), "epochs");
+    let (_, prov, hit) =
+        experiments::skill::train_or_load_data(data, &train, &dir, &mut |e, l| {
+            b.set_position(e as u64 + 1);
+            b.set_message(format!("loss {l:.3e}"));
+        })?;
+    b.finish_and_clear();
+    if !hit {
+        warn_if_replaced(&prov, &dir);
+    }
+    Ok((dir, hit))
 }
 
 /// The shape's skill of kind `model` with the default training settings (and `epochs` for

@@ -166,7 +166,7 @@ fn lasa_4d_runs_in_four_dimensions_and_bad_requests_are_named() {
 }
 
 #[test]
-fn a_dishwasher_skill_is_learned_in_joint_space_and_bad_names_are_refused() {
+fn a_dishwasher_skill_is_learned_in_joint_space_by_both_models_and_bad_names_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
     let mut args = vec![
@@ -195,10 +195,26 @@ fn a_dishwasher_skill_is_learned_in_joint_space_and_bad_names_are_refused() {
         .map(|l| l.split(',').next().unwrap())
         .collect();
     assert_eq!(demos.len(), 6);
-    for (shape, model, needle) in [
-        ("dishwasher:nope", "flow", "move-sine"),
-        ("dishwasher:move-sine", "ncds", "--model flow"),
-    ] {
-        refused(shape, model, &cache, &out, needle);
-    }
+    refused("dishwasher:nope", "flow", &cache, &out, "move-sine");
+    // The NCDS learns it too, in seven dimensions (three epochs here).
+    let o = xtask(&[
+        "train-skill",
+        "--model",
+        "ncds",
+        "--epochs",
+        "3",
+        "--shape",
+        "dishwasher:move-sine",
+        "--cache",
+        cache.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        (report["dim"].as_u64(), report["model"].as_str()),
+        (Some(7), Some("ncds"))
+    );
 }

@@ -43,15 +43,20 @@ impl Default for SkillConfig {
 
 /// Identifies a training run: model format, config and the exact data.
 pub fn cache_key(shape: &Shape, config: &TrainConfig) -> String {
+    data_cache_key(&scenario::skill::SkillData::from_shape(shape), config)
+}
+
+/// [`cache_key`] of any skill's data (a LASA shape's gives the same key, so its cached
+/// models stay valid): the name, the config and every demonstration's times and states.
+pub fn data_cache_key(data: &scenario::skill::SkillData, config: &TrainConfig) -> String {
     let mut key = crate::cache::KeyHasher::new(&format!(
         "sdt-ncds v{} trainer {} {:?} {}",
         crate::model_file::VERSION,
         ncds::TRAINER_REVISION,
         config,
-        shape.name
+        data.name
     ));
-    for d in &shape.demos {
-        let t = &d.trajectory;
+    for t in &data.demos {
         key = key.floats(t.times().iter().chain(t.states().as_flat()));
     }
     key.hex()
@@ -76,21 +81,36 @@ pub fn train_or_load(
     dir: &Path,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<(ncds::NcdsWeights, BTreeMap<String, String>, bool)> {
-    let key = cache_key(shape, train);
+    train_or_load_data(
+        &scenario::skill::SkillData::from_shape(shape),
+        train,
+        dir,
+        progress,
+    )
+}
+
+/// [`train_or_load`] for any skill's data, of any dimension (a dishwasher skill in joint
+/// space).
+pub fn train_or_load_data(
+    data: &scenario::skill::SkillData,
+    train: &TrainConfig,
+    dir: &Path,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<(ncds::NcdsWeights, BTreeMap<String, String>, bool)> {
+    let key = data_cache_key(data, train);
     crate::skill_model::train_or_load_model(
         dir,
         &key,
         |d| crate::model_file::load(d).map(|(w, m)| (w, m.provenance)),
         |d| crate::model_file::load_meta(d).map(|m| m.provenance),
         || {
-            let demos: Vec<Trajectory> = shape.demos.iter().map(|d| d.trajectory.clone()).collect();
             let start = Instant::now();
-            let (w, rep) = ncds::train(&demos, train, progress)
-                .with_context(|| format!("training {}", shape.name))?;
+            let (w, rep) = ncds::train(&data.demos, train, progress)
+                .with_context(|| format!("training {}", data.name))?;
             let secs = start.elapsed().as_secs_f64();
             let mut prov = crate::skill_model::training_provenance(
                 &key,
-                shape.name,
+                &data.name,
                 &format!("{train:?}"),
                 secs,
                 &rep.loss_history,
