@@ -358,7 +358,7 @@ fn run_dishwasher(
         &hulls,
         &scene,
     )?;
-    let mut reports = Vec::new();
+    let (mut reports, mut failed) = (Vec::new(), Vec::new());
     for s in &skills {
         let data = experiments::dishwasher::skill_data(s)?;
         let mut args = args.clone();
@@ -368,7 +368,15 @@ fn run_dishwasher(
             name: s.file.clone(),
             ..data
         };
-        reports.push(run_one::<7>(&data_dir, &[], &args, cache)?);
+        // A skill whose model fails (a rollout that blows up) is reported, and the others
+        // still run; the command fails at the end.
+        match run_one::<7>(&data_dir, &[], &args, cache) {
+            Ok(report) => reports.push(report),
+            Err(e) => {
+                eprintln!("{} {}: failed: {e:#}", s.file, args.model_name());
+                failed.push(format!("{}: {e:#}", s.file));
+            }
+        }
     }
     if reports.len() > 1 {
         let md = reports::skill::reports_markdown(&reports, compare);
@@ -378,6 +386,14 @@ fn run_dishwasher(
             &serde_json::to_string_pretty(&reports)?,
         )?;
         print!("{md}");
+    }
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} skills failed:\n{}",
+            failed.len(),
+            skills.len(),
+            failed.join("\n")
+        );
     }
     Ok(())
 }
