@@ -37,8 +37,15 @@ proptest! {
         let u = two_circles();
         let d = u.distance(&p);
         prop_assume!(d > 0.0);
-        // The sampled boundaries are 2π·0.8/20000 ≈ 2.5e-4 apart: the error is below 1e-6.
-        prop_assert!((d - sampled_distance(&p)).abs() < 1e-6, "{} vs {}", d, sampled_distance(&p));
+        // The samples lie on the boundaries, so they are never nearer than the union. On a
+        // circle of radius r they are at most s/2 (s ≤ 2π·0.8/20000 ≈ 2.5e-4) along the arc
+        // from the nearest point, which puts them farther by at most (r + d)/r · (s/2)²/(2d):
+        // large near a boundary (the first bound, 1e-6 everywhere, failed at d = 1.2 mm).
+        let sampled = sampled_distance(&p);
+        let s = std::f64::consts::TAU * 0.8 / 20_000.0;
+        let bound = (0.5 + d) / 0.5 * (s / 2.0).powi(2) / (2.0 * d) + 1e-12;
+        prop_assert!(sampled - d >= -1e-12, "{} vs {}", d, sampled);
+        prop_assert!(sampled - d <= bound, "{} vs {} (bound {})", d, sampled, bound);
     }
 
     #[test]
