@@ -199,7 +199,10 @@ where
                     (dir, hit)
                 }
                 // A skill that is not a LASA shape (a dishwasher skill in joint space).
-                [] => trained_ncds(data, args.epochs, cache)?,
+                [] => {
+                    let (_, dir, hit) = trained_ncds(data, args.epochs, cache)?;
+                    (dir, hit)
+                }
                 _ => bail!(
                     "train-skill --model ncds trains LASA shapes one at a time (2-D), or a dishwasher skill"
                 ),
@@ -399,9 +402,13 @@ fn run_dishwasher(
 }
 
 /// The NCDS of `data` (any dimension) with the default settings and `epochs`, trained once
-/// into `cache/ncds` (with a progress bar) or loaded from there: its directory and whether it
-/// came from the cache.
-fn trained_ncds(data: &SkillData, epochs: usize, cache: &Path) -> Result<(PathBuf, bool)> {
+/// into `cache/ncds` (with a progress bar) or loaded from there: its weights, its directory
+/// and whether it came from the cache. A LASA shape's data give its usual cache entry.
+fn trained_ncds(
+    data: &SkillData,
+    epochs: usize,
+    cache: &Path,
+) -> Result<(ncds::NcdsWeights, PathBuf, bool)> {
     let train = ncds::TrainConfig {
         epochs,
         ..Default::default()
@@ -409,7 +416,7 @@ fn trained_ncds(data: &SkillData, epochs: usize, cache: &Path) -> Result<(PathBu
     let key = experiments::skill::data_cache_key(data, &train);
     let dir = cache.join("ncds").join(format!("{}-{key}", data.name));
     let b = Progress::new(epochs as u64, format!("skill {}", data.name), "epochs");
-    let (_, prov, hit) =
+    let (weights, prov, hit) =
         experiments::skill::train_or_load_data(data, &train, &dir, &mut |e, l| {
             b.set_position(e as u64 + 1);
             b.set_message(format!("loss {l:.3e}"));
@@ -418,7 +425,7 @@ fn trained_ncds(data: &SkillData, epochs: usize, cache: &Path) -> Result<(PathBu
     if !hit {
         warn_if_replaced(&prov, &dir);
     }
-    Ok((dir, hit))
+    Ok((weights, dir, hit))
 }
 
 /// The shape's skill of kind `model` with the default training settings (and `epochs` for
@@ -437,21 +444,10 @@ pub(crate) fn trained_skill(
             trained_flow::<2>(&data, &skill_flow::TrainConfig::default(), cache)?;
         return Ok((Skill::Flow(s), dir, hit));
     }
-    let train = ncds::TrainConfig {
+    let (weights, dir, hit) = trained_ncds(
+        &scenario::skill::SkillData::from_shape(shape),
         epochs,
-        ..Default::default()
-    };
-    let key = experiments::skill::cache_key(shape, &train);
-    let dir = cache.join("ncds").join(format!("{}-{key}", shape.name));
-    let b = Progress::new(epochs as u64, format!("skill {}", shape.name), "epochs");
-    let (weights, prov, hit) =
-        experiments::skill::train_or_load(shape, &train, &dir, &mut |e, l| {
-            b.set_position(e as u64 + 1);
-            b.set_message(format!("loss {l:.3e}"));
-        })?;
-    b.finish_and_clear();
-    if !hit {
-        warn_if_replaced(&prov, &dir);
-    }
+        cache,
+    )?;
     Ok((Skill::Ncds(ncds::Ncds::<2>::new(&weights)?), dir, hit))
 }
