@@ -21,6 +21,7 @@ use formats::trajectory_csv::{self, TrajectoryFile};
 
 mod avoid;
 mod bench;
+mod bench_dishwasher;
 mod cdf;
 mod dishwasher;
 mod panda;
@@ -225,6 +226,15 @@ enum Cmd {
         #[command(flatten)]
         args: dishwasher::DemosArgs,
     },
+    /// The robot study in the simulated kitchen (issue 24): PLACE PLATE among stacked cups at
+    /// seeded placements, SDC/SDDC over the robot field on the live camera cloud against the
+    /// skill alone; writes DIR/{results.json, tables.md, runs/*.json}.
+    BenchDishwasher {
+        #[command(flatten)]
+        args: bench_dishwasher::BenchDishwasherArgs,
+        #[command(flatten)]
+        cache: CacheDir,
+    },
     /// Scan the kitchen with the wrist camera from seeded views along a sweep; writes
     /// DIR/{scene.json, cloud.csv, scan.mcap, scene.svg, report.json}.
     Scene {
@@ -406,6 +416,9 @@ fn main() -> Result<()> {
             &out,
         )?,
         Cmd::Scene { args, cache } => scan::run(&args, &cache.dir)?,
+        Cmd::BenchDishwasher { args, cache } => {
+            bench_dishwasher::run(&args, &workspace_root(), &workspace_root().join(&cache.dir))?
+        }
         Cmd::DishwasherDemos { args } => dishwasher::demos(&args, &workspace_root())?,
         Cmd::FitCdf { args, cache } => cdf::fit_cdf(&args, &workspace_root().join(&cache.dir))?,
         Cmd::PandaQuery {

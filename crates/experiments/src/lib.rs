@@ -26,6 +26,7 @@ pub mod flow_file;
 pub mod lasa;
 pub mod model_file;
 pub mod panda;
+pub mod robot_study;
 pub mod scan;
 pub mod sdf_file;
 pub mod sdf_fit;

@@ -146,6 +146,16 @@ fn parry_pose(pose: &Isometry3<f64>) -> PPose {
 }
 
 impl Solid {
+    /// The radius of the smallest ball about the solid's origin that holds it (m).
+    pub fn bounding_radius(&self) -> f64 {
+        match self {
+            Solid::Box(b) => b.half_extents().norm(),
+            Solid::Sphere(s) => s.radius(),
+            Solid::Capsule(c) => c.half_length() + c.radius(),
+            Solid::Cylinder(c) => c.radius().hypot(c.half_height()),
+        }
+    }
+
     /// The solid as a parry shape with its pose in the solid's frame: the identity, but for a
     /// cylinder the turn from our z axis to parry's y axis (+90° about x).
     pub fn parry_shape(&self) -> (Isometry3<f64>, SharedShape) {

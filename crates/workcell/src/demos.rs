@@ -9,7 +9,7 @@
 use kinematics_panda::{ARM_JOINTS, Held, IkConfig, Panda, Piece, Pose, RobotHulls, orientation};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
-use scene::{PartRef, Scene, SceneState, SkillScript, Solid};
+use scene::{Scene, SceneState, SkillScript, Solid};
 use splines::{Interpolation, Key, Spline};
 
 use crate::error::WorkcellError;
@@ -495,7 +495,7 @@ pub fn audit(
         if truth.as_ref().is_none_or(|t| &t.0 != state) {
             let posed = kitchen.posed(state)?;
             let t = SceneTruth::new(&kitchen, &posed, &[base])?;
-            let skip = touched(&t, &script.touches)?;
+            let skip = t.indices(&script.touches)?;
             truth = Some((state.clone(), t, skip));
         }
         let (_, t, skip) = truth.as_ref().expect("made above");
@@ -509,28 +509,6 @@ pub fn audit(
             let (body, part) = t.name(c.obstacle);
             out.clearance = c.distance;
             out.nearest = (j, c.piece, format!("{body}/{part}"));
-        }
-    }
-    Ok(out)
-}
-
-/// The obstacle indices of the touched parts (`part` `*`: every part of the body).
-fn touched(truth: &SceneTruth, touches: &[PartRef]) -> Result<Vec<usize>, WorkcellError> {
-    let mut out = Vec::new();
-    for r in touches {
-        if r.part == "*" {
-            let mut any = false;
-            for k in 0..truth.obstacles().len() {
-                if truth.name(k).0 == r.body {
-                    out.push(k);
-                    any = true;
-                }
-            }
-            if !any {
-                return Err(WorkcellError::UnknownPart(format!("{}/*", r.body)));
-            }
-        } else {
-            out.push(truth.find(&r.body, &r.part)?);
         }
     }
     Ok(out)

@@ -30,6 +30,9 @@ pub enum WorkcellError {
         /// What is wrong.
         problem: String,
     },
+    /// A tracker whose parameters cannot be simulated.
+    #[error("tracker: {0}")]
+    Tracker(String),
     /// A filter margin that is negative or not finite.
     #[error("the filter margin {0} m is not a finite non-negative number")]
     Margin(f64),

@@ -29,6 +29,7 @@ mod demos;
 mod error;
 mod perception;
 mod sweep;
+mod tracker;
 mod truth;
 mod wrist;
 
@@ -40,6 +41,7 @@ pub use perception::{
     BOX_SLACK, FrameCounts, RobotFilter, audit_frame, filter_and_merge, merge_frame,
 };
 pub use sweep::{Sweep, View};
+pub use tracker::{IMPEDANCE_OMEGA, JointState, Tracker};
 pub use truth::SceneTruth;
 pub use wrist::{RobotTarget, SEEN_ROBOT, SEEN_SCENE, SelfView, WristCamera, default_mount};
 

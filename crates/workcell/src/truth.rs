@@ -2,7 +2,7 @@
 //! and the scene's parts, `Γ_true`.
 
 use kinematics_panda::{Clearance, LinkId, Obstacles, Piece, PosedRobot};
-use scene::{PosedScene, Scene};
+use scene::{PartRef, PosedScene, Scene};
 
 use crate::error::WorkcellError;
 
@@ -65,5 +65,31 @@ impl SceneTruth {
             &self.obstacles,
             |piece, _| matches!(piece, Piece::Link(l) if self.fixed.contains(&l)),
         )
+    }
+
+    /// [`SceneTruth::clearance`] without the obstacles `skip` (indices, e.g. from
+    /// [`SceneTruth::indices`]: the parts a skill touches on purpose).
+    pub fn clearance_except(&self, robot: &PosedRobot, skip: &[usize]) -> Option<Clearance> {
+        robot.clearance(&self.obstacles, |piece, k| {
+            skip.contains(&k) || matches!(piece, Piece::Link(l) if self.fixed.contains(&l))
+        })
+    }
+
+    /// The obstacle indices of `refs` (part `*`: every part of the body); an error names a
+    /// part or body the scene does not have.
+    pub fn indices(&self, refs: &[PartRef]) -> Result<Vec<usize>, WorkcellError> {
+        let mut out = Vec::new();
+        for r in refs {
+            if r.part == "*" {
+                let before = out.len();
+                out.extend((0..self.names.len()).filter(|&k| self.names[k].0 == r.body));
+                if out.len() == before {
+                    return Err(WorkcellError::UnknownPart(format!("{}/*", r.body)));
+                }
+            } else {
+                out.push(self.find(&r.body, &r.part)?);
+            }
+        }
+        Ok(out)
     }
 }

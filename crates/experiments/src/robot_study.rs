@@ -1,0 +1,594 @@
+//! The robot study's execution (issue 24, `docs/decisions/0023-dishwasher-execution.md`): a
+//! joint-space skill runs on the simulated Panda as on the robot. Every 200 ms (the paper's
+//! 5 Hz) the wrist camera takes a frame, the robot's points are filtered out with its learned
+//! field and the rest merged into the 2 cm map; the skill, bent around the map by SDC or SDDC
+//! over the robot field, is integrated over the period from the measured state, and its end
+//! is the reference the joint tracker follows. The exact robot-scene distance is taken at
+//! every tracker sample: the collision truth.
+
+mod placements;
+mod study;
+
+pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
+pub use study::{
+    DECIMATION, Job, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
+    run_jobs,
+};
+
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use diffeo_flow::{Change, ControllerConfig, FlowSolver, SdfFlow, Transformed};
+use fields::{Vector, VectorField};
+use kinematics_panda::{
+    ARM_JOINTS, Attached, NearestFirstCloud, NearestFirstDistance, Panda, Pose, RobotCloudDistance,
+    RobotHulls, RobotMeshes, RobotSdf,
+};
+use nalgebra::Point3;
+use scene::{CloudMap, PosedScene, Scene, SceneState, SkillScript, Solid, VOXEL};
+use serde::{Deserialize, Serialize};
+use workcell::{JointState, RobotFilter, SEEN_ROBOT, SceneTruth, SelfView, Tracker, WristCamera};
+
+type Q = Vector<ARM_JOINTS>;
+
+/// The control period (s): the paper's 5 Hz.
+pub const PERIOD: f64 = 0.2;
+/// Integration steps of the skill per period (the reference is their end).
+pub const SUBSTEPS: usize = 10;
+/// Tracker samples per period at which the collision truth is taken (100 Hz).
+pub const TRACKER_SAMPLES: usize = 20;
+/// The camera filter's margin (m): points within it of the robot's learned field are the
+/// robot's own (issue 22's choice; no robot point got through at it).
+pub const FILTER_MARGIN: f64 = 0.015;
+/// Scene points within this distance (m, the learned field) of the robot at the skill's start
+/// or goal are left out of the avoidance cloud: what a skill starts among or ends on is its
+/// task, not an obstacle (decision 0023).
+pub const CONTACT_ZONE: f64 = 0.03;
+/// Success: the TCP within this distance (m) of the goal's ...
+pub const GOAL_POSITION: f64 = 0.01;
+/// ... and this angle (rad, 5°).
+pub const GOAL_ANGLE: f64 = 5.0 * std::f64::consts::PI / 180.0;
+/// Surface samples per link for nearest point first.
+pub const NEAREST_SAMPLES: usize = 16;
+
+/// The barrier of the robot study's SDC/SDDC over the robot field: `s_grad` 0.05 m, `t_save`
+/// 0.02 m (the timing scenes').
+pub const BARRIER: diffeo_flow::InverseBarrier = crate::timing::ROBOT_BARRIER;
+
+/// How the skill is bent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The skill alone.
+    Skill,
+    /// SDC (27) over the robot field.
+    Sdc,
+    /// SDDC (26) over the robot field.
+    Sddc,
+}
+
+impl Method {
+    /// The name in tables and identifiers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Skill => "skill",
+            Method::Sdc => "sdc",
+            Method::Sddc => "sddc",
+        }
+    }
+}
+
+/// The flow's solver, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// One step.
+    Convex,
+    /// 10 Euler steps.
+    Euler,
+    /// 10 RK4 steps.
+    Rk4,
+}
+
+impl Solver {
+    /// The flow solver.
+    pub fn flow(self) -> FlowSolver {
+        match self {
+            Solver::Convex => FlowSolver::Convex,
+            Solver::Euler => FlowSolver::Euler { steps: 10 },
+            Solver::Rk4 => FlowSolver::Rk4 { steps: 10 },
+        }
+    }
+
+    /// The name in tables and identifiers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Convex => "convex",
+            Solver::Euler => "euler",
+            Solver::Rk4 => "rk4",
+        }
+    }
+}
+
+/// Which tracker follows the references.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackerKind {
+    /// [`Tracker::Ideal`].
+    Ideal,
+    /// [`Tracker::Impedance`] at the default frequency.
+    Impedance,
+}
+
+impl TrackerKind {
+    /// The tracker.
+    pub fn tracker(self) -> Tracker {
+        match self {
+            TrackerKind::Ideal => Tracker::Ideal,
+            TrackerKind::Impedance => Tracker::default(),
+        }
+    }
+}
+
+/// One rollout's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RolloutSpec {
+    /// How the skill is bent.
+    pub method: Method,
+    /// The flow's solver (SDC/SDDC).
+    pub solver: Solver,
+    /// The distance to the cloud from the point nearest the robot's surface samples only,
+    /// instead of the minimum over every point.
+    pub nearest_first: bool,
+    /// The held object's field is part of the robot field the avoidance uses (the camera's
+    /// filter always knows the grasp).
+    pub attached: bool,
+    /// The tracker.
+    pub tracker: TrackerKind,
+}
+
+/// The robot and what is fitted to it, shared by every rollout.
+pub struct Robot<'a> {
+    /// The robot.
+    pub panda: &'a Panda,
+    /// Its collision meshes (surface samples of nearest point first).
+    pub meshes: &'a RobotMeshes,
+    /// The hulls, holding nothing.
+    pub hulls: &'a RobotHulls,
+    /// The learned robot field, holding nothing.
+    pub rdf: &'a RobotSdf,
+}
+
+/// A skill's kitchen for one rollout: its script's scene with any obstacles added, the truth
+/// and the robot as it holds the script's object.
+pub struct Stage {
+    /// The script.
+    pub script: SkillScript,
+    /// The kitchen as the skill sees it (the held object's place removed, obstacles added).
+    pub scene: Scene,
+    /// Its joints.
+    pub state: SceneState,
+    /// Posed.
+    pub posed: PosedScene,
+    /// The collision truth.
+    pub truth: SceneTruth,
+    /// The obstacles the truth leaves out (the parts the script touches).
+    pub skip: Vec<usize>,
+    /// The hulls with the held object.
+    pub hulls: RobotHulls,
+    /// The robot field with the held object's exact field attached.
+    pub rdf_held: RobotSdf,
+}
+
+/// The held object as the robot field's attachment: the primitive's exact field on the TCP.
+pub fn held_field(panda: &Panda, script: &SkillScript) -> Result<Option<Attached>> {
+    let Some(h) = &script.held else {
+        return Ok(None);
+    };
+    let solid = Solid::from_spec("held", &h.shape).context("the held object")?;
+    let p = &h.tcp_from_object;
+    let pose = Pose::from_parts(
+        nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    );
+    Ok(Some(Attached {
+        name: h.name.clone(),
+        link: panda.link("panda_hand_tcp")?,
+        link_from_object: pose,
+        radius: solid.bounding_radius(),
+        field: Arc::new(solid),
+    }))
+}
+
+impl Stage {
+    /// The stage of `script` in `kitchen` with `extra` bodies added (stacks of cups).
+    pub fn new(
+        robot: &Robot,
+        kitchen: &Scene,
+        script: &SkillScript,
+        extra: &[scene::BodySpec],
+    ) -> Result<Self> {
+        let mut spec = workcell::script_scene(kitchen, script)?.spec().clone();
+        spec.bodies.extend(extra.iter().cloned());
+        let scene = Scene::from_spec(spec).context("the kitchen with the obstacles")?;
+        let state = script.state.clone();
+        let posed = scene.posed(&state)?;
+        let base = robot.panda.link("panda_link0")?;
+        let truth = SceneTruth::new(&scene, &posed, &[base])?;
+        let skip = truth.indices(&script.touches)?;
+        let mut hulls = robot.hulls.clone();
+        hulls.release();
+        let mut rdf_held = robot.rdf.clone();
+        if let Some(h) = workcell::held_object(robot.panda, script)? {
+            hulls.hold(h)?;
+        }
+        if let Some(a) = held_field(robot.panda, script)? {
+            rdf_held.attach(a)?;
+        }
+        Ok(Self {
+            script: script.clone(),
+            scene,
+            state,
+            posed,
+            truth,
+            skip,
+            hulls,
+            rdf_held,
+        })
+    }
+
+    /// `Γ_true` at `q` without the touched parts (`+∞` for an empty scene).
+    pub fn clearance(&self, panda: &Panda, q: &Q) -> f64 {
+        let robot = self.hulls.posed(&panda.forward_kinematics(q));
+        self.truth
+            .clearance_except(&robot, &self.skip)
+            .map_or(f64::INFINITY, |c| c.distance)
+    }
+}
+
+/// One tracker sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// The arm's joints.
+    pub q: [f64; ARM_JOINTS],
+    /// Their velocities.
+    pub qd: [f64; ARM_JOINTS],
+    /// `Γ_true` (m).
+    pub gamma_true: f64,
+}
+
+/// One control cycle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Cycle {
+    /// Time at its start (s).
+    pub t: f64,
+    /// The measured joints.
+    pub q: [f64; ARM_JOINTS],
+    /// The reference sent.
+    pub reference: [f64; ARM_JOINTS],
+    /// Points in the map.
+    pub map_points: usize,
+    /// Of those, in the avoidance cloud (outside the contact zones).
+    pub cloud_points: usize,
+    /// Robot points of this frame the filter kept.
+    pub robot_kept: usize,
+    /// The smallest `Γ` the avoidance saw over the period's steps (m; `∞` without).
+    pub gamma: f64,
+    /// Names of the step flags raised during the period.
+    pub flags: Vec<String>,
+}
+
+/// One rollout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Rollout {
+    /// The tracker samples.
+    pub samples: Vec<Sample>,
+    /// The cycles.
+    pub cycles: Vec<Cycle>,
+    /// Whether the TCP reached the goal (within [`GOAL_POSITION`] and [`GOAL_ANGLE`]).
+    pub reached: bool,
+    /// The TCP's distance from the goal's at the end (m).
+    pub goal_error_m: f64,
+    /// Its angle from the goal's (rad).
+    pub goal_error_rad: f64,
+    /// Why the rollout stopped early, if it did (a step that failed).
+    pub stopped: Option<String>,
+}
+
+impl Rollout {
+    /// The smallest `Γ_true` over the samples (m).
+    pub fn d_min_true(&self) -> f64 {
+        self.samples
+            .iter()
+            .map(|s| s.gamma_true)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The TCP path of the samples.
+    pub fn tcp_path(&self, panda: &Panda) -> Result<Vec<Point3<f64>>> {
+        let tcp = panda.link("panda_hand_tcp")?;
+        Ok(self
+            .samples
+            .iter()
+            .map(|s| {
+                Point3::from(
+                    panda
+                        .forward_kinematics(&Q::from(s.q))
+                        .get(tcp)
+                        .translation
+                        .vector,
+                )
+            })
+            .collect())
+    }
+}
+
+/// The skill's start, goal and time limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Task {
+    /// The start configuration.
+    pub start: Q,
+    /// The goal configuration (the skill's attractor).
+    pub goal: Q,
+    /// Longest time (s).
+    pub time_limit: f64,
+    /// Seed of the camera's noise.
+    pub seed: u64,
+}
+
+/// Runs `skill` on `stage` from `task.start` with the camera `camera` (its self view `view`
+/// taken with the stage's hulls).
+#[allow(clippy::too_many_arguments)]
+pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
+    robot: &Robot,
+    stage: &Stage,
+    camera: &WristCamera,
+    view: &SelfView,
+    skill: &F,
+    task: &Task,
+    spec: &RolloutSpec,
+) -> Result<Rollout> {
+    let panda = robot.panda;
+    let tracker = spec.tracker.tracker();
+    tracker.validate()?;
+    let tcp = panda.link("panda_hand_tcp")?;
+    let goal_pose = *panda.forward_kinematics(&task.goal).get(tcp);
+    let field_rdf = if spec.attached {
+        &stage.rdf_held
+    } else {
+        robot.rdf
+    };
+    // The contact zones: the robot with its object at the start and at the goal.
+    let (start_poses, goal_poses) = (
+        panda.forward_kinematics(&task.start),
+        panda.forward_kinematics(&task.goal),
+    );
+    let (start_robot, goal_robot) = (
+        stage.hulls.posed(&start_poses),
+        stage.hulls.posed(&goal_poses),
+    );
+    let zones = [
+        RobotFilter::new(
+            &stage.rdf_held,
+            panda,
+            &start_poses,
+            &start_robot,
+            CONTACT_ZONE,
+        )?,
+        RobotFilter::new(
+            &stage.rdf_held,
+            panda,
+            &goal_poses,
+            &goal_robot,
+            CONTACT_ZONE,
+        )?,
+    ];
+    let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
+    let mut state = JointState::at_rest(task.start);
+    let first = Sample {
+        t: 0.0,
+        q: task.start.into(),
+        qd: [0.0; ARM_JOINTS],
+        gamma_true: stage.clearance(panda, &task.start),
+    };
+    let mut out = Rollout {
+        samples: vec![first],
+        cycles: Vec::new(),
+        reached: false,
+        goal_error_m: f64::INFINITY,
+        goal_error_rad: f64::INFINITY,
+        stopped: None,
+    };
+    let config = ControllerConfig {
+        dt: PERIOD / SUBSTEPS as f64,
+        ..ControllerConfig::default()
+    };
+    let cycles = (task.time_limit / PERIOD).ceil() as usize;
+    for k in 0..cycles {
+        let t = k as f64 * PERIOD;
+        let poses = panda.forward_kinematics(&state.q);
+        let (err_m, err_rad) = pose_error(poses.get(tcp), &goal_pose);
+        out.goal_error_m = err_m;
+        out.goal_error_rad = err_rad;
+        if err_m <= GOAL_POSITION && err_rad <= GOAL_ANGLE {
+            out.reached = true;
+            break;
+        }
+        // Perception: one frame, filtered with the robot field holding its object.
+        let posed_robot = stage.hulls.posed(&poses);
+        let image = camera.render_with_self(
+            panda,
+            &poses,
+            &stage.posed,
+            &posed_robot,
+            view,
+            task.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
+        )?;
+        let points = image.points(&camera.world_from_camera(&poses));
+        let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
+        let (kept, _) = workcell::filter_and_merge(&mut map, &points, &filter);
+        let robot_kept = points
+            .iter()
+            .zip(&kept)
+            .filter(|((_, seen), k)| **k && *seen == SEEN_ROBOT)
+            .count();
+        let cloud: Vec<Point3<f64>> = map
+            .points()
+            .into_iter()
+            .filter(|p| zones.iter().all(|z| z.keep(p)))
+            .collect();
+        // Control: the skill (bent around the cloud) over the period from the measured state.
+        let nearest = if spec.nearest_first && spec.method != Method::Skill && !cloud.is_empty() {
+            Some(NearestFirstCloud::new(
+                robot.meshes,
+                cloud.clone(),
+                NEAREST_SAMPLES,
+                task.seed,
+            )?)
+        } else {
+            None
+        };
+        let mut y = state.q;
+        let mut gamma = f64::INFINITY;
+        let mut flags = diffeo_flow::Flags::default();
+        let mut failed = None;
+        for _ in 0..SUBSTEPS {
+            let step = match (spec.method, cloud.is_empty()) {
+                (Method::Skill, _) | (_, true) => skill.velocity(&y).map(|v| {
+                    (
+                        y + v * config.dt,
+                        f64::INFINITY,
+                        diffeo_flow::Flags::default(),
+                    )
+                }),
+                (method, false) => {
+                    let variant = if method == Method::Sdc {
+                        Change::Sdc
+                    } else {
+                        Change::Sddc
+                    };
+                    match &nearest {
+                        Some(n) => bent_step(
+                            skill,
+                            NearestFirstDistance {
+                                panda,
+                                rdf: field_rdf,
+                                cloud: n,
+                            },
+                            variant,
+                            spec.solver,
+                            &config,
+                            &y,
+                        ),
+                        None => bent_step(
+                            skill,
+                            RobotCloudDistance {
+                                panda,
+                                rdf: field_rdf,
+                                points: &cloud,
+                                parallel: false,
+                            },
+                            variant,
+                            spec.solver,
+                            &config,
+                            &y,
+                        ),
+                    }
+                }
+            };
+            match step {
+                Ok((next, g, f)) => {
+                    y = next;
+                    gamma = gamma.min(g);
+                    flags = flags.with(f);
+                }
+                Err(e) => {
+                    failed = Some(format!("the step at {t:.1} s failed: {e}"));
+                    break;
+                }
+            }
+        }
+        let reference = y;
+        out.cycles.push(Cycle {
+            t,
+            q: state.q.into(),
+            reference: reference.into(),
+            map_points: map.len(),
+            cloud_points: cloud.len(),
+            robot_kept,
+            gamma,
+            flags: flags.names().map(String::from).collect(),
+        });
+        if let Some(why) = failed {
+            out.stopped = Some(why);
+            break;
+        }
+        for s in 1..=TRACKER_SAMPLES {
+            let dt = PERIOD * s as f64 / TRACKER_SAMPLES as f64;
+            let at = tracker.at(&state, &reference, PERIOD, dt);
+            out.samples.push(Sample {
+                t: t + dt,
+                q: at.q.into(),
+                qd: at.qd.into(),
+                gamma_true: stage.clearance(panda, &at.q),
+            });
+        }
+        state = tracker.at(&state, &reference, PERIOD, PERIOD);
+        if !state.q.iter().all(|v| v.is_finite()) {
+            bail!("the arm's state became non-finite at {t:.1} s");
+        }
+    }
+    if !out.reached && out.stopped.is_none() {
+        let poses = panda.forward_kinematics(&state.q);
+        let (m, r) = pose_error(poses.get(tcp), &goal_pose);
+        out.goal_error_m = m;
+        out.goal_error_rad = r;
+        out.reached = m <= GOAL_POSITION && r <= GOAL_ANGLE;
+    }
+    Ok(out)
+}
+
+/// One execution step of the skill bent by `variant` over `distance`: the next state, `Γ`
+/// and the flags.
+fn bent_step<F: VectorField<ARM_JOINTS>, G: fields::ConfigDistanceField<ARM_JOINTS>>(
+    skill: &F,
+    distance: G,
+    variant: Change,
+    solver: Solver,
+    config: &ControllerConfig,
+    y: &Q,
+) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
+    let field = Transformed {
+        base: skill,
+        flow: SdfFlow::new(distance, BARRIER, solver.flow()),
+        variant,
+        friction: None,
+    };
+    let step = diffeo_flow::execute(&field, config, y)?;
+    Ok((step.next, step.gamma, step.flags))
+}
+
+/// The distance (m) and angle (rad) between two poses.
+pub fn pose_error(a: &Pose, b: &Pose) -> (f64, f64) {
+    (
+        (a.translation.vector - b.translation.vector).norm(),
+        a.rotation.angle_to(&b.rotation),
+    )
+}
+
+/// The largest joint-limit excess (rad, 0 within the limits) and the number of samples beyond
+/// a limit; the same of the joint speeds against the URDF's velocity limits (as a ratio
+/// above 1).
+pub fn violations(panda: &Panda, samples: &[Sample]) -> (usize, usize) {
+    let (limits, speeds) = (panda.limits(), panda.velocity_limits());
+    let mut out = (0, 0);
+    for s in samples {
+        let beyond = (0..ARM_JOINTS).any(|i| s.q[i] < limits[i][0] || s.q[i] > limits[i][1]);
+        let fast = (0..ARM_JOINTS).any(|i| s.qd[i].abs() > speeds[i]);
+        out.0 += usize::from(beyond);
+        out.1 += usize::from(fast);
+    }
+    out
+}

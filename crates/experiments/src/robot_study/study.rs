@@ -1,0 +1,264 @@
+//! The study's plan and its runner: jobs (task × method × attached × placement), one result
+//! file each (`runs/<id>.json`, atomic), so an interrupted run resumes and shards merge.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use fields::VectorField;
+use kinematics_panda::{ARM_JOINTS, Panda};
+use nalgebra::Point3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use workcell::WristCamera;
+
+use super::{
+    Method, Placement, Robot, Rollout, RolloutSpec, Solver, Stage, Task, TrackerKind, run,
+    violations,
+};
+use crate::bench::Shard;
+
+/// Decimation of the wrist camera's 848 × 480 image in the study (212 × 120: a 4 ms frame).
+pub const DECIMATION: usize = 4;
+
+/// One rollout of the study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Job {
+    /// The rollout's settings.
+    pub spec: RolloutSpec,
+    /// The stack of cups (`None`: the kitchen alone).
+    pub placement: Option<usize>,
+}
+
+impl Job {
+    /// The identifier (file name of its result): method, solver, cloud, attachment,
+    /// tracker, placement.
+    pub fn id(&self, task: &str) -> String {
+        let s = &self.spec;
+        format!(
+            "{task}-{}-{}-{}-{}-{}-{}",
+            s.method.name(),
+            s.solver.name(),
+            if s.nearest_first { "nearest" } else { "every" },
+            if s.attached { "held" } else { "bare" },
+            match s.tracker {
+                TrackerKind::Ideal => "ideal",
+                TrackerKind::Impedance => "impedance",
+            },
+            self.placement
+                .map_or("free".to_string(), |p| format!("p{p:02}"))
+        )
+    }
+}
+
+/// A rollout's result: what `results.json` holds per rollout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutResult {
+    /// The task (a skill or a chain).
+    pub task: String,
+    /// The skill.
+    pub skill: String,
+    /// The job.
+    pub job: Job,
+    /// Its identifier.
+    pub id: String,
+    /// `skill`, `sdc`, `sddc`.
+    pub method: Method,
+    /// The distance field of the avoidance (`rdf`).
+    pub field: String,
+    /// The flow's solver.
+    pub solver: Solver,
+    /// The cloud (`camera`).
+    pub cloud: String,
+    /// The stack of cups, if any.
+    pub placement: Option<Placement>,
+    /// At the goal before the time limit, with `Γ_true > 0` throughout.
+    pub success: bool,
+    /// `Γ_true > 0` at every tracker sample.
+    pub collision_free: bool,
+    /// At the goal (1 cm, 5°) before the time limit.
+    pub reached: bool,
+    /// The smallest `Γ_true` (m).
+    pub d_min_true: f64,
+    /// The TCP's distance from the goal at the end (m).
+    pub goal_error_m: f64,
+    /// Its angle (rad).
+    pub goal_error_rad: f64,
+    /// The rollout's duration (s).
+    pub duration_s: f64,
+    /// DTWD (58) of the TCP path against the skill alone without obstacles, per point of the
+    /// two paths (m).
+    pub dtwd_base_m: Option<f64>,
+    /// The same against the first demonstration's TCP path (m).
+    pub dtwd_demo_m: f64,
+    /// Tracker samples with a joint beyond its limit.
+    pub limit_samples: usize,
+    /// Tracker samples with a joint faster than its URDF limit.
+    pub speed_samples: usize,
+    /// Robot points the camera filter let into the map, over every frame.
+    pub robot_points_kept: usize,
+    /// Points in the map at the end.
+    pub map_points: usize,
+    /// Cycles in which a step fell back (inside the barrier, ill-conditioned, folded).
+    pub fallback_cycles: usize,
+    /// Why the rollout stopped early, if it did.
+    pub error: Option<String>,
+}
+
+/// Everything a task's rollouts share.
+pub struct TaskSetup<'a, F> {
+    /// The task's name.
+    pub task: &'a str,
+    /// The skill's file stem.
+    pub skill_name: &'a str,
+    /// The robot.
+    pub robot: &'a Robot<'a>,
+    /// The kitchen.
+    pub kitchen: &'a scene::Scene,
+    /// The skill's script.
+    pub script: &'a scene::SkillScript,
+    /// The skill.
+    pub skill: &'a F,
+    /// Start, goal, time limit, seed.
+    pub task_spec: Task,
+    /// The stacks of cups.
+    pub placements: &'a [Placement],
+    /// The first demonstration's TCP path.
+    pub demo_path: &'a [Point3<f64>],
+    /// The skill alone without obstacles, executed (for DTWD), if run already.
+    pub base_path: Option<&'a [Point3<f64>]>,
+}
+
+/// DTWD (58) per point of the two paths (m).
+pub fn dtwd_per_point(a: &[Point3<f64>], b: &[Point3<f64>]) -> Result<f64> {
+    let to = |p: &[Point3<f64>]| {
+        fields::Samples::from_vectors(&p.iter().map(|x| x.coords).collect::<Vec<_>>())
+    };
+    let d = metrics::dtwd(&to(a)?, &to(b)?)?;
+    Ok(d / (a.len() + b.len()) as f64)
+}
+
+/// The camera of the study: the D435 on the wrist, decimated by [`DECIMATION`], noise on,
+/// seeded.
+pub fn camera(panda: &Panda, seed: u64) -> Result<WristCamera> {
+    let mut camera = WristCamera::d435(panda, seed)?;
+    camera.camera.intrinsics = scene::Intrinsics::d435().decimated(DECIMATION)?;
+    Ok(camera)
+}
+
+/// Runs one job of `setup`: the rollout and its result.
+pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
+    setup: &TaskSetup<'_, F>,
+    job: &Job,
+) -> Result<(RolloutResult, Rollout)> {
+    let robot = setup.robot;
+    let placement = job
+        .placement
+        .map(|i| {
+            setup
+                .placements
+                .get(i)
+                .copied()
+                .with_context(|| format!("no placement {i}"))
+        })
+        .transpose()?;
+    let extra: Vec<scene::BodySpec> = placement.iter().map(Placement::body).collect();
+    let stage = Stage::new(robot, setup.kitchen, setup.script, &extra)?;
+    let camera = camera(robot.panda, setup.task_spec.seed)?;
+    let view = camera.self_view(robot.panda, &stage.hulls)?;
+    let rollout = run(
+        robot,
+        &stage,
+        &camera,
+        &view,
+        setup.skill,
+        &setup.task_spec,
+        &job.spec,
+    )?;
+    let path = rollout.tcp_path(robot.panda)?;
+    let d_min_true = rollout.d_min_true();
+    let (limit_samples, speed_samples) = violations(robot.panda, &rollout.samples);
+    let fallback_cycles = rollout
+        .cycles
+        .iter()
+        .filter(|c| {
+            c.flags.iter().any(|f| {
+                matches!(
+                    f.as_str(),
+                    "inside_barrier" | "ill_conditioned" | "folded" | "flow_reached_barrier"
+                )
+            })
+        })
+        .count();
+    let collision_free = d_min_true > 0.0;
+    let result = RolloutResult {
+        task: setup.task.to_string(),
+        skill: setup.skill_name.to_string(),
+        job: *job,
+        id: job.id(setup.task),
+        method: job.spec.method,
+        field: "rdf".into(),
+        solver: job.spec.solver,
+        cloud: "camera".into(),
+        placement,
+        success: rollout.reached && collision_free && rollout.stopped.is_none(),
+        collision_free,
+        reached: rollout.reached,
+        d_min_true,
+        goal_error_m: rollout.goal_error_m,
+        goal_error_rad: rollout.goal_error_rad,
+        duration_s: rollout.samples.last().map_or(0.0, |s| s.t),
+        dtwd_base_m: setup
+            .base_path
+            .map(|b| dtwd_per_point(b, &path))
+            .transpose()?,
+        dtwd_demo_m: dtwd_per_point(setup.demo_path, &path)?,
+        limit_samples,
+        speed_samples,
+        robot_points_kept: rollout.cycles.iter().map(|c| c.robot_kept).sum(),
+        map_points: rollout.cycles.last().map_or(0, |c| c.map_points),
+        fallback_cycles,
+        error: rollout.stopped.clone(),
+    };
+    Ok((result, rollout))
+}
+
+/// The result file of a job.
+pub fn result_path(dir: &Path, id: &str) -> PathBuf {
+    dir.join("runs").join(format!("{id}.json"))
+}
+
+/// Runs (or reloads, where its result file exists and is this job's) this shard's jobs of
+/// `setup` in parallel; `done` after each. A job that cannot run is an error of the run.
+pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
+    setup: &TaskSetup<'_, F>,
+    jobs: &[Job],
+    shard: Shard,
+    dir: &Path,
+    done: &(dyn Fn(&RolloutResult) + Sync),
+) -> Result<Vec<RolloutResult>> {
+    let mine: Vec<&Job> = jobs
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| shard.owns(*k))
+        .map(|(_, j)| j)
+        .collect();
+    mine.par_iter()
+        .map(|job| {
+            let id = job.id(setup.task);
+            let path = result_path(dir, &id);
+            if let Ok(text) = std::fs::read_to_string(&path)
+                && let Ok(r) = serde_json::from_str::<RolloutResult>(&text)
+                && r.job == **job
+                && r.task == setup.task
+            {
+                done(&r);
+                return Ok(r);
+            }
+            let (result, _) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
+            done(&result);
+            Ok(result)
+        })
+        .collect()
+}

@@ -1,0 +1,185 @@
+//! The robot study's tables: per task, obstacle and method, the share of successful and
+//! collision-free rollouts with Wilson's 95 % intervals, and the means of the ground-truth
+//! clearance, the goal error and the path's distance from the demonstration with Student's
+//! 95 % intervals.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// One rollout as the tables read it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// The task.
+    pub task: String,
+    /// The method's name.
+    pub method: String,
+    /// Whether the held object's field was part of the avoidance's robot field.
+    pub attached: bool,
+    /// Whether there was a stack of cups.
+    pub obstacle: bool,
+    /// At the goal in time and collision-free.
+    pub success: bool,
+    /// `Γ_true > 0` throughout.
+    pub collision_free: bool,
+    /// At the goal in time.
+    pub reached: bool,
+    /// The smallest `Γ_true` (m).
+    pub d_min_true: f64,
+    /// The TCP's distance from the goal at the end (m).
+    pub goal_error_m: f64,
+    /// DTWD per point against the first demonstration (m).
+    pub dtwd_demo_m: f64,
+    /// Duration (s).
+    pub duration_s: f64,
+}
+
+/// Wilson's score interval (95 %) of `k` successes in `n` trials, as fractions; `(0, 1)` for
+/// no trials.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (z, n_f) = (1.959_963_984_540_054, n as f64);
+    let p = k as f64 / n_f;
+    let denom = 1.0 + z * z / n_f;
+    let centre = (p + z * z / (2.0 * n_f)) / denom;
+    let half = z * (p * (1.0 - p) / n_f + z * z / (4.0 * n_f * n_f)).sqrt() / denom;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Student's t quantile at 97.5 % for `df` degrees of freedom (a table to 30, then the
+/// normal's 1.96).
+pub fn t_975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::INFINITY,
+        1..=30 => T[df - 1],
+        _ => 1.96,
+    }
+}
+
+/// The mean of the finite `values` and the half-width of its 95 % interval (`∞` for fewer
+/// than two); `None` without a finite value.
+pub fn mean_interval(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    let v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return Some((mean, f64::INFINITY));
+    }
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+    Some((mean, t_975(v.len() - 1) * (var / n).sqrt()))
+}
+
+fn rate(k: usize, n: usize) -> String {
+    let (lo, hi) = wilson(k, n);
+    format!(
+        "{k}/{n} ({:.0} %, {:.0}–{:.0})",
+        100.0 * k as f64 / n.max(1) as f64,
+        100.0 * lo,
+        100.0 * hi
+    )
+}
+
+fn mean_mm(values: impl IntoIterator<Item = f64>) -> String {
+    match mean_interval(values) {
+        Some((m, h)) if h.is_finite() => format!("{:.1} ± {:.1}", 1e3 * m, 1e3 * h),
+        Some((m, _)) => format!("{:.1}", 1e3 * m),
+        None => "—".into(),
+    }
+}
+
+/// A table's rollouts by method and attachment.
+type Methods<'a> = BTreeMap<(String, bool), Vec<&'a Row>>;
+
+/// The Markdown tables of `rows`: one per task and obstacle setting, a line per method and
+/// attachment.
+pub fn tables_markdown(rows: &[Row]) -> String {
+    let mut groups: BTreeMap<(String, bool), Methods> = BTreeMap::new();
+    for r in rows {
+        groups
+            .entry((r.task.clone(), r.obstacle))
+            .or_default()
+            .entry((r.method.clone(), r.attached))
+            .or_default()
+            .push(r);
+    }
+    let mut out = String::new();
+    for ((task, obstacle), methods) in &groups {
+        let _ = writeln!(
+            out,
+            "## {task}, {}\n",
+            if *obstacle {
+                "a stack of cups on the path"
+            } else {
+                "the kitchen alone"
+            }
+        );
+        out.push_str(
+            "| method | held object's field | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | duration (s) |\n\
+             |---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for ((method, attached), rs) in methods {
+            let n = rs.len();
+            let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
+            let duration = mean_interval(rs.iter().map(|r| r.duration_s))
+                .map_or("—".into(), |(m, _)| format!("{m:.1}"));
+            let _ = writeln!(
+                out,
+                "| {method} | {} | {n} | {} | {} | {} | {} | {} | {} | {duration} |",
+                if method == "skill" {
+                    "—"
+                } else if *attached {
+                    "on"
+                } else {
+                    "off"
+                },
+                rate(count(|r| r.success), n),
+                rate(count(|r| r.collision_free), n),
+                rate(count(|r| r.reached), n),
+                mean_mm(rs.iter().map(|r| r.d_min_true)),
+                mean_mm(rs.iter().map(|r| r.goal_error_m)),
+                mean_mm(rs.iter().map(|r| r.dtwd_demo_m)),
+            );
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_its_closed_form_at_known_points() {
+        // 0 of 10: the upper end is z²/(n + z²).
+        let z2 = 1.959_963_984_540_054f64.powi(2);
+        let (lo, hi) = wilson(0, 10);
+        assert_eq!(lo, 0.0);
+        assert!((hi - z2 / (10.0 + z2)).abs() < 1e-12);
+        // Symmetric about one half for k = n/2.
+        let (lo, hi) = wilson(20, 40);
+        assert!((lo + hi - 1.0).abs() < 1e-12);
+        // 40 of 40: the lower end is n/(n + z²).
+        let (lo, _) = wilson(40, 40);
+        assert!((lo - 40.0 / (40.0 + z2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_mean_interval_is_students() {
+        let (m, h) = mean_interval([1.0, 2.0, 3.0]).unwrap();
+        assert_eq!(m, 2.0);
+        // s = 1, n = 3, t(2) = 4.303.
+        assert!((h - 4.303 / 3f64.sqrt()).abs() < 1e-12);
+        assert!(mean_interval([f64::INFINITY]).is_none());
+        assert_eq!(mean_interval([5.0]).unwrap().1, f64::INFINITY);
+    }
+}

@@ -1,0 +1,199 @@
+//! `cargo xtask bench-dishwasher`: the robot study in the simulated kitchen (issue 24). This
+//! part runs Fig. 11's experiment: PLACE PLATE with a stack of cups at seeded placements on
+//! its path, the skill alone against SDC and SDDC over the robot field with the plate's field
+//! attached and not, on the live camera cloud, followed by the impedance tracker.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use experiments::bench::Shard;
+use experiments::robot_study::{
+    self as study, Job, Method, PlacementConfig, Robot, RolloutResult, RolloutSpec, Solver, Stage,
+    Task, TaskSetup, TrackerKind,
+};
+use fields::ContractiveSystem;
+use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes};
+use nalgebra::Point3;
+
+use crate::progress::Progress;
+
+/// Options of `bench-dishwasher`.
+#[derive(Debug, clap::Args)]
+pub struct BenchDishwasherArgs {
+    /// Output directory: DIR/{results.json, tables.md, runs/*.json}.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// 4 placements instead of 40.
+    #[arg(long)]
+    pub quick: bool,
+    /// Run only this share of the rollouts (`I/N`); the results merge by rerunning without it.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Seed of the placements and the camera noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// The task of this part: PLACE PLATE among stacked cups (EMPTYING A DISHWASHER's first skill).
+const TASK: &str = "place-plate";
+
+/// The rollouts of one placement (`None`: the kitchen alone): the skill alone, and SDC and
+/// SDDC with the plate's field attached and not (Convex flow, every point, impedance tracker).
+pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
+    let spec = |method, attached| RolloutSpec {
+        method,
+        solver: Solver::Convex,
+        nearest_first: false,
+        attached,
+        tracker: TrackerKind::Impedance,
+    };
+    let mut specs = vec![spec(Method::Skill, true)];
+    for m in [Method::Sdc, Method::Sddc] {
+        specs.push(spec(m, true));
+        specs.push(spec(m, false));
+    }
+    specs
+        .into_iter()
+        .map(|spec| Job { spec, placement })
+        .collect()
+}
+
+/// Runs the study into `args.out`.
+pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> {
+    experiments::files::check_output_dir(&args.out)
+        .with_context(|| format!("cannot write into {}", args.out.display()))?;
+    let shard = match &args.shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::ALL,
+    };
+    let panda = Panda::new();
+    let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
+    let hulls = RobotHulls::new(&meshes)?;
+    let bar = Progress::new(
+        meshes.links().len() as u64,
+        "robot field (cached after the first fit)",
+        "links",
+    );
+    let (rdf, _) = experiments::panda::fit_or_load(
+        &panda,
+        &meshes,
+        &RdfConfig::default(),
+        cache,
+        |done, _| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+    let kitchen = scene::Scene::from_spec(scene::kitchen::kitchen())?;
+    let skills = experiments::dishwasher::demonstrate_named(
+        &root.join(experiments::dishwasher::SKILLS_DIR),
+        TASK,
+        &panda,
+        &hulls,
+        &kitchen,
+    )?;
+    let demos = skills.first().context("no demonstrations of PLACE PLATE")?;
+    let data = experiments::dishwasher::skill_data(demos)?;
+    let data = scenario::skill::SkillData {
+        name: demos.file.clone(),
+        ..data
+    };
+    let (skill, _, _, _) =
+        crate::train_skill::trained_flow::<7>(&data, &skill_flow::TrainConfig::default(), cache)?;
+    let first = demos.demos.first().context("no demonstration")?;
+    let tcp = panda.link("panda_hand_tcp")?;
+    let demo_path: Vec<Point3<f64>> = first
+        .q
+        .iter()
+        .map(|q| Point3::from(panda.forward_kinematics(q).get(tcp).translation.vector))
+        .collect();
+    let task = Task {
+        start: first.q[0],
+        goal: skill.attractor(),
+        time_limit: 2.0 * first.times.last().copied().unwrap_or(10.0) + 5.0,
+        seed: args.seed,
+    };
+    let robot = Robot {
+        panda: &panda,
+        meshes: &meshes,
+        hulls: &hulls,
+        rdf: &rdf,
+    };
+    // The skill alone in the kitchen without cups: the path the cups are put on.
+    let bar = Progress::new(1, "the skill alone, placing the cups", "rollouts");
+    let free = Stage::new(&robot, &kitchen, &demos.script, &[])?;
+    let camera = study::camera(&panda, args.seed)?;
+    let view = camera.self_view(&panda, &free.hulls)?;
+    let base = study::run(
+        &robot,
+        &free,
+        &camera,
+        &view,
+        &skill,
+        &task,
+        &jobs_of(None)[0].spec,
+    )?;
+    let base_path = base.tcp_path(&panda)?;
+    let placements = study::place_stacks(
+        &robot,
+        &free,
+        &base,
+        &task,
+        &PlacementConfig {
+            count: if args.quick { 4 } else { 40 },
+            seed: args.seed,
+            ..PlacementConfig::default()
+        },
+    )?;
+    bar.finish_and_clear();
+    let mut jobs = jobs_of(None);
+    for p in &placements {
+        jobs.extend(jobs_of(Some(p.index)));
+    }
+    let setup = TaskSetup {
+        task: TASK,
+        skill_name: &demos.file,
+        robot: &robot,
+        kitchen: &kitchen,
+        script: &demos.script,
+        skill: &skill,
+        task_spec: task,
+        placements: &placements,
+        demo_path: &demo_path,
+        base_path: Some(&base_path),
+    };
+    let bar = Progress::new(jobs.len() as u64, "rollouts", "rollouts");
+    let mut results = study::run_jobs(&setup, &jobs, shard, &args.out, &|r: &RolloutResult| {
+        bar.inc(1);
+        bar.set_message(r.id.clone());
+    })?;
+    bar.finish_and_clear();
+    results.sort_by(|a, b| a.id.cmp(&b.id));
+    if shard == Shard::ALL {
+        let json = serde_json::to_string_pretty(&results)?;
+        experiments::files::write_atomic(&args.out.join("results.json"), json.as_bytes())?;
+        let md = reports::robot_study::tables_markdown(&results_rows(&results));
+        experiments::files::write_atomic(&args.out.join("tables.md"), md.as_bytes())?;
+        print!("{md}");
+    }
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// The results as the report's rows.
+fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_study::Row> {
+    results
+        .iter()
+        .map(|r| reports::robot_study::Row {
+            task: r.task.clone(),
+            method: r.method.name().to_string(),
+            attached: r.job.spec.attached,
+            obstacle: r.placement.is_some(),
+            success: r.success,
+            collision_free: r.collision_free,
+            reached: r.reached,
+            d_min_true: r.d_min_true,
+            goal_error_m: r.goal_error_m,
+            dtwd_demo_m: r.dtwd_demo_m,
+            duration_s: r.duration_s,
+        })
+        .collect()
+}
