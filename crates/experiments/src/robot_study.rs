@@ -44,9 +44,9 @@ pub const FILTER_MARGIN: f64 = 0.015;
 /// or goal are left out of the avoidance cloud: what a skill starts among or ends on is its
 /// task, not an obstacle (decision 0023).
 pub const CONTACT_ZONE: f64 = 0.03;
-/// Success: the TCP within this distance (m) of the goal's ...
+/// Success: the TCP within this distance (m) of the goal's position ...
 pub const GOAL_POSITION: f64 = 0.01;
-/// ... and this angle (rad, 5°).
+/// ... and within this angle (rad, 5°) of its orientation.
 pub const GOAL_ANGLE: f64 = 5.0 * std::f64::consts::PI / 180.0;
 /// Surface samples per link for nearest point first.
 pub const NEAREST_SAMPLES: usize = 16;
@@ -578,9 +578,8 @@ pub fn pose_error(a: &Pose, b: &Pose) -> (f64, f64) {
     )
 }
 
-/// The largest joint-limit excess (rad, 0 within the limits) and the number of samples beyond
-/// a limit; the same of the joint speeds against the URDF's velocity limits (as a ratio
-/// above 1).
+/// The samples with a joint beyond its position limits, and those with a joint faster than
+/// its URDF velocity limit.
 pub fn violations(panda: &Panda, samples: &[Sample]) -> (usize, usize) {
     let (limits, speeds) = (panda.limits(), panda.velocity_limits());
     let mut out = (0, 0);

@@ -471,3 +471,59 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_solids_bounding_radius_is_its_farthest_point_from_its_origin() {
+    use crate::Solid;
+    let shapes = [
+        (
+            ShapeSpec::Box {
+                half_extents: [0.1, 0.2, 0.3],
+            },
+            0.14f64.sqrt(),
+        ),
+        (
+            ShapeSpec::Cylinder {
+                radius: 0.11,
+                half_height: 0.005,
+            },
+            0.11f64.hypot(0.005),
+        ),
+        (
+            ShapeSpec::Capsule {
+                radius: 0.02,
+                half_length: 0.1,
+            },
+            0.12,
+        ),
+        (ShapeSpec::Sphere { radius: 0.04 }, 0.04),
+    ];
+    for (spec, want) in shapes {
+        let solid = Solid::from_spec("s", &spec).unwrap();
+        assert!((solid.bounding_radius() - want).abs() < 1e-15, "{spec:?}");
+        // Independently: the farthest of many directions' support points, from parry.
+        let (local, shape) = solid.parry_shape();
+        let mut far: f64 = 0.0;
+        for i in 0..400 {
+            let (theta, phi) = (
+                std::f64::consts::PI * (i as f64 + 0.5) / 400.0,
+                2.4 * i as f64,
+            );
+            let dir = Vector3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            let d = local.inverse_transform_vector(&dir);
+            let p = parry3d_f64::shape::SupportMap::local_support_point(
+                shape.as_support_map().unwrap(),
+                parry3d_f64::math::Vector::new(d.x, d.y, d.z),
+            );
+            far = far.max(Vector3::new(p.x, p.y, p.z).norm());
+        }
+        assert!(
+            far <= want + 1e-12 && far > want - 0.02 * want,
+            "{spec:?}: {far} vs {want}"
+        );
+    }
+}

@@ -1,0 +1,313 @@
+//! The robot study's execution on PLACE PLATE's script with a linear joint-space skill (so the
+//! executed motion has a closed form) and a small robot field: the loop against the closed
+//! form, the stacks' invariants by independent checks, determinism and resumption.
+
+use std::sync::OnceLock;
+
+use experiments::robot_study::{
+    self as study, Job, Method, PlacementConfig, Robot, RolloutSpec, Solver, Stage, Task,
+    TaskSetup, TrackerKind,
+};
+use fields::{LinearSystem, Matrix, Vector};
+use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes, RobotSdf};
+use nalgebra::Point3;
+use scene::{Scene, SkillScript, kitchen};
+
+struct Fixture {
+    panda: Panda,
+    meshes: RobotMeshes,
+    hulls: RobotHulls,
+    rdf: RobotSdf,
+    kitchen: Scene,
+    script: SkillScript,
+    start: Vector<7>,
+    goal: Vector<7>,
+}
+
+/// The rate (1/s) of the linear skill.
+const RATE: f64 = 0.8;
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let panda = Panda::new();
+        let meshes = RobotMeshes::new(&panda).unwrap();
+        let hulls = RobotHulls::new(&meshes).unwrap();
+        let config = RdfConfig {
+            n: 8,
+            near_samples: 3_000,
+            uniform_samples: 1_000,
+            ..RdfConfig::default()
+        };
+        let (rdf, _) = RobotSdf::fit(&meshes, &config, |_, _| {}).unwrap();
+        let kitchen = Scene::from_spec(kitchen::kitchen()).unwrap();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(experiments::dishwasher::SKILLS_DIR);
+        let skills = experiments::dishwasher::demonstrate_named(
+            &dir,
+            "place-plate",
+            &panda,
+            &hulls,
+            &kitchen,
+        )
+        .unwrap();
+        let s = &skills[0];
+        let demo = &s.demos[0];
+        Fixture {
+            start: demo.q[0],
+            goal: *demo.q.last().unwrap(),
+            script: s.script.clone(),
+            panda,
+            meshes,
+            hulls,
+            rdf,
+            kitchen,
+        }
+    })
+}
+
+fn robot(f: &Fixture) -> Robot<'_> {
+    Robot {
+        panda: &f.panda,
+        meshes: &f.meshes,
+        hulls: &f.hulls,
+        rdf: &f.rdf,
+    }
+}
+
+fn skill(f: &Fixture) -> LinearSystem<7> {
+    LinearSystem::new(-RATE * Matrix::<7>::identity(), f.goal).unwrap()
+}
+
+fn task(f: &Fixture) -> Task {
+    Task {
+        start: f.start,
+        goal: f.goal,
+        time_limit: 12.0,
+        seed: 3,
+    }
+}
+
+fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
+    RolloutSpec {
+        method,
+        solver: Solver::Convex,
+        nearest_first: false,
+        attached: true,
+        tracker,
+    }
+}
+
+fn run_free(spec: &RolloutSpec) -> study::Rollout {
+    let f = fixture();
+    let r = robot(f);
+    let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    study::run(&r, &stage, &camera, &view, &skill(f), &task(f), spec).unwrap()
+}
+
+#[test]
+fn the_ideal_tracker_executes_the_skill_integrated_over_each_period() {
+    let f = fixture();
+    let rollout = run_free(&spec(Method::Skill, TrackerKind::Ideal));
+    // Ten Euler steps of 20 ms a period: the error to the goal shrinks by (1 − 0.02 k)^10.
+    let factor = (1.0 - RATE * study::PERIOD / study::SUBSTEPS as f64).powi(study::SUBSTEPS as i32);
+    for (j, c) in rollout.cycles.iter().enumerate() {
+        let want = f.goal + (f.start - f.goal) * factor.powi(j as i32);
+        let got = Vector::<7>::from(c.q);
+        assert!((got - want).amax() < 1e-12, "cycle {j}: {got} vs {want}");
+    }
+    // The samples between lie on the chord, and the run stops at the goal's tolerance.
+    let mid = &rollout.samples[study::TRACKER_SAMPLES / 2];
+    let (a, b) = (
+        Vector::<7>::from(rollout.cycles[0].q),
+        Vector::<7>::from(rollout.cycles[0].reference),
+    );
+    assert!((Vector::<7>::from(mid.q) - (a + b) / 2.0).amax() < 1e-12);
+    assert!(rollout.reached);
+    assert!(rollout.goal_error_m <= study::GOAL_POSITION);
+    assert!(rollout.goal_error_rad <= study::GOAL_ANGLE);
+    // The truth leaves out the touched parts (PLACE PLATE's: the lower rack): the same as the
+    // kitchen without that body's parts, with the held plate.
+    assert_eq!(f.script.touches.len(), 1);
+    assert_eq!(f.script.touches[0].part, "*");
+    let r = robot(f);
+    let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let mut spec = stage.scene.spec().clone();
+    for b in spec.bodies.iter_mut() {
+        if b.name == f.script.touches[0].body {
+            b.parts.clear();
+        }
+    }
+    let without = Scene::from_spec(spec).unwrap();
+    let posed = without.posed(&stage.state).unwrap();
+    let base = f.panda.link("panda_link0").unwrap();
+    let truth = workcell::SceneTruth::new(&without, &posed, &[base]).unwrap();
+    for s in rollout.samples.iter().step_by(7) {
+        let robot = stage
+            .hulls
+            .posed(&f.panda.forward_kinematics(&Vector::<7>::from(s.q)));
+        let want = truth.clearance(&robot).unwrap().distance;
+        assert!(
+            (s.gamma_true - want).abs() < 1e-12,
+            "{} vs {want}",
+            s.gamma_true
+        );
+    }
+    // The camera's filter kept none of the robot's points, and the map grew.
+    assert!(rollout.cycles.iter().all(|c| c.robot_kept == 0));
+    assert!(rollout.cycles.last().unwrap().map_points > 100);
+}
+
+#[test]
+fn the_impedance_tracker_lags_the_ideal_one_and_both_reach_the_goal() {
+    let ideal = run_free(&spec(Method::Skill, TrackerKind::Ideal));
+    let lagging = run_free(&spec(Method::Skill, TrackerKind::Impedance));
+    assert!(lagging.reached);
+    // Behind after the first period (the reference is integrated from the measured state).
+    let f = fixture();
+    let gap = |r: &study::Rollout| (Vector::<7>::from(r.cycles[1].q) - f.goal).norm();
+    assert!(gap(&lagging) > gap(&ideal));
+    assert!(lagging.cycles.len() > ideal.cycles.len());
+}
+
+#[test]
+fn stacks_are_hit_by_the_skill_alone_and_clear_of_the_ends_and_the_kitchen() {
+    let f = fixture();
+    let r = robot(f);
+    let free = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let base = run_free(&spec(Method::Skill, TrackerKind::Impedance));
+    let config = PlacementConfig {
+        count: 3,
+        seed: 5,
+        ..PlacementConfig::default()
+    };
+    let placements = study::place_stacks(&r, &free, &base, &task(f), &config).unwrap();
+    assert_eq!(placements.len(), 3);
+    for p in &placements {
+        // Independently: the kitchen with the stack, the skill's own samples against it.
+        let stage = Stage::new(&r, &f.kitchen, &f.script, &[p.body()]).unwrap();
+        let stack: Vec<usize> = (0..stage.truth.obstacles().len())
+            .filter(|&k| stage.truth.name(k).0 == study::STACK)
+            .collect();
+        assert_eq!(stack.len(), p.levels + usize::from(p.stand > 0.0));
+        let others: Vec<usize> = (0..stage.truth.obstacles().len())
+            .filter(|k| !stack.contains(k))
+            .collect();
+        let against_stack = |q: &Vector<7>| {
+            let robot = stage.hulls.posed(&f.panda.forward_kinematics(q));
+            stage
+                .truth
+                .clearance_except(&robot, &others)
+                .unwrap()
+                .distance
+        };
+        let deepest = base
+            .samples
+            .iter()
+            .map(|s| against_stack(&Vector::<7>::from(s.q)))
+            .fold(f64::INFINITY, f64::min);
+        assert!(deepest < 0.0 && (deepest - p.base_depth).abs() < 1e-12);
+        assert!(against_stack(&f.start) >= config.clear_ends);
+        assert!(against_stack(&f.goal) >= config.clear_ends);
+        // Its bottom stands on a level surface: just below it the kitchen (or its stand).
+        let below = Point3::new(p.at[0], p.at[1], p.at[2] - p.stand - 1e-4);
+        let d = fields::DistanceField::distance(&stage.posed, &below.coords);
+        assert!(d.abs() < 2e-4, "{d}");
+        assert!((2..=5).contains(&p.levels) || p.stand == 0.0);
+    }
+    // Each placement draws from its own stream: a shorter run is a prefix.
+    let two = study::place_stacks(
+        &r,
+        &free,
+        &base,
+        &task(f),
+        &PlacementConfig { count: 2, ..config },
+    )
+    .unwrap();
+    assert_eq!(two[..], placements[..2]);
+}
+
+#[test]
+fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
+    let f = fixture();
+    let r = robot(f);
+    let sk = skill(f);
+    let demo_path = vec![Point3::origin(), Point3::new(0.1, 0.0, 0.0)];
+    let setup = TaskSetup {
+        task: "t",
+        skill_name: "place-plate",
+        robot: &r,
+        kitchen: &f.kitchen,
+        script: &f.script,
+        skill: &sk,
+        task_spec: task(f),
+        placements: &[],
+        demo_path: &demo_path,
+        base_path: None,
+    };
+    let jobs = [
+        Job {
+            spec: spec(Method::Sdc, TrackerKind::Impedance),
+            placement: None,
+        },
+        Job {
+            spec: spec(Method::Skill, TrackerKind::Ideal),
+            placement: None,
+        },
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let first = study::run_jobs(
+        &setup,
+        &jobs,
+        experiments::bench::Shard::ALL,
+        dir.path(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("runs")).unwrap().count(),
+        2
+    );
+    let again = study::run_job(&setup, &jobs[0]).unwrap().0;
+    assert_eq!(again, first[0]);
+    // A result file that is there is read, not recomputed: a doctored one comes back.
+    let path = study::result_path(dir.path(), &first[1].id);
+    let mut doctored = first[1].clone();
+    doctored.duration_s = 123.0;
+    std::fs::write(&path, serde_json::to_string(&doctored).unwrap()).unwrap();
+    let reread = study::run_jobs(
+        &setup,
+        &jobs,
+        experiments::bench::Shard::ALL,
+        dir.path(),
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(reread[1].duration_s, 123.0);
+    assert_eq!(reread[0], first[0]);
+}
+
+#[test]
+fn violations_count_the_samples_beyond_a_limit() {
+    let f = fixture();
+    let (limits, speeds) = (f.panda.limits(), f.panda.velocity_limits());
+    let inside = study::Sample {
+        t: 0.0,
+        q: std::array::from_fn(|i| 0.5 * (limits[i][0] + limits[i][1])),
+        qd: std::array::from_fn(|i| 0.9 * speeds[i]),
+        gamma_true: 0.1,
+    };
+    let mut beyond = inside;
+    beyond.q[3] = limits[3][1] + 1e-9;
+    let mut fast = inside;
+    fast.qd[6] = -1.0001 * speeds[6];
+    let mut both = beyond;
+    both.qd = fast.qd;
+    assert_eq!(
+        study::violations(&f.panda, &[inside, beyond, fast, both]),
+        (2, 2)
+    );
+}
