@@ -20,7 +20,7 @@ use crate::progress::Progress;
 /// Options of `bench-dishwasher`.
 #[derive(Debug, clap::Args)]
 pub struct BenchDishwasherArgs {
-    /// Output directory: DIR/{results.json, tables.md, runs/*.json}.
+    /// Output directory: DIR/{results.json, tables.md, runs/*.json, logs/*.mcap}.
     #[arg(long)]
     pub out: PathBuf,
     /// 4 placements instead of 40.
@@ -32,6 +32,22 @@ pub struct BenchDishwasherArgs {
     /// Seed of the placements and the camera noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Which rollouts get a Foxglove log (DIR/logs/<id>.mcap, about 3 MB each): all, some
+    /// (those without cups, those of placement 0, and the failures of SDC/SDDC with the held
+    /// object's field) or none.
+    #[arg(long, value_enum, default_value_t = LogChoice::Some)]
+    pub logs: LogChoice,
+}
+
+/// `--logs`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogChoice {
+    /// Every rollout.
+    All,
+    /// Those without cups, of placement 0, and SDC/SDDC's failures with the object's field.
+    Some,
+    /// None.
+    None,
 }
 
 /// The task of this part: PLACE PLATE among stacked cups (EMPTYING A DISHWASHER's first skill).
@@ -130,6 +146,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         &skill,
         &task,
         &jobs_of(None)[0].spec,
+        &mut |_| {},
     )?;
     let base_path = base.tcp_path(&panda)?;
     let placements = study::place_stacks(
@@ -161,10 +178,22 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         base_path: Some(&base_path),
     };
     let bar = Progress::new(jobs.len() as u64, "rollouts", "rollouts");
-    let mut results = study::run_jobs(&setup, &jobs, shard, &args.out, &|r: &RolloutResult| {
-        bar.inc(1);
-        bar.set_message(r.id.clone());
-    })?;
+    let logs = match args.logs {
+        LogChoice::All => study::Logs::All,
+        LogChoice::Some => study::Logs::Some,
+        LogChoice::None => study::Logs::None,
+    };
+    let mut results = study::run_jobs(
+        &setup,
+        &jobs,
+        shard,
+        &args.out,
+        logs,
+        &|r: &RolloutResult| {
+            bar.inc(1);
+            bar.set_message(r.id.clone());
+        },
+    )?;
     bar.finish_and_clear();
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {

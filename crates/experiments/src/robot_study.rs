@@ -6,12 +6,14 @@
 //! is the reference the joint tracker follows. The exact robot-scene distance is taken at
 //! every tracker sample: the collision truth.
 
+mod log;
 mod placements;
 mod study;
 
+pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
 pub use study::{
-    DECIMATION, Job, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
+    DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
     run_jobs,
 };
 
@@ -338,8 +340,22 @@ pub struct Task {
     pub seed: u64,
 }
 
+/// What a cycle saw and did, for a log.
+pub struct CycleView<'a> {
+    /// The cycle's record.
+    pub cycle: &'a Cycle,
+    /// The robot's link poses at its start.
+    pub poses: &'a kinematics_panda::Poses,
+    /// The camera's pose.
+    pub world_from_camera: Pose,
+    /// The frame's points (world frame) with what each saw.
+    pub points: &'a [(Point3<f64>, u8)],
+    /// The avoidance cloud.
+    pub cloud: &'a [Point3<f64>],
+}
+
 /// Runs `skill` on `stage` from `task.start` with the camera `camera` (its self view `view`
-/// taken with the stage's hulls).
+/// taken with the stage's hulls); `observe` sees every cycle once its reference is known.
 #[allow(clippy::too_many_arguments)]
 pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     robot: &Robot,
@@ -349,6 +365,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     skill: &F,
     task: &Task,
     spec: &RolloutSpec,
+    observe: &mut dyn FnMut(&CycleView<'_>),
 ) -> Result<Rollout> {
     let panda = robot.panda;
     let tracker = spec.tracker.tracker();
@@ -426,7 +443,8 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             view,
             task.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
         )?;
-        let points = image.points(&camera.world_from_camera(&poses));
+        let world_from_camera = camera.world_from_camera(&poses);
+        let points = image.points(&world_from_camera);
         let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
         let (kept, _) = workcell::filter_and_merge(&mut map, &points, &filter);
         let robot_kept = points
@@ -520,6 +538,13 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             robot_kept,
             gamma,
             flags: flags.names().map(String::from).collect(),
+        });
+        observe(&CycleView {
+            cycle: out.cycles.last().expect("pushed above"),
+            poses: &poses,
+            world_from_camera,
+            points: &points,
+            cloud: &cloud,
         });
         if let Some(why) = failed {
             out.stopped = Some(why);

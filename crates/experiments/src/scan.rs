@@ -120,7 +120,8 @@ pub struct Scanned {
     pub svg: String,
 }
 
-fn log_pose(p: &Pose) -> LogPose {
+/// A pose as the logs write it.
+pub(crate) fn log_pose(p: &Pose) -> LogPose {
     let t = p.translation.vector;
     let r = p.rotation.quaternion().coords;
     LogPose {
@@ -129,8 +130,44 @@ fn log_pose(p: &Pose) -> LogPose {
     }
 }
 
+/// A solid at `pose` as Foxglove primitives: a box as a cube, a ball, a cylinder along z, a
+/// capsule as a cylinder and two balls.
+pub(crate) fn solid_primitives(solid: &Solid, pose: &Pose) -> Vec<Primitive> {
+    let at = log_pose(pose);
+    match solid {
+        Solid::Box(b) => vec![Primitive::Cube {
+            pose: at,
+            size: (b.half_extents() * 2.0).into(),
+        }],
+        Solid::Sphere(s) => vec![Primitive::Sphere {
+            pose: at,
+            diameter: 2.0 * s.radius(),
+        }],
+        Solid::Cylinder(c) => vec![Primitive::Cylinder {
+            pose: at,
+            diameter: 2.0 * c.radius(),
+            height: 2.0 * c.half_height(),
+        }],
+        Solid::Capsule(c) => {
+            let mut prims = vec![Primitive::Cylinder {
+                pose: at,
+                diameter: 2.0 * c.radius(),
+                height: 2.0 * c.half_length(),
+            }];
+            for end in [-1.0, 1.0] {
+                let cap = pose * nalgebra::Translation3::new(0.0, 0.0, end * c.half_length());
+                prims.push(Primitive::Sphere {
+                    pose: log_pose(&cap),
+                    diameter: 2.0 * c.radius(),
+                });
+            }
+            prims
+        }
+    }
+}
+
 /// The scene's bodies as Foxglove entities (world frame), one per body.
-fn scene_entities(scene: &Scene, posed: &PosedScene) -> Vec<Entity> {
+pub(crate) fn scene_entities(scene: &Scene, posed: &PosedScene) -> Vec<Entity> {
     let mut entities: Vec<Entity> = scene
         .bodies()
         .iter()
@@ -142,44 +179,15 @@ fn scene_entities(scene: &Scene, posed: &PosedScene) -> Vec<Entity> {
         })
         .collect();
     for part in posed.parts() {
-        let pose = part.world_from_part;
-        let at = log_pose(&pose);
-        let prims = &mut entities[part.body].primitives;
-        match part.solid {
-            Solid::Box(b) => prims.push(Primitive::Cube {
-                pose: at,
-                size: (b.half_extents() * 2.0).into(),
-            }),
-            Solid::Sphere(s) => prims.push(Primitive::Sphere {
-                pose: at,
-                diameter: 2.0 * s.radius(),
-            }),
-            Solid::Cylinder(c) => prims.push(Primitive::Cylinder {
-                pose: at,
-                diameter: 2.0 * c.radius(),
-                height: 2.0 * c.half_height(),
-            }),
-            Solid::Capsule(c) => {
-                prims.push(Primitive::Cylinder {
-                    pose: at,
-                    diameter: 2.0 * c.radius(),
-                    height: 2.0 * c.half_length(),
-                });
-                for end in [-1.0, 1.0] {
-                    let cap = pose * nalgebra::Translation3::new(0.0, 0.0, end * c.half_length());
-                    prims.push(Primitive::Sphere {
-                        pose: log_pose(&cap),
-                        diameter: 2.0 * c.radius(),
-                    });
-                }
-            }
-        }
+        entities[part.body]
+            .primitives
+            .extend(solid_primitives(&part.solid, &part.world_from_part));
     }
     entities
 }
 
 /// The robot's link meshes as Foxglove entities, each in its link's frame.
-fn robot_entities(panda: &Panda, meshes: &RobotMeshes) -> Vec<Entity> {
+pub(crate) fn robot_entities(panda: &Panda, meshes: &RobotMeshes) -> Vec<Entity> {
     meshes
         .links()
         .iter()
@@ -194,7 +202,7 @@ fn robot_entities(panda: &Panda, meshes: &RobotMeshes) -> Vec<Entity> {
         .collect()
 }
 
-fn coords(points: impl IntoIterator<Item = Point3<f64>>) -> Vec<[f64; 3]> {
+pub(crate) fn coords(points: impl IntoIterator<Item = Point3<f64>>) -> Vec<[f64; 3]> {
     points.into_iter().map(|p| p.coords.into()).collect()
 }
 
@@ -283,6 +291,8 @@ pub fn scan(
             transforms,
             points: coords(points.iter().map(|(p, _)| *p)),
             merged: coords(map.points()),
+            entities: Vec::new(),
+            record: None,
         });
         progress(k + 1, views.len());
     }
@@ -338,6 +348,7 @@ pub fn scan(
         metadata: described.clone(),
         entities,
         frames: log_frames,
+        records: None,
     };
     let cameras: Vec<Point3<f64>> = frames.iter().map(|f| Point3::from(f.camera)).collect();
     let svg = reports::scene_view::scene_svg(

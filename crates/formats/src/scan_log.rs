@@ -30,7 +30,7 @@ pub const SCAN_METADATA: &str = "scan";
 pub const SCENE_UPDATE_3D_SCHEMA: &str = r##"{
   "$schema": "https://json-schema.org/draft/2020-12/schema",
   "title": "foxglove.SceneUpdate",
-  "description": "Entities of the 3D scene (sdt's scan logs: cubes, spheres, cylinders and triangle lists).",
+  "description": "Entities of the 3D scene (sdt's scan logs: cubes, spheres, cylinders, triangle lists and line strips).",
   "type": "object",
   "$defs": {
     "time": {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}, "required": ["sec", "nsec"]},
@@ -53,9 +53,10 @@ pub const SCENE_UPDATE_3D_SCHEMA: &str = r##"{
         "cubes": {"type": "array", "items": {"$ref": "#/$defs/sized"}},
         "spheres": {"type": "array", "items": {"$ref": "#/$defs/sized"}},
         "cylinders": {"type": "array", "items": {"type": "object", "properties": {"pose": {"$ref": "#/$defs/pose"}, "size": {"$ref": "#/$defs/vector3"}, "bottom_scale": {"type": "number"}, "top_scale": {"type": "number"}, "color": {"$ref": "#/$defs/color"}}, "required": ["pose", "size", "bottom_scale", "top_scale", "color"]}},
-        "triangles": {"type": "array", "items": {"type": "object", "properties": {"pose": {"$ref": "#/$defs/pose"}, "points": {"type": "array", "items": {"$ref": "#/$defs/vector3"}}, "color": {"$ref": "#/$defs/color"}, "colors": {"type": "array"}, "indices": {"type": "array", "items": {"type": "integer"}}}, "required": ["pose", "points", "color", "colors", "indices"]}}
+        "triangles": {"type": "array", "items": {"type": "object", "properties": {"pose": {"$ref": "#/$defs/pose"}, "points": {"type": "array", "items": {"$ref": "#/$defs/vector3"}}, "color": {"$ref": "#/$defs/color"}, "colors": {"type": "array"}, "indices": {"type": "array", "items": {"type": "integer"}}}, "required": ["pose", "points", "color", "colors", "indices"]}},
+        "lines": {"type": "array", "items": {"type": "object", "properties": {"type": {"type": "integer", "description": "0: a line strip."}, "pose": {"$ref": "#/$defs/pose"}, "thickness": {"type": "number"}, "scale_invariant": {"type": "boolean"}, "points": {"type": "array", "items": {"$ref": "#/$defs/vector3"}}, "color": {"$ref": "#/$defs/color"}, "colors": {"type": "array"}, "indices": {"type": "array", "items": {"type": "integer"}}}, "required": ["type", "pose", "thickness", "scale_invariant", "points", "color", "colors", "indices"]}}
       },
-      "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "metadata", "cubes", "spheres", "cylinders", "triangles"]
+      "required": ["timestamp", "frame_id", "id", "lifetime", "frame_locked", "metadata", "cubes", "spheres", "cylinders", "triangles", "lines"]
     }}
   },
   "required": ["deletions", "entities"]
@@ -136,6 +137,13 @@ pub enum Primitive {
         /// The vertices, three per triangle, in the entity's frame.
         points: Vec<[f64; 3]>,
     },
+    /// A line strip through the points (a path).
+    Line {
+        /// The points in order, in the entity's frame.
+        points: Vec<[f64; 3]>,
+        /// Thickness (m).
+        thickness: f64,
+    },
 }
 
 /// A named thing in the 3-D scene, drawn in one colour in its frame.
@@ -173,6 +181,11 @@ pub struct ScanFrame {
     pub points: Vec<[f64; 3]>,
     /// The merged cloud after this frame (world frame).
     pub merged: Vec<[f64; 3]>,
+    /// Entities published (or replaced, by id) at this frame's time: what changes during a
+    /// rollout (the executed path so far, the nearest point).
+    pub entities: Vec<Entity>,
+    /// A JSON record of the frame on [`ScanLog::records`]'s topic (a rollout's step).
+    pub record: Option<Value>,
 }
 
 /// A scan log.
@@ -184,6 +197,19 @@ pub struct ScanLog {
     pub entities: Vec<Entity>,
     /// The frames, in time order.
     pub frames: Vec<ScanFrame>,
+    /// The topic and JSON schema (title, text) of the frames' records, if they have any.
+    pub records: Option<RecordChannel>,
+}
+
+/// The channel of per-frame JSON records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordChannel {
+    /// Topic, e.g. `/rollout/cycle`.
+    pub topic: String,
+    /// The schema's name.
+    pub schema_name: String,
+    /// The JSON schema's text.
+    pub schema: String,
 }
 
 /// The fixed frame of scan logs.
@@ -202,11 +228,11 @@ fn pose(p: &Pose) -> Value {
     json!({"position": v3(&p.position), "orientation": {"x": x, "y": y, "z": z, "w": w}})
 }
 
-fn entity(e: &Entity) -> Value {
+fn entity(e: &Entity, t_ns: u64) -> Value {
     let [r, g, b, a] = e.color;
     let color = json!({"r": r, "g": g, "b": b, "a": a});
-    let (mut cubes, mut spheres, mut cylinders, mut triangles) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut cubes, mut spheres, mut cylinders, mut triangles, mut lines) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for p in &e.primitives {
         match p {
             Primitive::Cube { pose: at, size } => {
@@ -233,10 +259,20 @@ fn entity(e: &Entity) -> Value {
                 "colors": [],
                 "indices": []
             })),
+            Primitive::Line { points, thickness } => lines.push(json!({
+                "type": 0,
+                "pose": pose(&Pose::at([0.0; 3])),
+                "thickness": thickness,
+                "scale_invariant": false,
+                "points": points.iter().map(v3).collect::<Vec<_>>(),
+                "color": color,
+                "colors": [],
+                "indices": []
+            })),
         }
     }
     json!({
-        "timestamp": time(0),
+        "timestamp": time(t_ns),
         "frame_id": e.frame,
         "id": e.id,
         "lifetime": time(0),
@@ -245,7 +281,8 @@ fn entity(e: &Entity) -> Value {
         "cubes": cubes,
         "spheres": spheres,
         "cylinders": cylinders,
-        "triangles": triangles
+        "triangles": triangles,
+        "lines": lines
     })
 }
 
@@ -270,31 +307,37 @@ fn cloud(t_ns: u64, points: &[[f64; 3]]) -> Value {
     })
 }
 
+fn check_entity(e: &Entity) -> Result<()> {
+    for p in &e.primitives {
+        let ok = match p {
+            Primitive::Cube { pose, size } => pose.finite() && size.iter().all(|v| v.is_finite()),
+            Primitive::Sphere { pose, diameter } => pose.finite() && diameter.is_finite(),
+            Primitive::Cylinder {
+                pose,
+                diameter,
+                height,
+            } => pose.finite() && diameter.is_finite() && height.is_finite(),
+            Primitive::Triangles { points } => {
+                points.len() % 3 == 0 && points.iter().flatten().all(|v| v.is_finite())
+            }
+            Primitive::Line { points, thickness } => {
+                thickness.is_finite() && points.iter().flatten().all(|v| v.is_finite())
+            }
+        };
+        if !ok {
+            bail!("entity {} has a non-finite or malformed primitive", e.id);
+        }
+    }
+    Ok(())
+}
+
 fn check(log: &ScanLog) -> Result<()> {
     let mut ids = std::collections::BTreeSet::new();
     for e in &log.entities {
         if !ids.insert(&e.id) {
             bail!("entity id {} is used twice", e.id);
         }
-        for p in &e.primitives {
-            let ok = match p {
-                Primitive::Cube { pose, size } => {
-                    pose.finite() && size.iter().all(|v| v.is_finite())
-                }
-                Primitive::Sphere { pose, diameter } => pose.finite() && diameter.is_finite(),
-                Primitive::Cylinder {
-                    pose,
-                    diameter,
-                    height,
-                } => pose.finite() && diameter.is_finite() && height.is_finite(),
-                Primitive::Triangles { points } => {
-                    points.len() % 3 == 0 && points.iter().flatten().all(|v| v.is_finite())
-                }
-            };
-            if !ok {
-                bail!("entity {} has a non-finite or malformed primitive", e.id);
-            }
-        }
+        check_entity(e)?;
     }
     let mut last = 0.0;
     for (k, f) in log.frames.iter().enumerate() {
@@ -311,12 +354,19 @@ fn check(log: &ScanLog) -> Result<()> {
         if !finite {
             bail!("frame {k} has a non-finite transform or point");
         }
+        for e in &f.entities {
+            check_entity(e)?;
+        }
+        if f.record.is_some() && log.records.is_none() {
+            bail!("frame {k} has a record but the log has no record channel");
+        }
     }
     Ok(())
 }
 
 /// Encodes a scan log as MCAP bytes (zstd-compressed chunks, indexed): `/scene` at time 0,
-/// then per frame `/tf`, `/camera/points` and `/cloud/merged` at the frame's time.
+/// then per frame `/tf`, `/camera/points` and `/cloud/merged` at the frame's time, with the
+/// frame's entity updates on `/scene` and its record on the records' topic where it has them.
 pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
     check(log)?;
     let mut writer = json_writer()?;
@@ -340,6 +390,13 @@ pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
     let tf = writer.add_channel(tf_schema, TF_TOPIC, "json", &none)?;
     let points = writer.add_channel(cloud_schema, POINTS_TOPIC, "json", &none)?;
     let merged = writer.add_channel(cloud_schema, MERGED_TOPIC, "json", &none)?;
+    let records = match &log.records {
+        Some(r) => {
+            let schema = writer.add_schema(&r.schema_name, "jsonschema", r.schema.as_bytes())?;
+            Some(writer.add_channel(schema, &r.topic, "json", &none)?)
+        }
+        None => None,
+    };
     let mut metadata = log.metadata.clone();
     metadata.insert("scan_log_version".into(), SCAN_LOG_VERSION.to_string());
     writer.write_metadata(&Metadata {
@@ -350,7 +407,7 @@ pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
     let mut write = |writer: &mut JsonWriter, channel: u16, time: u64, message: &Value| {
         sequenced.write(writer, channel, time, &serde_json::to_vec(message)?)
     };
-    let entities: Vec<Value> = log.entities.iter().map(entity).collect();
+    let entities: Vec<Value> = log.entities.iter().map(|e| entity(e, 0)).collect();
     write(
         &mut writer,
         scene,
@@ -376,6 +433,18 @@ pub fn encode_scan(log: &ScanLog) -> Result<Vec<u8>> {
         write(&mut writer, tf, t_ns, &json!({ "transforms": transforms }))?;
         write(&mut writer, points, t_ns, &cloud(t_ns, &f.points))?;
         write(&mut writer, merged, t_ns, &cloud(t_ns, &f.merged))?;
+        if !f.entities.is_empty() {
+            let entities: Vec<Value> = f.entities.iter().map(|e| entity(e, t_ns)).collect();
+            write(
+                &mut writer,
+                scene,
+                t_ns,
+                &json!({"deletions": [], "entities": entities}),
+            )?;
+        }
+        if let (Some(channel), Some(record)) = (records, &f.record) {
+            write(&mut writer, channel, t_ns, record)?;
+        }
     }
     writer.finish().context("finishing the MCAP file")?;
     Ok(writer.into_inner().into_inner())
@@ -427,7 +496,10 @@ mod tests {
                 transforms: vec![],
                 points: vec![[1.0, -2.0, 0.25], [0.5, 0.0, 3.0]],
                 merged: vec![[1.0, -2.0, 0.25]],
+                entities: vec![],
+                record: None,
             }],
+            records: None,
         }
     }
 
@@ -460,5 +532,57 @@ mod tests {
             points: vec![[0.0; 3]; 4],
         }];
         assert!(encode_scan(&ragged).is_err());
+    }
+
+    #[test]
+    fn frame_updates_and_records_are_written_at_their_frames_time() {
+        let mut log = log();
+        let path = Entity {
+            id: "path/executed".into(),
+            frame: WORLD.into(),
+            color: [0.0, 0.0, 1.0, 1.0],
+            primitives: vec![Primitive::Line {
+                points: vec![[0.0; 3], [0.1, 0.2, 0.3]],
+                thickness: 0.005,
+            }],
+        };
+        log.frames[0].entities.push(path.clone());
+        log.frames[0].record = Some(json!({"t": 0.5, "q": [1.0, 2.0]}));
+        // A record without a channel is refused.
+        assert!(encode_scan(&log).is_err());
+        log.records = Some(RecordChannel {
+            topic: "/rollout/cycle".into(),
+            schema_name: "sdt.Cycle".into(),
+            schema: r#"{"type": "object"}"#.into(),
+        });
+        let bytes = encode_scan(&log).unwrap();
+        let messages: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
+        let scene: Vec<_> = messages
+            .iter()
+            .filter(|m| m.channel.topic == SCENE_TOPIC)
+            .collect();
+        assert_eq!(scene.len(), 2);
+        assert_eq!(scene[1].log_time, 500_000_000);
+        let update: Value = serde_json::from_slice(&scene[1].data).unwrap();
+        let line = &update["entities"][0]["lines"][0];
+        assert_eq!(line["type"], 0);
+        assert_eq!(line["points"][1]["y"], 0.2);
+        let record = messages
+            .iter()
+            .find(|m| m.channel.topic == "/rollout/cycle")
+            .unwrap();
+        assert_eq!(record.log_time, 500_000_000);
+        let v: Value = serde_json::from_slice(&record.data).unwrap();
+        assert_eq!(v["q"][1], 2.0);
+        // A non-finite path point is refused.
+        let mut bad = log.clone();
+        bad.frames[0].entities[0].primitives = vec![Primitive::Line {
+            points: vec![[f64::NAN; 3]],
+            thickness: 0.005,
+        }];
+        assert!(encode_scan(&bad).is_err());
     }
 }

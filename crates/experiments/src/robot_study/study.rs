@@ -11,6 +11,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use workcell::WristCamera;
 
+use formats::scan_log::ScanLog;
+
+use super::log::RolloutLogger;
 use super::{
     Method, Placement, Robot, Rollout, RolloutSpec, Solver, Stage, Task, TrackerKind, run,
     violations,
@@ -145,11 +148,39 @@ pub fn camera(panda: &Panda, seed: u64) -> Result<WristCamera> {
     Ok(camera)
 }
 
-/// Runs one job of `setup`: the rollout and its result.
+/// Which rollouts get an MCAP log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Logs {
+    /// Every rollout.
+    All,
+    /// Those without obstacles, those of placement 0, and the failures of the avoidance with
+    /// the held object's field (the failures the study does not expect).
+    Some,
+    /// None.
+    None,
+}
+
+impl Logs {
+    /// Whether `result` gets a log.
+    pub fn wants(self, result: &RolloutResult) -> bool {
+        match self {
+            Logs::All => true,
+            Logs::None => false,
+            Logs::Some => {
+                result.job.placement.is_none_or(|p| p == 0)
+                    || (!result.success
+                        && result.job.spec.attached
+                        && result.method != Method::Skill)
+            }
+        }
+    }
+}
+
+/// Runs one job of `setup`: its result, the rollout and its log.
 pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
     setup: &TaskSetup<'_, F>,
     job: &Job,
-) -> Result<(RolloutResult, Rollout)> {
+) -> Result<(RolloutResult, Rollout, ScanLog)> {
     let robot = setup.robot;
     let placement = job
         .placement
@@ -165,6 +196,12 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
     let stage = Stage::new(robot, setup.kitchen, setup.script, &extra)?;
     let camera = camera(robot.panda, setup.task_spec.seed)?;
     let view = camera.self_view(robot.panda, &stage.hulls)?;
+    let field = if job.spec.attached {
+        &stage.rdf_held
+    } else {
+        robot.rdf
+    };
+    let mut logger = RolloutLogger::new(robot.panda, field);
     let rollout = run(
         robot,
         &stage,
@@ -173,6 +210,7 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         setup.skill,
         &setup.task_spec,
         &job.spec,
+        &mut |v| logger.observe(v),
     )?;
     let path = rollout.tcp_path(robot.panda)?;
     let d_min_true = rollout.d_min_true();
@@ -219,7 +257,21 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         fallback_cycles,
         error: rollout.stopped.clone(),
     };
-    Ok((result, rollout))
+    let mut metadata = std::collections::BTreeMap::new();
+    metadata.insert("task".into(), setup.task.to_string());
+    metadata.insert("skill".into(), setup.skill_name.to_string());
+    metadata.insert("rollout".into(), result.id.clone());
+    metadata.insert("success".into(), result.success.to_string());
+    metadata.insert("d_min_true".into(), result.d_min_true.to_string());
+    let log = logger.finish(
+        &stage,
+        robot.meshes,
+        &rollout,
+        metadata,
+        setup.demo_path,
+        setup.base_path,
+    )?;
+    Ok((result, rollout, log))
 }
 
 /// The result file of a job.
@@ -228,12 +280,14 @@ pub fn result_path(dir: &Path, id: &str) -> PathBuf {
 }
 
 /// Runs (or reloads, where its result file exists and is this job's) this shard's jobs of
-/// `setup` in parallel; `done` after each. A job that cannot run is an error of the run.
+/// `setup` in parallel, writing `logs/<id>.mcap` for those `logs` wants; `done` after each.
+/// A job that cannot run is an error of the run.
 pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
     setup: &TaskSetup<'_, F>,
     jobs: &[Job],
     shard: Shard,
     dir: &Path,
+    logs: Logs,
     done: &(dyn Fn(&RolloutResult) + Sync),
 ) -> Result<Vec<RolloutResult>> {
     let mine: Vec<&Job> = jobs
@@ -254,7 +308,14 @@ pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
                 done(&r);
                 return Ok(r);
             }
-            let (result, _) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            let (result, _, log) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            if logs.wants(&result) {
+                let bytes = formats::scan_log::encode_scan(&log)
+                    .with_context(|| format!("encoding the log of {id}"))?;
+                let path = dir.join("logs").join(format!("{id}.mcap"));
+                crate::files::write_atomic(&path, &bytes)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
             crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
                 .with_context(|| format!("writing {}", path.display()))?;
             done(&result);

@@ -105,7 +105,17 @@ fn run_free(spec: &RolloutSpec) -> study::Rollout {
     let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
     let camera = study::camera(&f.panda, 3).unwrap();
     let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
-    study::run(&r, &stage, &camera, &view, &skill(f), &task(f), spec).unwrap()
+    study::run(
+        &r,
+        &stage,
+        &camera,
+        &view,
+        &skill(f),
+        &task(f),
+        spec,
+        &mut |_| {},
+    )
+    .unwrap()
 }
 
 #[test]
@@ -264,6 +274,7 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         &jobs,
         experiments::bench::Shard::ALL,
         dir.path(),
+        study::Logs::All,
         &|_| {},
     )
     .unwrap();
@@ -272,6 +283,10 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         2
     );
     let again = study::run_job(&setup, &jobs[0]).unwrap().0;
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("logs")).unwrap().count(),
+        2
+    );
     assert_eq!(again, first[0]);
     // A result file that is there is read, not recomputed: a doctored one comes back.
     let path = study::result_path(dir.path(), &first[1].id);
@@ -283,6 +298,7 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         &jobs,
         experiments::bench::Shard::ALL,
         dir.path(),
+        study::Logs::All,
         &|_| {},
     )
     .unwrap();
@@ -310,4 +326,75 @@ fn violations_count_the_samples_beyond_a_limit() {
         study::violations(&f.panda, &[inside, beyond, fast, both]),
         (2, 2)
     );
+}
+
+#[test]
+fn a_rollouts_log_replays_the_robot_the_clouds_and_every_cycle() {
+    let f = fixture();
+    let r = robot(f);
+    let sk = skill(f);
+    let demo_path = vec![Point3::origin(), Point3::new(0.1, 0.0, 0.0)];
+    let setup = TaskSetup {
+        task: "t",
+        skill_name: "place-plate",
+        robot: &r,
+        kitchen: &f.kitchen,
+        script: &f.script,
+        skill: &sk,
+        task_spec: task(f),
+        placements: &[],
+        demo_path: &demo_path,
+        base_path: Some(&demo_path),
+    };
+    let job = Job {
+        spec: spec(Method::Sddc, TrackerKind::Impedance),
+        placement: None,
+    };
+    let (result, rollout, log) = study::run_job(&setup, &job).unwrap();
+    let bytes = formats::scan_log::encode_scan(&log).unwrap();
+    // Read back with the raw mcap crate.
+    let messages: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    fn on<'a>(
+        messages: &'a [mcap::Message<'a>],
+        topic: &'a str,
+    ) -> impl Iterator<Item = &'a mcap::Message<'a>> {
+        messages.iter().filter(move |m| m.channel.topic == topic)
+    }
+    let records: Vec<serde_json::Value> = on(&messages, study::CYCLE_TOPIC)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    assert_eq!(records.len(), rollout.cycles.len());
+    for (k, (rec, c)) in records.iter().zip(&rollout.cycles).enumerate() {
+        let q: Vec<f64> = serde_json::from_value(rec["q"].clone()).unwrap();
+        assert_eq!(q, c.q.to_vec());
+        let g = rec["gamma_true"].as_f64().unwrap();
+        assert_eq!(g, rollout.samples[k * study::TRACKER_SAMPLES].gamma_true);
+    }
+    // A transform and both clouds per cycle (and one more for the end), the held plate on
+    // the TCP and the paths in the scene.
+    assert!(on(&messages, "/tf").count() >= rollout.cycles.len());
+    assert_eq!(
+        on(&messages, "/camera/points").count(),
+        on(&messages, "/tf").count()
+    );
+    let scene: serde_json::Value =
+        serde_json::from_slice(&on(&messages, "/scene").next().unwrap().data).unwrap();
+    let ids: Vec<&str> = scene["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["id"].as_str().unwrap())
+        .collect();
+    for want in [
+        "held/plate",
+        "path/demonstration",
+        "path/planned",
+        "robot/panda_hand",
+    ] {
+        assert!(ids.contains(&want), "{want} missing from {ids:?}");
+    }
+    assert_eq!(log.metadata["rollout"], result.id);
 }
