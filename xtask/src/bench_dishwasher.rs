@@ -54,19 +54,41 @@ pub enum LogChoice {
 const TASK: &str = "place-plate";
 
 /// The rollouts of one placement (`None`: the kitchen alone): the skill alone, and SDC and
-/// SDDC with the plate's field attached and not (Convex flow, every point, impedance tracker).
+/// SDDC with the plate's field attached and not (Convex flow, every point, impedance
+/// tracker); with the object's field, the ablations: Euler and RK4 flows, nearest point
+/// first, the ideal tracker.
 pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
-    let spec = |method, attached| RolloutSpec {
-        method,
+    let base = RolloutSpec {
+        method: Method::Skill,
         solver: Solver::Convex,
         nearest_first: false,
-        attached,
+        attached: true,
         tracker: TrackerKind::Impedance,
     };
-    let mut specs = vec![spec(Method::Skill, true)];
-    for m in [Method::Sdc, Method::Sddc] {
-        specs.push(spec(m, true));
-        specs.push(spec(m, false));
+    let mut specs = vec![base];
+    for method in [Method::Sdc, Method::Sddc] {
+        let m = RolloutSpec { method, ..base };
+        specs.push(m);
+        specs.push(RolloutSpec {
+            attached: false,
+            ..m
+        });
+        specs.push(RolloutSpec {
+            solver: Solver::Euler,
+            ..m
+        });
+        specs.push(RolloutSpec {
+            solver: Solver::Rk4,
+            ..m
+        });
+        specs.push(RolloutSpec {
+            nearest_first: true,
+            ..m
+        });
+        specs.push(RolloutSpec {
+            tracker: TrackerKind::Ideal,
+            ..m
+        });
     }
     specs
         .into_iter()
@@ -215,6 +237,9 @@ fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_study::Row> {
             task: r.task.clone(),
             method: r.method.name().to_string(),
             attached: r.job.spec.attached,
+            solver: r.solver.name().to_string(),
+            nearest_first: r.job.spec.nearest_first,
+            ideal_tracker: r.job.spec.tracker == TrackerKind::Ideal,
             obstacle: r.placement.is_some(),
             success: r.success,
             collision_free: r.collision_free,

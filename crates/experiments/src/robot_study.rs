@@ -52,6 +52,9 @@ pub const GOAL_POSITION: f64 = 0.01;
 pub const GOAL_ANGLE: f64 = 5.0 * std::f64::consts::PI / 180.0;
 /// Surface samples per link for nearest point first.
 pub const NEAREST_SAMPLES: usize = 16;
+/// Surface samples of the held object for nearest point first (a plate is larger than most
+/// links).
+pub const HELD_SAMPLES: usize = 64;
 
 /// The barrier of the robot study's SDC/SDDC over the robot field: `s_grad` 0.05 m, `t_save`
 /// 0.02 m (the timing scenes').
@@ -202,6 +205,31 @@ pub fn held_field(panda: &Panda, script: &SkillScript) -> Result<Option<Attached
     }))
 }
 
+/// `count` seeded points on the held object's surface, in the TCP's frame: random points
+/// about it projected onto its exact field's zero level (`p − Γ∇Γ`, exact for the
+/// primitives).
+pub fn held_samples(script: &SkillScript, count: usize, seed: u64) -> Result<Vec<Point3<f64>>> {
+    use rand::{Rng, SeedableRng};
+    let Some(h) = &script.held else {
+        return Ok(Vec::new());
+    };
+    let solid = Solid::from_spec("held", &h.shape).context("the held object")?;
+    let p = &h.tcp_from_object;
+    let tcp_from_object = Pose::from_parts(
+        nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    );
+    let r = solid.bounding_radius();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    Ok((0..count)
+        .map(|_| {
+            let x = nalgebra::Vector3::from_fn(|_, _| rng.random_range(-r..=r));
+            let (d, g) = fields::DistanceField::distance_and_gradient(&solid, &x);
+            tcp_from_object.transform_point(&Point3::from(x - g * d))
+        })
+        .collect())
+}
+
 impl Stage {
     /// The stage of `script` in `kitchen` with `extra` bodies added (stacks of cups).
     pub fn new(
@@ -297,6 +325,32 @@ pub struct Rollout {
     pub goal_error_rad: f64,
     /// Why the rollout stopped early, if it did (a step that failed).
     pub stopped: Option<String>,
+    /// Where each cycle's time went (wall clock; not part of the results, which must not
+    /// depend on the machine).
+    #[serde(skip)]
+    pub timings: Vec<CycleTiming>,
+}
+
+/// Where one cycle's time went (ms, wall clock).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CycleTiming {
+    /// Rendering the camera frame.
+    pub frame_ms: f64,
+    /// Filtering it with the robot field and merging it into the map.
+    pub filter_merge_ms: f64,
+    /// The avoidance cloud out of the map (and nearest point first's tree).
+    pub cloud_ms: f64,
+    /// The skill bent over the period (every step of it).
+    pub control_ms: f64,
+    /// Points in the avoidance cloud.
+    pub cloud_points: usize,
+}
+
+impl CycleTiming {
+    /// Perception and control together: what must fit in the 200 ms period.
+    pub fn total_ms(&self) -> f64 {
+        self.frame_ms + self.filter_merge_ms + self.cloud_ms + self.control_ms
+    }
 }
 
 impl Rollout {
@@ -402,6 +456,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             CONTACT_ZONE,
         )?,
     ];
+    let held = held_samples(&stage.script, HELD_SAMPLES, task.seed)?;
     let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
     let mut state = JointState::at_rest(task.start);
     let first = Sample {
@@ -417,6 +472,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         goal_error_m: f64::INFINITY,
         goal_error_rad: f64::INFINITY,
         stopped: None,
+        timings: Vec::new(),
     };
     let config = ControllerConfig {
         dt: PERIOD / SUBSTEPS as f64,
@@ -435,6 +491,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         }
         // Perception: one frame, filtered with the robot field holding its object.
         let posed_robot = stage.hulls.posed(&poses);
+        let clock = std::time::Instant::now();
         let image = camera.render_with_self(
             panda,
             &poses,
@@ -445,6 +502,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         )?;
         let world_from_camera = camera.world_from_camera(&poses);
         let points = image.points(&world_from_camera);
+        let frame_ms = lap(&clock, 0.0);
         let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
         let (kept, _) = workcell::filter_and_merge(&mut map, &points, &filter);
         let robot_kept = points
@@ -452,6 +510,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             .zip(&kept)
             .filter(|((_, seen), k)| **k && *seen == SEEN_ROBOT)
             .count();
+        let filter_merge_ms = lap(&clock, frame_ms);
         let cloud: Vec<Point3<f64>> = map
             .points()
             .into_iter()
@@ -459,15 +518,16 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             .collect();
         // Control: the skill (bent around the cloud) over the period from the measured state.
         let nearest = if spec.nearest_first && spec.method != Method::Skill && !cloud.is_empty() {
-            Some(NearestFirstCloud::new(
-                robot.meshes,
-                cloud.clone(),
-                NEAREST_SAMPLES,
-                task.seed,
-            )?)
+            let mut n =
+                NearestFirstCloud::new(robot.meshes, cloud.clone(), NEAREST_SAMPLES, task.seed)?;
+            if spec.attached {
+                n.add_samples(tcp, held.iter().copied())?;
+            }
+            Some(n)
         } else {
             None
         };
+        let cloud_ms = lap(&clock, frame_ms + filter_merge_ms);
         let mut y = state.q;
         let mut gamma = f64::INFINITY;
         let mut flags = diffeo_flow::Flags::default();
@@ -529,6 +589,13 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             }
         }
         let reference = y;
+        out.timings.push(CycleTiming {
+            frame_ms,
+            filter_merge_ms,
+            cloud_ms,
+            control_ms: lap(&clock, frame_ms + filter_merge_ms + cloud_ms),
+            cloud_points: cloud.len(),
+        });
         out.cycles.push(Cycle {
             t,
             q: state.q.into(),
@@ -573,6 +640,11 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         out.reached = m <= GOAL_POSITION && r <= GOAL_ANGLE;
     }
     Ok(out)
+}
+
+/// Milliseconds since `clock` less `before`.
+fn lap(clock: &std::time::Instant, before: f64) -> f64 {
+    clock.elapsed().as_secs_f64() * 1e3 - before
 }
 
 /// One execution step of the skill bent by `variant` over `distance`: the next state, `Γ`

@@ -72,6 +72,27 @@ impl NearestFirstCloud {
         })
     }
 
+    /// Adds surface samples of something rigid on `link` (a held object), in the link's
+    /// frame, so the point nearest to it can be chosen too; a non-finite sample is refused.
+    pub fn add_samples(
+        &mut self,
+        link: LinkId,
+        samples: impl IntoIterator<Item = Point3<f64>>,
+    ) -> Result<(), PandaError> {
+        let start = self.samples.len();
+        self.samples.extend(samples.into_iter().map(|p| (link, p)));
+        if self.samples[start..]
+            .iter()
+            .any(|(_, p)| p.iter().any(|v| !v.is_finite()))
+        {
+            self.samples.truncate(start);
+            return Err(PandaError::Description(
+                "a surface sample of nearest point first is not finite".into(),
+            ));
+        }
+        Ok(())
+    }
+
     /// The scene points.
     pub fn points(&self) -> &[Point3<f64>] {
         &self.points

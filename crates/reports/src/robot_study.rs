@@ -15,6 +15,12 @@ pub struct Row {
     pub method: String,
     /// Whether the held object's field was part of the avoidance's robot field.
     pub attached: bool,
+    /// The flow's solver.
+    pub solver: String,
+    /// Nearest point first instead of every point.
+    pub nearest_first: bool,
+    /// The ideal tracker instead of the impedance one.
+    pub ideal_tracker: bool,
     /// Whether there was a stack of cups.
     pub obstacle: bool,
     /// At the goal in time and collision-free.
@@ -96,8 +102,11 @@ fn mean_mm(values: impl IntoIterator<Item = f64>) -> String {
     }
 }
 
-/// A table's rollouts by method and attachment.
-type Methods<'a> = BTreeMap<(String, bool), Vec<&'a Row>>;
+/// What a table's line is: method, attachment, solver, nearest point first, ideal tracker.
+type Variant = (String, bool, String, bool, bool);
+
+/// A table's rollouts by variant.
+type Methods<'a> = BTreeMap<Variant, Vec<&'a Row>>;
 
 /// The Markdown tables of `rows`: one per task and obstacle setting, a line per method and
 /// attachment.
@@ -107,7 +116,13 @@ pub fn tables_markdown(rows: &[Row]) -> String {
         groups
             .entry((r.task.clone(), r.obstacle))
             .or_default()
-            .entry((r.method.clone(), r.attached))
+            .entry((
+                r.method.clone(),
+                r.attached,
+                r.solver.clone(),
+                r.nearest_first,
+                r.ideal_tracker,
+            ))
             .or_default()
             .push(r);
     }
@@ -123,17 +138,17 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             }
         );
         out.push_str(
-            "| method | held object's field | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | duration (s) |\n\
-             |---|---|---|---|---|---|---|---|---|---|\n",
+            "| method | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | duration (s) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for ((method, attached), rs) in methods {
+        for ((method, attached, solver, nearest, ideal), rs) in methods {
             let n = rs.len();
             let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
             let duration = mean_interval(rs.iter().map(|r| r.duration_s))
                 .map_or("—".into(), |(m, _)| format!("{m:.1}"));
             let _ = writeln!(
                 out,
-                "| {method} | {} | {n} | {} | {} | {} | {} | {} | {} | {duration} |",
+                "| {method} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {duration} |",
                 if method == "skill" {
                     "—"
                 } else if *attached {
@@ -141,6 +156,19 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 } else {
                     "off"
                 },
+                if method == "skill" {
+                    "—"
+                } else {
+                    solver.as_str()
+                },
+                if method == "skill" {
+                    "—"
+                } else if *nearest {
+                    "nearest point"
+                } else {
+                    "every point"
+                },
+                if *ideal { "ideal" } else { "impedance" },
                 rate(count(|r| r.success), n),
                 rate(count(|r| r.collision_free), n),
                 rate(count(|r| r.reached), n),

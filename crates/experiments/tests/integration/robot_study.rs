@@ -398,3 +398,35 @@ fn a_rollouts_log_replays_the_robot_the_clouds_and_every_cycle() {
     }
     assert_eq!(log.metadata["rollout"], result.id);
 }
+
+#[test]
+fn the_held_objects_samples_lie_on_its_surface() {
+    let f = fixture();
+    let samples = study::held_samples(&f.script, 64, 1).unwrap();
+    assert_eq!(samples.len(), 64);
+    let h = f.script.held.as_ref().unwrap();
+    let solid = scene::Solid::from_spec("plate", &h.shape).unwrap();
+    let p = &h.tcp_from_object;
+    let tcp_from_object = kinematics_panda::Pose::from_parts(
+        nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    );
+    for s in &samples {
+        let local = tcp_from_object.inverse_transform_point(s);
+        let d = fields::DistanceField::distance(&solid, &local.coords);
+        assert!(d.abs() < 1e-12, "{d}");
+    }
+    // Spread over the plate, not bunched: some on each face and some on the rim.
+    let mut sides = [0usize; 3];
+    for s in &samples {
+        let z = tcp_from_object.inverse_transform_point(s).z;
+        sides[if z > 0.0049 {
+            0
+        } else if z < -0.0049 {
+            1
+        } else {
+            2
+        }] += 1;
+    }
+    assert!(sides.iter().all(|&n| n > 0), "{sides:?}");
+}

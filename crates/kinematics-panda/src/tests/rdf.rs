@@ -312,6 +312,33 @@ fn nearest_first_never_reports_less_than_the_exact_minimum() {
 }
 
 #[test]
+fn a_held_objects_samples_let_nearest_first_choose_the_point_nearest_to_it() {
+    let (p, meshes, _) = fitted();
+    let poses = p.forward_kinematics(&ready());
+    let hand = p.link("panda_hand").unwrap();
+    // A point 60 cm beyond the hand, where a long held object would reach, and one 5 cm from
+    // the robot's elbow: without the object's samples the elbow's point is the nearest.
+    let tip = Point3::new(0.0, 0.0, 0.6);
+    let far = poses.get(hand).transform_point(&tip);
+    let elbow = poses
+        .get(p.link("panda_link4").unwrap())
+        .transform_point(&Point3::new(0.0, 0.0, 0.12));
+    let mut cloud = crate::NearestFirstCloud::new(meshes, vec![far, elbow], 8, 1).unwrap();
+    assert_eq!(cloud.nearest(&poses).0, 1);
+    cloud.add_samples(hand, [tip]).unwrap();
+    let (k, d) = cloud.nearest(&poses);
+    assert_eq!(k, 0);
+    assert!(d < 1e-12, "{d}");
+    let before = cloud.samples().len();
+    assert!(
+        cloud
+            .add_samples(hand, [Point3::new(f64::NAN, 0.0, 0.0)])
+            .is_err()
+    );
+    assert_eq!(cloud.samples().len(), before);
+}
+
+#[test]
 fn a_bad_cloud_is_a_typed_error() {
     let (_, meshes, _) = fitted();
     assert!(matches!(
