@@ -224,9 +224,54 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         let md = reports::robot_study::tables_markdown(&results_rows(&results));
         experiments::files::write_atomic(&args.out.join("tables.md"), md.as_bytes())?;
         print!("{md}");
+        // The loop budget: placement 0's SDC rollouts (every point, nearest point first) on
+        // one thread, timed stage by stage.
+        let bar = Progress::new(2, "timing the loop on one core", "rollouts");
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+        let mut timings = Vec::new();
+        for nearest_first in [false, true] {
+            let job = Job {
+                spec: RolloutSpec {
+                    method: Method::Sdc,
+                    nearest_first,
+                    ..jobs_of(None)[0].spec
+                },
+                placement: placements.first().map(|p| p.index),
+            };
+            let (result, rollout, _) = pool.install(|| study::run_job(&setup, &job))?;
+            timings.push(loop_timing(&result.id, &rollout.timings));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        experiments::files::write_atomic(
+            &args.out.join("loop-timing.json"),
+            serde_json::to_string_pretty(&timings)?.as_bytes(),
+        )?;
+        let machine = crate::timing::cpu_model();
+        let md = reports::robot_study::loop_markdown(&timings, &machine);
+        experiments::files::write_atomic(&args.out.join("loop-timing.md"), md.as_bytes())?;
+        print!("{md}");
     }
     eprintln!("wrote {}", args.out.display());
     Ok(())
+}
+
+/// A rollout's cycle timings as the report's stages.
+fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::LoopTiming {
+    use reports::robot_study::StageTime;
+    let of = |f: fn(&study::CycleTiming) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+    reports::robot_study::LoopTiming {
+        rollout: id.to_string(),
+        cycles: t.len(),
+        max_cloud: t.iter().map(|c| c.cloud_points).max().unwrap_or(0),
+        stages: vec![
+            StageTime::of("camera frame (212 × 120)", &of(|c| c.frame_ms)),
+            StageTime::of("filter and merge", &of(|c| c.filter_merge_ms)),
+            StageTime::of("avoidance cloud (and nearest point's tree)", &of(|c| c.cloud_ms)),
+            StageTime::of("SDC over the period (10 steps)", &of(|c| c.control_ms)),
+            StageTime::of("the whole cycle", &of(|c| c.total_ms())),
+        ],
+    }
 }
 
 /// The results as the report's rows.

@@ -182,6 +182,87 @@ pub fn tables_markdown(rows: &[Row]) -> String {
     out
 }
 
+/// One stage of the control loop, timed over a rollout's cycles (ms).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StageTime {
+    /// What was timed.
+    pub stage: String,
+    /// Median over the cycles.
+    pub median_ms: f64,
+    /// 95th percentile.
+    pub p95_ms: f64,
+    /// Largest.
+    pub max_ms: f64,
+}
+
+impl StageTime {
+    /// The stage's statistics over `values` (ms; `NaN`s for none).
+    pub fn of(stage: &str, values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v[((v.len() - 1) as f64 * q).round() as usize]
+            }
+        };
+        Self {
+            stage: stage.into(),
+            median_ms: at(0.5),
+            p95_ms: at(0.95),
+            max_ms: at(1.0),
+        }
+    }
+}
+
+/// A rollout's loop timed on one core.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LoopTiming {
+    /// The rollout.
+    pub rollout: String,
+    /// Cycles timed.
+    pub cycles: usize,
+    /// The largest avoidance cloud (points).
+    pub max_cloud: usize,
+    /// Per stage, the total last.
+    pub stages: Vec<StageTime>,
+}
+
+/// The loop budget's Markdown: per rollout, each stage against the paper's 200 ms period and
+/// the 20 ms target.
+pub fn loop_markdown(timings: &[LoopTiming], machine: &str) -> String {
+    let mut out = format!(
+        "## The perception and control loop on one core ({machine})\n\n\
+         The paper's loop runs at 5 Hz (200 ms); the target is 20 ms a cycle. Wall-clock times \
+         of one rollout's cycles, one thread.\n\n"
+    );
+    for t in timings {
+        let _ = writeln!(
+            out,
+            "### {}\n\n{} cycles, up to {} points in the avoidance cloud.\n\n\
+             | stage | median (ms) | 95 % (ms) | largest (ms) |\n|---|---|---|---|",
+            t.rollout, t.cycles, t.max_cloud
+        );
+        for s in &t.stages {
+            let _ = writeln!(
+                out,
+                "| {} | {:.2} | {:.2} | {:.2} |",
+                s.stage, s.median_ms, s.p95_ms, s.max_ms
+            );
+        }
+        if let Some(total) = t.stages.last() {
+            let _ = writeln!(
+                out,
+                "\nWithin 20 ms at the 95th percentile: **{}**; within 200 ms at the largest: **{}**.\n",
+                if total.p95_ms <= 20.0 { "yes" } else { "no" },
+                if total.max_ms <= 200.0 { "yes" } else { "no" }
+            );
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -209,5 +290,13 @@ mod tests {
         assert!((h - 4.303 / 3f64.sqrt()).abs() < 1e-12);
         assert!(mean_interval([f64::INFINITY]).is_none());
         assert_eq!(mean_interval([5.0]).unwrap().1, f64::INFINITY);
+    }
+
+    #[test]
+    fn stage_times_are_order_statistics() {
+        let s = StageTime::of("x", &[5.0, 1.0, 3.0, f64::NAN, 2.0, 4.0]);
+        assert_eq!((s.median_ms, s.max_ms), (3.0, 5.0));
+        assert_eq!(s.p95_ms, 5.0);
+        assert!(StageTime::of("x", &[]).median_ms.is_nan());
     }
 }
