@@ -171,6 +171,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         &mut |_| {},
     )?;
     let base_path = base.tcp_path(&panda)?;
+    let base_trajectory = base.tcp_trajectory(&panda)?;
     let placements = study::place_stacks(
         &robot,
         &free,
@@ -198,6 +199,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         placements: &placements,
         demo_path: &demo_path,
         base_path: Some(&base_path),
+        base_trajectory: Some(&base_trajectory),
     };
     let bar = Progress::new(jobs.len() as u64, "rollouts", "rollouts");
     let logs = match args.logs {
@@ -267,7 +269,10 @@ fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::Loop
         stages: vec![
             StageTime::of("camera frame (212 × 120)", &of(|c| c.frame_ms)),
             StageTime::of("filter and merge", &of(|c| c.filter_merge_ms)),
-            StageTime::of("avoidance cloud (and nearest point's tree)", &of(|c| c.cloud_ms)),
+            StageTime::of(
+                "avoidance cloud (and nearest point's tree)",
+                &of(|c| c.cloud_ms),
+            ),
             StageTime::of("SDC over the period (10 steps)", &of(|c| c.control_ms)),
             StageTime::of("the whole cycle", &of(|c| c.total_ms())),
         ],
@@ -292,6 +297,9 @@ fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_study::Row> {
             d_min_true: r.d_min_true,
             goal_error_m: r.goal_error_m,
             dtwd_demo_m: r.dtwd_demo_m,
+            rfc: r.rfc,
+            mj: r.mj,
+            vm: r.vm,
             duration_s: r.duration_s,
         })
         .collect()

@@ -306,6 +306,10 @@ pub struct Cycle {
     pub robot_kept: usize,
     /// The smallest `Γ` the avoidance saw over the period's steps (m; `∞` without).
     pub gamma: f64,
+    /// The skill's velocity at the measured state, `f_c(q)` (rad/s).
+    pub base_velocity: [f64; ARM_JOINTS],
+    /// The commanded velocity over the period, `(reference − q)/T` (rad/s).
+    pub velocity: [f64; ARM_JOINTS],
     /// Names of the step flags raised during the period.
     pub flags: Vec<String>,
 }
@@ -360,6 +364,30 @@ impl Rollout {
             .iter()
             .map(|s| s.gamma_true)
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The TCP's trajectory at the samples (for RFC and MJ).
+    pub fn tcp_trajectory(&self, panda: &Panda) -> Result<fields::Trajectory> {
+        let path = self.tcp_path(panda)?;
+        let states: Vec<nalgebra::Vector3<f64>> = path.iter().map(|p| p.coords).collect();
+        Ok(fields::Trajectory::from_vectors(
+            self.samples.iter().map(|s| s.t).collect(),
+            &states,
+        )?)
+    }
+
+    /// VM (32) over the cycles: the mean angle (rad) between the skill's velocity at the
+    /// measured state and the commanded one.
+    pub fn vm(&self) -> Result<f64> {
+        let (base, cmd): (Vec<Q>, Vec<Q>) = self
+            .cycles
+            .iter()
+            .map(|c| (Q::from(c.base_velocity), Q::from(c.velocity)))
+            .unzip();
+        Ok(metrics::vm(
+            &fields::Samples::from_vectors(&base)?,
+            &fields::Samples::from_vectors(&cmd)?,
+        )?)
     }
 
     /// The TCP path of the samples.
@@ -596,6 +624,9 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             control_ms: lap(&clock, frame_ms + filter_merge_ms + cloud_ms),
             cloud_points: cloud.len(),
         });
+        let base_velocity = skill
+            .velocity(&state.q)
+            .map_or([f64::NAN; ARM_JOINTS], Into::into);
         out.cycles.push(Cycle {
             t,
             q: state.q.into(),
@@ -604,6 +635,8 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             cloud_points: cloud.len(),
             robot_kept,
             gamma,
+            base_velocity,
+            velocity: ((reference - state.q) / PERIOD).into(),
             flags: flags.names().map(String::from).collect(),
         });
         observe(&CycleView {

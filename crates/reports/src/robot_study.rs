@@ -35,6 +35,12 @@ pub struct Row {
     pub goal_error_m: f64,
     /// DTWD per point against the first demonstration (m).
     pub dtwd_demo_m: f64,
+    /// RFC (31) of the TCP against the skill alone (1/m).
+    pub rfc: Option<f64>,
+    /// MJ (60) of the TCP against the skill alone (m/s²).
+    pub mj: Option<f64>,
+    /// VM (32) in joint space (rad).
+    pub vm: Option<f64>,
     /// Duration (s).
     pub duration_s: f64,
 }
@@ -102,6 +108,14 @@ fn mean_mm(values: impl IntoIterator<Item = f64>) -> String {
     }
 }
 
+fn mean_plain(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
+    match mean_interval(values) {
+        Some((m, h)) if h.is_finite() => format!("{m:.digits$} ± {h:.digits$}"),
+        Some((m, _)) => format!("{m:.digits$}"),
+        None => "—".into(),
+    }
+}
+
 /// What a table's line is: method, attachment, solver, nearest point first, ideal tracker.
 type Variant = (String, bool, String, bool, bool);
 
@@ -138,8 +152,8 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             }
         );
         out.push_str(
-            "| method | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | duration (s) |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| method | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for ((method, attached, solver, nearest, ideal), rs) in methods {
             let n = rs.len();
@@ -148,7 +162,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 .map_or("—".into(), |(m, _)| format!("{m:.1}"));
             let _ = writeln!(
                 out,
-                "| {method} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {duration} |",
+                "| {method} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {duration} |",
                 if method == "skill" {
                     "—"
                 } else if *attached {
@@ -175,6 +189,9 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 mean_mm(rs.iter().map(|r| r.d_min_true)),
                 mean_mm(rs.iter().map(|r| r.goal_error_m)),
                 mean_mm(rs.iter().map(|r| r.dtwd_demo_m)),
+                mean_plain(rs.iter().filter_map(|r| r.rfc), 1),
+                mean_plain(rs.iter().filter_map(|r| r.mj), 2),
+                mean_plain(rs.iter().filter_map(|r| r.vm), 3),
             );
         }
         out.push('\n');

@@ -93,6 +93,12 @@ pub struct RolloutResult {
     pub dtwd_base_m: Option<f64>,
     /// The same against the first demonstration's TCP path (m).
     pub dtwd_demo_m: f64,
+    /// RFC (31) of the TCP trajectory against the skill alone's without obstacles (1/m).
+    pub rfc: Option<f64>,
+    /// MJ (60) of the TCP trajectory against the skill alone's (m/s², as printed).
+    pub mj: Option<f64>,
+    /// VM (32) in joint space over the cycles (rad).
+    pub vm: Option<f64>,
     /// Tracker samples with a joint beyond its limit.
     pub limit_samples: usize,
     /// Tracker samples with a joint faster than its URDF limit.
@@ -129,6 +135,8 @@ pub struct TaskSetup<'a, F> {
     pub demo_path: &'a [Point3<f64>],
     /// The skill alone without obstacles, executed (for DTWD), if run already.
     pub base_path: Option<&'a [Point3<f64>]>,
+    /// Its TCP trajectory (for RFC and MJ).
+    pub base_trajectory: Option<&'a fields::Trajectory>,
 }
 
 /// DTWD (58) per point of the two paths (m).
@@ -250,6 +258,15 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
             .map(|b| dtwd_per_point(b, &path))
             .transpose()?,
         dtwd_demo_m: dtwd_per_point(setup.demo_path, &path)?,
+        rfc: setup.base_trajectory.and_then(|b| {
+            let t = rollout.tcp_trajectory(robot.panda).ok()?;
+            metrics::rfc(b, &t, &metrics::CurvatureConfig::default()).ok()
+        }),
+        mj: setup.base_trajectory.and_then(|b| {
+            let t = rollout.tcp_trajectory(robot.panda).ok()?;
+            metrics::mj(b, &t).ok()
+        }),
+        vm: rollout.vm().ok(),
         limit_samples,
         speed_samples,
         robot_points_kept: rollout.cycles.iter().map(|c| c.robot_kept).sum(),

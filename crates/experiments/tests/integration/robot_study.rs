@@ -257,6 +257,7 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         placements: &[],
         demo_path: &demo_path,
         base_path: None,
+        base_trajectory: None,
     };
     let jobs = [
         Job {
@@ -345,6 +346,7 @@ fn a_rollouts_log_replays_the_robot_the_clouds_and_every_cycle() {
         placements: &[],
         demo_path: &demo_path,
         base_path: Some(&demo_path),
+        base_trajectory: None,
     };
     let job = Job {
         spec: spec(Method::Sddc, TrackerKind::Impedance),
