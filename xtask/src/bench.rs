@@ -293,8 +293,12 @@ pub fn tables(
     root: &std::path::Path,
     from: Option<PathBuf>,
     from_all: Option<PathBuf>,
+    from_dishwasher: Option<PathBuf>,
     check: bool,
 ) -> Result<()> {
+    if let Some(dir) = from_dishwasher {
+        crate::bench_dishwasher::commit_results(root, &dir)?;
+    }
     let collect = |dir: &std::path::Path| -> Result<(Committed, Vec<scenario::bench::JobResult>)> {
         let results = bench::collect_results(dir)?;
         if results.is_empty() {
@@ -335,6 +339,15 @@ pub fn tables(
             )?;
             rendered += 1;
         }
+    }
+    if let Some((page, count)) = crate::bench_dishwasher::committed_page(root)? {
+        write_or_check(
+            &root.join(crate::bench_dishwasher::COMMITTED_TABLES),
+            &page,
+            check,
+            count,
+        )?;
+        rendered += 1;
     }
     if rendered == 0 {
         bail!(

@@ -245,12 +245,15 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
             bar.inc(1);
         }
         bar.finish_and_clear();
+        let report = reports::robot_study::LoopReport {
+            machine: crate::timing::cpu_model(),
+            timings,
+        };
         experiments::files::write_atomic(
             &args.out.join("loop-timing.json"),
-            serde_json::to_string_pretty(&timings)?.as_bytes(),
+            serde_json::to_string_pretty(&report)?.as_bytes(),
         )?;
-        let machine = crate::timing::cpu_model();
-        let md = reports::robot_study::loop_markdown(&timings, &machine);
+        let md = reports::robot_study::loop_markdown(&report.timings, &report.machine);
         experiments::files::write_atomic(&args.out.join("loop-timing.md"), md.as_bytes())?;
         print!("{md}");
     }
@@ -277,6 +280,55 @@ fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::Loop
             StageTime::of("the whole cycle", &of(|c| c.total_ms())),
         ],
     }
+}
+
+/// The committed results of the study (from `tables --from-dishwasher`).
+pub const COMMITTED_RESULTS: &str = "docs/benchmarks/dishwasher-results.json";
+/// The committed loop timing.
+pub const COMMITTED_LOOP: &str = "docs/benchmarks/dishwasher-loop.json";
+/// The page rendered from them.
+pub const COMMITTED_TABLES: &str = "docs/benchmarks/dishwasher-tables.md";
+
+/// The page of the committed results (and loop timing, if committed), or `None` without
+/// committed results.
+pub fn committed_page(root: &Path) -> Result<Option<(String, usize)>> {
+    let path = root.join(COMMITTED_RESULTS);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let read =
+        |p: &Path| std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()));
+    let results: Vec<RolloutResult> = serde_json::from_str(&read(&path)?)
+        .with_context(|| format!("parsing {}", path.display()))?;
+    let loop_path = root.join(COMMITTED_LOOP);
+    let timing: Option<reports::robot_study::LoopReport> = if loop_path.exists() {
+        Some(
+            serde_json::from_str(&read(&loop_path)?)
+                .with_context(|| format!("parsing {}", loop_path.display()))?,
+        )
+    } else {
+        None
+    };
+    let page = reports::robot_study::page(
+        "The dishwasher study: tables (`cargo xtask bench-dishwasher`)",
+        &results_rows(&results),
+        timing.as_ref(),
+    );
+    Ok(Some((page, results.len())))
+}
+
+/// Copies a `bench-dishwasher` output directory's results and loop timing into the committed
+/// files.
+pub fn commit_results(root: &Path, dir: &Path) -> Result<()> {
+    for (from, to) in [
+        ("results.json", COMMITTED_RESULTS),
+        ("loop-timing.json", COMMITTED_LOOP),
+    ] {
+        let text = std::fs::read_to_string(dir.join(from))
+            .with_context(|| format!("reading {}", dir.join(from).display()))?;
+        experiments::files::write_atomic(&root.join(to), text.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// The results as the report's rows.

@@ -182,6 +182,10 @@ enum Cmd {
         /// directory (e.g. of `--shapes all`).
         #[arg(long, value_name = "DIR")]
         from_all: Option<PathBuf>,
+        /// First replace the committed dishwasher study (docs/benchmarks/dishwasher-*.json)
+        /// with a bench-dishwasher output directory's.
+        #[arg(long, value_name = "DIR")]
+        from_dishwasher: Option<PathBuf>,
         /// Fail if the committed tables differ from a fresh rendering (nothing is written).
         #[arg(long)]
         check: bool,
@@ -397,8 +401,9 @@ fn main() -> Result<()> {
         Cmd::Tables {
             from,
             from_all,
+            from_dishwasher,
             check,
-        } => bench::tables(&workspace_root(), from, from_all, check)?,
+        } => bench::tables(&workspace_root(), from, from_all, from_dishwasher, check)?,
         Cmd::FitPanda {
             n,
             near_samples,

@@ -246,6 +246,29 @@ pub struct LoopTiming {
     pub stages: Vec<StageTime>,
 }
 
+/// The loop's timings with the machine they were taken on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LoopReport {
+    /// The CPU.
+    pub machine: String,
+    /// The rollouts timed.
+    pub timings: Vec<LoopTiming>,
+}
+
+/// The study's page: `title`, the tables of `rows` and, if given, the loop budget.
+pub fn page(title: &str, rows: &[Row], timing: Option<&LoopReport>) -> String {
+    let mut out = format!(
+        "# {title}\n\nRendered by `cargo xtask tables` from the committed results; do not edit. \
+         Rates are successes out of rollouts with Wilson's 95 % interval; the other columns \
+         are means with Student's 95 % interval.\n\n"
+    );
+    out.push_str(&tables_markdown(rows));
+    if let Some(t) = timing {
+        out.push_str(&loop_markdown(&t.timings, &t.machine));
+    }
+    out
+}
+
 /// The loop budget's Markdown: per rollout, each stage against the paper's 200 ms period and
 /// the 20 ms target.
 pub fn loop_markdown(timings: &[LoopTiming], machine: &str) -> String {
