@@ -96,6 +96,196 @@ pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
         .collect()
 }
 
+/// A skill ready to run: its demonstrations, its flow skill (trained once, cached) and its
+/// task from the first demonstration's start.
+struct Loaded {
+    demos: experiments::dishwasher::SkillDemos,
+    skill: skill_flow::FlowSkill<7>,
+    task: Task,
+    demo_path: Vec<Point3<f64>>,
+}
+
+fn load_skill(
+    name: &str,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    kitchen: &scene::Scene,
+    root: &Path,
+    cache: &Path,
+    seed: u64,
+) -> Result<Loaded> {
+    let skills = experiments::dishwasher::demonstrate_named(
+        &root.join(experiments::dishwasher::SKILLS_DIR),
+        name,
+        panda,
+        hulls,
+        kitchen,
+    )?;
+    let demos = skills
+        .into_iter()
+        .next()
+        .with_context(|| format!("no demonstrations of {name}"))?;
+    let data = experiments::dishwasher::skill_data(&demos)?;
+    let data = scenario::skill::SkillData {
+        name: demos.file.clone(),
+        ..data
+    };
+    let (skill, _, _, _) =
+        crate::train_skill::trained_flow::<7>(&data, &skill_flow::TrainConfig::default(), cache)?;
+    let first = demos.demos.first().context("no demonstration")?;
+    let tcp = panda.link("panda_hand_tcp")?;
+    let demo_path = first
+        .q
+        .iter()
+        .map(|q| Point3::from(panda.forward_kinematics(q).get(tcp).translation.vector))
+        .collect();
+    let task = Task {
+        start: first.q[0],
+        goal: skill.attractor(),
+        time_limit: 2.0 * first.times.last().copied().unwrap_or(10.0) + 5.0,
+        seed,
+        pushes: Vec::new(),
+    };
+    Ok(Loaded {
+        demos,
+        skill,
+        task,
+        demo_path,
+    })
+}
+
+/// The pushes of Fig. 12 (PLACE PLATE IN RACK: 0.3 rad of joint 7, then 5 cm of the TCP
+/// sideways) and Fig. 15 (MOVE SINE: the TCP push alone), at the paper's moments scaled to the
+/// demonstration's duration `duration` (10 s and 21 s of a 30 s task).
+pub fn pushes_of(skill: &str, duration: f64) -> Vec<study::Push> {
+    let joint = study::Push {
+        at: duration * 10.0 / 30.0,
+        kind: study::PushKind::Joint { joint: 6, rad: 0.3 },
+    };
+    let tcp = |at| study::Push {
+        at,
+        kind: study::PushKind::Tcp {
+            offset: [0.0, 0.05, 0.0],
+        },
+    };
+    if skill == "move-sine" {
+        vec![tcp(duration * 0.4)]
+    } else {
+        vec![joint, tcp(duration * 21.0 / 30.0)]
+    }
+}
+
+/// The perturbation study: per skill and method (the skill alone, SDC with the object's
+/// field) in the kitchen without cups, the pushed rollout against the unpushed one; writes
+/// `figures/perturb-<skill>-<method>.svg` and returns the reports.
+fn perturbations(
+    robot: &Robot,
+    kitchen: &scene::Scene,
+    root: &Path,
+    cache: &Path,
+    seed: u64,
+    out: &Path,
+) -> Result<Vec<reports::robot_study::PerturbationReport>> {
+    let mut reports_out = Vec::new();
+    for name in ["place-plate-in-rack", "move-sine"] {
+        let loaded = load_skill(name, robot.panda, robot.hulls, kitchen, root, cache, seed)?;
+        let duration = loaded.demos.demos[0].times.last().copied().unwrap_or(10.0);
+        let stage = Stage::new(robot, kitchen, &loaded.demos.script, &[])?;
+        let camera = study::camera(robot.panda, seed)?;
+        let view = camera.self_view(robot.panda, &stage.hulls)?;
+        let pushes = pushes_of(name, duration);
+        for method in [Method::Skill, Method::Sdc] {
+            let spec = RolloutSpec {
+                method,
+                ..jobs_of(None)[0].spec
+            };
+            let run = |task: &Task| {
+                study::run(
+                    robot,
+                    &stage,
+                    &camera,
+                    &view,
+                    &loaded.skill,
+                    task,
+                    &spec,
+                    &mut |_| {},
+                )
+            };
+            let calm = run(&loaded.task)?;
+            let pushed_task = Task {
+                pushes: pushes.clone(),
+                ..loaded.task.clone()
+            };
+            let pushed = run(&pushed_task)?;
+            let (series, recoveries) = study::compare(robot.panda, &calm, &pushed, &pushes)?;
+            let every = |f: fn(&study::SeriesPoint) -> f64| -> Vec<(f64, f64)> {
+                series.iter().step_by(2).map(|p| (p.t, f(p))).collect()
+            };
+            let svg = reports::plot::lines_svg(
+                "t (s)",
+                &[
+                    reports::plot::LinePanel {
+                        title: format!(
+                            "{}, {}: distance to the unpushed rollout",
+                            loaded.demos.script.name,
+                            method.name()
+                        ),
+                        y_label: "distance".into(),
+                        log: true,
+                        series: vec![
+                            ("joints (rad)".into(), every(|p| p.joint_distance)),
+                            ("TCP (m)".into(), every(|p| p.tcp_distance)),
+                        ],
+                    },
+                    reports::plot::LinePanel {
+                        title: "the pushed rollout's TCP speed".into(),
+                        y_label: "speed".into(),
+                        log: false,
+                        series: vec![
+                            ("linear (m/s)".into(), every(|p| p.tcp_speed)),
+                            ("angular (rad/s)".into(), every(|p| p.angular_speed)),
+                        ],
+                    },
+                ],
+                &pushes.iter().map(|p| p.at).collect::<Vec<_>>(),
+            )?;
+            let path = out
+                .join("figures")
+                .join(format!("perturb-{name}-{}.svg", method.name()));
+            experiments::files::write_atomic(&path, svg.as_bytes())?;
+            reports_out.push(reports::robot_study::PerturbationReport {
+                skill: name.to_string(),
+                method: method.name().to_string(),
+                claimed_rate: fields::ContractiveSystem::claimed_rate(&loaded.skill),
+                recoveries: recoveries
+                    .iter()
+                    .map(|r| reports::robot_study::RecoveryRow {
+                        push: match r.push.kind {
+                            study::PushKind::Joint { joint, rad } => {
+                                format!("joint {} by {rad} rad", joint + 1)
+                            }
+                            study::PushKind::Tcp { offset } => format!(
+                                "TCP by {:.0} cm",
+                                100.0 * nalgebra::Vector3::from(offset).norm()
+                            ),
+                        },
+                        at_s: r.push.at,
+                        joint_distance: r.joint_distance,
+                        tcp_distance: r.tcp_distance,
+                        measured_rate: r.measured_rate,
+                        back_within_1cm_s: r.back_within_1cm_s,
+                        d_min_true: r.d_min_true,
+                    })
+                    .collect(),
+                reached: pushed.reached,
+                final_tcp_distance: series.last().map_or(f64::NAN, |p| p.tcp_distance),
+                durations_s: [calm.duration(), pushed.duration()],
+            });
+        }
+    }
+    Ok(reports_out)
+}
+
 /// Runs the study into `args.out`.
 pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> {
     experiments::files::check_output_dir(&args.out)
@@ -121,34 +311,12 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     )?;
     bar.finish_and_clear();
     let kitchen = scene::Scene::from_spec(scene::kitchen::kitchen())?;
-    let skills = experiments::dishwasher::demonstrate_named(
-        &root.join(experiments::dishwasher::SKILLS_DIR),
-        TASK,
-        &panda,
-        &hulls,
-        &kitchen,
-    )?;
-    let demos = skills.first().context("no demonstrations of PLACE PLATE")?;
-    let data = experiments::dishwasher::skill_data(demos)?;
-    let data = scenario::skill::SkillData {
-        name: demos.file.clone(),
-        ..data
-    };
-    let (skill, _, _, _) =
-        crate::train_skill::trained_flow::<7>(&data, &skill_flow::TrainConfig::default(), cache)?;
-    let first = demos.demos.first().context("no demonstration")?;
-    let tcp = panda.link("panda_hand_tcp")?;
-    let demo_path: Vec<Point3<f64>> = first
-        .q
-        .iter()
-        .map(|q| Point3::from(panda.forward_kinematics(q).get(tcp).translation.vector))
-        .collect();
-    let task = Task {
-        start: first.q[0],
-        goal: skill.attractor(),
-        time_limit: 2.0 * first.times.last().copied().unwrap_or(10.0) + 5.0,
-        seed: args.seed,
-    };
+    let Loaded {
+        demos,
+        skill,
+        task,
+        demo_path,
+    } = load_skill(TASK, &panda, &hulls, &kitchen, root, cache, args.seed)?;
     let robot = Robot {
         panda: &panda,
         meshes: &meshes,
@@ -195,7 +363,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         kitchen: &kitchen,
         script: &demos.script,
         skill: &skill,
-        task_spec: task,
+        task_spec: task.clone(),
         placements: &placements,
         demo_path: &demo_path,
         base_path: Some(&base_path),
@@ -221,6 +389,17 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     bar.finish_and_clear();
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {
+        let bar = Progress::new(1, "perturbations", "studies");
+        let perturbed = perturbations(&robot, &kitchen, root, cache, args.seed, &args.out)?;
+        bar.finish_and_clear();
+        experiments::files::write_atomic(
+            &args.out.join("perturbations.json"),
+            serde_json::to_string_pretty(&perturbed)?.as_bytes(),
+        )?;
+        print!(
+            "{}",
+            reports::robot_study::perturbation_markdown(&perturbed)
+        );
         let json = serde_json::to_string_pretty(&results)?;
         experiments::files::write_atomic(&args.out.join("results.json"), json.as_bytes())?;
         let md = reports::robot_study::tables_markdown(&results_rows(&results));
@@ -286,6 +465,8 @@ fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::Loop
 pub const COMMITTED_RESULTS: &str = "docs/benchmarks/dishwasher-results.json";
 /// The committed loop timing.
 pub const COMMITTED_LOOP: &str = "docs/benchmarks/dishwasher-loop.json";
+/// The committed perturbations.
+pub const COMMITTED_PERTURBATIONS: &str = "docs/benchmarks/dishwasher-perturbations.json";
 /// The page rendered from them.
 pub const COMMITTED_TABLES: &str = "docs/benchmarks/dishwasher-tables.md";
 
@@ -309,9 +490,17 @@ pub fn committed_page(root: &Path) -> Result<Option<(String, usize)>> {
     } else {
         None
     };
+    let perturb_path = root.join(COMMITTED_PERTURBATIONS);
+    let perturbed: Vec<reports::robot_study::PerturbationReport> = if perturb_path.exists() {
+        serde_json::from_str(&read(&perturb_path)?)
+            .with_context(|| format!("parsing {}", perturb_path.display()))?
+    } else {
+        Vec::new()
+    };
     let page = reports::robot_study::page(
         "The dishwasher study: tables (`cargo xtask bench-dishwasher`)",
         &results_rows(&results),
+        &perturbed,
         timing.as_ref(),
     );
     Ok(Some((page, results.len())))
@@ -323,6 +512,7 @@ pub fn commit_results(root: &Path, dir: &Path) -> Result<()> {
     for (from, to) in [
         ("results.json", COMMITTED_RESULTS),
         ("loop-timing.json", COMMITTED_LOOP),
+        ("perturbations.json", COMMITTED_PERTURBATIONS),
     ] {
         let text = std::fs::read_to_string(dir.join(from))
             .with_context(|| format!("reading {}", dir.join(from).display()))?;

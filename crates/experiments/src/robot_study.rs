@@ -7,10 +7,12 @@
 //! every tracker sample: the collision truth.
 
 mod log;
+mod perturb;
 mod placements;
 mod study;
 
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
+pub use perturb::{Recovery, SeriesPoint, compare};
 pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
 pub use study::{
     DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
@@ -366,6 +368,11 @@ impl Rollout {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The time of the last sample (s).
+    pub fn duration(&self) -> f64 {
+        self.samples.last().map_or(0.0, |s| s.t)
+    }
+
     /// The TCP's trajectory at the samples (for RFC and MJ).
     pub fn tcp_trajectory(&self, panda: &Panda) -> Result<fields::Trajectory> {
         let path = self.tcp_path(panda)?;
@@ -409,8 +416,83 @@ impl Rollout {
     }
 }
 
+/// A push of the arm during a rollout (an external disturbance): the measured state jumps,
+/// its velocity is kept.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Push {
+    /// When (s); applied at the start of the cycle that holds it.
+    pub at: f64,
+    /// What.
+    pub kind: PushKind,
+}
+
+/// What a push does.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PushKind {
+    /// One joint turned by `rad`.
+    Joint {
+        /// The joint (0-based).
+        joint: usize,
+        /// By how much (rad).
+        rad: f64,
+    },
+    /// The TCP moved by `offset` (m, base frame), its orientation kept: the joints move by the
+    /// damped least-squares step of the TCP's frame Jacobian.
+    Tcp {
+        /// The displacement.
+        offset: [f64; 3],
+    },
+}
+
+impl Push {
+    /// The joints after the push from `q`.
+    pub fn apply(&self, panda: &Panda, q: &Q) -> Result<Q> {
+        Ok(match self.kind {
+            PushKind::Joint { joint, rad } => {
+                if joint >= ARM_JOINTS {
+                    bail!("a push of joint {joint}: the arm has {ARM_JOINTS}");
+                }
+                let mut out = *q;
+                out[joint] += rad;
+                out
+            }
+            PushKind::Tcp { offset } => {
+                let tcp = panda.link("panda_hand_tcp")?;
+                let poses = panda.forward_kinematics(q);
+                // Damped least squares, a few steps so the TCP lands where pushed.
+                let target = poses.get(tcp).translation.vector + nalgebra::Vector3::from(offset);
+                let rotation = poses.get(tcp).rotation;
+                let mut out = *q;
+                for _ in 0..20 {
+                    let p = panda.forward_kinematics(&out);
+                    let at = p.get(tcp);
+                    let mut e = nalgebra::SVector::<f64, 6>::zeros();
+                    e.fixed_rows_mut::<3>(0)
+                        .copy_from(&(target - at.translation.vector));
+                    e.fixed_rows_mut::<3>(3)
+                        .copy_from(&(rotation * at.rotation.inverse()).scaled_axis());
+                    if e.norm() < 1e-9 {
+                        break;
+                    }
+                    let jk = panda.jacobian(&p, tcp);
+                    let jjt =
+                        jk * jk.transpose() + nalgebra::SMatrix::<f64, 6, 6>::identity() * 1e-6;
+                    let step = jk.transpose()
+                        * jjt
+                            .cholesky()
+                            .context("the push's damped least squares")?
+                            .solve(&e);
+                    out += step;
+                }
+                out
+            }
+        })
+    }
+}
+
 /// The skill's start, goal and time limit.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Task {
     /// The start configuration.
     pub start: Q,
@@ -420,6 +502,8 @@ pub struct Task {
     pub time_limit: f64,
     /// Seed of the camera's noise.
     pub seed: u64,
+    /// Pushes of the arm, in time order.
+    pub pushes: Vec<Push>,
 }
 
 /// What a cycle saw and did, for a log.
@@ -509,11 +593,19 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     let cycles = (task.time_limit / PERIOD).ceil() as usize;
     for k in 0..cycles {
         let t = k as f64 * PERIOD;
+        for push in task
+            .pushes
+            .iter()
+            .filter(|p| p.at >= t && p.at < t + PERIOD)
+        {
+            state.q = push.apply(panda, &state.q)?;
+        }
         let poses = panda.forward_kinematics(&state.q);
         let (err_m, err_rad) = pose_error(poses.get(tcp), &goal_pose);
         out.goal_error_m = err_m;
         out.goal_error_rad = err_rad;
-        if err_m <= GOAL_POSITION && err_rad <= GOAL_ANGLE {
+        // At the goal, the rollout ends, unless a push is still to come.
+        if err_m <= GOAL_POSITION && err_rad <= GOAL_ANGLE && task.pushes.iter().all(|p| p.at < t) {
             out.reached = true;
             break;
         }

@@ -379,3 +379,160 @@ pub fn bars_svg(
     }
     Ok(svg)
 }
+
+/// One panel of [`lines_svg`]: a title, the y axis's label, whether it is logarithmic, and
+/// named series of `(x, y)` points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinePanel {
+    /// Caption.
+    pub title: String,
+    /// The y axis's label.
+    pub y_label: String,
+    /// A log-scale y axis (non-positive values are left out).
+    pub log: bool,
+    /// The series.
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Panels of line series stacked above each other over one x range, with dashed vertical
+/// marks at `marks` (e.g. the moments of pushes); an error when a panel has no finite point.
+pub fn lines_svg(x_label: &str, panels: &[LinePanel], marks: &[f64]) -> Result<String> {
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+    ];
+    let finite = |p: &LinePanel| -> Vec<(f64, f64)> {
+        p.series
+            .iter()
+            .flat_map(|(_, s)| s.iter().copied())
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && (!p.log || *y > 0.0))
+            .collect()
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 280 * panels.len().max(1) as u32))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let pts = finite(panel);
+            if pts.is_empty() {
+                return Err(anyhow!("panel {:?} has no point to draw", panel.title));
+            }
+            let (x0, x1) = pts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p.0), b.max(p.0))
+                });
+            let (y0, y1) = pts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p.1), b.max(p.1))
+                });
+            let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+            let mut builder = ChartBuilder::on(area);
+            builder
+                .caption(&panel.title, ("sans-serif", 14))
+                .margin(10)
+                .x_label_area_size(32)
+                .y_label_area_size(60);
+            macro_rules! draw {
+                ($chart:expr, $lo:expr, $hi:expr) => {{
+                    let mut chart = $chart;
+                    chart
+                        .configure_mesh()
+                        .x_desc(x_label)
+                        .y_desc(panel.y_label.as_str())
+                        .draw()
+                        .map_err(|e| anyhow!("{e}"))?;
+                    for &m in marks {
+                        chart
+                            .draw_series(DashedLineSeries::new(
+                                [(m, $lo), (m, $hi)],
+                                4,
+                                4,
+                                BLACK.mix(0.5).stroke_width(1),
+                            ))
+                            .map_err(|e| anyhow!("{e}"))?;
+                    }
+                    for ((name, s), colour) in panel.series.iter().zip(colours.iter().cycle()) {
+                        let line: Vec<(f64, f64)> = s
+                            .iter()
+                            .copied()
+                            .filter(|(x, y)| {
+                                x.is_finite() && y.is_finite() && (!panel.log || *y > 0.0)
+                            })
+                            .collect();
+                        chart
+                            .draw_series(LineSeries::new(line, colour.stroke_width(2)))
+                            .map_err(|e| anyhow!("{e}"))?
+                            .label(name.as_str())
+                            .legend(move |(x, y)| {
+                                PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                            });
+                    }
+                    chart
+                        .configure_series_labels()
+                        .background_style(WHITE.mix(0.8))
+                        .border_style(BLACK)
+                        .draw()
+                        .map_err(|e| anyhow!("{e}"))?;
+                }};
+            }
+            if panel.log {
+                let (lo, hi) = (y0 / 2.0, y1 * 2.0);
+                draw!(
+                    builder
+                        .build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+                        .map_err(|e| anyhow!("{e}"))?,
+                    lo,
+                    hi
+                );
+            } else {
+                let pad = 0.05 * (y1 - y0).abs().max(1e-12);
+                let (lo, hi) = (y0 - pad, y1 + pad);
+                draw!(
+                    builder
+                        .build_cartesian_2d(x0..x1, lo..hi)
+                        .map_err(|e| anyhow!("{e}"))?,
+                    lo,
+                    hi
+                );
+            }
+        }
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    Ok(svg)
+}
+
+#[cfg(test)]
+mod line_tests {
+    use super::*;
+
+    #[test]
+    fn line_panels_draw_their_series_and_refuse_an_empty_one() {
+        let panel = |log: bool, ys: Vec<f64>| LinePanel {
+            title: "d".into(),
+            y_label: "m".into(),
+            log,
+            series: vec![(
+                "joints".into(),
+                ys.iter().enumerate().map(|(i, y)| (i as f64, *y)).collect(),
+            )],
+        };
+        let svg = lines_svg(
+            "t",
+            &[
+                panel(true, vec![1.0, 0.1, 0.01]),
+                panel(false, vec![0.0, 1.0]),
+            ],
+            &[1.0],
+        )
+        .unwrap();
+        assert!(svg.contains("joints") && svg.contains("<svg"));
+        // A log panel with no positive value has nothing to draw.
+        assert!(lines_svg("t", &[panel(true, vec![0.0, -1.0])], &[]).is_err());
+    }
+}

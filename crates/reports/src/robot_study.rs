@@ -246,6 +246,78 @@ pub struct LoopTiming {
     pub stages: Vec<StageTime>,
 }
 
+/// One push and the recovery from it, as the tables read it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RecoveryRow {
+    /// What the push was.
+    pub push: String,
+    /// When (s).
+    pub at_s: f64,
+    /// Joint-space distance to the unpushed rollout just after it (rad).
+    pub joint_distance: f64,
+    /// TCP distance just after it (m).
+    pub tcp_distance: f64,
+    /// The measured contraction rate (1/s).
+    pub measured_rate: Option<f64>,
+    /// Time back within 1 cm (s).
+    pub back_within_1cm_s: Option<f64>,
+    /// The smallest `Γ_true` during the recovery (m).
+    pub d_min_true: f64,
+}
+
+/// A perturbed rollout against its unperturbed twin.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PerturbationReport {
+    /// The skill.
+    pub skill: String,
+    /// The method.
+    pub method: String,
+    /// The skill's claimed contraction rate (1/s, in its own metric).
+    pub claimed_rate: Option<f64>,
+    /// One per push.
+    pub recoveries: Vec<RecoveryRow>,
+    /// Whether the pushed rollout reached the goal (1 cm, 5°) in the end.
+    pub reached: bool,
+    /// Its TCP's distance (m) from the unpushed rollout's at its end.
+    pub final_tcp_distance: f64,
+    /// The unpushed rollout's duration (s) and the pushed one's.
+    pub durations_s: [f64; 2],
+}
+
+/// The perturbation table: one line per push.
+pub fn perturbation_markdown(reports: &[PerturbationReport]) -> String {
+    let mut out = String::from(
+        "## Perturbation recovery (Fig. 12 and 15)\n\n\
+         | skill | method | push | at (s) | joint distance after (rad) | TCP distance after (mm) | measured rate (1/s) | claimed rate (1/s) | back within 1 cm (s) | D_min true during recovery (mm) | reached the goal | TCP distance at the end (mm) | durations unpushed / pushed (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let opt = |v: Option<f64>, d: usize| v.map_or("—".into(), |x| format!("{x:.d$}"));
+    for r in reports {
+        for c in &r.recoveries {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.1} | {:.3} | {:.1} | {} | {} | {} | {:.1} | {} | {:.1} | {:.1} / {:.1} |",
+                r.skill,
+                r.method,
+                c.push,
+                c.at_s,
+                c.joint_distance,
+                1e3 * c.tcp_distance,
+                opt(c.measured_rate, 2),
+                opt(r.claimed_rate, 2),
+                opt(c.back_within_1cm_s, 1),
+                1e3 * c.d_min_true,
+                if r.reached { "yes" } else { "no" },
+                1e3 * r.final_tcp_distance,
+                r.durations_s[0],
+                r.durations_s[1]
+            );
+        }
+    }
+    out.push('\n');
+    out
+}
+
 /// The loop's timings with the machine they were taken on.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LoopReport {
@@ -255,14 +327,23 @@ pub struct LoopReport {
     pub timings: Vec<LoopTiming>,
 }
 
-/// The study's page: `title`, the tables of `rows` and, if given, the loop budget.
-pub fn page(title: &str, rows: &[Row], timing: Option<&LoopReport>) -> String {
+/// The study's page: `title`, the tables of `rows`, the perturbations and, if given, the
+/// loop budget.
+pub fn page(
+    title: &str,
+    rows: &[Row],
+    perturbations: &[PerturbationReport],
+    timing: Option<&LoopReport>,
+) -> String {
     let mut out = format!(
         "# {title}\n\nRendered by `cargo xtask tables` from the committed results; do not edit. \
          Rates are successes out of rollouts with Wilson's 95 % interval; the other columns \
          are means with Student's 95 % interval.\n\n"
     );
     out.push_str(&tables_markdown(rows));
+    if !perturbations.is_empty() {
+        out.push_str(&perturbation_markdown(perturbations));
+    }
     if let Some(t) = timing {
         out.push_str(&loop_markdown(&t.timings, &t.machine));
     }

@@ -86,6 +86,7 @@ fn task(f: &Fixture) -> Task {
         goal: f.goal,
         time_limit: 12.0,
         seed: 3,
+        pushes: Vec::new(),
     }
 }
 
@@ -431,4 +432,100 @@ fn the_held_objects_samples_lie_on_its_surface() {
         }] += 1;
     }
     assert!(sides.iter().all(|&n| n > 0), "{sides:?}");
+}
+
+#[test]
+fn the_measured_rate_of_an_exponentially_forgotten_push_is_its_exponent() {
+    // Two synthetic rollouts at the tracker's rate: the unpushed one at rest at the start, the
+    // pushed one off by 0.2 e^{−1.5 (t − 1)} rad in joint 4 from the push at 1 s on.
+    let f = fixture();
+    let dt = study::PERIOD / study::TRACKER_SAMPLES as f64;
+    let sample = |i: usize, off: f64| {
+        let mut q: [f64; 7] = f.start.into();
+        q[3] += off;
+        study::Sample {
+            t: i as f64 * dt,
+            q,
+            qd: [0.0; 7],
+            gamma_true: 0.05,
+        }
+    };
+    let rollout = |samples: Vec<study::Sample>| study::Rollout {
+        samples,
+        cycles: Vec::new(),
+        reached: true,
+        goal_error_m: 0.0,
+        goal_error_rad: 0.0,
+        stopped: None,
+        timings: Vec::new(),
+    };
+    let n = 600;
+    let base = rollout((0..n).map(|i| sample(i, 0.0)).collect());
+    let pushed = rollout(
+        (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                sample(
+                    i,
+                    if t > 1.0 {
+                        0.2 * (-1.5 * (t - 1.0)).exp()
+                    } else {
+                        0.0
+                    },
+                )
+            })
+            .collect(),
+    );
+    let push = study::Push {
+        at: 1.0,
+        kind: study::PushKind::Joint { joint: 3, rad: 0.2 },
+    };
+    let (series, rec) = study::compare(&f.panda, &base, &pushed, &[push]).unwrap();
+    assert_eq!(series.len(), n);
+    let r = &rec[0];
+    assert!(
+        (r.measured_rate.unwrap() - 1.5).abs() < 1e-9,
+        "{:?}",
+        r.measured_rate
+    );
+    assert!((r.joint_distance - 0.2 * (-1.5 * dt).exp()).abs() < 1e-9);
+    // Back within 1 cm of the TCP for good: independently, the last sample at or beyond it.
+    let last_far = series.iter().rposition(|s| s.tcp_distance >= 0.01).unwrap();
+    let want = series[last_far + 1].t - 1.0;
+    assert!((r.back_within_1cm_s.unwrap() - want).abs() < 1e-12);
+    assert_eq!(r.d_min_true, 0.05);
+    // The push itself: one joint, by its amount.
+    let q = push.apply(&f.panda, &f.start).unwrap();
+    let mut want = f.start;
+    want[3] += 0.2;
+    assert_eq!(q, want);
+}
+
+#[test]
+fn a_tcp_push_moves_the_tcp_by_its_offset_and_keeps_its_orientation() {
+    let f = fixture();
+    let push = study::Push {
+        at: 0.0,
+        kind: study::PushKind::Tcp {
+            offset: [0.0, 0.05, -0.02],
+        },
+    };
+    let q = push.apply(&f.panda, &f.start).unwrap();
+    let tcp = f.panda.link("panda_hand_tcp").unwrap();
+    let (a, b) = (
+        *f.panda.forward_kinematics(&f.start).get(tcp),
+        *f.panda.forward_kinematics(&q).get(tcp),
+    );
+    let moved = b.translation.vector - a.translation.vector;
+    assert!(
+        (moved - nalgebra::Vector3::new(0.0, 0.05, -0.02)).norm() < 1e-7,
+        "{moved}"
+    );
+    assert!(a.rotation.angle_to(&b.rotation) < 1e-7);
+    // A bad joint index is an error.
+    let bad = study::Push {
+        at: 0.0,
+        kind: study::PushKind::Joint { joint: 7, rad: 0.1 },
+    };
+    assert!(bad.apply(&f.panda, &f.start).is_err());
 }
