@@ -389,6 +389,15 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     bar.finish_and_clear();
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {
+        if let Some(p) = placements.first() {
+            let bar = Progress::new(1, "Fig. 11 (placement 0)", "figures");
+            let svg = fig11(&setup, p)?;
+            experiments::files::write_atomic(
+                &args.out.join("figures").join("fig11.svg"),
+                svg.as_bytes(),
+            )?;
+            bar.finish_and_clear();
+        }
         let bar = Progress::new(1, "perturbations", "studies");
         let perturbed = perturbations(&robot, &kitchen, root, cache, args.seed, &args.out)?;
         bar.finish_and_clear();
@@ -438,6 +447,70 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     }
     eprintln!("wrote {}", args.out.display());
     Ok(())
+}
+
+/// Fig. 11 in simulation: at placement `p`, the TCP paths of the skill alone, of SDC without
+/// and with the plate's field and of SDDC with it, each beside the first demonstration's,
+/// over the kitchen with the stack of cups, from above and from the side.
+fn fig11(setup: &TaskSetup<'_, skill_flow::FlowSkill<7>>, p: &study::Placement) -> Result<String> {
+    let stage = Stage::new(setup.robot, setup.kitchen, setup.script, &[p.body()])?;
+    let base = jobs_of(Some(p.index))[0].spec;
+    let cases = [
+        ("the skill alone", RolloutSpec { ..base }),
+        (
+            "SDC, the plate's field off",
+            RolloutSpec {
+                method: Method::Sdc,
+                attached: false,
+                ..base
+            },
+        ),
+        (
+            "SDC, the plate's field on",
+            RolloutSpec {
+                method: Method::Sdc,
+                ..base
+            },
+        ),
+        (
+            "SDDC, the plate's field on",
+            RolloutSpec {
+                method: Method::Sddc,
+                ..base
+            },
+        ),
+    ];
+    let mut names = Vec::new();
+    let mut paths = Vec::new();
+    for (name, spec) in cases {
+        let job = Job {
+            spec,
+            placement: Some(p.index),
+        };
+        let (result, rollout, _) = study::run_job(setup, &job)?;
+        names.push(format!(
+            "{name}: {} (D_min true {:.0} mm)",
+            if result.success { "success" } else { "failure" },
+            1e3 * result.d_min_true
+        ));
+        paths.push(rollout.tcp_path(setup.robot.panda)?);
+    }
+    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
+        .iter()
+        .zip(paths)
+        .map(|(name, path)| reports::scene_view::DemoPanel {
+            name,
+            posed: &stage.posed,
+            paths: vec![setup.demo_path.to_vec(), path],
+        })
+        .collect();
+    reports::scene_view::demos_svg(
+        &format!(
+            "PLACE PLATE around {} stacked cups (placement {}): the first demonstration and the executed TCP path",
+            p.levels, p.index
+        ),
+        &panels,
+    )
 }
 
 /// A rollout's cycle timings as the report's stages.
