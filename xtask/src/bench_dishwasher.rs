@@ -56,7 +56,7 @@ const TASK: &str = "place-plate";
 /// The rollouts of one placement (`None`: the kitchen alone): the skill alone, and SDC and
 /// SDDC with the plate's field attached and not (Convex flow, every point, impedance
 /// tracker); with the object's field, the ablations: Euler and RK4 flows, nearest point
-/// first, the ideal tracker.
+/// first, the ideal tracker, the exact surface-sampled cloud.
 pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
     let base = RolloutSpec {
         method: Method::Skill,
@@ -64,6 +64,7 @@ pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
         nearest_first: false,
         attached: true,
         tracker: TrackerKind::Impedance,
+        exact_cloud: false,
     };
     let mut specs = vec![base];
     for method in [Method::Sdc, Method::Sddc] {
@@ -87,6 +88,10 @@ pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
         });
         specs.push(RolloutSpec {
             tracker: TrackerKind::Ideal,
+            ..m
+        });
+        specs.push(RolloutSpec {
+            exact_cloud: true,
             ..m
         });
     }
@@ -605,6 +610,7 @@ fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_study::Row> {
             solver: r.solver.name().to_string(),
             nearest_first: r.job.spec.nearest_first,
             ideal_tracker: r.job.spec.tracker == TrackerKind::Ideal,
+            exact_cloud: r.job.spec.exact_cloud,
             obstacle: r.placement.is_some(),
             success: r.success,
             collision_free: r.collision_free,

@@ -16,7 +16,11 @@ fn refused(args: &[&str], needle: &str) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(needle), "{args:?}: {err}");
     // Refused before any fitting or training (which take minutes).
-    assert!(start.elapsed().as_secs() < 30, "{args:?} took {:?}", start.elapsed());
+    assert!(
+        start.elapsed().as_secs() < 30,
+        "{args:?} took {:?}",
+        start.elapsed()
+    );
 }
 
 #[test]

@@ -152,7 +152,15 @@ pub struct RolloutSpec {
     pub attached: bool,
     /// The tracker.
     pub tracker: TrackerKind,
+    /// The avoidance sees the exact surface-sampled cloud of the whole kitchen from the start
+    /// (`EXACT_SPACING`, merged into the 2 cm map) instead of the camera's.
+    #[serde(default)]
+    pub exact_cloud: bool,
 }
+
+/// The exact cloud's sample spacing (m): about one sample per 1.5 × 1.5 cm of surface before
+/// the 2 cm voxels merge them.
+pub const EXACT_SPACING: f64 = 0.015;
 
 /// The robot and what is fitted to it, shared by every rollout.
 pub struct Robot<'a> {
@@ -185,6 +193,8 @@ pub struct Stage {
     pub hulls: RobotHulls,
     /// The robot field with the held object's exact field attached.
     pub rdf_held: RobotSdf,
+    /// The exact cloud's sample spacing (m; [`EXACT_SPACING`]).
+    pub exact_spacing: f64,
 }
 
 /// The held object as the robot field's attachment: the primitive's exact field on the TCP.
@@ -266,6 +276,7 @@ impl Stage {
             skip,
             hulls,
             rdf_held,
+            exact_spacing: EXACT_SPACING,
         })
     }
 
@@ -570,6 +581,12 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     ];
     let held = held_samples(&stage.script, HELD_SAMPLES, task.seed)?;
     let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
+    if spec.exact_cloud {
+        map.merge(
+            stage.posed.surface_samples(EXACT_SPACING, task.seed),
+            |_| true,
+        );
+    }
     let mut state = JointState::at_rest(task.start);
     let first = Sample {
         t: 0.0,
@@ -612,16 +629,21 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         // Perception: one frame, filtered with the robot field holding its object.
         let posed_robot = stage.hulls.posed(&poses);
         let clock = std::time::Instant::now();
-        let image = camera.render_with_self(
-            panda,
-            &poses,
-            &stage.posed,
-            &posed_robot,
-            view,
-            task.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
-        )?;
         let world_from_camera = camera.world_from_camera(&poses);
-        let points = image.points(&world_from_camera);
+        let points = if spec.exact_cloud {
+            Vec::new()
+        } else {
+            camera
+                .render_with_self(
+                    panda,
+                    &poses,
+                    &stage.posed,
+                    &posed_robot,
+                    view,
+                    task.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
+                )?
+                .points(&world_from_camera)
+        };
         let frame_ms = lap(&clock, 0.0);
         let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
         let (kept, _) = workcell::filter_and_merge(&mut map, &points, &filter);

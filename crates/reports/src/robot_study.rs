@@ -21,6 +21,8 @@ pub struct Row {
     pub nearest_first: bool,
     /// The ideal tracker instead of the impedance one.
     pub ideal_tracker: bool,
+    /// The exact surface-sampled cloud instead of the camera's.
+    pub exact_cloud: bool,
     /// Whether there was a stack of cups.
     pub obstacle: bool,
     /// At the goal in time and collision-free.
@@ -116,8 +118,9 @@ fn mean_plain(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
     }
 }
 
-/// What a table's line is: method, attachment, solver, nearest point first, ideal tracker.
-type Variant = (String, bool, String, bool, bool);
+/// What a table's line is: method, attachment, solver, nearest point first, ideal tracker,
+/// exact cloud.
+type Variant = (String, bool, String, bool, bool, bool);
 
 /// A table's rollouts by variant.
 type Methods<'a> = BTreeMap<Variant, Vec<&'a Row>>;
@@ -136,6 +139,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 r.solver.clone(),
                 r.nearest_first,
                 r.ideal_tracker,
+                r.exact_cloud,
             ))
             .or_default()
             .push(r);
@@ -155,7 +159,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             "| method | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
              |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for ((method, attached, solver, nearest, ideal), rs) in methods {
+        for ((method, attached, solver, nearest, ideal, exact), rs) in methods {
             let n = rs.len();
             let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
             let duration = mean_interval(rs.iter().map(|r| r.duration_s))
@@ -175,12 +179,12 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 } else {
                     solver.as_str()
                 },
-                if method == "skill" {
-                    "—"
-                } else if *nearest {
-                    "nearest point"
-                } else {
-                    "every point"
+                match (method.as_str(), *exact, *nearest) {
+                    ("skill", _, _) => "—",
+                    (_, true, true) => "exact, nearest point",
+                    (_, true, false) => "exact, every point",
+                    (_, false, true) => "nearest point",
+                    (_, false, false) => "every point",
                 },
                 if *ideal { "ideal" } else { "impedance" },
                 rate(count(|r| r.success), n),

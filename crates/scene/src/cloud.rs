@@ -166,3 +166,52 @@ impl NearestPoints {
         (&self.points[n.item as usize], n.distance.sqrt())
     }
 }
+
+impl crate::Solid {
+    /// The solid's surface area (m²).
+    pub fn surface_area(&self) -> f64 {
+        use std::f64::consts::PI;
+        match self {
+            crate::Solid::Box(b) => {
+                let h = b.half_extents();
+                8.0 * (h.x * h.y + h.y * h.z + h.z * h.x)
+            }
+            crate::Solid::Sphere(s) => 4.0 * PI * s.radius().powi(2),
+            crate::Solid::Capsule(c) => {
+                4.0 * PI * c.radius() * c.half_length() + 4.0 * PI * c.radius().powi(2)
+            }
+            crate::Solid::Cylinder(c) => {
+                2.0 * PI * c.radius() * (c.radius() + 2.0 * c.half_height())
+            }
+        }
+    }
+}
+
+impl crate::PosedScene {
+    /// Seeded points on the scene's surface, about one per `spacing²` of every part's area:
+    /// random points about each part projected onto it (`p − Γ∇Γ` with the part's exact field),
+    /// those inside another part left out (the union's boundary only). The "exact cloud" a
+    /// perfect sensor that had seen everything would give.
+    pub fn surface_samples(&self, spacing: f64, seed: u64) -> Vec<Point3<f64>> {
+        use fields::DistanceField;
+        use rand::{Rng, SeedableRng};
+        if !(spacing.is_finite() && spacing > 0.0) {
+            return Vec::new();
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut out = Vec::new();
+        for part in self.parts() {
+            let count = (part.solid.surface_area() / (spacing * spacing)).ceil() as usize;
+            let r = part.solid.bounding_radius();
+            for _ in 0..count {
+                let x = nalgebra::Vector3::from_fn(|_, _| rng.random_range(-r..=r));
+                let (d, g) = part.solid.distance_and_gradient(&x);
+                let world = part.world_from_part * Point3::from(x - g * d);
+                if self.distance(&world.coords) >= -1e-9 {
+                    out.push(world);
+                }
+            }
+        }
+        out
+    }
+}

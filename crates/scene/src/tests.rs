@@ -527,3 +527,37 @@ fn a_solids_bounding_radius_is_its_farthest_point_from_its_origin() {
         );
     }
 }
+
+#[test]
+fn surface_samples_lie_on_the_union_and_follow_the_area() {
+    let s = scene();
+    let posed = s.posed(&SceneState::new()).unwrap();
+    let samples = posed.surface_samples(0.05, 4);
+    let area: f64 = posed.parts().iter().map(|p| p.solid.surface_area()).sum();
+    // At most one per spacing² of area (rounded up per part), fewer where parts overlap.
+    assert!(samples.len() as f64 <= area / 25e-4 + posed.parts().len() as f64);
+    assert!(
+        samples.len() as f64 > 0.5 * area / 25e-4,
+        "{} of {area} m²",
+        samples.len()
+    );
+    for p in &samples {
+        let d = posed.distance(&p.coords);
+        assert!(d.abs() < 1e-9, "{d}");
+    }
+    // Same seed, same points; a bad spacing gives none.
+    assert_eq!(posed.surface_samples(0.05, 4), samples);
+    assert!(posed.surface_samples(0.0, 4).is_empty());
+    // The areas against their closed forms for a unit box and ball.
+    use crate::Solid;
+    let cube = Solid::from_spec(
+        "c",
+        &ShapeSpec::Box {
+            half_extents: [0.5; 3],
+        },
+    )
+    .unwrap();
+    assert!((cube.surface_area() - 6.0).abs() < 1e-12);
+    let ball = Solid::from_spec("b", &ShapeSpec::Sphere { radius: 1.0 }).unwrap();
+    assert!((ball.surface_area() - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+}

@@ -41,7 +41,12 @@ impl Job {
             "{task}-{}-{}-{}-{}-{}-{}",
             s.method.name(),
             s.solver.name(),
-            if s.nearest_first { "nearest" } else { "every" },
+            match (s.exact_cloud, s.nearest_first) {
+                (false, false) => "every",
+                (false, true) => "nearest",
+                (true, false) => "exact",
+                (true, true) => "exact-nearest",
+            },
             if s.attached { "held" } else { "bare" },
             match s.tracker {
                 TrackerKind::Ideal => "ideal",
@@ -70,7 +75,7 @@ pub struct RolloutResult {
     pub field: String,
     /// The flow's solver.
     pub solver: Solver,
-    /// The cloud (`camera`).
+    /// The cloud (`camera`, or `exact`: surface-sampled).
     pub cloud: String,
     /// The stack of cups, if any.
     pub placement: Option<Placement>,
@@ -244,7 +249,11 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         method: job.spec.method,
         field: "rdf".into(),
         solver: job.spec.solver,
-        cloud: "camera".into(),
+        cloud: if job.spec.exact_cloud {
+            "exact".into()
+        } else {
+            "camera".into()
+        },
         placement,
         success: rollout.reached && collision_free && rollout.stopped.is_none(),
         collision_free,

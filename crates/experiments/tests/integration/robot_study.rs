@@ -97,6 +97,7 @@ fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
         nearest_first: false,
         attached: true,
         tracker,
+        exact_cloud: false,
     }
 }
 
@@ -528,4 +529,47 @@ fn a_tcp_push_moves_the_tcp_by_its_offset_and_keeps_its_orientation() {
         kind: study::PushKind::Joint { joint: 7, rad: 0.1 },
     };
     assert!(bad.apply(&f.panda, &f.start).is_err());
+}
+
+#[test]
+fn the_exact_cloud_is_the_kitchens_surface_from_the_start() {
+    let f = fixture();
+    let r = robot(f);
+    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    // Coarse, so the test stays short (the study samples every 1.5 cm).
+    stage.exact_spacing = 0.05;
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let spec = RolloutSpec {
+        exact_cloud: true,
+        ..spec(Method::Skill, TrackerKind::Ideal)
+    };
+    let mut worst: f64 = 0.0;
+    let mut frames = 0;
+    let rollout = study::run(
+        &r,
+        &stage,
+        &camera,
+        &view,
+        &skill(f),
+        &task(f),
+        &spec,
+        &mut |v| {
+            frames += v.points.len();
+            // The first cycle's cloud (it never changes).
+            if v.cycle.t == 0.0 {
+                for p in v.cloud {
+                    worst =
+                        worst.max(fields::DistanceField::distance(&stage.posed, &p.coords).abs());
+                }
+            }
+        },
+    )
+    .unwrap();
+    // No camera frame, a map that never changes, and every point on the kitchen's surface.
+    assert_eq!(frames, 0);
+    let first = rollout.cycles[0].map_points;
+    assert!(first > 1000, "{first}");
+    assert!(rollout.cycles.iter().all(|c| c.map_points == first));
+    assert!(worst < 1e-9, "{worst}");
 }
