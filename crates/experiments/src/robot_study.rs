@@ -203,11 +203,7 @@ pub fn held_field(panda: &Panda, script: &SkillScript) -> Result<Option<Attached
         return Ok(None);
     };
     let solid = Solid::from_spec("held", &h.shape).context("the held object")?;
-    let p = &h.tcp_from_object;
-    let pose = Pose::from_parts(
-        nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    );
+    let pose = h.tcp_from_object.isometry();
     Ok(Some(Attached {
         name: h.name.clone(),
         link: panda.link("panda_hand_tcp")?,
@@ -226,11 +222,7 @@ pub fn held_samples(script: &SkillScript, count: usize, seed: u64) -> Result<Vec
         return Ok(Vec::new());
     };
     let solid = Solid::from_spec("held", &h.shape).context("the held object")?;
-    let p = &h.tcp_from_object;
-    let tcp_from_object = Pose::from_parts(
-        nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    );
+    let tcp_from_object = h.tcp_from_object.isometry();
     let r = solid.bounding_radius();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     Ok((0..count)

@@ -112,6 +112,16 @@ pub struct PoseSpec {
 }
 
 impl PoseSpec {
+    /// The pose as an isometry: the translation after the roll-pitch-yaw rotation
+    /// (`nalgebra`'s `from_euler_angles`, the convention the scene's parts use).
+    pub fn isometry(&self) -> nalgebra::Isometry3<f64> {
+        let [r, p, y] = self.rpy;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
+            nalgebra::UnitQuaternion::from_euler_angles(r, p, y),
+        )
+    }
+
     /// A translation.
     pub fn at(x: f64, y: f64, z: f64) -> Self {
         Self {

@@ -121,11 +121,7 @@ fn finite_pose(at: &str, pose: &PoseSpec) -> Result<Isometry3<f64>, SceneError> 
             problem: format!("xyz {:?} and rpy {:?} must be finite", pose.xyz, pose.rpy),
         });
     }
-    let [r, p, y] = pose.rpy;
-    Ok(Isometry3::from_parts(
-        Translation3::new(pose.xyz[0], pose.xyz[1], pose.xyz[2]),
-        UnitQuaternion::from_euler_angles(r, p, y),
-    ))
+    Ok(pose.isometry())
 }
 
 impl Solid {

@@ -77,10 +77,7 @@ pub fn held_object(panda: &Panda, script: &SkillScript) -> Result<Option<Held>, 
     if !p.xyz.iter().chain(&p.rpy).all(|v| v.is_finite()) {
         return Err(script_error("held.tcp_from_object", "must be finite"));
     }
-    let tcp_from_object = Isometry3::from_parts(
-        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    );
+    let tcp_from_object = p.isometry();
     Ok(Some(Held {
         name: h.name.clone(),
         link: panda.link("panda_hand_tcp")?,

@@ -131,11 +131,7 @@ impl<'a> RolloutLogger<'a> {
         entities.extend(robot_entities(panda, meshes));
         if let Some(h) = &stage.script.held {
             let solid = scene::Solid::from_spec("held", &h.shape)?;
-            let p = &h.tcp_from_object;
-            let pose = kinematics_panda::Pose::from_parts(
-                nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-                nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-            );
+            let pose = h.tcp_from_object.isometry();
             entities.push(Entity {
                 id: format!("held/{}", h.name),
                 frame: "panda_hand_tcp".into(),

@@ -90,6 +90,31 @@ fn task(f: &Fixture) -> Task {
     }
 }
 
+/// A two-point stand-in for the demonstration's TCP path.
+static DEMO_PATH: [Point3<f64>; 2] = [Point3::new(0.0, 0.0, 0.0), Point3::new(0.1, 0.0, 0.0)];
+
+/// The task `t` of the linear skill, without stacks.
+fn setup<'a>(
+    f: &'a Fixture,
+    r: &'a Robot<'a>,
+    sk: &'a LinearSystem<7>,
+    base_path: Option<&'a [Point3<f64>]>,
+) -> TaskSetup<'a, LinearSystem<7>> {
+    TaskSetup {
+        task: "t",
+        skill_name: "place-plate",
+        robot: r,
+        kitchen: &f.kitchen,
+        script: &f.script,
+        skill: sk,
+        task_spec: task(f),
+        placements: &[],
+        demo_path: &DEMO_PATH,
+        base_path,
+        base_trajectory: None,
+    }
+}
+
 fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
     RolloutSpec {
         method,
@@ -245,22 +270,8 @@ fn stacks_are_hit_by_the_skill_alone_and_clear_of_the_ends_and_the_kitchen() {
 #[test]
 fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
     let f = fixture();
-    let r = robot(f);
-    let sk = skill(f);
-    let demo_path = vec![Point3::origin(), Point3::new(0.1, 0.0, 0.0)];
-    let setup = TaskSetup {
-        task: "t",
-        skill_name: "place-plate",
-        robot: &r,
-        kitchen: &f.kitchen,
-        script: &f.script,
-        skill: &sk,
-        task_spec: task(f),
-        placements: &[],
-        demo_path: &demo_path,
-        base_path: None,
-        base_trajectory: None,
-    };
+    let (r, sk) = (robot(f), skill(f));
+    let setup = setup(f, &r, &sk, None);
     let jobs = [
         Job {
             spec: spec(Method::Sdc, TrackerKind::Impedance),
@@ -334,22 +345,8 @@ fn violations_count_the_samples_beyond_a_limit() {
 #[test]
 fn a_rollouts_log_replays_the_robot_the_clouds_and_every_cycle() {
     let f = fixture();
-    let r = robot(f);
-    let sk = skill(f);
-    let demo_path = vec![Point3::origin(), Point3::new(0.1, 0.0, 0.0)];
-    let setup = TaskSetup {
-        task: "t",
-        skill_name: "place-plate",
-        robot: &r,
-        kitchen: &f.kitchen,
-        script: &f.script,
-        skill: &sk,
-        task_spec: task(f),
-        placements: &[],
-        demo_path: &demo_path,
-        base_path: Some(&demo_path),
-        base_trajectory: None,
-    };
+    let (r, sk) = (robot(f), skill(f));
+    let setup = setup(f, &r, &sk, Some(&DEMO_PATH));
     let job = Job {
         spec: spec(Method::Sddc, TrackerKind::Impedance),
         placement: None,
@@ -410,10 +407,13 @@ fn the_held_objects_samples_lie_on_its_surface() {
     assert_eq!(samples.len(), 64);
     let h = f.script.held.as_ref().unwrap();
     let solid = scene::Solid::from_spec("plate", &h.shape).unwrap();
+    // Independently of `isometry`: translation after roll, pitch, yaw.
     let p = &h.tcp_from_object;
     let tcp_from_object = kinematics_panda::Pose::from_parts(
         nalgebra::Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        nalgebra::UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+        nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), p.rpy[2])
+            * nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::y_axis(), p.rpy[1])
+            * nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), p.rpy[0]),
     );
     for s in &samples {
         let local = tcp_from_object.inverse_transform_point(s);
