@@ -439,7 +439,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         }
         bar.finish_and_clear();
         let report = reports::robot_study::LoopReport {
-            machine: crate::timing::cpu_model(),
+            machine: crate::cpu_model(),
             timings,
         };
         experiments::files::write_atomic(

@@ -182,8 +182,8 @@ enum Cmd {
         /// directory (e.g. of `--shapes all`).
         #[arg(long, value_name = "DIR")]
         from_all: Option<PathBuf>,
-        /// First replace the committed dishwasher study (docs/benchmarks/dishwasher-*.json)
-        /// with a bench-dishwasher output directory's.
+        /// First replace the committed dishwasher study (its results, perturbations and loop
+        /// timing JSON in docs/benchmarks) with a bench-dishwasher output directory's.
         #[arg(long, value_name = "DIR")]
         from_dishwasher: Option<PathBuf>,
         /// Fail if the committed tables differ from a fresh rendering (nothing is written).
@@ -674,4 +674,17 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// This machine's CPU model (from /proc/cpuinfo), or "unknown CPU".
+pub(crate) fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
 }

@@ -69,19 +69,6 @@ fn cache_size(index: usize) -> Option<String> {
     Some(size.trim().to_string())
 }
 
-/// This machine's CPU model (from /proc/cpuinfo), or "unknown CPU".
-pub fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
 /// Runs the command; `root` is the workspace (for the docs page).
 pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
     let passes = a.passes.unwrap_or(if a.quick { 3 } else { 7 });
@@ -143,7 +130,7 @@ pub fn run(data: &LasaDataset, a: TimingArgs, root: &Path) -> Result<()> {
                 },
                 if a.cdf { " --cdf" } else { "" }
             ),
-            cpu: cpu_model(),
+            cpu: crate::cpu_model(),
             passes,
             rounds,
             states,

@@ -12,7 +12,7 @@ mod placements;
 mod study;
 
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
-pub use perturb::{Recovery, SeriesPoint, compare};
+pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
 pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
 pub use study::{
     DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
@@ -416,81 +416,6 @@ impl Rollout {
                 )
             })
             .collect())
-    }
-}
-
-/// A push of the arm during a rollout (an external disturbance): the measured state jumps,
-/// its velocity is kept.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Push {
-    /// When (s); applied at the start of the cycle that holds it.
-    pub at: f64,
-    /// What.
-    pub kind: PushKind,
-}
-
-/// What a push does.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PushKind {
-    /// One joint turned by `rad`.
-    Joint {
-        /// The joint (0-based).
-        joint: usize,
-        /// By how much (rad).
-        rad: f64,
-    },
-    /// The TCP moved by `offset` (m, base frame), its orientation kept: the joints move by the
-    /// damped least-squares step of the TCP's frame Jacobian.
-    Tcp {
-        /// The displacement.
-        offset: [f64; 3],
-    },
-}
-
-impl Push {
-    /// The joints after the push from `q`.
-    pub fn apply(&self, panda: &Panda, q: &Q) -> Result<Q> {
-        Ok(match self.kind {
-            PushKind::Joint { joint, rad } => {
-                if joint >= ARM_JOINTS {
-                    bail!("a push of joint {joint}: the arm has {ARM_JOINTS}");
-                }
-                let mut out = *q;
-                out[joint] += rad;
-                out
-            }
-            PushKind::Tcp { offset } => {
-                let tcp = panda.link("panda_hand_tcp")?;
-                let poses = panda.forward_kinematics(q);
-                // Damped least squares, a few steps so the TCP lands where pushed.
-                let target = poses.get(tcp).translation.vector + nalgebra::Vector3::from(offset);
-                let rotation = poses.get(tcp).rotation;
-                let mut out = *q;
-                for _ in 0..20 {
-                    let p = panda.forward_kinematics(&out);
-                    let at = p.get(tcp);
-                    let mut e = nalgebra::SVector::<f64, 6>::zeros();
-                    e.fixed_rows_mut::<3>(0)
-                        .copy_from(&(target - at.translation.vector));
-                    e.fixed_rows_mut::<3>(3)
-                        .copy_from(&(rotation * at.rotation.inverse()).scaled_axis());
-                    if e.norm() < 1e-9 {
-                        break;
-                    }
-                    let jk = panda.jacobian(&p, tcp);
-                    let jjt =
-                        jk * jk.transpose() + nalgebra::SMatrix::<f64, 6, 6>::identity() * 1e-6;
-                    let step = jk.transpose()
-                        * jjt
-                            .cholesky()
-                            .context("the push's damped least squares")?
-                            .solve(&e);
-                    out += step;
-                }
-                out
-            }
-        })
     }
 }
 
