@@ -202,6 +202,20 @@ pub(crate) fn robot_entities(panda: &Panda, meshes: &RobotMeshes) -> Vec<Entity>
         .collect()
 }
 
+/// `world` → every link of the Panda at `poses`, as the logs' transforms.
+pub(crate) fn link_transforms(panda: &Panda, poses: &kinematics_panda::Poses) -> Vec<Transform> {
+    poses
+        .all()
+        .iter()
+        .zip(panda.link_names())
+        .map(|(p, name)| Transform {
+            parent: scan_log::WORLD.into(),
+            child: name.clone(),
+            pose: log_pose(p),
+        })
+        .collect()
+}
+
 pub(crate) fn coords(points: impl IntoIterator<Item = Point3<f64>>) -> Vec<[f64; 3]> {
     points.into_iter().map(|p| p.coords.into()).collect()
 }
@@ -271,16 +285,7 @@ pub fn scan(
             render_ms,
             filter_merge_ms,
         });
-        let mut transforms: Vec<Transform> = poses
-            .all()
-            .iter()
-            .zip(panda.link_names())
-            .map(|(p, name)| Transform {
-                parent: scan_log::WORLD.into(),
-                child: name.clone(),
-                pose: log_pose(p),
-            })
-            .collect();
+        let mut transforms = link_transforms(&panda, &poses);
         transforms.push(Transform {
             parent: scan_log::WORLD.into(),
             child: "camera".into(),

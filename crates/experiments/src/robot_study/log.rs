@@ -12,7 +12,9 @@ use nalgebra::Point3;
 use serde_json::json;
 
 use super::{CycleView, Q, Rollout, Stage, TRACKER_SAMPLES};
-use crate::scan::{coords, log_pose, robot_entities, scene_entities, solid_primitives};
+use crate::scan::{
+    coords, link_transforms, log_pose, robot_entities, scene_entities, solid_primitives,
+};
 
 /// The records' topic.
 pub const CYCLE_TOPIC: &str = "/rollout/cycle";
@@ -72,17 +74,7 @@ impl<'a> RolloutLogger<'a> {
 
     /// Takes one cycle.
     pub fn observe(&mut self, v: &CycleView<'_>) {
-        let mut transforms: Vec<Transform> = v
-            .poses
-            .all()
-            .iter()
-            .zip(self.panda.link_names())
-            .map(|(p, name)| Transform {
-                parent: WORLD.into(),
-                child: name.clone(),
-                pose: log_pose(p),
-            })
-            .collect();
+        let mut transforms = link_transforms(self.panda, v.poses);
         transforms.push(Transform {
             parent: WORLD.into(),
             child: "camera".into(),
@@ -175,16 +167,7 @@ impl<'a> RolloutLogger<'a> {
         // The last state, where the rollout ended.
         if let Some(last) = rollout.samples.last() {
             let poses = panda.forward_kinematics(&Q::from(last.q));
-            let transforms = poses
-                .all()
-                .iter()
-                .zip(panda.link_names())
-                .map(|(p, name)| Transform {
-                    parent: WORLD.into(),
-                    child: name.clone(),
-                    pose: log_pose(p),
-                })
-                .collect();
+            let transforms = link_transforms(panda, &poses);
             let t_last = self.frames.last().map_or(0.0, |f| f.t);
             if last.t > t_last {
                 self.frames.push(ScanFrame {

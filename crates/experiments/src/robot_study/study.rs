@@ -226,6 +226,11 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         &mut |v| logger.observe(v),
     )?;
     let path = rollout.tcp_path(robot.panda)?;
+    // The TCP's trajectory once, for RFC and MJ (only against a base to compare with).
+    let trajectory = match setup.base_trajectory {
+        Some(_) => Some(rollout.tcp_trajectory(robot.panda)?),
+        None => None,
+    };
     let d_min_true = rollout.d_min_true();
     let (limit_samples, speed_samples) = violations(robot.panda, &rollout.samples);
     let fallback_cycles = rollout
@@ -267,14 +272,14 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
             .map(|b| dtwd_per_point(b, &path))
             .transpose()?,
         dtwd_demo_m: dtwd_per_point(setup.demo_path, &path)?,
-        rfc: setup.base_trajectory.and_then(|b| {
-            let t = rollout.tcp_trajectory(robot.panda).ok()?;
-            metrics::rfc(b, &t, &metrics::CurvatureConfig::default()).ok()
-        }),
-        mj: setup.base_trajectory.and_then(|b| {
-            let t = rollout.tcp_trajectory(robot.panda).ok()?;
-            metrics::mj(b, &t).ok()
-        }),
+        rfc: setup
+            .base_trajectory
+            .zip(trajectory.as_ref())
+            .and_then(|(b, t)| metrics::rfc(b, t, &metrics::CurvatureConfig::default()).ok()),
+        mj: setup
+            .base_trajectory
+            .zip(trajectory.as_ref())
+            .and_then(|(b, t)| metrics::mj(b, t).ok()),
         vm: rollout.vm().ok(),
         limit_samples,
         speed_samples,
