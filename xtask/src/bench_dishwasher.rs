@@ -1,15 +1,23 @@
-//! `cargo xtask bench-dishwasher`: the robot study in the simulated kitchen (issue 24). This
-//! part runs Fig. 11's experiment: PLACE PLATE with a stack of cups at seeded placements on
-//! its path, the skill alone against SDC and SDDC over the robot field with the plate's field
-//! attached and not, on the live camera cloud, followed by the impedance tracker.
+//! `cargo xtask bench-dishwasher`: the robot study in the simulated kitchen (issue 24).
+//! Fig. 11's experiment (PLACE PLATE over the robot field) and Fig. 17's (PLACE PLATE IN RACK
+//! over the configuration-space distance field): a stack of cups at seeded placements on the
+//! skill's path, the skill alone against SDC and SDDC with the held plate's field attached and
+//! not, on the live camera cloud, followed by the impedance tracker; then the perturbations of
+//! Fig. 12 and 15 and the loop budget.
+
+mod committed;
+mod figures;
+mod perturb;
+
+pub use committed::{COMMITTED_TABLES, commit_results, committed_page};
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
-    self as study, Job, Method, PlacementConfig, Robot, RolloutResult, RolloutSpec, Solver, Stage,
-    Task, TaskSetup, TrackerKind,
+    self as study, Job, Method, PlacementConfig, Robot, RobotField, RolloutResult, RolloutSpec,
+    Solver, Stage, Task, TaskSetup, TrackerKind,
 };
 use fields::ContractiveSystem;
 use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes};
@@ -23,7 +31,7 @@ pub struct BenchDishwasherArgs {
     /// Output directory: DIR/{results.json, tables.md, runs/*.json, logs/*.mcap}.
     #[arg(long)]
     pub out: PathBuf,
-    /// 4 placements instead of 40.
+    /// 4 placements instead of 40, the main rows only (no ablations), smaller CDF networks.
     #[arg(long)]
     pub quick: bool,
     /// Run only this share of the rollouts (`I/N`); the results merge by rerunning without it.
@@ -50,50 +58,124 @@ pub enum LogChoice {
     None,
 }
 
-/// The task of this part: PLACE PLATE among stacked cups (EMPTYING A DISHWASHER's first skill).
-const TASK: &str = "place-plate";
+/// A task of the study: its skill, the robot field its avoidance is measured with, and its
+/// figure.
+#[derive(Debug, Clone, Copy)]
+pub struct StudyTask {
+    /// The task's (and its skill's) name.
+    pub name: &'static str,
+    /// The field of the study's main rollouts.
+    pub field: RobotField,
+    /// The figure's file stem and the paper's number.
+    pub figure: &'static str,
+}
 
-/// The rollouts of one placement (`None`: the kitchen alone): the skill alone, and SDC and
-/// SDDC with the plate's field attached and not (Convex flow, every point, impedance
-/// tracker); with the object's field, the ablations: Euler and RK4 flows, nearest point
-/// first, the ideal tracker, the exact surface-sampled cloud.
-pub fn jobs_of(placement: Option<usize>) -> Vec<Job> {
-    let base = RolloutSpec {
-        method: Method::Skill,
-        solver: Solver::Convex,
-        nearest_first: false,
-        attached: true,
-        tracker: TrackerKind::Impedance,
-        exact_cloud: false,
-    };
-    let mut specs = vec![base];
+/// The study's tasks: PLACE PLATE (EMPTYING A DISHWASHER's first skill) over the robot field
+/// (Fig. 11) and PLACE PLATE IN RACK over the CDF's network (Fig. 17).
+pub const TASKS: [StudyTask; 2] = [
+    StudyTask {
+        name: "place-plate",
+        field: RobotField::Rdf,
+        figure: "fig11",
+    },
+    StudyTask {
+        name: "place-plate-in-rack",
+        field: RobotField::CdfNet,
+        figure: "fig17",
+    },
+];
+
+/// The settings every rollout starts from: the skill alone (Convex flow, every point, the
+/// held object's field on, the impedance tracker, the camera's cloud, the robot field).
+pub const BASE_SPEC: RolloutSpec = RolloutSpec {
+    method: Method::Skill,
+    solver: Solver::Convex,
+    nearest_first: false,
+    attached: true,
+    tracker: TrackerKind::Impedance,
+    exact_cloud: false,
+    field: RobotField::Rdf,
+};
+
+/// The rollouts of one placement (`None`: the kitchen alone), the ablations with them or not
+/// (`--quick` runs the main rows only).
+/// - Over the robot field: the skill alone, and SDC and SDDC with the plate's field attached
+///   and not; with it, the ablations: Euler and RK4 flows, nearest point first, the ideal
+///   tracker, the exact surface-sampled cloud.
+/// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
+///   first (every point costs about a second a cycle, decision 0023), for the robot holding
+///   the plate and not, and on the exact cloud; over its stored sets holding the plate; beside
+///   them, the robot field's SDC and SDDC with the plate's field, every point, nearest point
+///   first and the exact cloud.
+pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
+    let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
-        let m = RolloutSpec { method, ..base };
-        specs.push(m);
-        specs.push(RolloutSpec {
-            attached: false,
-            ..m
-        });
-        specs.push(RolloutSpec {
-            solver: Solver::Euler,
-            ..m
-        });
-        specs.push(RolloutSpec {
-            solver: Solver::Rk4,
-            ..m
-        });
-        specs.push(RolloutSpec {
+        let m = RolloutSpec {
+            method,
+            ..BASE_SPEC
+        };
+        let nearest = RolloutSpec {
             nearest_first: true,
             ..m
-        });
-        specs.push(RolloutSpec {
-            tracker: TrackerKind::Ideal,
-            ..m
-        });
-        specs.push(RolloutSpec {
-            exact_cloud: true,
-            ..m
-        });
+        };
+        // The first two of each method are the main rows: the object's field on and off.
+        let rows: Vec<RolloutSpec> = match task.field {
+            RobotField::Rdf => vec![
+                m,
+                RolloutSpec {
+                    attached: false,
+                    ..m
+                },
+                RolloutSpec {
+                    solver: Solver::Euler,
+                    ..m
+                },
+                RolloutSpec {
+                    solver: Solver::Rk4,
+                    ..m
+                },
+                nearest,
+                RolloutSpec {
+                    tracker: TrackerKind::Ideal,
+                    ..m
+                },
+                RolloutSpec {
+                    exact_cloud: true,
+                    ..m
+                },
+            ],
+            RobotField::Cdf | RobotField::CdfNet => {
+                let net = RolloutSpec {
+                    field: RobotField::CdfNet,
+                    ..nearest
+                };
+                vec![
+                    net,
+                    RolloutSpec {
+                        attached: false,
+                        ..net
+                    },
+                    RolloutSpec {
+                        exact_cloud: true,
+                        ..net
+                    },
+                    RolloutSpec {
+                        field: RobotField::Cdf,
+                        ..nearest
+                    },
+                    m,
+                    nearest,
+                    RolloutSpec {
+                        exact_cloud: true,
+                        ..m
+                    },
+                ]
+            }
+        };
+        specs.extend(
+            rows.into_iter()
+                .take(if ablations { usize::MAX } else { 2 }),
+        );
     }
     specs
         .into_iter()
@@ -159,136 +241,231 @@ fn load_skill(
     })
 }
 
-/// The pushes of Fig. 12 (PLACE PLATE IN RACK: 0.3 rad of joint 7, then 5 cm of the TCP
-/// sideways) and Fig. 15 (MOVE SINE: the TCP push alone), at the paper's moments scaled to the
-/// demonstration's duration `duration` (10 s and 21 s of a 30 s task).
-pub fn pushes_of(skill: &str, duration: f64) -> Vec<study::Push> {
-    let joint = study::Push {
-        at: duration * 10.0 / 30.0,
-        kind: study::PushKind::Joint { joint: 6, rad: 0.3 },
-    };
-    let tcp = |at| study::Push {
-        at,
-        kind: study::PushKind::Tcp {
-            offset: [0.0, 0.05, 0.0],
+/// The distillation of the CDF's networks: `fit-cdf`'s default (7 minutes each on 2 cores),
+/// or for `--quick` a quarter of the samples for a quarter of the epochs (decision 0023).
+fn distill_config(quick: bool) -> cdf::DistillConfig {
+    let full = cdf::DistillConfig::default();
+    if !quick {
+        return full;
+    }
+    cdf::DistillConfig {
+        samples: full.samples / 4,
+        train: sdf_mlp::TrainConfig {
+            epochs: full.train.epochs / 4,
+            ..full.train.clone()
         },
-    };
-    if skill == "move-sine" {
-        vec![tcp(duration * 0.4)]
-    } else {
-        vec![joint, tcp(duration * 21.0 / 30.0)]
+        ..full
     }
 }
 
-/// The perturbation study: per skill and method (the skill alone, SDC with the object's
-/// field) in the kitchen without cups, the pushed rollout against the unpushed one; writes
-/// `figures/perturb-<skill>-<method>.svg` and returns the reports.
-fn perturbations(
-    robot: &Robot,
-    kitchen: &scene::Scene,
+/// What one task's rollouts gave.
+struct TaskRun {
+    results: Vec<RolloutResult>,
+    /// The loop's timings of placement 0 (full runs only).
+    timings: Vec<reports::robot_study::LoopTiming>,
+}
+
+/// The robot, its field, its CDF and the kitchen: what every task shares.
+struct Shared {
+    panda: Panda,
+    meshes: RobotMeshes,
+    hulls: RobotHulls,
+    rdf: kinematics_panda::RobotSdf,
+    cdf: cdf::Cdf,
+    /// The stored sets' cache key.
+    cdf_key: String,
+    cdf_net: cdf::CdfNet,
+    kitchen: scene::Scene,
+}
+
+/// Runs one task of the study: the skill alone without cups, the stacks on its path, the
+/// task's jobs (this shard's), its figure and (all shards) its loop timing.
+fn run_task(
+    shared: &Shared,
+    task_of: &StudyTask,
+    args: &BenchDishwasherArgs,
+    shard: Shard,
     root: &Path,
     cache: &Path,
-    seed: u64,
-    out: &Path,
-) -> Result<Vec<reports::robot_study::PerturbationReport>> {
-    let mut reports_out = Vec::new();
-    for name in ["place-plate-in-rack", "move-sine"] {
-        let loaded = load_skill(name, robot.panda, robot.hulls, kitchen, root, cache, seed)?;
-        let duration = loaded.demos.demos[0].times.last().copied().unwrap_or(10.0);
-        let stage = Stage::new(robot, kitchen, &loaded.demos.script, &[])?;
-        let camera = study::camera(robot.panda, seed)?;
-        let view = camera.self_view(robot.panda, &stage.hulls)?;
-        let pushes = pushes_of(name, duration);
-        for method in [Method::Skill, Method::Sdc] {
-            let spec = RolloutSpec {
-                method,
-                ..jobs_of(None)[0].spec
-            };
-            let run = |task: &Task| {
-                study::run(
-                    robot,
-                    &stage,
-                    &camera,
-                    &view,
-                    &loaded.skill,
-                    task,
-                    &spec,
-                    &mut |_| {},
-                )
-            };
-            let calm = run(&loaded.task)?;
-            let pushed_task = Task {
-                pushes: pushes.clone(),
-                ..loaded.task.clone()
-            };
-            let pushed = run(&pushed_task)?;
-            let (series, recoveries) = study::compare(robot.panda, &calm, &pushed, &pushes)?;
-            let every = |f: fn(&study::SeriesPoint) -> f64| -> Vec<(f64, f64)> {
-                series.iter().step_by(2).map(|p| (p.t, f(p))).collect()
-            };
-            let svg = reports::plot::lines_svg(
-                "t (s)",
-                &[
-                    reports::plot::LinePanel {
-                        title: format!(
-                            "{}, {}: distance to the unpushed rollout",
-                            loaded.demos.script.name,
-                            method.name()
-                        ),
-                        y_label: "distance".into(),
-                        log: true,
-                        series: vec![
-                            ("joints (rad)".into(), every(|p| p.joint_distance)),
-                            ("TCP (m)".into(), every(|p| p.tcp_distance)),
-                        ],
-                    },
-                    reports::plot::LinePanel {
-                        title: "the pushed rollout's TCP speed".into(),
-                        y_label: "speed".into(),
-                        log: false,
-                        series: vec![
-                            ("linear (m/s)".into(), every(|p| p.tcp_speed)),
-                            ("angular (rad/s)".into(), every(|p| p.angular_speed)),
-                        ],
-                    },
-                ],
-                &pushes.iter().map(|p| p.at).collect::<Vec<_>>(),
-            )?;
-            let path = out
-                .join("figures")
-                .join(format!("perturb-{name}-{}.svg", method.name()));
-            experiments::files::write_atomic(&path, svg.as_bytes())?;
-            reports_out.push(reports::robot_study::PerturbationReport {
-                skill: name.to_string(),
-                method: method.name().to_string(),
-                claimed_rate: fields::ContractiveSystem::claimed_rate(&loaded.skill),
-                recoveries: recoveries
-                    .iter()
-                    .map(|r| reports::robot_study::RecoveryRow {
-                        push: match r.push.kind {
-                            study::PushKind::Joint { joint, rad } => {
-                                format!("joint {} by {rad} rad", joint + 1)
-                            }
-                            study::PushKind::Tcp { offset } => format!(
-                                "TCP by {:.0} cm",
-                                100.0 * nalgebra::Vector3::from(offset).norm()
-                            ),
-                        },
-                        at_s: r.push.at,
-                        joint_distance: r.joint_distance,
-                        tcp_distance: r.tcp_distance,
-                        measured_rate: r.measured_rate,
-                        back_within_1cm_s: r.back_within_1cm_s,
-                        d_min_true: r.d_min_true,
-                    })
-                    .collect(),
-                reached: pushed.reached,
-                final_tcp_distance: series.last().map_or(f64::NAN, |p| p.tcp_distance),
-                durations_s: [calm.duration(), pushed.duration()],
-            });
-        }
+) -> Result<TaskRun> {
+    let panda = &shared.panda;
+    let Loaded {
+        demos,
+        skill,
+        task,
+        demo_path,
+    } = load_skill(
+        task_of.name,
+        panda,
+        &shared.hulls,
+        &shared.kitchen,
+        root,
+        cache,
+        args.seed,
+    )?;
+    // The kitchen without cups, and the robot as it holds the skill's object.
+    let bare_robot = Robot {
+        panda,
+        meshes: &shared.meshes,
+        hulls: &shared.hulls,
+        rdf: &shared.rdf,
+        cdf: None,
+        cdf_net: None,
+    };
+    let free = Stage::new(&bare_robot, &shared.kitchen, &demos.script, &[])?;
+    // The CDF of the robot holding the object: the bare data with the object's sets added.
+    let (held_cdf, held_net) = if task_of.field != RobotField::Rdf && demos.script.held.is_some() {
+        let data = shared.cdf.data();
+        let bar = Progress::new(
+            data.grid.len() as u64,
+            "the CDF's sets of the held object",
+            "nodes",
+        );
+        let data = data.holding(panda, &free.hulls, |done, _| bar.set_position(done as u64))?;
+        bar.finish_and_clear();
+        let sets = cdf::Cdf::new(data)?.with_estimate(shared.cdf.estimate());
+        // The held object's shape and grasp are part of the network's key.
+        let key = format!("{} holding {:?}", shared.cdf_key, demos.script.held);
+        let net = crate::cdf::distilled_net(
+            &sets,
+            &key,
+            panda,
+            &free.hulls,
+            &distill_config(args.quick),
+            cache,
+            "the CDF network holding the object",
+        )?;
+        (Some(sets), Some(net))
+    } else {
+        (None, None)
+    };
+    let robot = Robot {
+        cdf: Some(study::RobotCdf {
+            bare: &shared.cdf,
+            held: held_cdf.as_ref().unwrap_or(&shared.cdf),
+        }),
+        cdf_net: Some(study::RobotCdf {
+            bare: &shared.cdf_net,
+            held: held_net.as_ref().unwrap_or(&shared.cdf_net),
+        }),
+        ..bare_robot
+    };
+    // The skill alone in the kitchen without cups: the path the cups are put on.
+    let bar = Progress::new(
+        1,
+        format!("{}: the skill alone, placing the cups", task_of.name),
+        "rollouts",
+    );
+    let camera = study::camera(panda, args.seed)?;
+    let view = camera.self_view(panda, &free.hulls)?;
+    let base = study::run(
+        &robot,
+        &free,
+        &camera,
+        &view,
+        &skill,
+        &task,
+        &BASE_SPEC,
+        &mut |_| {},
+    )?;
+    let base_path = base.tcp_path(panda)?;
+    let base_trajectory = base.tcp_trajectory(panda)?;
+    let placements = study::place_stacks(
+        &robot,
+        &free,
+        &base,
+        &task,
+        &PlacementConfig {
+            count: if args.quick { 4 } else { 40 },
+            seed: args.seed,
+            ..PlacementConfig::default()
+        },
+    )
+    .with_context(|| format!("placing the cups on {}'s path", task_of.name))?;
+    bar.finish_and_clear();
+    let mut jobs = jobs_of(task_of, None, !args.quick);
+    for p in &placements {
+        jobs.extend(jobs_of(task_of, Some(p.index), !args.quick));
     }
-    Ok(reports_out)
+    let setup = TaskSetup {
+        task: task_of.name,
+        skill_name: &demos.file,
+        robot: &robot,
+        kitchen: &shared.kitchen,
+        script: &demos.script,
+        skill: &skill,
+        task_spec: task.clone(),
+        placements: &placements,
+        demo_path: &demo_path,
+        base_path: Some(&base_path),
+        base_trajectory: Some(&base_trajectory),
+    };
+    let bar = Progress::new(
+        jobs.len() as u64,
+        format!("{}: rollouts", task_of.name),
+        "rollouts",
+    );
+    let logs = match args.logs {
+        LogChoice::All => study::Logs::All,
+        LogChoice::Some => study::Logs::Some,
+        LogChoice::None => study::Logs::None,
+    };
+    let results = study::run_jobs(
+        &setup,
+        &jobs,
+        shard,
+        &args.out,
+        logs,
+        &|r: &RolloutResult| {
+            bar.inc(1);
+            bar.set_message(r.id.clone());
+        },
+    )?;
+    bar.finish_and_clear();
+    let mut timings = Vec::new();
+    if shard == Shard::ALL
+        && let Some(p) = placements.first()
+    {
+        let bar = Progress::new(1, format!("{} (placement 0)", task_of.figure), "figures");
+        let svg = figures::paths_figure(&setup, task_of, p)?;
+        experiments::files::write_atomic(
+            &args
+                .out
+                .join("figures")
+                .join(format!("{}.svg", task_of.figure)),
+            svg.as_bytes(),
+        )?;
+        bar.finish_and_clear();
+        // The loop budget: placement 0's SDC rollouts over the task's field (every point and
+        // nearest point first over the robot field; nearest point first over the CDF) on
+        // one thread, timed stage by stage.
+        let nearest = match task_of.field {
+            RobotField::Rdf => vec![false, true],
+            RobotField::Cdf | RobotField::CdfNet => vec![true],
+        };
+        let bar = Progress::new(
+            nearest.len() as u64,
+            format!("{}: timing the loop on one core", task_of.name),
+            "rollouts",
+        );
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+        for nearest_first in nearest {
+            let job = Job {
+                spec: RolloutSpec {
+                    method: Method::Sdc,
+                    nearest_first,
+                    field: task_of.field,
+                    ..BASE_SPEC
+                },
+                placement: Some(p.index),
+            };
+            let (result, rollout, _) = pool.install(|| study::run_job(&setup, &job))?;
+            timings.push(figures::loop_timing(&result.id, &rollout.timings));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+    }
+    Ok(TaskRun { results, timings })
 }
 
 /// Runs the study into `args.out`.
@@ -315,96 +492,46 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         |done, _| bar.set_position(done as u64),
     )?;
     bar.finish_and_clear();
-    let kitchen = scene::Scene::from_spec(scene::kitchen::kitchen())?;
-    let Loaded {
-        demos,
-        skill,
-        task,
-        demo_path,
-    } = load_skill(TASK, &panda, &hulls, &kitchen, root, cache, args.seed)?;
-    let robot = Robot {
-        panda: &panda,
-        meshes: &meshes,
-        hulls: &hulls,
-        rdf: &rdf,
+    let (cdf, cdf_key) = crate::cdf::default_stored(&panda, &hulls, cache)?;
+    let cdf_net = crate::cdf::distilled_net(
+        &cdf,
+        &cdf_key,
+        &panda,
+        &hulls,
+        &distill_config(args.quick),
+        cache,
+        "the CDF network",
+    )?;
+    let shared = Shared {
+        kitchen: scene::Scene::from_spec(scene::kitchen::kitchen())?,
+        panda,
+        meshes,
+        hulls,
+        rdf,
+        cdf,
+        cdf_key,
+        cdf_net,
     };
-    // The skill alone in the kitchen without cups: the path the cups are put on.
-    let bar = Progress::new(1, "the skill alone, placing the cups", "rollouts");
-    let free = Stage::new(&robot, &kitchen, &demos.script, &[])?;
-    let camera = study::camera(&panda, args.seed)?;
-    let view = camera.self_view(&panda, &free.hulls)?;
-    let base = study::run(
-        &robot,
-        &free,
-        &camera,
-        &view,
-        &skill,
-        &task,
-        &jobs_of(None)[0].spec,
-        &mut |_| {},
-    )?;
-    let base_path = base.tcp_path(&panda)?;
-    let base_trajectory = base.tcp_trajectory(&panda)?;
-    let placements = study::place_stacks(
-        &robot,
-        &free,
-        &base,
-        &task,
-        &PlacementConfig {
-            count: if args.quick { 4 } else { 40 },
-            seed: args.seed,
-            ..PlacementConfig::default()
-        },
-    )?;
-    bar.finish_and_clear();
-    let mut jobs = jobs_of(None);
-    for p in &placements {
-        jobs.extend(jobs_of(Some(p.index)));
+    let mut results = Vec::new();
+    let mut timings = Vec::new();
+    for task in &TASKS {
+        let out = run_task(&shared, task, args, shard, root, cache)?;
+        results.extend(out.results);
+        timings.extend(out.timings);
     }
-    let setup = TaskSetup {
-        task: TASK,
-        skill_name: &demos.file,
-        robot: &robot,
-        kitchen: &kitchen,
-        script: &demos.script,
-        skill: &skill,
-        task_spec: task.clone(),
-        placements: &placements,
-        demo_path: &demo_path,
-        base_path: Some(&base_path),
-        base_trajectory: Some(&base_trajectory),
-    };
-    let bar = Progress::new(jobs.len() as u64, "rollouts", "rollouts");
-    let logs = match args.logs {
-        LogChoice::All => study::Logs::All,
-        LogChoice::Some => study::Logs::Some,
-        LogChoice::None => study::Logs::None,
-    };
-    let mut results = study::run_jobs(
-        &setup,
-        &jobs,
-        shard,
-        &args.out,
-        logs,
-        &|r: &RolloutResult| {
-            bar.inc(1);
-            bar.set_message(r.id.clone());
-        },
-    )?;
-    bar.finish_and_clear();
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {
-        if let Some(p) = placements.first() {
-            let bar = Progress::new(1, "Fig. 11 (placement 0)", "figures");
-            let svg = fig11(&setup, p)?;
-            experiments::files::write_atomic(
-                &args.out.join("figures").join("fig11.svg"),
-                svg.as_bytes(),
-            )?;
-            bar.finish_and_clear();
-        }
+        let robot = Robot {
+            panda: &shared.panda,
+            meshes: &shared.meshes,
+            hulls: &shared.hulls,
+            rdf: &shared.rdf,
+            cdf: None,
+            cdf_net: None,
+        };
         let bar = Progress::new(1, "perturbations", "studies");
-        let perturbed = perturbations(&robot, &kitchen, root, cache, args.seed, &args.out)?;
+        let perturbed =
+            perturb::perturbations(&robot, &shared.kitchen, root, cache, args.seed, &args.out)?;
         bar.finish_and_clear();
         experiments::files::write_atomic(
             &args.out.join("perturbations.json"),
@@ -416,28 +543,9 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         );
         let json = serde_json::to_string_pretty(&results)?;
         experiments::files::write_atomic(&args.out.join("results.json"), json.as_bytes())?;
-        let md = reports::robot_study::tables_markdown(&results_rows(&results));
+        let md = reports::robot_study::tables_markdown(&committed::results_rows(&results));
         experiments::files::write_atomic(&args.out.join("tables.md"), md.as_bytes())?;
         print!("{md}");
-        // The loop budget: placement 0's SDC rollouts (every point, nearest point first) on
-        // one thread, timed stage by stage.
-        let bar = Progress::new(2, "timing the loop on one core", "rollouts");
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-        let mut timings = Vec::new();
-        for nearest_first in [false, true] {
-            let job = Job {
-                spec: RolloutSpec {
-                    method: Method::Sdc,
-                    nearest_first,
-                    ..jobs_of(None)[0].spec
-                },
-                placement: placements.first().map(|p| p.index),
-            };
-            let (result, rollout, _) = pool.install(|| study::run_job(&setup, &job))?;
-            timings.push(loop_timing(&result.id, &rollout.timings));
-            bar.inc(1);
-        }
-        bar.finish_and_clear();
         let report = reports::robot_study::LoopReport {
             machine: crate::cpu_model(),
             timings,
@@ -452,176 +560,4 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     }
     eprintln!("wrote {}", args.out.display());
     Ok(())
-}
-
-/// Fig. 11 in simulation: at placement `p`, the TCP paths of the skill alone, of SDC without
-/// and with the plate's field and of SDDC with it, each beside the first demonstration's,
-/// over the kitchen with the stack of cups, from above and from the side.
-fn fig11(setup: &TaskSetup<'_, skill_flow::FlowSkill<7>>, p: &study::Placement) -> Result<String> {
-    let stage = Stage::new(setup.robot, setup.kitchen, setup.script, &[p.body()])?;
-    let base = jobs_of(Some(p.index))[0].spec;
-    let cases = [
-        ("the skill alone", RolloutSpec { ..base }),
-        (
-            "SDC, the plate's field off",
-            RolloutSpec {
-                method: Method::Sdc,
-                attached: false,
-                ..base
-            },
-        ),
-        (
-            "SDC, the plate's field on",
-            RolloutSpec {
-                method: Method::Sdc,
-                ..base
-            },
-        ),
-        (
-            "SDDC, the plate's field on",
-            RolloutSpec {
-                method: Method::Sddc,
-                ..base
-            },
-        ),
-    ];
-    let mut names = Vec::new();
-    let mut paths = Vec::new();
-    for (name, spec) in cases {
-        let job = Job {
-            spec,
-            placement: Some(p.index),
-        };
-        let (result, rollout, _) = study::run_job(setup, &job)?;
-        names.push(format!(
-            "{name}: {} (D_min true {:.0} mm)",
-            if result.success { "success" } else { "failure" },
-            1e3 * result.d_min_true
-        ));
-        paths.push(rollout.tcp_path(setup.robot.panda)?);
-    }
-    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
-        .iter()
-        .zip(paths)
-        .map(|(name, path)| reports::scene_view::DemoPanel {
-            name,
-            posed: &stage.posed,
-            paths: vec![setup.demo_path.to_vec(), path],
-        })
-        .collect();
-    reports::scene_view::demos_svg(
-        &format!(
-            "PLACE PLATE around {} stacked cups (placement {}): the first demonstration and the executed TCP path",
-            p.levels, p.index
-        ),
-        &panels,
-    )
-}
-
-/// A rollout's cycle timings as the report's stages.
-fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::LoopTiming {
-    use reports::robot_study::StageTime;
-    let of = |f: fn(&study::CycleTiming) -> f64| t.iter().map(f).collect::<Vec<f64>>();
-    reports::robot_study::LoopTiming {
-        rollout: id.to_string(),
-        cycles: t.len(),
-        max_cloud: t.iter().map(|c| c.cloud_points).max().unwrap_or(0),
-        stages: vec![
-            StageTime::of("camera frame (212 × 120)", &of(|c| c.frame_ms)),
-            StageTime::of("filter and merge", &of(|c| c.filter_merge_ms)),
-            StageTime::of(
-                "avoidance cloud (and nearest point's tree)",
-                &of(|c| c.cloud_ms),
-            ),
-            StageTime::of("SDC over the period (10 steps)", &of(|c| c.control_ms)),
-            StageTime::of("the whole cycle", &of(|c| c.total_ms())),
-        ],
-    }
-}
-
-/// The committed results of the study (from `tables --from-dishwasher`).
-pub const COMMITTED_RESULTS: &str = "docs/benchmarks/dishwasher-results.json";
-/// The committed loop timing.
-pub const COMMITTED_LOOP: &str = "docs/benchmarks/dishwasher-loop.json";
-/// The committed perturbations.
-pub const COMMITTED_PERTURBATIONS: &str = "docs/benchmarks/dishwasher-perturbations.json";
-/// The page rendered from them.
-pub const COMMITTED_TABLES: &str = "docs/benchmarks/dishwasher-tables.md";
-
-/// The page of the committed results (and loop timing, if committed), or `None` without
-/// committed results.
-pub fn committed_page(root: &Path) -> Result<Option<(String, usize)>> {
-    let path = root.join(COMMITTED_RESULTS);
-    if !path.exists() {
-        return Ok(None);
-    }
-    let read =
-        |p: &Path| std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()));
-    let results: Vec<RolloutResult> = serde_json::from_str(&read(&path)?)
-        .with_context(|| format!("parsing {}", path.display()))?;
-    let loop_path = root.join(COMMITTED_LOOP);
-    let timing: Option<reports::robot_study::LoopReport> = if loop_path.exists() {
-        Some(
-            serde_json::from_str(&read(&loop_path)?)
-                .with_context(|| format!("parsing {}", loop_path.display()))?,
-        )
-    } else {
-        None
-    };
-    let perturb_path = root.join(COMMITTED_PERTURBATIONS);
-    let perturbed: Vec<reports::robot_study::PerturbationReport> = if perturb_path.exists() {
-        serde_json::from_str(&read(&perturb_path)?)
-            .with_context(|| format!("parsing {}", perturb_path.display()))?
-    } else {
-        Vec::new()
-    };
-    let page = reports::robot_study::page(
-        "The dishwasher study: tables (`cargo xtask bench-dishwasher`)",
-        &results_rows(&results),
-        &perturbed,
-        timing.as_ref(),
-    );
-    Ok(Some((page, results.len())))
-}
-
-/// Copies a `bench-dishwasher` output directory's results and loop timing into the committed
-/// files.
-pub fn commit_results(root: &Path, dir: &Path) -> Result<()> {
-    for (from, to) in [
-        ("results.json", COMMITTED_RESULTS),
-        ("loop-timing.json", COMMITTED_LOOP),
-        ("perturbations.json", COMMITTED_PERTURBATIONS),
-    ] {
-        let text = std::fs::read_to_string(dir.join(from))
-            .with_context(|| format!("reading {}", dir.join(from).display()))?;
-        experiments::files::write_atomic(&root.join(to), text.as_bytes())?;
-    }
-    Ok(())
-}
-
-/// The results as the report's rows.
-fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_study::Row> {
-    results
-        .iter()
-        .map(|r| reports::robot_study::Row {
-            task: r.task.clone(),
-            method: r.method.name().to_string(),
-            attached: r.job.spec.attached,
-            solver: r.solver.name().to_string(),
-            nearest_first: r.job.spec.nearest_first,
-            ideal_tracker: r.job.spec.tracker == TrackerKind::Ideal,
-            exact_cloud: r.job.spec.exact_cloud,
-            obstacle: r.placement.is_some(),
-            success: r.success,
-            collision_free: r.collision_free,
-            reached: r.reached,
-            d_min_true: r.d_min_true,
-            goal_error_m: r.goal_error_m,
-            dtwd_demo_m: r.dtwd_demo_m,
-            rfc: r.rfc,
-            mj: r.mj,
-            vm: r.vm,
-            duration_s: r.duration_s,
-        })
-        .collect()
 }

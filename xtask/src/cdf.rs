@@ -253,10 +253,32 @@ pub(crate) fn default_net(
     hulls: &RobotHulls,
     cache: &Path,
 ) -> Result<cdf::CdfNet> {
-    let distill = DistillConfig::default();
+    distilled_net(
+        stored,
+        data_key,
+        panda,
+        hulls,
+        &DistillConfig::default(),
+        cache,
+        "CDF network",
+    )
+}
+
+/// The network distilled by `distill` from `stored` (whose data have the key `data_key`;
+/// `hulls` the robot they were made for), from the cache or distilled into it, with a
+/// progress bar named `what`.
+pub(crate) fn distilled_net(
+    stored: &Cdf,
+    data_key: &str,
+    panda: &Panda,
+    hulls: &RobotHulls,
+    distill: &DistillConfig,
+    cache: &Path,
+    what: &str,
+) -> Result<cdf::CdfNet> {
     let bar = Progress::new(
         distill.train.epochs as u64,
-        "CDF network (cached after the first time)",
+        format!("{what} (cached after the first time)"),
         "epochs",
     );
     let (net, _) = experiments::cdf::distill_or_load(
@@ -264,7 +286,7 @@ pub(crate) fn default_net(
         data_key,
         panda,
         hulls,
-        &distill,
+        distill,
         cache,
         |epoch, _| bar.set_position(epoch as u64 + 1),
     )?;

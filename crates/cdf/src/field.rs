@@ -360,7 +360,7 @@ impl PointConfigField for Cdf {
 /// (negative inside); a signed one ([`crate::CdfNet`]) is asked for all the values first,
 /// in batches, and for its derivatives at the nearest point only.
 #[derive(Debug)]
-pub struct CdfCloud<'a, F: PointConfigField = Cdf> {
+pub struct CdfCloud<'a, F: PointConfigField + ?Sized = Cdf> {
     /// The field.
     pub cdf: &'a F,
     /// The robot, for the signs.
@@ -371,18 +371,18 @@ pub struct CdfCloud<'a, F: PointConfigField = Cdf> {
     pub points: &'a [Point3<f64>],
 }
 
-impl<F: PointConfigField> Clone for CdfCloud<'_, F> {
+impl<F: PointConfigField + ?Sized> Clone for CdfCloud<'_, F> {
     fn clone(&self) -> Self {
         *self
     }
 }
 
-impl<F: PointConfigField> Copy for CdfCloud<'_, F> {}
+impl<F: PointConfigField + ?Sized> Copy for CdfCloud<'_, F> {}
 
 /// Points whose values a signed cloud asks for at a time.
 const CLOUD_BATCH: usize = 64;
 
-impl<F: PointConfigField> CdfCloud<'_, F> {
+impl<F: PointConfigField + ?Sized> CdfCloud<'_, F> {
     fn nearest(&self, q: &Q, hessian: bool) -> CdfJet {
         let mut best = CdfJet {
             distance: f64::INFINITY,
@@ -421,7 +421,7 @@ impl<F: PointConfigField> CdfCloud<'_, F> {
     }
 }
 
-impl<F: PointConfigField> ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_, F> {
+impl<F: PointConfigField + ?Sized> ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_, F> {
     fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
         let jet = self.nearest(q, true);
         (jet.distance, jet.grad, jet.hess)
@@ -439,7 +439,7 @@ impl<F: PointConfigField> ConfigDistanceField<ARM_JOINTS> for CdfCloud<'_, F> {
 /// hulls when it is unsigned. An approximation of [`CdfCloud`]'s minimum where another point
 /// has the smaller configuration-space distance.
 #[derive(Debug)]
-pub struct CdfNearestFirst<'a, F: PointConfigField = Cdf> {
+pub struct CdfNearestFirst<'a, F: PointConfigField + ?Sized = Cdf> {
     /// The field.
     pub cdf: &'a F,
     /// The robot.
@@ -450,15 +450,15 @@ pub struct CdfNearestFirst<'a, F: PointConfigField = Cdf> {
     pub cloud: &'a kinematics_panda::NearestFirstCloud,
 }
 
-impl<F: PointConfigField> Clone for CdfNearestFirst<'_, F> {
+impl<F: PointConfigField + ?Sized> Clone for CdfNearestFirst<'_, F> {
     fn clone(&self) -> Self {
         *self
     }
 }
 
-impl<F: PointConfigField> Copy for CdfNearestFirst<'_, F> {}
+impl<F: PointConfigField + ?Sized> Copy for CdfNearestFirst<'_, F> {}
 
-impl<F: PointConfigField> CdfNearestFirst<'_, F> {
+impl<F: PointConfigField + ?Sized> CdfNearestFirst<'_, F> {
     fn jet(&self, q: &Q, hessian: bool) -> CdfJet {
         let poses = self.panda.forward_kinematics(q);
         let (k, _) = self.cloud.nearest(&poses);
@@ -473,7 +473,7 @@ impl<F: PointConfigField> CdfNearestFirst<'_, F> {
     }
 }
 
-impl<F: PointConfigField> ConfigDistanceField<ARM_JOINTS> for CdfNearestFirst<'_, F> {
+impl<F: PointConfigField + ?Sized> ConfigDistanceField<ARM_JOINTS> for CdfNearestFirst<'_, F> {
     fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
         let jet = self.jet(q, true);
         (jet.distance, jet.grad, jet.hess)

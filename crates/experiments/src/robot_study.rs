@@ -9,11 +9,13 @@
 mod log;
 mod perturb;
 mod placements;
+mod spec;
 mod study;
 
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
 pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
+pub use spec::{EXACT_SPACING, Method, RobotField, RolloutSpec, Solver, TrackerKind};
 pub use study::{
     DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
     run_jobs,
@@ -22,7 +24,7 @@ pub use study::{
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use diffeo_flow::{Change, ControllerConfig, FlowSolver, SdfFlow, Transformed};
+use diffeo_flow::{Change, ControllerConfig, SdfFlow, Transformed};
 use fields::{Vector, VectorField};
 use kinematics_panda::{
     ARM_JOINTS, Attached, NearestFirstCloud, NearestFirstDistance, Panda, Pose, RobotCloudDistance,
@@ -31,7 +33,7 @@ use kinematics_panda::{
 use nalgebra::Point3;
 use scene::{CloudMap, PosedScene, Scene, SceneState, SkillScript, Solid, VOXEL};
 use serde::{Deserialize, Serialize};
-use workcell::{JointState, RobotFilter, SEEN_ROBOT, SceneTruth, SelfView, Tracker, WristCamera};
+use workcell::{JointState, RobotFilter, SEEN_ROBOT, SceneTruth, SelfView, WristCamera};
 
 type Q = Vector<ARM_JOINTS>;
 
@@ -61,106 +63,18 @@ pub const HELD_SAMPLES: usize = 64;
 /// The barrier of the robot study's SDC/SDDC over the robot field: `s_grad` 0.05 m, `t_save`
 /// 0.02 m (the timing scenes').
 pub const BARRIER: diffeo_flow::InverseBarrier = crate::timing::ROBOT_BARRIER;
+/// The barrier over the configuration-space distance field: the same numbers in radians.
+pub const CDF_BARRIER: diffeo_flow::InverseBarrier = crate::timing::CDF_BARRIER;
 
-/// How the skill is bent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// The skill alone.
-    Skill,
-    /// SDC (27) over the robot field.
-    Sdc,
-    /// SDDC (26) over the robot field.
-    Sddc,
+/// A configuration-space distance field of a task's rollouts: for the robot holding nothing,
+/// and for the robot holding the task's object (the bare one where nothing is held).
+#[derive(Clone, Copy)]
+pub struct RobotCdf<'a> {
+    /// The robot holding nothing.
+    pub bare: &'a dyn cdf::PointConfigField,
+    /// The robot holding the task's object.
+    pub held: &'a dyn cdf::PointConfigField,
 }
-
-impl Method {
-    /// The name in tables and identifiers.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Skill => "skill",
-            Method::Sdc => "sdc",
-            Method::Sddc => "sddc",
-        }
-    }
-}
-
-/// The flow's solver, by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Solver {
-    /// One step.
-    Convex,
-    /// 10 Euler steps.
-    Euler,
-    /// 10 RK4 steps.
-    Rk4,
-}
-
-impl Solver {
-    /// The flow solver.
-    pub fn flow(self) -> FlowSolver {
-        match self {
-            Solver::Convex => FlowSolver::Convex,
-            Solver::Euler => FlowSolver::Euler { steps: 10 },
-            Solver::Rk4 => FlowSolver::Rk4 { steps: 10 },
-        }
-    }
-
-    /// The name in tables and identifiers.
-    pub fn name(self) -> &'static str {
-        match self {
-            Solver::Convex => "convex",
-            Solver::Euler => "euler",
-            Solver::Rk4 => "rk4",
-        }
-    }
-}
-
-/// Which tracker follows the references.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackerKind {
-    /// [`Tracker::Ideal`].
-    Ideal,
-    /// [`Tracker::Impedance`] at the default frequency.
-    Impedance,
-}
-
-impl TrackerKind {
-    /// The tracker.
-    pub fn tracker(self) -> Tracker {
-        match self {
-            TrackerKind::Ideal => Tracker::Ideal,
-            TrackerKind::Impedance => Tracker::default(),
-        }
-    }
-}
-
-/// One rollout's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct RolloutSpec {
-    /// How the skill is bent.
-    pub method: Method,
-    /// The flow's solver (SDC/SDDC).
-    pub solver: Solver,
-    /// The distance to the cloud from the point nearest the robot's surface samples only,
-    /// instead of the minimum over every point.
-    pub nearest_first: bool,
-    /// The held object's field is part of the robot field the avoidance uses (the camera's
-    /// filter always knows the grasp).
-    pub attached: bool,
-    /// The tracker.
-    pub tracker: TrackerKind,
-    /// The avoidance sees the exact surface-sampled cloud of the whole kitchen from the start
-    /// (`EXACT_SPACING`, merged into the 2 cm map) instead of the camera's.
-    #[serde(default)]
-    pub exact_cloud: bool,
-}
-
-/// The exact cloud's sample spacing (m): about one sample per 1.5 × 1.5 cm of surface before
-/// the 2 cm voxels merge them.
-pub const EXACT_SPACING: f64 = 0.015;
 
 /// The robot and what is fitted to it, shared by every rollout.
 pub struct Robot<'a> {
@@ -172,6 +86,10 @@ pub struct Robot<'a> {
     pub hulls: &'a RobotHulls,
     /// The learned robot field, holding nothing.
     pub rdf: &'a RobotSdf,
+    /// The configuration-space distance field's stored sets, for rollouts over them.
+    pub cdf: Option<RobotCdf<'a>>,
+    /// The distilled network, for rollouts over it.
+    pub cdf_net: Option<RobotCdf<'a>>,
 }
 
 /// A skill's kitchen for one rollout: its script's scene with any obstacles added, the truth
@@ -309,7 +227,8 @@ pub struct Cycle {
     pub cloud_points: usize,
     /// Robot points of this frame the filter kept.
     pub robot_kept: usize,
-    /// The smallest `Γ` the avoidance saw over the period's steps (m; `∞` without).
+    /// The smallest `Γ` the avoidance saw over the period's steps (m over the robot field, rad
+    /// over the CDF; `∞` without).
     pub gamma: f64,
     /// The skill's velocity at the measured state, `f_c(q)` (rad/s).
     pub base_velocity: [f64; ARM_JOINTS],
@@ -471,6 +390,28 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     } else {
         robot.rdf
     };
+    // The CDF's signs come from the hulls of the robot it was made for.
+    let field_hulls = if spec.attached {
+        &stage.hulls
+    } else {
+        robot.hulls
+    };
+    let field_cdf = match spec.field {
+        RobotField::Rdf => None,
+        RobotField::Cdf | RobotField::CdfNet => {
+            let (pair, what) = if spec.field == RobotField::Cdf {
+                (robot.cdf, "stored sets")
+            } else {
+                (robot.cdf_net, "network")
+            };
+            let Some(c) = pair else {
+                bail!(
+                    "a rollout over the configuration-space distance field needs the robot's CDF ({what})"
+                )
+            };
+            Some(if spec.attached { c.held } else { c.bare })
+        }
+    };
     // The contact zones: the robot with its object at the start and at the goal.
     let (start_poses, goal_poses) = (
         panda.forward_kinematics(&task.start),
@@ -500,7 +441,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
     if spec.exact_cloud {
         map.merge(
-            stage.posed.surface_samples(EXACT_SPACING, task.seed),
+            stage.posed.surface_samples(stage.exact_spacing, task.seed),
             |_| true,
         );
     }
@@ -606,31 +547,44 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
                     } else {
                         Change::Sddc
                     };
-                    match &nearest {
-                        Some(n) => bent_step(
-                            skill,
-                            NearestFirstDistance {
+                    let bend = |distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>, barrier| {
+                        bent_step(skill, distance, barrier, variant, spec.solver, &config, &y)
+                    };
+                    match (spec.field, &nearest) {
+                        (RobotField::Rdf, Some(n)) => bend(
+                            &NearestFirstDistance {
                                 panda,
                                 rdf: field_rdf,
                                 cloud: n,
                             },
-                            variant,
-                            spec.solver,
-                            &config,
-                            &y,
+                            BARRIER,
                         ),
-                        None => bent_step(
-                            skill,
-                            RobotCloudDistance {
+                        (RobotField::Rdf, None) => bend(
+                            &RobotCloudDistance {
                                 panda,
                                 rdf: field_rdf,
                                 points: &cloud,
                                 parallel: false,
                             },
-                            variant,
-                            spec.solver,
-                            &config,
-                            &y,
+                            BARRIER,
+                        ),
+                        (RobotField::Cdf | RobotField::CdfNet, Some(n)) => bend(
+                            &cdf::CdfNearestFirst {
+                                cdf: field_cdf.expect("checked before the loop"),
+                                panda,
+                                hulls: field_hulls,
+                                cloud: n,
+                            },
+                            CDF_BARRIER,
+                        ),
+                        (RobotField::Cdf | RobotField::CdfNet, None) => bend(
+                            &cdf::CdfCloud {
+                                cdf: field_cdf.expect("checked before the loop"),
+                                panda,
+                                hulls: field_hulls,
+                                points: &cloud,
+                            },
+                            CDF_BARRIER,
                         ),
                     }
                 }
@@ -713,9 +667,10 @@ fn lap(clock: &std::time::Instant, before: f64) -> f64 {
 
 /// One execution step of the skill bent by `variant` over `distance`: the next state, `Γ`
 /// and the flags.
-fn bent_step<F: VectorField<ARM_JOINTS>, G: fields::ConfigDistanceField<ARM_JOINTS>>(
+fn bent_step<F: VectorField<ARM_JOINTS>>(
     skill: &F,
-    distance: G,
+    distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>,
+    barrier: diffeo_flow::InverseBarrier,
     variant: Change,
     solver: Solver,
     config: &ControllerConfig,
@@ -723,7 +678,7 @@ fn bent_step<F: VectorField<ARM_JOINTS>, G: fields::ConfigDistanceField<ARM_JOIN
 ) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
     let field = Transformed {
         base: skill,
-        flow: SdfFlow::new(distance, BARRIER, solver.flow()),
+        flow: SdfFlow::new(distance, barrier, solver.flow()),
         variant,
         friction: None,
     };

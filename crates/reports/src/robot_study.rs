@@ -13,6 +13,8 @@ pub struct Row {
     pub task: String,
     /// The method's name.
     pub method: String,
+    /// The robot field of the avoidance (`rdf`, `cdf`).
+    pub field: String,
     /// Whether the held object's field was part of the avoidance's robot field.
     pub attached: bool,
     /// The flow's solver.
@@ -118,9 +120,9 @@ fn mean_plain(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
     }
 }
 
-/// What a table's line is: method, attachment, solver, nearest point first, ideal tracker,
-/// exact cloud.
-type Variant = (String, bool, String, bool, bool, bool);
+/// What a table's line is: method, field, attachment, solver, nearest point first, ideal
+/// tracker, exact cloud.
+type Variant = (String, String, bool, String, bool, bool, bool);
 
 /// A table's rollouts by variant.
 type Methods<'a> = BTreeMap<Variant, Vec<&'a Row>>;
@@ -135,6 +137,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             .or_default()
             .entry((
                 r.method.clone(),
+                r.field.clone(),
                 r.attached,
                 r.solver.clone(),
                 r.nearest_first,
@@ -156,17 +159,22 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             }
         );
         out.push_str(
-            "| method | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| method | robot field | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for ((method, attached, solver, nearest, ideal, exact), rs) in methods {
+        for ((method, field, attached, solver, nearest, ideal, exact), rs) in methods {
             let n = rs.len();
             let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
             let duration = mean_interval(rs.iter().map(|r| r.duration_s))
                 .map_or("—".into(), |(m, _)| format!("{m:.1}"));
             let _ = writeln!(
                 out,
-                "| {method} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {duration} |",
+                "| {method} | {} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {duration} |",
+                if method == "skill" {
+                    "—"
+                } else {
+                    field.as_str()
+                },
                 if method == "skill" {
                     "—"
                 } else if *attached {

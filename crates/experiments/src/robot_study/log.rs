@@ -32,7 +32,7 @@ pub const CYCLE_SCHEMA: &str = r##"{
     "t": {"type": "number", "description": "s"},
     "q": {"type": "array", "items": {"type": "number"}, "description": "measured joints (rad)"},
     "reference": {"type": "array", "items": {"type": "number"}, "description": "the reference sent (rad)"},
-    "gamma": {"type": ["number", "null"], "description": "smallest Γ the avoidance saw (m); null: no cloud"},
+    "gamma": {"type": ["number", "null"], "description": "smallest Γ the avoidance saw (m over the robot field, rad over the CDF); null: no cloud"},
     "gamma_true": {"type": "number", "description": "Γ_true at the cycle's start (m)"},
     "gamma_true_min": {"type": "number", "description": "smallest Γ_true over the period (m)"},
     "map_points": {"type": "integer"},

@@ -15,8 +15,8 @@ use formats::scan_log::ScanLog;
 
 use super::log::RolloutLogger;
 use super::{
-    Method, Placement, Robot, Rollout, RolloutSpec, Solver, Stage, Task, TrackerKind, run,
-    violations,
+    Method, Placement, Robot, RobotField, Rollout, RolloutSpec, Solver, Stage, Task, TrackerKind,
+    run, violations,
 };
 use crate::bench::Shard;
 
@@ -33,13 +33,17 @@ pub struct Job {
 }
 
 impl Job {
-    /// The identifier (file name of its result): method, solver, cloud, attachment,
-    /// tracker, placement.
+    /// The identifier (file name of its result): method, field (where it is not the robot
+    /// field), solver, cloud, attachment, tracker, placement.
     pub fn id(&self, task: &str) -> String {
         let s = &self.spec;
         format!(
-            "{task}-{}-{}-{}-{}-{}-{}",
+            "{task}-{}{}-{}-{}-{}-{}-{}",
             s.method.name(),
+            match s.field {
+                RobotField::Rdf => String::new(),
+                f => format!("-{}", f.name()),
+            },
             s.solver.name(),
             match (s.exact_cloud, s.nearest_first) {
                 (false, false) => "every",
@@ -71,7 +75,7 @@ pub struct RolloutResult {
     pub id: String,
     /// `skill`, `sdc`, `sddc`.
     pub method: Method,
-    /// The distance field of the avoidance (`rdf`).
+    /// The distance field of the avoidance (`rdf`, `cdf`).
     pub field: String,
     /// The flow's solver.
     pub solver: Solver,
@@ -252,7 +256,7 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         job: *job,
         id: job.id(setup.task),
         method: job.spec.method,
-        field: "rdf".into(),
+        field: job.spec.field.name().into(),
         solver: job.spec.solver,
         cloud: if job.spec.exact_cloud {
             "exact".into()

@@ -73,6 +73,8 @@ fn robot(f: &Fixture) -> Robot<'_> {
         meshes: &f.meshes,
         hulls: &f.hulls,
         rdf: &f.rdf,
+        cdf: None,
+        cdf_net: None,
     }
 }
 
@@ -123,6 +125,7 @@ fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
         attached: true,
         tracker,
         exact_cloud: false,
+        field: study::RobotField::Rdf,
     }
 }
 
@@ -572,4 +575,119 @@ fn the_exact_cloud_is_the_kitchens_surface_from_the_start() {
     assert!(first > 1000, "{first}");
     assert!(rollout.cycles.iter().all(|c| c.map_points == first));
     assert!(worst < 1e-9, "{worst}");
+}
+
+/// A small CDF over the region PLACE PLATE moves through: 0.1 m nodes, 4 starts each.
+fn small_cdf(f: &Fixture, hulls: &RobotHulls) -> cdf::Cdf {
+    let config = cdf::CdfConfig {
+        r: [0.2, 1.0],
+        z: [-0.2, 0.9],
+        spacing: 0.1,
+        starts: 4,
+        ..cdf::CdfConfig::default()
+    };
+    let data = cdf::CdfData::generate(&f.panda, hulls, &config, |_, _| {}).unwrap();
+    cdf::Cdf::new(data).unwrap()
+}
+
+#[test]
+fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
+    use fields::ConfigDistanceField;
+    let f = fixture();
+    let r = robot(f);
+    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    stage.exact_spacing = 0.05;
+    let bare = small_cdf(f, &f.hulls);
+    let held = cdf::Cdf::new(
+        bare.data()
+            .holding(&f.panda, &stage.hulls, |_, _| {})
+            .unwrap(),
+    )
+    .unwrap();
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let short = Task {
+        time_limit: 0.4,
+        ..task(f)
+    };
+    let spec = RolloutSpec {
+        exact_cloud: true,
+        nearest_first: true,
+        field: study::RobotField::Cdf,
+        ..spec(Method::Sdc, TrackerKind::Ideal)
+    };
+    // Without the robot's CDF, the rollout is refused.
+    let refused = study::run(
+        &r,
+        &stage,
+        &camera,
+        &view,
+        &skill(f),
+        &short,
+        &spec,
+        &mut |_| {},
+    );
+    assert!(format!("{:#}", refused.unwrap_err()).contains("CDF"));
+    let with_cdf = Robot {
+        cdf: Some(study::RobotCdf {
+            bare: &bare,
+            held: &held,
+        }),
+        ..robot(f)
+    };
+    let tcp = f.panda.link("panda_hand_tcp").unwrap();
+    // A skill so slow that the arm stays at the start over the first period: the cycle's Γ
+    // (the least over its steps) is the field at the start.
+    let slow = LinearSystem::new(-1e-9 * Matrix::<7>::identity(), f.goal).unwrap();
+    let mut seen = Vec::new();
+    for (attached, field, hulls) in [(true, &held, &stage.hulls), (false, &bare, &f.hulls)] {
+        let spec = RolloutSpec { attached, ..spec };
+        let mut cloud = Vec::new();
+        let rollout = study::run(
+            &with_cdf,
+            &stage,
+            &camera,
+            &view,
+            &slow,
+            &short,
+            &spec,
+            &mut |v| {
+                if v.cycle.t == 0.0 {
+                    cloud = v.cloud.to_vec();
+                }
+            },
+        )
+        .unwrap();
+        // The field at the start, independently: the CDF the rollout's attachment names, at
+        // the cloud point nearest the robot's (and the plate's) surface samples.
+        let mut nearest = kinematics_panda::NearestFirstCloud::new(
+            &f.meshes,
+            cloud,
+            study::NEAREST_SAMPLES,
+            short.seed,
+        )
+        .unwrap();
+        if attached {
+            let plate = study::held_samples(&f.script, study::HELD_SAMPLES, short.seed).unwrap();
+            nearest.add_samples(tcp, plate).unwrap();
+        }
+        let at_start = cdf::CdfNearestFirst {
+            cdf: field,
+            panda: &f.panda,
+            hulls,
+            cloud: &nearest,
+        }
+        .distance_and_grad_q(&f.start)
+        .0;
+        // In radians, from a point the small CDF knows (not its "nothing known").
+        let gamma = rollout.cycles[0].gamma;
+        assert!(at_start < cdf::NO_TOUCH, "attached {attached}: {at_start}");
+        assert!(
+            (gamma - at_start).abs() < 1e-6,
+            "attached {attached}: {gamma} vs {at_start}"
+        );
+        seen.push(at_start);
+    }
+    // The plate's sets change the field: the two rollouts did not ask the same one.
+    assert!((seen[0] - seen[1]).abs() > 1e-3, "{seen:?}");
 }

@@ -1,0 +1,138 @@
+//! A rollout's settings: how the skill is bent, over which robot field, with which flow
+//! solver, cloud and tracker.
+
+use diffeo_flow::FlowSolver;
+use serde::{Deserialize, Serialize};
+use workcell::Tracker;
+
+/// How the skill is bent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The skill alone.
+    Skill,
+    /// SDC (27) over the robot field.
+    Sdc,
+    /// SDDC (26) over the robot field.
+    Sddc,
+}
+
+impl Method {
+    /// The name in tables and identifiers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Skill => "skill",
+            Method::Sdc => "sdc",
+            Method::Sddc => "sddc",
+        }
+    }
+}
+
+/// The flow's solver, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// One step.
+    Convex,
+    /// 10 Euler steps.
+    Euler,
+    /// 10 RK4 steps.
+    Rk4,
+}
+
+impl Solver {
+    /// The flow solver.
+    pub fn flow(self) -> FlowSolver {
+        match self {
+            Solver::Convex => FlowSolver::Convex,
+            Solver::Euler => FlowSolver::Euler { steps: 10 },
+            Solver::Rk4 => FlowSolver::Rk4 { steps: 10 },
+        }
+    }
+
+    /// The name in tables and identifiers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Convex => "convex",
+            Solver::Euler => "euler",
+            Solver::Rk4 => "rk4",
+        }
+    }
+}
+
+/// Which tracker follows the references.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackerKind {
+    /// [`Tracker::Ideal`].
+    Ideal,
+    /// [`Tracker::Impedance`] at the default frequency.
+    Impedance,
+}
+
+impl TrackerKind {
+    /// The tracker.
+    pub fn tracker(self) -> Tracker {
+        match self {
+            TrackerKind::Ideal => Tracker::Ideal,
+            TrackerKind::Impedance => Tracker::default(),
+        }
+    }
+}
+
+/// The robot field the avoidance bends the skill with.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotField {
+    /// The learned robot distance field (m), the held object's exact field attached.
+    #[default]
+    Rdf,
+    /// The configuration-space distance field's stored sets (rad), the held object's sets
+    /// added (`cdf::CdfData::holding`), with its barrier [`crate::timing::CDF_BARRIER`].
+    Cdf,
+    /// The configuration-space distance field's distilled network (rad; `cdf::CdfNet`), for
+    /// the robot holding the object distilled from the stored sets holding it.
+    #[serde(rename = "cdf-net")]
+    CdfNet,
+}
+
+impl RobotField {
+    /// The name in tables and identifiers.
+    pub fn name(self) -> &'static str {
+        match self {
+            RobotField::Rdf => "rdf",
+            RobotField::Cdf => "cdf",
+            RobotField::CdfNet => "cdf-net",
+        }
+    }
+}
+
+/// One rollout's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RolloutSpec {
+    /// How the skill is bent.
+    pub method: Method,
+    /// The flow's solver (SDC/SDDC).
+    pub solver: Solver,
+    /// The distance to the cloud from the point nearest the robot's surface samples only,
+    /// instead of the minimum over every point.
+    pub nearest_first: bool,
+    /// The held object's field is part of the robot field the avoidance uses (the camera's
+    /// filter always knows the grasp).
+    pub attached: bool,
+    /// The tracker.
+    pub tracker: TrackerKind,
+    /// The avoidance sees the exact surface-sampled cloud of the whole kitchen from the start
+    /// (`EXACT_SPACING`, merged into the 2 cm map) instead of the camera's.
+    #[serde(default)]
+    pub exact_cloud: bool,
+    /// The robot field of SDC/SDDC (results before it was a choice are the robot field's).
+    #[serde(default)]
+    pub field: RobotField,
+}
+
+/// The exact cloud's sample spacing (m): about one sample per 1.5 × 1.5 cm of surface before
+/// the 2 cm voxels merge them.
+pub const EXACT_SPACING: f64 = 0.015;

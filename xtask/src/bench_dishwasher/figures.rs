@@ -1,0 +1,108 @@
+//! The study's pictures of the executed paths (Fig. 11 and 17) and its loop timing's stages.
+
+use anyhow::Result;
+use experiments::robot_study::{
+    self as study, Job, Method, RobotField, RolloutSpec, Stage, TaskSetup,
+};
+
+use super::{BASE_SPEC, StudyTask};
+
+/// Fig. 11 (or 17) in simulation: at placement `p`, the TCP paths of the skill alone, of SDC
+/// without and with the held plate's field and of SDDC with it, over the task's robot field,
+/// each beside the first demonstration's, over the kitchen with the stack of cups, from above
+/// and from the side.
+pub(super) fn paths_figure(
+    setup: &TaskSetup<'_, skill_flow::FlowSkill<7>>,
+    task: &StudyTask,
+    p: &study::Placement,
+) -> Result<String> {
+    let stage = Stage::new(setup.robot, setup.kitchen, setup.script, &[p.body()])?;
+    let bent = RolloutSpec {
+        field: task.field,
+        // Over the CDF, the study's rollouts take the nearest point first.
+        nearest_first: task.field != RobotField::Rdf,
+        ..BASE_SPEC
+    };
+    let (field, object) = match task.field {
+        RobotField::Rdf => ("", "the plate's field"),
+        RobotField::Cdf => (" over the CDF's sets", "the plate's sets"),
+        RobotField::CdfNet => (" over the CDF network", "the plate in it"),
+    };
+    let cases = [
+        ("the skill alone".to_string(), BASE_SPEC),
+        (
+            format!("SDC{field}, {object} off"),
+            RolloutSpec {
+                method: Method::Sdc,
+                attached: false,
+                ..bent
+            },
+        ),
+        (
+            format!("SDC{field}, {object} on"),
+            RolloutSpec {
+                method: Method::Sdc,
+                ..bent
+            },
+        ),
+        (
+            format!("SDDC{field}, {object} on"),
+            RolloutSpec {
+                method: Method::Sddc,
+                ..bent
+            },
+        ),
+    ];
+    let mut names = Vec::new();
+    let mut paths = Vec::new();
+    for (name, spec) in cases {
+        let job = Job {
+            spec,
+            placement: Some(p.index),
+        };
+        let (result, rollout, _) = study::run_job(setup, &job)?;
+        names.push(format!(
+            "{name}: {} (D_min true {:.0} mm)",
+            if result.success { "success" } else { "failure" },
+            1e3 * result.d_min_true
+        ));
+        paths.push(rollout.tcp_path(setup.robot.panda)?);
+    }
+    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
+        .iter()
+        .zip(paths)
+        .map(|(name, path)| reports::scene_view::DemoPanel {
+            name,
+            posed: &stage.posed,
+            paths: vec![setup.demo_path.to_vec(), path],
+        })
+        .collect();
+    reports::scene_view::demos_svg(
+        &format!(
+            "{} around {} stacked cups (placement {}): the first demonstration and the executed TCP path",
+            setup.script.name, p.levels, p.index
+        ),
+        &panels,
+    )
+}
+
+/// A rollout's cycle timings as the report's stages.
+pub(super) fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::LoopTiming {
+    use reports::robot_study::StageTime;
+    let of = |f: fn(&study::CycleTiming) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+    reports::robot_study::LoopTiming {
+        rollout: id.to_string(),
+        cycles: t.len(),
+        max_cloud: t.iter().map(|c| c.cloud_points).max().unwrap_or(0),
+        stages: vec![
+            StageTime::of("camera frame (212 × 120)", &of(|c| c.frame_ms)),
+            StageTime::of("filter and merge", &of(|c| c.filter_merge_ms)),
+            StageTime::of(
+                "avoidance cloud (and nearest point's tree)",
+                &of(|c| c.cloud_ms),
+            ),
+            StageTime::of("SDC over the period (10 steps)", &of(|c| c.control_ms)),
+            StageTime::of("the whole cycle", &of(|c| c.total_ms())),
+        ],
+    }
+}
