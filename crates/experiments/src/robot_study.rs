@@ -24,7 +24,7 @@ pub use study::{
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use diffeo_flow::{Change, ControllerConfig, SdfFlow, Transformed};
+use diffeo_flow::{Change, ControllerConfig, ModulatedSkill, SdfFlow, Transformed};
 use fields::{Vector, VectorField};
 use kinematics_panda::{
     ARM_JOINTS, Attached, NearestFirstCloud, NearestFirstDistance, Panda, Pose, RobotCloudDistance,
@@ -542,13 +542,8 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
                     )
                 }),
                 (method, false) => {
-                    let variant = if method == Method::Sdc {
-                        Change::Sdc
-                    } else {
-                        Change::Sddc
-                    };
                     let bend = |distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>, barrier| {
-                        bent_step(skill, distance, barrier, variant, spec.solver, &config, &y)
+                        avoiding_step(skill, distance, barrier, method, spec.solver, &config, &y)
                     };
                     match (spec.field, &nearest) {
                         (RobotField::Rdf, Some(n)) => bend(
@@ -665,24 +660,65 @@ fn lap(clock: &std::time::Instant, before: f64) -> f64 {
     clock.elapsed().as_secs_f64() * 1e3 - before
 }
 
-/// One execution step of the skill bent by `variant` over `distance`: the next state, `Γ`
+/// One execution step of the skill bent by `method` over `distance`: the next state, `Γ`
 /// and the flags.
-fn bent_step<F: VectorField<ARM_JOINTS>>(
+fn avoiding_step<F: VectorField<ARM_JOINTS>>(
     skill: &F,
     distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>,
     barrier: diffeo_flow::InverseBarrier,
-    variant: Change,
+    method: Method,
     solver: Solver,
     config: &ControllerConfig,
     y: &Q,
 ) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
-    let field = Transformed {
+    let flow = SdfFlow::new(distance, barrier, solver.flow());
+    let transformed = |variant| Transformed {
         base: skill,
-        flow: SdfFlow::new(distance, barrier, solver.flow()),
+        flow,
         variant,
         friction: None,
     };
-    let step = diffeo_flow::execute(&field, config, y)?;
+    let step = match method {
+        Method::Skill => {
+            let v = skill.velocity(y)?;
+            return Ok((
+                y + v * config.dt,
+                f64::INFINITY,
+                diffeo_flow::Flags::default(),
+            ));
+        }
+        Method::Sdc => diffeo_flow::execute(&transformed(Change::Sdc), config, y)?,
+        Method::Sddc => diffeo_flow::execute(&transformed(Change::Sddc), config, y)?,
+        Method::Mm => diffeo_flow::execute(
+            &ModulatedSkill {
+                base: skill,
+                modulation: baselines::ModulationMatrix::new(distance),
+                distance,
+            },
+            config,
+            y,
+        )?,
+        Method::Arpf => diffeo_flow::execute(
+            &ModulatedSkill {
+                base: skill,
+                modulation: baselines::Arpf {
+                    t_safe: barrier.t_save,
+                    ..baselines::Arpf::new(distance)
+                },
+                distance,
+            },
+            config,
+            y,
+        )?,
+        Method::Dt => diffeo_flow::execute(
+            &baselines::NaturalGradientDt {
+                base: skill,
+                map: flow,
+            },
+            config,
+            y,
+        )?,
+    };
     Ok((step.next, step.gamma, step.flags))
 }
 

@@ -182,7 +182,8 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 } else {
                     "off"
                 },
-                if method == "skill" {
+                // The skill alone and the modulations have no flow.
+                if ["skill", "mm", "arpf"].contains(&method.as_str()) {
                     "—"
                 } else {
                     solver.as_str()

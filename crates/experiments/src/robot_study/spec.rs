@@ -15,6 +15,13 @@ pub enum Method {
     Sdc,
     /// SDDC (26) over the robot field.
     Sddc,
+    /// Baseline: the modulation matrix (34) in joint space.
+    Mm,
+    /// Baseline: the repulsive potential field (37)-(38), `t_safe` the barrier's `t_save`.
+    Arpf,
+    /// Baseline: the diffeomorphic transform with the natural-gradient pullback (36) over the
+    /// same flow.
+    Dt,
 }
 
 impl Method {
@@ -24,7 +31,15 @@ impl Method {
             Method::Skill => "skill",
             Method::Sdc => "sdc",
             Method::Sddc => "sddc",
+            Method::Mm => "mm",
+            Method::Arpf => "arpf",
+            Method::Dt => "dt",
         }
+    }
+
+    /// Whether the method has a flow (its solver matters).
+    pub fn has_flow(self) -> bool {
+        matches!(self, Method::Sdc | Method::Sddc | Method::Dt)
     }
 }
 

@@ -691,3 +691,79 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
     // The plate's sets change the field: the two rollouts did not ask the same one.
     assert!((seen[0] - seen[1]).abs() > 1e-3, "{seen:?}");
 }
+
+/// The robot field's barrier's `t_save` (m).
+const BARRIER_T_SAVE: f64 = study::BARRIER.t_save;
+
+#[test]
+fn the_baselines_run_in_joint_space_over_the_robot_field() {
+    use fields::ConfigDistanceField;
+    let f = fixture();
+    let r = robot(f);
+    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    // The avoidance sees one stack of cups 40 cm beyond the hand (away from the base),
+    // sampled exactly (the truth keeps the kitchen).
+    let tcp = f.panda.forward_kinematics(&f.start);
+    let hand = tcp
+        .get(f.panda.link("panda_hand_tcp").unwrap())
+        .translation
+        .vector;
+    let out = nalgebra::Vector3::new(hand.x, hand.y, 0.0).normalize();
+    let at = hand + 0.4 * out;
+    let cups = Scene::from_spec(scene::SceneSpec {
+        version: scene::FORMAT_VERSION,
+        bodies: vec![kitchen::stacked_cups("cups", [at.x, at.y, at.z - 0.05], 3)],
+    })
+    .unwrap();
+    stage.posed = cups.posed(&scene::SceneState::new()).unwrap();
+    stage.exact_spacing = 0.02;
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let short = Task {
+        time_limit: 0.4,
+        ..task(f)
+    };
+    // The arm barely moves: the first cycle's Γ is the field at the start.
+    let slow = LinearSystem::new(-1e-9 * Matrix::<7>::identity(), f.goal).unwrap();
+    for method in [Method::Mm, Method::Arpf, Method::Dt] {
+        let spec = RolloutSpec {
+            exact_cloud: true,
+            ..spec(method, TrackerKind::Ideal)
+        };
+        let mut cloud = Vec::new();
+        let rollout = study::run(&r, &stage, &camera, &view, &slow, &short, &spec, &mut |v| {
+            if v.cycle.t == 0.0 {
+                cloud = v.cloud.to_vec();
+            }
+        })
+        .unwrap();
+        assert!(
+            rollout.stopped.is_none(),
+            "{method:?}: {:?}",
+            rollout.stopped
+        );
+        let at_start = kinematics_panda::RobotCloudDistance {
+            panda: &f.panda,
+            rdf: &stage.rdf_held,
+            points: &cloud,
+            parallel: false,
+        }
+        .distance_and_grad_q(&f.start)
+        .0;
+        let gamma = rollout.cycles[0].gamma;
+        assert!(at_start > BARRIER_T_SAVE, "{method:?}: {at_start}");
+        // The method itself ran (no fallback), over the distance the loop was given.
+        assert!(
+            rollout.cycles[0].flags.is_empty(),
+            "{method:?}: {:?}",
+            rollout.cycles[0].flags
+        );
+        assert!(
+            (gamma - at_start).abs() < 1e-6,
+            "{method:?}: {gamma} vs {at_start}"
+        );
+        for c in &rollout.cycles {
+            assert!(c.reference.iter().all(|v| v.is_finite()), "{method:?}");
+        }
+    }
+}
