@@ -101,7 +101,7 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 /// (`--quick` runs the main rows only).
 /// - Over the robot field: the skill alone, and SDC and SDDC with the plate's field attached
 ///   and not; with it, the ablations: Euler and RK4 flows, nearest point first, the ideal
-///   tracker, the exact surface-sampled cloud.
+///   tracker, the exact surface-sampled cloud, and the baselines MM, ARPF and DT.
 /// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
 ///   the plate and not, and on the exact cloud; over its stored sets holding the plate; beside
@@ -176,6 +176,15 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
             rows.into_iter()
                 .take(if ablations { usize::MAX } else { 2 }),
         );
+    }
+    // The baselines in joint space, over the robot field with the object's field.
+    if ablations && task.field == RobotField::Rdf {
+        for method in [Method::Mm, Method::Arpf, Method::Dt] {
+            specs.push(RolloutSpec {
+                method,
+                ..BASE_SPEC
+            });
+        }
     }
     specs
         .into_iter()
