@@ -534,13 +534,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         let mut failed = None;
         for _ in 0..SUBSTEPS {
             let step = match (spec.method, cloud.is_empty()) {
-                (Method::Skill, _) | (_, true) => skill.velocity(&y).map(|v| {
-                    (
-                        y + v * config.dt,
-                        f64::INFINITY,
-                        diffeo_flow::Flags::default(),
-                    )
-                }),
+                (Method::Skill, _) | (_, true) => skill_step(skill, &config, &y),
                 (method, false) => {
                     let bend = |distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>, barrier| {
                         avoiding_step(skill, distance, barrier, method, spec.solver, &config, &y)
@@ -660,6 +654,20 @@ fn lap(clock: &std::time::Instant, before: f64) -> f64 {
     clock.elapsed().as_secs_f64() * 1e3 - before
 }
 
+/// One Euler step of the skill alone: the next state, `Γ = ∞` and no flags.
+fn skill_step<F: VectorField<ARM_JOINTS>>(
+    skill: &F,
+    config: &ControllerConfig,
+    y: &Q,
+) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
+    let v = skill.velocity(y)?;
+    Ok((
+        y + v * config.dt,
+        f64::INFINITY,
+        diffeo_flow::Flags::default(),
+    ))
+}
+
 /// One execution step of the skill bent by `method` over `distance`: the next state, `Γ`
 /// and the flags.
 fn avoiding_step<F: VectorField<ARM_JOINTS>>(
@@ -679,14 +687,7 @@ fn avoiding_step<F: VectorField<ARM_JOINTS>>(
         friction: None,
     };
     let step = match method {
-        Method::Skill => {
-            let v = skill.velocity(y)?;
-            return Ok((
-                y + v * config.dt,
-                f64::INFINITY,
-                diffeo_flow::Flags::default(),
-            ));
-        }
+        Method::Skill => return skill_step(skill, config, y),
         Method::Sdc => diffeo_flow::execute(&transformed(Change::Sdc), config, y)?,
         Method::Sddc => diffeo_flow::execute(&transformed(Change::Sddc), config, y)?,
         Method::Mm => diffeo_flow::execute(

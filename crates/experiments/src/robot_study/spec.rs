@@ -36,11 +36,6 @@ impl Method {
             Method::Dt => "dt",
         }
     }
-
-    /// Whether the method has a flow (its solver matters).
-    pub fn has_flow(self) -> bool {
-        matches!(self, Method::Sdc | Method::Sddc | Method::Dt)
-    }
 }
 
 /// The flow's solver, by name.
