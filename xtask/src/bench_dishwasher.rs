@@ -5,6 +5,7 @@
 //! not, on the live camera cloud, followed by the impedance tracker; then the perturbations of
 //! Fig. 12 and 15 and the loop budget.
 
+mod chain;
 mod committed;
 mod figures;
 mod perturb;
@@ -95,6 +96,7 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
     tracker: TrackerKind::Impedance,
     exact_cloud: false,
     field: RobotField::Rdf,
+    support: false,
 };
 
 /// The rollouts of one placement (`None`: the kitchen alone), the ablations with them or not
@@ -270,6 +272,8 @@ fn distill_config(quick: bool) -> cdf::DistillConfig {
 /// What one task's rollouts gave.
 struct TaskRun {
     results: Vec<RolloutResult>,
+    /// The stacks of cups on its path.
+    placements: Vec<study::Placement>,
     /// The loop's timings of placement 0 (full runs only).
     timings: Vec<reports::robot_study::LoopTiming>,
 }
@@ -414,11 +418,7 @@ fn run_task(
         format!("{}: rollouts", task_of.name),
         "rollouts",
     );
-    let logs = match args.logs {
-        LogChoice::All => study::Logs::All,
-        LogChoice::Some => study::Logs::Some,
-        LogChoice::None => study::Logs::None,
-    };
+    let logs = study_logs(args.logs);
     let results = study::run_jobs(
         &setup,
         &jobs,
@@ -474,7 +474,20 @@ fn run_task(
         }
         bar.finish_and_clear();
     }
-    Ok(TaskRun { results, timings })
+    Ok(TaskRun {
+        results,
+        placements,
+        timings,
+    })
+}
+
+/// `--logs` as the study's choice.
+fn study_logs(choice: LogChoice) -> study::Logs {
+    match choice {
+        LogChoice::All => study::Logs::All,
+        LogChoice::Some => study::Logs::Some,
+        LogChoice::None => study::Logs::None,
+    }
 }
 
 /// Runs the study into `args.out`.
@@ -523,11 +536,27 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     };
     let mut results = Vec::new();
     let mut timings = Vec::new();
+    let mut plate_placements = Vec::new();
     for task in &TASKS {
         let out = run_task(&shared, task, args, shard, root, cache)?;
         results.extend(out.results);
         timings.extend(out.timings);
+        if task.name == "place-plate" {
+            plate_placements = out.placements;
+        }
     }
+    // EMPTYING A DISHWASHER: PLACE PLATE, a reach, PLACE CUP, among PLACE PLATE's stacks.
+    let (chained, left_out) =
+        chain::run_emptying(&shared, args, shard, root, cache, &plate_placements)?;
+    if left_out > 0 {
+        eprintln!(
+            "{}: {left_out} of PLACE PLATE's {} stacks do not stand in PLACE CUP's kitchen; \
+             the chain runs without them",
+            chain::CHAIN,
+            plate_placements.len()
+        );
+    }
+    results.extend(chained);
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {
         let robot = Robot {

@@ -6,15 +6,21 @@
 //! is the reference the joint tracker follows. The exact robot-scene distance is taken at
 //! every tracker sample: the collision truth.
 
+mod chain;
 mod log;
 mod perturb;
 mod placements;
+mod rollout;
 mod spec;
 mod study;
 
+pub use chain::{
+    Chain, ChainJob, ChainResult, ChainRun, Segment, join, run_chain, run_chains, segment_task,
+};
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
-pub use placements::{Placement, PlacementConfig, STACK, place_stacks};
+pub use placements::{Placement, PlacementConfig, STACK, fits, place_stacks};
+pub use rollout::{Cycle, CycleTiming, Rollout, Sample};
 pub use spec::{EXACT_SPACING, Method, RobotField, RolloutSpec, Solver, TrackerKind};
 pub use study::{
     DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
@@ -32,7 +38,6 @@ use kinematics_panda::{
 };
 use nalgebra::Point3;
 use scene::{CloudMap, PosedScene, Scene, SceneState, SkillScript, Solid, VOXEL};
-use serde::{Deserialize, Serialize};
 use workcell::{JointState, RobotFilter, SEEN_ROBOT, SceneTruth, SelfView, WristCamera};
 
 type Q = Vector<ARM_JOINTS>;
@@ -65,6 +70,11 @@ pub const HELD_SAMPLES: usize = 64;
 pub const BARRIER: diffeo_flow::InverseBarrier = crate::timing::ROBOT_BARRIER;
 /// The barrier over the configuration-space distance field: the same numbers in radians.
 pub const CDF_BARRIER: diffeo_flow::InverseBarrier = crate::timing::CDF_BARRIER;
+/// The compact support of [`RolloutSpec::support`], in the barrier's units (m over the robot
+/// field, rad over the CDF): the barrier whole up to 4 cm, zero from 8 cm on. PLACE CUP's
+/// goal sets the cup on the counter, 7.6 cm from the counter's nearest point outside the
+/// contact zone; without a support the flow holds the cup 6 cm above it (decision 0023).
+pub const SUPPORT: [f64; 2] = [0.04, 0.08];
 
 /// A configuration-space distance field of a task's rollouts: for the robot holding nothing,
 /// and for the robot holding the task's object (the bare one where nothing is held).
@@ -199,145 +209,6 @@ impl Stage {
     }
 }
 
-/// One tracker sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Sample {
-    /// Time (s).
-    pub t: f64,
-    /// The arm's joints.
-    pub q: [f64; ARM_JOINTS],
-    /// Their velocities.
-    pub qd: [f64; ARM_JOINTS],
-    /// `Γ_true` (m).
-    pub gamma_true: f64,
-}
-
-/// One control cycle.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Cycle {
-    /// Time at its start (s).
-    pub t: f64,
-    /// The measured joints.
-    pub q: [f64; ARM_JOINTS],
-    /// The reference sent.
-    pub reference: [f64; ARM_JOINTS],
-    /// Points in the map.
-    pub map_points: usize,
-    /// Of those, in the avoidance cloud (outside the contact zones).
-    pub cloud_points: usize,
-    /// Robot points of this frame the filter kept.
-    pub robot_kept: usize,
-    /// The smallest `Γ` the avoidance saw over the period's steps (m over the robot field, rad
-    /// over the CDF; `∞` without).
-    pub gamma: f64,
-    /// The skill's velocity at the measured state, `f_c(q)` (rad/s).
-    pub base_velocity: [f64; ARM_JOINTS],
-    /// The commanded velocity over the period, `(reference − q)/T` (rad/s).
-    pub velocity: [f64; ARM_JOINTS],
-    /// Names of the step flags raised during the period.
-    pub flags: Vec<String>,
-}
-
-/// One rollout.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Rollout {
-    /// The tracker samples.
-    pub samples: Vec<Sample>,
-    /// The cycles.
-    pub cycles: Vec<Cycle>,
-    /// Whether the TCP reached the goal (within [`GOAL_POSITION`] and [`GOAL_ANGLE`]).
-    pub reached: bool,
-    /// The TCP's distance from the goal's at the end (m).
-    pub goal_error_m: f64,
-    /// Its angle from the goal's (rad).
-    pub goal_error_rad: f64,
-    /// Why the rollout stopped early, if it did (a step that failed).
-    pub stopped: Option<String>,
-    /// Where each cycle's time went (wall clock; not part of the results, which must not
-    /// depend on the machine).
-    #[serde(skip)]
-    pub timings: Vec<CycleTiming>,
-}
-
-/// Where one cycle's time went (ms, wall clock).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct CycleTiming {
-    /// Rendering the camera frame.
-    pub frame_ms: f64,
-    /// Filtering it with the robot field and merging it into the map.
-    pub filter_merge_ms: f64,
-    /// The avoidance cloud out of the map (and nearest point first's tree).
-    pub cloud_ms: f64,
-    /// The skill bent over the period (every step of it).
-    pub control_ms: f64,
-    /// Points in the avoidance cloud.
-    pub cloud_points: usize,
-}
-
-impl CycleTiming {
-    /// Perception and control together: what must fit in the 200 ms period.
-    pub fn total_ms(&self) -> f64 {
-        self.frame_ms + self.filter_merge_ms + self.cloud_ms + self.control_ms
-    }
-}
-
-impl Rollout {
-    /// The smallest `Γ_true` over the samples (m).
-    pub fn d_min_true(&self) -> f64 {
-        self.samples
-            .iter()
-            .map(|s| s.gamma_true)
-            .fold(f64::INFINITY, f64::min)
-    }
-
-    /// The time of the last sample (s).
-    pub fn duration(&self) -> f64 {
-        self.samples.last().map_or(0.0, |s| s.t)
-    }
-
-    /// The TCP's trajectory at the samples (for RFC and MJ).
-    pub fn tcp_trajectory(&self, panda: &Panda) -> Result<fields::Trajectory> {
-        let path = self.tcp_path(panda)?;
-        let states: Vec<nalgebra::Vector3<f64>> = path.iter().map(|p| p.coords).collect();
-        Ok(fields::Trajectory::from_vectors(
-            self.samples.iter().map(|s| s.t).collect(),
-            &states,
-        )?)
-    }
-
-    /// VM (32) over the cycles: the mean angle (rad) between the skill's velocity at the
-    /// measured state and the commanded one.
-    pub fn vm(&self) -> Result<f64> {
-        let (base, cmd): (Vec<Q>, Vec<Q>) = self
-            .cycles
-            .iter()
-            .map(|c| (Q::from(c.base_velocity), Q::from(c.velocity)))
-            .unzip();
-        Ok(metrics::vm(
-            &fields::Samples::from_vectors(&base)?,
-            &fields::Samples::from_vectors(&cmd)?,
-        )?)
-    }
-
-    /// The TCP path of the samples.
-    pub fn tcp_path(&self, panda: &Panda) -> Result<Vec<Point3<f64>>> {
-        let tcp = panda.link("panda_hand_tcp")?;
-        Ok(self
-            .samples
-            .iter()
-            .map(|s| {
-                Point3::from(
-                    panda
-                        .forward_kinematics(&Q::from(s.q))
-                        .get(tcp)
-                        .translation
-                        .vector,
-                )
-            })
-            .collect())
-    }
-}
-
 /// The skill's start, goal and time limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Task {
@@ -368,9 +239,10 @@ pub struct CycleView<'a> {
 }
 
 /// Runs `skill` on `stage` from `task.start` with the camera `camera` (its self view `view`
-/// taken with the stage's hulls); `observe` sees every cycle once its reference is known.
+/// taken with the stage's hulls), on an empty map; `observe` sees every cycle once its
+/// reference is known.
 #[allow(clippy::too_many_arguments)]
-pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
+pub fn run<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     robot: &Robot,
     stage: &Stage,
     camera: &WristCamera,
@@ -378,6 +250,26 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
     skill: &F,
     task: &Task,
     spec: &RolloutSpec,
+    observe: &mut dyn FnMut(&CycleView<'_>),
+) -> Result<Rollout> {
+    let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
+    run_on(
+        robot, stage, camera, view, skill, task, spec, &mut map, observe,
+    )
+}
+
+/// [`run`] on the map `map` (what the camera saw before: a chain's earlier skills), which
+/// the rollout's frames are merged into.
+#[allow(clippy::too_many_arguments)]
+pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
+    robot: &Robot,
+    stage: &Stage,
+    camera: &WristCamera,
+    view: &SelfView,
+    skill: &F,
+    task: &Task,
+    spec: &RolloutSpec,
+    map: &mut CloudMap,
     observe: &mut dyn FnMut(&CycleView<'_>),
 ) -> Result<Rollout> {
     let panda = robot.panda;
@@ -438,7 +330,6 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         )?,
     ];
     let held = held_samples(&stage.script, HELD_SAMPLES, task.seed)?;
-    let mut map = CloudMap::new(VOXEL).context("the voxel size")?;
     if spec.exact_cloud {
         map.merge(
             stage.posed.surface_samples(stage.exact_spacing, task.seed),
@@ -504,7 +395,7 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
         };
         let frame_ms = lap(&clock, 0.0);
         let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
-        let (kept, _) = workcell::filter_and_merge(&mut map, &points, &filter);
+        let (kept, _) = workcell::filter_and_merge(map, &points, &filter);
         let robot_kept = points
             .iter()
             .zip(&kept)
@@ -536,9 +427,36 @@ pub fn run<F: VectorField<ARM_JOINTS> + Sync>(
             let step = match (spec.method, cloud.is_empty()) {
                 (Method::Skill, _) | (_, true) => skill_step(skill, &config, &y),
                 (method, false) => {
-                    let bend = |distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>, barrier| {
-                        avoiding_step(skill, distance, barrier, method, spec.solver, &config, &y)
-                    };
+                    let bend =
+                        |distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>,
+                         barrier: diffeo_flow::InverseBarrier| {
+                            if spec.support {
+                                let cut = diffeo_flow::CompactSupport {
+                                    inner: barrier,
+                                    start: SUPPORT[0],
+                                    end: SUPPORT[1],
+                                };
+                                avoiding_step(
+                                    skill,
+                                    distance,
+                                    cut,
+                                    method,
+                                    spec.solver,
+                                    &config,
+                                    &y,
+                                )
+                            } else {
+                                avoiding_step(
+                                    skill,
+                                    distance,
+                                    barrier,
+                                    method,
+                                    spec.solver,
+                                    &config,
+                                    &y,
+                                )
+                            }
+                        };
                     match (spec.field, &nearest) {
                         (RobotField::Rdf, Some(n)) => bend(
                             &NearestFirstDistance {
@@ -655,7 +573,7 @@ fn lap(clock: &std::time::Instant, before: f64) -> f64 {
 }
 
 /// One Euler step of the skill alone: the next state, `Γ = ∞` and no flags.
-fn skill_step<F: VectorField<ARM_JOINTS>>(
+fn skill_step<F: VectorField<ARM_JOINTS> + ?Sized>(
     skill: &F,
     config: &ControllerConfig,
     y: &Q,
@@ -670,10 +588,13 @@ fn skill_step<F: VectorField<ARM_JOINTS>>(
 
 /// One execution step of the skill bent by `method` over `distance`: the next state, `Γ`
 /// and the flags.
-fn avoiding_step<F: VectorField<ARM_JOINTS>>(
+fn avoiding_step<
+    F: VectorField<ARM_JOINTS> + ?Sized,
+    B: diffeo_flow::Barrier<ARM_JOINTS> + Copy,
+>(
     skill: &F,
     distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>,
-    barrier: diffeo_flow::InverseBarrier,
+    barrier: B,
     method: Method,
     solver: Solver,
     config: &ControllerConfig,
@@ -703,7 +624,7 @@ fn avoiding_step<F: VectorField<ARM_JOINTS>>(
             &ModulatedSkill {
                 base: skill,
                 modulation: baselines::Arpf {
-                    t_safe: barrier.t_save,
+                    t_safe: barrier.safety_distance(),
                     ..baselines::Arpf::new(distance)
                 },
                 distance,

@@ -25,6 +25,10 @@ pub struct Row {
     pub ideal_tracker: bool,
     /// The exact surface-sampled cloud instead of the camera's.
     pub exact_cloud: bool,
+    /// The barrier with a compact support.
+    pub support: bool,
+    /// A chain's rollout that started each skill on an empty map.
+    pub fresh_map: bool,
     /// Whether there was a stack of cups.
     pub obstacle: bool,
     /// At the goal in time and collision-free.
@@ -121,8 +125,8 @@ fn mean_plain(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
 }
 
 /// What a table's line is: method, field, attachment, solver, nearest point first, ideal
-/// tracker, exact cloud.
-type Variant = (String, String, bool, String, bool, bool, bool);
+/// tracker, exact cloud, support, fresh map.
+type Variant = (String, String, bool, String, bool, bool, bool, bool, bool);
 
 /// A table's rollouts by variant.
 type Methods<'a> = BTreeMap<Variant, Vec<&'a Row>>;
@@ -143,6 +147,8 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 r.nearest_first,
                 r.ideal_tracker,
                 r.exact_cloud,
+                r.support,
+                r.fresh_map,
             ))
             .or_default()
             .push(r);
@@ -162,9 +168,32 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             "| method | robot field | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
              |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for ((method, field, attached, solver, nearest, ideal, exact), rs) in methods {
+        for ((method, field, attached, solver, nearest, ideal, exact, support, fresh), rs) in
+            methods
+        {
             let n = rs.len();
             let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
+            // The skill alone and the modulations have no flow.
+            let flow = match (["skill", "mm", "arpf"].contains(&method.as_str()), *support) {
+                (true, _) => "—".to_string(),
+                (false, true) => format!("{solver}, support"),
+                (false, false) => solver.clone(),
+            };
+            let cloud = format!(
+                "{}{}",
+                match (method.as_str(), *exact, *nearest) {
+                    ("skill", _, _) => "—",
+                    (_, true, true) => "exact, nearest point",
+                    (_, true, false) => "exact, every point",
+                    (_, false, true) => "nearest point",
+                    (_, false, false) => "every point",
+                },
+                if *fresh {
+                    ", fresh map at each skill"
+                } else {
+                    ""
+                }
+            );
             let duration = mean_interval(rs.iter().map(|r| r.duration_s))
                 .map_or("—".into(), |(m, _)| format!("{m:.1}"));
             let _ = writeln!(
@@ -182,19 +211,8 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 } else {
                     "off"
                 },
-                // The skill alone and the modulations have no flow.
-                if ["skill", "mm", "arpf"].contains(&method.as_str()) {
-                    "—"
-                } else {
-                    solver.as_str()
-                },
-                match (method.as_str(), *exact, *nearest) {
-                    ("skill", _, _) => "—",
-                    (_, true, true) => "exact, nearest point",
-                    (_, true, false) => "exact, every point",
-                    (_, false, true) => "nearest point",
-                    (_, false, false) => "every point",
-                },
+                flow,
+                cloud,
                 if *ideal { "ideal" } else { "impedance" },
                 rate(count(|r| r.success), n),
                 rate(count(|r| r.collision_free), n),

@@ -79,6 +79,8 @@ pub(super) fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_stud
             nearest_first: r.job.spec.nearest_first,
             ideal_tracker: r.job.spec.tracker == TrackerKind::Ideal,
             exact_cloud: r.job.spec.exact_cloud,
+            support: r.job.spec.support,
+            fresh_map: r.fresh_map,
             obstacle: r.placement.is_some(),
             success: r.success,
             collision_free: r.collision_free,

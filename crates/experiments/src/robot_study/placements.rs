@@ -276,3 +276,37 @@ pub fn place_stacks(
     }
     Ok(out)
 }
+
+/// Whether `placement` (drawn on another skill's stage) also stands in `stage`: nothing of
+/// that kitchen but the surface below it meets the stack or its stand, and the robot (with
+/// the stage's held object) at each of `ends` is at least `clear` (m) from it. What a chain
+/// asks of the stacks it keeps for its later skills.
+pub fn fits(
+    robot: &Robot,
+    stage: &Stage,
+    placement: &Placement,
+    ends: &[Q],
+    clear: f64,
+) -> Result<bool> {
+    let down = Unit::new_normalize(Vector3::new(0.0, 0.0, -1.0));
+    let bottom = Vector3::new(
+        placement.at[0],
+        placement.at[1],
+        placement.at[2] - placement.stand + 1e-3,
+    );
+    let Some((_, support)) = stage.posed.cast_ray(&bottom, &down, 2.0) else {
+        return Ok(false);
+    };
+    let body = placement.body();
+    if overlaps_kitchen(&stage.posed, &body, support)? {
+        return Ok(false);
+    }
+    let truth = stack_truth(robot, &body)?;
+    for q in ends {
+        let posed = stage.hulls.posed(&robot.panda.forward_kinematics(q));
+        if truth.clearance(&posed).is_some_and(|c| c.distance < clear) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}

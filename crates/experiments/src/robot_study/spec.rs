@@ -141,6 +141,11 @@ pub struct RolloutSpec {
     /// The robot field of SDC/SDDC (results before it was a choice are the robot field's).
     #[serde(default)]
     pub field: RobotField,
+    /// The barrier with a compact support: cut smoothly to zero between
+    /// [`SUPPORT`](super::SUPPORT)'s two distances (docs/method.md §3, fact 3), so the flow
+    /// leaves a goal near the scene where it is (results before it was a choice have none).
+    #[serde(default)]
+    pub support: bool,
 }
 
 /// The exact cloud's sample spacing (m): about one sample per 1.5 × 1.5 cm of surface before

@@ -34,17 +34,18 @@ pub struct Job {
 
 impl Job {
     /// The identifier (file name of its result): method, field (where it is not the robot
-    /// field), solver, cloud, attachment, tracker, placement.
+    /// field), solver, support (where there is one), cloud, attachment, tracker, placement.
     pub fn id(&self, task: &str) -> String {
         let s = &self.spec;
         format!(
-            "{task}-{}{}-{}-{}-{}-{}-{}",
+            "{task}-{}{}-{}{}-{}-{}-{}-{}",
             s.method.name(),
             match s.field {
                 RobotField::Rdf => String::new(),
                 f => format!("-{}", f.name()),
             },
             s.solver.name(),
+            if s.support { "-support" } else { "" },
             match (s.exact_cloud, s.nearest_first) {
                 (false, false) => "every",
                 (false, true) => "nearest",
@@ -120,6 +121,10 @@ pub struct RolloutResult {
     pub fallback_cycles: usize,
     /// Why the rollout stopped early, if it did.
     pub error: Option<String>,
+    /// A chain's rollout that started each skill on an empty map (results of single skills,
+    /// and from before it was a choice, have `false`).
+    #[serde(default)]
+    pub fresh_map: bool,
 }
 
 /// Everything a task's rollouts share.
@@ -229,69 +234,21 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         &job.spec,
         &mut |v| logger.observe(v),
     )?;
-    let path = rollout.tcp_path(robot.panda)?;
-    // The TCP's trajectory once, for RFC and MJ (only against a base to compare with).
-    let trajectory = match setup.base_trajectory {
-        Some(_) => Some(rollout.tcp_trajectory(robot.panda)?),
-        None => None,
-    };
-    let d_min_true = rollout.d_min_true();
-    let (limit_samples, speed_samples) = violations(robot.panda, &rollout.samples);
-    let fallback_cycles = rollout
-        .cycles
-        .iter()
-        .filter(|c| {
-            c.flags.iter().any(|f| {
-                matches!(
-                    f.as_str(),
-                    "inside_barrier" | "ill_conditioned" | "folded" | "flow_reached_barrier"
-                )
-            })
-        })
-        .count();
-    let collision_free = d_min_true > 0.0;
-    let result = RolloutResult {
-        task: setup.task.to_string(),
-        skill: setup.skill_name.to_string(),
-        job: *job,
-        id: job.id(setup.task),
-        method: job.spec.method,
-        field: job.spec.field.name().into(),
-        solver: job.spec.solver,
-        cloud: if job.spec.exact_cloud {
-            "exact".into()
-        } else {
-            "camera".into()
+    let id = job.id(setup.task);
+    let result = score(
+        robot.panda,
+        &Scoring {
+            task: setup.task,
+            skill: setup.skill_name,
+            id: &id,
+            job,
+            placement,
+            demo_path: setup.demo_path,
+            base_path: setup.base_path,
+            base_trajectory: setup.base_trajectory,
         },
-        placement,
-        success: rollout.reached && collision_free && rollout.stopped.is_none(),
-        collision_free,
-        reached: rollout.reached,
-        d_min_true,
-        goal_error_m: rollout.goal_error_m,
-        goal_error_rad: rollout.goal_error_rad,
-        duration_s: rollout.samples.last().map_or(0.0, |s| s.t),
-        dtwd_base_m: setup
-            .base_path
-            .map(|b| dtwd_per_point(b, &path))
-            .transpose()?,
-        dtwd_demo_m: dtwd_per_point(setup.demo_path, &path)?,
-        rfc: setup
-            .base_trajectory
-            .zip(trajectory.as_ref())
-            .and_then(|(b, t)| metrics::rfc(b, t, &metrics::CurvatureConfig::default()).ok()),
-        mj: setup
-            .base_trajectory
-            .zip(trajectory.as_ref())
-            .and_then(|(b, t)| metrics::mj(b, t).ok()),
-        vm: rollout.vm().ok(),
-        limit_samples,
-        speed_samples,
-        robot_points_kept: rollout.cycles.iter().map(|c| c.robot_kept).sum(),
-        map_points: rollout.cycles.last().map_or(0, |c| c.map_points),
-        fallback_cycles,
-        error: rollout.stopped.clone(),
-    };
+        &rollout,
+    )?;
     let mut metadata = std::collections::BTreeMap::new();
     metadata.insert("task".into(), setup.task.to_string());
     metadata.insert("skill".into(), setup.skill_name.to_string());
@@ -307,6 +264,100 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
         setup.base_path,
     )?;
     Ok((result, rollout, log))
+}
+
+/// What a rollout's result is scored against.
+pub(super) struct Scoring<'a> {
+    /// The task (a skill or a chain).
+    pub task: &'a str,
+    /// The skill.
+    pub skill: &'a str,
+    /// The result's identifier.
+    pub id: &'a str,
+    /// The job.
+    pub job: &'a Job,
+    /// The stack of cups.
+    pub placement: Option<Placement>,
+    /// The demonstration's TCP path.
+    pub demo_path: &'a [Point3<f64>],
+    /// The skill alone without obstacles, executed (for DTWD).
+    pub base_path: Option<&'a [Point3<f64>]>,
+    /// Its TCP trajectory (for RFC and MJ).
+    pub base_trajectory: Option<&'a fields::Trajectory>,
+}
+
+/// The result of `rollout`: its success, the truth's clearance, the path's measures against
+/// the demonstration and the base, the violations and the loop's counts.
+pub(super) fn score(
+    panda: &Panda,
+    scoring: &Scoring<'_>,
+    rollout: &Rollout,
+) -> Result<RolloutResult> {
+    let job = scoring.job;
+    let path = rollout.tcp_path(panda)?;
+    // The TCP's trajectory once, for RFC and MJ (only against a base to compare with).
+    let trajectory = match scoring.base_trajectory {
+        Some(_) => Some(rollout.tcp_trajectory(panda)?),
+        None => None,
+    };
+    let d_min_true = rollout.d_min_true();
+    let (limit_samples, speed_samples) = violations(panda, &rollout.samples);
+    let fallback_cycles = rollout
+        .cycles
+        .iter()
+        .filter(|c| {
+            c.flags.iter().any(|f| {
+                matches!(
+                    f.as_str(),
+                    "inside_barrier" | "ill_conditioned" | "folded" | "flow_reached_barrier"
+                )
+            })
+        })
+        .count();
+    let collision_free = d_min_true > 0.0;
+    Ok(RolloutResult {
+        task: scoring.task.to_string(),
+        skill: scoring.skill.to_string(),
+        job: *job,
+        id: scoring.id.to_string(),
+        method: job.spec.method,
+        field: job.spec.field.name().into(),
+        solver: job.spec.solver,
+        cloud: if job.spec.exact_cloud {
+            "exact".into()
+        } else {
+            "camera".into()
+        },
+        placement: scoring.placement,
+        success: rollout.reached && collision_free && rollout.stopped.is_none(),
+        collision_free,
+        reached: rollout.reached,
+        d_min_true,
+        goal_error_m: rollout.goal_error_m,
+        goal_error_rad: rollout.goal_error_rad,
+        duration_s: rollout.samples.last().map_or(0.0, |s| s.t),
+        dtwd_base_m: scoring
+            .base_path
+            .map(|b| dtwd_per_point(b, &path))
+            .transpose()?,
+        dtwd_demo_m: dtwd_per_point(scoring.demo_path, &path)?,
+        rfc: scoring
+            .base_trajectory
+            .zip(trajectory.as_ref())
+            .and_then(|(b, t)| metrics::rfc(b, t, &metrics::CurvatureConfig::default()).ok()),
+        mj: scoring
+            .base_trajectory
+            .zip(trajectory.as_ref())
+            .and_then(|(b, t)| metrics::mj(b, t).ok()),
+        vm: rollout.vm().ok(),
+        limit_samples,
+        speed_samples,
+        robot_points_kept: rollout.cycles.iter().map(|c| c.robot_kept).sum(),
+        map_points: rollout.cycles.last().map_or(0, |c| c.map_points),
+        fallback_cycles,
+        error: rollout.stopped.clone(),
+        fresh_map: false,
+    })
 }
 
 /// The result file of a job.

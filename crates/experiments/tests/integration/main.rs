@@ -14,6 +14,7 @@ mod lasa;
 mod mcap_log;
 mod model_file;
 mod panda_fk;
+mod robot_chain;
 mod robot_study;
 mod scan;
 mod sdf_file;

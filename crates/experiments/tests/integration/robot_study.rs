@@ -13,21 +13,21 @@ use kinematics_panda::{Panda, RdfConfig, RobotHulls, RobotMeshes, RobotSdf};
 use nalgebra::Point3;
 use scene::{Scene, SkillScript, kitchen};
 
-struct Fixture {
-    panda: Panda,
-    meshes: RobotMeshes,
-    hulls: RobotHulls,
-    rdf: RobotSdf,
-    kitchen: Scene,
-    script: SkillScript,
-    start: Vector<7>,
-    goal: Vector<7>,
+pub(crate) struct Fixture {
+    pub(crate) panda: Panda,
+    pub(crate) meshes: RobotMeshes,
+    pub(crate) hulls: RobotHulls,
+    pub(crate) rdf: RobotSdf,
+    pub(crate) kitchen: Scene,
+    pub(crate) script: SkillScript,
+    pub(crate) start: Vector<7>,
+    pub(crate) goal: Vector<7>,
 }
 
 /// The rate (1/s) of the linear skill.
-const RATE: f64 = 0.8;
+pub(crate) const RATE: f64 = 0.8;
 
-fn fixture() -> &'static Fixture {
+pub(crate) fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
         let panda = Panda::new();
@@ -67,7 +67,7 @@ fn fixture() -> &'static Fixture {
     })
 }
 
-fn robot(f: &Fixture) -> Robot<'_> {
+pub(crate) fn robot(f: &Fixture) -> Robot<'_> {
     Robot {
         panda: &f.panda,
         meshes: &f.meshes,
@@ -78,11 +78,11 @@ fn robot(f: &Fixture) -> Robot<'_> {
     }
 }
 
-fn skill(f: &Fixture) -> LinearSystem<7> {
+pub(crate) fn skill(f: &Fixture) -> LinearSystem<7> {
     LinearSystem::new(-RATE * Matrix::<7>::identity(), f.goal).unwrap()
 }
 
-fn task(f: &Fixture) -> Task {
+pub(crate) fn task(f: &Fixture) -> Task {
     Task {
         start: f.start,
         goal: f.goal,
@@ -117,7 +117,7 @@ fn setup<'a>(
     }
 }
 
-fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
+pub(crate) fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
     RolloutSpec {
         method,
         solver: Solver::Convex,
@@ -126,6 +126,7 @@ fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
         tracker,
         exact_cloud: false,
         field: study::RobotField::Rdf,
+        support: false,
     }
 }
 

@@ -1,0 +1,189 @@
+//! A chain of skills on PLACE PLATE's stage with linear joint-space skills (there and back):
+//! each skill starts where the one before left the arm, the map is carried over or started
+//! afresh, the chain's result is its skills' joined, and it stops at a skill that does not
+//! arrive. And the barrier's compact support: beyond it, SDC is the skill alone.
+
+use experiments::robot_study::{
+    self as study, Chain, ChainJob, Job, Method, RolloutSpec, Segment, Stage, Task, TrackerKind,
+};
+use fields::{LinearSystem, Matrix};
+use nalgebra::Point3;
+use scene::{Scene, kitchen};
+
+use crate::robot_study::{RATE, fixture, robot, skill, spec, task};
+
+/// A two-point stand-in for a demonstration's TCP path.
+fn demo() -> Vec<Point3<f64>> {
+    vec![Point3::new(0.0, 0.0, 0.0), Point3::new(0.1, 0.0, 0.0)]
+}
+
+fn chain_job(keep_map: bool) -> ChainJob {
+    ChainJob {
+        job: Job {
+            spec: spec(Method::Skill, TrackerKind::Ideal),
+            placement: None,
+        },
+        keep_map,
+    }
+}
+
+#[test]
+fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
+    let f = fixture();
+    let r = robot(f);
+    let there = skill(f);
+    let back = LinearSystem::new(-RATE * Matrix::<7>::identity(), f.start).unwrap();
+    let segments = |first_limit: f64| {
+        vec![
+            Segment {
+                name: "there".into(),
+                script: f.script.clone(),
+                skill: &there,
+                goal: f.goal,
+                time_limit: first_limit,
+                demo_path: demo(),
+            },
+            Segment {
+                name: "back".into(),
+                script: f.script.clone(),
+                skill: &back,
+                goal: f.start,
+                time_limit: 12.0,
+                demo_path: demo(),
+            },
+        ]
+    };
+    let chain = Chain {
+        name: "c",
+        robot: &r,
+        kitchen: &f.kitchen,
+        segments: segments(12.0),
+        start: f.start,
+        seed: 3,
+        placements: &[],
+    };
+    let kept = study::run_chain(&chain, &chain_job(true), study::Logs::None).unwrap();
+    let fresh = study::run_chain(&chain, &chain_job(false), study::Logs::None).unwrap();
+    let [a, b] = &kept.rollouts[..] else {
+        panic!("{} rollouts", kept.rollouts.len())
+    };
+    // The second skill starts where the first left the arm.
+    assert_eq!(b.samples[0].q, a.samples.last().unwrap().q);
+    // The first skill's rollout is the skill's own, run alone from the chain's start.
+    let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let alone = study::run(
+        &r,
+        &stage,
+        &camera,
+        &view,
+        &there,
+        &task(f),
+        &chain_job(true).job.spec,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(alone.samples, a.samples);
+    // The map carried over holds more than the second skill's first frame alone.
+    let first_kept = b.cycles[0].map_points;
+    let first_fresh = fresh.rollouts[1].cycles[0].map_points;
+    assert!(first_kept >= a.cycles.last().unwrap().map_points);
+    assert!(first_fresh < first_kept, "{first_fresh} vs {first_kept}");
+    // The chain's result is its skills' joined.
+    let res = &kept.result;
+    assert_eq!(res.segments.len(), 2);
+    assert!(res.segments.iter().all(|s| s.reached), "{:?}", res.segments);
+    assert_eq!(
+        res.chain.success,
+        res.segments.iter().all(|s| s.success),
+        "{res:?}"
+    );
+    assert!(res.chain.reached);
+    let d_min = res
+        .segments
+        .iter()
+        .map(|s| s.d_min_true)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(res.chain.d_min_true, d_min);
+    let total: f64 = res.segments.iter().map(|s| s.duration_s).sum();
+    assert!((res.chain.duration_s - total).abs() < 1e-9);
+    assert_eq!(
+        study::join(&kept.rollouts, true).samples.len(),
+        a.samples.len() + b.samples.len() - 1
+    );
+    assert!(!res.chain.fresh_map && fresh.result.chain.fresh_map);
+    assert_eq!(res.segments[1].task, study::segment_task("c", 2, "back"));
+    // A first skill that cannot arrive in time ends the chain there.
+    let short = Chain {
+        segments: segments(0.4),
+        ..chain
+    };
+    let stopped = study::run_chain(&short, &chain_job(true), study::Logs::None).unwrap();
+    assert_eq!(stopped.result.segments.len(), 1);
+    assert!(!stopped.result.chain.reached && !stopped.result.chain.success);
+}
+
+#[test]
+fn beyond_the_support_sdc_is_the_skill_alone() {
+    let f = fixture();
+    let r = robot(f);
+    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    // The avoidance sees one stack of cups 40 cm beyond the hand, sampled exactly.
+    let poses = f.panda.forward_kinematics(&f.start);
+    let hand = poses
+        .get(f.panda.link("panda_hand_tcp").unwrap())
+        .translation
+        .vector;
+    let out = nalgebra::Vector3::new(hand.x, hand.y, 0.0).normalize();
+    let at = hand + 0.4 * out;
+    let cups = Scene::from_spec(scene::SceneSpec {
+        version: scene::FORMAT_VERSION,
+        bodies: vec![kitchen::stacked_cups("cups", [at.x, at.y, at.z - 0.05], 3)],
+    })
+    .unwrap();
+    stage.posed = cups.posed(&scene::SceneState::new()).unwrap();
+    stage.exact_spacing = 0.02;
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let short = Task {
+        time_limit: 0.6,
+        ..task(f)
+    };
+    let go = |method, support| {
+        let spec = RolloutSpec {
+            exact_cloud: true,
+            support,
+            ..spec(method, TrackerKind::Ideal)
+        };
+        study::run(
+            &r,
+            &stage,
+            &camera,
+            &view,
+            &skill(f),
+            &short,
+            &spec,
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let alone = go(Method::Skill, false);
+    let cut = go(Method::Sdc, true);
+    let whole = go(Method::Sdc, false);
+    assert_eq!(cut.cycles.len(), alone.cycles.len());
+    let mut moved: f64 = 0.0;
+    for ((c, a), w) in cut.cycles.iter().zip(&alone.cycles).zip(&whole.cycles) {
+        // Every Γ the avoidance saw lies beyond the support, where the barrier is zero.
+        assert!(c.gamma > study::SUPPORT[1], "{}", c.gamma);
+        for i in 0..7 {
+            assert!(
+                (c.reference[i] - a.reference[i]).abs() < 1e-12,
+                "{c:?} vs {a:?}"
+            );
+            moved = moved.max((w.reference[i] - a.reference[i]).abs());
+        }
+    }
+    // Without the support the same flow moves the references.
+    assert!(moved > 1e-6, "{moved}");
+}

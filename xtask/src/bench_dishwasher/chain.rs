@@ -1,0 +1,204 @@
+//! EMPTYING A DISHWASHER as a chain (decision 0023): PLACE PLATE, the hand-off (the plate
+//! taken from the hand, the lower rack pushed in and the upper pulled out), a reach to the cup
+//! in the upper rack, and PLACE CUP, with PLACE PLATE's stack of cups standing throughout.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use experiments::bench::Shard;
+use experiments::robot_study::{
+    self as study, Chain, ChainJob, Job, Method, Placement, Robot, RolloutResult, RolloutSpec,
+    Segment, Stage,
+};
+use fields::{ContractiveSystem, LinearSystem, Matrix};
+use kinematics_panda::ARM_JOINTS;
+use nalgebra::Point3;
+use scene::PartRef;
+
+use super::{BASE_SPEC, BenchDishwasherArgs, Shared, load_skill};
+use crate::progress::Progress;
+
+/// The chain's name (the task of its results).
+pub const CHAIN: &str = "emptying-a-dishwasher";
+/// The reach's rate (1/s): `q̇ = −0.5 (q − q_cup)`, under 1 rad/s on every joint from PLACE
+/// PLATE's goal, and within 1 cm of the cup in about 10 s.
+pub const REACH_RATE: f64 = 0.5;
+/// The reach's time limit (s).
+pub const REACH_TIME: f64 = 20.0;
+/// Samples of the reach's straight joint-space line, its "demonstration".
+const LINE_SAMPLES: usize = 100;
+
+/// The chain's rollouts of one placement. The main rows: the skill alone, and SDC and SDDC
+/// with the support, the map kept. With the ablations: SDC and SDDC with the support on a
+/// fresh map at each skill, and SDDC without the support.
+pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
+    let with = |method, support| RolloutSpec {
+        method,
+        support,
+        ..BASE_SPEC
+    };
+    let mut rows = vec![
+        (BASE_SPEC, true),
+        (with(Method::Sdc, true), true),
+        (with(Method::Sddc, true), true),
+    ];
+    if ablations {
+        rows.extend([
+            (with(Method::Sdc, true), false),
+            (with(Method::Sddc, true), false),
+            (with(Method::Sddc, false), true),
+        ]);
+    }
+    rows.into_iter()
+        .map(|(spec, keep_map)| ChainJob {
+            job: Job { spec, placement },
+            keep_map,
+        })
+        .collect()
+}
+
+/// A part of the kitchen by body and part.
+fn part(body: &str, part: &str) -> PartRef {
+    PartRef {
+        body: body.into(),
+        part: part.into(),
+    }
+}
+
+/// The TCP path of the straight joint-space line from `a` to `b`.
+fn line_path(
+    panda: &kinematics_panda::Panda,
+    a: &fields::Vector<ARM_JOINTS>,
+    b: &fields::Vector<ARM_JOINTS>,
+) -> Result<Vec<Point3<f64>>> {
+    let tcp = panda.link("panda_hand_tcp")?;
+    Ok((0..LINE_SAMPLES)
+        .map(|k| {
+            let s = k as f64 / (LINE_SAMPLES - 1) as f64;
+            let q = a + (b - a) * s;
+            Point3::from(panda.forward_kinematics(&q).get(tcp).translation.vector)
+        })
+        .collect())
+}
+
+/// Runs the chain over this shard's jobs, with PLACE PLATE's stacks `placements` (those
+/// that also stand in PLACE CUP's kitchen, clear of the reach's and PLACE CUP's ends): the
+/// chains' and their skills' results, and how many stacks were left out.
+pub(super) fn run_emptying(
+    shared: &Shared,
+    args: &BenchDishwasherArgs,
+    shard: Shard,
+    root: &Path,
+    cache: &Path,
+    placements: &[Placement],
+) -> Result<(Vec<RolloutResult>, usize)> {
+    let panda = &shared.panda;
+    let load = |name| {
+        load_skill(
+            name,
+            panda,
+            &shared.hulls,
+            &shared.kitchen,
+            root,
+            cache,
+            args.seed,
+        )
+    };
+    let plate = load("place-plate")?;
+    let cup = load("place-cup")?;
+    // After the hand-off: the plate is gone from the rack and the hand, the racks moved.
+    let mut cup_script = cup.demos.script.clone();
+    cup_script.removed.push(part("plates", "plate-0"));
+    // The reach: nothing held, the cup still in its rack, which the fingers close around.
+    let mut reach_script = cup_script.clone();
+    reach_script.name = "REACH".into();
+    reach_script.held = None;
+    reach_script.removed.retain(|r| r.part != "cup-0");
+    reach_script.touches.push(part("cups", "cup-0"));
+    let cup_start = cup.task.start;
+    let reach = LinearSystem::new(-REACH_RATE * Matrix::<ARM_JOINTS>::identity(), cup_start)?;
+    let robot = Robot {
+        panda,
+        meshes: &shared.meshes,
+        hulls: &shared.hulls,
+        rdf: &shared.rdf,
+        cdf: None,
+        cdf_net: None,
+    };
+    let segments = vec![
+        Segment {
+            name: "place-plate".into(),
+            script: plate.demos.script.clone(),
+            skill: &plate.skill,
+            goal: plate.skill.attractor(),
+            time_limit: plate.task.time_limit,
+            demo_path: plate.demo_path.clone(),
+        },
+        Segment {
+            name: "reach".into(),
+            script: reach_script,
+            skill: &reach,
+            goal: cup_start,
+            time_limit: REACH_TIME,
+            demo_path: line_path(panda, &plate.skill.attractor(), &cup_start)?,
+        },
+        Segment {
+            name: "place-cup".into(),
+            script: cup_script,
+            skill: &cup.skill,
+            goal: cup.skill.attractor(),
+            time_limit: cup.task.time_limit,
+            demo_path: cup.demo_path.clone(),
+        },
+    ];
+    // The stacks that stand in every later skill's kitchen, clear of its ends.
+    let mut kept = Vec::new();
+    for p in placements {
+        let mut ok = true;
+        for seg in &segments[1..] {
+            let stage = Stage::new(&robot, &shared.kitchen, &seg.script, &[])?;
+            let start = if seg.name == "reach" {
+                plate.skill.attractor()
+            } else {
+                cup_start
+            };
+            ok &= study::fits(
+                &robot,
+                &stage,
+                p,
+                &[start, seg.goal],
+                study::PlacementConfig::default().clear_ends,
+            )?;
+        }
+        if ok {
+            kept.push(p.index);
+        }
+    }
+    let chain = Chain {
+        name: CHAIN,
+        robot: &robot,
+        kitchen: &shared.kitchen,
+        segments,
+        start: plate.task.start,
+        seed: args.seed,
+        placements,
+    };
+    let mut jobs = chain_jobs(None, !args.quick);
+    for &p in &kept {
+        jobs.extend(chain_jobs(Some(p), !args.quick));
+    }
+    let bar = Progress::new(jobs.len() as u64, format!("{CHAIN}: chains"), "chains");
+    let logs = super::study_logs(args.logs);
+    let results = study::run_chains(&chain, &jobs, shard, &args.out, logs, &|r| {
+        bar.inc(1);
+        bar.set_message(r.chain.id.clone());
+    })
+    .with_context(|| format!("running {CHAIN}"))?;
+    bar.finish_and_clear();
+    let mut out = Vec::new();
+    for r in results {
+        out.push(r.chain);
+        out.extend(r.segments);
+    }
+    Ok((out, placements.len() - kept.len()))
+}
