@@ -108,7 +108,8 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
 ///   the plate and not, and on the exact cloud; over its stored sets holding the plate; beside
 ///   them, the robot field's SDC and SDDC with the plate's field, every point, nearest point
-///   first and the exact cloud.
+///   first and the exact cloud; the baselines over the network (nearest point first) and over
+///   the robot field (every point).
 pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
     let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
@@ -146,7 +147,7 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                     ..m
                 },
             ],
-            RobotField::Cdf | RobotField::CdfNet => {
+            RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever => {
                 let net = RolloutSpec {
                     field: RobotField::CdfNet,
                     ..nearest
@@ -171,6 +172,15 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                         exact_cloud: true,
                         ..m
                     },
+                    RolloutSpec {
+                        field: RobotField::CdfNetLever,
+                        ..nearest
+                    },
+                    RolloutSpec {
+                        field: RobotField::CdfNetLever,
+                        exact_cloud: true,
+                        ..nearest
+                    },
                 ]
             }
         };
@@ -179,13 +189,22 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                 .take(if ablations { usize::MAX } else { 2 }),
         );
     }
-    // The baselines in joint space, over the robot field with the object's field.
-    if ablations && task.field == RobotField::Rdf {
+    // The baselines in joint space with the object's field: over the robot field, every
+    // point; on the CDF's task also over its network, nearest point first.
+    if ablations {
         for method in [Method::Mm, Method::Arpf, Method::Dt] {
-            specs.push(RolloutSpec {
+            let m = RolloutSpec {
                 method,
                 ..BASE_SPEC
-            });
+            };
+            specs.push(m);
+            if task.field != RobotField::Rdf {
+                specs.push(RolloutSpec {
+                    field: RobotField::CdfNet,
+                    nearest_first: true,
+                    ..m
+                });
+            }
         }
     }
     specs
@@ -324,6 +343,7 @@ fn run_task(
         rdf: &shared.rdf,
         cdf: None,
         cdf_net: None,
+        cdf_lever: None,
     };
     let free = Stage::new(&bare_robot, &shared.kitchen, &demos.script, &[])?;
     // The CDF of the robot holding the object: the bare data with the object's sets added.
@@ -352,6 +372,23 @@ fn run_task(
     } else {
         (None, None)
     };
+    // The network of the bare robot with the held object's lever term: the lever bounded
+    // over the object's surface samples at every demonstration's configurations.
+    let held_object = study::held_field(panda, &demos.script)?;
+    let lever = match &held_object {
+        Some(object) => {
+            let samples = study::held_samples(&demos.script, study::HELD_SAMPLES, args.seed)?;
+            let configurations: Vec<_> = demos.demos.iter().flat_map(|d| d.q.clone()).collect();
+            cdf::lever_bound(panda, object.link, &samples, &configurations)
+        }
+        None => 0.0,
+    };
+    let held_lever = held_object.as_ref().map(|object| cdf::HeldByLever {
+        bare: &shared.cdf_net,
+        panda,
+        object,
+        lever,
+    });
     let robot = Robot {
         cdf: Some(study::RobotCdf {
             bare: &shared.cdf,
@@ -361,8 +398,21 @@ fn run_task(
             bare: &shared.cdf_net,
             held: held_net.as_ref().unwrap_or(&shared.cdf_net),
         }),
+        cdf_lever: Some(study::RobotCdf {
+            bare: &shared.cdf_net,
+            held: match &held_lever {
+                Some(h) => h,
+                None => &shared.cdf_net,
+            },
+        }),
         ..bare_robot
     };
+    if held_lever.is_some() && task_of.field != RobotField::Rdf {
+        eprintln!(
+            "{}: the held object's lever arms are at most {lever:.3} m/rad",
+            task_of.name
+        );
+    }
     // The skill alone in the kitchen without cups: the path the cups are put on.
     let bar = Progress::new(
         1,
@@ -450,7 +500,7 @@ fn run_task(
         // one thread, timed stage by stage.
         let nearest = match task_of.field {
             RobotField::Rdf => vec![false, true],
-            RobotField::Cdf | RobotField::CdfNet => vec![true],
+            RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever => vec![true],
         };
         let bar = Progress::new(
             nearest.len() as u64,
@@ -566,6 +616,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
             rdf: &shared.rdf,
             cdf: None,
             cdf_net: None,
+            cdf_lever: None,
         };
         let bar = Progress::new(1, "perturbations", "studies");
         let perturbed =
@@ -598,4 +649,43 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     }
     eprintln!("wrote {}", args.out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
+    /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
+    /// placement has 18 rollouts on PLACE PLATE, 21 on PLACE PLATE IN RACK and 6 chains.
+    #[test]
+    fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
+        let plan = |ablations: bool| {
+            let mut ids = Vec::new();
+            for placement in [None, Some(0), Some(39)] {
+                for task in &TASKS {
+                    ids.extend(
+                        jobs_of(task, placement, ablations)
+                            .iter()
+                            .map(|j| j.id(task.name)),
+                    );
+                }
+                ids.extend(
+                    chain::chain_jobs(placement, ablations)
+                        .iter()
+                        .map(|j| j.id(chain::CHAIN)),
+                );
+            }
+            ids
+        };
+        let full = plan(true);
+        let unique: std::collections::BTreeSet<&String> = full.iter().collect();
+        assert_eq!(unique.len(), full.len(), "{full:?}");
+        let quick = plan(false);
+        assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
+        assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
+        assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 21);
+        assert_eq!(chain::chain_jobs(Some(0), true).len(), 6);
+        assert_eq!(quick.len(), 3 * (5 + 5 + 3));
+    }
 }

@@ -11,8 +11,8 @@ use nalgebra::Point3;
 use crate::data::CdfData;
 use crate::error::CdfError;
 
-type Q = Vector<ARM_JOINTS>;
-type M = Matrix<ARM_JOINTS>;
+pub(crate) type Q = Vector<ARM_JOINTS>;
+pub(crate) type M = Matrix<ARM_JOINTS>;
 
 /// The distance (rad) given where no touching configuration is known: beyond the grid, or at
 /// nodes where no start reached the point (out of the robot's reach).

@@ -32,18 +32,22 @@
 mod data;
 mod error;
 mod field;
+mod held;
 mod net;
 mod touch;
 
 pub use data::{CdfConfig, CdfData, ContactSet, Grid};
 pub use error::CdfError;
 pub use field::{Cdf, CdfCloud, CdfJet, CdfNearestFirst, Estimate, NO_TOUCH, PointConfigField};
+pub use held::{HeldByLever, lever_bound};
 pub use net::{
     CdfNet, DistillConfig, DistillSamples, FEATURE_PER_METRE, FEATURES, distill,
     distillation_samples, train_distilled,
 };
 pub use touch::{Contact, contacts, piece_distance, project_to_touching, reference_distance};
 
+#[cfg(test)]
+mod held_tests;
 #[cfg(test)]
 mod net_tests;
 #[cfg(test)]

@@ -100,6 +100,9 @@ pub struct Robot<'a> {
     pub cdf: Option<RobotCdf<'a>>,
     /// The distilled network, for rollouts over it.
     pub cdf_net: Option<RobotCdf<'a>>,
+    /// The network with the held object's lever term (`cdf::HeldByLever`), for rollouts
+    /// over it.
+    pub cdf_lever: Option<RobotCdf<'a>>,
 }
 
 /// A skill's kitchen for one rollout: its script's scene with any obstacles added, the truth
@@ -290,11 +293,11 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     };
     let field_cdf = match spec.field {
         RobotField::Rdf => None,
-        RobotField::Cdf | RobotField::CdfNet => {
-            let (pair, what) = if spec.field == RobotField::Cdf {
-                (robot.cdf, "stored sets")
-            } else {
-                (robot.cdf_net, "network")
+        RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever => {
+            let (pair, what) = match spec.field {
+                RobotField::Cdf => (robot.cdf, "stored sets"),
+                RobotField::CdfNet => (robot.cdf_net, "network"),
+                _ => (robot.cdf_lever, "network with the held object's lever term"),
             };
             let Some(c) = pair else {
                 bail!(
@@ -475,7 +478,10 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                             },
                             BARRIER,
                         ),
-                        (RobotField::Cdf | RobotField::CdfNet, Some(n)) => bend(
+                        (
+                            RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever,
+                            Some(n),
+                        ) => bend(
                             &cdf::CdfNearestFirst {
                                 cdf: field_cdf.expect("checked before the loop"),
                                 panda,
@@ -484,15 +490,17 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                             },
                             CDF_BARRIER,
                         ),
-                        (RobotField::Cdf | RobotField::CdfNet, None) => bend(
-                            &cdf::CdfCloud {
-                                cdf: field_cdf.expect("checked before the loop"),
-                                panda,
-                                hulls: field_hulls,
-                                points: &cloud,
-                            },
-                            CDF_BARRIER,
-                        ),
+                        (RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever, None) => {
+                            bend(
+                                &cdf::CdfCloud {
+                                    cdf: field_cdf.expect("checked before the loop"),
+                                    panda,
+                                    hulls: field_hulls,
+                                    points: &cloud,
+                                },
+                                CDF_BARRIER,
+                            )
+                        }
                     }
                 }
             };

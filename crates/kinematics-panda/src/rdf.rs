@@ -117,6 +117,38 @@ pub struct Attached {
     pub field: Arc<dyn DistanceFieldHessian<3> + Send + Sync>,
 }
 
+impl Attached {
+    /// The object alone at `x` (its exact field, not the minimum with the links) with `∇_x`,
+    /// `∇_q` and `∇²_q` as [`RobotSdf::query_with_hessian`] gives them (its `link` the
+    /// carrier, `attached` unset); `None` at a non-finite `x`.
+    pub fn jet(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>) -> Option<RdfJet> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let frame = poses.get(self.link) * self.link_from_object;
+        let y = frame.inverse_transform_point(x);
+        let (distance, g_y, h_y) = self.field.distance_gradient_hessian(&y.coords);
+        let grad_x = frame.rotation * g_y;
+        let mut grad_q = Vector::<ARM_JOINTS>::zeros();
+        for i in 0..ARM_JOINTS {
+            if panda.moves(i, self.link) {
+                let z = poses.joint_axis(i);
+                grad_q[i] = -grad_x.dot(&z.cross(&(x - poses.joint_anchor(i))));
+            }
+        }
+        Some(RdfJet {
+            query: RdfQuery {
+                distance,
+                link: self.link,
+                attached: None,
+                grad_x,
+                grad_q,
+            },
+            hess_q: joint_hessian(panda, poses, x, &frame, self.link, &g_y, &h_y),
+        })
+    }
+}
+
 impl std::fmt::Debug for Attached {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Attached")
@@ -356,6 +388,49 @@ impl RobotSdf {
     }
 }
 
+/// `∇²_q Γ` of a piece carried by `carrier` whose field at `x` (seen in `frame`) has the
+/// gradient `g_y` and Hessian `h_y` in the piece's coordinates (the formula of
+/// [`RobotSdf::query_with_hessian`]), symmetrised.
+fn joint_hessian(
+    panda: &Panda,
+    poses: &Poses,
+    x: &Point3<f64>,
+    frame: &nalgebra::Isometry3<f64>,
+    carrier: LinkId,
+    g_y: &Vector3<f64>,
+    h_y: &nalgebra::Matrix3<f64>,
+) -> Matrix<ARM_JOINTS> {
+    let rt = frame.rotation.inverse();
+    let moved: [bool; ARM_JOINTS] = std::array::from_fn(|i| panda.moves(i, carrier));
+    let z: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_axis(i));
+    let o: [Point3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_anchor(i));
+    let w: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| z[i].cross(&(x - o[i])));
+    // Columns of A = ∂y/∂q (link coordinates).
+    let a: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| {
+        if moved[i] {
+            -(rt * w[i])
+        } else {
+            Vector3::zeros()
+        }
+    });
+    let mut hess_q = Matrix::<ARM_JOINTS>::zeros();
+    for i in 0..ARM_JOINTS {
+        for j in 0..ARM_JOINTS {
+            if !(moved[i] && moved[j]) {
+                continue;
+            }
+            let dw = if j < i {
+                z[j].cross(&z[i]).cross(&(x - o[i])) - z[i].cross(&z[j].cross(&(o[i] - o[j])))
+            } else {
+                Vector3::zeros()
+            };
+            let d2y = rt * (z[j].cross(&w[i]) - dw);
+            hess_q[(i, j)] = a[i].dot(&(h_y * a[j])) + g_y.dot(&d2y);
+        }
+    }
+    (hess_q + hess_q.transpose()) * 0.5
+}
+
 /// The field at one point with its Hessian with respect to the joints.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RdfJet {
@@ -400,39 +475,22 @@ impl RobotSdf {
                 (frame, link.field.distance_gradient_hessian(&y.coords))
             }
         };
-        let rt = frame.rotation.inverse();
-        let carrier = query.link;
-        let moved: [bool; ARM_JOINTS] = std::array::from_fn(|i| panda.moves(i, carrier));
-        let z: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_axis(i));
-        let o: [Point3<f64>; ARM_JOINTS] = std::array::from_fn(|i| poses.joint_anchor(i));
-        let w: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| z[i].cross(&(x - o[i])));
-        // Columns of A = ∂y/∂q (link coordinates).
-        let a: [Vector3<f64>; ARM_JOINTS] = std::array::from_fn(|i| {
-            if moved[i] {
-                -(rt * w[i])
-            } else {
-                Vector3::zeros()
-            }
-        });
-        let mut hess_q = Matrix::<ARM_JOINTS>::zeros();
-        for i in 0..ARM_JOINTS {
-            for j in 0..ARM_JOINTS {
-                if !(moved[i] && moved[j]) {
-                    continue;
-                }
-                let dw = if j < i {
-                    z[j].cross(&z[i]).cross(&(x - o[i])) - z[i].cross(&z[j].cross(&(o[i] - o[j])))
-                } else {
-                    Vector3::zeros()
-                };
-                let d2y = rt * (z[j].cross(&w[i]) - dw);
-                hess_q[(i, j)] = a[i].dot(&(h_y * a[j])) + g_y.dot(&d2y);
-            }
-        }
-        RdfJet {
-            query,
-            hess_q: (hess_q + hess_q.transpose()) * 0.5,
-        }
+        let hess_q = joint_hessian(panda, poses, x, &frame, query.link, &g_y, &h_y);
+        RdfJet { query, hess_q }
+    }
+
+    /// The attached object `k` alone at `x` ([`Attached::jet`], its `attached` set to `k`);
+    /// `None` for no such object or a non-finite `x`.
+    pub fn attached_jet(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        x: &Point3<f64>,
+        k: usize,
+    ) -> Option<RdfJet> {
+        let mut jet = self.attached.get(k)?.jet(panda, poses, x)?;
+        jet.query.attached = Some(k);
+        Some(jet)
     }
 
     /// Every link's bounding sphere at the configuration of `poses` (the rest of the array

@@ -124,6 +124,7 @@ pub(super) fn run_emptying(
         rdf: &shared.rdf,
         cdf: None,
         cdf_net: None,
+        cdf_lever: None,
     };
     let segments = vec![
         Segment {
@@ -195,10 +196,90 @@ pub(super) fn run_emptying(
     })
     .with_context(|| format!("running {CHAIN}"))?;
     bar.finish_and_clear();
+    if shard == Shard::ALL
+        && let Some(&p) = kept.first()
+    {
+        let bar = Progress::new(1, format!("{CHAIN} (placement {p})"), "figures");
+        let svg = chain_figure(&chain, p, &plate.demo_path, &cup.demo_path)?;
+        experiments::files::write_atomic(
+            &args.out.join("figures").join(format!("{CHAIN}.svg")),
+            svg.as_bytes(),
+        )?;
+        bar.finish_and_clear();
+    }
     let mut out = Vec::new();
     for r in results {
         out.push(r.chain);
         out.extend(r.segments);
     }
     Ok((out, placements.len() - kept.len()))
+}
+
+/// The chain at placement `p`: per main row (and SDDC on a fresh map), the TCP path of the
+/// whole chain beside PLACE PLATE's and PLACE CUP's first demonstrations, over PLACE CUP's
+/// kitchen with the stack, from above and from the side.
+fn chain_figure(
+    chain: &Chain<'_>,
+    p: usize,
+    plate_demo: &[Point3<f64>],
+    cup_demo: &[Point3<f64>],
+) -> Result<String> {
+    let last = chain.segments.last().context("a chain without skills")?;
+    let placement = chain.placements.get(p).context("no such placement")?;
+    let stage = Stage::new(
+        chain.robot,
+        chain.kitchen,
+        &last.script,
+        &[placement.body()],
+    )?;
+    let mut jobs = chain_jobs(Some(p), false);
+    jobs.push(ChainJob {
+        keep_map: false,
+        ..jobs[2]
+    });
+    let mut names = Vec::new();
+    let mut paths = Vec::new();
+    for job in &jobs {
+        let run = study::run_chain(chain, job, study::Logs::None)?;
+        let r = &run.result.chain;
+        let skills = run.result.segments.len();
+        names.push(format!(
+            "{}{}{}: {} (D_min true {:.0} mm{})",
+            match r.method {
+                Method::Skill => "the skill alone".to_string(),
+                m => m.name().to_uppercase(),
+            },
+            if job.job.spec.support {
+                ", support"
+            } else {
+                ""
+            },
+            if job.keep_map { "" } else { ", fresh map" },
+            if r.success { "success" } else { "failure" },
+            1e3 * r.d_min_true,
+            if skills < chain.segments.len() {
+                format!(", stopped in skill {skills}")
+            } else {
+                String::new()
+            },
+        ));
+        let joined = study::join(&run.rollouts, skills == chain.segments.len());
+        paths.push(joined.tcp_path(chain.robot.panda)?);
+    }
+    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
+        .iter()
+        .zip(paths)
+        .map(|(name, path)| reports::scene_view::DemoPanel {
+            name,
+            posed: &stage.posed,
+            paths: vec![plate_demo.to_vec(), cup_demo.to_vec(), path],
+        })
+        .collect();
+    reports::scene_view::demos_svg(
+        &format!(
+            "EMPTYING A DISHWASHER around {} stacked cups (placement {p}): PLACE PLATE's and PLACE CUP's first demonstrations and the executed chain",
+            placement.levels
+        ),
+        &panels,
+    )
 }

@@ -27,6 +27,7 @@ pub(super) fn paths_figure(
         RobotField::Rdf => ("", "the plate's field"),
         RobotField::Cdf => (" over the CDF's sets", "the plate's sets"),
         RobotField::CdfNet => (" over the CDF network", "the plate in it"),
+        RobotField::CdfNetLever => (" over the CDF network", "the plate's lever term"),
     };
     let cases = [
         ("the skill alone".to_string(), BASE_SPEC),

@@ -106,6 +106,10 @@ pub enum RobotField {
     /// the robot holding the object distilled from the stored sets holding it.
     #[serde(rename = "cdf-net")]
     CdfNet,
+    /// The distilled network of the bare robot for its links and, for the held object, its
+    /// exact distance over the bound of its lever arms (rad; `cdf::HeldByLever`).
+    #[serde(rename = "cdf-net+lever")]
+    CdfNetLever,
 }
 
 impl RobotField {
@@ -115,6 +119,7 @@ impl RobotField {
             RobotField::Rdf => "rdf",
             RobotField::Cdf => "cdf",
             RobotField::CdfNet => "cdf-net",
+            RobotField::CdfNetLever => "cdf-net+lever",
         }
     }
 }

@@ -75,6 +75,7 @@ pub(crate) fn robot(f: &Fixture) -> Robot<'_> {
         rdf: &f.rdf,
         cdf: None,
         cdf_net: None,
+        cdf_lever: None,
     }
 }
 
@@ -629,10 +630,21 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
         &mut |_| {},
     );
     assert!(format!("{:#}", refused.unwrap_err()).contains("CDF"));
+    let plate = study::held_field(&f.panda, &f.script).unwrap().unwrap();
+    let lever = cdf::HeldByLever {
+        bare: &bare,
+        panda: &f.panda,
+        object: &plate,
+        lever: 1.2,
+    };
     let with_cdf = Robot {
         cdf: Some(study::RobotCdf {
             bare: &bare,
             held: &held,
+        }),
+        cdf_lever: Some(study::RobotCdf {
+            bare: &bare,
+            held: &lever,
         }),
         ..robot(f)
     };
@@ -641,8 +653,17 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
     // (the least over its steps) is the field at the start.
     let slow = LinearSystem::new(-1e-9 * Matrix::<7>::identity(), f.goal).unwrap();
     let mut seen = Vec::new();
-    for (attached, field, hulls) in [(true, &held, &stage.hulls), (false, &bare, &f.hulls)] {
-        let spec = RolloutSpec { attached, ..spec };
+    let cases: [(bool, study::RobotField, &dyn cdf::PointConfigField, _); 3] = [
+        (true, study::RobotField::Cdf, &held, &stage.hulls),
+        (false, study::RobotField::Cdf, &bare, &f.hulls),
+        (true, study::RobotField::CdfNetLever, &lever, &stage.hulls),
+    ];
+    for (attached, kind, field, hulls) in cases {
+        let spec = RolloutSpec {
+            attached,
+            field: kind,
+            ..spec
+        };
         let mut cloud = Vec::new();
         let rollout = study::run(
             &with_cdf,
@@ -691,6 +712,8 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
     }
     // The plate's sets change the field: the two rollouts did not ask the same one.
     assert!((seen[0] - seen[1]).abs() > 1e-3, "{seen:?}");
+    // The lever term is another field again (a loop that asked the sets would fail above).
+    assert!((seen[2] - seen[0]).abs() > 1e-3, "{seen:?}");
 }
 
 /// The robot field's barrier's `t_save` (m).

@@ -679,3 +679,90 @@ fn a_grasped_plate_is_part_of_the_robot_with_exact_derivatives() {
         assert!((jet.hess_q - h_fd).norm() < 1e-5 * (1.0 + h_fd.norm()));
     }
 }
+
+#[test]
+fn an_attached_objects_own_jet_is_its_field_with_the_joint_derivatives_of_its_value() {
+    use std::sync::Arc;
+    let (p, _, rdf) = fitted();
+    let mut held = rdf.clone();
+    let link = rdf.links()[rdf.links().len() - 1].link;
+    let link_from_object = crate::Pose::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, 0.1),
+        nalgebra::UnitQuaternion::from_euler_angles(-std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+    );
+    // A can: its side is smooth, so the derivatives are checked off its rims.
+    let can = fields::Cylinder::new(0.06, 0.08).unwrap();
+    held.attach(crate::Attached {
+        name: "can".into(),
+        link,
+        link_from_object,
+        radius: 0.1,
+        field: Arc::new(can),
+    })
+    .unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+    use rand::{Rng, SeedableRng};
+    let value = |q: &Vector<ARM_JOINTS>, x: &Point3<f64>| {
+        let frame = p.forward_kinematics(q).get(link) * link_from_object;
+        fields::DistanceField::distance(&can, &frame.inverse_transform_point(x).coords)
+    };
+    let mut checked = 0;
+    while checked < 20 {
+        let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.4..0.4));
+        let poses = p.forward_kinematics(&q);
+        let frame = poses.get(link) * link_from_object;
+        // A point beside the can's side (radially out, within its height).
+        let (phi, h, r) = (
+            rng.random_range(0.0..std::f64::consts::TAU),
+            rng.random_range(-0.05..0.05),
+            rng.random_range(0.02..0.12),
+        );
+        let x = frame.transform_point(&Point3::new(r * phi.cos(), r * phi.sin(), h));
+        let jet = held.attached_jet(p, &poses, &x, 0).unwrap();
+        // The object's own value, not the minimum with the links.
+        assert!((jet.query.distance - value(&q, &x)).abs() < 1e-12);
+        assert!((jet.query.distance - (r - 0.06)).abs() < 1e-9);
+        let step = 1e-6;
+        let mut g_fd = Vector::<ARM_JOINTS>::zeros();
+        let mut h_fd = Matrix::<ARM_JOINTS>::zeros();
+        for j in 0..ARM_JOINTS {
+            let (mut qp, mut qm) = (q, q);
+            qp[j] += step;
+            qm[j] -= step;
+            g_fd[j] = (value(&qp, &x) - value(&qm, &x)) / (2.0 * step);
+            let gp = held
+                .attached_jet(p, &p.forward_kinematics(&qp), &x, 0)
+                .unwrap();
+            let gm = held
+                .attached_jet(p, &p.forward_kinematics(&qm), &x, 0)
+                .unwrap();
+            h_fd.set_column(j, &((gp.query.grad_q - gm.query.grad_q) / (2.0 * step)));
+        }
+        assert!(
+            (jet.query.grad_q - g_fd).norm() < 1e-6,
+            "{} vs {g_fd}",
+            jet.query.grad_q
+        );
+        let scale = 1.0 + jet.hess_q.norm();
+        assert!(
+            (jet.hess_q - h_fd).norm() < 1e-5 * scale,
+            "{}\nvs\n{h_fd}",
+            jet.hess_q
+        );
+        checked += 1;
+    }
+    // No such object, or a point that is not finite: nothing.
+    let poses = p.forward_kinematics(&ready());
+    assert!(
+        held.attached_jet(p, &poses, &Point3::new(0.5, 0.0, 0.4), 1)
+            .is_none()
+    );
+    assert!(
+        rdf.attached_jet(p, &poses, &Point3::new(0.5, 0.0, 0.4), 0)
+            .is_none()
+    );
+    assert!(
+        held.attached_jet(p, &poses, &Point3::new(f64::NAN, 0.0, 0.4), 0)
+            .is_none()
+    );
+}
