@@ -685,7 +685,7 @@ mod tests {
         assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
         assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
         assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
-        assert_eq!(chain::chain_jobs(Some(0), true).len(), 6);
+        assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
         assert_eq!(quick.len(), 3 * (5 + 5 + 3));
     }
 }

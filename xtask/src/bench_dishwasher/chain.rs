@@ -30,7 +30,7 @@ const LINE_SAMPLES: usize = 100;
 
 /// The chain's rollouts of one placement. The main rows: the skill alone, and SDC and SDDC
 /// with the support, the map kept. With the ablations: SDC and SDDC with the support on a
-/// fresh map at each skill, and SDDC without the support.
+/// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
     let with = |method, support| RolloutSpec {
         method,
@@ -47,6 +47,7 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
             (with(Method::Sdc, true), false),
             (with(Method::Sddc, true), false),
             (with(Method::Sddc, false), true),
+            (with(Method::Sddc, false), false),
         ]);
     }
     rows.into_iter()
