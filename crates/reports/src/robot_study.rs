@@ -51,6 +51,9 @@ pub struct Row {
     pub vm: Option<f64>,
     /// Duration (s).
     pub duration_s: f64,
+    /// The share of its control cycles in which a step fell back (ill-conditioned or folded
+    /// flow Jacobian, inside the barrier, the flow at the barrier).
+    pub fallback_share: f64,
 }
 
 /// Wilson's score interval (95 %) of `k` successes in `n` trials, as fractions; `(0, 1)` for
@@ -165,8 +168,8 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             }
         );
         out.push_str(
-            "| method | robot field | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| method | robot field | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) | cycles fallen back (%) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for ((method, field, attached, solver, nearest, ideal, exact, support, fresh), rs) in
             methods
@@ -194,11 +197,13 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                     ""
                 }
             );
+            let fallback = mean_interval(rs.iter().map(|r| 100.0 * r.fallback_share))
+                .map_or("—".into(), |(m, _)| format!("{m:.0}"));
             let duration = mean_interval(rs.iter().map(|r| r.duration_s))
                 .map_or("—".into(), |(m, _)| format!("{m:.1}"));
             let _ = writeln!(
                 out,
-                "| {method} | {} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {duration} |",
+                "| {method} | {} | {} | {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {duration} | {fallback} |",
                 if method == "skill" {
                     "—"
                 } else {
@@ -450,5 +455,54 @@ mod tests {
         assert_eq!((s.median_ms, s.max_ms), (3.0, 5.0));
         assert_eq!(s.p95_ms, 5.0);
         assert!(StageTime::of("x", &[]).median_ms.is_nan());
+    }
+
+    #[test]
+    fn the_support_and_a_fresh_map_are_lines_of_their_own_with_their_fallback_share() {
+        let row = |support, fresh_map, fallback_share| Row {
+            task: "chain".into(),
+            method: "sddc".into(),
+            field: "rdf".into(),
+            attached: true,
+            solver: "convex".into(),
+            nearest_first: false,
+            ideal_tracker: false,
+            exact_cloud: false,
+            support,
+            fresh_map,
+            obstacle: true,
+            success: true,
+            collision_free: true,
+            reached: true,
+            d_min_true: 0.01,
+            goal_error_m: 0.005,
+            dtwd_demo_m: 0.02,
+            rfc: None,
+            mj: None,
+            vm: None,
+            duration_s: 10.0,
+            fallback_share,
+        };
+        let md = tables_markdown(&[
+            row(true, false, 0.2),
+            row(true, false, 0.4),
+            row(true, true, 0.5),
+            row(false, false, 0.0),
+        ]);
+        let lines: Vec<&str> = md.lines().filter(|l| l.starts_with("| sddc")).collect();
+        assert_eq!(lines.len(), 3, "{md}");
+        let line = |flow: &str, cloud: &str| {
+            lines
+                .iter()
+                .find(|l| l.contains(&format!("| {flow} | {cloud} |")))
+                .unwrap_or_else(|| panic!("{flow}, {cloud}: {md}"))
+                .to_string()
+        };
+        // Two rollouts at 20 % and 40 %: 30 % on their line.
+        assert!(line("convex, support", "every point").ends_with("| 10.0 | 30 |"));
+        assert!(
+            line("convex, support", "every point, fresh map at each skill").ends_with("| 50 |")
+        );
+        assert!(line("convex", "every point").ends_with("| 0 |"));
     }
 }

@@ -92,6 +92,10 @@ pub(super) fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_stud
             mj: r.mj,
             vm: r.vm,
             duration_s: r.duration_s,
+            fallback_share: r.fallback_cycles as f64
+                / (r.duration_s / experiments::robot_study::PERIOD)
+                    .round()
+                    .max(1.0),
         })
         .collect()
 }
