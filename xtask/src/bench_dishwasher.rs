@@ -384,7 +384,7 @@ fn run_task(
         None => 0.0,
     };
     let held_lever = held_object.as_ref().map(|object| cdf::HeldByLever {
-        bare: &shared.cdf_net,
+        bare: &shared.cdf_net as &dyn cdf::PointConfigField,
         panda,
         object,
         lever,
@@ -398,13 +398,7 @@ fn run_task(
             bare: &shared.cdf_net,
             held: held_net.as_ref().unwrap_or(&shared.cdf_net),
         }),
-        cdf_lever: Some(study::RobotCdf {
-            bare: &shared.cdf_net,
-            held: match &held_lever {
-                Some(h) => h,
-                None => &shared.cdf_net,
-            },
-        }),
+        cdf_lever: held_lever.as_ref(),
         ..bare_robot
     };
     if held_lever.is_some() && task_of.field != RobotField::Rdf {

@@ -101,3 +101,74 @@ pub fn lever_bound(
     }
     worst
 }
+
+/// The robot holding an object against a cloud, each part where it is cheap: the links by
+/// the bare field at the cloud's point nearest the links (`links`, nearest point first),
+/// the object by `d / L` over every point (one exact distance per point, then its joint
+/// derivatives at the least); the smaller of the two.
+pub struct HeldCloud<'a, F: PointConfigField + ?Sized> {
+    /// The held field: its bare field, the object and its lever.
+    pub held: &'a HeldByLever<'a, F>,
+    /// The bare field at the point nearest the links (its cloud without the object's
+    /// samples).
+    pub links: crate::CdfNearestFirst<'a, F>,
+    /// The cloud (base frame, finite).
+    pub points: &'a [Point3<f64>],
+}
+
+impl<F: PointConfigField + ?Sized> HeldCloud<'_, F> {
+    fn jet(&self, q: &Q, hessian: bool) -> CdfJet {
+        use fields::ConfigDistanceField;
+        let links = if hessian {
+            let (distance, grad, hess) = self.links.distance_grad_hess_q(q);
+            CdfJet {
+                distance,
+                grad,
+                hess,
+            }
+        } else {
+            let (distance, grad) = self.links.distance_and_grad_q(q);
+            CdfJet {
+                distance,
+                grad,
+                hess: M::zeros(),
+            }
+        };
+        let held = self.held;
+        let poses = held.panda.forward_kinematics(q);
+        let frame = poses.get(held.object.link) * held.object.link_from_object;
+        let least = self
+            .points
+            .iter()
+            .map(|p| {
+                let y = frame.inverse_transform_point(p);
+                fields::DistanceField::distance(&*held.object.field, &y.coords)
+            })
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        // Signed: negative inside the object, whatever the bare field is.
+        let object = least.and_then(|(k, _)| {
+            let mut jet = held.object_jet(&self.points[k], q)?;
+            if !hessian {
+                jet.hess = M::zeros();
+            }
+            Some(jet)
+        });
+        match object {
+            Some(o) if o.distance < links.distance => o,
+            _ => links,
+        }
+    }
+}
+
+impl<F: PointConfigField + ?Sized> fields::ConfigDistanceField<ARM_JOINTS> for HeldCloud<'_, F> {
+    fn distance_grad_hess_q(&self, q: &Q) -> (f64, Q, M) {
+        let jet = self.jet(q, true);
+        (jet.distance, jet.grad, jet.hess)
+    }
+
+    fn distance_and_grad_q(&self, q: &Q) -> (f64, Q) {
+        let jet = self.jet(q, false);
+        (jet.distance, jet.grad)
+    }
+}

@@ -212,3 +212,71 @@ fn the_lever_bound_is_the_largest_singular_value_of_the_points_jacobian() {
     assert!(bound > 0.5 && bound < 3.0, "{bound}");
     assert_eq!(lever_bound(panda, object.link, &[], &configurations), 0.0);
 }
+
+#[test]
+fn against_a_cloud_the_object_is_seen_over_every_point_and_the_links_at_their_nearest() {
+    use fields::ConfigDistanceField;
+    let r = robot();
+    let panda = &r.panda;
+    let (object, _) = plate();
+    let bare = Cdf::new(small_data().clone()).unwrap();
+    let held = HeldByLever {
+        bare: &bare,
+        panda,
+        object: &object,
+        lever: 1.1,
+    };
+    let meshes = kinematics_panda::RobotMeshes::new(panda).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+    for _ in 0..10 {
+        let q = near_ready(&mut rng);
+        let poses = panda.forward_kinematics(&q);
+        let frame = poses.get(object.link) * object.link_from_object;
+        // Points around the plate and in the bare field's grid.
+        let mut points: Vec<Point3<f64>> = (0..30)
+            .map(|_| {
+                frame.transform_point(&Point3::new(
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.15..0.15),
+                ))
+            })
+            .collect();
+        points.extend((0..30).map(|_| {
+            let (rr, z, a) = (
+                rng.random_range(0.46..0.54),
+                rng.random_range(0.36..0.44),
+                rng.random_range(-0.3..0.3),
+            );
+            Point3::new(rr * f64::cos(a), rr * f64::sin(a), z)
+        }));
+        let nearest =
+            kinematics_panda::NearestFirstCloud::new(&meshes, points.clone(), 8, 1).unwrap();
+        let links = crate::CdfNearestFirst {
+            cdf: &bare,
+            panda,
+            hulls: &r.hulls,
+            cloud: &nearest,
+        };
+        let field = crate::HeldCloud {
+            held: &held,
+            links,
+            points: &points,
+        };
+        let (d, g, h) = field.distance_grad_hess_q(&q);
+        // Independently: the least object term over every point, against the links' field.
+        let object = points
+            .iter()
+            .filter_map(|p| held.object_jet(p, &q))
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+            .unwrap();
+        let (ld, lg, lh) = links.distance_grad_hess_q(&q);
+        if object.distance < ld {
+            assert!((d - object.distance).abs() < 1e-12, "{d} vs {object:?}");
+            assert!((g - object.grad).norm() < 1e-12 && (h - object.hess).norm() < 1e-9);
+        } else {
+            assert_eq!((d, g, h), (ld, lg, lh));
+        }
+        assert_eq!(field.distance_and_grad_q(&q).0, d);
+    }
+}

@@ -39,7 +39,7 @@ mod touch;
 pub use data::{CdfConfig, CdfData, ContactSet, Grid};
 pub use error::CdfError;
 pub use field::{Cdf, CdfCloud, CdfJet, CdfNearestFirst, Estimate, NO_TOUCH, PointConfigField};
-pub use held::{HeldByLever, lever_bound};
+pub use held::{HeldByLever, HeldCloud, lever_bound};
 pub use net::{
     CdfNet, DistillConfig, DistillSamples, FEATURE_PER_METRE, FEATURES, distill,
     distillation_samples, train_distilled,

@@ -100,9 +100,8 @@ pub struct Robot<'a> {
     pub cdf: Option<RobotCdf<'a>>,
     /// The distilled network, for rollouts over it.
     pub cdf_net: Option<RobotCdf<'a>>,
-    /// The network with the held object's lever term (`cdf::HeldByLever`), for rollouts
-    /// over it.
-    pub cdf_lever: Option<RobotCdf<'a>>,
+    /// The bare network with the held object's lever term, for rollouts over it.
+    pub cdf_lever: Option<&'a cdf::HeldByLever<'a, dyn cdf::PointConfigField + 'a>>,
 }
 
 /// A skill's kitchen for one rollout: its script's scene with any obstacles added, the truth
@@ -293,11 +292,11 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     };
     let field_cdf = match spec.field {
         RobotField::Rdf => None,
-        RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever => {
-            let (pair, what) = match spec.field {
-                RobotField::Cdf => (robot.cdf, "stored sets"),
-                RobotField::CdfNet => (robot.cdf_net, "network"),
-                _ => (robot.cdf_lever, "network with the held object's lever term"),
+        RobotField::Cdf | RobotField::CdfNet => {
+            let (pair, what) = if spec.field == RobotField::Cdf {
+                (robot.cdf, "stored sets")
+            } else {
+                (robot.cdf_net, "network")
             };
             let Some(c) = pair else {
                 bail!(
@@ -305,6 +304,18 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                 )
             };
             Some(if spec.attached { c.held } else { c.bare })
+        }
+        RobotField::CdfNetLever => {
+            let Some(l) = robot.cdf_lever else {
+                bail!(
+                    "a rollout over the configuration-space distance field needs the robot's CDF (network with the held object's lever term)"
+                )
+            };
+            Some(if spec.attached {
+                l as &dyn cdf::PointConfigField
+            } else {
+                l.bare
+            })
         }
     };
     // The contact zones: the robot with its object at the start and at the goal.
@@ -414,7 +425,9 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         let nearest = if spec.nearest_first && spec.method != Method::Skill && !cloud.is_empty() {
             let mut n =
                 NearestFirstCloud::new(robot.meshes, cloud.clone(), NEAREST_SAMPLES, task.seed)?;
-            if spec.attached {
+            // Over the lever term the object is seen over every point: the nearest point is
+            // the links'.
+            if spec.attached && spec.field != RobotField::CdfNetLever {
                 n.add_samples(tcp, held.iter().copied())?;
             }
             Some(n)
@@ -461,6 +474,22 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                             }
                         };
                     match (spec.field, &nearest) {
+                        (RobotField::CdfNetLever, Some(n)) if spec.attached => {
+                            let lever = robot.cdf_lever.expect("checked before the loop");
+                            bend(
+                                &cdf::HeldCloud {
+                                    held: lever,
+                                    links: cdf::CdfNearestFirst {
+                                        cdf: lever.bare,
+                                        panda,
+                                        hulls: robot.hulls,
+                                        cloud: n,
+                                    },
+                                    points: &cloud,
+                                },
+                                CDF_BARRIER,
+                            )
+                        }
                         (RobotField::Rdf, Some(n)) => bend(
                             &NearestFirstDistance {
                                 panda,

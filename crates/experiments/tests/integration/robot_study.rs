@@ -632,7 +632,7 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
     assert!(format!("{:#}", refused.unwrap_err()).contains("CDF"));
     let plate = study::held_field(&f.panda, &f.script).unwrap().unwrap();
     let lever = cdf::HeldByLever {
-        bare: &bare,
+        bare: &bare as &dyn cdf::PointConfigField,
         panda: &f.panda,
         object: &plate,
         lever: 1.2,
@@ -642,10 +642,7 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
             bare: &bare,
             held: &held,
         }),
-        cdf_lever: Some(study::RobotCdf {
-            bare: &bare,
-            held: &lever,
-        }),
+        cdf_lever: Some(&lever),
         ..robot(f)
     };
     let tcp = f.panda.link("panda_hand_tcp").unwrap();
@@ -682,6 +679,7 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
         .unwrap();
         // The field at the start, independently: the CDF the rollout's attachment names, at
         // the cloud point nearest the robot's (and the plate's) surface samples.
+        let cloud_kept = cloud.clone();
         let mut nearest = kinematics_panda::NearestFirstCloud::new(
             &f.meshes,
             cloud,
@@ -689,18 +687,36 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
             short.seed,
         )
         .unwrap();
-        if attached {
-            let plate = study::held_samples(&f.script, study::HELD_SAMPLES, short.seed).unwrap();
-            nearest.add_samples(tcp, plate).unwrap();
-        }
-        let at_start = cdf::CdfNearestFirst {
-            cdf: field,
-            panda: &f.panda,
-            hulls,
-            cloud: &nearest,
-        }
-        .distance_and_grad_q(&f.start)
-        .0;
+        let at_start = if kind == study::RobotField::CdfNetLever {
+            // The links by the bare field at the point nearest them, the plate over every
+            // point.
+            cdf::HeldCloud {
+                held: &lever,
+                links: cdf::CdfNearestFirst {
+                    cdf: &bare as &dyn cdf::PointConfigField,
+                    panda: &f.panda,
+                    hulls: &f.hulls,
+                    cloud: &nearest,
+                },
+                points: &cloud_kept,
+            }
+            .distance_and_grad_q(&f.start)
+            .0
+        } else {
+            if attached {
+                let plate =
+                    study::held_samples(&f.script, study::HELD_SAMPLES, short.seed).unwrap();
+                nearest.add_samples(tcp, plate).unwrap();
+            }
+            cdf::CdfNearestFirst {
+                cdf: field,
+                panda: &f.panda,
+                hulls,
+                cloud: &nearest,
+            }
+            .distance_and_grad_q(&f.start)
+            .0
+        };
         // In radians, from a point the small CDF knows (not its "nothing known").
         let gamma = rollout.cycles[0].gamma;
         assert!(at_start < cdf::NO_TOUCH, "attached {attached}: {at_start}");
