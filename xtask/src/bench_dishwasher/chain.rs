@@ -267,15 +267,7 @@ fn chain_figure(
         let joined = study::join(&run.rollouts, skills == chain.segments.len());
         paths.push(joined.tcp_path(chain.robot.panda)?);
     }
-    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
-        .iter()
-        .zip(paths)
-        .map(|(name, path)| reports::scene_view::DemoPanel {
-            name,
-            posed: &stage.posed,
-            paths: vec![plate_demo.to_vec(), cup_demo.to_vec(), path],
-        })
-        .collect();
+    let panels = super::figures::path_panels(&names, paths, &stage.posed, &[plate_demo, cup_demo]);
     reports::scene_view::demos_svg(
         &format!(
             "EMPTYING A DISHWASHER around {} stacked cups (placement {p}): PLACE PLATE's and PLACE CUP's first demonstrations and the executed chain",

@@ -69,15 +69,7 @@ pub(super) fn paths_figure(
         ));
         paths.push(rollout.tcp_path(setup.robot.panda)?);
     }
-    let panels: Vec<reports::scene_view::DemoPanel<'_>> = names
-        .iter()
-        .zip(paths)
-        .map(|(name, path)| reports::scene_view::DemoPanel {
-            name,
-            posed: &stage.posed,
-            paths: vec![setup.demo_path.to_vec(), path],
-        })
-        .collect();
+    let panels = path_panels(&names, paths, &stage.posed, &[setup.demo_path]);
     reports::scene_view::demos_svg(
         &format!(
             "{} around {} stacked cups (placement {}): the first demonstration and the executed TCP path",
@@ -85,6 +77,30 @@ pub(super) fn paths_figure(
         ),
         &panels,
     )
+}
+
+/// One panel per executed path over `posed`: its name, the demonstrations' paths `demos`
+/// and the path last.
+pub(super) fn path_panels<'a>(
+    names: &'a [String],
+    paths: Vec<Vec<nalgebra::Point3<f64>>>,
+    posed: &'a scene::PosedScene,
+    demos: &[&[nalgebra::Point3<f64>]],
+) -> Vec<reports::scene_view::DemoPanel<'a>> {
+    names
+        .iter()
+        .zip(paths)
+        .map(|(name, path)| {
+            let mut all: Vec<Vec<nalgebra::Point3<f64>>> =
+                demos.iter().map(|d| d.to_vec()).collect();
+            all.push(path);
+            reports::scene_view::DemoPanel {
+                name,
+                posed,
+                paths: all,
+            }
+        })
+        .collect()
 }
 
 /// A rollout's cycle timings as the report's stages.

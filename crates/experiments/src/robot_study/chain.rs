@@ -8,18 +8,14 @@ use anyhow::{Context, Result, bail};
 use fields::VectorField;
 use kinematics_panda::ARM_JOINTS;
 use nalgebra::Point3;
-use rayon::prelude::*;
 use scene::{CloudMap, Scene, SkillScript, VOXEL};
 use serde::{Deserialize, Serialize};
 
 use formats::scan_log::ScanLog;
 
 use super::log::RolloutLogger;
-use super::study::{Scoring, score};
-use super::{
-    Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, result_path,
-    run_on,
-};
+use super::study::{Scoring, resumable, score};
+use super::{Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, run_on};
 use crate::bench::Shard;
 
 /// One skill of a chain.
@@ -289,40 +285,16 @@ pub fn run_chains(
     logs: Logs,
     done: &(dyn Fn(&ChainResult) + Sync),
 ) -> Result<Vec<ChainResult>> {
-    let mine: Vec<&ChainJob> = jobs
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| shard.owns(*k))
-        .map(|(_, j)| j)
-        .collect();
-    mine.par_iter()
-        .map(|job| {
-            let id = job.id(chain.name);
-            let path = result_path(dir, &id);
-            if let Ok(text) = std::fs::read_to_string(&path)
-                && let Ok(r) = serde_json::from_str::<ChainResult>(&text)
-                && r.chain_job == **job
-                && r.chain.task == chain.name
-            {
-                done(&r);
-                return Ok(r);
-            }
-            let ChainRun {
-                result,
-                logs: chain_logs,
-                ..
-            } = run_chain(chain, job, logs).with_context(|| format!("chain {id}"))?;
-            for (seg_id, log) in chain_logs {
-                let bytes = formats::scan_log::encode_scan(&log)
-                    .with_context(|| format!("encoding the log of {seg_id}"))?;
-                let path = dir.join("logs").join(format!("{seg_id}.mcap"));
-                crate::files::write_atomic(&path, &bytes)
-                    .with_context(|| format!("writing {}", path.display()))?;
-            }
-            crate::files::write_atomic(&path, serde_json::to_string_pretty(&result)?.as_bytes())
-                .with_context(|| format!("writing {}", path.display()))?;
-            done(&result);
-            Ok(result)
-        })
-        .collect()
+    resumable(
+        jobs,
+        shard,
+        dir,
+        &|job| job.id(chain.name),
+        &|job, r: &ChainResult| r.chain_job == *job && r.chain.task == chain.name,
+        &|job, id| {
+            let run = run_chain(chain, job, logs).with_context(|| format!("chain {id}"))?;
+            Ok((run.result, run.logs))
+        },
+        done,
+    )
 }

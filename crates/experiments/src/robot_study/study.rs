@@ -376,7 +376,40 @@ pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
     logs: Logs,
     done: &(dyn Fn(&RolloutResult) + Sync),
 ) -> Result<Vec<RolloutResult>> {
-    let mine: Vec<&Job> = jobs
+    resumable(
+        jobs,
+        shard,
+        dir,
+        &|job| job.id(setup.task),
+        &|job, r: &RolloutResult| r.job == *job && r.task == setup.task,
+        &|job, id| {
+            let (result, _, log) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            let wanted = if logs.wants(&result) {
+                vec![(id.to_string(), log)]
+            } else {
+                Vec::new()
+            };
+            Ok((result, wanted))
+        },
+        done,
+    )
+}
+
+/// Runs this shard's `jobs` in parallel, each once: a job whose result file
+/// `runs/<id>.json` exists and `is_its` is reloaded; any other is `run` (its result and the
+/// logs to write, `(id, log)`), its logs written to `logs/<id>.mcap` and its result
+/// atomically to its file; `done` after each.
+#[allow(clippy::type_complexity)]
+pub(super) fn resumable<J: Sync, R: Serialize + serde::de::DeserializeOwned + Send>(
+    jobs: &[J],
+    shard: Shard,
+    dir: &Path,
+    id_of: &(dyn Fn(&J) -> String + Sync),
+    is_its: &(dyn Fn(&J, &R) -> bool + Sync),
+    run: &(dyn Fn(&J, &str) -> Result<(R, Vec<(String, ScanLog)>)> + Sync),
+    done: &(dyn Fn(&R) + Sync),
+) -> Result<Vec<R>> {
+    let mine: Vec<&J> = jobs
         .iter()
         .enumerate()
         .filter(|(k, _)| shard.owns(*k))
@@ -384,21 +417,20 @@ pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
         .collect();
     mine.par_iter()
         .map(|job| {
-            let id = job.id(setup.task);
+            let id = id_of(job);
             let path = result_path(dir, &id);
             if let Ok(text) = std::fs::read_to_string(&path)
-                && let Ok(r) = serde_json::from_str::<RolloutResult>(&text)
-                && r.job == **job
-                && r.task == setup.task
+                && let Ok(r) = serde_json::from_str::<R>(&text)
+                && is_its(job, &r)
             {
                 done(&r);
                 return Ok(r);
             }
-            let (result, _, log) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
-            if logs.wants(&result) {
+            let (result, wanted) = run(job, &id)?;
+            for (log_id, log) in wanted {
                 let bytes = formats::scan_log::encode_scan(&log)
-                    .with_context(|| format!("encoding the log of {id}"))?;
-                let path = dir.join("logs").join(format!("{id}.mcap"));
+                    .with_context(|| format!("encoding the log of {log_id}"))?;
+                let path = dir.join("logs").join(format!("{log_id}.mcap"));
                 crate::files::write_atomic(&path, &bytes)
                     .with_context(|| format!("writing {}", path.display()))?;
             }
