@@ -8,8 +8,8 @@ use experiments::robot_study::{
 };
 use fields::{LinearSystem, Matrix};
 use nalgebra::Point3;
-use scene::{Scene, kitchen};
 
+use crate::robot_fields::cups_beyond_the_hand;
 use crate::robot_study::{RATE, fixture, robot, skill, spec, task};
 
 /// A two-point stand-in for a demonstration's TCP path.
@@ -128,22 +128,8 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
 fn beyond_the_support_sdc_is_the_skill_alone() {
     let f = fixture();
     let r = robot(f);
-    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
     // The avoidance sees one stack of cups 40 cm beyond the hand, sampled exactly.
-    let poses = f.panda.forward_kinematics(&f.start);
-    let hand = poses
-        .get(f.panda.link("panda_hand_tcp").unwrap())
-        .translation
-        .vector;
-    let out = nalgebra::Vector3::new(hand.x, hand.y, 0.0).normalize();
-    let at = hand + 0.4 * out;
-    let cups = Scene::from_spec(scene::SceneSpec {
-        version: scene::FORMAT_VERSION,
-        bodies: vec![kitchen::stacked_cups("cups", [at.x, at.y, at.z - 0.05], 3)],
-    })
-    .unwrap();
-    stage.posed = cups.posed(&scene::SceneState::new()).unwrap();
-    stage.exact_spacing = 0.02;
+    let stage = cups_beyond_the_hand(f, &r);
     let camera = study::camera(&f.panda, 3).unwrap();
     let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
     let short = Task {

@@ -165,19 +165,12 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
     assert!((seen[2] - seen[0]).abs() > 1e-3, "{seen:?}");
 }
 
-/// The robot field's barrier's `t_save` (m).
-const BARRIER_T_SAVE: f64 = study::BARRIER.t_save;
-
-#[test]
-fn the_baselines_run_in_joint_space_over_the_robot_field() {
-    use fields::ConfigDistanceField;
-    let f = fixture();
-    let r = robot(f);
-    let mut stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
-    // The avoidance sees one stack of cups 40 cm beyond the hand (away from the base),
-    // sampled exactly (the truth keeps the kitchen).
-    let tcp = f.panda.forward_kinematics(&f.start);
-    let hand = tcp
+/// PLACE PLATE's stage whose avoidance sees only a stack of three cups 40 cm beyond the hand
+/// at the start (away from the base), sampled every 2 cm (the truth keeps the kitchen).
+pub(crate) fn cups_beyond_the_hand(f: &Fixture, r: &Robot<'_>) -> Stage {
+    let mut stage = Stage::new(r, &f.kitchen, &f.script, &[]).unwrap();
+    let poses = f.panda.forward_kinematics(&f.start);
+    let hand = poses
         .get(f.panda.link("panda_hand_tcp").unwrap())
         .translation
         .vector;
@@ -190,6 +183,20 @@ fn the_baselines_run_in_joint_space_over_the_robot_field() {
     .unwrap();
     stage.posed = cups.posed(&scene::SceneState::new()).unwrap();
     stage.exact_spacing = 0.02;
+    stage
+}
+
+/// The robot field's barrier's `t_save` (m).
+const BARRIER_T_SAVE: f64 = study::BARRIER.t_save;
+
+#[test]
+fn the_baselines_run_in_joint_space_over_the_robot_field() {
+    use fields::ConfigDistanceField;
+    let f = fixture();
+    let r = robot(f);
+    // The avoidance sees one stack of cups 40 cm beyond the hand (away from the base),
+    // sampled exactly (the truth keeps the kitchen).
+    let stage = cups_beyond_the_hand(f, &r);
     let camera = study::camera(&f.panda, 3).unwrap();
     let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
     let short = Task {
