@@ -310,6 +310,21 @@ struct Shared {
     kitchen: scene::Scene,
 }
 
+impl Shared {
+    /// The robot with its learned field and no configuration-space distance field.
+    fn robot(&self) -> Robot<'_> {
+        Robot {
+            panda: &self.panda,
+            meshes: &self.meshes,
+            hulls: &self.hulls,
+            rdf: &self.rdf,
+            cdf: None,
+            cdf_net: None,
+            cdf_lever: None,
+        }
+    }
+}
+
 /// Runs one task of the study: the skill alone without cups, the stacks on its path, the
 /// task's jobs (this shard's), its figure and (all shards) its loop timing.
 fn run_task(
@@ -336,15 +351,7 @@ fn run_task(
         args.seed,
     )?;
     // The kitchen without cups, and the robot as it holds the skill's object.
-    let bare_robot = Robot {
-        panda,
-        meshes: &shared.meshes,
-        hulls: &shared.hulls,
-        rdf: &shared.rdf,
-        cdf: None,
-        cdf_net: None,
-        cdf_lever: None,
-    };
+    let bare_robot = shared.robot();
     let free = Stage::new(&bare_robot, &shared.kitchen, &demos.script, &[])?;
     // The CDF of the robot holding the object: the bare data with the object's sets added.
     let (held_cdf, held_net) = if task_of.field != RobotField::Rdf && demos.script.held.is_some() {
@@ -603,15 +610,7 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     results.extend(chained);
     results.sort_by(|a, b| a.id.cmp(&b.id));
     if shard == Shard::ALL {
-        let robot = Robot {
-            panda: &shared.panda,
-            meshes: &shared.meshes,
-            hulls: &shared.hulls,
-            rdf: &shared.rdf,
-            cdf: None,
-            cdf_net: None,
-            cdf_lever: None,
-        };
+        let robot = shared.robot();
         let bar = Progress::new(1, "perturbations", "studies");
         let perturbed =
             perturb::perturbations(&robot, &shared.kitchen, root, cache, args.seed, &args.out)?;

@@ -9,7 +9,7 @@
 //! is then a lower bound of the joint-space distance to the touching set, exact in its
 //! derivatives and signed.
 
-use kinematics_panda::{ARM_JOINTS, Attached, LinkId, Panda};
+use kinematics_panda::{ARM_JOINTS, Attached, LinkId, Panda, Poses};
 use nalgebra::{Matrix3, Point3};
 
 use crate::error::CdfError;
@@ -32,11 +32,15 @@ impl<F: PointConfigField + ?Sized> HeldByLever<'_, F> {
     /// The object's term alone: `d / L` with `∇_q d / L` and `∇²_q d / L`; `None` at a
     /// non-finite point or with a lever that is not positive and finite.
     pub fn object_jet(&self, p: &Point3<f64>, q: &Q) -> Option<CdfJet> {
+        self.object_jet_posed(p, &self.panda.forward_kinematics(q))
+    }
+
+    /// [`Self::object_jet`] at the configuration whose link poses are `poses`.
+    fn object_jet_posed(&self, p: &Point3<f64>, poses: &Poses) -> Option<CdfJet> {
         if !(self.lever.is_finite() && self.lever > 0.0) {
             return None;
         }
-        let poses = self.panda.forward_kinematics(q);
-        let jet = self.object.jet(self.panda, &poses, p)?;
+        let jet = self.object.jet(self.panda, poses, p)?;
         let s = 1.0 / self.lever;
         Some(CdfJet {
             distance: jet.query.distance * s,
@@ -148,7 +152,7 @@ impl<F: PointConfigField + ?Sized> HeldCloud<'_, F> {
             .min_by(|a, b| a.1.total_cmp(&b.1));
         // Signed: negative inside the object, whatever the bare field is.
         let object = least.and_then(|(k, _)| {
-            let mut jet = held.object_jet(&self.points[k], q)?;
+            let mut jet = held.object_jet_posed(&self.points[k], &poses)?;
             if !hessian {
                 jet.hess = M::zeros();
             }

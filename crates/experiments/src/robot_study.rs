@@ -73,7 +73,8 @@ pub const CDF_BARRIER: diffeo_flow::InverseBarrier = crate::timing::CDF_BARRIER;
 /// The compact support of [`RolloutSpec::support`], in the barrier's units (m over the robot
 /// field, rad over the CDF): the barrier whole up to 4 cm, zero from 8 cm on. PLACE CUP's
 /// goal sets the cup on the counter, 7.6 cm from the counter's nearest point outside the
-/// contact zone; without a support the flow holds the cup 6 cm above it (decision 0023).
+/// contact zone; on a fresh map, without a support, the chain's PLACE CUP reached its goal
+/// in 6 of 37 rollouts, with it in 37 of 37 (decision 0023).
 pub const SUPPORT: [f64; 2] = [0.04, 0.08];
 
 /// A configuration-space distance field of a task's rollouts: for the robot holding nothing,
@@ -202,6 +203,12 @@ impl Stage {
         })
     }
 
+    /// The robot field the avoidance uses: with the held object's field `attached`, or the
+    /// bare robot's.
+    pub fn robot_field<'a>(&'a self, robot: &'a Robot<'_>, attached: bool) -> &'a RobotSdf {
+        if attached { &self.rdf_held } else { robot.rdf }
+    }
+
     /// `Γ_true` at `q` without the touched parts (`+∞` for an empty scene).
     pub fn clearance(&self, panda: &Panda, q: &Q) -> f64 {
         let robot = self.hulls.posed(&panda.forward_kinematics(q));
@@ -279,11 +286,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     tracker.validate()?;
     let tcp = panda.link("panda_hand_tcp")?;
     let goal_pose = *panda.forward_kinematics(&task.goal).get(tcp);
-    let field_rdf = if spec.attached {
-        &stage.rdf_held
-    } else {
-        robot.rdf
-    };
+    let field_rdf = stage.robot_field(robot, spec.attached);
     // The CDF's signs come from the hulls of the robot it was made for.
     let field_hulls = if spec.attached {
         &stage.hulls

@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
-    self as study, Chain, ChainJob, Job, Method, Placement, Robot, RolloutResult, RolloutSpec,
-    Segment, Stage,
+    self as study, Chain, ChainJob, Job, Method, Placement, RolloutResult, RolloutSpec, Segment,
+    Stage,
 };
 use fields::{ContractiveSystem, LinearSystem, Matrix};
 use kinematics_panda::ARM_JOINTS;
@@ -118,15 +118,7 @@ pub(super) fn run_emptying(
     reach_script.touches.push(part("cups", "cup-0"));
     let cup_start = cup.task.start;
     let reach = LinearSystem::new(-REACH_RATE * Matrix::<ARM_JOINTS>::identity(), cup_start)?;
-    let robot = Robot {
-        panda,
-        meshes: &shared.meshes,
-        hulls: &shared.hulls,
-        rdf: &shared.rdf,
-        cdf: None,
-        cdf_net: None,
-        cdf_lever: None,
-    };
+    let robot = shared.robot();
     let segments = vec![
         Segment {
             name: "place-plate".into(),
@@ -153,24 +145,21 @@ pub(super) fn run_emptying(
             demo_path: cup.demo_path.clone(),
         },
     ];
-    // The stacks that stand in every later skill's kitchen, clear of its ends.
+    // The stacks that stand in every later skill's kitchen, clear of its ends (it starts at
+    // the goal of the one before).
+    let later: Vec<(Stage, [fields::Vector<ARM_JOINTS>; 2])> = segments
+        .windows(2)
+        .map(|w| {
+            let stage = Stage::new(&robot, &shared.kitchen, &w[1].script, &[])?;
+            Ok((stage, [w[0].goal, w[1].goal]))
+        })
+        .collect::<Result<_>>()?;
+    let clear = study::PlacementConfig::default().clear_ends;
     let mut kept = Vec::new();
     for p in placements {
         let mut ok = true;
-        for seg in &segments[1..] {
-            let stage = Stage::new(&robot, &shared.kitchen, &seg.script, &[])?;
-            let start = if seg.name == "reach" {
-                plate.skill.attractor()
-            } else {
-                cup_start
-            };
-            ok &= study::fits(
-                &robot,
-                &stage,
-                p,
-                &[start, seg.goal],
-                study::PlacementConfig::default().clear_ends,
-            )?;
+        for (stage, ends) in &later {
+            ok &= study::fits(&robot, stage, p, ends, clear)?;
         }
         if ok {
             kept.push(p.index);

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use formats::scan_log::ScanLog;
 
 use super::log::RolloutLogger;
-use super::study::{Scoring, resumable, score};
+use super::study::{Scoring, finish_log, resumable, score};
 use super::{Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, run_on};
 use crate::bench::Shard;
 
@@ -176,12 +176,7 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
             seed,
             pushes: Vec::new(),
         };
-        let field = if job.spec.attached {
-            &stage.rdf_held
-        } else {
-            robot.rdf
-        };
-        let mut logger = RolloutLogger::new(panda, field);
+        let mut logger = RolloutLogger::new(panda, stage.robot_field(robot, job.spec.attached));
         let rollout = run_on(
             robot,
             &stage,
@@ -207,25 +202,17 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
                 demo_path: &seg.demo_path,
                 base_path: None,
                 base_trajectory: None,
+                fresh_map: !chain_job.keep_map,
             },
             &rollout,
         )?;
-        let result = RolloutResult {
-            fresh_map: !chain_job.keep_map,
-            ..result
-        };
         if logs.wants(&result) {
-            let mut metadata = std::collections::BTreeMap::new();
-            metadata.insert("task".into(), task_name.clone());
-            metadata.insert("skill".into(), seg.name.clone());
-            metadata.insert("rollout".into(), seg_id.clone());
-            metadata.insert("success".into(), result.success.to_string());
-            metadata.insert("d_min_true".into(), result.d_min_true.to_string());
-            let log = logger.finish(
+            let log = finish_log(
+                logger,
+                robot,
                 &stage,
-                robot.meshes,
                 &rollout,
-                metadata,
+                &result,
                 &seg.demo_path,
                 None,
             )?;
@@ -258,16 +245,14 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
             demo_path: &demo_path,
             base_path: None,
             base_trajectory: None,
+            fresh_map: !chain_job.keep_map,
         },
         &joined,
     )?;
     Ok(ChainRun {
         result: ChainResult {
             chain_job: *chain_job,
-            chain: RolloutResult {
-                fresh_map: !chain_job.keep_map,
-                ..chain_result
-            },
+            chain: chain_result,
             segments,
         },
         rollouts,

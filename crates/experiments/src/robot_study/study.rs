@@ -218,12 +218,7 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
     let stage = Stage::new(robot, setup.kitchen, setup.script, &extra)?;
     let camera = camera(robot.panda, setup.task_spec.seed)?;
     let view = camera.self_view(robot.panda, &stage.hulls)?;
-    let field = if job.spec.attached {
-        &stage.rdf_held
-    } else {
-        robot.rdf
-    };
-    let mut logger = RolloutLogger::new(robot.panda, field);
+    let mut logger = RolloutLogger::new(robot.panda, stage.robot_field(robot, job.spec.attached));
     let rollout = run(
         robot,
         &stage,
@@ -246,20 +241,16 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
             demo_path: setup.demo_path,
             base_path: setup.base_path,
             base_trajectory: setup.base_trajectory,
+            fresh_map: false,
         },
         &rollout,
     )?;
-    let mut metadata = std::collections::BTreeMap::new();
-    metadata.insert("task".into(), setup.task.to_string());
-    metadata.insert("skill".into(), setup.skill_name.to_string());
-    metadata.insert("rollout".into(), result.id.clone());
-    metadata.insert("success".into(), result.success.to_string());
-    metadata.insert("d_min_true".into(), result.d_min_true.to_string());
-    let log = logger.finish(
+    let log = finish_log(
+        logger,
+        robot,
         &stage,
-        robot.meshes,
         &rollout,
-        metadata,
+        &result,
         setup.demo_path,
         setup.base_path,
     )?;
@@ -284,6 +275,8 @@ pub(super) struct Scoring<'a> {
     pub base_path: Option<&'a [Point3<f64>]>,
     /// Its TCP trajectory (for RFC and MJ).
     pub base_trajectory: Option<&'a fields::Trajectory>,
+    /// A chain's rollout whose skills each started on an empty map.
+    pub fresh_map: bool,
 }
 
 /// The result of `rollout`: its success, the truth's clearance, the path's measures against
@@ -356,8 +349,32 @@ pub(super) fn score(
         map_points: rollout.cycles.last().map_or(0, |c| c.map_points),
         fallback_cycles,
         error: rollout.stopped.clone(),
-        fresh_map: false,
+        fresh_map: scoring.fresh_map,
     })
+}
+
+/// The Foxglove log of `rollout` on `stage`, its metadata from its `result` (task, skill,
+/// rollout, success, `D_min true`), with the demonstration's path and the planned one.
+pub(super) fn finish_log(
+    logger: RolloutLogger<'_>,
+    robot: &Robot,
+    stage: &Stage,
+    rollout: &Rollout,
+    result: &RolloutResult,
+    demo_path: &[Point3<f64>],
+    planned: Option<&[Point3<f64>]>,
+) -> Result<ScanLog> {
+    let metadata = [
+        ("task", result.task.clone()),
+        ("skill", result.skill.clone()),
+        ("rollout", result.id.clone()),
+        ("success", result.success.to_string()),
+        ("d_min_true", result.d_min_true.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    logger.finish(stage, robot.meshes, rollout, metadata, demo_path, planned)
 }
 
 /// The result file of a job.

@@ -122,6 +122,15 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
     let stopped = study::run_chain(&short, &chain_job(true), study::Logs::None).unwrap();
     assert_eq!(stopped.result.segments.len(), 1);
     assert!(!stopped.result.chain.reached && !stopped.result.chain.success);
+    // A chain of no skills is refused, naming the chain.
+    let empty = Chain {
+        segments: Vec::new(),
+        ..short
+    };
+    let e = study::run_chain(&empty, &chain_job(true), study::Logs::None)
+        .err()
+        .expect("an empty chain is refused");
+    assert!(e.to_string().contains("no skills"), "{e}");
 }
 
 #[test]

@@ -63,6 +63,21 @@ fn over_the_cdf_the_loop_sees_the_field_of_the_robot_it_bends() {
         &mut |_| {},
     );
     assert!(format!("{:#}", refused.unwrap_err()).contains("CDF"));
+    // So is one over the lever term without it.
+    let refused = study::run(
+        &r,
+        &stage,
+        &camera,
+        &view,
+        &skill(f),
+        &short,
+        &RolloutSpec {
+            field: study::RobotField::CdfNetLever,
+            ..spec
+        },
+        &mut |_| {},
+    );
+    assert!(format!("{:#}", refused.unwrap_err()).contains("lever term"));
     let plate = study::held_field(&f.panda, &f.script).unwrap().unwrap();
     let lever = cdf::HeldByLever {
         bare: &bare as &dyn cdf::PointConfigField,

@@ -259,6 +259,27 @@ fn stacks_are_hit_by_the_skill_alone_and_clear_of_the_ends_and_the_kitchen() {
         let d = fields::DistanceField::distance(&stage.posed, &below.coords);
         assert!(d.abs() < 2e-4, "{d}");
         assert!((2..=5).contains(&p.levels) || p.stand == 0.0);
+        // The stack stands in the kitchen it was drawn in, clear of the ends by the truth's
+        // clearance; asked for more clearance than it has, or against a configuration of
+        // the path that meets it, it does not.
+        let ends = [f.start, f.goal];
+        assert!(study::fits(&r, &free, p, &ends, config.clear_ends).unwrap());
+        let least = against_stack(&f.start).min(against_stack(&f.goal));
+        assert!(!study::fits(&r, &free, p, &ends, least + 1e-3).unwrap());
+        assert!(study::fits(&r, &free, p, &ends, least - 1e-3).unwrap());
+        let deep = base
+            .samples
+            .iter()
+            .map(|s| Vector::<7>::from(s.q))
+            .find(|q| against_stack(q) < 0.0)
+            .unwrap();
+        assert!(!study::fits(&r, &free, p, &[deep], 0.0).unwrap());
+        // Nothing below it to stand on: far out of the kitchen.
+        let away = study::Placement {
+            at: [p.at[0] + 50.0, p.at[1], p.at[2]],
+            ..*p
+        };
+        assert!(!study::fits(&r, &free, &away, &ends, 0.0).unwrap());
     }
     // Each placement draws from its own stream: a shorter run is a prefix.
     let two = study::place_stacks(
