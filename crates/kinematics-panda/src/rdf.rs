@@ -129,13 +129,7 @@ impl Attached {
         let y = frame.inverse_transform_point(x);
         let (distance, g_y, h_y) = self.field.distance_gradient_hessian(&y.coords);
         let grad_x = frame.rotation * g_y;
-        let mut grad_q = Vector::<ARM_JOINTS>::zeros();
-        for i in 0..ARM_JOINTS {
-            if panda.moves(i, self.link) {
-                let z = poses.joint_axis(i);
-                grad_q[i] = -grad_x.dot(&z.cross(&(x - poses.joint_anchor(i))));
-            }
-        }
+        let grad_q = joint_gradient(panda, poses, x, &grad_x, self.link);
         Some(RdfJet {
             query: RdfQuery {
                 distance,
@@ -370,12 +364,10 @@ impl RobotSdf {
         else {
             return far;
         };
-        let mut grad_q = Vector::<ARM_JOINTS>::zeros();
+        let grad_q = joint_gradient(panda, poses, x, &grad_x, link);
         for i in 0..ARM_JOINTS {
             if panda.moves(i, link) {
                 tally.joint();
-                let z = poses.joint_axis(i);
-                grad_q[i] = -grad_x.dot(&z.cross(&(x - poses.joint_anchor(i))));
             }
         }
         RdfQuery {
@@ -386,6 +378,25 @@ impl RobotSdf {
             grad_q,
         }
     }
+}
+
+/// `∇_q Γ` of a piece carried by `carrier` whose field at `x` has the world gradient `grad_x`:
+/// `∂Γ/∂q_i = −∇_xΓ · (z_i × (x − o_i))` for the joints `i` that move it (the point seen from
+/// the piece moves opposite to it), 0 for the others.
+fn joint_gradient(
+    panda: &Panda,
+    poses: &Poses,
+    x: &Point3<f64>,
+    grad_x: &Vector3<f64>,
+    carrier: LinkId,
+) -> Vector<ARM_JOINTS> {
+    Vector::<ARM_JOINTS>::from_fn(|i, _| {
+        if panda.moves(i, carrier) {
+            -grad_x.dot(&poses.joint_axis(i).cross(&(x - poses.joint_anchor(i))))
+        } else {
+            0.0
+        }
+    })
 }
 
 /// `∇²_q Γ` of a piece carried by `carrier` whose field at `x` (seen in `frame`) has the
