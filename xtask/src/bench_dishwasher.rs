@@ -8,6 +8,7 @@
 mod chain;
 mod committed;
 mod figures;
+mod opening;
 mod perturb;
 
 pub use committed::{COMMITTED_TABLES, commit_results, committed_page};
@@ -588,12 +589,14 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     let mut results = Vec::new();
     let mut timings = Vec::new();
     let mut plate_placements = Vec::new();
+    let mut rack_placements = Vec::new();
     for task in &TASKS {
         let out = run_task(&shared, task, args, shard, root, cache)?;
         results.extend(out.results);
         timings.extend(out.timings);
-        if task.name == "place-plate" {
-            plate_placements = out.placements;
+        match task.name {
+            "place-plate" => plate_placements = out.placements,
+            _ => rack_placements = out.placements,
         }
     }
     // EMPTYING A DISHWASHER: PLACE PLATE, a reach, PLACE CUP, among PLACE PLATE's stacks.
@@ -605,6 +608,19 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
              the chain runs without them",
             chain::CHAIN,
             plate_placements.len()
+        );
+    }
+    results.extend(chained);
+    // OPEN DISHWASHER WITH STACKED CUPS: GRASP DOORHANDLE, OPEN DOOR, a reach, PLACE PLATE
+    // IN RACK, among PLACE PLATE IN RACK's stacks.
+    let (chained, left_out) =
+        opening::run_opening(&shared, args, shard, root, cache, &rack_placements)?;
+    if left_out > 0 {
+        eprintln!(
+            "{}: {left_out} of PLACE PLATE IN RACK's {} stacks do not stand in every skill's \
+             kitchen; the chain runs without them",
+            opening::OPENING,
+            rack_placements.len()
         );
     }
     results.extend(chained);
@@ -650,7 +666,7 @@ mod tests {
 
     /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
     /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
-    /// placement has 18 rollouts on PLACE PLATE, 21 on PLACE PLATE IN RACK and 6 chains.
+    /// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind.
     #[test]
     fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
         let plan = |ablations: bool| {
@@ -663,11 +679,13 @@ mod tests {
                             .map(|j| j.id(task.name)),
                     );
                 }
-                ids.extend(
-                    chain::chain_jobs(placement, ablations)
-                        .iter()
-                        .map(|j| j.id(chain::CHAIN)),
-                );
+                for name in [chain::CHAIN, opening::OPENING] {
+                    ids.extend(
+                        chain::chain_jobs(placement, ablations)
+                            .iter()
+                            .map(|j| j.id(name)),
+                    );
+                }
             }
             ids
         };
@@ -679,6 +697,6 @@ mod tests {
         assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
         assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
         assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
-        assert_eq!(quick.len(), 3 * (5 + 5 + 3));
+        assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
     }
 }

@@ -7,6 +7,7 @@
 //! every tracker sample: the collision truth.
 
 mod chain;
+mod follow;
 mod log;
 mod perturb;
 mod placements;
@@ -15,8 +16,10 @@ mod spec;
 mod study;
 
 pub use chain::{
-    Chain, ChainJob, ChainResult, ChainRun, Segment, join, run_chain, run_chains, segment_task,
+    Chain, ChainJob, ChainResult, ChainRun, Segment, forget_moved, join, run_chain, run_chains,
+    segment_task,
 };
+pub use follow::{Follow, Followed, Follower, GRIP_SLIP, LET_GO_TOLERANCE};
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
 pub use placements::{Placement, PlacementConfig, STACK, fits, place_stacks};
@@ -126,6 +129,10 @@ pub struct Stage {
     pub rdf_held: RobotSdf,
     /// The exact cloud's sample spacing (m; [`EXACT_SPACING`]).
     pub exact_spacing: f64,
+    /// The hinged body the hand turns during the skill, if any ([`Stage::with_follow`]).
+    pub follow: Option<Follow>,
+    /// The robot's base link (left out of the truth).
+    base: kinematics_panda::LinkId,
 }
 
 /// The held object as the robot field's attachment: the primitive's exact field on the TCP.
@@ -200,7 +207,27 @@ impl Stage {
             hulls,
             rdf_held,
             exact_spacing: EXACT_SPACING,
+            follow: None,
+            base,
         })
+    }
+
+    /// The stage with `follow`'s body turned by the hand (OPEN DOOR's door); an error for a
+    /// body the stage does not have on a hinge.
+    pub fn with_follow(mut self, follow: Follow) -> Result<Self> {
+        match self.scene.body(&follow.body).map(|b| &b.joint) {
+            Some(scene::Joint::Hinge { .. }) => {}
+            _ => bail!("the stage has no hinged body {:?} to follow", follow.body),
+        }
+        self.follow = Some(follow);
+        Ok(self)
+    }
+
+    /// The stage's kitchen posed at `state` (a followed body moved) with its truth.
+    pub fn moved(&self, state: &SceneState) -> Result<(PosedScene, SceneTruth)> {
+        let posed = self.scene.posed(state)?;
+        let truth = SceneTruth::new(&self.scene, &posed, &[self.base])?;
+        Ok((posed, truth))
     }
 
     /// The robot field the avoidance uses: with the held object's field `attached`, or the
@@ -211,9 +238,14 @@ impl Stage {
 
     /// `Γ_true` at `q` without the touched parts (`+∞` for an empty scene).
     pub fn clearance(&self, panda: &Panda, q: &Q) -> f64 {
-        let robot = self.hulls.posed(&panda.forward_kinematics(q));
-        self.truth
-            .clearance_except(&robot, &self.skip)
+        self.clearance_in(&self.truth, &panda.forward_kinematics(q))
+    }
+
+    /// `Γ_true` of the robot at `poses` against `truth` (the stage's, or its kitchen moved)
+    /// without the touched parts.
+    pub fn clearance_in(&self, truth: &SceneTruth, poses: &kinematics_panda::Poses) -> f64 {
+        truth
+            .clearance_except(&self.hulls.posed(poses), &self.skip)
             .map_or(f64::INFINITY, |c| c.distance)
     }
 }
@@ -347,10 +379,26 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         )?,
     ];
     let held = held_samples(&stage.script, HELD_SAMPLES, task.seed)?;
+    // A body the hand turns moves with it: the kitchen as it has moved it (`None`: as staged).
+    let mut follower = match &stage.follow {
+        Some(f) => {
+            let at = panda.forward_kinematics(&task.start);
+            let grasp = Point3::from(at.get(tcp).translation.vector);
+            Some(Follower::new(&stage.scene, &stage.state, f, &grasp)?)
+        }
+        None => None,
+    };
+    let mut moved: Option<(PosedScene, SceneTruth)> = None;
+    // What the hand turns is its task, not an obstacle: the camera's points of it are left
+    // out as the robot's own are (the robot knows the angle it turned it to).
+    let not_followed = |posed: &PosedScene, f: &Option<Follower>, p: &Point3<f64>| {
+        f.as_ref()
+            .is_none_or(|f| posed.body_distance(f.body(), &p.coords).0 > FILTER_MARGIN)
+    };
     if spec.exact_cloud {
         map.merge(
             stage.posed.surface_samples(stage.exact_spacing, task.seed),
-            |_| true,
+            |p| not_followed(&stage.posed, &follower, p),
         );
     }
     let mut state = JointState::at_rest(task.start);
@@ -368,6 +416,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         goal_error_rad: f64::INFINITY,
         stopped: None,
         timings: Vec::new(),
+        followed: None,
     };
     let config = ControllerConfig {
         dt: PERIOD / SUBSTEPS as f64,
@@ -388,7 +437,12 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         out.goal_error_m = err_m;
         out.goal_error_rad = err_rad;
         // At the goal, the rollout ends, unless a push is still to come.
-        if err_m <= GOAL_POSITION && err_rad <= GOAL_ANGLE && task.pushes.iter().all(|p| p.at < t) {
+        let let_go = follower.as_ref().is_none_or(|f| f.state().released);
+        if err_m <= GOAL_POSITION
+            && err_rad <= GOAL_ANGLE
+            && let_go
+            && task.pushes.iter().all(|p| p.at < t)
+        {
             out.reached = true;
             break;
         }
@@ -396,6 +450,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         let posed_robot = stage.hulls.posed(&poses);
         let clock = std::time::Instant::now();
         let world_from_camera = camera.world_from_camera(&poses);
+        let posed_scene = moved.as_ref().map_or(&stage.posed, |m| &m.0);
         let points = if spec.exact_cloud {
             Vec::new()
         } else {
@@ -403,7 +458,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                 .render_with_self(
                     panda,
                     &poses,
-                    &stage.posed,
+                    posed_scene,
                     &posed_robot,
                     view,
                     task.seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
@@ -412,8 +467,18 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         };
         let frame_ms = lap(&clock, 0.0);
         let filter = RobotFilter::new(&stage.rdf_held, panda, &poses, &posed_robot, FILTER_MARGIN)?;
-        let (kept, _) = workcell::filter_and_merge(map, &points, &filter);
-        let robot_kept = points
+        let offered: std::borrow::Cow<[(Point3<f64>, u8)]> = if follower.is_some() {
+            points
+                .iter()
+                .filter(|(p, _)| not_followed(posed_scene, &follower, p))
+                .copied()
+                .collect::<Vec<_>>()
+                .into()
+        } else {
+            points.as_slice().into()
+        };
+        let (kept, _) = workcell::filter_and_merge(map, &offered, &filter);
+        let robot_kept = offered
             .iter()
             .zip(&kept)
             .filter(|((_, seen), k)| **k && *seen == SEEN_ROBOT)
@@ -589,7 +654,16 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                 t: t + dt,
                 q: at.q.into(),
                 qd: at.qd.into(),
-                gamma_true: stage.clearance(panda, &at.q),
+                gamma_true: match follower.as_mut() {
+                    None => stage.clearance(panda, &at.q),
+                    Some(f) => {
+                        let poses = panda.forward_kinematics(&at.q);
+                        if f.follow(&Point3::from(poses.get(tcp).translation.vector)) {
+                            moved = Some(stage.moved(&f.scene_state(&stage.state))?);
+                        }
+                        stage.clearance_in(moved.as_ref().map_or(&stage.truth, |m| &m.1), &poses)
+                    }
+                },
             });
         }
         state = tracker.at(&state, &reference, PERIOD, PERIOD);
@@ -602,8 +676,11 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         let (m, r) = pose_error(poses.get(tcp), &goal_pose);
         out.goal_error_m = m;
         out.goal_error_rad = r;
-        out.reached = m <= GOAL_POSITION && r <= GOAL_ANGLE;
+        out.reached = m <= GOAL_POSITION
+            && r <= GOAL_ANGLE
+            && follower.as_ref().is_none_or(|f| f.state().released);
     }
+    out.followed = follower.map(|f| f.state());
     Ok(out)
 }
 

@@ -103,6 +103,14 @@ impl CloudMap {
         self.cells.clear();
     }
 
+    /// Forgets the points `drop` accepts and says how many: what the map saw of a body that
+    /// has since moved (a door the robot opened) would stand in the air as ghosts.
+    pub fn forget(&mut self, drop: impl Fn(&Point3<f64>) -> bool) -> usize {
+        let before = self.cells.len();
+        self.cells.retain(|_, p| !drop(p));
+        before - self.cells.len()
+    }
+
     /// How many points (voxels) the map holds.
     pub fn len(&self) -> usize {
         self.cells.len()

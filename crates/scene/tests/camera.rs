@@ -305,6 +305,17 @@ fn the_map_filters_drops_non_finite_points_and_clears() {
     );
     // Of the two points in voxel (0, 0, 0), the one nearer its centre (1, 1, 1) cm stays.
     assert_eq!(map.points(), vec![Point3::new(0.012, 0.009, 0.011)]);
+    map.merge(
+        [Point3::new(0.5, 0.0, 0.0), Point3::new(0.9, 0.0, 0.0)],
+        |_| true,
+    );
+    // Forgetting drops exactly the points asked for and counts them.
+    assert_eq!(map.forget(|p| p.x > 0.8), 1);
+    assert_eq!(map.forget(|p| p.x > 0.8), 0);
+    assert_eq!(
+        map.points(),
+        vec![Point3::new(0.012, 0.009, 0.011), Point3::new(0.5, 0.0, 0.0)]
+    );
     map.clear();
     assert!(map.is_empty() && map.tree().is_none());
     assert!(CloudMap::new(0.0).is_none() && CloudMap::new(f64::NAN).is_none());

@@ -67,7 +67,7 @@ fn part(body: &str, part: &str) -> PartRef {
 }
 
 /// The TCP path of the straight joint-space line from `a` to `b`.
-fn line_path(
+pub(super) fn line_path(
     panda: &kinematics_panda::Panda,
     a: &fields::Vector<ARM_JOINTS>,
     b: &fields::Vector<ARM_JOINTS>,
@@ -127,6 +127,8 @@ pub(super) fn run_emptying(
             goal: plate.skill.attractor(),
             time_limit: plate.task.time_limit,
             demo_path: plate.demo_path.clone(),
+            follow: None,
+            forget: Vec::new(),
         },
         Segment {
             name: "reach".into(),
@@ -135,6 +137,8 @@ pub(super) fn run_emptying(
             goal: cup_start,
             time_limit: REACH_TIME,
             demo_path: line_path(panda, &plate.skill.attractor(), &cup_start)?,
+            follow: None,
+            forget: Vec::new(),
         },
         Segment {
             name: "place-cup".into(),
@@ -143,6 +147,8 @@ pub(super) fn run_emptying(
             goal: cup.skill.attractor(),
             time_limit: cup.task.time_limit,
             demo_path: cup.demo_path.clone(),
+            follow: None,
+            forget: Vec::new(),
         },
     ];
     // The stacks that stand in every later skill's kitchen, clear of its ends (it starts at
@@ -190,7 +196,8 @@ pub(super) fn run_emptying(
         && let Some(&p) = kept.first()
     {
         let bar = Progress::new(1, format!("{CHAIN} (placement {p})"), "figures");
-        let svg = chain_figure(&chain, p, &plate.demo_path, &cup.demo_path)?;
+        let demos = [plate.demo_path.as_slice(), &cup.demo_path];
+        let svg = chain_figure(&chain, p, "EMPTYING A DISHWASHER", &demos)?;
         experiments::files::write_atomic(
             &args.out.join("figures").join(format!("{CHAIN}.svg")),
             svg.as_bytes(),
@@ -205,14 +212,14 @@ pub(super) fn run_emptying(
     Ok((out, placements.len() - kept.len()))
 }
 
-/// The chain at placement `p`: per main row (and SDDC on a fresh map), the TCP path of the
-/// whole chain beside PLACE PLATE's and PLACE CUP's first demonstrations, over PLACE CUP's
+/// The chain `title` at placement `p`: per main row (and SDDC on a fresh map), the TCP path
+/// of the whole chain beside its skills' first demonstrations `demos`, over the last skill's
 /// kitchen with the stack, from above and from the side.
-fn chain_figure(
+pub(super) fn chain_figure(
     chain: &Chain<'_>,
     p: usize,
-    plate_demo: &[Point3<f64>],
-    cup_demo: &[Point3<f64>],
+    title: &str,
+    demos: &[&[Point3<f64>]],
 ) -> Result<String> {
     let last = chain.segments.last().context("a chain without skills")?;
     let placement = chain.placements.get(p).context("no such placement")?;
@@ -256,10 +263,10 @@ fn chain_figure(
         let joined = study::join(&run.rollouts, skills == chain.segments.len());
         paths.push(joined.tcp_path(chain.robot.panda)?);
     }
-    let panels = super::figures::path_panels(&names, paths, &stage.posed, &[plate_demo, cup_demo]);
+    let panels = super::figures::path_panels(&names, paths, &stage.posed, demos);
     reports::scene_view::demos_svg(
         &format!(
-            "EMPTYING A DISHWASHER around {} stacked cups (placement {p}): PLACE PLATE's and PLACE CUP's first demonstrations and the executed chain",
+            "{title} around {} stacked cups (placement {p}): its skills' first demonstrations and the executed chain",
             placement.levels
         ),
         &panels,

@@ -8,14 +8,16 @@ use anyhow::{Context, Result, bail};
 use fields::VectorField;
 use kinematics_panda::ARM_JOINTS;
 use nalgebra::Point3;
-use scene::{CloudMap, Scene, SkillScript, VOXEL};
+use scene::{CloudMap, PosedScene, Scene, SkillScript, VOXEL};
 use serde::{Deserialize, Serialize};
 
 use formats::scan_log::ScanLog;
 
 use super::log::RolloutLogger;
 use super::study::{Scoring, finish_log, resumable, score};
-use super::{Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, run_on};
+use super::{
+    Follow, Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, run_on,
+};
 use crate::bench::Shard;
 
 /// One skill of a chain.
@@ -33,6 +35,12 @@ pub struct Segment<'a> {
     pub time_limit: f64,
     /// The TCP path it is compared with (its first demonstration's).
     pub demo_path: Vec<Point3<f64>>,
+    /// The hinged body the hand turns during it (OPEN DOOR's door), if any.
+    pub follow: Option<Follow>,
+    /// Bodies the hand-off before it moved (the door pushed open, a rack pulled out): the
+    /// kept map forgets its points within a voxel of where earlier skills had them, unless
+    /// they are also that near where the body is now (decision 0023).
+    pub forget: Vec<String>,
 }
 
 /// A chain of skills and what its rollouts share.
@@ -105,6 +113,7 @@ pub fn join(rollouts: &[Rollout], all_ran: bool) -> Rollout {
         goal_error_rad: rollouts.last().map_or(f64::INFINITY, |r| r.goal_error_rad),
         stopped: rollouts.iter().find_map(|r| r.stopped.clone()),
         timings: Vec::new(),
+        followed: None,
     };
     let mut offset = 0.0;
     for (k, r) in rollouts.iter().enumerate() {
@@ -160,12 +169,21 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
     let mut rollouts = Vec::new();
     let mut segments = Vec::new();
     let mut out_logs = Vec::new();
+    // The kitchens the earlier skills saw, as they left them.
+    let mut seen: Vec<(Scene, PosedScene)> = Vec::new();
     for (k, seg) in chain.segments.iter().enumerate() {
         if k > 0 && !chain_job.keep_map {
             map = CloudMap::new(VOXEL).context("the voxel size")?;
         }
-        let stage = Stage::new(robot, chain.kitchen, &seg.script, &extra)
+        let mut stage = Stage::new(robot, chain.kitchen, &seg.script, &extra)
             .with_context(|| format!("the stage of {}", seg.name))?;
+        if let Some(f) = &seg.follow {
+            stage = stage.with_follow(f.clone())?;
+        }
+        if !seg.forget.is_empty() {
+            forget_moved(&mut map, &seg.forget, &seen, (&stage.scene, &stage.posed));
+        }
+        seen.push((stage.scene.clone(), stage.posed.clone()));
         let seed = chain.seed.wrapping_add(k as u64);
         let camera = camera(panda, seed)?;
         let view = camera.self_view(panda, &stage.hulls)?;
@@ -218,6 +236,11 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
             )?;
             out_logs.push((seg_id, log));
         }
+        if let Some(f) = &rollout.followed {
+            let mut state = stage.state.clone();
+            state.insert(seg.follow.as_ref().expect("followed").body.clone(), f.angle);
+            seen.push((stage.scene.clone(), stage.scene.posed(&state)?));
+        }
         q = rollout.samples.last().map_or(q, |s| Q::from(s.q));
         let go_on = rollout.reached && rollout.stopped.is_none();
         segments.push(result);
@@ -258,6 +281,30 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
         rollouts,
         logs: out_logs,
     })
+}
+
+/// Forgets the map's points within a voxel of the bodies `names` as some earlier kitchen
+/// `seen` had them, unless they are that near the bodies in `now` too: how many.
+pub fn forget_moved(
+    map: &mut CloudMap,
+    names: &[String],
+    seen: &[(Scene, PosedScene)],
+    now: (&Scene, &PosedScene),
+) -> usize {
+    let bodies = |scene: &Scene| -> Vec<usize> {
+        names
+            .iter()
+            .filter_map(|n| scene.bodies().iter().position(|b| &b.name == n))
+            .collect()
+    };
+    let near = |posed: &PosedScene, bodies: &[usize], p: &Point3<f64>| {
+        bodies
+            .iter()
+            .any(|&b| posed.body_distance(b, &p.coords).0 < VOXEL)
+    };
+    let before: Vec<(&PosedScene, Vec<usize>)> = seen.iter().map(|(s, p)| (p, bodies(s))).collect();
+    let current = bodies(now.0);
+    map.forget(|p| before.iter().any(|(posed, b)| near(posed, b, p)) && !near(now.1, &current, p))
 }
 
 /// Runs (or reloads, where its result file exists and is this job's) this shard's chain jobs

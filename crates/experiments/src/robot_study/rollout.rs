@@ -54,7 +54,7 @@ pub struct Rollout {
     pub samples: Vec<Sample>,
     /// The cycles.
     pub cycles: Vec<Cycle>,
-    /// Whether the TCP reached the goal (within [`GOAL_POSITION`](super::GOAL_POSITION) and [`GOAL_ANGLE`](super::GOAL_ANGLE)).
+    /// Whether the TCP reached the goal (within [`GOAL_POSITION`](super::GOAL_POSITION) and [`GOAL_ANGLE`](super::GOAL_ANGLE)), with a body the hand turned let go at its angle.
     pub reached: bool,
     /// The TCP's distance from the goal's at the end (m).
     pub goal_error_m: f64,
@@ -66,6 +66,9 @@ pub struct Rollout {
     /// depend on the machine).
     #[serde(skip)]
     pub timings: Vec<CycleTiming>,
+    /// What a body the hand turned did (OPEN DOOR's door), if one followed it.
+    #[serde(default)]
+    pub followed: Option<super::Followed>,
 }
 
 /// Where one cycle's time went (ms, wall clock).

@@ -125,6 +125,9 @@ pub struct RolloutResult {
     /// and from before it was a choice, have `false`).
     #[serde(default)]
     pub fresh_map: bool,
+    /// What a body the hand turned did (OPEN DOOR's door; results before it read `None`).
+    #[serde(default)]
+    pub followed: Option<super::Followed>,
 }
 
 /// Everything a task's rollouts share.
@@ -350,6 +353,7 @@ pub(super) fn score(
         fallback_cycles,
         error: rollout.stopped.clone(),
         fresh_map: scoring.fresh_map,
+        followed: rollout.followed,
     })
 }
 

@@ -15,6 +15,7 @@ mod mcap_log;
 mod model_file;
 mod panda_fk;
 mod robot_chain;
+mod robot_door;
 mod robot_fields;
 mod robot_study;
 mod scan;

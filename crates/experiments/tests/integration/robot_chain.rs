@@ -42,6 +42,8 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
                 goal: f.goal,
                 time_limit: first_limit,
                 demo_path: demo(),
+                follow: None,
+                forget: Vec::new(),
             },
             Segment {
                 name: "back".into(),
@@ -50,6 +52,8 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
                 goal: f.start,
                 time_limit: 12.0,
                 demo_path: demo(),
+                follow: None,
+                forget: Vec::new(),
             },
         ]
     };

@@ -485,6 +485,7 @@ fn the_measured_rate_of_an_exponentially_forgotten_push_is_its_exponent() {
         goal_error_rad: 0.0,
         stopped: None,
         timings: Vec::new(),
+        followed: None,
     };
     let n = 600;
     let base = rollout((0..n).map(|i| sample(i, 0.0)).collect());
