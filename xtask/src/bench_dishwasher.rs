@@ -8,6 +8,7 @@
 mod chain;
 mod committed;
 mod figures;
+mod ncds;
 mod opening;
 mod perturb;
 
@@ -421,20 +422,7 @@ fn run_task(
         format!("{}: the skill alone, placing the cups", task_of.name),
         "rollouts",
     );
-    let camera = study::camera(panda, args.seed)?;
-    let view = camera.self_view(panda, &free.hulls)?;
-    let base = study::run(
-        &robot,
-        &free,
-        &camera,
-        &view,
-        &skill,
-        &task,
-        &BASE_SPEC,
-        &mut |_| {},
-    )?;
-    let base_path = base.tcp_path(panda)?;
-    let base_trajectory = base.tcp_trajectory(panda)?;
+    let (base, base_path, base_trajectory) = alone(&robot, &free, &skill, &task)?;
     let placements = study::place_stacks(
         &robot,
         &free,
@@ -533,6 +521,32 @@ fn run_task(
     })
 }
 
+/// `skill` alone on `stage` (the kitchen without cups) from `task`'s start, with the camera
+/// seeded by `task`: the rollout, its TCP path and its TCP trajectory.
+fn alone<F: fields::VectorField<7> + Sync>(
+    robot: &Robot<'_>,
+    stage: &Stage,
+    skill: &F,
+    task: &Task,
+) -> Result<(study::Rollout, Vec<Point3<f64>>, fields::Trajectory)> {
+    let panda = robot.panda;
+    let camera = study::camera(panda, task.seed)?;
+    let view = camera.self_view(panda, &stage.hulls)?;
+    let base = study::run(
+        robot,
+        stage,
+        &camera,
+        &view,
+        skill,
+        task,
+        &BASE_SPEC,
+        &mut |_| {},
+    )?;
+    let path = base.tcp_path(panda)?;
+    let trajectory = base.tcp_trajectory(panda)?;
+    Ok((base, path, trajectory))
+}
+
 /// `--logs` as the study's choice.
 fn study_logs(choice: LogChoice) -> study::Logs {
     match choice {
@@ -598,6 +612,17 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
             "place-plate" => plate_placements = out.placements,
             _ => rack_placements = out.placements,
         }
+    }
+    // The paper's NCDS beside the flow skill on PLACE PLATE, among the same stacks.
+    if !args.quick {
+        results.extend(ncds::run_ncds(
+            &shared,
+            args,
+            shard,
+            root,
+            cache,
+            &plate_placements,
+        )?);
     }
     // EMPTYING A DISHWASHER: PLACE PLATE, a reach, PLACE CUP, among PLACE PLATE's stacks.
     let (chained, left_out) =
@@ -677,6 +702,13 @@ mod tests {
                         jobs_of(task, placement, ablations)
                             .iter()
                             .map(|j| j.id(task.name)),
+                    );
+                }
+                if ablations {
+                    ids.extend(
+                        ncds::ncds_jobs(placement)
+                            .iter()
+                            .map(|j| j.id(ncds::NCDS_TASK)),
                     );
                 }
                 for name in [chain::CHAIN, opening::OPENING] {

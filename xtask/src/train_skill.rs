@@ -404,7 +404,7 @@ fn run_dishwasher(
 /// The NCDS of `data` (any dimension) with the default settings and `epochs`, trained once
 /// into `cache/ncds` (with a progress bar) or loaded from there: its weights, its directory
 /// and whether it came from the cache. A LASA shape's data give its usual cache entry.
-fn trained_ncds(
+pub(crate) fn trained_ncds(
     data: &SkillData,
     epochs: usize,
     cache: &Path,

@@ -423,7 +423,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         ..ControllerConfig::default()
     };
     let cycles = (task.time_limit / PERIOD).ceil() as usize;
-    for k in 0..cycles {
+    'cycles: for k in 0..cycles {
         let t = k as f64 * PERIOD;
         for push in task
             .pushes
@@ -613,7 +613,13 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                 }
             }
         }
-        let reference = y;
+        // A step that gave a non-finite state without an error (a skill's velocity that
+        // overflowed) stops the rollout where the arm is.
+        let finite = y.iter().all(|v| v.is_finite());
+        if !finite && failed.is_none() {
+            failed = Some(format!("the reference at {t:.1} s is not finite"));
+        }
+        let reference = if finite { y } else { state.q };
         out.timings.push(CycleTiming {
             frame_ms,
             filter_merge_ms,
@@ -635,6 +641,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
             base_velocity,
             velocity: ((reference - state.q) / PERIOD).into(),
             flags: flags.names().map(String::from).collect(),
+            follow_angle: follower.as_ref().map(|f| f.state().angle),
         });
         observe(&CycleView {
             cycle: out.cycles.last().expect("pushed above"),
@@ -650,6 +657,13 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         for s in 1..=TRACKER_SAMPLES {
             let dt = PERIOD * s as f64 / TRACKER_SAMPLES as f64;
             let at = tracker.at(&state, &reference, PERIOD, dt);
+            if !at.q.iter().chain(at.qd.iter()).all(|v| v.is_finite()) {
+                out.stopped = Some(format!(
+                    "the arm's state became non-finite at {:.2} s",
+                    t + dt
+                ));
+                break 'cycles;
+            }
             out.samples.push(Sample {
                 t: t + dt,
                 q: at.q.into(),
@@ -667,9 +681,6 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
             });
         }
         state = tracker.at(&state, &reference, PERIOD, PERIOD);
-        if !state.q.iter().all(|v| v.is_finite()) {
-            bail!("the arm's state became non-finite at {t:.1} s");
-        }
     }
     if !out.reached && out.stopped.is_none() {
         let poses = panda.forward_kinematics(&state.q);

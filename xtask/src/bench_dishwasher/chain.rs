@@ -129,6 +129,7 @@ pub(super) fn run_emptying(
             demo_path: plate.demo_path.clone(),
             follow: None,
             forget: Vec::new(),
+            stacked: true,
         },
         Segment {
             name: "reach".into(),
@@ -139,6 +140,7 @@ pub(super) fn run_emptying(
             demo_path: line_path(panda, &plate.skill.attractor(), &cup_start)?,
             follow: None,
             forget: Vec::new(),
+            stacked: true,
         },
         Segment {
             name: "place-cup".into(),
@@ -149,6 +151,7 @@ pub(super) fn run_emptying(
             demo_path: cup.demo_path.clone(),
             follow: None,
             forget: Vec::new(),
+            stacked: true,
         },
     ];
     // The stacks that stand in every later skill's kitchen, clear of its ends (it starts at
@@ -160,17 +163,7 @@ pub(super) fn run_emptying(
             Ok((stage, [w[0].goal, w[1].goal]))
         })
         .collect::<Result<_>>()?;
-    let clear = study::PlacementConfig::default().clear_ends;
-    let mut kept = Vec::new();
-    for p in placements {
-        let mut ok = true;
-        for (stage, ends) in &later {
-            ok &= study::fits(&robot, stage, p, ends, clear)?;
-        }
-        if ok {
-            kept.push(p.index);
-        }
-    }
+    let kept = fitting(&robot, placements, &later)?;
     let chain = Chain {
         name: CHAIN,
         robot: &robot,
@@ -180,26 +173,63 @@ pub(super) fn run_emptying(
         seed: args.seed,
         placements,
     };
+    let demos = [plate.demo_path.as_slice(), &cup.demo_path];
+    let out = run_rows(&chain, &kept, args, shard, "EMPTYING A DISHWASHER", &demos)?;
+    Ok((out, placements.len() - kept.len()))
+}
+
+/// The indices of the stacks `placements` that stand in each of the kitchens `checks` (a
+/// stage and the configurations it must be clear of at the study's `clear_ends`).
+pub(super) fn fitting(
+    robot: &study::Robot<'_>,
+    placements: &[Placement],
+    checks: &[(Stage, [fields::Vector<ARM_JOINTS>; 2])],
+) -> Result<Vec<usize>> {
+    let clear = study::PlacementConfig::default().clear_ends;
+    let mut kept = Vec::new();
+    for p in placements {
+        let mut ok = true;
+        for (stage, ends) in checks {
+            ok = ok && study::fits(robot, stage, p, ends, clear)?;
+        }
+        if ok {
+            kept.push(p.index);
+        }
+    }
+    Ok(kept)
+}
+
+/// Runs `chain`'s rows ([`chain_jobs`]) in the kitchen alone and at the stacks `kept` (this
+/// shard's, resumable), draws the figure `title` at the first stack with the skills' first
+/// demonstrations `demos`, and gives every chain's result followed by its skills'.
+pub(super) fn run_rows(
+    chain: &Chain<'_>,
+    kept: &[usize],
+    args: &BenchDishwasherArgs,
+    shard: Shard,
+    title: &str,
+    demos: &[&[Point3<f64>]],
+) -> Result<Vec<RolloutResult>> {
+    let name = chain.name;
     let mut jobs = chain_jobs(None, !args.quick);
-    for &p in &kept {
+    for &p in kept {
         jobs.extend(chain_jobs(Some(p), !args.quick));
     }
-    let bar = Progress::new(jobs.len() as u64, format!("{CHAIN}: chains"), "chains");
+    let bar = Progress::new(jobs.len() as u64, format!("{name}: chains"), "chains");
     let logs = super::study_logs(args.logs);
-    let results = study::run_chains(&chain, &jobs, shard, &args.out, logs, &|r| {
+    let results = study::run_chains(chain, &jobs, shard, &args.out, logs, &|r| {
         bar.inc(1);
         bar.set_message(r.chain.id.clone());
     })
-    .with_context(|| format!("running {CHAIN}"))?;
+    .with_context(|| format!("running {name}"))?;
     bar.finish_and_clear();
     if shard == Shard::ALL
         && let Some(&p) = kept.first()
     {
-        let bar = Progress::new(1, format!("{CHAIN} (placement {p})"), "figures");
-        let demos = [plate.demo_path.as_slice(), &cup.demo_path];
-        let svg = chain_figure(&chain, p, "EMPTYING A DISHWASHER", &demos)?;
+        let bar = Progress::new(1, format!("{name} (placement {p})"), "figures");
+        let svg = chain_figure(chain, p, title, demos)?;
         experiments::files::write_atomic(
-            &args.out.join("figures").join(format!("{CHAIN}.svg")),
+            &args.out.join("figures").join(format!("{name}.svg")),
             svg.as_bytes(),
         )?;
         bar.finish_and_clear();
@@ -209,7 +239,7 @@ pub(super) fn run_emptying(
         out.push(r.chain);
         out.extend(r.segments);
     }
-    Ok((out, placements.len() - kept.len()))
+    Ok(out)
 }
 
 /// The chain `title` at placement `p`: per main row (and SDDC on a fresh map), the TCP path

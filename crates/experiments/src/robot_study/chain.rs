@@ -41,6 +41,8 @@ pub struct Segment<'a> {
     /// kept map forgets its points within a voxel of where earlier skills had them, unless
     /// they are also that near where the body is now (decision 0023).
     pub forget: Vec<String>,
+    /// The job's stack stands during it (`false`: it is put in place at a later hand-off).
+    pub stacked: bool,
 }
 
 /// A chain of skills and what its rollouts share.
@@ -175,7 +177,8 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
         if k > 0 && !chain_job.keep_map {
             map = CloudMap::new(VOXEL).context("the voxel size")?;
         }
-        let mut stage = Stage::new(robot, chain.kitchen, &seg.script, &extra)
+        let here: &[scene::BodySpec] = if seg.stacked { &extra } else { &[] };
+        let mut stage = Stage::new(robot, chain.kitchen, &seg.script, here)
             .with_context(|| format!("the stage of {}", seg.name))?;
         if let Some(f) = &seg.follow {
             stage = stage.with_follow(f.clone())?;

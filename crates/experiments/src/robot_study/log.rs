@@ -140,7 +140,24 @@ impl<'a> RolloutLogger<'a> {
             entities.push(path_entity("path/planned", [0.1, 0.4, 1.0, 1.0], p));
         }
         let executed = rollout.tcp_path(panda)?;
+        // A body the hand turned, where it was at each cycle.
+        let followed = match &stage.follow {
+            Some(f) => stage
+                .scene
+                .bodies()
+                .iter()
+                .position(|b| b.name == f.body)
+                .map(|k| (k, f.body.clone())),
+            None => None,
+        };
         for (k, (frame, cycle)) in self.frames.iter_mut().zip(&rollout.cycles).enumerate() {
+            if let (Some((body, name)), Some(angle)) = (&followed, cycle.follow_angle) {
+                let mut state = stage.state.clone();
+                state.insert(name.clone(), angle);
+                let posed = stage.scene.posed(&state)?;
+                let mut moved = scene_entities(&stage.scene, &posed);
+                frame.entities.push(moved.swap_remove(*body));
+            }
             let (from, to) = (
                 k * TRACKER_SAMPLES,
                 ((k + 1) * TRACKER_SAMPLES).min(rollout.samples.len() - 1),

@@ -45,6 +45,9 @@ pub struct Cycle {
     pub velocity: [f64; ARM_JOINTS],
     /// Names of the step flags raised during the period.
     pub flags: Vec<String>,
+    /// The angle (rad) of a body the hand turns (OPEN DOOR's door) at the cycle's start.
+    #[serde(default)]
+    pub follow_angle: Option<f64>,
 }
 
 /// One rollout.

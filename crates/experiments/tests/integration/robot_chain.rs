@@ -44,6 +44,7 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
                 demo_path: demo(),
                 follow: None,
                 forget: Vec::new(),
+                stacked: true,
             },
             Segment {
                 name: "back".into(),
@@ -54,6 +55,7 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
                 demo_path: demo(),
                 follow: None,
                 forget: Vec::new(),
+                stacked: true,
             },
         ]
     };
@@ -185,4 +187,122 @@ fn beyond_the_support_sdc_is_the_skill_alone() {
     }
     // Without the support the same flow moves the references.
     assert!(moved > 1e-6, "{moved}");
+}
+
+#[test]
+fn a_stack_put_in_place_at_a_hand_off_is_not_there_before_it() {
+    let f = fixture();
+    let r = robot(f);
+    let there = skill(f);
+    let back = LinearSystem::new(-RATE * Matrix::<7>::identity(), f.start).unwrap();
+    // A stack on the hand at the first skill's goal: absent during it, there from the second.
+    let tcp = f
+        .panda
+        .forward_kinematics(&f.goal)
+        .get(f.panda.link("panda_hand_tcp").unwrap())
+        .translation
+        .vector;
+    let placements = [study::Placement {
+        index: 0,
+        at: [tcp.x, tcp.y, tcp.z - 0.05],
+        levels: 2,
+        stand: 0.0,
+        along: 1.0,
+        base_depth: 0.0,
+    }];
+    let chain = Chain {
+        name: "c",
+        robot: &r,
+        kitchen: &f.kitchen,
+        segments: vec![
+            segment("there", &there, f.goal, false),
+            segment("back", &back, f.start, true),
+        ],
+        start: f.start,
+        seed: 3,
+        placements: &placements,
+    };
+    let job = |placement| ChainJob {
+        job: Job {
+            placement,
+            ..chain_job(true).job
+        },
+        keep_map: true,
+    };
+    let with = study::run_chain(&chain, &job(Some(0)), study::Logs::None).unwrap();
+    let without = study::run_chain(&chain, &job(None), study::Logs::None).unwrap();
+    // The first skill runs as in the kitchen alone, sample for sample.
+    assert_eq!(with.rollouts[0].samples, without.rollouts[0].samples);
+    // The second starts with the stack on the hand: the truth sees it.
+    let (a, b) = (
+        with.rollouts[1].samples[0].gamma_true,
+        without.rollouts[1].samples[0].gamma_true,
+    );
+    assert!(a < 0.0 && b > 0.0, "{a} {b}");
+}
+
+/// A skill of PLACE PLATE's script with the stack standing during it or not.
+fn segment<'a>(
+    name: &str,
+    skill: &'a LinearSystem<7>,
+    goal: fields::Vector<7>,
+    stacked: bool,
+) -> Segment<'a> {
+    Segment {
+        name: name.into(),
+        script: fixture().script.clone(),
+        skill,
+        goal,
+        time_limit: 12.0,
+        demo_path: demo(),
+        follow: None,
+        forget: Vec::new(),
+        stacked,
+    }
+}
+
+/// A skill whose velocity is finite until the arm has moved, then overflows to infinity
+/// without an error.
+struct Overflowing(LinearSystem<7>, fields::Vector<7>);
+
+impl fields::VectorField<7> for Overflowing {
+    fn velocity(&self, x: &fields::Vector<7>) -> Result<fields::Vector<7>, fields::FieldError> {
+        if (x - self.1).norm() > 0.05 {
+            Ok(fields::Vector::<7>::repeat(f64::MAX))
+        } else {
+            self.0.velocity(x)
+        }
+    }
+}
+
+#[test]
+fn a_skill_that_overflows_stops_its_rollout_with_a_reason_not_the_study() {
+    let f = fixture();
+    let r = robot(f);
+    let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let camera = study::camera(&f.panda, 3).unwrap();
+    let view = camera.self_view(&f.panda, &stage.hulls).unwrap();
+    let skill = Overflowing(skill(f), f.start);
+    for method in [Method::Skill, Method::Sdc] {
+        let rollout = study::run(
+            &r,
+            &stage,
+            &camera,
+            &view,
+            &skill,
+            &task(f),
+            &spec(method, TrackerKind::Ideal),
+            &mut |_| {},
+        )
+        .unwrap();
+        let why = rollout.stopped.as_deref().unwrap_or_default();
+        assert!(why.contains("finite"), "{why:?}");
+        assert!(!rollout.reached);
+        assert!(
+            rollout
+                .samples
+                .iter()
+                .all(|s| s.q.iter().all(|v| v.is_finite()))
+        );
+    }
 }

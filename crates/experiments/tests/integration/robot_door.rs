@@ -176,6 +176,15 @@ fn a_body_that_is_not_a_hinge_or_a_let_go_outside_its_range_is_refused() {
 /// The rollout of the linear skill from the demonstration's start to where it lets go, on
 /// the ideal tracker, with the door following or not.
 fn open_rollout(goal: Vector<7>, follow: bool) -> study::Rollout {
+    logged_rollout(goal, follow, &mut |_| {}).1
+}
+
+/// [`open_rollout`] with its stage, every cycle seen by `observe`.
+fn logged_rollout(
+    goal: Vector<7>,
+    follow: bool,
+    observe: &mut dyn FnMut(&study::CycleView<'_>),
+) -> (Stage, study::Rollout) {
     let fx = fixture();
     let d = door();
     let r = robot(fx);
@@ -198,7 +207,7 @@ fn open_rollout(goal: Vector<7>, follow: bool) -> study::Rollout {
         seed: 4,
         pushes: Vec::new(),
     };
-    study::run(
+    let rollout = study::run(
         &r,
         &stage,
         &camera,
@@ -206,9 +215,44 @@ fn open_rollout(goal: Vector<7>, follow: bool) -> study::Rollout {
         &skill,
         &task,
         &spec(Method::Skill, TrackerKind::Ideal),
-        &mut |_| {},
+        observe,
     )
-    .unwrap()
+    .unwrap();
+    (stage, rollout)
+}
+
+#[test]
+fn the_log_shows_the_door_where_the_hand_turned_it() {
+    let fx = fixture();
+    let mut logger = study::RolloutLogger::new(&fx.panda, &fx.rdf);
+    let (stage, rollout) = logged_rollout(door().at_let_go, true, &mut |v| logger.observe(v));
+    let log = logger
+        .finish(
+            &stage,
+            &fx.meshes,
+            &rollout,
+            std::collections::BTreeMap::new(),
+            &[],
+            None,
+        )
+        .unwrap();
+    let doors: Vec<_> = log
+        .frames
+        .iter()
+        .filter_map(|f| f.entities.iter().find(|e| e.id == "scene/door"))
+        .collect();
+    assert_eq!(doors.len(), rollout.cycles.len());
+    // The first cycle's door is the closed one of time 0; the last has turned.
+    let closed = log.entities.iter().find(|e| e.id == "scene/door").unwrap();
+    assert_eq!(doors[0].primitives, closed.primitives);
+    assert_ne!(doors.last().unwrap().primitives, closed.primitives);
+    let angles: Vec<f64> = rollout
+        .cycles
+        .iter()
+        .map(|c| c.follow_angle.unwrap())
+        .collect();
+    assert!(angles.windows(2).all(|w| w[1] >= w[0] - 1e-9) && angles[0] == 0.0);
+    formats::scan_log::encode_scan(&log).unwrap();
 }
 
 #[test]
