@@ -251,6 +251,23 @@ fn load_skill(
     };
     let (skill, _, _, _) =
         crate::train_skill::trained_flow::<7>(&data, &skill_flow::TrainConfig::default(), cache)?;
+    let (demo_path, task) = demo_task(panda, &demos, skill.attractor(), seed)?;
+    Ok(Loaded {
+        demos,
+        skill,
+        task,
+        demo_path,
+    })
+}
+
+/// The first demonstration's TCP path, and the task from its start to `goal` with twice its
+/// duration and 5 s to spare.
+fn demo_task(
+    panda: &Panda,
+    demos: &experiments::dishwasher::SkillDemos,
+    goal: fields::Vector<7>,
+    seed: u64,
+) -> Result<(Vec<Point3<f64>>, Task)> {
     let first = demos.demos.first().context("no demonstration")?;
     let tcp = panda.link("panda_hand_tcp")?;
     let demo_path = first
@@ -260,17 +277,12 @@ fn load_skill(
         .collect();
     let task = Task {
         start: first.q[0],
-        goal: skill.attractor(),
+        goal,
         time_limit: 2.0 * first.times.last().copied().unwrap_or(10.0) + 5.0,
         seed,
         pushes: Vec::new(),
     };
-    Ok(Loaded {
-        demos,
-        skill,
-        task,
-        demo_path,
-    })
+    Ok((demo_path, task))
 }
 
 /// The distillation of the CDF's networks: `fit-cdf`'s default (7 minutes each on 2 cores),
@@ -313,6 +325,25 @@ struct Shared {
 }
 
 impl Shared {
+    /// The skill `name` of this run ([`load_skill`] in the kitchen, seeded by `args`).
+    fn load(
+        &self,
+        name: &str,
+        args: &BenchDishwasherArgs,
+        root: &Path,
+        cache: &Path,
+    ) -> Result<Loaded> {
+        load_skill(
+            name,
+            &self.panda,
+            &self.hulls,
+            &self.kitchen,
+            root,
+            cache,
+            args.seed,
+        )
+    }
+
     /// The robot with its learned field and no configuration-space distance field.
     fn robot(&self) -> Robot<'_> {
         Robot {

@@ -15,7 +15,7 @@ use kinematics_panda::ARM_JOINTS;
 use nalgebra::Point3;
 use scene::PartRef;
 
-use super::{BASE_SPEC, BenchDishwasherArgs, Shared, load_skill};
+use super::{BASE_SPEC, BenchDishwasherArgs, Shared};
 use crate::progress::Progress;
 
 /// The chain's name (the task of its results).
@@ -94,17 +94,7 @@ pub(super) fn run_emptying(
     placements: &[Placement],
 ) -> Result<(Vec<RolloutResult>, usize)> {
     let panda = &shared.panda;
-    let load = |name| {
-        load_skill(
-            name,
-            panda,
-            &shared.hulls,
-            &shared.kitchen,
-            root,
-            cache,
-            args.seed,
-        )
-    };
+    let load = |name| shared.load(name, args, root, cache);
     let plate = load("place-plate")?;
     let cup = load("place-cup")?;
     // After the hand-off: the plate is gone from the rack and the hand, the racks moved.

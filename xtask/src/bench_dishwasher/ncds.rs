@@ -7,10 +7,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
-    self as study, Job, Method, Placement, RolloutResult, RolloutSpec, Stage, Task, TaskSetup,
+    self as study, Job, Method, Placement, RolloutResult, RolloutSpec, Stage, TaskSetup,
 };
 use fields::ContractiveSystem;
-use nalgebra::Point3;
 
 use super::{BASE_SPEC, BenchDishwasherArgs, Shared};
 use crate::progress::Progress;
@@ -62,20 +61,7 @@ pub(super) fn run_ncds(
     let (weights, _, _) =
         crate::train_skill::trained_ncds(&data, ncds::TrainConfig::default().epochs, cache)?;
     let skill = ncds::Ncds::<7>::new(&weights).context("the NCDS of place-plate")?;
-    let first = demos.demos.first().context("no demonstration")?;
-    let tcp = panda.link("panda_hand_tcp")?;
-    let demo_path: Vec<Point3<f64>> = first
-        .q
-        .iter()
-        .map(|q| Point3::from(panda.forward_kinematics(q).get(tcp).translation.vector))
-        .collect();
-    let task = Task {
-        start: first.q[0],
-        goal: skill.attractor(),
-        time_limit: 2.0 * first.times.last().copied().unwrap_or(10.0) + 5.0,
-        seed: args.seed,
-        pushes: Vec::new(),
-    };
+    let (demo_path, task) = super::demo_task(panda, &demos, skill.attractor(), args.seed)?;
     let robot = shared.robot();
     // The NCDS alone without cups: the path its avoidance is compared with.
     let free = Stage::new(&robot, &shared.kitchen, &demos.script, &[])?;

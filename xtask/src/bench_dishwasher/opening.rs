@@ -16,7 +16,7 @@ use fields::{ContractiveSystem, LinearSystem, Matrix};
 use kinematics_panda::ARM_JOINTS;
 
 use super::chain::{REACH_RATE, REACH_TIME, fitting, line_path, run_rows};
-use super::{BenchDishwasherArgs, Shared, load_skill};
+use super::{BenchDishwasherArgs, Shared};
 
 /// The chain's name (the task of its results).
 pub const OPENING: &str = "open-dishwasher-with-stacked-cups";
@@ -36,17 +36,7 @@ pub(super) fn run_opening(
     placements: &[Placement],
 ) -> Result<(Vec<RolloutResult>, usize)> {
     let panda = &shared.panda;
-    let load = |name| {
-        load_skill(
-            name,
-            panda,
-            &shared.hulls,
-            &shared.kitchen,
-            root,
-            cache,
-            args.seed,
-        )
-    };
+    let load = |name| shared.load(name, args, root, cache);
     let grasp = load("grasp-doorhandle")?;
     let open = load("open-door")?;
     let rack = load("place-plate-in-rack")?;
