@@ -215,6 +215,16 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
         .collect()
 }
 
+/// The flow skills of the study's tasks, chains and perturbations.
+const SKILLS: [&str; 6] = [
+    "place-plate",
+    "place-plate-in-rack",
+    "place-cup",
+    "grasp-doorhandle",
+    "open-door",
+    "move-sine",
+];
+
 /// A skill ready to run: its demonstrations, its flow skill (trained once, cached) and its
 /// task from the first demonstration's start.
 struct Loaded {
@@ -490,12 +500,19 @@ fn run_task(
         "rollouts",
     );
     let logs = study_logs(args.logs);
+    // The figure's rollouts keep their paths as they run.
+    let kept = study::KeptPaths::new(placements.first().into_iter().flat_map(|p| {
+        figures::figure_jobs(task_of, p.index)
+            .into_iter()
+            .map(|(_, job)| job.id(task_of.name))
+    }));
     let results = study::run_jobs(
         &setup,
         &jobs,
         shard,
         &args.out,
         logs,
+        &kept,
         &|r: &RolloutResult| {
             bar.inc(1);
             bar.set_message(r.id.clone());
@@ -507,7 +524,7 @@ fn run_task(
         && let Some(p) = placements.first()
     {
         let bar = Progress::new(1, format!("{} (placement 0)", task_of.figure), "figures");
-        let svg = figures::paths_figure(&setup, task_of, p)?;
+        let svg = figures::paths_figure(&setup, task_of, p, &results, &kept)?;
         experiments::files::write_atomic(
             &args
                 .out
@@ -598,31 +615,47 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
     let panda = Panda::new();
     let meshes = RobotMeshes::new(&panda).context("loading the vendored collision meshes")?;
     let hulls = RobotHulls::new(&meshes)?;
-    let bar = Progress::new(
-        meshes.links().len() as u64,
-        "robot field (cached after the first fit)",
-        "links",
+    let kitchen = scene::Scene::from_spec(scene::kitchen::kitchen())?;
+    // The robot's fields and the study's flow skills are made side by side where they are
+    // not cached yet: a skill's training keeps about one core busy.
+    let (fields, trained) = rayon::join(
+        || -> Result<_> {
+            let bar = Progress::new(
+                meshes.links().len() as u64,
+                "robot field (cached after the first fit)",
+                "links",
+            );
+            let (rdf, _) = experiments::panda::fit_or_load(
+                &panda,
+                &meshes,
+                &RdfConfig::default(),
+                cache,
+                |done, _| bar.set_position(done as u64),
+            )?;
+            bar.finish_and_clear();
+            let (cdf, cdf_key) = crate::cdf::default_stored(&panda, &hulls, cache)?;
+            let cdf_net = crate::cdf::distilled_net(
+                &cdf,
+                &cdf_key,
+                &panda,
+                &hulls,
+                &distill_config(args.quick),
+                cache,
+                "the CDF network",
+            )?;
+            Ok((rdf, cdf, cdf_key, cdf_net))
+        },
+        || {
+            use rayon::prelude::*;
+            SKILLS.par_iter().try_for_each(|name| {
+                load_skill(name, &panda, &hulls, &kitchen, root, cache, args.seed).map(|_| ())
+            })
+        },
     );
-    let (rdf, _) = experiments::panda::fit_or_load(
-        &panda,
-        &meshes,
-        &RdfConfig::default(),
-        cache,
-        |done, _| bar.set_position(done as u64),
-    )?;
-    bar.finish_and_clear();
-    let (cdf, cdf_key) = crate::cdf::default_stored(&panda, &hulls, cache)?;
-    let cdf_net = crate::cdf::distilled_net(
-        &cdf,
-        &cdf_key,
-        &panda,
-        &hulls,
-        &distill_config(args.quick),
-        cache,
-        "the CDF network",
-    )?;
+    let (rdf, cdf, cdf_key, cdf_net) = fields?;
+    trained?;
     let shared = Shared {
-        kitchen: scene::Scene::from_spec(scene::kitchen::kitchen())?,
+        kitchen,
         panda,
         meshes,
         hulls,

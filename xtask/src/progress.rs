@@ -54,6 +54,12 @@ impl Plain {
     }
 }
 
+/// Every bar on the terminal, each on its own line.
+fn terminal_bars() -> &'static indicatif::MultiProgress {
+    static BARS: std::sync::OnceLock<indicatif::MultiProgress> = std::sync::OnceLock::new();
+    BARS.get_or_init(indicatif::MultiProgress::new)
+}
+
 impl Progress {
     /// A report of `len` `unit`s named `prefix`.
     pub(crate) fn new(len: u64, prefix: impl Into<String>, unit: &str) -> Self {
@@ -67,6 +73,8 @@ impl Progress {
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
                 )
                 .with_prefix(prefix);
+            // Reports that run at once (skills trained side by side) each keep a line.
+            let bar = terminal_bars().add(bar);
             return Self { bar, plain: None };
         }
         let every = std::env::var("SDT_PROGRESS_EVERY")

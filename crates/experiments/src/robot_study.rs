@@ -7,6 +7,7 @@
 //! every tracker sample: the collision truth.
 
 mod chain;
+mod control;
 mod follow;
 mod log;
 mod perturb;
@@ -19,6 +20,7 @@ pub use chain::{
     Chain, ChainJob, ChainResult, ChainRun, Segment, forget_moved, join, run_chain, run_chains,
     segment_task,
 };
+pub use control::{pose_error, violations};
 pub use follow::{Follow, Followed, Follower, GRIP_SLIP, LET_GO_TOLERANCE};
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
@@ -26,14 +28,15 @@ pub use placements::{Placement, PlacementConfig, STACK, fits, place_stacks};
 pub use rollout::{Cycle, CycleTiming, Rollout, Sample};
 pub use spec::{EXACT_SPACING, Method, RobotField, RolloutSpec, Solver, TrackerKind};
 pub use study::{
-    DECIMATION, Job, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point, result_path, run_job,
-    run_jobs,
+    DECIMATION, Job, KeptPaths, Logs, RolloutResult, TaskSetup, camera, dtwd_per_point,
+    result_path, run_job, run_jobs,
 };
 
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use diffeo_flow::{Change, ControllerConfig, ModulatedSkill, SdfFlow, Transformed};
+use control::{avoiding_step, skill_step};
+use diffeo_flow::ControllerConfig;
 use fields::{Vector, VectorField};
 use kinematics_panda::{
     ARM_JOINTS, Attached, NearestFirstCloud, NearestFirstDistance, Panda, Pose, RobotCloudDistance,
@@ -395,6 +398,10 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         f.as_ref()
             .is_none_or(|f| posed.body_distance(f.body(), &p.coords).0 > FILTER_MARGIN)
     };
+    // Nor does the map keep what earlier skills saw of it: it will not stay there.
+    if follower.is_some() {
+        map.forget(|p| !not_followed(&stage.posed, &follower, p));
+    }
     if spec.exact_cloud {
         map.merge(
             stage.posed.surface_samples(stage.exact_spacing, task.seed),
@@ -698,98 +705,4 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
 /// Milliseconds since `clock` less `before`.
 fn lap(clock: &std::time::Instant, before: f64) -> f64 {
     clock.elapsed().as_secs_f64() * 1e3 - before
-}
-
-/// One Euler step of the skill alone: the next state, `Γ = ∞` and no flags.
-fn skill_step<F: VectorField<ARM_JOINTS> + ?Sized>(
-    skill: &F,
-    config: &ControllerConfig,
-    y: &Q,
-) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
-    let v = skill.velocity(y)?;
-    Ok((
-        y + v * config.dt,
-        f64::INFINITY,
-        diffeo_flow::Flags::default(),
-    ))
-}
-
-/// One execution step of the skill bent by `method` over `distance`: the next state, `Γ`
-/// and the flags.
-fn avoiding_step<
-    F: VectorField<ARM_JOINTS> + ?Sized,
-    B: diffeo_flow::Barrier<ARM_JOINTS> + Copy,
->(
-    skill: &F,
-    distance: &dyn fields::ConfigDistanceField<ARM_JOINTS>,
-    barrier: B,
-    method: Method,
-    solver: Solver,
-    config: &ControllerConfig,
-    y: &Q,
-) -> Result<(Q, f64, diffeo_flow::Flags), fields::FieldError> {
-    let flow = SdfFlow::new(distance, barrier, solver.flow());
-    let transformed = |variant| Transformed {
-        base: skill,
-        flow,
-        variant,
-        friction: None,
-    };
-    let step = match method {
-        Method::Skill => return skill_step(skill, config, y),
-        Method::Sdc => diffeo_flow::execute(&transformed(Change::Sdc), config, y)?,
-        Method::Sddc => diffeo_flow::execute(&transformed(Change::Sddc), config, y)?,
-        Method::Mm => diffeo_flow::execute(
-            &ModulatedSkill {
-                base: skill,
-                modulation: baselines::ModulationMatrix::new(distance),
-                distance,
-            },
-            config,
-            y,
-        )?,
-        Method::Arpf => diffeo_flow::execute(
-            &ModulatedSkill {
-                base: skill,
-                modulation: baselines::Arpf {
-                    t_safe: barrier.safety_distance(),
-                    ..baselines::Arpf::new(distance)
-                },
-                distance,
-            },
-            config,
-            y,
-        )?,
-        Method::Dt => diffeo_flow::execute(
-            &baselines::NaturalGradientDt {
-                base: skill,
-                map: flow,
-            },
-            config,
-            y,
-        )?,
-    };
-    Ok((step.next, step.gamma, step.flags))
-}
-
-/// The distance (m) and angle (rad) between two poses.
-pub fn pose_error(a: &Pose, b: &Pose) -> (f64, f64) {
-    (
-        (a.translation.vector - b.translation.vector).norm(),
-        a.rotation.angle_to(&b.rotation),
-    )
-}
-
-/// The samples with a joint beyond its position limits, and those with a joint faster than
-/// its URDF velocity limit.
-pub fn violations(panda: &Panda, samples: &[Sample]) -> (usize, usize) {
-    let (limits, speeds) = (panda.limits(), panda.velocity_limits());
-    let mut out = (0, 0);
-    for s in samples {
-        let beyond = (0..ARM_JOINTS).any(|i| s.q[i] < limits[i][0] || s.q[i] > limits[i][1]);
-        let fast = (0..ARM_JOINTS).any(|i| s.qd[i].abs() > speeds[i]);
-        out.0 += usize::from(beyond);
-        out.1 += usize::from(fast);
-    }
-    out
 }

@@ -338,6 +338,41 @@ impl RobotSdf {
         self.query_with(panda, poses, x, &mut ())
     }
 
+    /// Whether `Γ_R(x, q) ≤ d` at the configuration of `poses`: the answer of
+    /// `self.query(panda, poses, x).distance <= d`, found without the minimum. The attached
+    /// objects are asked first, then only the links whose rigorous bound is at most `d` (in the
+    /// order of their bounds), stopping at the first piece within `d`. This is the robot
+    /// filter's question, and most points near the robot need no link evaluated at all.
+    pub fn within(&self, panda: &Panda, poses: &Poses, x: &Point3<f64>, d: f64) -> bool {
+        match reach(x) {
+            Reach::NonFinite => return f64::INFINITY <= d,
+            Reach::Far => return self.far(panda, poses, x).query.distance <= d,
+            Reach::Within => {}
+        }
+        for a in &self.attached {
+            let frame = poses.get(a.link) * a.link_from_object;
+            let y = frame.inverse_transform_point(x);
+            if a.field.distance(&y.coords) <= d {
+                return true;
+            }
+        }
+        let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
+        let mut n = 0;
+        for k in 0..self.links.len() {
+            let lb = self.link_bound(poses, k, x);
+            if lb <= d {
+                order[n] = (lb, k);
+                n += 1;
+            }
+        }
+        order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        order[..n].iter().any(|&(_, k)| {
+            let l = &self.links[k];
+            let y = poses.get(l.link).inverse_transform_point(x);
+            l.field.distance(&y.coords) <= d
+        })
+    }
+
     /// [`RobotSdf::query`], telling `tally` what it evaluates.
     fn query_with<T: Tally>(
         &self,

@@ -176,3 +176,4 @@ mod geometry;
 mod hulls;
 mod ik;
 mod rdf;
+mod within;

@@ -1,7 +1,9 @@
 //! The perception loop's steps on one core, in the open kitchen with the hand over the door:
 //! a wrist-camera frame (212 × 120 and 848 × 480, D435 noise, the robot's own links in the
-//! image; casting every piece, and with the hand's self view cast once), the robot filter and merge of a 212 × 120 frame, building the k-d tree, one
-//! nearest-point query, and one ground-truth distance `Γ_true(q)`.
+//! image; casting every piece, and with the hand's self view cast once), the robot filter and
+//! merge of a 212 × 120 frame (and apart: the filter with and without its boxes, the merge
+//! into a map that holds the frame already), building the k-d tree, one nearest-point query,
+//! and one ground-truth distance `Γ_true(q)`.
 //!
 //! Run on one thread to measure one core: `RAYON_NUM_THREADS=1 cargo bench -p workcell`.
 
@@ -91,8 +93,32 @@ fn bench(c: &mut Criterion) {
             black_box(filter_and_merge(&mut map, &points, &filter));
         })
     });
+    // Its parts: the filter's decisions, the learned field asked for every point (no box
+    // test), and the merge of the kept points into a map that already holds the frame.
+    c.bench_function("robot_filter_212x120", |b| {
+        b.iter(|| black_box(points.iter().filter(|(p, _)| filter.keep(p)).count()))
+    });
+    c.bench_function("robot_filter_212x120_no_boxes", |b| {
+        b.iter(|| {
+            black_box(
+                points
+                    .iter()
+                    .filter(|(p, _)| filter.learned_keep(p))
+                    .count(),
+            )
+        })
+    });
     let mut map = CloudMap::new(VOXEL).expect("a voxel");
     merge_frame(&mut map, &points, &filter, &robot);
+    let kept: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|(p, _)| filter.keep(p))
+        .map(|(p, _)| *p)
+        .collect();
+    c.bench_function("merge_212x120_again", |b| {
+        b.iter(|| black_box(map.clone().merge(kept.iter().copied(), |_| true)))
+    });
+    c.bench_function("map_clone", |b| b.iter(|| black_box(map.clone())));
     c.bench_function("kd_tree_build", |b| b.iter(|| black_box(map.tree())));
     let tree = map.tree().expect("points");
     let x = Point3::new(0.4, -0.4, 0.3);

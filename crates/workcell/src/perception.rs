@@ -59,9 +59,10 @@ impl<'a> RobotFilter<'a> {
         !near || self.learned_keep(p)
     }
 
-    /// Whether the learned field alone keeps `p` (no box test).
+    /// Whether the learned field alone keeps `p` (no box test): `Γ_R(p) > margin`, asked as
+    /// [`RobotSdf::within`] (only the pieces whose bounds reach the margin are evaluated).
     pub fn learned_keep(&self, p: &Point3<f64>) -> bool {
-        self.rdf.query(self.panda, self.poses, p).distance > self.margin
+        !self.rdf.within(self.panda, self.poses, p, self.margin)
     }
 }
 

@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
-    self as study, Chain, ChainJob, Job, Method, Placement, RolloutResult, RolloutSpec, Segment,
-    Stage,
+    self as study, Chain, ChainJob, ChainResult, Job, KeptPaths, Method, Placement, RolloutResult,
+    RolloutSpec, Segment, Stage,
 };
 use fields::{ContractiveSystem, LinearSystem, Matrix};
 use kinematics_panda::ARM_JOINTS;
@@ -191,7 +191,8 @@ pub(super) fn fitting(
 
 /// Runs `chain`'s rows ([`chain_jobs`]) in the kitchen alone and at the stacks `kept` (this
 /// shard's, resumable), draws the figure `title` at the first stack with the skills' first
-/// demonstrations `demos`, and gives every chain's result followed by its skills'.
+/// demonstrations `demos` (from the paths of the chains just run), and gives every chain's
+/// result followed by its skills'.
 pub(super) fn run_rows(
     chain: &Chain<'_>,
     kept: &[usize],
@@ -201,23 +202,26 @@ pub(super) fn run_rows(
     demos: &[&[Point3<f64>]],
 ) -> Result<Vec<RolloutResult>> {
     let name = chain.name;
-    let mut jobs = chain_jobs(None, !args.quick);
+    let ablations = !args.quick;
+    let mut jobs = chain_jobs(None, ablations);
     for &p in kept {
-        jobs.extend(chain_jobs(Some(p), !args.quick));
+        jobs.extend(chain_jobs(Some(p), ablations));
     }
+    let figure = kept.first().map(|&p| figure_jobs(p, ablations));
+    let paths = KeptPaths::new(figure.iter().flatten().map(|j| j.id(name)));
     let bar = Progress::new(jobs.len() as u64, format!("{name}: chains"), "chains");
     let logs = super::study_logs(args.logs);
-    let results = study::run_chains(chain, &jobs, shard, &args.out, logs, &|r| {
+    let results = study::run_chains(chain, &jobs, shard, &args.out, logs, &paths, &|r| {
         bar.inc(1);
         bar.set_message(r.chain.id.clone());
     })
     .with_context(|| format!("running {name}"))?;
     bar.finish_and_clear();
     if shard == Shard::ALL
-        && let Some(&p) = kept.first()
+        && let (Some(&p), Some(figure)) = (kept.first(), figure)
     {
         let bar = Progress::new(1, format!("{name} (placement {p})"), "figures");
-        let svg = chain_figure(chain, p, title, demos)?;
+        let svg = chain_figure(chain, p, &figure, (&results, &paths), title, demos)?;
         experiments::files::write_atomic(
             &args.out.join("figures").join(format!("{name}.svg")),
             svg.as_bytes(),
@@ -232,12 +236,28 @@ pub(super) fn run_rows(
     Ok(out)
 }
 
-/// The chain `title` at placement `p`: per main row (and SDDC on a fresh map), the TCP path
-/// of the whole chain beside its skills' first demonstrations `demos`, over the last skill's
-/// kitchen with the stack, from above and from the side.
+/// The chains of the figure at placement `p`: the main rows, and with the ablations SDDC on a
+/// fresh map.
+fn figure_jobs(p: usize, ablations: bool) -> Vec<ChainJob> {
+    let mut jobs = chain_jobs(Some(p), false);
+    if ablations {
+        jobs.push(ChainJob {
+            keep_map: false,
+            ..jobs[2]
+        });
+    }
+    jobs
+}
+
+/// The chain `title` at placement `p`: per chain job of `jobs`, the TCP path of the whole
+/// chain beside its skills' first demonstrations `demos`, over the last skill's kitchen with
+/// the stack, from above and from the side. Each job's result is taken from the run's
+/// `results` and its path from `paths` where the run executed it; any other is rerun.
 pub(super) fn chain_figure(
     chain: &Chain<'_>,
     p: usize,
+    jobs: &[ChainJob],
+    (results, paths): (&[ChainResult], &KeptPaths),
     title: &str,
     demos: &[&[Point3<f64>]],
 ) -> Result<String> {
@@ -249,17 +269,22 @@ pub(super) fn chain_figure(
         &last.script,
         &[placement.body()],
     )?;
-    let mut jobs = chain_jobs(Some(p), false);
-    jobs.push(ChainJob {
-        keep_map: false,
-        ..jobs[2]
-    });
     let mut names = Vec::new();
-    let mut paths = Vec::new();
-    for job in &jobs {
-        let run = study::run_chain(chain, job, study::Logs::None)?;
-        let r = &run.result.chain;
-        let skills = run.result.segments.len();
+    let mut tcp_paths = Vec::new();
+    for job in jobs {
+        let id = job.id(chain.name);
+        let found = results.iter().find(|r| r.chain_job == *job);
+        let (result, path) = match (paths.take(&id), found) {
+            (Some(path), Some(result)) => (result.clone(), path),
+            _ => {
+                let run = study::run_chain(chain, job, study::Logs::None)?;
+                let ran = run.result.segments.len() == chain.segments.len();
+                let path = study::join(&run.rollouts, ran).tcp_path(chain.robot.panda)?;
+                (run.result, path)
+            }
+        };
+        let r = &result.chain;
+        let skills = result.segments.len();
         names.push(format!(
             "{}{}{}: {} (D_min true {:.0} mm{})",
             match r.method {
@@ -280,10 +305,9 @@ pub(super) fn chain_figure(
                 String::new()
             },
         ));
-        let joined = study::join(&run.rollouts, skills == chain.segments.len());
-        paths.push(joined.tcp_path(chain.robot.panda)?);
+        tcp_paths.push(path);
     }
-    let panels = super::figures::path_panels(&names, paths, &stage.posed, demos);
+    let panels = super::figures::path_panels(&names, tcp_paths, &stage.posed, demos);
     reports::scene_view::demos_svg(
         &format!(
             "{title} around {} stacked cups (placement {p}): its skills' first demonstrations and the executed chain",

@@ -2,21 +2,14 @@
 
 use anyhow::Result;
 use experiments::robot_study::{
-    self as study, Job, Method, RobotField, RolloutSpec, Stage, TaskSetup,
+    self as study, Job, KeptPaths, Method, RobotField, RolloutResult, RolloutSpec, Stage, TaskSetup,
 };
 
 use super::{BASE_SPEC, StudyTask};
 
-/// Fig. 11 (or 17) in simulation: at placement `p`, the TCP paths of the skill alone, of SDC
-/// without and with the held plate's field and of SDDC with it, over the task's robot field,
-/// each beside the first demonstration's, over the kitchen with the stack of cups, from above
-/// and from the side.
-pub(super) fn paths_figure(
-    setup: &TaskSetup<'_, skill_flow::FlowSkill<7>>,
-    task: &StudyTask,
-    p: &study::Placement,
-) -> Result<String> {
-    let stage = Stage::new(setup.robot, setup.kitchen, setup.script, &[p.body()])?;
+/// The rollouts of Fig. 11 (or 17) at placement `p`: the skill alone, SDC without and with
+/// the held plate's field and SDDC with it, over the task's robot field, each with its name.
+pub(super) fn figure_jobs(task: &StudyTask, p: usize) -> Vec<(String, Job)> {
     let bent = RolloutSpec {
         field: task.field,
         // Over the CDF, the study's rollouts take the nearest point first.
@@ -54,20 +47,48 @@ pub(super) fn paths_figure(
             },
         ),
     ];
+    cases
+        .into_iter()
+        .map(|(name, spec)| {
+            let job = Job {
+                spec,
+                placement: Some(p),
+            };
+            (name, job)
+        })
+        .collect()
+}
+
+/// Fig. 11 (or 17) in simulation: at placement `p`, the TCP paths of [`figure_jobs`] each
+/// beside the first demonstration's, over the kitchen with the stack of cups, from above and
+/// from the side. Their results are taken from the run's `results`, their paths from `kept`
+/// where the run executed them; any other is rerun.
+pub(super) fn paths_figure(
+    setup: &TaskSetup<'_, skill_flow::FlowSkill<7>>,
+    task: &StudyTask,
+    p: &study::Placement,
+    results: &[RolloutResult],
+    kept: &KeptPaths,
+) -> Result<String> {
+    let stage = Stage::new(setup.robot, setup.kitchen, setup.script, &[p.body()])?;
     let mut names = Vec::new();
     let mut paths = Vec::new();
-    for (name, spec) in cases {
-        let job = Job {
-            spec,
-            placement: Some(p.index),
+    for (name, job) in figure_jobs(task, p.index) {
+        let id = job.id(setup.task);
+        let (result, path) = match (kept.take(&id), results.iter().find(|r| r.id == id)) {
+            (Some(path), Some(result)) => (result.clone(), path),
+            _ => {
+                let (result, rollout, _) = study::run_job(setup, &job)?;
+                let path = rollout.tcp_path(setup.robot.panda)?;
+                (result, path)
+            }
         };
-        let (result, rollout, _) = study::run_job(setup, &job)?;
         names.push(format!(
             "{name}: {} (D_min true {:.0} mm)",
             if result.success { "success" } else { "failure" },
             1e3 * result.d_min_true
         ));
-        paths.push(rollout.tcp_path(setup.robot.panda)?);
+        paths.push(path);
     }
     let panels = path_panels(&names, paths, &stage.posed, &[setup.demo_path]);
     reports::scene_view::demos_svg(

@@ -94,6 +94,7 @@ pub(super) fn run_ncds(
         shard,
         &args.out,
         super::study_logs(args.logs),
+        &study::KeptPaths::default(),
         &|r: &RolloutResult| {
             bar.inc(1);
             bar.set_message(r.id.clone());

@@ -16,7 +16,8 @@ use formats::scan_log::ScanLog;
 use super::log::RolloutLogger;
 use super::study::{Scoring, finish_log, resumable, score};
 use super::{
-    Follow, Job, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera, run_on,
+    Follow, Job, KeptPaths, Logs, Placement, Q, Robot, Rollout, RolloutResult, Stage, Task, camera,
+    run_on,
 };
 use crate::bench::Shard;
 
@@ -311,13 +312,15 @@ pub fn forget_moved(
 }
 
 /// Runs (or reloads, where its result file exists and is this job's) this shard's chain jobs
-/// in parallel, writing `runs/<id>.json` and the logs; `done` after each.
+/// in parallel, writing `runs/<id>.json` and the logs and keeping the joined TCP paths `keep`
+/// wants of the chains it runs ([`join`]); `done` after each.
 pub fn run_chains(
     chain: &Chain<'_>,
     jobs: &[ChainJob],
     shard: Shard,
     dir: &Path,
     logs: Logs,
+    keep: &KeptPaths,
     done: &(dyn Fn(&ChainResult) + Sync),
 ) -> Result<Vec<ChainResult>> {
     resumable(
@@ -328,6 +331,10 @@ pub fn run_chains(
         &|job, r: &ChainResult| r.chain_job == *job && r.chain.task == chain.name,
         &|job, id| {
             let run = run_chain(chain, job, logs).with_context(|| format!("chain {id}"))?;
+            if keep.wants(id) {
+                let ran = run.result.segments.len() == chain.segments.len();
+                keep.offer(id, chain.robot.panda, &join(&run.rollouts, ran))?;
+            }
             Ok((run.result, run.logs))
         },
         done,

@@ -1,7 +1,9 @@
 //! The study's plan and its runner: jobs (task × method × attached × placement), one result
 //! file each (`runs/<id>.json`, atomic), so an interrupted run resumes and shards merge.
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 use fields::VectorField;
@@ -386,15 +388,57 @@ pub fn result_path(dir: &Path, id: &str) -> PathBuf {
     dir.join("runs").join(format!("{id}.json"))
 }
 
+/// The TCP paths of chosen rollouts, kept as a run executes them, so that a figure drawn
+/// after the run needs to rerun only the rollouts the run reloaded.
+#[derive(Debug, Default)]
+pub struct KeptPaths {
+    wanted: BTreeSet<String>,
+    paths: Mutex<BTreeMap<String, Vec<Point3<f64>>>>,
+}
+
+impl KeptPaths {
+    /// Keeps the paths of the rollouts (or chains) with the identifiers `ids`.
+    pub fn new(ids: impl IntoIterator<Item = String>) -> Self {
+        Self {
+            wanted: ids.into_iter().collect(),
+            paths: Mutex::default(),
+        }
+    }
+
+    /// Whether the path of `id` is wanted.
+    pub fn wants(&self, id: &str) -> bool {
+        self.wanted.contains(id)
+    }
+
+    /// Keeps `rollout`'s TCP path as `id`'s, if it is wanted.
+    pub fn offer(&self, id: &str, panda: &Panda, rollout: &Rollout) -> Result<()> {
+        if self.wants(id) {
+            let path = rollout.tcp_path(panda)?;
+            self.paths
+                .lock()
+                .map_err(|_| anyhow::anyhow!("a thread keeping a path panicked"))?
+                .insert(id.to_string(), path);
+        }
+        Ok(())
+    }
+
+    /// The path kept as `id`'s, taken out (`None`: not wanted, or reloaded rather than run).
+    pub fn take(&self, id: &str) -> Option<Vec<Point3<f64>>> {
+        self.paths.lock().ok()?.remove(id)
+    }
+}
+
 /// Runs (or reloads, where its result file exists and is this job's) this shard's jobs of
-/// `setup` in parallel, writing `logs/<id>.mcap` for those `logs` wants; `done` after each.
-/// A job that cannot run is an error of the run.
+/// `setup` in parallel, writing `logs/<id>.mcap` for those `logs` wants and keeping the TCP
+/// paths `keep` wants of those it runs; `done` after each. A job that cannot run is an error
+/// of the run.
 pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
     setup: &TaskSetup<'_, F>,
     jobs: &[Job],
     shard: Shard,
     dir: &Path,
     logs: Logs,
+    keep: &KeptPaths,
     done: &(dyn Fn(&RolloutResult) + Sync),
 ) -> Result<Vec<RolloutResult>> {
     resumable(
@@ -404,7 +448,9 @@ pub fn run_jobs<F: VectorField<ARM_JOINTS> + Sync>(
         &|job| job.id(setup.task),
         &|job, r: &RolloutResult| r.job == *job && r.task == setup.task,
         &|job, id| {
-            let (result, _, log) = run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            let (result, rollout, log) =
+                run_job(setup, job).with_context(|| format!("rollout {id}"))?;
+            keep.offer(id, setup.robot.panda, &rollout)?;
             let wanted = if logs.wants(&result) {
                 vec![(id.to_string(), log)]
             } else {

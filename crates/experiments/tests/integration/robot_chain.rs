@@ -120,6 +120,24 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
     );
     assert!(!res.chain.fresh_map && fresh.result.chain.fresh_map);
     assert_eq!(res.segments[1].task, study::segment_task("c", 2, "back"));
+    // Run among jobs, the chain's result is the same and its joined path is kept.
+    let dir = tempfile::tempdir().unwrap();
+    let paths = study::KeptPaths::new([chain_job(true).id("c")]);
+    let ran = study::run_chains(
+        &chain,
+        &[chain_job(true)],
+        experiments::bench::Shard::ALL,
+        dir.path(),
+        study::Logs::None,
+        &paths,
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(ran, [kept.result.clone()]);
+    let joined = study::join(&kept.rollouts, true)
+        .tcp_path(&f.panda)
+        .unwrap();
+    assert_eq!(paths.take(&chain_job(true).id("c")), Some(joined));
     // A first skill that cannot arrive in time ends the chain there.
     let short = Chain {
         segments: segments(0.4),

@@ -347,3 +347,82 @@ fn the_map_forgets_a_moved_body_where_it_was_but_not_where_it_is() {
     );
     assert_eq!(none, 0);
 }
+
+#[test]
+fn a_kept_map_forgets_the_body_the_hand_turns_when_the_skill_starts() {
+    let fx = fixture();
+    let d = door();
+    let r = robot(fx);
+    let follow = Follow {
+        body: "door".into(),
+        let_go: d.let_go,
+    };
+    let camera = study::camera(&fx.panda, 4).unwrap();
+    let skill = LinearSystem::new(-1.0 * Matrix::<7>::identity(), d.at_let_go).unwrap();
+    // One cycle: its frame is taken with the door where it starts.
+    let task = Task {
+        start: d.start,
+        goal: d.at_let_go,
+        time_limit: study::PERIOD,
+        seed: 4,
+        pushes: Vec::new(),
+    };
+    let plain = Stage::new(&r, &fx.kitchen, &d.script, &[]).unwrap();
+    let door_index = plain
+        .scene
+        .bodies()
+        .iter()
+        .position(|b| b.name == "door")
+        .unwrap();
+    let on_door = |p: &Point3<f64>| {
+        plain.posed.body_distance(door_index, &p.coords).0 <= study::FILTER_MARGIN
+    };
+    // What an earlier skill saw: the whole kitchen with the door closed.
+    let seen = || {
+        let mut map = CloudMap::new(VOXEL).unwrap();
+        map.merge(plain.posed.surface_samples(0.02, 1), |_| true);
+        map
+    };
+    let before = seen().points();
+    let door_points = before.iter().filter(|p| on_door(p)).count();
+    assert!(door_points > 100, "{door_points}");
+    let after = |follows: bool| {
+        let stage = if follows {
+            Stage::new(&r, &fx.kitchen, &d.script, &[])
+                .unwrap()
+                .with_follow(follow.clone())
+                .unwrap()
+        } else {
+            Stage::new(&r, &fx.kitchen, &d.script, &[]).unwrap()
+        };
+        let view = camera.self_view(&fx.panda, &stage.hulls).unwrap();
+        let mut map = seen();
+        let rollout = study::run_on(
+            &r,
+            &stage,
+            &camera,
+            &view,
+            &skill,
+            &task,
+            &spec(Method::Skill, TrackerKind::Ideal),
+            &mut map,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(rollout.cycles.len(), 1);
+        map.points()
+    };
+    // Turning it, the map keeps none of the door; the rest of what was seen stays.
+    let turned = after(true);
+    assert_eq!(turned.iter().filter(|p| on_door(p)).count(), 0);
+    let rest = |points: &[Point3<f64>]| points.iter().filter(|p| !on_door(p)).count();
+    assert!(
+        rest(&turned) >= rest(&before),
+        "{} vs {}",
+        rest(&turned),
+        rest(&before)
+    );
+    // Not turning it, the door stays in the map as an obstacle.
+    let kept = after(false).iter().filter(|p| on_door(p)).count();
+    assert!(kept > door_points / 2, "{kept} of {door_points}");
+}

@@ -309,12 +309,16 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         },
     ];
     let dir = tempfile::tempdir().unwrap();
+    // The first job's path is kept as it runs.
+    let keep = || study::KeptPaths::new([jobs[0].id(setup.task)]);
+    let kept = keep();
     let first = study::run_jobs(
         &setup,
         &jobs,
         experiments::bench::Shard::ALL,
         dir.path(),
         study::Logs::All,
+        &kept,
         &|_| {},
     )
     .unwrap();
@@ -322,28 +326,38 @@ fn jobs_are_deterministic_and_a_rerun_reloads_their_results() {
         std::fs::read_dir(dir.path().join("runs")).unwrap().count(),
         2
     );
-    let again = study::run_job(&setup, &jobs[0]).unwrap().0;
+    let (again, rollout, _) = study::run_job(&setup, &jobs[0]).unwrap();
     assert_eq!(
         std::fs::read_dir(dir.path().join("logs")).unwrap().count(),
         2
     );
     assert_eq!(again, first[0]);
+    // The kept path is the rollout's own, once; the other job's was not wanted.
+    let path = rollout.tcp_path(&f.panda).unwrap();
+    assert!(path.len() > 10);
+    assert_eq!(kept.take(&first[0].id), Some(path));
+    assert_eq!(kept.take(&first[0].id), None);
+    assert_eq!(kept.take(&first[1].id), None);
     // A result file that is there is read, not recomputed: a doctored one comes back.
     let path = study::result_path(dir.path(), &first[1].id);
     let mut doctored = first[1].clone();
     doctored.duration_s = 123.0;
     std::fs::write(&path, serde_json::to_string(&doctored).unwrap()).unwrap();
+    let kept = keep();
     let reread = study::run_jobs(
         &setup,
         &jobs,
         experiments::bench::Shard::ALL,
         dir.path(),
         study::Logs::All,
+        &kept,
         &|_| {},
     )
     .unwrap();
     assert_eq!(reread[1].duration_s, 123.0);
     assert_eq!(reread[0], first[0]);
+    // A reloaded rollout did not run: no path is kept.
+    assert_eq!(kept.take(&first[0].id), None);
 }
 
 #[test]
