@@ -55,19 +55,18 @@ impl CloudMap {
         [p.x, p.y, p.z].map(|c| (c / self.voxel).floor() as i64)
     }
 
-    fn centre(&self, cell: &[i64; 3]) -> Point3<f64> {
-        let c = cell.map(|i| (i as f64 + 0.5) * self.voxel);
-        Point3::new(c[0], c[1], c[2])
-    }
-
     /// Merges `points` (world frame), keeping those `keep` accepts; non-finite points are
-    /// dropped and counted.
+    /// dropped and counted. A run of consecutive points in one voxel (neighbouring pixels of
+    /// a frame) is reduced to its best point before the map is looked up, once per run: the
+    /// choice is the same as point by point, since the best point of a voxel does not depend
+    /// on the order.
     pub fn merge(
         &mut self,
         points: impl IntoIterator<Item = Point3<f64>>,
         keep: impl Fn(&Point3<f64>) -> bool,
     ) -> MergeCounts {
         let mut counts = MergeCounts::default();
+        let mut run: Option<([i64; 3], Point3<f64>)> = None;
         for p in points {
             counts.offered += 1;
             if !p.iter().all(|v| v.is_finite()) {
@@ -79,22 +78,41 @@ impl CloudMap {
                 continue;
             }
             let cell = self.cell(&p);
-            let centre = self.centre(&cell);
-            match self.cells.get_mut(&cell) {
-                None => {
-                    self.cells.insert(cell, p);
-                    counts.new_cells += 1;
+            match &mut run {
+                Some((c, best)) if *c == cell => {
+                    if better(self.voxel, &p, best, &cell) {
+                        *best = p;
+                    }
                 }
-                Some(kept) => {
-                    let (new, old) = ((p - centre).norm_squared(), (*kept - centre).norm_squared());
-                    // Ties go to the lexicographically smaller point: order never matters.
-                    if new < old || (new == old && lexically_less(&p, kept)) {
-                        *kept = p;
+                _ => {
+                    if let Some((c, best)) = run.replace((cell, p)) {
+                        counts.new_cells += usize::from(self.place(c, best));
                     }
                 }
             }
         }
+        if let Some((c, best)) = run {
+            counts.new_cells += usize::from(self.place(c, best));
+        }
         counts
+    }
+
+    /// Puts `p` in the voxel `cell` if it is empty or `p` is better than its point: whether
+    /// the voxel was new.
+    fn place(&mut self, cell: [i64; 3], p: Point3<f64>) -> bool {
+        use std::collections::btree_map::Entry;
+        match self.cells.entry(cell) {
+            Entry::Vacant(e) => {
+                e.insert(p);
+                true
+            }
+            Entry::Occupied(mut e) => {
+                if better(self.voxel, &p, e.get(), &cell) {
+                    e.insert(p);
+                }
+                false
+            }
+        }
     }
 
     /// Forgets every point (a new skill starts from an empty map, so a door that moved leaves
@@ -130,6 +148,15 @@ impl CloudMap {
     pub fn tree(&self) -> Option<NearestPoints> {
         NearestPoints::new(self.points())
     }
+}
+
+/// Whether `p` is a better point of the voxel `cell` (edge `voxel`) than `kept`: nearer its
+/// centre, ties going to the lexicographically smaller point (so order never matters).
+fn better(voxel: f64, p: &Point3<f64>, kept: &Point3<f64>, cell: &[i64; 3]) -> bool {
+    let centre = cell.map(|i| (i as f64 + 0.5) * voxel);
+    let centre = Point3::new(centre[0], centre[1], centre[2]);
+    let (new, old) = ((p - centre).norm_squared(), (kept - centre).norm_squared());
+    new < old || (new == old && lexically_less(p, kept))
 }
 
 fn lexically_less(a: &Point3<f64>, b: &Point3<f64>) -> bool {

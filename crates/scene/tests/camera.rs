@@ -385,3 +385,39 @@ fn frames_cast_by_tiles_are_the_frames_of_every_ray_through_the_hierarchy() {
     }
     assert!(seen > 40_000, "{seen} valid pixels");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    /// Points arriving in runs within one voxel (as a frame's neighbouring pixels do) make the
+    /// same map, and count the same new voxels, as the same points merged one at a time.
+    #[test]
+    fn runs_of_points_in_one_voxel_merge_as_the_points_one_by_one(
+        seed in 0u64..10_000,
+        n in 1usize..400,
+    ) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut points: Vec<Point3<f64>> = (0..n)
+            .map(|_| Point3::new(
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.05..0.05),
+            ))
+            .collect();
+        // Grouped by voxel, each run in a random order; a few points repeated.
+        let grid = CloudMap::new(VOXEL).unwrap();
+        points.shuffle(&mut rng);
+        points.sort_by_key(|p| grid.cell(p));
+        let repeats: Vec<Point3<f64>> = points.iter().step_by(7).copied().collect();
+        points.extend(repeats);
+        let mut at_once = CloudMap::new(VOXEL).unwrap();
+        let counts = at_once.merge(points.clone(), |_| true);
+        let mut one_by_one = CloudMap::new(VOXEL).unwrap();
+        let mut new_cells = 0;
+        for p in &points {
+            new_cells += one_by_one.merge([*p], |_| true).new_cells;
+        }
+        prop_assert_eq!(counts.new_cells, new_cells);
+        prop_assert_eq!(counts.offered, points.len());
+        prop_assert_eq!(at_once, one_by_one);
+    }
+}

@@ -158,6 +158,49 @@ impl<const D: usize> BernsteinSdf<D> {
         std::array::from_fn(|k| AxisBasis::new(self.n, (c[k] - self.lower[k]) * self.inv_size[k]))
     }
 
+    /// The value alone in physical coordinates, with the extension: the same number as
+    /// [`Self::evaluate`]'s (the same sums in the same order), without the derivatives' sums.
+    #[inline]
+    fn value(&self, x: &Vector<D>) -> f64 {
+        let mut clamped = *x;
+        let mut outside = Vector::<D>::zeros();
+        for k in 0..D {
+            clamped[k] = x[k].clamp(self.lower[k], self.upper[k]);
+            outside[k] = x[k] - clamped[k];
+        }
+        let value = self.contract_value(&self.bases(&clamped), 0, 0);
+        let mut r = outside.norm();
+        if r == 0.0 {
+            return value;
+        }
+        if !r.is_finite() {
+            // As in `evaluate`: the length of a huge offset, scaled first.
+            let m = outside.amax();
+            r = (m * (outside / m).norm()).min(f64::MAX);
+        }
+        (value + r).min(f64::MAX)
+    }
+
+    /// [`Self::contract`]'s value alone.
+    fn contract_value(&self, bases: &[AxisBasis; D], axis: usize, offset: usize) -> f64 {
+        let n = self.n;
+        let b = &bases[axis];
+        if axis + 1 == D {
+            let row = &self.weights[offset..offset + n];
+            let mut v = 0.0;
+            for (i, w) in row.iter().enumerate() {
+                v += w * b.value[i];
+            }
+            return v;
+        }
+        let stride = n.pow((D - 1 - axis) as u32);
+        let mut v = 0.0;
+        for i in 0..n {
+            v += b.value[i] * self.contract_value(bases, axis + 1, offset + i * stride);
+        }
+        v
+    }
+
     /// Depth-first contraction of the weight block at `offset` (axes `axis..D`).
     fn contract<const H: bool>(
         &self,
@@ -271,6 +314,12 @@ impl<const D: usize> DistanceField<D> for BernsteinSdf<D> {
     fn distance_and_gradient(&self, p: &Vector<D>) -> (f64, Vector<D>) {
         let (v, g, _) = self.evaluate::<false>(p);
         (v, g)
+    }
+
+    /// The value without the gradient's sums: the same number, in about half the work.
+    #[inline]
+    fn distance(&self, p: &Vector<D>) -> f64 {
+        self.value(p)
     }
 }
 

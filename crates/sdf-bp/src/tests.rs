@@ -374,6 +374,27 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    // The value alone is the value with the derivatives, to the last bit: inside the box, on
+    // its extension, and out where the squares overflow.
+    #[test]
+    fn the_value_alone_is_the_value_with_the_gradient(
+        x in any_finite(), y in any_finite(), z in any_finite(),
+        u in prop::array::uniform3(-1.5f64..1.5),
+    ) {
+        let f3 = wiggly::<3>(7, Vector::<3>::repeat(-1.0), Vector::<3>::new(1.0, 0.5, 2.0));
+        for p in [Vector::<3>::new(x, y, z), Vector::<3>::from(u)] {
+            let (v, _) = f3.distance_and_gradient(&p);
+            prop_assert_eq!(f3.distance(&p).to_bits(), v.to_bits(), "{:?}", p);
+        }
+        let f2 = wiggly::<2>(5, Vector::<2>::new(-1.0, -0.5), Vector::<2>::new(1.0, 0.5));
+        let p2 = Vector::<2>::new(x, u[1]);
+        prop_assert_eq!(f2.distance(&p2).to_bits(), f2.distance_and_gradient(&p2).0.to_bits());
+    }
+}
+
 #[test]
 fn far_points_keep_their_distance_and_direction() {
     let f = wiggly::<2>(5, Vector::<2>::new(-1.0, -0.5), Vector::<2>::new(1.0, 0.5));

@@ -108,6 +108,18 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
+    // The same decisions from the field's minimum (what the filter asked before
+    // `RobotSdf::within`).
+    c.bench_function("robot_filter_212x120_no_boxes_by_query", |b| {
+        b.iter(|| {
+            black_box(
+                points
+                    .iter()
+                    .filter(|(p, _)| rdf.query(&panda, &poses, p).distance > 0.015)
+                    .count(),
+            )
+        })
+    });
     let mut map = CloudMap::new(VOXEL).expect("a voxel");
     merge_frame(&mut map, &points, &filter, &robot);
     let kept: Vec<Point3<f64>> = points

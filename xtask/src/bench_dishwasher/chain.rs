@@ -1,6 +1,7 @@
 //! EMPTYING A DISHWASHER as a chain (decision 0023): PLACE PLATE, the hand-off (the plate
-//! taken from the hand, the lower rack pushed in and the upper pulled out), a reach to the cup
-//! in the upper rack, and PLACE CUP, with PLACE PLATE's stack of cups standing throughout.
+//! taken from the hand, the lower rack pushed in and the upper pulled out, which the kept map
+//! forgets where they were), a reach to the cup in the upper rack, and PLACE CUP, with PLACE
+//! PLATE's stack of cups standing throughout.
 
 use std::path::Path;
 
@@ -129,7 +130,10 @@ pub(super) fn run_emptying(
             time_limit: REACH_TIME,
             demo_path: line_path(panda, &plate.skill.attractor(), &cup_start)?,
             follow: None,
-            forget: Vec::new(),
+            // The lower rack pushed in with its plates, the upper pulled out.
+            forget: ["lower-rack", "plates", "upper-rack"]
+                .map(String::from)
+                .to_vec(),
             stacked: true,
         },
         Segment {

@@ -62,7 +62,8 @@ pub(super) fn run_opening(
     let rack_start = rack.task.start;
     let reach = LinearSystem::new(-REACH_RATE * Matrix::<ARM_JOINTS>::identity(), rack_start)?;
     let robot = shared.robot();
-    let moved = vec![DOOR.to_string(), "lower-rack".to_string()];
+    // The door pushed open, the lower rack pulled out with its plates.
+    let moved = [DOOR, "lower-rack", "plates"].map(String::from).to_vec();
     let segments = vec![
         Segment {
             name: "grasp-doorhandle".into(),
