@@ -133,7 +133,7 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
         &|_| {},
     )
     .unwrap();
-    assert_eq!(ran, [kept.result.clone()]);
+    assert_eq!(ran, std::slice::from_ref(&kept.result));
     let joined = study::join(&kept.rollouts, true)
         .tcp_path(&f.panda)
         .unwrap();

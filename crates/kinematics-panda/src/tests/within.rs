@@ -4,7 +4,6 @@
 
 use super::rdf::{fitted, ready};
 use super::*;
-use proptest::prelude::*;
 use std::sync::Arc;
 
 /// The small fit holding a plate (radius 12 cm, 1 cm thick) 12 cm in front of the hand.
