@@ -108,14 +108,24 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    // The same decisions from the field's minimum (what the filter asked before
-    // `RobotSdf::within`).
-    c.bench_function("robot_filter_212x120_no_boxes_by_query", |b| {
+    // The same decisions as the filter made them before `RobotSdf::within`: the same boxes,
+    // and inside them the field's minimum with its gradients.
+    let boxes: Vec<_> = robot
+        .boxes()
+        .map(|(_, b)| {
+            parry3d_f64::bounding_volume::BoundingVolume::loosened(&b, 0.015 + workcell::BOX_SLACK)
+        })
+        .collect();
+    c.bench_function("robot_filter_212x120_by_query", |b| {
         b.iter(|| {
             black_box(
                 points
                     .iter()
-                    .filter(|(p, _)| rdf.query(&panda, &poses, p).distance > 0.015)
+                    .filter(|(p, _)| {
+                        let q = parry3d_f64::math::Vector::new(p.x, p.y, p.z);
+                        !boxes.iter().any(|b| b.contains_local_point(q))
+                            || rdf.query(&panda, &poses, p).distance > 0.015
+                    })
                     .count(),
             )
         })

@@ -387,14 +387,10 @@ fn a_kept_map_forgets_the_body_the_hand_turns_when_the_skill_starts() {
     let door_points = before.iter().filter(|p| on_door(p)).count();
     assert!(door_points > 100, "{door_points}");
     let after = |follows: bool| {
-        let stage = if follows {
-            Stage::new(&r, &fx.kitchen, &d.script, &[])
-                .unwrap()
-                .with_follow(follow.clone())
-                .unwrap()
-        } else {
-            Stage::new(&r, &fx.kitchen, &d.script, &[]).unwrap()
-        };
+        let mut stage = Stage::new(&r, &fx.kitchen, &d.script, &[]).unwrap();
+        if follows {
+            stage = stage.with_follow(follow.clone()).unwrap();
+        }
         let view = camera.self_view(&fx.panda, &stage.hulls).unwrap();
         let mut map = seen();
         let rollout = study::run_on(
