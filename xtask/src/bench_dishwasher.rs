@@ -794,5 +794,19 @@ mod tests {
         assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
         assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
         assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
+        // The figures' rollouts and chains are among those the run executes, in either mode,
+        // so a figure is drawn from kept paths and reruns nothing the run did not reload.
+        for (ablations, ids) in [(false, &quick), (true, &full)] {
+            for task in &TASKS {
+                for (_, job) in figures::figure_jobs(task, 0) {
+                    assert!(ids.contains(&job.id(task.name)), "{}", job.id(task.name));
+                }
+            }
+            for name in [chain::CHAIN, opening::OPENING] {
+                for job in chain::figure_jobs(0, ablations) {
+                    assert!(ids.contains(&job.id(name)), "{}", job.id(name));
+                }
+            }
+        }
     }
 }

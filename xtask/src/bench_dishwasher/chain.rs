@@ -242,7 +242,7 @@ pub(super) fn run_rows(
 
 /// The chains of the figure at placement `p`: the main rows, and with the ablations SDDC on a
 /// fresh map.
-fn figure_jobs(p: usize, ablations: bool) -> Vec<ChainJob> {
+pub(super) fn figure_jobs(p: usize, ablations: bool) -> Vec<ChainJob> {
     let mut jobs = chain_jobs(Some(p), false);
     if ablations {
         jobs.push(ChainJob {
