@@ -1,0 +1,60 @@
+//! The study's plan: identifiers, `--quick` within the full plan, the figures' jobs among the run's.
+
+use super::*;
+
+/// The plan as documented (decision 0023): every rollout's id is its own (a shared id
+/// would overwrite another's result file), `--quick` runs a part of the full plan, and a
+/// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind.
+#[test]
+fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
+    let plan = |ablations: bool| {
+        let mut ids = Vec::new();
+        for placement in [None, Some(0), Some(39)] {
+            for task in &TASKS {
+                ids.extend(
+                    jobs_of(task, placement, ablations)
+                        .iter()
+                        .map(|j| j.id(task.name)),
+                );
+            }
+            if ablations {
+                ids.extend(
+                    ncds::ncds_jobs(placement)
+                        .iter()
+                        .map(|j| j.id(ncds::NCDS_TASK)),
+                );
+            }
+            for name in [chain::CHAIN, opening::OPENING] {
+                ids.extend(
+                    chain::chain_jobs(placement, ablations)
+                        .iter()
+                        .map(|j| j.id(name)),
+                );
+            }
+        }
+        ids
+    };
+    let full = plan(true);
+    let unique: std::collections::BTreeSet<&String> = full.iter().collect();
+    assert_eq!(unique.len(), full.len(), "{full:?}");
+    let quick = plan(false);
+    assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
+    assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
+    assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
+    assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
+    assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
+    // The figures' rollouts and chains are among those the run executes, in either mode,
+    // so a figure is drawn from kept paths and reruns nothing the run did not reload.
+    for (ablations, ids) in [(false, &quick), (true, &full)] {
+        for task in &TASKS {
+            for (_, job) in figures::figure_jobs(task, 0) {
+                assert!(ids.contains(&job.id(task.name)), "{}", job.id(task.name));
+            }
+        }
+        for name in [chain::CHAIN, opening::OPENING] {
+            for job in chain::figure_jobs(0, ablations) {
+                assert!(ids.contains(&job.id(name)), "{}", job.id(name));
+            }
+        }
+    }
+}
