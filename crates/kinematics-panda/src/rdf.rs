@@ -271,19 +271,16 @@ impl RobotSdf {
         (v, pose.rotation * g)
     }
 
-    /// The closest link to `x` if its distance is below `cutoff`: `(Γ, ∇_xΓ, link)`. Links are
-    /// visited in the order of their lower bounds and skipped once the bound reaches the best
-    /// value so far (exact: the bounds are rigorous). `tally` hears of every bound and field
-    /// evaluated (`()` for none).
-    fn closest_link<T: Tally>(
+    /// The links whose rigorous bound at `x` is below `cutoff` (sphere first where given),
+    /// as `(bound, index)` in the order of their bounds, and how many there are.
+    fn links_below<T: Tally>(
         &self,
         poses: &Poses,
         x: &Point3<f64>,
         cutoff: f64,
         spheres: Option<&[Sphere]>,
         tally: &mut T,
-    ) -> Option<(f64, Vector3<f64>, LinkId, Option<usize>)> {
-        // The links whose bound is below the cutoff, sphere first where given.
+    ) -> ([(f64, usize); crate::robot::MAX_LINKS], usize) {
         let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
         let mut n = 0;
         for k in 0..self.links.len() {
@@ -301,6 +298,22 @@ impl RobotSdf {
             }
         }
         order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        (order, n)
+    }
+
+    /// The closest link to `x` if its distance is below `cutoff`: `(Γ, ∇_xΓ, link)`. Links are
+    /// visited in the order of their lower bounds and skipped once the bound reaches the best
+    /// value so far (exact: the bounds are rigorous). `tally` hears of every bound and field
+    /// evaluated (`()` for none).
+    fn closest_link<T: Tally>(
+        &self,
+        poses: &Poses,
+        x: &Point3<f64>,
+        cutoff: f64,
+        spheres: Option<&[Sphere]>,
+        tally: &mut T,
+    ) -> Option<(f64, Vector3<f64>, LinkId, Option<usize>)> {
+        let (order, n) = self.links_below(poses, x, cutoff, spheres, tally);
         let mut best: Option<(f64, Vector3<f64>, LinkId, Option<usize>)> = None;
         let mut bound = cutoff;
         // Attached objects first (no bound is known for an arbitrary field).
@@ -356,16 +369,8 @@ impl RobotSdf {
                 return true;
             }
         }
-        let mut order = [(0.0f64, 0usize); crate::robot::MAX_LINKS];
-        let mut n = 0;
-        for k in 0..self.links.len() {
-            let lb = self.link_bound(poses, k, x);
-            if lb <= d {
-                order[n] = (lb, k);
-                n += 1;
-            }
-        }
-        order[..n].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        // A bound at most `d` is one below the next number up.
+        let (order, n) = self.links_below(poses, x, d.next_up(), None, &mut ());
         order[..n].iter().any(|&(_, k)| {
             let l = &self.links[k];
             let y = poses.get(l.link).inverse_transform_point(x);

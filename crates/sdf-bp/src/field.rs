@@ -158,16 +158,21 @@ impl<const D: usize> BernsteinSdf<D> {
         std::array::from_fn(|k| AxisBasis::new(self.n, (c[k] - self.lower[k]) * self.inv_size[k]))
     }
 
+    /// `x` clamped to the box, and its offset from there (zero inside).
+    #[inline]
+    fn split(&self, x: &Vector<D>) -> (Vector<D>, Vector<D>) {
+        let mut clamped = *x;
+        for k in 0..D {
+            clamped[k] = x[k].clamp(self.lower[k], self.upper[k]);
+        }
+        (clamped, x - clamped)
+    }
+
     /// The value alone in physical coordinates, with the extension: the same number as
     /// [`Self::evaluate`]'s (the same sums in the same order), without the derivatives' sums.
     #[inline]
     fn value(&self, x: &Vector<D>) -> f64 {
-        let mut clamped = *x;
-        let mut outside = Vector::<D>::zeros();
-        for k in 0..D {
-            clamped[k] = x[k].clamp(self.lower[k], self.upper[k]);
-            outside[k] = x[k] - clamped[k];
-        }
+        let (clamped, outside) = self.split(x);
         let value = self.contract_value(&self.bases(&clamped), 0, 0);
         let mut r = outside.norm();
         if r == 0.0 {
@@ -251,12 +256,7 @@ impl<const D: usize> BernsteinSdf<D> {
     /// Value, gradient and (if `H`) Hessian in physical coordinates, with the extension.
     #[inline]
     fn evaluate<const H: bool>(&self, x: &Vector<D>) -> (f64, Vector<D>, Matrix<D>) {
-        let mut clamped = *x;
-        let mut outside = Vector::<D>::zeros();
-        for k in 0..D {
-            clamped[k] = x[k].clamp(self.lower[k], self.upper[k]);
-            outside[k] = x[k] - clamped[k];
-        }
+        let (clamped, outside) = self.split(x);
         let jet = self.contract::<H>(&self.bases(&clamped), 0, 0);
         let mut gradient = Vector::<D>::zeros();
         let mut hessian = Matrix::<D>::zeros();
