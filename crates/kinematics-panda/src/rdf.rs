@@ -25,6 +25,9 @@ mod far;
 mod bound;
 use bound::{Bound, Sphere};
 
+mod cloud;
+pub use cloud::CLOUD_BLOCK;
+
 /// How each link's field is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RdfConfig {
@@ -110,10 +113,14 @@ pub struct Attached {
     pub link: LinkId,
     /// `link_from_object`.
     pub link_from_object: Pose,
-    /// The radius (m) of a ball about the object's origin that contains the object: the far
-    /// answer beyond [`QUERY_RANGE`] bounds the object's distance by it.
+    /// The radius (m) of a ball about the object's origin that contains the object. The field
+    /// must be at least `‖y‖ − radius` at every `y` (true of the exact signed distance of an
+    /// object inside the ball): the far answer beyond [`QUERY_RANGE`] bounds the object's
+    /// distance by it.
     pub radius: f64,
-    /// The object's distance field (object frame).
+    /// The object's distance field (object frame). It must be 1-Lipschitz, as an exact signed
+    /// distance is: the cloud search bounds it over a ball of points from its value at the
+    /// ball's centre.
     pub field: Arc<dyn DistanceFieldHessian<3> + Send + Sync>,
 }
 
@@ -573,148 +580,7 @@ impl RobotSdf {
         let y = poses.get(self.links[k].link).inverse_transform_point(x);
         self.bounds[k].at(&y.coords)
     }
-
-    /// The smallest learned distance from the robot at the configuration of `poses` to any of
-    /// `points`, with its query and the index of the point.
-    pub fn cloud_query(
-        &self,
-        panda: &Panda,
-        poses: &Poses,
-        points: &[Point3<f64>],
-    ) -> Option<(usize, RdfQuery)> {
-        self.cloud_query_with(panda, poses, points, &mut ())
-    }
-
-    /// [`RobotSdf::cloud_query`] with the work it did, counted as it ran (for the cost model:
-    /// the same search, the same result).
-    pub fn cloud_query_counted(
-        &self,
-        panda: &Panda,
-        poses: &Poses,
-        points: &[Point3<f64>],
-    ) -> Option<(usize, RdfQuery, CloudWork)> {
-        let mut work = CloudWork::default();
-        let (k, query) = self.cloud_query_with(panda, poses, points, &mut work)?;
-        work.arithmetic = work.bounds * (TRANSFORM_FLOPS + BOUND_FLOPS)
-            + work.spheres * SPHERE_FLOPS
-            + work.sphere_centres * TRANSFORM_FLOPS
-            + work.joints * JOINT_GRADIENT_FLOPS
-            + (0..self.links.len())
-                .map(|l| {
-                    work.evaluations[l]
-                        * (TRANSFORM_FLOPS
-                            + ROTATE_FLOPS
-                            + self.links[l].field.flops(false).arithmetic)
-                })
-                .sum::<u64>();
-        Some((k, query, work))
-    }
-
-    fn cloud_query_with<T: Tally>(
-        &self,
-        panda: &Panda,
-        poses: &Poses,
-        points: &[Point3<f64>],
-        tally: &mut T,
-    ) -> Option<(usize, RdfQuery)> {
-        // Points are pruned against the best distance so far by the same rigorous bounds; the
-        // point with the smallest bound goes first to make the best value small early.
-        let spheres = self.spheres(poses);
-        tally.sphere_centres(self.links.len());
-        let mut first = None;
-        let mut first_bound = f64::INFINITY;
-        for (k, x) in points.iter().enumerate() {
-            let b = self.lower_bound(&spheres, x);
-            tally.spheres(self.links.len());
-            if first.is_none() || b < first_bound {
-                (first, first_bound) = (Some(k), b);
-            }
-        }
-        let first = first?;
-        let mut best = (
-            first,
-            self.closest_link(poses, &points[first], f64::INFINITY, Some(&spheres), tally)?
-                .0,
-        );
-        for (k, x) in points.iter().enumerate() {
-            if k != first
-                && let Some((v, _, _, _)) =
-                    self.closest_link(poses, x, best.1, Some(&spheres), tally)
-            {
-                best = (k, v);
-            }
-        }
-        Some((
-            best.0,
-            self.query_with(panda, poses, &points[best.0], tally),
-        ))
-    }
 }
-
-impl RobotSdf {
-    /// [`RobotSdf::cloud_query`] for large clouds, over blocks of [`CLOUD_BLOCK`] points in
-    /// parallel (`rayon`): the same exact minimum. Each block starts at its point of smallest
-    /// bound and prunes against the best distance found by any block so far (shared, read
-    /// before each point); a block still reports points that tie the shared best, and the
-    /// blocks' results are merged by distance, then index. The chosen point is therefore the
-    /// lowest-indexed one at the exact minimum, whatever the number of threads and their
-    /// timing (the sequential search may name another point at an exact tie).
-    pub fn cloud_query_par(
-        &self,
-        panda: &Panda,
-        poses: &Poses,
-        points: &[Point3<f64>],
-    ) -> Option<(usize, RdfQuery)> {
-        use rayon::prelude::*;
-        use std::sync::atomic::{AtomicU64, Ordering};
-        // f64 → u64 preserving the total order, so the shared best can be an atomic minimum.
-        let key = |v: f64| {
-            let b = v.to_bits();
-            if b >> 63 == 1 { !b } else { b | (1 << 63) }
-        };
-        let value = |k: u64| f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k });
-        let shared = AtomicU64::new(key(f64::INFINITY));
-        let spheres = self.spheres(poses);
-        let lower = |x: &Point3<f64>| self.lower_bound(&spheres, x);
-        let best = points
-            .par_chunks(CLOUD_BLOCK)
-            .enumerate()
-            .filter_map(|(b, block)| {
-                let (start, _) = block
-                    .iter()
-                    .map(lower)
-                    .enumerate()
-                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
-                let mut local: Option<(usize, f64)> = None;
-                for i in std::iter::once(start).chain((0..block.len()).filter(|&i| i != start)) {
-                    let known = local.map_or(f64::INFINITY, |l| l.1);
-                    let cutoff = known.min(value(shared.load(Ordering::Relaxed)));
-                    // Strictly below the next float up: a tie with the shared best is kept.
-                    let Some((v, ..)) = self.closest_link(
-                        poses,
-                        &block[i],
-                        cutoff.next_up(),
-                        Some(&spheres),
-                        &mut (),
-                    ) else {
-                        continue;
-                    };
-                    let k = b * CLOUD_BLOCK + i;
-                    if local.is_none_or(|(lk, lv)| v < lv || (v == lv && k < lk)) {
-                        local = Some((k, v));
-                        shared.fetch_min(key(v), Ordering::Relaxed);
-                    }
-                }
-                local
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
-        Some((best.0, self.query(panda, poses, &points[best.0])))
-    }
-}
-
-/// Points per block of [`RobotSdf::cloud_query_par`]: large enough that a block's work (its
-/// points' bounds, about 0.1 ms, and the few link fields they leave) outweighs the scheduling.
-pub const CLOUD_BLOCK: usize = 2048;
 
 /// The robot against a fixed set of scene points as a configuration-space distance
 /// (`fields::ConfigDistanceField<7>`): `Γ(q) = min_points Γ_R(x, q)`, with the analytic gradient

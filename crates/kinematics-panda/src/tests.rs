@@ -171,6 +171,7 @@ fn only_the_joints_before_a_link_move_it() {
     assert!((0..7).all(|i| p.moves(i, p.link("panda_hand_tcp").unwrap())));
 }
 
+mod cloud;
 mod far;
 mod geometry;
 mod hulls;

@@ -269,6 +269,42 @@ proptest! {
         prop_assert_eq!(a, b);
     }
 
+    /// The map's order: 8-voxel bricks in lexicographic order, then the voxels of a brick in
+    /// Morton order (compared here by the most significant bit in which two voxels' offsets
+    /// in their brick differ, x before y before z at a tie of bits), across negative cells.
+    #[test]
+    fn the_map_orders_its_voxels_by_brick_then_morton(seed in 0u64..10_000, n in 2usize..300) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let points: Vec<Point3<f64>> = (0..n)
+            .map(|_| Point3::from(Vector3::from_fn(|_, _| rng.random_range(-0.3..0.3))))
+            .collect();
+        let mut map = CloudMap::new(VOXEL).unwrap();
+        map.merge(points, |_| true);
+        let cells: Vec<[i64; 3]> = map.points().iter().map(|p| map.cell(p)).collect();
+        let before = |a: &[i64; 3], b: &[i64; 3]| {
+            let (ba, bb) = (a.map(|v| v.div_euclid(8)), b.map(|v| v.div_euclid(8)));
+            if ba != bb {
+                return ba < bb;
+            }
+            let (oa, ob) = (a.map(|v| v.rem_euclid(8)), b.map(|v| v.rem_euclid(8)));
+            // The axis whose differing bit is highest decides (x first at a tie).
+            let mut decide: Option<(u32, usize)> = None;
+            for k in 0..3 {
+                let x = oa[k] ^ ob[k];
+                if x != 0 {
+                    let msb = 63 - x.leading_zeros();
+                    if decide.is_none_or(|(m, _)| msb > m) {
+                        decide = Some((msb, k));
+                    }
+                }
+            }
+            decide.is_some_and(|(_, k)| oa[k] < ob[k])
+        };
+        for w in cells.windows(2) {
+            prop_assert!(w[0] != w[1] && before(&w[0], &w[1]), "{:?}", w);
+        }
+    }
+
     /// The tree's nearest point is the nearest by brute force.
     #[test]
     fn the_tree_finds_the_nearest_point(seed in 0u64..10_000) {
@@ -287,6 +323,53 @@ proptest! {
             prop_assert!((d - brute).abs() < 1e-12 && ((p - x).norm() - brute).abs() < 1e-12);
         }
     }
+}
+
+#[test]
+fn runs_of_the_map_s_points_lie_close_together() {
+    // A wall of 60 × 40 voxels (1.2 × 0.8 m) and a floor under it: runs of 16 consecutive
+    // points span a few centimetres in the map's order, against tens of centimetres in the
+    // voxels' lexicographic order (a column or a row of voxels at a time).
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut jitter = || rng.random_range(0.0..0.02);
+    let mut points = Vec::new();
+    for i in 0..60 {
+        for j in 0..40 {
+            points.push(Point3::new(
+                0.5 + jitter(),
+                0.02 * i as f64 + jitter(),
+                0.02 * j as f64 + jitter(),
+            ));
+            points.push(Point3::new(
+                0.02 * j as f64 + jitter(),
+                0.02 * i as f64 + jitter(),
+                jitter(),
+            ));
+        }
+    }
+    let mut map = CloudMap::new(VOXEL).unwrap();
+    map.merge(points, |_| true);
+    let median_radius = |points: &[Point3<f64>]| {
+        let mut r: Vec<f64> = points
+            .chunks(16)
+            .map(|run| {
+                let lo = run
+                    .iter()
+                    .fold(Vector3::repeat(f64::INFINITY), |m, p| m.inf(&p.coords));
+                let hi = run
+                    .iter()
+                    .fold(Vector3::repeat(f64::NEG_INFINITY), |m, p| m.sup(&p.coords));
+                (hi - lo).norm() / 2.0
+            })
+            .collect();
+        r.sort_by(f64::total_cmp);
+        r[r.len() / 2]
+    };
+    let ours = map.points();
+    let mut lexicographic = ours.clone();
+    lexicographic.sort_by_key(|p| map.cell(p));
+    let (a, b) = (median_radius(&ours), median_radius(&lexicographic));
+    assert!(a < 0.06 && 2.5 * a < b, "{a} m against {b} m");
 }
 
 #[test]

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
     self as study, Chain, ChainJob, ChainResult, Job, KeptPaths, Method, Placement, RolloutResult,
-    RolloutSpec, Segment, Stage,
+    RolloutSpec, Segment, Solver, Stage,
 };
 use fields::{ContractiveSystem, LinearSystem, Matrix};
 use kinematics_panda::ARM_JOINTS;
@@ -31,25 +31,64 @@ const LINE_SAMPLES: usize = 100;
 
 /// The chain's rollouts of one placement. The main rows: the skill alone, and SDC and SDDC
 /// with the support, the map kept. With the ablations: SDC and SDDC with the support on a
-/// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
+/// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one;
+/// on the map kept, SDC and SDDC with the support by the Euler and RK4 flows, SDDC with the
+/// support nearest point first, on the exact cloud and without the held object's field, and
+/// the baselines MM, ARPF and DT.
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
     let with = |method, support| RolloutSpec {
         method,
         support,
         ..BASE_SPEC
     };
+    let sddc = with(Method::Sddc, true);
     let mut rows = vec![
         (BASE_SPEC, true),
         (with(Method::Sdc, true), true),
-        (with(Method::Sddc, true), true),
+        (sddc, true),
     ];
     if ablations {
         rows.extend([
             (with(Method::Sdc, true), false),
-            (with(Method::Sddc, true), false),
+            (sddc, false),
             (with(Method::Sddc, false), true),
             (with(Method::Sddc, false), false),
         ]);
+        for solver in [Solver::Euler, Solver::Rk4] {
+            for method in [Method::Sdc, Method::Sddc] {
+                rows.push((
+                    RolloutSpec {
+                        solver,
+                        ..with(method, true)
+                    },
+                    true,
+                ));
+            }
+        }
+        rows.extend([
+            (
+                RolloutSpec {
+                    nearest_first: true,
+                    ..sddc
+                },
+                true,
+            ),
+            (
+                RolloutSpec {
+                    exact_cloud: true,
+                    ..sddc
+                },
+                true,
+            ),
+            (
+                RolloutSpec {
+                    attached: false,
+                    ..sddc
+                },
+                true,
+            ),
+        ]);
+        rows.extend([Method::Mm, Method::Arpf, Method::Dt].map(|m| (with(m, false), true)));
     }
     rows.into_iter()
         .map(|(spec, keep_map)| ChainJob {

@@ -41,7 +41,7 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
     assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
     assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
-    assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
+    assert_eq!(chain::chain_jobs(Some(0), true).len(), 17);
     assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
     // The figures' rollouts and chains are among those the run executes, in either mode,
     // so a figure is drawn from kept paths and reruns nothing the run did not reload.

@@ -36,6 +36,9 @@ pub(super) struct Bound {
     pub(super) radius: f64,
     /// The smallest cell minimum, face or interior: a bound of the field on the whole box.
     pub(super) floor: f64,
+    /// The smallest face-cell minimum: outside the box the field is at least this plus the
+    /// distance to the box.
+    pub(super) face_floor: f64,
 }
 
 impl Bound {
@@ -67,10 +70,8 @@ impl Bound {
             *v -= allowance;
         }
         let (lower, upper) = (field.lower(), field.upper());
-        let floor = faces
-            .iter()
-            .chain(&interior)
-            .fold(f64::INFINITY, |m, &v| m.min(v));
+        let face_floor = faces.iter().fold(f64::INFINITY, |m, &v| m.min(v));
+        let floor = interior.iter().fold(face_floor, |m, &v| m.min(v));
         Self {
             lower,
             upper,
@@ -80,6 +81,7 @@ impl Bound {
             centre: Point3::from((lower + upper) / 2.0),
             radius: (upper - lower).norm() / 2.0,
             floor,
+            face_floor,
         }
     }
 

@@ -20,6 +20,16 @@ pub const BOUND_FLOPS: u64 = 16;
 /// (3), its norm (5 and the square root, 1), the radius and the floor (2).
 pub const SPHERE_FLOPS: u64 = 11;
 
+/// Arithmetic of the ball about a run of points in the sequential cloud search: its box's
+/// centre (6) and half its diagonal (3, the norm 5 and its square root 1, the half 1). The
+/// comparisons that find the box are not arithmetic.
+pub const BALL_FLOPS: u64 = 16;
+
+/// Arithmetic of one piece's bound over such a ball: the offset between the centres (3), its
+/// norm (5 and the square root, 1), both radii (2), the rounding allowance (5) and the floor
+/// (1). An attached object's origin is moved to the base frame for it too (not counted).
+pub const BLOCK_BOUND_FLOPS: u64 = 17;
+
 /// Arithmetic of one joint's term of `∇_q Γ`: `x − o` (3), `z × (x − o)` (9), the dot product
 /// with `∇_x Γ` (5).
 pub const JOINT_GRADIENT_FLOPS: u64 = 17;
@@ -34,6 +44,11 @@ pub struct CloudWork {
     /// Sphere centres moved to the base frame, once per link and search ([`TRANSFORM_FLOPS`]
     /// each: a point transform).
     pub sphere_centres: u64,
+    /// Balls built about runs of points ([`BALL_FLOPS`] each).
+    pub blocks: u64,
+    /// Bounds of a link's sphere or an attached object's ball over such a ball
+    /// ([`BLOCK_BOUND_FLOPS`] each).
+    pub block_bounds: u64,
     /// Link fields evaluated, per link (in the order of [`RobotSdf::links`]): a transform, the
     /// Bernstein field's value and gradient and the gradient's rotation.
     pub evaluations: [u64; crate::robot::MAX_LINKS],
@@ -69,6 +84,10 @@ pub(super) trait Tally {
     fn spheres(&mut self, n: usize);
     /// `n` sphere centres moved to the base frame.
     fn sphere_centres(&mut self, n: usize);
+    /// `n` balls built about runs of points.
+    fn blocks(&mut self, n: usize);
+    /// `n` bounds of pieces over such balls.
+    fn block_bounds(&mut self, n: usize);
     /// Link `k`'s field evaluated.
     fn link(&mut self, k: usize);
     /// An attached object's field evaluated.
@@ -86,6 +105,10 @@ impl Tally for () {
     #[inline(always)]
     fn sphere_centres(&mut self, _: usize) {}
     #[inline(always)]
+    fn blocks(&mut self, _: usize) {}
+    #[inline(always)]
+    fn block_bounds(&mut self, _: usize) {}
+    #[inline(always)]
     fn link(&mut self, _: usize) {}
     #[inline(always)]
     fn attached(&mut self) {}
@@ -102,6 +125,12 @@ impl Tally for CloudWork {
     }
     fn sphere_centres(&mut self, n: usize) {
         self.sphere_centres += n as u64;
+    }
+    fn blocks(&mut self, n: usize) {
+        self.blocks += n as u64;
+    }
+    fn block_bounds(&mut self, n: usize) {
+        self.block_bounds += n as u64;
     }
     fn link(&mut self, k: usize) {
         self.evaluations[k] += 1;

@@ -464,16 +464,18 @@ fn the_counted_search_counts_what_it_evaluates() {
     let n = rdf.links().len() as u64;
     let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
     let poses = p.forward_kinematics(&q);
-    // One point: its sphere bounds in the first pass and the search, its cell bounds in the
-    // search and the final query, its visited links twice, the joints that move its
-    // closest link once, and every link's sphere centre once.
+    // One point: its sphere bounds in the search, its cell bounds in the search and the
+    // final query, its visited links twice, the joints that move its closest link once,
+    // every link's sphere centre once, and its run's ball once, with every link's bound over
+    // it.
     for x in random_cloud(&mut rng, 20) {
         let (_, r, work) = rdf.cloud_query_counted(p, &poses, &[x]).unwrap();
         let links = visited(rdf, &poses, &x);
         assert_eq!(
             (work.bounds, work.spheres, work.sphere_centres),
-            (2 * n, 2 * n, n)
+            (2 * n, n, n)
         );
+        assert_eq!((work.blocks, work.block_bounds), (1, n));
         assert_eq!(work.link_evaluations(), 2 * links.len() as u64);
         for (k, &e) in work.evaluations.iter().enumerate() {
             assert_eq!(e, 2 * u64::from(links.contains(&k)), "link {k}");
@@ -490,26 +492,31 @@ fn the_counted_search_counts_what_it_evaluates() {
         assert_eq!(
             work.arithmetic,
             2 * n * (33 + 16)
-                + 2 * n * 11
+                + n * 11
                 + n * 33
+                + 16
+                + n * 17
                 + 2 * links.len() as u64 * (33 + 30)
                 + fields
                 + 17 * moving
         );
         assert_eq!(work.flops().library_calls, 0);
     }
-    // A cloud: the same answer as the plain search; every point's sphere bounds twice
-    // (first pass and search); cell bounds and fields at most for every link of every
-    // search (the first point's and the final query's at least).
+    // A cloud: the same answer as the plain search; every point's sphere bounds at most once
+    // (none in the runs skipped whole); each run's ball at most twice; cell bounds and
+    // fields at most for every link of every search (the first point's and the final
+    // query's at least).
     let cloud = random_cloud(&mut rng, 300);
     let (k, r, work) = rdf.cloud_query_counted(p, &poses, &cloud).unwrap();
     let (k0, r0) = rdf.cloud_query(p, &poses, &cloud).unwrap();
     assert_eq!((k, r), (k0, r0));
-    assert_eq!(work.spheres, 2 * 300 * n);
+    assert!(work.spheres >= n && work.spheres <= 300 * n, "{work:?}");
+    assert!(work.blocks <= 2 * 300_u64.div_ceil(16), "{work:?}");
+    assert!(work.block_bounds <= work.blocks * n, "{work:?}");
     assert!(work.bounds >= 2 * n && work.bounds <= 301 * n, "{work:?}");
     assert!(work.link_evaluations() >= 2 && work.link_evaluations() <= work.bounds);
-    // An attached object's field is called once per search of a point (and the final
-    // query), and counted apart.
+    // An attached object's field is called at most once per search of a point (and the
+    // final query: runs of points far from it are skipped whole), and counted apart.
     use std::sync::Arc;
     use std::sync::atomic::{AtomicU64, Ordering};
     /// A field that counts its calls.
@@ -546,9 +553,10 @@ fn the_counted_search_counts_what_it_evaluates() {
     let (_, _, work) = with_object
         .cloud_query_counted(p, &poses, &cloud[..50])
         .unwrap();
-    assert_eq!(work.attached, 51);
-    assert_eq!(calls.load(Ordering::Relaxed), 51);
-    assert_eq!(work.flops().library_calls, 51);
+    assert!(work.attached >= 2 && work.attached <= 51, "{work:?}");
+    // Beside those, once per run's bound (at the run's centre).
+    assert_eq!(calls.load(Ordering::Relaxed), work.attached + work.blocks);
+    assert_eq!(work.flops().library_calls, work.attached);
 }
 
 #[test]

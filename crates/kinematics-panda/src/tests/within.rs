@@ -7,7 +7,7 @@ use super::*;
 use std::sync::Arc;
 
 /// The small fit holding a plate (radius 12 cm, 1 cm thick) 12 cm in front of the hand.
-fn holding() -> &'static crate::RobotSdf {
+pub(super) fn holding() -> &'static crate::RobotSdf {
     static HELD: std::sync::OnceLock<crate::RobotSdf> = std::sync::OnceLock::new();
     HELD.get_or_init(|| {
         let (p, _, rdf) = fitted();
