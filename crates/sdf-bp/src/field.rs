@@ -118,6 +118,27 @@ impl<const D: usize> BernsteinSdf<D> {
         fields::FlopCount::arithmetic(d * basis + contract + 3 * d + d + h * d * (d + 1))
     }
 
+    /// Arithmetic of one value without the gradient ([`DistanceField::distance`]), counted as
+    /// [`Self::flops`] counts: the same bases per axis, the contraction of values alone (`2n`
+    /// on the last axis, `n (inner + 2)` on each other), and the offset from the box and its
+    /// norm (`3D`).
+    pub fn flops_value(&self) -> fields::FlopCount {
+        let (n, d) = (self.n as u64, D as u64);
+        let m = n - 1;
+        let mut basis = 2 + 3 * m + 3 * m * m.saturating_sub(1) / 2;
+        if m >= 1 {
+            basis += 2 * n;
+        }
+        if m >= 2 {
+            basis += 4 * n;
+        }
+        let mut contract = 2 * n;
+        for _ in 0..D.saturating_sub(1) {
+            contract = n * (contract + 2);
+        }
+        fields::FlopCount::arithmetic(d * basis + contract + 3 * d)
+    }
+
     /// Bounds of the polynomial on the sub-box `[lo, hi]` of its box (physical coordinates,
     /// clamped to the box): the smallest and largest Bernstein coefficient of its restriction
     /// there (`crate::subdivide`). Rigorous up to rounding (every coefficient is a convex

@@ -261,6 +261,10 @@ fn operation_counts_by_hand() {
     );
     assert_eq!(g.flops(true).arithmetic, 3 * 134 + 4000 + 9 + 3 + 12);
     assert_eq!(g.flops(true).library_calls, 0);
+    // The value alone: the same bases; last axis 3 × 2 = 6, axis 0 per function 6 + 2 = 8,
+    // × 3 = 24; offset and norm 6. For n = 8, D = 3: 16, then 8 × 18 = 144, 8 × 146 = 1168.
+    assert_eq!(f.flops_value().arithmetic, 2 * 29 + 24 + 6);
+    assert_eq!(g.flops_value().arithmetic, 3 * 134 + 1168 + 9);
 }
 
 #[test]

@@ -31,10 +31,8 @@ const LINE_SAMPLES: usize = 100;
 
 /// The chain's rollouts of one placement. The main rows: the skill alone, and SDC and SDDC
 /// with the support, the map kept. With the ablations: SDC and SDDC with the support on a
-/// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one;
-/// on the map kept, SDC and SDDC with the support by the Euler and RK4 flows, SDDC with the
-/// support nearest point first, on the exact cloud and without the held object's field, and
-/// the baselines MM, ARPF and DT.
+/// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
+/// The other ablations are [`chain_ablation_jobs`], at fewer stacks.
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
     let with = |method, support| RolloutSpec {
         method,
@@ -54,46 +52,59 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
             (with(Method::Sddc, false), true),
             (with(Method::Sddc, false), false),
         ]);
-        for solver in [Solver::Euler, Solver::Rk4] {
-            for method in [Method::Sdc, Method::Sddc] {
-                rows.push((
-                    RolloutSpec {
-                        solver,
-                        ..with(method, true)
-                    },
-                    true,
-                ));
-            }
-        }
-        rows.extend([
-            (
-                RolloutSpec {
-                    nearest_first: true,
-                    ..sddc
-                },
-                true,
-            ),
-            (
-                RolloutSpec {
-                    exact_cloud: true,
-                    ..sddc
-                },
-                true,
-            ),
-            (
-                RolloutSpec {
-                    attached: false,
-                    ..sddc
-                },
-                true,
-            ),
-        ]);
-        rows.extend([Method::Mm, Method::Arpf, Method::Dt].map(|m| (with(m, false), true)));
     }
     rows.into_iter()
         .map(|(spec, keep_map)| ChainJob {
             job: Job { spec, placement },
             keep_map,
+        })
+        .collect()
+}
+
+/// Stacks (the first of those the chain keeps) at which the chain runs its
+/// [`chain_ablation_jobs`], besides the kitchen alone: enough to see a row that opens no door
+/// or collides everywhere. All 40 would add about 800 chains, some six hours on two cores
+/// (about 25 s a chain); these add 120, under an hour.
+pub const ABLATION_STACKS: usize = 5;
+
+/// The chain's further ablations at one placement, all on the map kept: SDC and SDDC with the
+/// support by the Euler and RK4 flows, SDDC with the support nearest point first, on the exact
+/// cloud and without the held object's field, and the baselines MM, ARPF and DT.
+pub fn chain_ablation_jobs(placement: Option<usize>) -> Vec<ChainJob> {
+    let with = |method, support| RolloutSpec {
+        method,
+        support,
+        ..BASE_SPEC
+    };
+    let sddc = with(Method::Sddc, true);
+    let mut rows = Vec::new();
+    for solver in [Solver::Euler, Solver::Rk4] {
+        for method in [Method::Sdc, Method::Sddc] {
+            rows.push(RolloutSpec {
+                solver,
+                ..with(method, true)
+            });
+        }
+    }
+    rows.extend([
+        RolloutSpec {
+            nearest_first: true,
+            ..sddc
+        },
+        RolloutSpec {
+            exact_cloud: true,
+            ..sddc
+        },
+        RolloutSpec {
+            attached: false,
+            ..sddc
+        },
+    ]);
+    rows.extend([Method::Mm, Method::Arpf, Method::Dt].map(|m| with(m, false)));
+    rows.into_iter()
+        .map(|spec| ChainJob {
+            job: Job { spec, placement },
+            keep_map: true,
         })
         .collect()
 }
@@ -249,6 +260,12 @@ pub(super) fn run_rows(
     let mut jobs = chain_jobs(None, ablations);
     for &p in kept {
         jobs.extend(chain_jobs(Some(p), ablations));
+    }
+    if ablations {
+        let stacks = kept.iter().take(ABLATION_STACKS).map(|&p| Some(p));
+        for p in std::iter::once(None).chain(stacks) {
+            jobs.extend(chain_ablation_jobs(p));
+        }
     }
     let figure = kept.first().map(|&p| figure_jobs(p, ablations));
     let paths = KeptPaths::new(figure.iter().flatten().map(|j| j.id(name)));

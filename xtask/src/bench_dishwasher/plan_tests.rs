@@ -4,7 +4,8 @@ use super::*;
 
 /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
 /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
-/// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind.
+/// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind
+/// (10 more at the first stacks).
 #[test]
 fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     let plan = |ablations: bool| {
@@ -30,6 +31,13 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
                         .iter()
                         .map(|j| j.id(name)),
                 );
+                if ablations {
+                    ids.extend(
+                        chain::chain_ablation_jobs(placement)
+                            .iter()
+                            .map(|j| j.id(name)),
+                    );
+                }
             }
         }
         ids
@@ -41,7 +49,8 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
     assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
     assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
-    assert_eq!(chain::chain_jobs(Some(0), true).len(), 17);
+    assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
+    assert_eq!(chain::chain_ablation_jobs(Some(0)).len(), 10);
     assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
     // The figures' rollouts and chains are among those the run executes, in either mode,
     // so a figure is drawn from kept paths and reruns nothing the run did not reload.

@@ -38,10 +38,10 @@ impl RobotSdf {
             + work.joints * JOINT_GRADIENT_FLOPS
             + (0..self.links.len())
                 .map(|l| {
+                    let field = &self.links[l].field;
                     work.evaluations[l]
-                        * (TRANSFORM_FLOPS
-                            + ROTATE_FLOPS
-                            + self.links[l].field.flops(false).arithmetic)
+                        * (TRANSFORM_FLOPS + ROTATE_FLOPS + field.flops(false).arithmetic)
+                        + work.values[l] * (TRANSFORM_FLOPS + field.flops_value().arithmetic)
                 })
                 .sum::<u64>();
         Some((k, query, work))
@@ -63,15 +63,14 @@ impl RobotSdf {
         let links = self.links.len();
         let spheres = self.spheres(poses);
         tally.sphere_centres(links);
-        let pieces = links + self.attached.len();
         let mut start: Option<(f64, usize)> = None;
         for (b, block) in points.chunks(SEARCH_BLOCK).enumerate() {
             let Some(ball) = Ball::around(block) else {
                 continue;
             };
             tally.blocks(1);
-            tally.block_bounds(pieces);
-            let bound = ball.bound(self, poses);
+            tally.block_bounds(links);
+            let bound = ball.sphere_bound(&spheres[..links]);
             if start.is_none_or(|(best, _)| bound < best) {
                 start = Some((bound, b));
             }
@@ -84,7 +83,7 @@ impl RobotSdf {
                 return;
             }
             let cutoff = best.map_or(f64::INFINITY, |b| b.1.next_up());
-            if let Some((v, ..)) = self.closest_link(poses, x, cutoff, Some(&spheres), tally)
+            if let Some(v) = self.closest_value(poses, x, cutoff, &spheres, tally)
                 && best.is_none_or(|(bk, bv)| v < bv || k < bk)
             {
                 *best = Some((k, v));
@@ -104,8 +103,7 @@ impl RobotSdf {
             // A run whose bound equals the best may hold a tie at a lower index.
             if let Some((_, v)) = best {
                 tally.blocks(1);
-                tally.block_bounds(pieces);
-                if ball.bound(self, poses) > v {
+                if ball.clears(self, poses, &spheres[..links], v, tally) {
                     continue;
                 }
             }
@@ -115,6 +113,44 @@ impl RobotSdf {
         }
         let (best, _) = best?;
         Some((best, self.query_with(panda, poses, &points[best], tally)))
+    }
+
+    /// The value of [`RobotSdf::closest_link`] alone, each piece's field evaluated without
+    /// its gradient (the same value to the bit, `BernsteinSdf::distance`): what the cloud
+    /// search compares, before it queries the chosen point in full.
+    fn closest_value<T: Tally>(
+        &self,
+        poses: &Poses,
+        x: &Point3<f64>,
+        cutoff: f64,
+        spheres: &[Sphere],
+        tally: &mut T,
+    ) -> Option<f64> {
+        let (order, n) = self.links_below(poses, x, cutoff, Some(spheres), tally);
+        let mut best = None;
+        let mut bound = cutoff;
+        for a in &self.attached {
+            let frame = poses.get(a.link) * a.link_from_object;
+            let v = a.field.distance(&frame.inverse_transform_point(x).coords);
+            tally.attached();
+            if v < bound {
+                (bound, best) = (v, Some(v));
+            }
+        }
+        for &(lb, k) in &order[..n] {
+            if lb >= bound {
+                break;
+            }
+            let l = &self.links[k];
+            let v = l
+                .field
+                .distance(&poses.get(l.link).inverse_transform_point(x).coords);
+            tally.value(k);
+            if v < bound {
+                (bound, best) = (v, Some(v));
+            }
+        }
+        best
     }
 
     /// The cloud search's answer by evaluating every finite point with no bound but each
@@ -233,14 +269,45 @@ impl Ball {
         })
     }
 
-    /// A lower bound of the robot field's every piece at every point of the ball: for a ball
-    /// clear of a link's box, its distance from the box (in the link's frame) less its radius
-    /// plus the smallest face-cell minimum (outside the box the field is the nearest box
-    /// point's value plus the distance to it, [`Bound`]), else the field's floor over the box;
-    /// each attached object's `‖y‖ − radius` (its field is at
-    /// least that, [`Attached::radius`]).
-    fn bound(&self, rdf: &RobotSdf, poses: &Poses) -> f64 {
-        let links = rdf.links.iter().zip(&rdf.bounds).map(|(l, b)| {
+    /// The smallest of the links' sphere bounds (`max(‖x − c‖ − r, 0) + floor`, [`Sphere`])
+    /// over the ball, less a rounding allowance: where the search starts.
+    fn sphere_bound(&self, spheres: &[Sphere]) -> f64 {
+        spheres
+            .iter()
+            .map(|s| self.over_sphere(s))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Link sphere `s`'s bound over the ball.
+    fn over_sphere(&self, s: &Sphere) -> f64 {
+        let d = (self.centre - s.centre).norm();
+        let gap = d - self.radius - s.radius - 1e-12 * (d + self.radius + s.radius + 1.0);
+        gap.max(0.0) + s.floor - 1e-12 * (s.floor.abs() + 1.0)
+    }
+
+    /// Whether every piece of the robot field is above `threshold` at every point of the
+    /// ball, by a lower bound per piece, less a rounding allowance:
+    /// - a link's sphere bound ([`Ball::over_sphere`]), and where that is not enough, for a
+    ///   ball clear of the link's box, its distance from the box (in the link's frame) less
+    ///   its radius plus the smallest face-cell minimum (outside the box the field is the
+    ///   nearest box point's value plus the distance to it, [`Bound`]), else the field's
+    ///   floor over the box;
+    /// - an attached object's field at the ball's centre less the ball's radius (the field
+    ///   is 1-Lipschitz, [`Attached::field`]).
+    fn clears<T: Tally>(
+        &self,
+        rdf: &RobotSdf,
+        poses: &Poses,
+        spheres: &[Sphere],
+        threshold: f64,
+        tally: &mut T,
+    ) -> bool {
+        for ((l, b), s) in rdf.links.iter().zip(&rdf.bounds).zip(spheres) {
+            tally.block_bounds(1);
+            if self.over_sphere(s) > threshold {
+                continue;
+            }
+            tally.block_bounds(1);
             let y = poses
                 .get(l.link)
                 .inverse_transform_point(&self.centre)
@@ -250,18 +317,21 @@ impl Ball {
             });
             let d = outside.norm();
             let gap = d - self.radius - 1e-12 * (d + y.norm() + self.radius + 1.0);
-            if gap > 0.0 {
+            let bound = if gap > 0.0 {
                 gap + b.face_floor - 1e-12 * (b.face_floor.abs() + 1.0)
             } else {
                 b.floor
+            };
+            if bound <= threshold {
+                return false;
             }
-        });
-        let attached = rdf.attached.iter().map(|a| {
+        }
+        rdf.attached.iter().all(|a| {
+            tally.block_bounds(1);
             let frame = poses.get(a.link) * a.link_from_object;
             let y = frame.inverse_transform_point(&self.centre).coords;
             let v = a.field.distance(&y);
-            v - self.radius - 1e-12 * (v.abs() + y.norm() + self.radius + 1.0)
-        });
-        links.chain(attached).fold(f64::INFINITY, f64::min)
+            v - self.radius - 1e-12 * (v.abs() + y.norm() + self.radius + 1.0) > threshold
+        })
     }
 }

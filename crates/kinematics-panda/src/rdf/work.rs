@@ -49,6 +49,9 @@ pub struct CloudWork {
     /// Bounds of a link's sphere or an attached object's ball over such a ball
     /// ([`BLOCK_BOUND_FLOPS`] each).
     pub block_bounds: u64,
+    /// Link fields' values evaluated without their gradients, per link (the search's
+    /// comparisons): a transform and the Bernstein field's value.
+    pub values: [u64; crate::robot::MAX_LINKS],
     /// Link fields evaluated, per link (in the order of [`RobotSdf::links`]): a transform, the
     /// Bernstein field's value and gradient and the gradient's rotation.
     pub evaluations: [u64; crate::robot::MAX_LINKS],
@@ -62,9 +65,9 @@ pub struct CloudWork {
 }
 
 impl CloudWork {
-    /// Link fields evaluated in all.
+    /// Link fields evaluated in all, with their gradients or not.
     pub fn link_evaluations(&self) -> u64 {
-        self.evaluations.iter().sum()
+        self.evaluations.iter().chain(&self.values).sum()
     }
 
     /// The count as a [`fields::FlopCount`] (attached objects' fields as library calls).
@@ -90,6 +93,8 @@ pub(super) trait Tally {
     fn block_bounds(&mut self, n: usize);
     /// Link `k`'s field evaluated.
     fn link(&mut self, k: usize);
+    /// Link `k`'s field's value evaluated, without the gradient.
+    fn value(&mut self, k: usize);
     /// An attached object's field evaluated.
     fn attached(&mut self);
     /// One joint term of `∇_q Γ` computed.
@@ -110,6 +115,8 @@ impl Tally for () {
     fn block_bounds(&mut self, _: usize) {}
     #[inline(always)]
     fn link(&mut self, _: usize) {}
+    #[inline(always)]
+    fn value(&mut self, _: usize) {}
     #[inline(always)]
     fn attached(&mut self) {}
     #[inline(always)]
@@ -134,6 +141,9 @@ impl Tally for CloudWork {
     }
     fn link(&mut self, k: usize) {
         self.evaluations[k] += 1;
+    }
+    fn value(&mut self, k: usize) {
+        self.values[k] += 1;
     }
     fn attached(&mut self) {
         self.attached += 1;

@@ -465,9 +465,9 @@ fn the_counted_search_counts_what_it_evaluates() {
     let q = ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5));
     let poses = p.forward_kinematics(&q);
     // One point: its sphere bounds in the search, its cell bounds in the search and the
-    // final query, its visited links twice, the joints that move its closest link once,
-    // every link's sphere centre once, and its run's ball once, with every link's bound over
-    // it.
+    // final query, its visited links' values in the search and their fields with gradients
+    // in the final query, the joints that move its closest link once, every link's sphere
+    // centre once, and its run's ball once, with every link's bound over it.
     for x in random_cloud(&mut rng, 20) {
         let (_, r, work) = rdf.cloud_query_counted(p, &poses, &[x]).unwrap();
         let links = visited(rdf, &poses, &x);
@@ -477,17 +477,22 @@ fn the_counted_search_counts_what_it_evaluates() {
         );
         assert_eq!((work.blocks, work.block_bounds), (1, n));
         assert_eq!(work.link_evaluations(), 2 * links.len() as u64);
-        for (k, &e) in work.evaluations.iter().enumerate() {
-            assert_eq!(e, 2 * u64::from(links.contains(&k)), "link {k}");
+        for (k, (&e, &v)) in work.evaluations.iter().zip(&work.values).enumerate() {
+            let seen = u64::from(links.contains(&k));
+            assert_eq!((e, v), (seen, seen), "link {k}");
         }
         let moving = (0..ARM_JOINTS).filter(|&i| p.moves(i, r.link)).count() as u64;
         assert_eq!(work.joints, moving);
         // The arithmetic: a cell bound is a transform and the box distance, a sphere bound
-        // 11, a centre a transform; an evaluation a transform, the link's field and the
-        // gradient's rotation.
+        // 11, a centre a transform, the run's ball 16 and a bound over it 17; an evaluation a
+        // transform, the link's field and the gradient's rotation; a value a transform and
+        // the field's value.
         let fields: u64 = links
             .iter()
-            .map(|&k| 2 * rdf.links()[k].field.flops(false).arithmetic)
+            .map(|&k| {
+                let f = &rdf.links()[k].field;
+                f.flops(false).arithmetic + f.flops_value().arithmetic
+            })
             .sum();
         assert_eq!(
             work.arithmetic,
@@ -496,7 +501,7 @@ fn the_counted_search_counts_what_it_evaluates() {
                 + n * 33
                 + 16
                 + n * 17
-                + 2 * links.len() as u64 * (33 + 30)
+                + links.len() as u64 * (33 + 30 + 33)
                 + fields
                 + 17 * moving
         );
