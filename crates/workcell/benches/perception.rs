@@ -3,7 +3,8 @@
 //! image; casting every piece, and with the hand's self view cast once), the robot filter and
 //! merge of a 212 × 120 frame (and apart: the filter with and without its boxes, the merge
 //! into a map that holds the frame already), building the k-d tree, one nearest-point query,
-//! and one ground-truth distance `Γ_true(q)`.
+//! the robot field's exact minimum over a kitchen-wide map (its points in the map's order and
+//! mixed), and one ground-truth distance `Γ_true(q)`.
 //!
 //! Run on one thread to measure one core: `RAYON_NUM_THREADS=1 cargo bench -p workcell`.
 
@@ -147,6 +148,30 @@ fn bench(c: &mut Criterion) {
     c.bench_function("nearest_point", |b| {
         b.iter(|| black_box(tree.nearest(black_box(&x))))
     });
+    // The robot field's exact minimum over a kitchen-wide map (the kitchen's surfaces
+    // sampled every 1.5 cm, merged into 2 cm voxels, as the study's exact cloud): the points
+    // in the map's order, whose runs the search skips whole, and the same points reversed
+    // within each run of 256 (runs of 16 then span several bricks).
+    let mut kitchen_map = CloudMap::new(VOXEL).expect("a voxel");
+    kitchen_map.merge(posed.surface_samples(0.015, 1), |_| true);
+    let ordered = kitchen_map.points();
+    let mut mixed = ordered.clone();
+    for chunk in mixed.chunks_mut(256) {
+        let n = chunk.len();
+        let (even, odd): (Vec<_>, Vec<_>) = (0..n).partition(|i| i % 2 == 0);
+        let order: Vec<Point3<f64>> = even
+            .iter()
+            .chain(odd.iter().rev())
+            .map(|&i| chunk[i])
+            .collect();
+        chunk.copy_from_slice(&order);
+    }
+    for (name, cloud) in [("map_order", &ordered), ("runs_mixed", &mixed)] {
+        c.bench_function(&format!("rdf_cloud_query_kitchen_{name}"), |b| {
+            b.iter(|| black_box(rdf.cloud_query(&panda, &poses, black_box(cloud))))
+        });
+    }
+    println!("the kitchen-wide map: {} points", ordered.len());
     let base = panda.link("panda_link0").expect("the base");
     let truth = SceneTruth::new(&scene, &posed, &[base]).expect("the truth");
     c.bench_function("gamma_true", |b| {
