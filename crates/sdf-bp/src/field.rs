@@ -102,14 +102,7 @@ impl<const D: usize> BernsteinSdf<D> {
     /// Outside the box the extension adds a few operations more.
     pub fn flops(&self, hessian: bool) -> fields::FlopCount {
         let (n, d, h) = (self.n as u64, D as u64, u64::from(hessian));
-        let m = n - 1;
-        let mut basis = 2 + 3 * m + 3 * m * m.saturating_sub(1) / 2;
-        if m >= 1 {
-            basis += 2 * n;
-        }
-        if m >= 2 {
-            basis += 4 * n;
-        }
+        let basis = self.basis_flops();
         let mut contract = n * (4 + 2 * h);
         for axis in (0..D.saturating_sub(1)).rev() {
             let r = (D - 1 - axis) as u64;
@@ -118,12 +111,9 @@ impl<const D: usize> BernsteinSdf<D> {
         fields::FlopCount::arithmetic(d * basis + contract + 3 * d + d + h * d * (d + 1))
     }
 
-    /// Arithmetic of one value without the gradient ([`DistanceField::distance`]), counted as
-    /// [`Self::flops`] counts: the same bases per axis, the contraction of values alone (`2n`
-    /// on the last axis, `n (inner + 2)` on each other), and the offset from the box and its
-    /// norm (`3D`).
-    pub fn flops_value(&self) -> fields::FlopCount {
-        let (n, d) = (self.n as u64, D as u64);
+    /// Arithmetic of one axis's basis at a point, as [`Self::flops`] counts it.
+    fn basis_flops(&self) -> u64 {
+        let n = self.n as u64;
         let m = n - 1;
         let mut basis = 2 + 3 * m + 3 * m * m.saturating_sub(1) / 2;
         if m >= 1 {
@@ -132,6 +122,16 @@ impl<const D: usize> BernsteinSdf<D> {
         if m >= 2 {
             basis += 4 * n;
         }
+        basis
+    }
+
+    /// Arithmetic of one value without the gradient ([`DistanceField::distance`]), counted as
+    /// [`Self::flops`] counts: the same bases per axis, the contraction of values alone (`2n`
+    /// on the last axis, `n (inner + 2)` on each other), and the offset from the box and its
+    /// norm (`3D`).
+    pub fn flops_value(&self) -> fields::FlopCount {
+        let (n, d) = (self.n as u64, D as u64);
+        let basis = self.basis_flops();
         let mut contract = 2 * n;
         for _ in 0..D.saturating_sub(1) {
             contract = n * (contract + 2);
