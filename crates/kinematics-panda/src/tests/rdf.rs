@@ -559,8 +559,13 @@ fn the_counted_search_counts_what_it_evaluates() {
         .cloud_query_counted(p, &poses, &cloud[..50])
         .unwrap();
     assert!(work.attached >= 2 && work.attached <= 51, "{work:?}");
-    // Beside those, once per run's bound (at the run's centre).
-    assert_eq!(calls.load(Ordering::Relaxed), work.attached + work.blocks);
+    // Beside those, at most once per run's bound (at the run's centre, where the links'
+    // bounds do not already keep the run).
+    let calls = calls.load(Ordering::Relaxed);
+    assert!(
+        calls >= work.attached && calls <= work.attached + work.blocks,
+        "{calls} calls, {work:?}"
+    );
     assert_eq!(work.flops().library_calls, work.attached);
 }
 
