@@ -127,9 +127,9 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
             && md.contains("- 100 points: nearest point first chose another point than"),
         "{md}"
     );
-    // The counted search: its row in the cost table, with a count of at least the sphere
-    // bounds of every point (11 links, 11 FLOP each, twice per point) and the evaluations
-    // per point.
+    // The counted search: its row in the cost table, with a count of at least every run of
+    // 16 points' ball (16 FLOP) and the 11 links' bounds over it (17 FLOP each), and the
+    // evaluations per point.
     let row = md
         .lines()
         .find(|l| l.starts_with("| Panda exact cloud search, 1000 points"))
@@ -142,7 +142,7 @@ fn the_robot_figure_times_both_searches_at_every_cloud_size() {
         .trim_start_matches("≥ ")
         .parse()
         .unwrap();
-    assert!(flops > 2 * 1000 * 11 * 11, "{row}");
+    assert!(flops > 1000_u64.div_ceil(16) * (16 + 11 * 17), "{row}");
     assert!(md.contains("1000 points, exact search: "), "{md}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
