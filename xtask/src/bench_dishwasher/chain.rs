@@ -34,11 +34,6 @@ const LINE_SAMPLES: usize = 100;
 /// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
 /// The other ablations are [`chain_ablation_jobs`], at fewer stacks.
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
-    let with = |method, support| RolloutSpec {
-        method,
-        support,
-        ..BASE_SPEC
-    };
     let sddc = with(Method::Sddc, true);
     let mut rows = vec![
         (BASE_SPEC, true),
@@ -71,11 +66,6 @@ pub const ABLATION_STACKS: usize = 5;
 /// support by the Euler and RK4 flows, SDDC with the support nearest point first, on the exact
 /// cloud and without the held object's field, and the baselines MM, ARPF and DT.
 pub fn chain_ablation_jobs(placement: Option<usize>) -> Vec<ChainJob> {
-    let with = |method, support| RolloutSpec {
-        method,
-        support,
-        ..BASE_SPEC
-    };
     let sddc = with(Method::Sddc, true);
     let mut rows = Vec::new();
     for solver in [Solver::Euler, Solver::Rk4] {
@@ -107,6 +97,15 @@ pub fn chain_ablation_jobs(placement: Option<usize>) -> Vec<ChainJob> {
             keep_map: true,
         })
         .collect()
+}
+
+/// The study's base spec with `method`, the support cut or not.
+fn with(method: Method, support: bool) -> RolloutSpec {
+    RolloutSpec {
+        method,
+        support,
+        ..BASE_SPEC
+    }
 }
 
 /// A part of the kitchen by body and part.

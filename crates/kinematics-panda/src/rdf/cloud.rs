@@ -211,13 +211,9 @@ impl RobotSdf {
                     let known = local.map_or(f64::INFINITY, |l| l.1);
                     let cutoff = known.min(value(shared.load(Ordering::Relaxed)));
                     // Strictly below the next float up: a tie with the shared best is kept.
-                    let Some((v, ..)) = self.closest_link(
-                        poses,
-                        &block[i],
-                        cutoff.next_up(),
-                        Some(&spheres),
-                        &mut (),
-                    ) else {
+                    let Some(v) =
+                        self.closest_value(poses, &block[i], cutoff.next_up(), &spheres, &mut ())
+                    else {
                         continue;
                     };
                     let k = b * CLOUD_BLOCK + i;
