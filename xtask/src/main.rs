@@ -676,15 +676,61 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-/// This machine's CPU model (from /proc/cpuinfo), or "unknown CPU".
+/// This machine's CPU as reports name it: the model name, its family and model numbers (which
+/// tell one generation of a vendor's CPUs from another where the name does not, e.g. "AMD
+/// EPYC") and the level the hand-written kernels run at, from /proc/cpuinfo; "unknown CPU"
+/// where there is none.
 pub(crate) fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    cpu_description(&info, fields::simd::Isa::current())
+}
+
+/// [`cpu_model`] from the text of /proc/cpuinfo and the kernels' level.
+fn cpu_description(cpuinfo: &str, isa: fields::simd::Isa) -> String {
+    let field = |key: &str| {
+        cpuinfo
+            .lines()
+            .take_while(|l| !l.trim().is_empty())
+            .filter_map(|l| l.split_once(':'))
+            .find(|(k, _)| k.trim() == key)
+            .map(|(_, v)| v.trim().to_string())
+    };
+    let Some(name) = field("model name") else {
+        return "unknown CPU".into();
+    };
+    match (field("cpu family"), field("model")) {
+        (Some(family), Some(model)) => {
+            format!(
+                "{name} (family {family}, model {model}; {} kernels)",
+                isa.name()
+            )
+        }
+        _ => format!("{name} ({} kernels)", isa.name()),
+    }
+}
+
+#[cfg(test)]
+mod cpu_tests {
+    use super::cpu_description;
+    use fields::simd::Isa;
+
+    #[test]
+    fn the_cpu_is_named_with_its_family_model_and_kernels() {
+        let info = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 26\nmodel\t\t: 2\n\
+                    model name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 99\nmodel\t: 9\n";
+        assert_eq!(
+            cpu_description(info, Isa::X86V4),
+            "AMD EPYC (family 26, model 2; x86-64-v4 kernels)"
+        );
+        // Without the numbers the name and the kernels remain; without a name, nothing is known.
+        assert_eq!(
+            cpu_description("model name : Some CPU\n", Isa::Portable),
+            "Some CPU (portable kernels)"
+        );
+        assert_eq!(cpu_description("", Isa::X86V3), "unknown CPU");
+        assert_eq!(
+            cpu_description("cpu family : 6\n", Isa::X86V3),
+            "unknown CPU"
+        );
+    }
 }

@@ -39,7 +39,14 @@ pub fn write_synthetic(dir: &Path, samples: usize) -> Result<(), LasaError> {
     for (s, name) in SHAPES.iter().enumerate() {
         let file = format!("{name}.mat");
         let path = dir.join(&file);
-        let staging = dir.join(format!(".{file}.partial"));
+        // A staging file of its own (not a fixed name), so processes writing the same
+        // dataset at once (tests run as separate processes) never rename each other's.
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{file}."))
+            .suffix(".partial")
+            .tempfile_in(dir)
+            .map_err(io(dir))?;
+        let staging = tmp.path().to_path_buf();
         let staging_str = staging.to_str().ok_or_else(|| LasaError::Io {
             path: staging.clone(),
             source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not UTF-8"),
@@ -53,7 +60,7 @@ pub fn write_synthetic(dir: &Path, samples: usize) -> Result<(), LasaError> {
         // matrw does not report every write error: read the file back through the parser.
         let bytes = std::fs::read(&staging).map_err(io(&staging))?;
         parse_shape(name, &bytes).map_err(|e| LasaError::from_format(e, &staging))?;
-        std::fs::rename(&staging, &path).map_err(io(&path))?;
+        tmp.persist(&path).map_err(|e| e.error).map_err(io(&path))?;
         manifest.push_str(&format!("{}  {file}\n", sha256_hex(&bytes)));
     }
     let manifest_path = dir.join(MANIFEST);
