@@ -557,7 +557,7 @@ fn run_task(
                 placement: Some(p.index),
             };
             let (result, rollout, _) = pool.install(|| study::run_job(&setup, &job))?;
-            timings.push(figures::loop_timing(&result.id, &rollout.timings));
+            timings.push(figures::loop_timing(&result.id, &rollout));
             bar.inc(1);
         }
         bar.finish_and_clear();

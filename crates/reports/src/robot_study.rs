@@ -280,6 +280,27 @@ pub struct LoopTiming {
     pub max_cloud: usize,
     /// Per stage, the total last.
     pub stages: Vec<StageTime>,
+    /// Every cycle's stages in order, so an outlier can be found in its rollout (empty in
+    /// reports written before they were kept).
+    #[serde(default)]
+    pub per_cycle: Vec<CycleTimes>,
+}
+
+/// One cycle of a timed loop: each stage's time (ms) and the avoidance cloud's size.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CycleTimes {
+    /// The cycle's start in the rollout (s).
+    pub t: f64,
+    /// Rendering the camera frame.
+    pub frame_ms: f64,
+    /// Filtering the frame with the robot field and merging it into the map.
+    pub filter_merge_ms: f64,
+    /// The avoidance cloud out of the map (and nearest point first's tree).
+    pub cloud_ms: f64,
+    /// The skill bent over the period.
+    pub control_ms: f64,
+    /// Points in the avoidance cloud.
+    pub cloud_points: usize,
 }
 
 /// One push and the recovery from it, as the tables read it.

@@ -75,16 +75,37 @@ impl DepthCamera {
         if z_max <= 0.0 || z_min > self.max_depth {
             return Footprint::Unseen;
         }
-        // A box reaching behind the camera's plane has no bounded image.
-        if z_min <= 1e-9 {
-            return Footprint::Everywhere;
-        }
-        // The box lies in front of the camera, so its image lies inside the hull of its
-        // corners' images. Pixel u looks through u + ½: keep the pixels whose centres lie in
-        // the corners' range, widened by a millionth of a pixel for rounding.
+        // A box reaching behind the camera's plane: its part nearer than `near` (the closest
+        // valid depth) can appear anywhere, unless it lies outside the image's pyramid there;
+        // its part beyond `near` is bounded, and cut at `near` by clipping the box's edges.
+        let near = self.min_depth;
+        let mut clipped: Vec<Vector3<f64>>;
+        let vertices: &[Vector3<f64>] = if z_min <= 1e-9 {
+            if self.near_slab_meets(&camera_from_box, &h, near) {
+                return Footprint::Everywhere;
+            }
+            clipped = corners.iter().filter(|c| c.z >= near).copied().collect();
+            for s in 0..8 {
+                for bit in [1, 2, 4] {
+                    let (a, b) = (corners[s], corners[s | bit]);
+                    if s & bit == 0 && (a.z - near) * (b.z - near) < 0.0 {
+                        clipped.push(a + (b - a) * ((near - a.z) / (b.z - a.z)));
+                    }
+                }
+            }
+            if clipped.is_empty() {
+                return Footprint::Unseen;
+            }
+            &clipped
+        } else {
+            &corners
+        };
+        // The part seen lies in front of the camera and is convex, so its image lies inside
+        // the hull of its vertices' images. Pixel u looks through u + ½: keep the pixels whose
+        // centres lie in the vertices' range, widened by a millionth of a pixel for rounding.
         let range = |of: &dyn Fn(&Vector3<f64>) -> f64, n: usize| {
-            let lo = corners.iter().map(of).fold(f64::INFINITY, f64::min);
-            let hi = corners.iter().map(of).fold(f64::NEG_INFINITY, f64::max);
+            let lo = vertices.iter().map(of).fold(f64::INFINITY, f64::min);
+            let hi = vertices.iter().map(of).fold(f64::NEG_INFINITY, f64::max);
             let first = (lo - 0.5 - 1e-6).ceil().max(0.0);
             let last = (hi - 0.5 + 1e-6).floor().min(n as f64 - 1.0);
             (first <= last).then_some((first as usize, last as usize))
@@ -95,6 +116,40 @@ impl DepthCamera {
             (Some(u), Some(v)) => Footprint::Pixels { u, v },
             _ => Footprint::Unseen,
         }
+    }
+
+    /// Whether the box (`camera_from_box`, half extents `h`) may meet the image's pyramid
+    /// between the camera's plane and depth `near`: `false` only where the two are proven
+    /// apart, by the box of that slab of the pyramid against the box along the axes of
+    /// either (6 of the separating axes of two boxes; unproven counts as meeting).
+    fn near_slab_meets(
+        &self,
+        camera_from_box: &Isometry3<f64>,
+        h: &Vector3<f64>,
+        near: f64,
+    ) -> bool {
+        let i = &self.intrinsics;
+        // Over depths 0 to `near` the pyramid through the image's edges lies in this box.
+        let span = |lo: f64, hi: f64| (near * lo.min(0.0), near * hi.max(0.0));
+        let (x0, x1) = span(-i.cx / i.fx, (i.width as f64 - i.cx) / i.fx);
+        let (y0, y1) = span(-i.cy / i.fy, (i.height as f64 - i.cy) / i.fy);
+        let slab_lo = Vector3::new(x0, y0, 0.0);
+        let slab_hi = Vector3::new(x1, y1, near);
+        let apart = |points: &[Vector3<f64>], lo: &Vector3<f64>, hi: &Vector3<f64>| {
+            (0..3)
+                .any(|k| points.iter().all(|p| p[k] < lo[k]) || points.iter().all(|p| p[k] > hi[k]))
+        };
+        let corners = |lo: &Vector3<f64>, hi: &Vector3<f64>| -> [Vector3<f64>; 8] {
+            std::array::from_fn(|s| {
+                let pick = |bit: usize, k: usize| if s & bit == 0 { lo[k] } else { hi[k] };
+                Vector3::new(pick(1, 0), pick(2, 1), pick(4, 2))
+            })
+        };
+        let in_camera = corners(&-h, h).map(|c| (camera_from_box * Point3::from(c)).coords);
+        let box_from_camera = camera_from_box.inverse();
+        let in_box =
+            corners(&slab_lo, &slab_hi).map(|c| (box_from_camera * Point3::from(c)).coords);
+        !(apart(&in_camera, &slab_lo, &slab_hi) || apart(&in_box, &-h, h))
     }
 
     /// The pieces of `targets` sorted into the image's tiles, each tile's nearest first.
@@ -168,5 +223,105 @@ impl DepthCamera {
             starts,
             items,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Intrinsics;
+    use nalgebra::{Translation3, UnitQuaternion};
+    use proptest::prelude::*;
+
+    /// The depth along `ray` (camera frame, z = 1) at which it first meets the box, if it does
+    /// at a positive depth: the slab method in the box's frame.
+    fn meets(camera_from_box: &Isometry3<f64>, h: &Vector3<f64>, ray: &Vector3<f64>) -> bool {
+        let inv = camera_from_box.inverse();
+        let o = (inv * Point3::origin()).coords;
+        let d = inv.rotation * ray;
+        let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+        for k in 0..3 {
+            if d[k].abs() < 1e-15 {
+                if o[k].abs() > h[k] {
+                    return false;
+                }
+                continue;
+            }
+            let (a, b) = ((-h[k] - o[k]) / d[k], (h[k] - o[k]) / d[k]);
+            lo = lo.max(a.min(b));
+            hi = hi.min(a.max(b));
+        }
+        lo <= hi && hi > 0.0
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+        /// Every pixel whose ray meets a box (here boxes around the camera, many cut by its
+        /// plane, as a rack's tines are by a wrist camera among them) lies in the box's
+        /// footprint; and boxes cut by the camera's plane away from the image's pyramid get a
+        /// bounded one, not the whole image.
+        #[test]
+        fn a_footprint_holds_every_pixel_that_sees_its_box(
+            centre in prop::array::uniform3(-0.6f64..0.6),
+            half in prop::array::uniform3(0.002f64..0.3),
+            axis in prop::array::uniform3(-1.0f64..1.0),
+            angle in 0.0f64..3.1,
+        ) {
+            let cam = DepthCamera {
+                intrinsics: Intrinsics::d435().decimated(8).unwrap(),
+                ..DepthCamera::d435(1)
+            };
+            let rotation = UnitQuaternion::from_scaled_axis(Vector3::from(axis) * angle);
+            let camera_from_box =
+                Isometry3::from_parts(Translation3::from(Vector3::from(centre)), rotation);
+            let h = Vector3::from(half);
+            let bounds = PieceBounds { world_from_box: camera_from_box, half_extents: h };
+            let footprint = cam.footprint(&Isometry3::identity(), &bounds);
+            let i = &cam.intrinsics;
+            for v in 0..i.height {
+                for u in 0..i.width {
+                    if !meets(&camera_from_box, &h, &i.ray(u, v)) {
+                        continue;
+                    }
+                    match &footprint {
+                        Footprint::Everywhere => {}
+                        Footprint::Unseen => prop_assert!(false, "pixel ({u}, {v}) sees an unseen box"),
+                        Footprint::Pixels { u: us, v: vs } => prop_assert!(
+                            (us.0..=us.1).contains(&u) && (vs.0..=vs.1).contains(&v),
+                            "pixel ({u}, {v}) outside {us:?} × {vs:?}"
+                        ),
+                    }
+                }
+            }
+        }
+    }
+
+    /// A thin rod cut by the camera's plane 30 cm to its side cannot be seen near the
+    /// camera: its footprint is the part beyond the nearest valid depth, not the whole image.
+    #[test]
+    fn a_rod_cut_by_the_camera_plane_beside_the_camera_is_bounded() {
+        let cam = DepthCamera::d435(1);
+        let rod = PieceBounds {
+            world_from_box: Isometry3::translation(0.3, 0.0, 0.0),
+            half_extents: Vector3::new(0.002, 0.002, 0.5),
+        };
+        match cam.footprint(&Isometry3::identity(), &rod) {
+            Footprint::Pixels { u, v } => {
+                // Seen from depth 0.11 m to 0.5 m at x = 0.3 m: right of the centre only.
+                let cx = cam.intrinsics.cx;
+                assert!(u.0 as f64 > cx, "{u:?} (cx {cx})");
+                assert!(v.1 - v.0 < cam.intrinsics.height);
+            }
+            _ => panic!("the rod's footprint should be bounded"),
+        }
+        // The same rod through the camera's centre may be met at any depth: everywhere.
+        let through = PieceBounds {
+            world_from_box: Isometry3::identity(),
+            ..rod
+        };
+        assert!(matches!(
+            cam.footprint(&Isometry3::identity(), &through),
+            Footprint::Everywhere
+        ));
     }
 }

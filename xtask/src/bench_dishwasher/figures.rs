@@ -124,9 +124,10 @@ pub(super) fn path_panels<'a>(
         .collect()
 }
 
-/// A rollout's cycle timings as the report's stages.
-pub(super) fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_study::LoopTiming {
-    use reports::robot_study::StageTime;
+/// A rollout's cycle timings as the report's stages, and each cycle's beside its start.
+pub(super) fn loop_timing(id: &str, rollout: &study::Rollout) -> reports::robot_study::LoopTiming {
+    use reports::robot_study::{CycleTimes, StageTime};
+    let t = &rollout.timings;
     let of = |f: fn(&study::CycleTiming) -> f64| t.iter().map(f).collect::<Vec<f64>>();
     reports::robot_study::LoopTiming {
         rollout: id.to_string(),
@@ -142,5 +143,87 @@ pub(super) fn loop_timing(id: &str, t: &[study::CycleTiming]) -> reports::robot_
             StageTime::of("SDC over the period (10 steps)", &of(|c| c.control_ms)),
             StageTime::of("the whole cycle", &of(|c| c.total_ms())),
         ],
+        per_cycle: t
+            .iter()
+            .zip(&rollout.cycles)
+            .map(|(c, cycle)| CycleTimes {
+                t: cycle.t,
+                frame_ms: c.frame_ms,
+                filter_merge_ms: c.filter_merge_ms,
+                cloud_ms: c.cloud_ms,
+                control_ms: c.control_ms,
+                cloud_points: c.cloud_points,
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rollout of `n` cycles, cycle `k` at `0.2 k` s taking `k + 1` ms in each stage.
+    fn timed(n: usize) -> study::Rollout {
+        let cycle = |k: usize| study::Cycle {
+            t: 0.2 * k as f64,
+            q: [0.0; 7],
+            reference: [0.0; 7],
+            map_points: 0,
+            cloud_points: 100 * k,
+            robot_kept: 0,
+            gamma: 1.0,
+            base_velocity: [0.0; 7],
+            velocity: [0.0; 7],
+            flags: Vec::new(),
+            follow_angle: None,
+        };
+        let ms = |k: usize| (k + 1) as f64;
+        study::Rollout {
+            samples: Vec::new(),
+            cycles: (0..n).map(cycle).collect(),
+            reached: false,
+            goal_error_m: 0.0,
+            goal_error_rad: 0.0,
+            stopped: None,
+            timings: (0..n)
+                .map(|k| study::CycleTiming {
+                    frame_ms: ms(k),
+                    filter_merge_ms: ms(k),
+                    cloud_ms: ms(k),
+                    control_ms: ms(k),
+                    cloud_points: 100 * k,
+                })
+                .collect(),
+            followed: None,
+        }
+    }
+
+    #[test]
+    fn the_loop_report_keeps_every_cycle_beside_its_stages() {
+        let report = loop_timing("r", &timed(21));
+        assert_eq!((report.cycles, report.max_cloud), (21, 2000));
+        assert_eq!(report.per_cycle.len(), 21);
+        let c = report.per_cycle[7];
+        assert_eq!(
+            (c.t, c.frame_ms, c.control_ms, c.cloud_points),
+            (0.2 * 7.0, 8.0, 8.0, 700)
+        );
+        // The stages' order statistics: 1..=21 ms, so the median 11, the 95th percentile the
+        // 20th value (index round(20 × 0.95) = 19), the largest 21; the whole cycle four times.
+        let frame = &report.stages[0];
+        assert_eq!(
+            (frame.median_ms, frame.p95_ms, frame.max_ms),
+            (11.0, 20.0, 21.0)
+        );
+        let whole = report.stages.last().unwrap();
+        assert_eq!((whole.median_ms, whole.max_ms), (44.0, 84.0));
+        // The report reads back, and one written before the cycles were kept still reads.
+        let json = serde_json::to_string(&report).unwrap();
+        let back: reports::robot_study::LoopTiming = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, report);
+        let mut old: serde_json::Value = serde_json::from_str(&json).unwrap();
+        old.as_object_mut().unwrap().remove("per_cycle");
+        let old: reports::robot_study::LoopTiming = serde_json::from_value(old).unwrap();
+        assert!(old.per_cycle.is_empty());
     }
 }
