@@ -150,8 +150,10 @@ fn bench(c: &mut Criterion) {
     });
     // The robot field's exact minimum over a kitchen-wide map (the kitchen's surfaces
     // sampled every 1.5 cm, merged into 2 cm voxels, as the study's exact cloud): the points
-    // in the map's order, whose runs the search skips whole, and the same points reversed
-    // within each run of 256 (runs of 16 then span several bricks).
+    // in the map's order, whose runs the search skips whole; the same points reversed within
+    // each run of 256 (about as local: the same runs are visited, with nearly the same
+    // bounds, only the order within a run differs); and the same points shuffled (seeded),
+    // whose runs of 16 span the kitchen.
     let mut kitchen_map = CloudMap::new(VOXEL).expect("a voxel");
     kitchen_map.merge(posed.surface_samples(0.015, 1), |_| true);
     let ordered = kitchen_map.points();
@@ -166,7 +168,17 @@ fn bench(c: &mut Criterion) {
             .collect();
         chunk.copy_from_slice(&order);
     }
-    for (name, cloud) in [("map_order", &ordered), ("runs_mixed", &mixed)] {
+    let mut shuffled = ordered.clone();
+    {
+        use rand::SeedableRng;
+        use rand::seq::SliceRandom;
+        shuffled.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(1));
+    }
+    for (name, cloud) in [
+        ("map_order", &ordered),
+        ("runs_mixed", &mixed),
+        ("shuffled", &shuffled),
+    ] {
         c.bench_function(&format!("rdf_cloud_query_kitchen_{name}"), |b| {
             b.iter(|| black_box(rdf.cloud_query(&panda, &poses, black_box(cloud))))
         });
