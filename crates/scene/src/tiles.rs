@@ -79,24 +79,31 @@ impl DepthCamera {
         // valid depth) can appear anywhere, unless it lies outside the image's pyramid there;
         // its part beyond `near` is bounded, and cut at `near` by clipping the box's edges.
         let near = self.min_depth;
-        let mut clipped: Vec<Vector3<f64>>;
+        // At most the 8 corners and the 12 edges' crossings (no allocation per piece).
+        let mut clipped = [Vector3::zeros(); 20];
         let vertices: &[Vector3<f64>] = if z_min <= 1e-9 {
-            if self.near_slab_meets(&camera_from_box, &h, near) {
+            if self.near_slab_meets(&camera_from_box, &corners, &h, near) {
                 return Footprint::Everywhere;
             }
-            clipped = corners.iter().filter(|c| c.z >= near).copied().collect();
+            let mut n = 0;
             for s in 0..8 {
+                let a = corners[s];
+                if a.z >= near {
+                    clipped[n] = a;
+                    n += 1;
+                }
                 for bit in [1, 2, 4] {
-                    let (a, b) = (corners[s], corners[s | bit]);
+                    let b = corners[s | bit];
                     if s & bit == 0 && (a.z - near) * (b.z - near) < 0.0 {
-                        clipped.push(a + (b - a) * ((near - a.z) / (b.z - a.z)));
+                        clipped[n] = a + (b - a) * ((near - a.z) / (b.z - a.z));
+                        n += 1;
                     }
                 }
             }
-            if clipped.is_empty() {
+            if n == 0 {
                 return Footprint::Unseen;
             }
-            &clipped
+            &clipped[..n]
         } else {
             &corners
         };
@@ -118,13 +125,15 @@ impl DepthCamera {
         }
     }
 
-    /// Whether the box (`camera_from_box`, half extents `h`) may meet the image's pyramid
-    /// between the camera's plane and depth `near`: `false` only where the two are proven
-    /// apart, by the box of that slab of the pyramid against the box along the axes of
-    /// either (6 of the separating axes of two boxes; unproven counts as meeting).
+    /// Whether the box (`camera_from_box`, half extents `h`, its `corners` in the camera's
+    /// frame) may meet the image's pyramid between the camera's plane and depth `near`:
+    /// `false` only where the two are proven apart, by the box of that slab of the pyramid
+    /// against the box along the axes of either (6 of the separating axes of two boxes;
+    /// unproven counts as meeting).
     fn near_slab_meets(
         &self,
         camera_from_box: &Isometry3<f64>,
+        corners: &[Vector3<f64>; 8],
         h: &Vector3<f64>,
         near: f64,
     ) -> bool {
@@ -139,17 +148,12 @@ impl DepthCamera {
             (0..3)
                 .any(|k| points.iter().all(|p| p[k] < lo[k]) || points.iter().all(|p| p[k] > hi[k]))
         };
-        let corners = |lo: &Vector3<f64>, hi: &Vector3<f64>| -> [Vector3<f64>; 8] {
-            std::array::from_fn(|s| {
-                let pick = |bit: usize, k: usize| if s & bit == 0 { lo[k] } else { hi[k] };
-                Vector3::new(pick(1, 0), pick(2, 1), pick(4, 2))
-            })
-        };
-        let in_camera = corners(&-h, h).map(|c| (camera_from_box * Point3::from(c)).coords);
         let box_from_camera = camera_from_box.inverse();
-        let in_box =
-            corners(&slab_lo, &slab_hi).map(|c| (box_from_camera * Point3::from(c)).coords);
-        !(apart(&in_camera, &slab_lo, &slab_hi) || apart(&in_box, &-h, h))
+        let slab_in_box: [Vector3<f64>; 8] = std::array::from_fn(|s| {
+            let pick = |bit: usize, k: usize| if s & bit == 0 { slab_lo[k] } else { slab_hi[k] };
+            (box_from_camera * Point3::new(pick(1, 0), pick(2, 1), pick(4, 2))).coords
+        });
+        !(apart(corners, &slab_lo, &slab_hi) || apart(&slab_in_box, &-h, h))
     }
 
     /// The pieces of `targets` sorted into the image's tiles, each tile's nearest first.
@@ -233,8 +237,8 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion};
     use proptest::prelude::*;
 
-    /// The depth along `ray` (camera frame, z = 1) at which it first meets the box, if it does
-    /// at a positive depth: the slab method in the box's frame.
+    /// Whether `ray` (camera frame, from the camera's centre) meets the box at a positive
+    /// depth: the slab method in the box's frame.
     fn meets(camera_from_box: &Isometry3<f64>, h: &Vector3<f64>, ray: &Vector3<f64>) -> bool {
         let inv = camera_from_box.inverse();
         let o = (inv * Point3::origin()).coords;
@@ -258,8 +262,7 @@ mod tests {
         #![proptest_config(ProptestConfig::with_cases(400))]
         /// Every pixel whose ray meets a box (here boxes around the camera, many cut by its
         /// plane, as a rack's tines are by a wrist camera among them) lies in the box's
-        /// footprint; and boxes cut by the camera's plane away from the image's pyramid get a
-        /// bounded one, not the whole image.
+        /// footprint. (That such boxes get a bounded footprint is the rod's test below.)
         #[test]
         fn a_footprint_holds_every_pixel_that_sees_its_box(
             centre in prop::array::uniform3(-0.6f64..0.6),
