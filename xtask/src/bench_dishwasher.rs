@@ -730,7 +730,9 @@ pub fn run(args: &BenchDishwasherArgs, root: &Path, cache: &Path) -> Result<()> 
         );
         let json = serde_json::to_string_pretty(&results)?;
         experiments::files::write_atomic(&args.out.join("results.json"), json.as_bytes())?;
-        let md = reports::robot_study::tables_markdown(&committed::results_rows(&results));
+        let rows = committed::results_rows(&results);
+        let md = reports::robot_study::tables_markdown(&rows)
+            + &reports::robot_chains::chains_markdown(&rows);
         experiments::files::write_atomic(&args.out.join("tables.md"), md.as_bytes())?;
         print!("{md}");
         let report = reports::robot_study::LoopReport {

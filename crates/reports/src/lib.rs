@@ -16,6 +16,8 @@ pub mod cost_model;
 pub mod lasa_doc;
 pub mod metrics;
 pub mod plot;
+pub mod robot_chains;
+pub mod robot_page;
 pub mod robot_study;
 pub mod scene_view;
 pub mod skill;

@@ -29,8 +29,8 @@ pub struct Row {
     pub support: bool,
     /// A chain's rollout that started each skill on an empty map.
     pub fresh_map: bool,
-    /// Whether there was a stack of cups.
-    pub obstacle: bool,
+    /// The stack of cups on the path (its index among the task's placements), if any.
+    pub placement: Option<usize>,
     /// At the goal in time and collision-free.
     pub success: bool,
     /// `Γ_true > 0` throughout.
@@ -54,6 +54,17 @@ pub struct Row {
     /// The share of its control cycles in which a step fell back (ill-conditioned or folded
     /// flow Jacobian, inside the barrier, the flow at the barrier).
     pub fallback_share: f64,
+    /// How a body the hand turned ended (OPEN DOOR's door), if it turned one.
+    pub followed: Option<FollowedEnd>,
+}
+
+/// How a body the hand turned ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FollowedEnd {
+    /// The hand let go at the let-go angle (the task done).
+    pub released: bool,
+    /// The grip slipped before that.
+    pub slipped: bool,
 }
 
 /// Wilson's score interval (95 %) of `k` successes in `n` trials, as fractions; `(0, 1)` for
@@ -101,7 +112,8 @@ pub fn mean_interval(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)
     Some((mean, t_975(v.len() - 1) * (var / n).sqrt()))
 }
 
-fn rate(k: usize, n: usize) -> String {
+/// `k/n` with its share and Wilson's interval, in percent.
+pub(crate) fn rate(k: usize, n: usize) -> String {
     let (lo, hi) = wilson(k, n);
     format!(
         "{k}/{n} ({:.0} %, {:.0}–{:.0})",
@@ -140,7 +152,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
     let mut groups: BTreeMap<(String, bool), Methods> = BTreeMap::new();
     for r in rows {
         groups
-            .entry((r.task.clone(), r.obstacle))
+            .entry((r.task.clone(), r.placement.is_some()))
             .or_default()
             .entry((
                 r.method.clone(),
@@ -384,29 +396,6 @@ pub struct LoopReport {
     pub timings: Vec<LoopTiming>,
 }
 
-/// The study's page: `title`, the tables of `rows`, the perturbations and, if given, the
-/// loop budget.
-pub fn page(
-    title: &str,
-    rows: &[Row],
-    perturbations: &[PerturbationReport],
-    timing: Option<&LoopReport>,
-) -> String {
-    let mut out = format!(
-        "# {title}\n\nRendered by `cargo xtask tables` from the committed results; do not edit. \
-         Rates are successes out of rollouts with Wilson's 95 % interval; the other columns \
-         are means with Student's 95 % interval.\n\n"
-    );
-    out.push_str(&tables_markdown(rows));
-    if !perturbations.is_empty() {
-        out.push_str(&perturbation_markdown(perturbations));
-    }
-    if let Some(t) = timing {
-        out.push_str(&loop_markdown(&t.timings, &t.machine));
-    }
-    out
-}
-
 /// The loop budget's Markdown: per rollout, each stage against the paper's 200 ms period and
 /// the 20 ms target.
 pub fn loop_markdown(timings: &[LoopTiming], machine: &str) -> String {
@@ -491,7 +480,7 @@ mod tests {
             exact_cloud: false,
             support,
             fresh_map,
-            obstacle: true,
+            placement: Some(0),
             success: true,
             collision_free: true,
             reached: true,
@@ -503,6 +492,7 @@ mod tests {
             vm: None,
             duration_s: 10.0,
             fallback_share,
+            followed: None,
         };
         let md = tables_markdown(&[
             row(true, false, 0.2),

@@ -42,7 +42,7 @@ pub fn committed_page(root: &Path) -> Result<Option<(String, usize)>> {
     } else {
         Vec::new()
     };
-    let page = reports::robot_study::page(
+    let page = reports::robot_page::page(
         "The dishwasher study: tables (`cargo xtask bench-dishwasher`)",
         &results_rows(&results),
         &perturbed,
@@ -81,7 +81,7 @@ pub(super) fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_stud
             exact_cloud: r.job.spec.exact_cloud,
             support: r.job.spec.support,
             fresh_map: r.fresh_map,
-            obstacle: r.placement.is_some(),
+            placement: r.placement.as_ref().map(|p| p.index),
             success: r.success,
             collision_free: r.collision_free,
             reached: r.reached,
@@ -96,6 +96,13 @@ pub(super) fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_stud
                 / (r.duration_s / experiments::robot_study::PERIOD)
                     .round()
                     .max(1.0),
+            followed: r
+                .followed
+                .as_ref()
+                .map(|f| reports::robot_study::FollowedEnd {
+                    released: f.released,
+                    slipped: f.slipped,
+                }),
         })
         .collect()
 }
