@@ -32,7 +32,7 @@ const LINE_SAMPLES: usize = 100;
 /// The chain's rollouts of one placement. The main rows: the skill alone, and SDC and SDDC
 /// with the support, the map kept. With the ablations: SDC and SDDC with the support on a
 /// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
-/// The other ablations are [`chain_ablation_jobs`], at fewer stacks.
+/// The other ablations are [`chain_ablation_jobs`].
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
     let sddc = with(Method::Sddc, true);
     let mut rows = vec![
@@ -56,19 +56,22 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
         .collect()
 }
 
-/// Stacks (the first of those the chain keeps) at which the chain runs its
-/// [`chain_ablation_jobs`], besides the kitchen alone: enough to see a row that opens no door
-/// or collides everywhere. All 40 would add about 800 chains, some six hours on two cores
-/// (about 25 s a chain); these add 120, under an hour.
-pub const ABLATION_STACKS: usize = 5;
+/// Stacks (the first of those the chain keeps) at which the chain also runs the ablations of
+/// the flow's solver ([`chain_ablation_jobs`] with `solvers`), besides the kitchen alone; the
+/// other ablations run in the kitchen alone and at every stack. An Euler or RK4 chain takes
+/// 15–30 s on a core (10 and 40 flow evaluations a step, against the Convex map's one) and
+/// the others about 5 s: the solvers at all 40 stacks would add about three hours on two
+/// cores, the others add under half an hour.
+pub const SOLVER_ABLATION_STACKS: usize = 5;
 
-/// The chain's further ablations at one placement, all on the map kept: SDC and SDDC with the
-/// support by the Euler and RK4 flows, SDDC with the support nearest point first, on the exact
-/// cloud and without the held object's field, and the baselines MM, ARPF and DT.
-pub fn chain_ablation_jobs(placement: Option<usize>) -> Vec<ChainJob> {
+/// The chain's further ablations at one placement, all on the map kept: SDDC with the support
+/// nearest point first, on the exact cloud and without the held object's field, the
+/// baselines MM, ARPF and DT, and with `solvers` SDC and SDDC with the support by the Euler
+/// and RK4 flows.
+pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<ChainJob> {
     let sddc = with(Method::Sddc, true);
     let mut rows = Vec::new();
-    for solver in [Solver::Euler, Solver::Rk4] {
+    for solver in [Solver::Euler, Solver::Rk4].into_iter().filter(|_| solvers) {
         for method in [Method::Sdc, Method::Sddc] {
             rows.push(RolloutSpec {
                 solver,
@@ -261,9 +264,9 @@ pub(super) fn run_rows(
         jobs.extend(chain_jobs(Some(p), ablations));
     }
     if ablations {
-        let stacks = kept.iter().take(ABLATION_STACKS).map(|&p| Some(p));
-        for p in std::iter::once(None).chain(stacks) {
-            jobs.extend(chain_ablation_jobs(p));
+        jobs.extend(chain_ablation_jobs(None, true));
+        for (k, &p) in kept.iter().enumerate() {
+            jobs.extend(chain_ablation_jobs(Some(p), k < SOLVER_ABLATION_STACKS));
         }
     }
     let figure = kept.first().map(|&p| figure_jobs(p, ablations));

@@ -5,7 +5,7 @@ use super::*;
 /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
 /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
 /// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind
-/// (10 more at the first stacks).
+/// (6 more at every stack, 10 at the first).
 #[test]
 fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     let plan = |ablations: bool| {
@@ -33,7 +33,7 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
                 );
                 if ablations {
                     ids.extend(
-                        chain::chain_ablation_jobs(placement)
+                        chain::chain_ablation_jobs(placement, true)
                             .iter()
                             .map(|j| j.id(name)),
                     );
@@ -50,7 +50,11 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
     assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
     assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
-    assert_eq!(chain::chain_ablation_jobs(Some(0)).len(), 10);
+    assert_eq!(chain::chain_ablation_jobs(Some(0), true).len(), 10);
+    // Without the solvers' four rows, the rest at every stack.
+    let rest = chain::chain_ablation_jobs(Some(0), false);
+    assert_eq!(rest.len(), 6);
+    assert!(rest.iter().all(|j| j.job.spec.solver == Solver::Convex));
     assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
     // The figures' rollouts and chains are among those the run executes, in either mode,
     // so a figure is drawn from kept paths and reruns nothing the run did not reload.
