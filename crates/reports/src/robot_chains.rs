@@ -220,33 +220,18 @@ pub fn chains_markdown(rows: &[Row]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot_study::FollowedEnd;
+    use crate::robot_study::{FollowedEnd, sample_row};
 
     fn row(task: &str, method: &str, placement: Option<usize>, success: bool, d: f64) -> Row {
         Row {
             task: task.into(),
             method: method.into(),
-            field: "rdf".into(),
-            attached: true,
-            solver: "convex".into(),
-            nearest_first: false,
-            ideal_tracker: false,
-            exact_cloud: false,
-            support: true,
-            fresh_map: false,
             placement,
             success,
             collision_free: d > 0.0,
             reached: success,
             d_min_true: d,
-            goal_error_m: 0.005,
-            dtwd_demo_m: 0.02,
-            rfc: None,
-            mj: None,
-            vm: None,
-            duration_s: 10.0,
-            fallback_share: 0.0,
-            followed: None,
+            ..sample_row()
         }
     }
 

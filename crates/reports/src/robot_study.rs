@@ -430,6 +430,37 @@ pub fn loop_markdown(timings: &[LoopTiming], machine: &str) -> String {
     out
 }
 
+/// A row for the tables' tests: SDDC with the support over the robot field with the
+/// object's field, at stack 0, a success 1 cm clear.
+#[cfg(test)]
+pub(crate) fn sample_row() -> Row {
+    Row {
+        task: "task".into(),
+        method: "sddc".into(),
+        field: "rdf".into(),
+        attached: true,
+        solver: "convex".into(),
+        nearest_first: false,
+        ideal_tracker: false,
+        exact_cloud: false,
+        support: true,
+        fresh_map: false,
+        placement: Some(0),
+        success: true,
+        collision_free: true,
+        reached: true,
+        d_min_true: 0.01,
+        goal_error_m: 0.005,
+        dtwd_demo_m: 0.02,
+        rfc: None,
+        mj: None,
+        vm: None,
+        duration_s: 10.0,
+        fallback_share: 0.0,
+        followed: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,28 +502,10 @@ mod tests {
     fn the_support_and_a_fresh_map_are_lines_of_their_own_with_their_fallback_share() {
         let row = |support, fresh_map, fallback_share| Row {
             task: "chain".into(),
-            method: "sddc".into(),
-            field: "rdf".into(),
-            attached: true,
-            solver: "convex".into(),
-            nearest_first: false,
-            ideal_tracker: false,
-            exact_cloud: false,
             support,
             fresh_map,
-            placement: Some(0),
-            success: true,
-            collision_free: true,
-            reached: true,
-            d_min_true: 0.01,
-            goal_error_m: 0.005,
-            dtwd_demo_m: 0.02,
-            rfc: None,
-            mj: None,
-            vm: None,
-            duration_s: 10.0,
             fallback_share,
-            followed: None,
+            ..sample_row()
         };
         let md = tables_markdown(&[
             row(true, false, 0.2),
