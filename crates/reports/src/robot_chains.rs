@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use crate::robot_study::{Row, rate};
+use crate::robot_study::{Row, mean_interval, rate};
 
 /// A chain's skill (its rows' task is `"{chain} · {index} {skill}"`).
 const SEPARATOR: &str = " · ";
@@ -199,17 +199,13 @@ pub fn chains_markdown(rows: &[Row]) -> String {
                 }
                 out.push_str(" |");
             }
-            let d: Vec<f64> = stacked
-                .iter()
-                .map(|r| r.d_min_true)
-                .filter(|d| d.is_finite())
-                .collect();
-            if d.is_empty() {
-                out.push_str(" — |\n");
-            } else {
-                let least = d.iter().copied().fold(f64::INFINITY, f64::min);
-                let mean = d.iter().sum::<f64>() / d.len() as f64;
-                let _ = writeln!(out, " {:.1} / {:.1} |", 1e3 * mean, 1e3 * least);
+            let d = stacked.iter().map(|r| r.d_min_true);
+            match mean_interval(d.clone()) {
+                None => out.push_str(" — |\n"),
+                Some((mean, _)) => {
+                    let least = d.filter(|d| d.is_finite()).fold(f64::INFINITY, f64::min);
+                    let _ = writeln!(out, " {:.1} / {:.1} |", 1e3 * mean, 1e3 * least);
+                }
             }
         }
         out.push('\n');
@@ -267,6 +263,11 @@ mod tests {
                 ..row(b, "sddc", Some(p), true, 0.01 * p as f64)
             });
         }
+        // MM in the kitchen alone only, with no skill's row: failed at the first, no stacks.
+        rows.push(Row {
+            support: false,
+            ..row("x", "mm", None, false, 0.0)
+        });
         // A single skill's rows are no chain.
         rows.push(row("lone", "sddc", Some(1), true, 0.01));
         let md = chains_markdown(&rows);
@@ -298,6 +299,10 @@ mod tests {
             )
         );
         assert!(md.find("| SDDC").unwrap() < md.find("| SDC").unwrap());
+        assert_eq!(
+            line("MM"),
+            format!("| MM | failure (1 grasp) | {} | | | — |", rate(0, 0))
+        );
         assert!(chains_markdown(&rows[rows.len() - 1..]).is_empty());
     }
 

@@ -58,10 +58,11 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
 
 /// Stacks (the first of those the chain keeps) at which the chain also runs the ablations of
 /// the flow's solver ([`chain_ablation_jobs`] with `solvers`), besides the kitchen alone; the
-/// other ablations run in the kitchen alone and at every stack. An Euler or RK4 chain takes
-/// 15–30 s on a core (10 and 40 flow evaluations a step, against the Convex map's one) and
-/// the others about 5 s: the solvers at all 40 stacks would add about three hours on two
-/// cores, the others add under half an hour.
+/// other ablations run in the kitchen alone and at every stack. The explicit flows take 10
+/// and 40 flow evaluations a step against the Convex map's one: in the run of 2026-12-25 the
+/// other ablations' 430 chains took about 8 s of a core each, and chains of the solvers'
+/// rows, run beside other work, about 25 s or more. At all 40 stacks the solvers' 280 chains
+/// would add one to two hours on two cores.
 pub const SOLVER_ABLATION_STACKS: usize = 5;
 
 /// The chain's further ablations at one placement, all on the map kept: SDDC with the support
@@ -71,12 +72,14 @@ pub const SOLVER_ABLATION_STACKS: usize = 5;
 pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<ChainJob> {
     let sddc = with(Method::Sddc, true);
     let mut rows = Vec::new();
-    for solver in [Solver::Euler, Solver::Rk4].into_iter().filter(|_| solvers) {
-        for method in [Method::Sdc, Method::Sddc] {
-            rows.push(RolloutSpec {
-                solver,
-                ..with(method, true)
-            });
+    if solvers {
+        for solver in [Solver::Euler, Solver::Rk4] {
+            for method in [Method::Sdc, Method::Sddc] {
+                rows.push(RolloutSpec {
+                    solver,
+                    ..with(method, true)
+                });
+            }
         }
     }
     rows.extend([
