@@ -34,6 +34,12 @@ mod train_skill;
 /// candle allocates a fresh buffer for every tensor operation; the system allocator returns the
 /// large ones to the kernel each time (page faults and TLB shootdowns took a third of training
 /// time). mimalloc keeps them.
+///
+/// Built without transparent huge pages (`no_thp`): mimalloc otherwise asks the kernel for them
+/// (`MADV_HUGEPAGE`), and on this machine the first touch of each fresh 2 MiB page stalled the
+/// thread for 6–10 ms while the kernel zeroed it: the periodic spikes of the dishwasher loop's
+/// avoidance-cloud and camera stages (`docs/benchmarks/dishwasher.md`, "The loop"). Without
+/// them the spikes are gone and a quick study takes as long as before.
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
@@ -731,6 +737,36 @@ mod cpu_tests {
         assert_eq!(
             cpu_description("cpu family : 6\n", Isa::X86V3),
             "unknown CPU"
+        );
+    }
+}
+
+#[cfg(test)]
+mod allocator_tests {
+    /// A kilobyte count from `/proc`'s `key: N kB` lines.
+    fn kib(text: &str, key: &str) -> Option<u64> {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|rest| rest.trim().trim_end_matches("kB").trim().parse().ok())
+    }
+
+    #[test]
+    fn the_allocator_takes_no_transparent_huge_pages() {
+        // Where the kernel gives huge pages only to memory that asks for them (the usual
+        // setting, and this machine's), the process must hold none after touching 64 MiB.
+        let mode = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled")
+            .unwrap_or_default();
+        if !mode.contains("[madvise]") {
+            eprintln!("transparent huge pages not on request here ({mode:?}): nothing to check");
+            return;
+        }
+        let touched = vec![1u8; 64 << 20];
+        let rollup = std::fs::read_to_string("/proc/self/smaps_rollup").expect("Linux has it");
+        let huge = kib(&rollup, "AnonHugePages:").expect("the rollup counts huge pages");
+        assert_eq!(huge, 0, "{} bytes touched", touched.len());
+        assert_eq!(
+            kib("AnonHugePages:    2048 kB\n", "AnonHugePages:"),
+            Some(2048)
         );
     }
 }
