@@ -128,8 +128,11 @@ pub struct Stage {
     pub skip: Vec<usize>,
     /// The hulls with the held object.
     pub hulls: RobotHulls,
-    /// The robot field with the held object's exact field attached.
+    /// The robot field with the held object's exact field attached (the camera's filter).
     pub rdf_held: RobotSdf,
+    /// The fields the avoidance asks, bare and holding the object: the robot's without its
+    /// base, which never moves ([`RobotSdf::without_links`]; the truth leaves it out too).
+    avoid: [RobotSdf; 2],
     /// The exact cloud's sample spacing (m; [`EXACT_SPACING`]).
     pub exact_spacing: f64,
     /// The hinged body the hand turns during the skill, if any ([`Stage::with_follow`]).
@@ -200,6 +203,10 @@ impl Stage {
         if let Some(a) = held_field(robot.panda, script)? {
             rdf_held.attach(a)?;
         }
+        let avoid = [
+            robot.rdf.without_links(&[base])?,
+            rdf_held.without_links(&[base])?,
+        ];
         Ok(Self {
             script: script.clone(),
             scene,
@@ -209,6 +216,7 @@ impl Stage {
             skip,
             hulls,
             rdf_held,
+            avoid,
             exact_spacing: EXACT_SPACING,
             follow: None,
             base,
@@ -234,9 +242,14 @@ impl Stage {
     }
 
     /// The robot field the avoidance uses: with the held object's field `attached`, or the
-    /// bare robot's.
-    pub fn robot_field<'a>(&'a self, robot: &'a Robot<'_>, attached: bool) -> &'a RobotSdf {
-        if attached { &self.rdf_held } else { robot.rdf }
+    /// bare robot's; without the base link either way.
+    pub fn robot_field(&self, attached: bool) -> &RobotSdf {
+        &self.avoid[usize::from(attached)]
+    }
+
+    /// The robot's base link (it never moves: the truth and the avoidance leave it out).
+    pub fn base(&self) -> kinematics_panda::LinkId {
+        self.base
     }
 
     /// `Γ_true` at `q` without the touched parts (`+∞` for an empty scene).
@@ -321,7 +334,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     tracker.validate()?;
     let tcp = panda.link("panda_hand_tcp")?;
     let goal_pose = *panda.forward_kinematics(&task.goal).get(tcp);
-    let field_rdf = stage.robot_field(robot, spec.attached);
+    let field_rdf = stage.robot_field(spec.attached);
     // The CDF's signs come from the hulls of the robot it was made for.
     let field_hulls = if spec.attached {
         &stage.hulls
@@ -499,7 +512,8 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         // Control: the skill (bent around the cloud) over the period from the measured state.
         let nearest = if spec.nearest_first && spec.method != Method::Skill && !cloud.is_empty() {
             let mut n =
-                NearestFirstCloud::new(robot.meshes, cloud.clone(), NEAREST_SAMPLES, task.seed)?;
+                NearestFirstCloud::new(robot.meshes, cloud.clone(), NEAREST_SAMPLES, task.seed)?
+                    .without_links(&[stage.base]);
             // Over the lever term the object is seen over every point: the nearest point is
             // the links'.
             if spec.attached && spec.field != RobotField::CdfNetLever {

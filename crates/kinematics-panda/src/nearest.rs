@@ -93,6 +93,15 @@ impl NearestFirstCloud {
         Ok(())
     }
 
+    /// Drops the surface samples of the links `fixed` (those that never move, as
+    /// [`RobotSdf::without_links`](crate::RobotSdf::without_links) drops their fields); the
+    /// other links' samples stay as drawn.
+    #[must_use]
+    pub fn without_links(mut self, fixed: &[LinkId]) -> Self {
+        self.samples.retain(|(link, _)| !fixed.contains(link));
+        self
+    }
+
     /// The scene points.
     pub fn points(&self) -> &[Point3<f64>] {
         &self.points

@@ -255,6 +255,23 @@ impl RobotSdf {
         Ok(())
     }
 
+    /// This field without the links `fixed` (and their bounds), its attached objects kept:
+    /// the field an avoidance in configuration space asks. A link that never moves (the base,
+    /// `panda_link0`) has `∇_q Γ = 0` at every point, so a scene point nearest to it (the
+    /// pedestal the robot stands on) would stand for the whole cloud with a gradient no motion
+    /// can follow, and hide every obstacle farther than it. An error if no link would remain.
+    pub fn without_links(&self, fixed: &[LinkId]) -> Result<Self, PandaError> {
+        let links: Vec<LinkSdf> = self
+            .links
+            .iter()
+            .filter(|l| !fixed.contains(&l.link))
+            .cloned()
+            .collect();
+        let mut out = Self::from_links(links)?;
+        out.attached.clone_from(&self.attached);
+        Ok(out)
+    }
+
     /// The attached objects.
     pub fn attached(&self) -> &[Attached] {
         &self.attached

@@ -173,6 +173,7 @@ fn only_the_joints_before_a_link_move_it() {
 
 mod cloud;
 mod far;
+mod fixed;
 mod geometry;
 mod hulls;
 mod ik;

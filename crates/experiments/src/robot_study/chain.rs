@@ -198,7 +198,7 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
             seed,
             pushes: Vec::new(),
         };
-        let mut logger = RolloutLogger::new(panda, stage.robot_field(robot, job.spec.attached));
+        let mut logger = RolloutLogger::new(panda, stage.robot_field(job.spec.attached));
         let rollout = run_on(
             robot,
             &stage,

@@ -223,7 +223,7 @@ pub fn run_job<F: VectorField<ARM_JOINTS> + Sync>(
     let stage = Stage::new(robot, setup.kitchen, setup.script, &extra)?;
     let camera = camera(robot.panda, setup.task_spec.seed)?;
     let view = camera.self_view(robot.panda, &stage.hulls)?;
-    let mut logger = RolloutLogger::new(robot.panda, stage.robot_field(robot, job.spec.attached));
+    let mut logger = RolloutLogger::new(robot.panda, stage.robot_field(job.spec.attached));
     let rollout = run(
         robot,
         &stage,

@@ -239,7 +239,7 @@ fn the_baselines_run_in_joint_space_over_the_robot_field() {
         );
         let at_start = kinematics_panda::RobotCloudDistance {
             panda: &f.panda,
-            rdf: &stage.rdf_held,
+            rdf: stage.robot_field(true),
             points: &cloud,
             parallel: false,
         }

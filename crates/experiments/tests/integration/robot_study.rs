@@ -614,3 +614,49 @@ fn the_exact_cloud_is_the_kitchens_surface_from_the_start() {
     assert!(rollout.cycles.iter().all(|c| c.map_points == first));
     assert!(worst < 1e-9, "{worst}");
 }
+
+#[test]
+fn the_avoidance_asks_the_moving_links_and_the_pedestal_does_not_hide_the_kitchen() {
+    let f = fixture();
+    let r = robot(f);
+    let stage = Stage::new(&r, &f.kitchen, &f.script, &[]).unwrap();
+    let base = f.panda.link("panda_link0").unwrap();
+    assert_eq!(stage.base(), base);
+    // The camera's filter keeps the base (its points are the robot's own); the avoidance not.
+    assert!(stage.rdf_held.links().iter().any(|l| l.link == base));
+    for attached in [false, true] {
+        assert!(
+            stage
+                .robot_field(attached)
+                .links()
+                .iter()
+                .all(|l| l.link != base)
+        );
+    }
+    assert_eq!(
+        stage.robot_field(true).attached().len(),
+        stage.rdf_held.attached().len()
+    );
+    // The pedestal top a centimetre below the base (where the study's maps had it) and a
+    // point 6 cm or more from every moving link: over the whole robot the
+    // pedestal is the nearest, with a gradient no motion can follow.
+    let poses = f.panda.forward_kinematics(&f.start);
+    let far = (0..20)
+        .map(|i| Point3::new(0.3 + 0.05 * f64::from(i), 0.3, 0.4))
+        .find(|p| stage.robot_field(true).query(&f.panda, &poses, p).distance > 0.06)
+        .expect("a point clear of the arm");
+    let cloud = [Point3::new(0.026, -0.114, -0.01), far];
+    let (_, whole) = stage
+        .rdf_held
+        .cloud_query(&f.panda, &poses, &cloud)
+        .unwrap();
+    assert_eq!(whole.link, base);
+    assert_eq!(whole.grad_q.norm(), 0.0);
+    let (_, moving) = stage
+        .robot_field(true)
+        .cloud_query(&f.panda, &poses, &cloud)
+        .unwrap();
+    assert_ne!(moving.link, base);
+    assert!(moving.distance > whole.distance);
+    assert!(moving.grad_q.norm() > 0.01, "{:?}", moving.grad_q);
+}
