@@ -103,8 +103,8 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 
 /// The rollouts of one placement (`None`: the kitchen alone), the ablations with them or not
 /// (`--quick` runs the main rows only).
-/// - Over the robot field: the skill alone, and SDC and SDDC with the plate's field attached
-///   and not; with it, the ablations: Euler and RK4 flows, nearest point first, the ideal
+/// - Over the robot field: the skill alone, and SDC and SDDC (with the barrier's support)
+///   with the plate's field attached and not; with it, the ablations: Euler and RK4 flows, nearest point first, the ideal
 ///   tracker, the exact surface-sampled cloud, and the baselines MM, ARPF and DT.
 /// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
@@ -115,8 +115,11 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
     let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
+        // With the barrier's compact support, as the chains' main rows: without it the
+        // barrier reaches the surfaces beside the goal and the skill settles short of it.
         let m = RolloutSpec {
             method,
+            support: true,
             ..BASE_SPEC
         };
         let nearest = RolloutSpec {
@@ -552,6 +555,7 @@ fn run_task(
                     method: Method::Sdc,
                     nearest_first,
                     field: task_of.field,
+                    support: true,
                     ..BASE_SPEC
                 },
                 placement: Some(p.index),

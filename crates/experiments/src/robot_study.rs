@@ -59,8 +59,10 @@ pub const TRACKER_SAMPLES: usize = 20;
 pub const FILTER_MARGIN: f64 = 0.015;
 /// Scene points within this distance (m, the learned field) of the robot at the skill's start
 /// or goal are left out of the avoidance cloud: what a skill starts among or ends on is its
-/// task, not an obstacle (decision 0023).
-pub const CONTACT_ZONE: f64 = 0.03;
+/// task, not an obstacle (decision 0023). It is where the barrier's support ends, so at its
+/// goal no point of the cloud bends the skill, and its goal stays its own; and it is under the
+/// stacks' 5 cm clearance from the ends.
+pub const CONTACT_ZONE: f64 = SUPPORT[1];
 /// Success: the TCP within this distance (m) of the goal's position ...
 pub const GOAL_POSITION: f64 = 0.01;
 /// ... and within this angle (rad, 5°) of its orientation.
@@ -77,11 +79,11 @@ pub const BARRIER: diffeo_flow::InverseBarrier = crate::timing::ROBOT_BARRIER;
 /// The barrier over the configuration-space distance field: the same numbers in radians.
 pub const CDF_BARRIER: diffeo_flow::InverseBarrier = crate::timing::CDF_BARRIER;
 /// The compact support of [`RolloutSpec::support`], in the barrier's units (m over the robot
-/// field, rad over the CDF): the barrier whole up to 4 cm, zero from 8 cm on. PLACE CUP's
-/// goal sets the cup on the counter, 7.6 cm from the counter's nearest point outside the
-/// contact zone; on a fresh map, without a support, the chain's PLACE CUP reached its goal
-/// in 6 of 37 rollouts, with it in 37 of 37 (decision 0023).
-pub const SUPPORT: [f64; 2] = [0.04, 0.08];
+/// field, rad over the CDF): the barrier whole up to 2 cm, smoothly zero from 4.5 cm on.
+/// Without a support the barrier reaches the surfaces beside a goal (the rack, the counter)
+/// and the bent skill settles short of it; chosen on the quick study against 8 cm and 3 cm
+/// (`docs/benchmarks/dishwasher.md`, "The pedestal hid the kitchen").
+pub const SUPPORT: [f64; 2] = [0.02, 0.045];
 
 /// A configuration-space distance field of a task's rollouts: for the robot holding nothing,
 /// and for the robot holding the task's object (the bare one where nothing is held).

@@ -14,6 +14,8 @@ pub(super) fn figure_jobs(task: &StudyTask, p: usize) -> Vec<(String, Job)> {
         field: task.field,
         // Over the CDF, the study's rollouts take the nearest point first.
         nearest_first: task.field != RobotField::Rdf,
+        // With the support, as the study's rows.
+        support: true,
         ..BASE_SPEC
     };
     let (field, object) = match task.field {

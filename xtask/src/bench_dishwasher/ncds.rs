@@ -25,6 +25,8 @@ pub fn ncds_jobs(placement: Option<usize>) -> Vec<Job> {
         .map(|method| Job {
             spec: RolloutSpec {
                 method,
+                // SDC and SDDC with the support, as the flow skill's rows.
+                support: method != Method::Skill,
                 ..BASE_SPEC
             },
             placement,

@@ -50,6 +50,8 @@ pub(super) fn perturbations(
         for method in [Method::Skill, Method::Sdc] {
             let spec = RolloutSpec {
                 method,
+                // SDC with the support, as the study's rows.
+                support: method == Method::Sdc,
                 ..BASE_SPEC
             };
             let run = |task: &Task| {
