@@ -104,8 +104,9 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 /// The rollouts of one placement (`None`: the kitchen alone), the ablations with them or not
 /// (`--quick` runs the main rows only).
 /// - Over the robot field: the skill alone, and SDC and SDDC (with the barrier's support)
-///   with the plate's field attached and not; with it, the ablations: Euler and RK4 flows, nearest point first, the ideal
-///   tracker, the exact surface-sampled cloud, and the baselines MM, ARPF and DT.
+///   with the plate's field attached and not; with it, the ablations: Euler and RK4 flows,
+///   nearest point first, the ideal tracker, the exact surface-sampled cloud, and the
+///   baselines MM, ARPF and DT.
 /// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
 ///   the plate and not, and on the exact cloud; over its stored sets holding the plate; beside

@@ -37,7 +37,7 @@ mod train_skill;
 ///
 /// Built without transparent huge pages (`no_thp`): mimalloc otherwise asks the kernel for them
 /// (`MADV_HUGEPAGE`), and on this machine the first touch of each fresh 2 MiB page stalled the
-/// thread for 6–10 ms while the kernel zeroed it: the periodic spikes of the dishwasher loop's
+/// thread for about 7 ms while the kernel zeroed it: the periodic spikes of the dishwasher loop's
 /// avoidance-cloud and camera stages (`docs/benchmarks/dishwasher.md`, "The loop"). Without
 /// them the spikes are gone and a quick study takes as long as before.
 #[global_allocator]

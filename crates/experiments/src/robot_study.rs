@@ -515,7 +515,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         let nearest = if spec.nearest_first && spec.method != Method::Skill && !cloud.is_empty() {
             let mut n =
                 NearestFirstCloud::new(robot.meshes, cloud.clone(), NEAREST_SAMPLES, task.seed)?
-                    .without_links(&[stage.base]);
+                    .without_links(&[stage.base])?;
             // Over the lever term the object is seen over every point: the nearest point is
             // the links'.
             if spec.attached && spec.field != RobotField::CdfNetLever {

@@ -95,11 +95,16 @@ impl NearestFirstCloud {
 
     /// Drops the surface samples of the links `fixed` (those that never move, as
     /// [`RobotSdf::without_links`](crate::RobotSdf::without_links) drops their fields); the
-    /// other links' samples stay as drawn.
-    #[must_use]
-    pub fn without_links(mut self, fixed: &[LinkId]) -> Self {
+    /// other links' samples stay as drawn. An error if no sample would remain, as for
+    /// [`NearestFirstCloud::new`].
+    pub fn without_links(mut self, fixed: &[LinkId]) -> Result<Self, PandaError> {
         self.samples.retain(|(link, _)| !fixed.contains(link));
-        self
+        if self.samples.is_empty() {
+            return Err(PandaError::Description(
+                "nearest-point-first has no surface sample left on a moving link".into(),
+            ));
+        }
+        Ok(self)
     }
 
     /// The scene points.

@@ -64,7 +64,8 @@ fn nearest_first_drops_the_base_samples_and_keeps_the_others() {
     let whole = crate::NearestFirstCloud::new(meshes, points.clone(), 4, 9).unwrap();
     let moving = crate::NearestFirstCloud::new(meshes, points, 4, 9)
         .unwrap()
-        .without_links(&[base(p)]);
+        .without_links(&[base(p)])
+        .unwrap();
     let kept: Vec<_> = whole
         .samples()
         .iter()
@@ -73,6 +74,9 @@ fn nearest_first_drops_the_base_samples_and_keeps_the_others() {
         .collect();
     assert_eq!(moving.samples(), kept.as_slice());
     assert_eq!(kept.len(), 4 * (meshes.links().len() - 1));
+    // Without every link's samples there is nothing to search from.
+    let all: Vec<LinkId> = meshes.links().iter().map(|m| m.link).collect();
+    assert!(whole.without_links(&all).is_err());
 }
 
 proptest! {
