@@ -101,6 +101,19 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
     support: false,
 };
 
+/// The study's spec of `method`: [`BASE_SPEC`] with it, and for SDC and SDDC the barrier's
+/// compact support (`study::SUPPORT`), so that no surface beside a goal bends the skill there
+/// (decision 0023). The skill alone and the baselines have no barrier to cut. Every row of
+/// the study, the chains, the NCDS, the perturbations, the figures and the timed loop starts
+/// from it.
+pub fn spec_of(method: Method) -> RolloutSpec {
+    RolloutSpec {
+        method,
+        support: matches!(method, Method::Sdc | Method::Sddc),
+        ..BASE_SPEC
+    }
+}
+
 /// The rollouts of one placement (`None`: the kitchen alone), the ablations with them or not
 /// (`--quick` runs the main rows only).
 /// - Over the robot field: the skill alone, and SDC and SDDC (with the barrier's support)
@@ -116,13 +129,7 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
 pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
     let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
-        // With the barrier's compact support, as the chains' main rows: without it the
-        // barrier reaches the surfaces beside the goal and the skill settles short of it.
-        let m = RolloutSpec {
-            method,
-            support: true,
-            ..BASE_SPEC
-        };
+        let m = spec_of(method);
         let nearest = RolloutSpec {
             nearest_first: true,
             ..m
@@ -199,10 +206,7 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
     // point; on the CDF's task also over its network, nearest point first.
     if ablations {
         for method in [Method::Mm, Method::Arpf, Method::Dt] {
-            let m = RolloutSpec {
-                method,
-                ..BASE_SPEC
-            };
+            let m = spec_of(method);
             specs.push(m);
             if task.field != RobotField::Rdf {
                 specs.push(RolloutSpec {
@@ -553,11 +557,9 @@ fn run_task(
         for nearest_first in nearest {
             let job = Job {
                 spec: RolloutSpec {
-                    method: Method::Sdc,
                     nearest_first,
                     field: task_of.field,
-                    support: true,
-                    ..BASE_SPEC
+                    ..spec_of(Method::Sdc)
                 },
                 placement: Some(p.index),
             };

@@ -16,7 +16,7 @@ use kinematics_panda::ARM_JOINTS;
 use nalgebra::Point3;
 use scene::PartRef;
 
-use super::{BASE_SPEC, BenchDishwasherArgs, Shared};
+use super::{BASE_SPEC, BenchDishwasherArgs, Shared, spec_of};
 use crate::progress::Progress;
 
 /// The chain's name (the task of its results).
@@ -34,18 +34,23 @@ const LINE_SAMPLES: usize = 100;
 /// fresh map at each skill, and SDDC without the support on the map kept and on a fresh one.
 /// The other ablations are [`chain_ablation_jobs`].
 pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
-    let sddc = with(Method::Sddc, true);
+    let sddc = spec_of(Method::Sddc);
+    // SDDC with the barrier uncut, the ablation of the support.
+    let bare = RolloutSpec {
+        support: false,
+        ..sddc
+    };
     let mut rows = vec![
         (BASE_SPEC, true),
-        (with(Method::Sdc, true), true),
+        (spec_of(Method::Sdc), true),
         (sddc, true),
     ];
     if ablations {
         rows.extend([
-            (with(Method::Sdc, true), false),
+            (spec_of(Method::Sdc), false),
             (sddc, false),
-            (with(Method::Sddc, false), true),
-            (with(Method::Sddc, false), false),
+            (bare, true),
+            (bare, false),
         ]);
     }
     rows.into_iter()
@@ -70,14 +75,14 @@ pub const SOLVER_ABLATION_STACKS: usize = 5;
 /// baselines MM, ARPF and DT, and with `solvers` SDC and SDDC with the support by the Euler
 /// and RK4 flows.
 pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<ChainJob> {
-    let sddc = with(Method::Sddc, true);
+    let sddc = spec_of(Method::Sddc);
     let mut rows = Vec::new();
     if solvers {
         for solver in [Solver::Euler, Solver::Rk4] {
             for method in [Method::Sdc, Method::Sddc] {
                 rows.push(RolloutSpec {
                     solver,
-                    ..with(method, true)
+                    ..spec_of(method)
                 });
             }
         }
@@ -96,22 +101,13 @@ pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<Chain
             ..sddc
         },
     ]);
-    rows.extend([Method::Mm, Method::Arpf, Method::Dt].map(|m| with(m, false)));
+    rows.extend([Method::Mm, Method::Arpf, Method::Dt].map(spec_of));
     rows.into_iter()
         .map(|spec| ChainJob {
             job: Job { spec, placement },
             keep_map: true,
         })
         .collect()
-}
-
-/// The study's base spec with `method`, the support cut or not.
-fn with(method: Method, support: bool) -> RolloutSpec {
-    RolloutSpec {
-        method,
-        support,
-        ..BASE_SPEC
-    }
 }
 
 /// A part of the kitchen by body and part.

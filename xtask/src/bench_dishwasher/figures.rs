@@ -5,18 +5,17 @@ use experiments::robot_study::{
     self as study, Job, KeptPaths, Method, RobotField, RolloutResult, RolloutSpec, Stage, TaskSetup,
 };
 
-use super::{BASE_SPEC, StudyTask};
+use super::{BASE_SPEC, StudyTask, spec_of};
 
 /// The rollouts of Fig. 11 (or 17) at placement `p`: the skill alone, SDC without and with
 /// the held plate's field and SDDC with it, over the task's robot field, each with its name.
 pub(super) fn figure_jobs(task: &StudyTask, p: usize) -> Vec<(String, Job)> {
+    // The bent rows take their method below; the support is the flow's, as the study's rows.
     let bent = RolloutSpec {
         field: task.field,
         // Over the CDF, the study's rollouts take the nearest point first.
         nearest_first: task.field != RobotField::Rdf,
-        // With the support, as the study's rows.
-        support: true,
-        ..BASE_SPEC
+        ..spec_of(Method::Sdc)
     };
     let (field, object) = match task.field {
         RobotField::Rdf => ("", "the plate's field"),

@@ -7,11 +7,11 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use experiments::bench::Shard;
 use experiments::robot_study::{
-    self as study, Job, Method, Placement, RolloutResult, RolloutSpec, Stage, TaskSetup,
+    self as study, Job, Method, Placement, RolloutResult, Stage, TaskSetup,
 };
 use fields::ContractiveSystem;
 
-use super::{BASE_SPEC, BenchDishwasherArgs, Shared};
+use super::{BenchDishwasherArgs, Shared, spec_of};
 use crate::progress::Progress;
 
 /// The task of the NCDS's rollouts (PLACE PLATE's with the NCDS as its skill).
@@ -23,12 +23,7 @@ pub fn ncds_jobs(placement: Option<usize>) -> Vec<Job> {
     [Method::Skill, Method::Sdc, Method::Sddc]
         .into_iter()
         .map(|method| Job {
-            spec: RolloutSpec {
-                method,
-                // SDC and SDDC with the support, as the flow skill's rows.
-                support: method != Method::Skill,
-                ..BASE_SPEC
-            },
+            spec: spec_of(method),
             placement,
         })
         .collect()

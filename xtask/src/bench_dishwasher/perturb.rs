@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use anyhow::Result;
-use experiments::robot_study::{self as study, Method, Robot, RolloutSpec, Stage, Task};
+use experiments::robot_study::{self as study, Method, Robot, Stage, Task};
 
-use super::{BASE_SPEC, load_skill};
+use super::{load_skill, spec_of};
 
 /// The pushes of Fig. 12 (PLACE PLATE IN RACK: 0.3 rad of joint 7, then 5 cm of the TCP
 /// sideways) and Fig. 15 (MOVE SINE: the TCP push alone), at the paper's moments scaled to the
@@ -48,12 +48,7 @@ pub(super) fn perturbations(
         let view = camera.self_view(robot.panda, &stage.hulls)?;
         let pushes = pushes_of(name, duration);
         for method in [Method::Skill, Method::Sdc] {
-            let spec = RolloutSpec {
-                method,
-                // SDC with the support, as the study's rows.
-                support: method == Method::Sdc,
-                ..BASE_SPEC
-            };
+            let spec = spec_of(method);
             let run = |task: &Task| {
                 study::run(
                     robot,
