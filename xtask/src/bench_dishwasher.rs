@@ -118,14 +118,14 @@ pub fn spec_of(method: Method) -> RolloutSpec {
 /// (`--quick` runs the main rows only).
 /// - Over the robot field: the skill alone, and SDC and SDDC (with the barrier's support)
 ///   with the plate's field attached and not; with it, the ablations: Euler and RK4 flows,
-///   nearest point first, the ideal tracker, the exact surface-sampled cloud, and the
-///   baselines MM, ARPF and DT.
+///   nearest point first, the ideal tracker, the exact surface-sampled cloud, the barrier
+///   without its support, and the baselines MM, ARPF and DT.
 /// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
-///   the plate and not, and on the exact cloud; over its stored sets holding the plate; beside
-///   them, the robot field's SDC and SDDC with the plate's field, every point, nearest point
-///   first and the exact cloud; the baselines over the network (nearest point first) and over
-///   the robot field (every point).
+///   the plate and not, on the exact cloud and without the support; over its stored sets
+///   holding the plate; beside them, the robot field's SDC and SDDC with the plate's field,
+///   every point, nearest point first and the exact cloud; the baselines over the network
+///   (nearest point first) and over the robot field (every point).
 pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
     let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
@@ -157,6 +157,10 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                 },
                 RolloutSpec {
                     exact_cloud: true,
+                    ..m
+                },
+                RolloutSpec {
+                    support: false,
                     ..m
                 },
             ],
@@ -193,6 +197,10 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                         field: RobotField::CdfNetLever,
                         exact_cloud: true,
                         ..nearest
+                    },
+                    RolloutSpec {
+                        support: false,
+                        ..net
                     },
                 ]
             }

@@ -4,7 +4,7 @@ use super::*;
 
 /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
 /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
-/// placement has 18 rollouts on PLACE PLATE, 25 on PLACE PLATE IN RACK and 7 chains of each kind
+/// placement has 20 rollouts on PLACE PLATE, 27 on PLACE PLATE IN RACK and 7 chains of each kind
 /// (6 more at every stack, 10 at the first).
 #[test]
 fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
@@ -47,8 +47,18 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert_eq!(unique.len(), full.len(), "{full:?}");
     let quick = plan(false);
     assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
-    assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 18);
-    assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 25);
+    assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 20);
+    assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 27);
+    // The flow's rows take the support but for the ablation of it: one row a method.
+    let bare = |jobs: Vec<Job>| {
+        jobs.iter()
+            .filter(|j| matches!(j.spec.method, Method::Sdc | Method::Sddc) && !j.spec.support)
+            .count()
+    };
+    assert_eq!(bare(jobs_of(&TASKS[0], Some(0), true)), 2);
+    assert_eq!(bare(jobs_of(&TASKS[1], Some(0), true)), 2);
+    assert_eq!(bare(jobs_of(&TASKS[0], Some(0), false)), 0);
+
     assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
     assert_eq!(chain::chain_ablation_jobs(Some(0), true).len(), 10);
     // Without the solvers' four rows, the rest at every stack.
@@ -69,5 +79,34 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
                 assert!(ids.contains(&job.id(name)), "{}", job.id(name));
             }
         }
+    }
+}
+
+/// The support's rule as the committed results' ids have it: SDC and SDDC with it, the skill
+/// and the baselines without (`spec_of`), so the results of a run reload by their ids.
+#[test]
+fn the_flow_takes_the_support_and_the_ids_say_so() {
+    let id = |method| {
+        Job {
+            spec: spec_of(method),
+            placement: Some(0),
+        }
+        .id("place-plate")
+    };
+    assert_eq!(
+        id(Method::Sdc),
+        "place-plate-sdc-convex-support-every-held-impedance-p00"
+    );
+    assert_eq!(
+        id(Method::Sddc),
+        "place-plate-sddc-convex-support-every-held-impedance-p00"
+    );
+    assert_eq!(
+        id(Method::Skill),
+        "place-plate-skill-convex-every-held-impedance-p00"
+    );
+    for method in [Method::Mm, Method::Arpf, Method::Dt] {
+        assert!(!spec_of(method).support, "{method:?}");
+        assert!(!id(method).contains("support"), "{}", id(method));
     }
 }
