@@ -1,7 +1,8 @@
 //! EMPTYING A DISHWASHER as a chain (decision 0023): PLACE PLATE, the hand-off (the plate
 //! taken from the hand, the lower rack pushed in and the upper pulled out, which the kept map
-//! forgets where they were), a reach to the cup in the upper rack, and PLACE CUP, with PLACE
-//! PLATE's stack of cups standing throughout.
+//! forgets where they were), a reach to a way point on PLACE CUP's way out of the upper rack,
+//! the approach from there to the cup, and PLACE CUP, with PLACE PLATE's stack of cups
+//! standing throughout.
 
 use std::path::Path;
 
@@ -21,8 +22,8 @@ use crate::progress::Progress;
 
 /// The chain's name (the task of its results).
 pub const CHAIN: &str = "emptying-a-dishwasher";
-/// The reach's rate (1/s): `q̇ = −0.5 (q − q_cup)`, under 1 rad/s on every joint from PLACE
-/// PLATE's goal, and within 1 cm of the cup in about 10 s.
+/// The reach's and the approach's rate (1/s): `q̇ = −0.5 (q − q_goal)`, under 1 rad/s on every
+/// joint from PLACE PLATE's goal, and within 1 cm of the goal in about 10 s.
 pub const REACH_RATE: f64 = 0.5;
 /// The reach's time limit (s).
 pub const REACH_TIME: f64 = 20.0;
@@ -159,8 +160,17 @@ pub(super) fn run_emptying(
     reach_script.removed.retain(|r| r.part != "cup-0");
     reach_script.touches.push(part("cups", "cup-0"));
     let cup_start = cup.task.start;
-    let reach = LinearSystem::new(-REACH_RATE * Matrix::<ARM_JOINTS>::identity(), cup_start)?;
     let robot = shared.robot();
+    // The reach goes out of PLACE PLATE's goal to a way point on PLACE CUP's own way out of
+    // the rack, then straight into the cup's grasp: the one straight line passes 0.7 mm from
+    // the dishwasher's top panel (decision 0023, "The reach's way point").
+    let plate_goal = plate.skill.attractor();
+    let reach_stage = Stage::new(&robot, &shared.kitchen, &reach_script, &[])?;
+    let (_, via) = study::reach_via(panda, &reach_stage, &plate_goal, &cup.demos.demos[0].q)
+        .context("the reach's way point")?;
+    let rate = -REACH_RATE * Matrix::<ARM_JOINTS>::identity();
+    let reach = LinearSystem::new(rate, via)?;
+    let approach = LinearSystem::new(rate, cup_start)?;
     let segments = vec![
         Segment {
             name: "place-plate".into(),
@@ -175,16 +185,27 @@ pub(super) fn run_emptying(
         },
         Segment {
             name: "reach".into(),
-            script: reach_script,
+            script: reach_script.clone(),
             skill: &reach,
-            goal: cup_start,
+            goal: via,
             time_limit: REACH_TIME,
-            demo_path: line_path(panda, &plate.skill.attractor(), &cup_start)?,
+            demo_path: line_path(panda, &plate_goal, &via)?,
             follow: None,
             // The lower rack pushed in with its plates, the upper pulled out.
             forget: ["lower-rack", "plates", "upper-rack"]
                 .map(String::from)
                 .to_vec(),
+            stacked: true,
+        },
+        Segment {
+            name: "approach".into(),
+            script: reach_script,
+            skill: &approach,
+            goal: cup_start,
+            time_limit: REACH_TIME,
+            demo_path: line_path(panda, &via, &cup_start)?,
+            follow: None,
+            forget: Vec::new(),
             stacked: true,
         },
         Segment {

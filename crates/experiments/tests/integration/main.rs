@@ -17,6 +17,7 @@ mod panda_fk;
 mod robot_chain;
 mod robot_door;
 mod robot_fields;
+mod robot_reach;
 mod robot_study;
 mod scan;
 mod sdf_file;
