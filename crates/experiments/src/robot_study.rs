@@ -26,7 +26,9 @@ pub use follow::{Follow, Followed, Follower, GRIP_SLIP, LET_GO_TOLERANCE};
 pub use log::{CYCLE_SCHEMA, CYCLE_TOPIC, LOG_POINT_STRIDE, RolloutLogger};
 pub use perturb::{Push, PushKind, Recovery, SeriesPoint, compare};
 pub use placements::{Placement, PlacementConfig, STACK, fits, place_stacks};
-pub use reach::{LINE_CLEARANCE, LINE_SAMPLES, VIA_CLEARANCE, line_clearance, reach_via};
+pub use reach::{
+    LINE_CLEARANCE, LINE_SAMPLES, VIA_CLEARANCE, line_clearance, reach_script, reach_via,
+};
 pub use rollout::{Cycle, CycleTiming, Rollout, Sample};
 pub use spec::{EXACT_SPACING, Method, RobotField, RolloutSpec, Solver, TrackerKind};
 pub use study::{

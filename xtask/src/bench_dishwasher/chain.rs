@@ -154,11 +154,7 @@ pub(super) fn run_emptying(
     let mut cup_script = cup.demos.script.clone();
     cup_script.removed.push(part("plates", "plate-0"));
     // The reach: nothing held, the cup still in its rack, which the fingers close around.
-    let mut reach_script = cup_script.clone();
-    reach_script.name = "REACH".into();
-    reach_script.held = None;
-    reach_script.removed.retain(|r| r.part != "cup-0");
-    reach_script.touches.push(part("cups", "cup-0"));
+    let reach_script = study::reach_script(&cup_script, &part("cups", "cup-0"));
     let cup_start = cup.task.start;
     let robot = shared.robot();
     // The reach goes out of PLACE PLATE's goal to a way point on PLACE CUP's own way out of

@@ -5,6 +5,7 @@
 
 use anyhow::{Result, bail};
 use kinematics_panda::Panda;
+use scene::{PartRef, SkillScript};
 
 use super::{Q, Stage};
 
@@ -18,6 +19,18 @@ pub const VIA_CLEARANCE: f64 = 0.05;
 pub const LINE_CLEARANCE: f64 = 0.05;
 /// The configurations at which a line's clearance is taken, its ends included.
 pub const LINE_SAMPLES: usize = 100;
+
+/// The script of a reach into the start of the skill of `next`, which starts holding the
+/// part `grasped`: `next`'s kitchen, nothing held, and `grasped` still where it stands,
+/// touched (the fingers close around it at the reach's end, so the truth leaves it out).
+pub fn reach_script(next: &SkillScript, grasped: &PartRef) -> SkillScript {
+    let mut script = next.clone();
+    script.name = "REACH".into();
+    script.held = None;
+    script.removed.retain(|r| r != grasped);
+    script.touches.push(grasped.clone());
+    script
+}
 
 /// The least `Γ_true` of the robot on `stage` (without the parts it touches) along the straight
 /// joint-space line from `a` to `b`, at `samples` evenly spaced configurations (at least 2),

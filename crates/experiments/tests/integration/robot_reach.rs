@@ -4,7 +4,7 @@
 //! both of its lines clear.
 
 use experiments::robot_study::{
-    LINE_CLEARANCE, LINE_SAMPLES, Stage, VIA_CLEARANCE, line_clearance, reach_via,
+    LINE_CLEARANCE, LINE_SAMPLES, Stage, VIA_CLEARANCE, line_clearance, reach_script, reach_via,
 };
 use scene::PartRef;
 
@@ -33,13 +33,18 @@ fn the_reach_goes_through_a_way_point_that_keeps_both_lines_clear() {
     )
     .unwrap();
     let way_out = &cups[0].demos[0].q;
-    // The reach's kitchen as the chain stages it: the plate gone, nothing held, the cup in
-    // its rack, where the fingers close around it.
-    let mut script = cups[0].script.clone();
-    script.removed.push(part("plates", "plate-0"));
-    script.held = None;
-    script.removed.retain(|p| p.part != "cup-0");
-    script.touches.push(part("cups", "cup-0"));
+    // The reach's kitchen as the chain stages it: the plate gone at the hand-off, nothing
+    // held, the cup in its rack, where the fingers close around it.
+    let mut next = cups[0].script.clone();
+    next.removed.push(part("plates", "plate-0"));
+    let cup = part("cups", "cup-0");
+    assert!(
+        next.removed.contains(&cup),
+        "PLACE CUP's kitchen leaves its held cup out"
+    );
+    let script = reach_script(&next, &cup);
+    assert!(script.held.is_none());
+    assert!(!script.removed.contains(&cup) && script.touches.contains(&cup));
     let stage = Stage::new(&r, &f.kitchen, &script, &[]).unwrap();
     // PLACE PLATE's goal: the fixture's (its first demonstration's end).
     let from = f.goal;
