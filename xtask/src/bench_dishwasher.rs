@@ -99,6 +99,7 @@ pub const BASE_SPEC: RolloutSpec = RolloutSpec {
     exact_cloud: false,
     field: RobotField::Rdf,
     support: false,
+    tapered_fallback: false,
 };
 
 /// The study's spec of `method`: [`BASE_SPEC`] with it, and for SDC and SDDC the barrier's
@@ -119,13 +120,15 @@ pub fn spec_of(method: Method) -> RolloutSpec {
 /// - Over the robot field: the skill alone, and SDC and SDDC (with the barrier's support)
 ///   with the plate's field attached and not; with it, the ablations: Euler and RK4 flows,
 ///   nearest point first, the ideal tracker, the exact surface-sampled cloud, the barrier
-///   without its support, and the baselines MM, ARPF and DT.
+///   without its support, the tapered fallback (every point and nearest point first), and
+///   the baselines MM, ARPF and DT.
 /// - Over the CDF: the skill alone, and SDC and SDDC over its network with nearest point
 ///   first (every point costs about a second a cycle, decision 0023), for the robot holding
 ///   the plate and not, on the exact cloud and without the support; over its stored sets
 ///   holding the plate; beside them, the robot field's SDC and SDDC with the plate's field,
-///   every point, nearest point first and the exact cloud; the baselines over the network
-///   (nearest point first) and over the robot field (every point).
+///   every point, nearest point first and the exact cloud, and every point with the tapered
+///   fallback; the baselines over the network (nearest point first) and over the robot field
+///   (every point).
 pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> Vec<Job> {
     let mut specs = vec![BASE_SPEC];
     for method in [Method::Sdc, Method::Sddc] {
@@ -162,6 +165,14 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                 RolloutSpec {
                     support: false,
                     ..m
+                },
+                RolloutSpec {
+                    tapered_fallback: true,
+                    ..m
+                },
+                RolloutSpec {
+                    tapered_fallback: true,
+                    ..nearest
                 },
             ],
             RobotField::Cdf | RobotField::CdfNet | RobotField::CdfNetLever => {
@@ -201,6 +212,10 @@ pub fn jobs_of(task: &StudyTask, placement: Option<usize>, ablations: bool) -> V
                     RolloutSpec {
                         support: false,
                         ..net
+                    },
+                    RolloutSpec {
+                        tapered_fallback: true,
+                        ..m
                     },
                 ]
             }

@@ -84,4 +84,8 @@ where
     fn holds_at_goal(&self) -> bool {
         false
     }
+
+    fn approach_share(&self, gamma: f64) -> f64 {
+        self.map.barrier.active_share(gamma)
+    }
 }

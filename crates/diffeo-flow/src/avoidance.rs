@@ -90,6 +90,13 @@ pub trait Avoidance<const N: usize> {
     fn holds_at_goal(&self) -> bool {
         true
     }
+
+    /// The share of the approach to the obstacle that the tapered fallback removes at
+    /// distance `gamma` ([`crate::ApproachFallback::Tapered`]): the barrier's
+    /// [`Barrier::active_share`] for the methods with one; 1 (all of it) by default.
+    fn approach_share(&self, _gamma: f64) -> f64 {
+        1.0
+    }
 }
 
 impl<const N: usize, T: Avoidance<N> + ?Sized> Avoidance<N> for &T {
@@ -106,6 +113,9 @@ impl<const N: usize, T: Avoidance<N> + ?Sized> Avoidance<N> for &T {
     }
     fn holds_at_goal(&self) -> bool {
         (**self).holds_at_goal()
+    }
+    fn approach_share(&self, gamma: f64) -> f64 {
+        (**self).approach_share(gamma)
     }
 }
 
@@ -142,6 +152,10 @@ where
     fn fallback_parts(&self, q: &Vector<N>) -> Result<(Vector<N>, f64, Vector<N>), FieldError> {
         let jet = self.flow.distance_jet(q)?;
         Ok((self.base.velocity(q)?, jet.value, jet.gradient))
+    }
+
+    fn approach_share(&self, gamma: f64) -> f64 {
+        self.flow.barrier.active_share(gamma)
     }
 }
 

@@ -26,6 +26,14 @@ pub trait Barrier<const N: usize> {
 
     /// The distance at or below which the barrier is not defined.
     fn safety_distance(&self) -> f64;
+
+    /// The share of the barrier still acting at distance `gamma`, in `[0, 1]`: 1 for a
+    /// barrier without a compact support, `χ(Γ)` for one cut off by [`CompactSupport`]. The
+    /// execution step's tapered fallback ([`crate::ApproachFallback::Tapered`]) removes this
+    /// share of the skill's approach to the obstacle.
+    fn active_share(&self, _gamma: f64) -> f64 {
+        1.0
+    }
 }
 
 impl<const N: usize, T: Barrier<N> + ?Sized> Barrier<N> for &T {
@@ -39,6 +47,10 @@ impl<const N: usize, T: Barrier<N> + ?Sized> Barrier<N> for &T {
 
     fn safety_distance(&self) -> f64 {
         (**self).safety_distance()
+    }
+
+    fn active_share(&self, gamma: f64) -> f64 {
+        (**self).active_share(gamma)
     }
 }
 
@@ -129,6 +141,10 @@ impl<const N: usize, B: Barrier<N>> Barrier<N> for CompactSupport<B> {
     fn safety_distance(&self) -> f64 {
         self.inner.safety_distance()
     }
+
+    fn active_share(&self, gamma: f64) -> f64 {
+        self.cutoff(gamma).0 * self.inner.active_share(gamma)
+    }
 }
 
 /// The product of two barriers, `b = b₁ b₂` (docs/method.md §3: `b = b_inv · b_swept`), defined where
@@ -158,6 +174,10 @@ impl<const N: usize, A: Barrier<N>, B: Barrier<N>> Barrier<N> for Product<A, B> 
 
     fn safety_distance(&self) -> f64 {
         self.0.safety_distance().max(self.1.safety_distance())
+    }
+
+    fn active_share(&self, gamma: f64) -> f64 {
+        self.0.active_share(gamma) * self.1.active_share(gamma)
     }
 }
 

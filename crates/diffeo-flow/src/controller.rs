@@ -91,6 +91,8 @@ pub struct ControllerConfig {
     /// at-goal test applies to it, i.e. at SDC's own equilibrium `ψ⁻¹(goal)`. SDDC and friction
     /// need `f_c(y)` anyway.
     pub base_at_state: bool,
+    /// How much of the skill's approach to the obstacle the ill-conditioned fallback removes.
+    pub fallback: ApproachFallback,
 }
 
 impl Default for ControllerConfig {
@@ -101,8 +103,25 @@ impl Default for ControllerConfig {
             goal_speed: 1e-12,
             speed_limit: None,
             base_at_state: true,
+            fallback: ApproachFallback::Removed,
         }
     }
+}
+
+/// What the fallback of a step without a usable `J_ψ` (flagged `ILL_CONDITIONED`) keeps of the
+/// skill's velocity `f` toward the obstacle, with `n` the unit normal `∇Γ/‖∇Γ‖`
+/// (docs/decisions/0008 and 0024).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ApproachFallback {
+    /// `f − min(f·n, 0) n`: none of the approach, wherever the step falls back.
+    #[default]
+    Removed,
+    /// `f − s(Γ) min(f·n, 0) n` with `s` the method's [`Avoidance::approach_share`] (the
+    /// barrier's [`crate::Barrier::active_share`]): all of the approach is removed where the
+    /// barrier is whole and none where its compact support has cut it off, so the fallback
+    /// meets the skill at the support's end instead of stopping the approach there. Without
+    /// a support `s = 1` and this is [`Self::Removed`].
+    Tapered,
 }
 
 /// What one step did.
@@ -146,7 +165,17 @@ where
 /// The fallback where no usable `J_ψ` exists: the skill's velocity without its component into
 /// the obstacle (`n` the unit normal `∇Γ/‖∇Γ‖`, or 0 where undefined).
 pub fn away_from_obstacle<const N: usize>(base: Vector<N>, n: Vector<N>) -> Vector<N> {
-    base - base.dot(&n).min(0.0) * n
+    away_from_obstacle_by(base, n, 1.0)
+}
+
+/// [`away_from_obstacle`] removing only the share `share ∈ [0, 1]` of the approach (the tapered
+/// fallback, [`ApproachFallback::Tapered`]); motion away from the obstacle is kept whole.
+pub fn away_from_obstacle_by<const N: usize>(
+    base: Vector<N>,
+    n: Vector<N>,
+    share: f64,
+) -> Vector<N> {
+    base - (share.clamp(0.0, 1.0) * base.dot(&n).min(0.0)) * n
 }
 
 /// The fallback inside the margin: out along the unit normal at the skill's speed (the skill's
@@ -246,12 +275,14 @@ where
         Err(FieldError::InsideObstacle { .. } | FieldError::BarrierReached { .. }) => {
             // Inside the margin the method is undefined: leave along ∇Γ at the skill's speed.
             flags.insert(Flags::INSIDE_BARRIER);
-            return fallback(method, config, q, flags, out_along_normal);
+            return fallback(method, config, q, flags, |b, n, _| out_along_normal(b, n));
         }
         Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
             // No usable solve: keep the skill's velocity minus any approach to the obstacle.
             flags.insert(Flags::ILL_CONDITIONED);
-            return fallback(method, config, q, flags, away_from_obstacle);
+            return fallback(method, config, q, flags, |b, n, g| {
+                without_approach(method, config, b, n, g)
+            });
         }
         Err(e) => return Err(e),
     };
@@ -270,7 +301,9 @@ where
                 if folded {
                     flags.insert(Flags::FOLDED);
                 }
-                let mut step = fallback(method, config, q, flags, away_from_obstacle)?;
+                let mut step = fallback(method, config, q, flags, |b, n, g| {
+                    without_approach(method, config, b, n, g)
+                })?;
                 step.condition = condition;
                 step.barrier = p.barrier;
                 step.flow_evaluations = p.flow_evaluations;
@@ -292,13 +325,27 @@ where
     })
 }
 
-/// A step without the method: `velocity(base, unit normal)` (the normal is 0 where ∇Γ is).
+/// The ill-conditioned fallback's velocity by the configured [`ApproachFallback`].
+fn without_approach<const N: usize, M: Avoidance<N>>(
+    method: &M,
+    config: &ControllerConfig,
+    base: Vector<N>,
+    n: Vector<N>,
+    gamma: f64,
+) -> Vector<N> {
+    match config.fallback {
+        ApproachFallback::Removed => away_from_obstacle(base, n),
+        ApproachFallback::Tapered => away_from_obstacle_by(base, n, method.approach_share(gamma)),
+    }
+}
+
+/// A step without the method: `velocity(base, unit normal, Γ)` (the normal is 0 where ∇Γ is).
 fn fallback<const N: usize, M: Avoidance<N>>(
     method: &M,
     config: &ControllerConfig,
     q: &Vector<N>,
     mut flags: Flags,
-    velocity: impl Fn(Vector<N>, Vector<N>) -> Vector<N>,
+    velocity: impl Fn(Vector<N>, Vector<N>, f64) -> Vector<N>,
 ) -> Result<Step<N>, FieldError> {
     let (base, gamma, gradient) = method.fallback_parts(q)?;
     let gn = gradient.norm();
@@ -308,7 +355,7 @@ fn fallback<const N: usize, M: Avoidance<N>>(
     } else {
         gradient / gn
     };
-    let v = velocity(base, normal);
+    let v = velocity(base, normal, gamma);
     Ok(Step {
         next: q + config.dt * v,
         velocity: v,

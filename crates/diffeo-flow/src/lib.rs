@@ -33,7 +33,8 @@ mod modulation;
 pub use avoidance::{Avoidance, ModulatedSkill, Proposal, skill_and_distance};
 pub use barrier::{Barrier, CompactSupport, DistanceJet, InverseBarrier, Product, Swept};
 pub use controller::{
-    Controller, ControllerConfig, Flags, Step, away_from_obstacle, execute, out_along_normal,
+    ApproachFallback, Controller, ControllerConfig, Flags, Step, away_from_obstacle,
+    away_from_obstacle_by, execute, out_along_normal,
 };
 pub use flow::{FlowResult, FlowSolver, Generator, SdfFlow};
 pub use modulation::{Change, Evaluation, Friction, Transformed, solve_velocity};

@@ -446,6 +446,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
     };
     let config = ControllerConfig {
         dt: PERIOD / SUBSTEPS as f64,
+        fallback: spec.fallback(),
         ..ControllerConfig::default()
     };
     let cycles = (task.time_limit / PERIOD).ceil() as usize;

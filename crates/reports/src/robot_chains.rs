@@ -12,12 +12,13 @@ use crate::robot_study::{Row, mean_interval, rate};
 const SEPARATOR: &str = " · ";
 
 /// What a chain table's line is, in the tables' order: the method (in [`METHOD_ORDER`]), the
-/// flow's solver (Convex, Euler, RK4), the support before none, the map kept before a fresh
-/// one, then nearest point first, the exact cloud, the object's field off, the ideal tracker
+/// flow's solver (Convex, Euler, RK4), the support before none, the removing fallback before
+/// the tapered one, the map kept before a fresh one, then nearest point first, the exact cloud, the object's field off, the ideal tracker
 /// and the field, each after the base; the names last.
 type Variant = (
     usize,
     usize,
+    bool,
     bool,
     bool,
     bool,
@@ -48,6 +49,7 @@ fn variant(r: &Row) -> Variant {
         method,
         solver,
         !r.support,
+        r.tapered_fallback,
         r.fresh_map,
         r.nearest_first,
         r.exact_cloud,
@@ -63,7 +65,8 @@ fn variant(r: &Row) -> Variant {
 /// point of the camera cloud, the robot field with the object's, the impedance tracker, the
 /// map kept).
 fn label(v: &Variant) -> String {
-    let (_, _, no_support, fresh, nearest, exact, detached, ideal, field, method, solver) = v;
+    let (_, _, no_support, tapered, fresh, nearest, exact, detached, ideal, field, method, solver) =
+        v;
     if method == "skill" {
         return format!(
             "the skill alone{}",
@@ -80,6 +83,7 @@ fn label(v: &Variant) -> String {
     }
     for (on, what) in [
         (!*no_support, "support"),
+        (*tapered, "tapered fallback"),
         (field != "rdf", field.as_str()),
         (*nearest, "nearest point first"),
         (*exact, "exact cloud"),
@@ -335,6 +339,17 @@ mod tests {
             ..base.clone()
         };
         assert_eq!(v(&mm), "MM");
+        let tapered = Row {
+            tapered_fallback: true,
+            nearest_first: true,
+            ..base.clone()
+        };
+        assert_eq!(
+            v(&tapered),
+            "SDDC, Convex, support, tapered fallback, nearest point first"
+        );
+        // The removing fallback's line before the tapered one's.
+        assert!(variant(&base) < variant(&tapered));
         let skill = Row {
             method: "skill".into(),
             ..base

@@ -27,6 +27,9 @@ pub struct Row {
     pub exact_cloud: bool,
     /// The barrier with a compact support.
     pub support: bool,
+    /// The ill-conditioned fallback tapered with the support (it keeps the approach where
+    /// the barrier is cut off).
+    pub tapered_fallback: bool,
     /// A chain's rollout that started each skill on an empty map.
     pub fresh_map: bool,
     /// The stack of cups on the path (its index among the task's placements), if any.
@@ -140,8 +143,19 @@ fn mean_plain(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
 }
 
 /// What a table's line is: method, field, attachment, solver, nearest point first, ideal
-/// tracker, exact cloud, support, fresh map.
-type Variant = (String, String, bool, String, bool, bool, bool, bool, bool);
+/// tracker, exact cloud, support, tapered fallback, fresh map.
+type Variant = (
+    String,
+    String,
+    bool,
+    String,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+);
 
 /// A table's rollouts by variant.
 type Methods<'a> = BTreeMap<Variant, Vec<&'a Row>>;
@@ -163,6 +177,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 r.ideal_tracker,
                 r.exact_cloud,
                 r.support,
+                r.tapered_fallback,
                 r.fresh_map,
             ))
             .or_default()
@@ -183,8 +198,10 @@ pub fn tables_markdown(rows: &[Row]) -> String {
             "| method | robot field | held object's field | flow | cloud | tracker | rollouts | success (95 % interval) | collision-free | at the goal | D_min true (mm) | goal error (mm) | DTWD to the demonstration (mm/point) | RFC (1/m) | MJ (m/s²) | VM (rad) | duration (s) | cycles fallen back (%) |\n\
              |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for ((method, field, attached, solver, nearest, ideal, exact, support, fresh), rs) in
-            methods
+        for (
+            (method, field, attached, solver, nearest, ideal, exact, support, tapered, fresh),
+            rs,
+        ) in methods
         {
             let n = rs.len();
             let count = |f: fn(&Row) -> bool| rs.iter().filter(|r| f(r)).count();
@@ -193,7 +210,7 @@ pub fn tables_markdown(rows: &[Row]) -> String {
                 (true, _) => "—".to_string(),
                 (false, true) => format!("{solver}, support"),
                 (false, false) => solver.clone(),
-            };
+            } + if *tapered { ", tapered fallback" } else { "" };
             let cloud = format!(
                 "{}{}",
                 match (method.as_str(), *exact, *nearest) {
@@ -444,6 +461,7 @@ pub(crate) fn sample_row() -> Row {
         ideal_tracker: false,
         exact_cloud: false,
         support: true,
+        tapered_fallback: false,
         fresh_map: false,
         placement: Some(0),
         success: true,
@@ -499,7 +517,7 @@ mod tests {
     }
 
     #[test]
-    fn the_support_and_a_fresh_map_are_lines_of_their_own_with_their_fallback_share() {
+    fn the_support_the_tapered_fallback_and_a_fresh_map_are_lines_of_their_own() {
         let row = |support, fresh_map, fallback_share| Row {
             task: "chain".into(),
             support,
@@ -512,9 +530,13 @@ mod tests {
             row(true, false, 0.4),
             row(true, true, 0.5),
             row(false, false, 0.0),
+            Row {
+                tapered_fallback: true,
+                ..row(true, false, 0.1)
+            },
         ]);
         let lines: Vec<&str> = md.lines().filter(|l| l.starts_with("| sddc")).collect();
-        assert_eq!(lines.len(), 3, "{md}");
+        assert_eq!(lines.len(), 4, "{md}");
         let line = |flow: &str, cloud: &str| {
             lines
                 .iter()
@@ -528,5 +550,6 @@ mod tests {
             line("convex, support", "every point, fresh map at each skill").ends_with("| 50 |")
         );
         assert!(line("convex", "every point").ends_with("| 0 |"));
+        assert!(line("convex, support, tapered fallback", "every point").ends_with("| 10 |"));
     }
 }

@@ -72,9 +72,9 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
 pub const SOLVER_ABLATION_STACKS: usize = 5;
 
 /// The chain's further ablations at one placement, all on the map kept: SDDC with the support
-/// nearest point first, on the exact cloud and without the held object's field, the
-/// baselines MM, ARPF and DT, and with `solvers` SDC and SDDC with the support by the Euler
-/// and RK4 flows.
+/// nearest point first, on the exact cloud and without the held object's field, SDC and SDDC
+/// with the tapered fallback (and SDDC's nearest point first with it), the baselines MM,
+/// ARPF and DT, and with `solvers` SDC and SDDC with the support by the Euler and RK4 flows.
 pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<ChainJob> {
     let sddc = spec_of(Method::Sddc);
     let mut rows = Vec::new();
@@ -99,6 +99,19 @@ pub fn chain_ablation_jobs(placement: Option<usize>, solvers: bool) -> Vec<Chain
         },
         RolloutSpec {
             attached: false,
+            ..sddc
+        },
+        RolloutSpec {
+            tapered_fallback: true,
+            ..spec_of(Method::Sdc)
+        },
+        RolloutSpec {
+            tapered_fallback: true,
+            ..sddc
+        },
+        RolloutSpec {
+            tapered_fallback: true,
+            nearest_first: true,
             ..sddc
         },
     ]);

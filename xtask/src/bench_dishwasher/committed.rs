@@ -80,6 +80,7 @@ pub(super) fn results_rows(results: &[RolloutResult]) -> Vec<reports::robot_stud
             ideal_tracker: r.job.spec.tracker == TrackerKind::Ideal,
             exact_cloud: r.job.spec.exact_cloud,
             support: r.job.spec.support,
+            tapered_fallback: r.job.spec.tapered_fallback,
             fresh_map: r.fresh_map,
             placement: r.placement.as_ref().map(|p| p.index),
             success: r.success,

@@ -4,8 +4,8 @@ use super::*;
 
 /// The plan as documented (decision 0023): every rollout's id is its own (a shared id
 /// would overwrite another's result file), `--quick` runs a part of the full plan, and a
-/// placement has 20 rollouts on PLACE PLATE, 27 on PLACE PLATE IN RACK and 7 chains of each kind
-/// (6 more at every stack, 10 at the first).
+/// placement has 24 rollouts on PLACE PLATE, 29 on PLACE PLATE IN RACK and 7 chains of each kind
+/// (9 more at every stack, 13 at the first).
 #[test]
 fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     let plan = |ablations: bool| {
@@ -47,8 +47,8 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert_eq!(unique.len(), full.len(), "{full:?}");
     let quick = plan(false);
     assert!(quick.iter().all(|id| unique.contains(id)), "{quick:?}");
-    assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 20);
-    assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 27);
+    assert_eq!(jobs_of(&TASKS[0], Some(0), true).len(), 24);
+    assert_eq!(jobs_of(&TASKS[1], Some(0), true).len(), 29);
     // The flow's rows take the support but for the ablation of it: one row a method.
     let bare = |jobs: Vec<Job>| {
         jobs.iter()
@@ -60,10 +60,10 @@ fn every_planned_rollout_has_its_own_id_and_quick_is_part_of_the_full_plan() {
     assert_eq!(bare(jobs_of(&TASKS[0], Some(0), false)), 0);
 
     assert_eq!(chain::chain_jobs(Some(0), true).len(), 7);
-    assert_eq!(chain::chain_ablation_jobs(Some(0), true).len(), 10);
+    assert_eq!(chain::chain_ablation_jobs(Some(0), true).len(), 13);
     // Without the solvers' four rows, the rest at every stack.
     let rest = chain::chain_ablation_jobs(Some(0), false);
-    assert_eq!(rest.len(), 6);
+    assert_eq!(rest.len(), 9);
     assert!(rest.iter().all(|j| j.job.spec.solver == Solver::Convex));
     assert_eq!(quick.len(), 3 * (5 + 5 + 3 + 3));
     // The figures' rollouts and chains are among those the run executes, in either mode,
@@ -108,5 +108,20 @@ fn the_flow_takes_the_support_and_the_ids_say_so() {
     for method in [Method::Mm, Method::Arpf, Method::Dt] {
         assert!(!spec_of(method).support, "{method:?}");
         assert!(!id(method).contains("support"), "{}", id(method));
+    }
+    // The tapered fallback is a row of its own; every committed id is without it.
+    let tapered = Job {
+        spec: RolloutSpec {
+            tapered_fallback: true,
+            ..spec_of(Method::Sdc)
+        },
+        placement: Some(0),
+    };
+    assert_eq!(
+        tapered.id("place-plate"),
+        "place-plate-sdc-convex-support-tapered-every-held-impedance-p00"
+    );
+    for method in [Method::Skill, Method::Sdc, Method::Sddc, Method::Mm] {
+        assert!(!spec_of(method).tapered_fallback, "{method:?}");
     }
 }

@@ -151,6 +151,22 @@ pub struct RolloutSpec {
     /// leaves a goal near the scene where it is (results before it was a choice have none).
     #[serde(default)]
     pub support: bool,
+    /// The ill-conditioned fallback keeps the approach to the obstacle where the support has
+    /// cut the barrier ([`diffeo_flow::ApproachFallback::Tapered`]) instead of removing all of
+    /// it (results before it was a choice remove it).
+    #[serde(default)]
+    pub tapered_fallback: bool,
+}
+
+impl RolloutSpec {
+    /// The execution step's fallback of this spec.
+    pub fn fallback(&self) -> diffeo_flow::ApproachFallback {
+        if self.tapered_fallback {
+            diffeo_flow::ApproachFallback::Tapered
+        } else {
+            diffeo_flow::ApproachFallback::Removed
+        }
+    }
 }
 
 /// The exact cloud's sample spacing (m): about one sample per 1.5 × 1.5 cm of surface before

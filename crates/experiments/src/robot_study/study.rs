@@ -36,11 +36,12 @@ pub struct Job {
 
 impl Job {
     /// The identifier (file name of its result): method, field (where it is not the robot
-    /// field), solver, support (where there is one), cloud, attachment, tracker, placement.
+    /// field), solver, support (where there is one), the tapered fallback (where it is on),
+    /// cloud, attachment, tracker, placement.
     pub fn id(&self, task: &str) -> String {
         let s = &self.spec;
         format!(
-            "{task}-{}{}-{}{}-{}-{}-{}-{}",
+            "{task}-{}{}-{}{}{}-{}-{}-{}-{}",
             s.method.name(),
             match s.field {
                 RobotField::Rdf => String::new(),
@@ -48,6 +49,7 @@ impl Job {
             },
             s.solver.name(),
             if s.support { "-support" } else { "" },
+            if s.tapered_fallback { "-tapered" } else { "" },
             match (s.exact_cloud, s.nearest_first) {
                 (false, false) => "every",
                 (false, true) => "nearest",

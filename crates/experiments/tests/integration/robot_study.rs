@@ -128,6 +128,7 @@ pub(crate) fn spec(method: Method, tracker: TrackerKind) -> RolloutSpec {
         exact_cloud: false,
         field: study::RobotField::Rdf,
         support: false,
+        tapered_fallback: false,
     }
 }
 

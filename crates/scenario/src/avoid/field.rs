@@ -95,6 +95,13 @@ impl Barrier<2> for InverseOrCut {
             Self::Cut(b) => Barrier::<2>::safety_distance(b),
         }
     }
+
+    fn active_share(&self, gamma: f64) -> f64 {
+        match self {
+            Self::Inverse(b) => Barrier::<2>::active_share(b, gamma),
+            Self::Cut(b) => Barrier::<2>::active_share(b, gamma),
+        }
+    }
 }
 
 /// The scenario's barrier: with or without the swept factor.
@@ -122,6 +129,13 @@ impl Barrier<2> for ScenarioBarrier<'_> {
         match self {
             Self::Plain(b) => b.safety_distance(),
             Self::Swept(b) => b.safety_distance(),
+        }
+    }
+
+    fn active_share(&self, gamma: f64) -> f64 {
+        match self {
+            Self::Plain(b) => b.active_share(gamma),
+            Self::Swept(b) => b.active_share(gamma),
         }
     }
 }
@@ -277,4 +291,33 @@ pub fn log_outlines(config: &AvoidConfig, frame: &SceneFrame) -> Result<Vec<Outl
             points: line.iter().map(|p| [p.x, p.y]).collect(),
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tapered fallback reads the scenario barrier's share: the cutoff's under the
+    /// support, and 1 without one (the swept product multiplies it by the swept factor's 1,
+    /// `diffeo-flow`'s tests).
+    #[test]
+    fn the_scenario_barrier_passes_on_its_supports_share() {
+        let inverse = InverseBarrier {
+            s_grad: 0.1,
+            t_save: 0.1,
+        };
+        let cut = CompactSupport {
+            inner: inverse,
+            start: 1.0,
+            end: 3.0,
+        };
+        for gamma in [0.5, 1.0, 1.7, 2.5, 3.0, 4.0] {
+            let chi = cut.cutoff(gamma).0;
+            let plain = ScenarioBarrier::Plain(InverseOrCut::Cut(cut));
+            assert_eq!(plain.active_share(gamma), chi, "{gamma}");
+            let uncut = ScenarioBarrier::Plain(InverseOrCut::Inverse(inverse));
+            assert_eq!(uncut.active_share(gamma), 1.0, "{gamma}");
+        }
+        assert_eq!(cut.cutoff(2.0).0, 0.5);
+    }
 }

@@ -174,4 +174,12 @@ where
     fn holds_at_goal(&self) -> bool {
         matches!(self.method, Method::Sdc | Method::Sddc)
     }
+
+    fn approach_share(&self, gamma: f64) -> f64 {
+        // The methods bent by the barrier's flow taper with it; the modulations have none.
+        match self.method {
+            Method::Sdc | Method::Sddc | Method::Dt => self.field.flow.barrier.active_share(gamma),
+            _ => 1.0,
+        }
+    }
 }
