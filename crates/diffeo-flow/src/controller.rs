@@ -110,7 +110,7 @@ impl Default for ControllerConfig {
 
 /// What the fallback of a step without a usable `J_ψ` (flagged `ILL_CONDITIONED`) keeps of the
 /// skill's velocity `f` toward the obstacle, with `n` the unit normal `∇Γ/‖∇Γ‖`
-/// (docs/decisions/0008 and 0024).
+/// (decisions 0008 and 0024).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ApproachFallback {
     /// `f − min(f·n, 0) n`: none of the approach, wherever the step falls back.
