@@ -17,6 +17,10 @@ pub struct Proposal<const N: usize> {
     /// The skill's velocity at the state, `f_c(y)` (for SDC without the base at the state:
     /// `f_c(ψ(y))`, see [`crate::ControllerConfig::base_at_state`]).
     pub base_velocity: Vector<N>,
+    /// Whether [`Self::base_velocity`] is the skill's velocity at the state, so that a
+    /// fallback can reuse it with `Γ` and `∇Γ` instead of evaluating the skill and the
+    /// distance again ([`Avoidance::fallback_parts`]).
+    pub base_is_at_state: bool,
     /// `Γ` at the state.
     pub gamma: f64,
     /// `∇Γ` at the state.
@@ -44,6 +48,7 @@ impl<const N: usize> Proposal<N> {
         Self {
             velocity,
             base_velocity,
+            base_is_at_state: true,
             gamma,
             gradient,
             barrier: 0.0,
@@ -141,6 +146,7 @@ where
         Ok(Proposal {
             velocity: e.velocity,
             base_velocity: e.base_at_state.unwrap_or(e.base_velocity),
+            base_is_at_state: e.base_at_state.is_some(),
             gamma: e.distance.value,
             gradient: e.distance.gradient,
             barrier: e.barrier,

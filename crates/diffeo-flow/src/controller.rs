@@ -301,9 +301,20 @@ where
                 if folded {
                     flags.insert(Flags::FOLDED);
                 }
-                let mut step = fallback(method, config, q, flags, |b, n, g| {
-                    without_approach(method, config, b, n, g)
-                })?;
+                let approach = |b, n, g| without_approach(method, config, b, n, g);
+                // The proposal holds the skill and the distance at the state where it can:
+                // evaluating them again (a second search of the cloud) would give the same.
+                let mut step = if p.base_is_at_state {
+                    fallback_from(
+                        config,
+                        q,
+                        flags,
+                        (p.base_velocity, p.gamma, p.gradient),
+                        approach,
+                    )
+                } else {
+                    fallback(method, config, q, flags, approach)?
+                };
                 step.condition = condition;
                 step.barrier = p.barrier;
                 step.flow_evaluations = p.flow_evaluations;
@@ -339,15 +350,32 @@ fn without_approach<const N: usize, M: Avoidance<N>>(
     }
 }
 
-/// A step without the method: `velocity(base, unit normal, Γ)` (the normal is 0 where ∇Γ is).
+/// A step without the method: `velocity(base, unit normal, Γ)` (the normal is 0 where ∇Γ is),
+/// from the method's [`Avoidance::fallback_parts`].
 fn fallback<const N: usize, M: Avoidance<N>>(
     method: &M,
     config: &ControllerConfig,
     q: &Vector<N>,
-    mut flags: Flags,
+    flags: Flags,
     velocity: impl Fn(Vector<N>, Vector<N>, f64) -> Vector<N>,
 ) -> Result<Step<N>, FieldError> {
-    let (base, gamma, gradient) = method.fallback_parts(q)?;
+    Ok(fallback_from(
+        config,
+        q,
+        flags,
+        method.fallback_parts(q)?,
+        velocity,
+    ))
+}
+
+/// [`fallback`] from the skill's velocity, `Γ` and `∇Γ` at `q`, already known.
+fn fallback_from<const N: usize>(
+    config: &ControllerConfig,
+    q: &Vector<N>,
+    mut flags: Flags,
+    (base, gamma, gradient): (Vector<N>, f64, Vector<N>),
+    velocity: impl Fn(Vector<N>, Vector<N>, f64) -> Vector<N>,
+) -> Step<N> {
     let gn = gradient.norm();
     let normal = if gn < 1e-12 {
         flags.insert(Flags::ZERO_GRADIENT);
@@ -356,7 +384,7 @@ fn fallback<const N: usize, M: Avoidance<N>>(
         gradient / gn
     };
     let v = velocity(base, normal, gamma);
-    Ok(Step {
+    Step {
         next: q + config.dt * v,
         velocity: v,
         base_velocity: base,
@@ -365,5 +393,5 @@ fn fallback<const N: usize, M: Avoidance<N>>(
         flow_evaluations: 0,
         condition: f64::INFINITY,
         flags,
-    })
+    }
 }

@@ -625,7 +625,7 @@ mod controller {
     }
 }
 
-mod tapered_fallback;
+mod fallbacks;
 
 /// `b_inv · b_swept` with the test skill (speed ‖q − goal‖, floor 0.5).
 fn swept_barrier() -> Product<InverseBarrier, Swept<LinearSystem<2>>> {

@@ -1,9 +1,12 @@
-//! The tapered fallback (`ApproachFallback::Tapered`) against the removing one, with a
-//! barrier cut off between Γ = 0.1 (its safety distance) and 0.4 around the circle. The
-//! condition limit 1 makes every step inside the support fall back (`J_ψ` is the identity
-//! outside it, condition exactly 1), so the fallback alone is what these tests measure.
+//! The ill-conditioned fallback: what it reuses of the proposal, and the tapered rule
+//! (`ApproachFallback::Tapered`) against the removing one, with a barrier cut off between
+//! Γ = 0.1 (its safety distance) and 0.4 around the circle. The condition limit 1 makes every
+//! step inside the support fall back (`J_ψ` is the identity outside it, condition exactly 1),
+//! so the fallback alone is what these tests measure.
 
 use super::*;
+use std::cell::Cell;
+
 use crate::{ApproachFallback, Controller, ControllerConfig, Flags};
 
 const START: f64 = 0.1;
@@ -152,6 +155,63 @@ proptest! {
             prop_assert!(s.next.iter().all(|v| v.is_finite()));
             q = s.next;
             prop_assert!(q.norm() - 0.5 > START, "entered the support's start at {}", q);
+        }
+    }
+}
+
+/// The circle's distance, counting its evaluations.
+struct Counted<'a>(PointRobot<Circle>, &'a Cell<usize>);
+
+impl ConfigDistanceField<2> for Counted<'_> {
+    fn distance_grad_hess_q(&self, q: &Vector2<f64>) -> (f64, Vector2<f64>, Matrix<2>) {
+        self.1.set(self.1.get() + 1);
+        self.0.distance_grad_hess_q(q)
+    }
+}
+
+/// An ill-conditioned step takes the skill and the distance from its proposal when the
+/// proposal holds them at the state: one search of the obstacles a step, not two, and the
+/// same step to the bit. SDC without the base at the state still evaluates them again.
+#[test]
+fn the_fallback_reuses_the_proposals_distance_and_skill() {
+    let calls = Cell::new(0);
+    let goal = Vector2::new(2.0, 0.3);
+    let counted = |variant, base_at_state| Controller {
+        field: Transformed {
+            base: LinearSystem::new(-Matrix2::identity(), goal).unwrap(),
+            flow: SdfFlow::new(Counted(circle(), &calls), cut(), FlowSolver::Convex),
+            variant,
+            friction: None,
+        },
+        config: ControllerConfig {
+            condition_limit: 1.0,
+            base_at_state,
+            ..ControllerConfig::default()
+        },
+    };
+    for fallback in [ApproachFallback::Removed, ApproachFallback::Tapered] {
+        for (variant, base_at_state, searches) in [
+            (Change::Sdc, true, 1),
+            (Change::Sddc, true, 1),
+            (Change::Sddc, false, 1),
+            (Change::Sdc, false, 2),
+        ] {
+            let reference = controller(goal, fallback);
+            let mut c = counted(variant, base_at_state);
+            c.config.fallback = fallback;
+            let mut r = reference;
+            r.field.variant = variant;
+            r.config.base_at_state = base_at_state;
+            for q in [Vector2::new(-0.75, 0.05), Vector2::new(0.2, 0.72)] {
+                calls.set(0);
+                let s = c.step(&q).unwrap();
+                assert!(s.flags.contains(Flags::ILL_CONDITIONED), "{q}");
+                assert_eq!(calls.get(), searches, "{variant:?} {base_at_state} at {q}");
+                assert_eq!(s, r.step(&q).unwrap(), "{variant:?} {base_at_state} at {q}");
+                let base = r.field.base.velocity(&q).unwrap();
+                assert_eq!(s.base_velocity, base);
+                assert_eq!(s.gamma, circle().distance_grad_hess_q(&q).0);
+            }
         }
     }
 }
