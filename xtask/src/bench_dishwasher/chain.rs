@@ -62,15 +62,6 @@ pub fn chain_jobs(placement: Option<usize>, ablations: bool) -> Vec<ChainJob> {
         .collect()
 }
 
-/// Stacks (the first of those the chain keeps) at which the chain also runs the ablations of
-/// the flow's solver ([`chain_ablation_jobs`] with `solvers`), besides the kitchen alone; the
-/// other ablations run in the kitchen alone and at every stack. The explicit flows take 10
-/// and 40 flow evaluations a step against the Convex map's one: in the run of 2026-12-25 the
-/// other ablations' 430 chains took about 8 s of a core each, and chains of the solvers'
-/// rows, run beside other work, about 25 s or more. At all 40 stacks the solvers' 280 chains
-/// would add one to two hours on two cores.
-pub const SOLVER_ABLATION_STACKS: usize = 5;
-
 /// The chain's further ablations at one placement, all on the map kept: SDDC with the support
 /// nearest point first, on the exact cloud and without the held object's field, SDC and SDDC
 /// with the tapered fallback (and SDDC's nearest point first with it), the baselines MM,
@@ -294,8 +285,8 @@ pub(super) fn run_rows(
     }
     if ablations {
         jobs.extend(chain_ablation_jobs(None, true));
-        for (k, &p) in kept.iter().enumerate() {
-            jobs.extend(chain_ablation_jobs(Some(p), k < SOLVER_ABLATION_STACKS));
+        for &p in kept {
+            jobs.extend(chain_ablation_jobs(Some(p), true));
         }
     }
     let figure = kept.first().map(|&p| figure_jobs(p, ablations));

@@ -64,6 +64,19 @@ pub struct Chain<'a> {
     pub placements: &'a [Placement],
 }
 
+impl Chain<'_> {
+    /// The chain's skills by name, in order (`"a → b"`): the skill of the chain's own result,
+    /// by which a reloaded result is known to be of this chain and not of an earlier one
+    /// with other skills under the same name.
+    pub fn skills(&self) -> String {
+        self.segments
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join(" → ")
+    }
+}
+
 /// One rollout of a chain: a job and whether the map is kept across the hand-offs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ChainJob {
@@ -260,12 +273,11 @@ pub fn run_chain(chain: &Chain<'_>, chain_job: &ChainJob, logs: Logs) -> Result<
         .iter()
         .flat_map(|s| s.demo_path.iter().copied())
         .collect();
-    let names: Vec<&str> = chain.segments.iter().map(|s| s.name.as_str()).collect();
     let chain_result = score(
         panda,
         &Scoring {
             task: chain.name,
-            skill: &names.join(" → "),
+            skill: &chain.skills(),
             id: &id,
             job,
             placement,
@@ -328,7 +340,11 @@ pub fn run_chains(
         shard,
         dir,
         &|job| job.id(chain.name),
-        &|job, r: &ChainResult| r.chain_job == *job && r.chain.task == chain.name,
+        // A result of the same job under another list of skills (an earlier version of the
+        // chain) is not reused.
+        &|job, r: &ChainResult| {
+            r.chain_job == *job && r.chain.task == chain.name && r.chain.skill == chain.skills()
+        },
         &|job, id| {
             let run = run_chain(chain, job, logs).with_context(|| format!("chain {id}"))?;
             if keep.wants(id) {

@@ -138,6 +138,29 @@ fn a_chain_hands_each_skill_the_arm_and_the_map_the_one_before_left() {
         .tcp_path(&f.panda)
         .unwrap();
     assert_eq!(paths.take(&chain_job(true).id("c")), Some(joined));
+    // Reloaded from its file, and not when the chain under the same name has other skills.
+    let again = |chain: &Chain| {
+        study::run_chains(
+            chain,
+            &[chain_job(true)],
+            experiments::bench::Shard::ALL,
+            dir.path(),
+            study::Logs::None,
+            &study::KeptPaths::new([]),
+            &|_| {},
+        )
+        .unwrap()
+    };
+    assert_eq!(again(&chain), std::slice::from_ref(&kept.result));
+    let first_only = Chain {
+        segments: segments(60.0).into_iter().take(1).collect(),
+        ..chain
+    };
+    assert_eq!(first_only.skills(), kept.result.segments[0].skill);
+    let rerun = again(&first_only);
+    assert_eq!(rerun[0].segments.len(), 1);
+    assert_eq!(rerun[0].chain.skill, first_only.skills());
+    assert_ne!(rerun[0].chain.skill, kept.result.chain.skill);
     // A first skill that cannot arrive in time ends the chain there.
     let short = Chain {
         segments: segments(0.4),
