@@ -13,8 +13,9 @@ const SEPARATOR: &str = " · ";
 
 /// What a chain table's line is, in the tables' order: the method (in [`METHOD_ORDER`]), the
 /// flow's solver (Convex, Euler, RK4), the support before none, the removing fallback before
-/// the tapered one, the map kept before a fresh one, then nearest point first, the exact cloud, the object's field off, the ideal tracker
-/// and the field, each after the base; the names last.
+/// the tapered one, the map kept before a fresh one, then nearest point first, the exact
+/// cloud, the object's field off, the ideal tracker and the field, each after the base; the
+/// names last.
 type Variant = (
     usize,
     usize,
