@@ -262,6 +262,8 @@ where
         return Err(FieldError::NonFiniteInput);
     }
     let mut flags = Flags::default();
+    // The ill-conditioned fallback's velocity, wherever the step falls back to it.
+    let approach = |b, n, g| without_approach(method, config, b, n, g);
     let with_base = config.base_at_state;
     let proposal = match method.propose(q, false, with_base) {
         Err(FieldError::BarrierReached { .. }) => {
@@ -280,9 +282,7 @@ where
         Err(FieldError::Singular { .. } | FieldError::NonFiniteOutput { .. }) => {
             // No usable solve: keep the skill's velocity minus any approach to the obstacle.
             flags.insert(Flags::ILL_CONDITIONED);
-            return fallback(method, config, q, flags, |b, n, g| {
-                without_approach(method, config, b, n, g)
-            });
+            return fallback(method, config, q, flags, approach);
         }
         Err(e) => return Err(e),
     };
@@ -301,7 +301,6 @@ where
                 if folded {
                     flags.insert(Flags::FOLDED);
                 }
-                let approach = |b, n, g| without_approach(method, config, b, n, g);
                 // The proposal holds the skill and the distance at the state where it can:
                 // evaluating them again (a second search of the cloud) would give the same.
                 let mut step = if p.base_is_at_state {

@@ -335,6 +335,7 @@ pub fn run_chains(
     keep: &KeptPaths,
     done: &(dyn Fn(&ChainResult) + Sync),
 ) -> Result<Vec<ChainResult>> {
+    let skills = chain.skills();
     resumable(
         jobs,
         shard,
@@ -343,7 +344,7 @@ pub fn run_chains(
         // A result of the same job under another list of skills (an earlier version of the
         // chain) is not reused.
         &|job, r: &ChainResult| {
-            r.chain_job == *job && r.chain.task == chain.name && r.chain.skill == chain.skills()
+            r.chain_job == *job && r.chain.task == chain.name && r.chain.skill == skills
         },
         &|job, id| {
             let run = run_chain(chain, job, logs).with_context(|| format!("chain {id}"))?;
