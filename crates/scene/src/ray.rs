@@ -40,8 +40,11 @@ fn round_wall(o: &Vector3<f64>, d: &Vector3<f64>, r: f64) -> Option<(f64, f64, V
         let (u, v) = (q / a, c / q);
         (u.min(v), u.max(v))
     };
+    // The entry's offset from the axis, normalised: divided by `r` it would be off by the
+    // root's error over `r`, which a graze from afar on a thin wall makes large.
     let at = o + d * t1;
-    Some((t1, t2, Vector3::new(at.x / r, at.y / r, 0.0)))
+    let radial = Vector3::new(at.x, at.y, 0.0);
+    Some((t1, t2, radial / radial.norm()))
 }
 
 /// The first hit of `o + t·d` (`d` unit) on a ball of radius `r` at `centre`, in `[0, max]`.
@@ -58,7 +61,8 @@ fn ball(o: &Vector3<f64>, d: &Vector3<f64>, centre: &Vector3<f64>, r: f64, max: 
     }
     // The nearer root −b − √disc, as c / (−b + √disc).
     let t = c / (-b + disc.sqrt());
-    (t <= max).then(|| (t, (rel + d * t) / r))
+    // Normalised, not divided by `r`: see `round_wall`.
+    (t <= max).then(|| (t, (rel + d * t).normalize()))
 }
 
 /// A hit: the distance along the ray and the outward unit normal there.

@@ -310,6 +310,43 @@ fn rays_hit_each_primitive_where_the_geometry_says() {
     }
 }
 
+/// Grazing rays on small round solids from afar: the hit's normal is a unit vector however
+/// little of the surface the ray meets (`(p − c) / r` alone is off by the hit's error over `r`).
+#[test]
+fn grazing_hits_on_small_round_solids_have_unit_normals() {
+    use crate::Solid;
+    use fields::{Capsule, Cylinder, Sphere};
+    let r = 0.01;
+    let solids = [
+        Solid::Sphere(Sphere::new(r).unwrap()),
+        Solid::Capsule(Capsule::new(r, 0.025).unwrap()),
+        Solid::Cylinder(Cylinder::new(r, 0.025).unwrap()),
+    ];
+    let x = Vector3::x();
+    let (mut worst, mut hits) = (0.0f64, 0);
+    for solid in &solids {
+        // Rays along x from 1.2 m that pass the surface's farthest point across the ray by a
+        // share 10⁻ᵏ of the radius, k = 4 … 15: beside the axis (the sphere, the walls) and
+        // over the capsule's end cap.
+        for k in 4..=15 {
+            let inside = r * (1.0 - 10f64.powi(-k));
+            for o in [
+                Vector3::new(-1.2, inside, 0.0),
+                Vector3::new(-1.2, 0.0, 0.025 + inside),
+            ] {
+                if let Some((t, n)) = solid.cast_ray_and_normal(&o, &x, 3.0) {
+                    assert!(t > 1.0, "{t}");
+                    worst = worst.max((n.norm() - 1.0).abs());
+                    hits += 1;
+                }
+            }
+        }
+    }
+    // Every ray hits beside the axis; over the end only the capsule is there.
+    assert_eq!(hits, 12 * 4);
+    assert!(worst < 1e-14, "a normal's norm is off by {worst:e}");
+}
+
 #[test]
 fn a_ray_into_the_dishwasher_meets_the_door_or_what_lies_behind_it() {
     let s = scene();
