@@ -27,6 +27,19 @@ fn elevate(b: &mut [f64; MAX_BASIS], k: usize, u: f64) {
 }
 
 impl AxisBasis {
+    /// The values alone of [`AxisBasis::new`] (the same numbers: the same elevations, without
+    /// the derivatives taken on the way).
+    #[inline]
+    pub(crate) fn values(n: usize, u: f64) -> [f64; MAX_BASIS] {
+        debug_assert!((1..=MAX_BASIS).contains(&n));
+        let mut b = [0.0; MAX_BASIS];
+        b[0] = 1.0;
+        for k in 0..n - 1 {
+            elevate(&mut b, k, u);
+        }
+        b
+    }
+
     /// The basis of `n` functions (degree `n − 1`) at `u`; `1 ≤ n ≤ MAX_BASIS`.
     ///
     /// Uses the de Casteljau recurrence (stable, no binomial coefficients) and the identities

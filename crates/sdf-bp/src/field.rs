@@ -1,5 +1,6 @@
 //! The tensor-product Bernstein field, its derivatives and the Euclidean extension.
 
+use fields::simd::Isa;
 use fields::{DistanceField, DistanceFieldHessian, Matrix, Vector};
 
 use crate::basis::{AxisBasis, MAX_BASIS};
@@ -19,6 +20,135 @@ pub struct BernsteinSdf<const D: usize> {
     upper: Vector<D>,
     inv_size: Vector<D>,
     weights: Vec<f64>,
+    /// The weights with the last two axes swapped and padded (`D ≥ 2`; empty for `D = 1`),
+    /// for the value alone: there the last axis's sums of each block run side by side over
+    /// contiguous weights (see `contract_value_body`).
+    swapped: Vec<f64>,
+}
+
+/// [`BernsteinSdf::contract`]'s value alone (`D ≥ 2`, weights `swapped`), compiled for `isa`
+/// (or the portable level where this CPU lacks it): the same bits on every level and as the
+/// full contraction (tested).
+fn contract_value_at<const D: usize>(
+    isa: Isa,
+    swapped: &[f64],
+    n: usize,
+    bases: &[[f64; MAX_BASIS]; D],
+) -> f64 {
+    fields::with_isa!(
+        isa,
+        contract_value_v4(swapped, n, bases),
+        contract_value_v3(swapped, n, bases),
+        contract_value_body(swapped, n, bases)
+    )
+}
+
+/// [`contract_value_at`] compiled for [`Isa::X86V4`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+fn contract_value_v4<const D: usize>(
+    swapped: &[f64],
+    n: usize,
+    bases: &[[f64; MAX_BASIS]; D],
+) -> f64 {
+    contract_value_body(swapped, n, bases)
+}
+
+/// [`contract_value_at`] compiled for [`Isa::X86V3`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn contract_value_v3<const D: usize>(
+    swapped: &[f64],
+    n: usize,
+    bases: &[[f64; MAX_BASIS]; D],
+) -> f64 {
+    contract_value_body(swapped, n, bases)
+}
+
+/// The contraction's loops: on every axis `v = Σ_i b_i · inner_i` from 0 in the order of
+/// `i`, as [`BernsteinSdf::contract`] sums. Each block of the last two axes is read from the
+/// swapped weights, so its `n` sums over the last axis advance side by side over contiguous
+/// weights, each in its own order (vector lanes that reorder no sum); the second-to-last axis
+/// then sums them. The axes before are summed as the blocks arrive, an odometer over their
+/// indices: `acc[a]` holds axis `a`'s sum so far and passes it on, weighted, when its index
+/// wraps, in the order the depth-first recursion would.
+#[inline(always)]
+fn contract_value_body<const D: usize>(
+    swapped: &[f64],
+    n: usize,
+    bases: &[[f64; MAX_BASIS]; D],
+) -> f64 {
+    let (mid, last) = (&bases[D - 2], &bases[D - 1]);
+    let p = padded(n);
+    let mut acc = [0.0; D];
+    let mut index = [0usize; D];
+    let mut out = 0.0;
+    for block in swapped.chunks_exact(n * p) {
+        // Padded to whole vectors: the lanes past `n` sum zeros and are not read.
+        let mut inner = [0.0; MAX_BASIS.div_ceil(LANES) * LANES];
+        for (j, column) in block.chunks_exact(p).enumerate() {
+            let c = last[j];
+            for (lanes, ws) in inner
+                .chunks_exact_mut(LANES)
+                .zip(column.chunks_exact(LANES))
+            {
+                for (a, w) in lanes.iter_mut().zip(ws) {
+                    *a += w * c;
+                }
+            }
+        }
+        let mut v = 0.0;
+        for i in 0..n {
+            v += mid[i] * inner[i];
+        }
+        // Up the prefix axes: add the block to the innermost sum, and each sum whose index
+        // has run through all `n` to the one before it.
+        let mut axis = D - 2;
+        while axis > 0 {
+            let a = axis - 1;
+            acc[a] += bases[a][index[a]] * v;
+            index[a] += 1;
+            if index[a] < n {
+                break;
+            }
+            v = acc[a];
+            (acc[a], index[a]) = (0.0, 0);
+            axis = a;
+        }
+        if axis == 0 {
+            // The last block completes every axis.
+            out = v;
+        }
+    }
+    out
+}
+
+/// Lanes a column of the swapped weights is padded to: the width of an AVX-512 vector of
+/// doubles (two of AVX2), so that a column's multiply-add is whole vectors.
+const LANES: usize = 8;
+
+/// The length of a padded column of `n` weights: `n` rounded up to [`LANES`].
+fn padded(n: usize) -> usize {
+    n.div_ceil(LANES) * LANES
+}
+
+/// `weights` (last axis fastest) with the last two axes swapped and each column zero-padded
+/// to [`padded`]`(n)`: within each block of `n²`, the entry at `(i, j)` moves to column `j`,
+/// row `i`. Empty below two axes.
+fn swap_last_axes(weights: &[f64], n: usize, axes: usize) -> Vec<f64> {
+    if axes < 2 {
+        return Vec::new();
+    }
+    let p = padded(n);
+    let mut out = vec![0.0; weights.len() / n * p];
+    for (block, into) in weights.chunks(n * n).zip(out.chunks_mut(n * p)) {
+        for i in 0..n {
+            for j in 0..n {
+                into[j * p + i] = block[i * n + j];
+            }
+        }
+    }
+    out
 }
 
 /// Value, gradient and Hessian in unit-box coordinates, accumulated axis by axis.
@@ -77,12 +207,14 @@ impl<const D: usize> BernsteinSdf<D> {
                 found: weights.len(),
             });
         }
+        let swapped = swap_last_axes(&weights, n, D);
         Ok(Self {
             n,
             lower,
             upper,
             inv_size,
             weights,
+            swapped,
         })
     }
 
@@ -193,8 +325,25 @@ impl<const D: usize> BernsteinSdf<D> {
     /// [`Self::evaluate`]'s (the same sums in the same order), without the derivatives' sums.
     #[inline]
     fn value(&self, x: &Vector<D>) -> f64 {
+        self.value_at(Isa::current(), x)
+    }
+
+    /// [`Self::value`] with its contraction compiled for `isa` (tests compare the levels).
+    #[inline]
+    pub(crate) fn value_at(&self, isa: Isa, x: &Vector<D>) -> f64 {
         let (clamped, outside) = self.split(x);
-        let value = self.contract_value(&self.bases(&clamped), 0, 0);
+        let bases: [[f64; MAX_BASIS]; D] = std::array::from_fn(|k| {
+            AxisBasis::values(self.n, (clamped[k] - self.lower[k]) * self.inv_size[k])
+        });
+        let value = if D == 1 {
+            let mut v = 0.0;
+            for (w, b) in self.weights.iter().zip(&bases[0]) {
+                v += w * b;
+            }
+            v
+        } else {
+            contract_value_at(isa, &self.swapped, self.n, &bases)
+        };
         let mut r = outside.norm();
         if r == 0.0 {
             return value;
@@ -205,26 +354,6 @@ impl<const D: usize> BernsteinSdf<D> {
             r = (m * (outside / m).norm()).min(f64::MAX);
         }
         (value + r).min(f64::MAX)
-    }
-
-    /// [`Self::contract`]'s value alone.
-    fn contract_value(&self, bases: &[AxisBasis; D], axis: usize, offset: usize) -> f64 {
-        let n = self.n;
-        let b = &bases[axis];
-        if axis + 1 == D {
-            let row = &self.weights[offset..offset + n];
-            let mut v = 0.0;
-            for (i, w) in row.iter().enumerate() {
-                v += w * b.value[i];
-            }
-            return v;
-        }
-        let stride = n.pow((D - 1 - axis) as u32);
-        let mut v = 0.0;
-        for i in 0..n {
-            v += b.value[i] * self.contract_value(bases, axis + 1, offset + i * stride);
-        }
-        v
     }
 
     /// Depth-first contraction of the weight block at `offset` (axes `axis..D`).

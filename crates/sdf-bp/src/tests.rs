@@ -396,6 +396,24 @@ proptest! {
         let f2 = wiggly::<2>(5, Vector::<2>::new(-1.0, -0.5), Vector::<2>::new(1.0, 0.5));
         let p2 = Vector::<2>::new(x, u[1]);
         prop_assert_eq!(f2.distance(&p2).to_bits(), f2.distance_and_gradient(&p2).0.to_bits());
+        // The value sums the last two axes from swapped weights: every number of axes, and
+        // the robot links' degree (n = 14).
+        let f14 = wiggly::<3>(14, Vector::<3>::repeat(-1.0), Vector::<3>::new(1.0, 0.5, 2.0));
+        let p14 = Vector::<3>::from(u);
+        prop_assert_eq!(f14.distance(&p14).to_bits(), f14.distance_and_gradient(&p14).0.to_bits());
+        let f1 = wiggly::<1>(6, Vector::<1>::new(-1.0), Vector::<1>::new(1.0));
+        let p1 = Vector::<1>::new(u[2]);
+        prop_assert_eq!(f1.distance(&p1).to_bits(), f1.distance_and_gradient(&p1).0.to_bits());
+        let f4 = wiggly::<4>(4, Vector::<4>::repeat(-1.0), Vector::<4>::repeat(1.0));
+        let p4 = Vector::<4>::new(u[0], u[1], u[2], x.clamp(-2.0, 2.0));
+        prop_assert_eq!(f4.distance(&p4).to_bits(), f4.distance_and_gradient(&p4).0.to_bits());
+        // Compiled for each instruction set: the same bits.
+        let full = f14.distance_and_gradient(&p14).0.to_bits();
+        let four = f4.distance_and_gradient(&p4).0.to_bits();
+        for isa in fields::simd::Isa::ALL {
+            prop_assert_eq!(f14.value_at(isa, &p14).to_bits(), full, "{}", isa.name());
+            prop_assert_eq!(f4.value_at(isa, &p4).to_bits(), four, "{}", isa.name());
+        }
     }
 }
 
