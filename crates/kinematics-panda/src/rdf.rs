@@ -226,9 +226,7 @@ impl RobotSdf {
     /// A field from already fitted links (e.g. loaded from a model file).
     pub fn from_links(links: Vec<LinkSdf>) -> Result<Self, PandaError> {
         if links.is_empty() {
-            return Err(PandaError::Fit(
-                "a robot field needs at least one link".into(),
-            ));
+            return Err(no_links());
         }
         Ok(Self::with_bounds(links))
     }
@@ -261,15 +259,23 @@ impl RobotSdf {
     /// pedestal the robot stands on) would stand for the whole cloud with a gradient no motion
     /// can follow, and hide every obstacle farther than it. An error if no link would remain.
     pub fn without_links(&self, fixed: &[LinkId]) -> Result<Self, PandaError> {
-        let links: Vec<LinkSdf> = self
+        // The kept links keep their bounds: each is its own field's, and computing it again
+        // is most of the cost of a load.
+        let (links, bounds): (Vec<LinkSdf>, Vec<Bound>) = self
             .links
             .iter()
-            .filter(|l| !fixed.contains(&l.link))
-            .cloned()
-            .collect();
-        let mut out = Self::from_links(links)?;
-        out.attached.clone_from(&self.attached);
-        Ok(out)
+            .zip(&self.bounds)
+            .filter(|(l, _)| !fixed.contains(&l.link))
+            .map(|(l, b)| (l.clone(), b.clone()))
+            .unzip();
+        if links.is_empty() {
+            return Err(no_links());
+        }
+        Ok(Self {
+            links,
+            bounds,
+            attached: self.attached.clone(),
+        })
     }
 
     /// The attached objects.
@@ -442,6 +448,11 @@ impl RobotSdf {
             grad_q,
         }
     }
+}
+
+/// The error of a robot field without links.
+fn no_links() -> PandaError {
+    PandaError::Fit("a robot field needs at least one link".into())
 }
 
 /// `∇_q Γ` of a piece carried by `carrier` whose field at `x` has the world gradient `grad_x`:

@@ -1,5 +1,6 @@
 //! One query of a fitted Bernstein field (value + gradient, and with the Hessian), 2-D n = 8
-//! and 3-D n = 14 (there also the value alone), plus batched throughput.
+//! and 3-D n = 14 (there also the value alone, and its kernel at each instruction-set level),
+//! plus batched throughput.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fields::{DistanceField, DistanceFieldHessian};
@@ -37,6 +38,12 @@ fn bench(c: &mut Criterion) {
     .expect("valid field");
     let p3 = Vector3::new(0.3, -0.4, 0.1);
     c.bench_function("bp3d_n14_value", |b| b.iter(|| f3.distance(black_box(&p3))));
+    // The value's kernel at each instruction-set level (decision 0025).
+    for isa in fields::simd::Isa::ALL {
+        c.bench_function(&format!("bp3d_n14_value_at/{}", isa.name()), |b| {
+            b.iter(|| f3.distance_at(isa, black_box(&p3)))
+        });
+    }
     c.bench_function("bp3d_n14_value_gradient", |b| {
         b.iter(|| f3.distance_and_gradient(black_box(&p3)))
     });

@@ -325,12 +325,14 @@ impl<const D: usize> BernsteinSdf<D> {
     /// [`Self::evaluate`]'s (the same sums in the same order), without the derivatives' sums.
     #[inline]
     fn value(&self, x: &Vector<D>) -> f64 {
-        self.value_at(Isa::current(), x)
+        self.distance_at(Isa::current(), x)
     }
 
-    /// [`Self::value`] with its contraction compiled for `isa` (tests compare the levels).
+    /// [`DistanceField::distance`] with its contraction compiled for `isa` (or the portable
+    /// level where this CPU lacks it): the same bits on every level (tested), for tests and
+    /// comparisons of the levels.
     #[inline]
-    pub(crate) fn value_at(&self, isa: Isa, x: &Vector<D>) -> f64 {
+    pub fn distance_at(&self, isa: Isa, x: &Vector<D>) -> f64 {
         let (clamped, outside) = self.split(x);
         let bases: [[f64; MAX_BASIS]; D] = std::array::from_fn(|k| {
             AxisBasis::values(self.n, (clamped[k] - self.lower[k]) * self.inv_size[k])

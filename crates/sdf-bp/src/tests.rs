@@ -411,8 +411,8 @@ proptest! {
         let full = f14.distance_and_gradient(&p14).0.to_bits();
         let four = f4.distance_and_gradient(&p4).0.to_bits();
         for isa in fields::simd::Isa::ALL {
-            prop_assert_eq!(f14.value_at(isa, &p14).to_bits(), full, "{}", isa.name());
-            prop_assert_eq!(f4.value_at(isa, &p4).to_bits(), four, "{}", isa.name());
+            prop_assert_eq!(f14.distance_at(isa, &p14).to_bits(), full, "{}", isa.name());
+            prop_assert_eq!(f4.distance_at(isa, &p4).to_bits(), four, "{}", isa.name());
         }
     }
 }

@@ -17,6 +17,14 @@ fn a_point_by_the_base_hides_the_cloud_from_the_whole_robot_only() {
     let moving = rdf.without_links(&[base(p)]).unwrap();
     assert_eq!(moving.links().len(), rdf.links().len() - 1);
     assert!(moving.links().iter().all(|l| l.link != base(p)));
+    // The kept links keep their bounds: the same field as one built from them alone.
+    let kept: Vec<_> = rdf
+        .links()
+        .iter()
+        .filter(|l| l.link != base(p))
+        .cloned()
+        .collect();
+    assert_eq!(moving, crate::RobotSdf::from_links(kept).unwrap());
     let q = ready();
     let poses = p.forward_kinematics(&q);
     // The kitchen's pedestal top, 1 cm below the base and 11 cm off its axis (where the
