@@ -530,6 +530,9 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         } else {
             None
         };
+        // Every point: the runs the search prunes by, made once for the period's steps.
+        let runs = (spec.field == RobotField::Rdf && nearest.is_none())
+            .then(|| kinematics_panda::CloudRuns::new(&cloud));
         let cloud_ms = lap(&clock, frame_ms + filter_merge_ms);
         let mut y = state.q;
         let mut gamma = f64::INFINITY;
@@ -600,6 +603,7 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
                                 rdf: field_rdf,
                                 points: &cloud,
                                 parallel: false,
+                                runs: runs.as_ref(),
                             },
                             BARRIER,
                         ),

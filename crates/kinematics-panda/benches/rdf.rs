@@ -73,6 +73,11 @@ fn bench(c: &mut Criterion) {
     c.bench_function("rdf_n14_cloud_10000_closest", |b| {
         b.iter(|| rdf.cloud_query(&p, black_box(&poses), black_box(&big)))
     });
+    // The same search over runs made once (the steps of a period share them).
+    let runs = kinematics_panda::CloudRuns::new(&big);
+    c.bench_function("rdf_n14_cloud_10000_closest_runs", |b| {
+        b.iter(|| rdf.cloud_query_runs(&p, black_box(&poses), black_box(&runs)))
+    });
     c.bench_function("rdf_n14_cloud_10000_closest_par", |b| {
         b.iter(|| rdf.cloud_query_par(&p, black_box(&poses), black_box(&big)))
     });

@@ -37,8 +37,8 @@ pub use hulls::{
 pub use ik::{IkConfig, IkSolution, orientation};
 pub use nearest::{Exactness, NearestFirstCloud, NearestFirstDistance};
 pub use rdf::{
-    Attached, BOUND_FLOPS, CLOUD_BLOCK, CloudWork, JOINT_GRADIENT_FLOPS, LinkFit, LinkSdf,
-    QUERY_RANGE, ROTATE_FLOPS, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf,
+    Attached, BOUND_FLOPS, CLOUD_BLOCK, CloudRuns, CloudWork, JOINT_GRADIENT_FLOPS, LinkFit,
+    LinkSdf, QUERY_RANGE, ROTATE_FLOPS, RdfConfig, RdfJet, RdfQuery, RobotCloudDistance, RobotSdf,
     SPHERE_FLOPS, TRANSFORM_FLOPS, fit_link, link_box, link_samples, surface_samples,
 };
 pub use robot::{

@@ -26,7 +26,7 @@ mod bound;
 use bound::{Bound, Sphere};
 
 mod cloud;
-pub use cloud::CLOUD_BLOCK;
+pub use cloud::{CLOUD_BLOCK, CloudRuns};
 
 /// How each link's field is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -625,14 +625,23 @@ pub struct RobotCloudDistance<'a> {
     /// Search the cloud with [`RobotSdf::cloud_query_par`] (blocks of points on every core;
     /// for clouds of many thousand points) instead of [`RobotSdf::cloud_query`].
     pub parallel: bool,
+    /// The runs of `points` made once ([`CloudRuns`]), for the sequential search to reuse
+    /// ([`RobotSdf::cloud_query_runs`]: the same answer). Used only if they are of the very
+    /// slice `points` (the same address and length); otherwise, and for the parallel search,
+    /// ignored.
+    pub runs: Option<&'a CloudRuns<'a>>,
 }
 
 impl RobotCloudDistance<'_> {
     fn closest(&self, poses: &Poses) -> Option<(usize, RdfQuery)> {
         if self.parallel {
-            self.rdf.cloud_query_par(self.panda, poses, self.points)
-        } else {
-            self.rdf.cloud_query(self.panda, poses, self.points)
+            return self.rdf.cloud_query_par(self.panda, poses, self.points);
+        }
+        match self.runs {
+            Some(runs) if std::ptr::eq(runs.points(), self.points) => {
+                self.rdf.cloud_query_runs(self.panda, poses, runs)
+            }
+            _ => self.rdf.cloud_query(self.panda, poses, self.points),
         }
     }
 }

@@ -337,6 +337,7 @@ pub fn measure_robot_cells(
                 rdf,
                 points: cloud.points(),
                 parallel: false,
+                runs: None,
             };
             // Every configuration, every pass: the exact search over 10⁵ points takes a few
             // milliseconds a step since its cell bounds (decision 0010, amended).
@@ -415,6 +416,7 @@ pub fn measure_robot_cells(
                 // The batch path: the same exact search over blocks of the cloud on every core.
                 let par = RobotCloudDistance {
                     parallel: true,
+                    runs: None,
                     ..all
                 };
                 let t_par = scene.sdc_step_us(par, solver, configs, exact_passes)?;

@@ -242,6 +242,7 @@ fn the_baselines_run_in_joint_space_over_the_robot_field() {
             rdf: stage.robot_field(true),
             points: &cloud,
             parallel: false,
+            runs: None,
         }
         .distance_and_grad_q(&f.start)
         .0;

@@ -17,7 +17,19 @@ impl RobotSdf {
         poses: &Poses,
         points: &[Point3<f64>],
     ) -> Option<(usize, RdfQuery)> {
-        self.cloud_query_with(panda, poses, points, &mut ())
+        self.cloud_query_with(panda, poses, points, None, &mut ())
+    }
+
+    /// [`RobotSdf::cloud_query`] over a cloud whose runs' balls are made already
+    /// ([`CloudRuns`]): the same search and answer, without making each run's ball twice per
+    /// query. For the many queries of one cloud (the steps of a control period).
+    pub fn cloud_query_runs(
+        &self,
+        panda: &Panda,
+        poses: &Poses,
+        runs: &CloudRuns<'_>,
+    ) -> Option<(usize, RdfQuery)> {
+        self.cloud_query_with(panda, poses, runs.points, Some(&runs.balls), &mut ())
     }
 
     /// [`RobotSdf::cloud_query`] with the work it did, counted as it ran (for the cost model:
@@ -29,7 +41,7 @@ impl RobotSdf {
         points: &[Point3<f64>],
     ) -> Option<(usize, RdfQuery, CloudWork)> {
         let mut work = CloudWork::default();
-        let (k, query) = self.cloud_query_with(panda, poses, points, &mut work)?;
+        let (k, query) = self.cloud_query_with(panda, poses, points, None, &mut work)?;
         work.arithmetic = work.bounds * (TRANSFORM_FLOPS + BOUND_FLOPS)
             + work.spheres * SPHERE_FLOPS
             + work.sphere_centres * TRANSFORM_FLOPS
@@ -47,13 +59,20 @@ impl RobotSdf {
         Some((k, query, work))
     }
 
+    /// The search, with each run's ball from `balls` (one per run, [`CloudRuns`]) or made
+    /// where it is needed.
     fn cloud_query_with<T: Tally>(
         &self,
         panda: &Panda,
         poses: &Poses,
         points: &[Point3<f64>],
+        balls: Option<&[Option<Ball>]>,
         tally: &mut T,
     ) -> Option<(usize, RdfQuery)> {
+        let ball_of = |b: usize, block: &[Point3<f64>]| match balls {
+            Some(balls) => balls[b],
+            None => Ball::around(block),
+        };
         // Runs of `SEARCH_BLOCK` consecutive points are pruned together, by a ball about
         // them. The search takes the run of smallest bound first, whole, to make the best
         // value small early, then visits the other runs in order, skipping those whose bound
@@ -65,7 +84,7 @@ impl RobotSdf {
         tally.sphere_centres(links);
         let mut start: Option<(f64, usize)> = None;
         for (b, block) in points.chunks(SEARCH_BLOCK).enumerate() {
-            let Some(ball) = Ball::around(block) else {
+            let Some(ball) = ball_of(b, block) else {
                 continue;
             };
             tally.blocks(1);
@@ -97,7 +116,7 @@ impl RobotSdf {
             if b == first {
                 continue;
             }
-            let Some(ball) = Ball::around(block) else {
+            let Some(ball) = ball_of(b, block) else {
                 continue;
             };
             // A run whose bound equals the best may hold a tie at a lower index.
@@ -226,6 +245,32 @@ impl RobotSdf {
             })
             .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))?;
         Some((best.0, self.query(panda, poses, &points[best.0])))
+    }
+}
+
+/// A cloud with the balls about its runs of consecutive points, made once: what the
+/// sequential search ([`RobotSdf::cloud_query`]) prunes by, for a cloud searched many times
+/// at different configurations ([`RobotSdf::cloud_query_runs`], and
+/// [`crate::RobotCloudDistance::runs`]). It borrows the points, so they cannot change under
+/// it.
+#[derive(Debug, Clone)]
+pub struct CloudRuns<'a> {
+    points: &'a [Point3<f64>],
+    balls: Vec<Option<Ball>>,
+}
+
+impl<'a> CloudRuns<'a> {
+    /// The runs of `points` (a run without a finite point has no ball and is skipped).
+    pub fn new(points: &'a [Point3<f64>]) -> Self {
+        Self {
+            points,
+            balls: points.chunks(SEARCH_BLOCK).map(Ball::around).collect(),
+        }
+    }
+
+    /// The points.
+    pub fn points(&self) -> &'a [Point3<f64>] {
+        self.points
     }
 }
 

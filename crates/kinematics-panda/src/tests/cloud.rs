@@ -74,7 +74,46 @@ proptest! {
         let counted = rdf.cloud_query_counted(p, &poses, &cloud).map(|(k, r, _)| (k, r));
         prop_assert_eq!(counted, reference);
         prop_assert_eq!(rdf.cloud_query_par(p, &poses, &cloud), reference);
+        // The runs made once, and asked at this configuration and at another: the same as
+        // the search that makes them as it goes.
+        let runs = crate::CloudRuns::new(&cloud);
+        prop_assert_eq!(rdf.cloud_query_runs(p, &poses, &runs), reference);
+        let other = p.forward_kinematics(&ready());
+        prop_assert_eq!(
+            rdf.cloud_query_runs(p, &other, &runs),
+            rdf.cloud_query(p, &other, &cloud)
+        );
     }
+}
+
+/// The cloud distance uses its runs only if they are of its own points: runs of another
+/// cloud of the same length are ignored, and the answer is still its points'.
+#[test]
+fn the_cloud_distance_ignores_runs_of_other_points() {
+    use fields::ConfigDistanceField;
+    let (p, _, rdf) = fitted();
+    let q = ready();
+    let poses = p.forward_kinematics(&q);
+    let near = scene_cloud(3, 300, true);
+    let far: Vec<Point3<f64>> = near
+        .iter()
+        .map(|x| Point3::new(x.x + 3.0, x.y, x.z))
+        .collect();
+    let (runs_near, runs_far) = (crate::CloudRuns::new(&near), crate::CloudRuns::new(&far));
+    let field = |runs| crate::RobotCloudDistance {
+        panda: p,
+        rdf,
+        points: &near,
+        parallel: false,
+        runs,
+    };
+    let expected = rdf.cloud_query(p, &poses, &near).unwrap().1;
+    for runs in [None, Some(&runs_near), Some(&runs_far)] {
+        let (v, g) = field(runs).distance_and_grad_q(&q);
+        assert_eq!((v, g), (expected.distance, expected.grad_q));
+    }
+    // Pruned by the far cloud's balls, the near points would all be skipped.
+    assert!(expected.distance < 1.0, "{}", expected.distance);
 }
 
 #[test]

@@ -173,6 +173,7 @@ fn the_cloud_distance_is_a_configuration_distance_field() {
         rdf,
         points: &points,
         parallel: false,
+        runs: None,
     };
     let q = ready() + Vector::<ARM_JOINTS>::from_fn(|i, _| 0.05 * i as f64);
     let (v, g, hm) = field.distance_grad_hess_q(&q);
@@ -193,6 +194,7 @@ fn the_cloud_distance_is_a_configuration_distance_field() {
         rdf,
         points: &[],
         parallel: false,
+        runs: None,
     };
     assert_eq!(empty.distance_and_grad_q(&q).0, f64::INFINITY);
 }
@@ -254,6 +256,7 @@ fn nearest_first_never_reports_less_than_the_exact_minimum() {
         rdf,
         points: cloud.points(),
         parallel: false,
+        runs: None,
     };
     let qs: Vec<Vector<ARM_JOINTS>> = (0..8)
         .map(|_| ready() + Vector::<ARM_JOINTS>::from_fn(|_, _| rng.random_range(-0.5..0.5)))
@@ -302,6 +305,7 @@ fn nearest_first_never_reports_less_than_the_exact_minimum() {
         rdf,
         points: one.points(),
         parallel: false,
+        runs: None,
     };
     assert_eq!(
         single.distance_and_grad_q(&qs[0]),
