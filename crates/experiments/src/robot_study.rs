@@ -530,9 +530,11 @@ pub fn run_on<F: VectorField<ARM_JOINTS> + Sync + ?Sized>(
         } else {
             None
         };
-        // Every point: the runs the search prunes by, made once for the period's steps.
-        let runs = (spec.field == RobotField::Rdf && nearest.is_none())
-            .then(|| kinematics_panda::CloudRuns::new(&cloud));
+        // Every point over the robot field: the runs the search prunes by, made once for the
+        // period's steps (the skill alone searches nothing).
+        let runs =
+            (spec.method != Method::Skill && spec.field == RobotField::Rdf && nearest.is_none())
+                .then(|| kinematics_panda::CloudRuns::new(&cloud));
         let cloud_ms = lap(&clock, frame_ms + filter_merge_ms);
         let mut y = state.q;
         let mut gamma = f64::INFINITY;

@@ -43,8 +43,7 @@ fn round_wall(o: &Vector3<f64>, d: &Vector3<f64>, r: f64) -> Option<(f64, f64, V
     // The entry's offset from the axis, normalised: divided by `r` it would be off by the
     // root's error over `r`, which a graze from afar on a thin wall makes large.
     let at = o + d * t1;
-    let radial = Vector3::new(at.x, at.y, 0.0);
-    Some((t1, t2, radial / radial.norm()))
+    Some((t1, t2, Vector3::new(at.x, at.y, 0.0).normalize()))
 }
 
 /// The first hit of `o + t·d` (`d` unit) on a ball of radius `r` at `centre`, in `[0, max]`.
